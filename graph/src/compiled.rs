@@ -1,0 +1,230 @@
+//! A compiled graph: allocated resources, prepared nodes, ready to run frames.
+
+use std::collections::HashMap;
+
+use crate::declare::AnyDesc;
+use crate::error::{GraphError, ParamError};
+use crate::gpu::Gpu;
+use crate::graph::{declare, usage_union, Plan};
+use crate::node::{Access, Node, PrepareCtx, RecordCtx};
+use crate::slot::{kind, Slot};
+use crate::timing::{FrameTimings, NodeTiming, Timer};
+
+enum Resource {
+    Texture { texture: wgpu::Texture, view: wgpu::TextureView },
+    Buffer(wgpu::Buffer),
+}
+
+/// The physical resources of a compiled graph, one per slot.
+pub struct Resources {
+    map: HashMap<&'static str, Resource>,
+}
+
+impl Resources {
+    fn missing(slot: &str) -> GraphError {
+        GraphError::UnknownOutput { slot: slot.to_string() }
+    }
+    /// The texture in slot `name`.
+    pub fn texture(&self, name: &str) -> Result<&wgpu::Texture, GraphError> {
+        match self.map.get(name) {
+            Some(Resource::Texture { texture, .. }) => Ok(texture),
+            _ => Err(Self::missing(name)),
+        }
+    }
+    /// A whole-texture view of slot `name`.
+    pub fn view(&self, name: &str) -> Result<&wgpu::TextureView, GraphError> {
+        match self.map.get(name) {
+            Some(Resource::Texture { view, .. }) => Ok(view),
+            _ => Err(Self::missing(name)),
+        }
+    }
+    /// The buffer in slot `name`.
+    pub fn buffer(&self, name: &str) -> Result<&wgpu::Buffer, GraphError> {
+        match self.map.get(name) {
+            Some(Resource::Buffer(b)) => Ok(b),
+            _ => Err(Self::missing(name)),
+        }
+    }
+}
+
+/// A graph ready to run: nodes in order, resources allocated, pipelines built.
+pub struct CompiledGraph {
+    plan: Plan,
+    /// Kept nodes, in execution order.
+    nodes: Vec<Box<dyn Node>>,
+    resources: Resources,
+    timer: Option<Timer>,
+}
+
+impl CompiledGraph {
+    pub(crate) fn new(gpu: &Gpu, plan: Plan, all: Vec<Box<dyn Node>>) -> Result<Self, GraphError> {
+        // Phase: keep only the nodes that run, in order.
+        let mut slots: Vec<Option<Box<dyn Node>>> = all.into_iter().map(Some).collect();
+        let nodes: Vec<Box<dyn Node>> = plan.order.iter().map(|&i| slots[i].take().expect("each index once")).collect();
+
+        // Phase: allocate one resource per slot the kept nodes write.
+        let mut map = HashMap::new();
+        for &i in &plan.order {
+            for w in &plan.decls[i].writes {
+                let (tu, bu) = usage_union(&plan, w.slot);
+                let res = match &w.desc {
+                    AnyDesc::Texture(d) => {
+                        let s = plan.sizes[w.slot];
+                        let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
+                            label: Some(w.slot),
+                            size: wgpu::Extent3d {
+                                width: s[0],
+                                height: s[1],
+                                depth_or_array_layers: s[2],
+                            },
+                            mip_level_count: d.mip_level_count,
+                            sample_count: 1,
+                            dimension: d.dimension,
+                            format: d.format,
+                            usage: tu.unwrap_or(d.usage) | wgpu::TextureUsages::COPY_SRC,
+                            view_formats: &[],
+                        });
+                        let view = texture.create_view(&Default::default());
+                        Resource::Texture { texture, view }
+                    }
+                    AnyDesc::Buffer(d) => Resource::Buffer(gpu.device.create_buffer(&wgpu::BufferDescriptor {
+                        label: Some(w.slot),
+                        size: d.size.max(16).div_ceil(4) * 4,
+                        usage: bu.unwrap_or(d.usage) | wgpu::BufferUsages::COPY_SRC,
+                        mapped_at_creation: false,
+                    })),
+                };
+                map.insert(w.slot, res);
+            }
+        }
+        let resources = Resources { map };
+
+        let mut g = CompiledGraph {
+            timer: gpu.timestamps.then(|| Timer::new(&gpu.device, &gpu.queue, nodes.len())),
+            plan,
+            nodes,
+            resources,
+        };
+        // Phase: prepare nodes, catching wgpu validation errors as typed errors.
+        for (k, node) in g.nodes.iter_mut().enumerate() {
+            let decl = &g.plan.decls[g.plan.order[k]];
+            let label = node.label().to_string();
+            let guard = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
+            let res = node.prepare(&PrepareCtx {
+                device: &gpu.device,
+                queue: &gpu.queue,
+                res: Access::new(&label, decl, &g.resources),
+            });
+            let scope = pollster::block_on(guard.pop());
+            res?;
+            if let Some(e) = scope {
+                return Err(GraphError::Pipeline {
+                    node: label,
+                    message: e.to_string(),
+                });
+            }
+        }
+        Ok(g)
+    }
+
+    /// The plan this graph was compiled from.
+    pub fn plan(&self) -> &Plan {
+        &self.plan
+    }
+
+    /// Labels of the nodes that run, in order.
+    pub fn order(&self) -> Vec<String> {
+        self.nodes.iter().map(|n| n.label().to_string()).collect()
+    }
+
+    /// Records, submits and waits for one frame; returns its timings.
+    pub fn run(&mut self, gpu: &Gpu) -> Result<FrameTimings, GraphError> {
+        let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("voxlight frame"),
+        });
+        let guard = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        for (k, node) in self.nodes.iter_mut().enumerate() {
+            let decl = &self.plan.decls[self.plan.order[k]];
+            let label = node.label().to_string();
+            if let Some(t) = &self.timer {
+                encoder.write_timestamp(&t.query_set, 2 * k as u32);
+            }
+            node.record(&mut RecordCtx {
+                device: &gpu.device,
+                queue: &gpu.queue,
+                encoder: &mut encoder,
+                res: Access::new(&label, decl, &self.resources),
+            })?;
+            if let Some(t) = &self.timer {
+                encoder.write_timestamp(&t.query_set, 2 * k as u32 + 1);
+            }
+        }
+        if let Some(t) = &self.timer {
+            encoder.resolve_query_set(&t.query_set, 0..t.count, &t.resolve, 0);
+        }
+        let start = std::time::Instant::now();
+        gpu.queue.submit([encoder.finish()]);
+        gpu.wait()?;
+        let wall_ms = start.elapsed().as_secs_f64() * 1e3;
+        if let Some(e) = pollster::block_on(guard.pop()) {
+            return Err(GraphError::Pipeline {
+                node: "frame".into(),
+                message: e.to_string(),
+            });
+        }
+        let labels = self.order();
+        let (nodes, gpu_ms) = match &self.timer {
+            Some(t) => {
+                let bytes = gpu.read_buffer(&t.resolve)?;
+                t.decode(&bytes, &labels)
+            }
+            None => (
+                labels.into_iter().map(|label| NodeTiming { label, gpu_ms: None }).collect(),
+                None,
+            ),
+        };
+        Ok(FrameTimings { nodes, gpu_ms, wall_ms })
+    }
+
+    /// The texture in `slot` (any slot of a node that ran).
+    pub fn texture(&self, slot: Slot<kind::Texture>) -> Result<&wgpu::Texture, GraphError> {
+        self.resources.texture(slot.name())
+    }
+
+    /// The buffer in `slot`.
+    pub fn buffer(&self, slot: Slot<kind::Buffer>) -> Result<&wgpu::Buffer, GraphError> {
+        self.resources.buffer(slot.name())
+    }
+
+    /// Reads back one mip of a texture slot, rows tightly packed.
+    pub fn read_texture(&self, gpu: &Gpu, slot: Slot<kind::Texture>, mip: u32) -> Result<Vec<u8>, GraphError> {
+        Ok(gpu.read_texture(self.texture(slot)?, mip)?)
+    }
+
+    /// Sets a parameter between frames. A parameter that would change the node's
+    /// resources (a size, say) is refused: set it before compiling.
+    pub fn set_param(&mut self, dotted: &str, value: &str) -> Result<(), ParamError> {
+        let label = dotted.split_once('.').map(|(l, _)| l).unwrap_or(dotted);
+        let before = self.nodes.iter().find(|n| n.label() == label).map(|n| declare(n.as_ref()));
+        crate::graph::set_param(&mut self.nodes, dotted, value)?;
+        let node = self.nodes.iter().find(|n| n.label() == label).expect("set_param found it");
+        if before.is_some_and(|b| b != declare(node.as_ref())) {
+            return Err(ParamError::InvalidValue {
+                key: dotted.to_string(),
+                value: value.to_string(),
+                reason: "changes the node's resources; set it before the graph is compiled".into(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Parameters of every running node.
+    pub fn params(&self) -> serde_json::Value {
+        crate::graph::params(&self.nodes)
+    }
+
+    /// The graph in Graphviz DOT.
+    pub fn dot(&self) -> String {
+        crate::dot::to_dot(&self.plan)
+    }
+}

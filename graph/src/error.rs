@@ -1,0 +1,137 @@
+//! Errors of graph building, compilation and parameters. Every variant names the node
+//! and slot concerned.
+
+/// Something wrong with a graph's wiring or its GPU setup.
+#[derive(Debug, thiserror::Error)]
+pub enum GraphError {
+    /// Nodes form a cycle through their slots.
+    #[error("cycle in the frame graph through nodes: {}", nodes.join(" -> "))]
+    Cycle {
+        /// Labels of nodes on the cycle (at least one).
+        nodes: Vec<String>,
+    },
+    /// A node reads a slot nobody writes.
+    #[error("node `{reader}` reads slot `{slot}`, but no node writes it")]
+    MissingProducer {
+        /// Slot name.
+        slot: String,
+        /// Reading node.
+        reader: String,
+    },
+    /// Two nodes write the same slot.
+    #[error("slot `{slot}` is written by both `{first}` and `{second}`")]
+    DuplicateWriter {
+        /// Slot name.
+        slot: String,
+        /// First writer.
+        first: String,
+        /// Second writer.
+        second: String,
+    },
+    /// No node has this label.
+    #[error("no node labelled `{label}` (nodes: {})", available.join(", "))]
+    UnknownLabel {
+        /// Requested label.
+        label: String,
+        /// Labels present.
+        available: Vec<String>,
+    },
+    /// Two nodes share a label.
+    #[error("a node labelled `{label}` is already in the graph")]
+    DuplicateLabel {
+        /// The label.
+        label: String,
+    },
+    /// A replacement no longer writes a slot that another node reads.
+    #[error("replacing `{label}`: the new node `{new_label}` does not write slot `{slot}`, which `{reader}` reads")]
+    InterfaceMismatch {
+        /// Replaced node.
+        label: String,
+        /// The replacement's label.
+        new_label: String,
+        /// The slot no longer written.
+        slot: String,
+        /// A node that reads it.
+        reader: String,
+    },
+    /// A requested output is not written by any node.
+    #[error("requested output `{slot}` is not written by any node")]
+    UnknownOutput {
+        /// Slot name.
+        slot: String,
+    },
+    /// Reader and writer disagree on what a slot holds.
+    #[error("node `{node}` uses slot `{slot}` as a {found}, but `{writer}` writes a {expected}")]
+    KindMismatch {
+        /// Slot.
+        slot: String,
+        /// The node using it wrongly.
+        node: String,
+        /// The writer.
+        writer: String,
+        /// Kind written.
+        expected: &'static str,
+        /// Kind used.
+        found: &'static str,
+    },
+    /// A relative texture size refers to an unknown, non-texture or circular slot.
+    #[error("slot `{slot}` (written by `{node}`) sizes itself relative to `{of}`, which {why}")]
+    BadRelativeSize {
+        /// Slot.
+        slot: String,
+        /// Writer.
+        node: String,
+        /// The slot referred to.
+        of: String,
+        /// What is wrong with it.
+        why: &'static str,
+    },
+    /// A node touched a slot it did not declare.
+    #[error("node `{node}` accessed slot `{slot}` without declaring it")]
+    UndeclaredAccess {
+        /// Node.
+        node: String,
+        /// Slot.
+        slot: String,
+    },
+    /// A node's shader or pipeline failed to build.
+    #[error("node `{node}`: {message}")]
+    Pipeline {
+        /// Node.
+        node: String,
+        /// The validation message from wgpu or naga.
+        message: String,
+    },
+    /// A node parameter was rejected.
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    /// The GPU could not be set up.
+    #[error(transparent)]
+    Gpu(#[from] crate::gpu::GpuError),
+}
+
+/// A rejected `--set key=value`.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ParamError {
+    /// The key names no parameter.
+    #[error("unknown parameter `{key}`; valid parameters: {}", valid.join(", "))]
+    UnknownKey {
+        /// The key given.
+        key: String,
+        /// All valid keys.
+        valid: Vec<String>,
+    },
+    /// The value does not parse or is out of range.
+    #[error("parameter `{key}`: invalid value `{value}`: {reason}")]
+    InvalidValue {
+        /// The key.
+        key: String,
+        /// The value given.
+        value: String,
+        /// Why it was rejected.
+        reason: String,
+    },
+    /// `--set` text without `=`.
+    #[error("`{0}` is not of the form key=value")]
+    Malformed(String),
+}

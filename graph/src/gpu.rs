@@ -1,0 +1,238 @@
+//! Headless GPU context: hardware adapter first, then Mesa's lavapipe, overridable by
+//! `WGPU_BACKEND` (e.g. `vulkan`, `gl`) and `WGPU_ADAPTER_NAME` (a substring).
+
+/// Why no usable GPU could be opened.
+#[derive(Debug, thiserror::Error)]
+pub enum GpuError {
+    /// No adapter at all.
+    #[error(
+        "no GPU adapter found (backends tried: {backends}). On Debian/Ubuntu install Mesa's \
+         software Vulkan driver: `apt-get install mesa-vulkan-drivers` (lavapipe), or run on a machine with a GPU"
+    )]
+    NoAdapter {
+        /// Backends searched.
+        backends: String,
+    },
+    /// `WGPU_ADAPTER_NAME` matched nothing.
+    #[error("WGPU_ADAPTER_NAME={name} matches no adapter; available: {}", available.join(", "))]
+    NoMatch {
+        /// The requested substring.
+        name: String,
+        /// Adapters present.
+        available: Vec<String>,
+    },
+    /// The adapter lacks a feature voxlight needs.
+    #[error("adapter `{adapter}` lacks required feature {feature}; try lavapipe (`apt-get install mesa-vulkan-drivers`, WGPU_BACKEND=vulkan)")]
+    MissingFeature {
+        /// The adapter's name.
+        adapter: String,
+        /// The feature.
+        feature: String,
+    },
+    /// Device creation failed.
+    #[error("could not open device on `{adapter}`: {message}")]
+    Device {
+        /// The adapter's name.
+        adapter: String,
+        /// The driver's message.
+        message: String,
+    },
+    /// Reading a resource back failed.
+    #[error("GPU readback failed: {0}")]
+    Readback(String),
+}
+
+/// Features every voxlight frame needs: trilinear filtering of the R32Float coverage.
+pub const REQUIRED_FEATURES: wgpu::Features = wgpu::Features::FLOAT32_FILTERABLE;
+/// Features used when present: per-node GPU timestamps.
+pub const TIMESTAMP_FEATURES: wgpu::Features =
+    wgpu::Features::TIMESTAMP_QUERY.union(wgpu::Features::TIMESTAMP_QUERY_INSIDE_ENCODERS);
+
+/// An opened device and its queue.
+pub struct Gpu {
+    /// The device.
+    pub device: wgpu::Device,
+    /// Its queue.
+    pub queue: wgpu::Queue,
+    /// What adapter it is.
+    pub info: wgpu::AdapterInfo,
+    /// Whether per-node GPU timestamps are available.
+    pub timestamps: bool,
+}
+
+fn rank(info: &wgpu::AdapterInfo) -> (u8, u8) {
+    let ty = match info.device_type {
+        wgpu::DeviceType::DiscreteGpu => 0,
+        wgpu::DeviceType::IntegratedGpu => 1,
+        wgpu::DeviceType::VirtualGpu => 2,
+        wgpu::DeviceType::Cpu => 3,
+        wgpu::DeviceType::Other => 4,
+    };
+    let backend = match info.backend {
+        wgpu::Backend::Vulkan | wgpu::Backend::Metal | wgpu::Backend::Dx12 => 0,
+        _ => 1,
+    };
+    (ty, backend)
+}
+
+impl Gpu {
+    /// Opens the best adapter and prints which one to stderr.
+    pub fn new() -> Result<Gpu, GpuError> {
+        let gpu = Self::open()?;
+        eprintln!("voxlight: adapter {}", gpu.describe());
+        Ok(gpu)
+    }
+
+    /// "name (backend, type)".
+    pub fn describe(&self) -> String {
+        format!("{} ({:?}, {:?})", self.info.name, self.info.backend, self.info.device_type)
+    }
+
+    /// Opens the best adapter without printing.
+    pub fn open() -> Result<Gpu, GpuError> {
+        let desc = wgpu::InstanceDescriptor::new_without_display_handle().with_env();
+        let backends = desc.backends;
+        let instance = wgpu::Instance::new(desc);
+        let mut adapters = pollster::block_on(instance.enumerate_adapters(backends));
+        if adapters.is_empty() {
+            return Err(GpuError::NoAdapter {
+                backends: format!("{backends:?}"),
+            });
+        }
+        if let Ok(name) = std::env::var("WGPU_ADAPTER_NAME") {
+            let available: Vec<String> = adapters.iter().map(|a| a.get_info().name).collect();
+            let needle = name.to_lowercase();
+            adapters.retain(|a| a.get_info().name.to_lowercase().contains(&needle));
+            if adapters.is_empty() {
+                return Err(GpuError::NoMatch { name, available });
+            }
+        }
+        adapters.sort_by_key(|a| rank(&a.get_info()));
+        // Prefer the best-ranked adapter that has what we need.
+        let usable = adapters
+            .iter()
+            .position(|a| a.features().contains(REQUIRED_FEATURES))
+            .ok_or_else(|| GpuError::MissingFeature {
+                adapter: adapters[0].get_info().name,
+                feature: format!("{REQUIRED_FEATURES:?}"),
+            })?;
+        let adapter = adapters.swap_remove(usable);
+        let info = adapter.get_info();
+        let timestamps = adapter.features().contains(TIMESTAMP_FEATURES);
+        let mut features = REQUIRED_FEATURES;
+        if timestamps {
+            features |= TIMESTAMP_FEATURES;
+        }
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("voxlight"),
+            required_features: features,
+            required_limits: adapter.limits(),
+            experimental_features: wgpu::ExperimentalFeatures::disabled(),
+            memory_hints: wgpu::MemoryHints::Performance,
+            trace: wgpu::Trace::Off,
+        }))
+        .map_err(|e| GpuError::Device {
+            adapter: info.name.clone(),
+            message: e.to_string(),
+        })?;
+        Ok(Gpu {
+            device,
+            queue,
+            info,
+            timestamps,
+        })
+    }
+
+    /// Blocks until all submitted work is done.
+    pub fn wait(&self) -> Result<(), GpuError> {
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map(|_| ())
+            .map_err(|e| GpuError::Readback(e.to_string()))
+    }
+
+    /// Reads a whole buffer (it must have `COPY_SRC`).
+    pub fn read_buffer(&self, buffer: &wgpu::Buffer) -> Result<Vec<u8>, GpuError> {
+        let size = buffer.size();
+        let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size,
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        let mut enc = self.device.create_command_encoder(&Default::default());
+        enc.copy_buffer_to_buffer(buffer, 0, &staging, 0, size);
+        self.queue.submit([enc.finish()]);
+        self.map(&staging, size)
+    }
+
+    fn map(&self, staging: &wgpu::Buffer, size: u64) -> Result<Vec<u8>, GpuError> {
+        let slice = staging.slice(..size);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.wait()?;
+        rx.recv()
+            .map_err(|e| GpuError::Readback(e.to_string()))?
+            .map_err(|e| GpuError::Readback(e.to_string()))?;
+        let data = slice
+            .get_mapped_range()
+            .map_err(|e| GpuError::Readback(e.to_string()))?
+            .to_vec();
+        staging.unmap();
+        Ok(data)
+    }
+
+    /// Reads one mip level of a texture (it must have `COPY_SRC`), all depth slices or
+    /// layers, rows tightly packed.
+    pub fn read_texture(&self, texture: &wgpu::Texture, mip: u32) -> Result<Vec<u8>, GpuError> {
+        let texel = texture
+            .format()
+            .block_copy_size(None)
+            .ok_or_else(|| GpuError::Readback(format!("format {:?} cannot be copied", texture.format())))?;
+        let size = texture.size().mip_level_size(mip, texture.dimension());
+        let depth = match texture.dimension() {
+            wgpu::TextureDimension::D3 => size.depth_or_array_layers,
+            _ => size.depth_or_array_layers,
+        };
+        let row = size.width * texel;
+        let padded = row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let total = padded as u64 * size.height as u64 * depth as u64;
+        let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("texture readback"),
+            size: total,
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        let mut enc = self.device.create_command_encoder(&Default::default());
+        enc.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo {
+                texture,
+                mip_level: mip,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::TexelCopyBufferInfo {
+                buffer: &staging,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(padded),
+                    rows_per_image: Some(size.height),
+                },
+            },
+            wgpu::Extent3d {
+                width: size.width,
+                height: size.height,
+                depth_or_array_layers: depth,
+            },
+        );
+        self.queue.submit([enc.finish()]);
+        let raw = self.map(&staging, total)?;
+        let mut out = Vec::with_capacity((row * size.height * depth) as usize);
+        for chunk in raw.chunks(padded as usize) {
+            out.extend_from_slice(&chunk[..row as usize]);
+        }
+        Ok(out)
+    }
+}

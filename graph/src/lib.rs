@@ -1,0 +1,40 @@
+//! voxlight's render graph: typed slots, nodes, and a compiler that turns a set of
+//! nodes into an ordered, culled, allocated frame.
+//!
+//! Data moves between nodes only through [`Slot`]s. A node *declares* which slots it
+//! reads and writes (pure, no GPU calls); the graph derives every edge from a
+//! writer -> reader pair, so declarations are also the only thing that orders nodes.
+//! [`Graph::compile`] reads as a list of phases, in the manner of Granite's `bake()`:
+//!
+//! 1. **declare** every node and index writers by slot (duplicate writers are errors);
+//! 2. **cull**: walk back from the requested outputs and drop every node that feeds none;
+//! 3. **validate**: every read has a producer, kinds agree, relative sizes resolve;
+//! 4. **order** the survivors with petgraph's topological sort (a cycle is an error);
+//! 5. **allocate** one GPU resource per slot, with the union of the usages declared;
+//! 6. **prepare** each node (pipelines, bind groups).
+//!
+//! The result, [`CompiledGraph`], runs a frame and returns per-node GPU timestamps.
+//! Nothing in this crate knows about lighting.
+
+mod compiled;
+mod declare;
+mod dot;
+mod error;
+mod gpu;
+mod graph;
+mod node;
+pub mod params;
+mod slot;
+mod timing;
+
+pub use compiled::{CompiledGraph, Resources};
+pub use declare::{Access, AnyDesc, AnyUsage, Declare, Declaration, Write};
+pub use error::{GraphError, ParamError};
+pub use gpu::{Gpu, GpuError};
+pub use graph::{Edge, Graph, Plan};
+pub use node::{create_shader, Access as ResourceAccess, Node, PrepareCtx, RecordCtx};
+pub use slot::{kind, BufferDesc, BufferSlot, Size, Slot, SlotKind, TextureDesc, TextureSlot};
+pub use timing::{FrameTimings, NodeTiming};
+
+/// Re-exported so node crates and users agree on one wgpu.
+pub use wgpu;

@@ -1,0 +1,144 @@
+//! The node trait: what a technique implements to take part in a frame.
+
+use crate::compiled::Resources;
+use crate::declare::{Declaration, Declare};
+use crate::error::{GraphError, ParamError};
+use crate::slot::{kind, Slot};
+
+/// One pass (or a few tightly coupled passes) of the frame.
+///
+/// The life of a node: [`declare`](Node::declare) (pure, may run many times),
+/// [`prepare`](Node::prepare) once after the graph allocated its resources,
+/// then [`record`](Node::record) once per frame.
+pub trait Node: Send {
+    /// Unique label within a graph, e.g. `"voxelize"`. Also the prefix of its
+    /// parameters: `--set voxelize.slices=16`.
+    fn label(&self) -> &str;
+
+    /// Which technique this node implements (shown in DOT output and reports),
+    /// e.g. `"raymarched gather"`. Defaults to the label.
+    fn technique(&self) -> &str {
+        self.label()
+    }
+
+    /// Declare reads and writes. Must not touch the GPU, and must depend only on
+    /// the node's parameters.
+    fn declare(&self, d: &mut Declare);
+
+    /// Create pipelines and bind groups; the declared resources exist now.
+    fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError>;
+
+    /// Record this frame's commands.
+    fn record(&mut self, ctx: &mut RecordCtx) -> Result<(), GraphError>;
+
+    /// The node's parameters as serde data (an object), for reports and `--set`.
+    fn params(&self) -> serde_json::Value {
+        serde_json::Value::Object(Default::default())
+    }
+
+    /// Sets one parameter by its key within this node (without the label prefix).
+    fn set_param(&mut self, key: &str, value: &str) -> Result<(), ParamError> {
+        let _ = value;
+        Err(ParamError::UnknownKey {
+            key: format!("{}.{}", self.label(), key),
+            valid: Vec::new(),
+        })
+    }
+}
+
+/// Looks up declared resources on behalf of one node.
+pub struct Access<'a> {
+    node: &'a str,
+    decl: &'a Declaration,
+    resources: &'a Resources,
+}
+
+impl<'a> Access<'a> {
+    pub(crate) fn new(node: &'a str, decl: &'a Declaration, resources: &'a Resources) -> Self {
+        Access {
+            node,
+            decl,
+            resources,
+        }
+    }
+
+    fn check(&self, slot: &'static str) -> Result<(), GraphError> {
+        if self.decl.touches(slot) {
+            Ok(())
+        } else {
+            Err(GraphError::UndeclaredAccess {
+                node: self.node.to_string(),
+                slot: slot.to_string(),
+            })
+        }
+    }
+
+    /// The texture in `slot`.
+    pub fn texture(&self, slot: Slot<kind::Texture>) -> Result<&'a wgpu::Texture, GraphError> {
+        self.check(slot.name())?;
+        self.resources.texture(slot.name())
+    }
+
+    /// A view of the whole texture in `slot`.
+    pub fn view(&self, slot: Slot<kind::Texture>) -> Result<&'a wgpu::TextureView, GraphError> {
+        self.check(slot.name())?;
+        self.resources.view(slot.name())
+    }
+
+    /// The buffer in `slot`.
+    pub fn buffer(&self, slot: Slot<kind::Buffer>) -> Result<&'a wgpu::Buffer, GraphError> {
+        self.check(slot.name())?;
+        self.resources.buffer(slot.name())
+    }
+}
+
+/// What [`Node::prepare`] gets.
+pub struct PrepareCtx<'a> {
+    /// Device.
+    pub device: &'a wgpu::Device,
+    /// Queue, for uploading static data.
+    pub queue: &'a wgpu::Queue,
+    /// The node's declared resources.
+    pub res: Access<'a>,
+}
+
+/// What [`Node::record`] gets.
+pub struct RecordCtx<'a> {
+    /// Device.
+    pub device: &'a wgpu::Device,
+    /// Queue, for per-frame uniform uploads (they land before this frame's commands).
+    pub queue: &'a wgpu::Queue,
+    /// The frame's command encoder.
+    pub encoder: &'a mut wgpu::CommandEncoder,
+    /// The node's declared resources.
+    pub res: Access<'a>,
+}
+
+/// Validates WGSL with wgpu's error scope, turning a failure into a typed error naming the node.
+pub fn create_shader(
+    device: &wgpu::Device,
+    node: &str,
+    label: &str,
+    source: &str,
+) -> Result<wgpu::ShaderModule, GraphError> {
+    naga_check(node, label, source)?;
+    Ok(device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(label),
+        source: wgpu::ShaderSource::Wgsl(source.into()),
+    }))
+}
+
+fn naga_check(node: &str, label: &str, source: &str) -> Result<(), GraphError> {
+    // wgpu would panic (uncaptured error) on a bad shader; parse first so the
+    // failure is a typed error with naga's annotated message.
+    use wgpu::naga::valid::{Capabilities, ValidationFlags, Validator};
+    let fail = |message: String| GraphError::Pipeline {
+        node: node.to_string(),
+        message: format!("shader {label}: {message}"),
+    };
+    let module = wgpu::naga::front::wgsl::parse_str(source).map_err(|e| fail(e.emit_to_string(source)))?;
+    Validator::new(ValidationFlags::all(), Capabilities::all())
+        .validate(&module)
+        .map_err(|e| fail(e.emit_to_string(source)))?;
+    Ok(())
+}
