@@ -1,0 +1,202 @@
+//! The forward node: rasterize the scene, sample SH0/SH1 once per pixel.
+
+use serde::{Deserialize, Serialize};
+use voxlight_graph::params::{self, Params};
+use voxlight_graph::wgpu::{self, util::DeviceExt};
+use voxlight_graph::{create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Slot, TextureDesc, TextureSlot};
+use voxlight_voxel::gpu::vertex_layout;
+use voxlight_voxel::slots::{DRAW, FRAME, INDICES, OBJECTS, VERTICES, VOLUME};
+
+use crate::splat::{SH0, SH1};
+
+/// Linear HDR colour, RGBA16F.
+pub const HDR: TextureSlot = Slot::new("hdr");
+/// Depth of the forward pass, Depth32Float.
+pub const DEPTH: TextureSlot = Slot::new("depth");
+
+/// Parameters of the forward node (`--set forward.KEY=VALUE`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ForwardParams {
+    /// Output width in pixels.
+    pub width: u32,
+    /// Output height in pixels.
+    pub height: u32,
+    /// Specular power (seed: every LBP material used the default, 22).
+    pub specular_power: f32,
+    /// Offset of the volume lookup along the normal, in light-volume voxels, so a
+    /// surface is not shadowed by its own voxel.
+    pub normal_offset: f32,
+    /// Scale of the flat sky ambient term.
+    pub ambient: f32,
+}
+
+impl Default for ForwardParams {
+    fn default() -> Self {
+        ForwardParams { width: 640, height: 360, specular_power: 22.0, normal_offset: 1.0, ambient: 1.0 }
+    }
+}
+
+impl Params for ForwardParams {
+    fn validate(&self) -> Result<(), String> {
+        if self.width == 0 || self.height == 0 || self.width > 8192 || self.height > 8192 {
+            return Err("width and height must be in 1..=8192".into());
+        }
+        if !(self.specular_power >= 1.0 && self.specular_power <= 4096.0) {
+            return Err("specular_power must be in [1, 4096]".into());
+        }
+        if !(self.normal_offset >= 0.0 && self.normal_offset <= 8.0) {
+            return Err("normal_offset must be in [0, 8]".into());
+        }
+        if !(self.ambient >= 0.0 && self.ambient.is_finite()) {
+            return Err("ambient must be >= 0".into());
+        }
+        Ok(())
+    }
+}
+
+struct Prepared {
+    pipeline: wgpu::RenderPipeline,
+    bind_group: wgpu::BindGroup,
+    uniform: wgpu::Buffer,
+    depth_view: wgpu::TextureView,
+}
+
+/// Shades the scene from the light volumes into [`HDR`].
+pub struct ForwardNode {
+    params: ForwardParams,
+    prepared: Option<Prepared>,
+}
+
+impl ForwardNode {
+    /// At `width` x `height` with default shading parameters.
+    pub fn new(width: u32, height: u32) -> Self {
+        ForwardNode { params: ForwardParams { width, height, ..Default::default() }, prepared: None }
+    }
+    fn uniform(&self) -> [f32; 4] {
+        [self.params.specular_power, self.params.normal_offset, self.params.ambient, 0.0]
+    }
+}
+
+impl Node for ForwardNode {
+    fn label(&self) -> &str {
+        "forward"
+    }
+    fn technique(&self) -> &str {
+        "forward, one volume sample per pixel"
+    }
+    fn declare(&self, d: &mut Declare) {
+        use wgpu::{BufferUsages as B, TextureUsages as T};
+        d.read(VERTICES, B::VERTEX)
+            .read(INDICES, B::INDEX)
+            .read(DRAW, B::INDIRECT)
+            .read(OBJECTS, B::STORAGE)
+            .read(FRAME, B::UNIFORM)
+            .read(VOLUME, B::UNIFORM)
+            .read(SH0, T::TEXTURE_BINDING)
+            .read(SH1, T::TEXTURE_BINDING);
+        let (w, h) = (self.params.width, self.params.height);
+        d.write(HDR, TextureDesc::d2(w, h, wgpu::TextureFormat::Rgba16Float, T::RENDER_ATTACHMENT | T::TEXTURE_BINDING));
+        d.write(DEPTH, TextureDesc::d2(w, h, wgpu::TextureFormat::Depth32Float, T::RENDER_ATTACHMENT));
+    }
+    fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
+        let device = ctx.device;
+        let src = voxlight_voxel::with_common(crate::FORWARD_WGSL);
+        let module = create_shader(device, "forward", "forward.wgsl", &src)?;
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("forward"),
+            layout: None,
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[Some(vertex_layout())],
+            },
+            primitive: wgpu::PrimitiveState { front_face: wgpu::FrontFace::Ccw, cull_mode: None, ..Default::default() },
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: wgpu::TextureFormat::Depth32Float,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Less),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some("fs_main"),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: wgpu::TextureFormat::Rgba16Float,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("forward params"),
+            contents: bytemuck::cast_slice(&self.uniform()),
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        });
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("light volume"),
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            ..Default::default()
+        });
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("forward"),
+            layout: &pipeline.get_bind_group_layout(0),
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: ctx.res.buffer(FRAME)?.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 1, resource: ctx.res.buffer(VOLUME)?.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 2, resource: ctx.res.buffer(OBJECTS)?.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::TextureView(ctx.res.view(SH0)?) },
+                wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(ctx.res.view(SH1)?) },
+                wgpu::BindGroupEntry { binding: 5, resource: wgpu::BindingResource::Sampler(&sampler) },
+                wgpu::BindGroupEntry { binding: 6, resource: uniform.as_entire_binding() },
+            ],
+        });
+        let depth_view = ctx.res.view(DEPTH)?.clone();
+        self.prepared = Some(Prepared { pipeline, bind_group, uniform, depth_view });
+        Ok(())
+    }
+    fn record(&mut self, ctx: &mut RecordCtx) -> Result<(), GraphError> {
+        let u = self.uniform();
+        let Some(p) = &self.prepared else {
+            return Err(GraphError::Pipeline { node: "forward".into(), message: "record before prepare".into() });
+        };
+        ctx.queue.write_buffer(&p.uniform, 0, bytemuck::cast_slice(&u));
+        let hdr = ctx.res.view(HDR)?;
+        let mut pass = ctx.encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("forward"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: hdr,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store },
+            })],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &p.depth_view,
+                depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Store }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_pipeline(&p.pipeline);
+        pass.set_bind_group(0, &p.bind_group, &[]);
+        pass.set_vertex_buffer(0, ctx.res.buffer(VERTICES)?.slice(..));
+        pass.set_index_buffer(ctx.res.buffer(INDICES)?.slice(..), wgpu::IndexFormat::Uint32);
+        pass.draw_indexed_indirect(ctx.res.buffer(DRAW)?, 0);
+        Ok(())
+    }
+    fn params(&self) -> serde_json::Value {
+        params::to_value(&self.params)
+    }
+    fn set_param(&mut self, key: &str, value: &str) -> Result<(), ParamError> {
+        params::set(&mut self.params, "forward", key, value)
+    }
+}

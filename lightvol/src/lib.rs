@@ -1,0 +1,31 @@
+//! The irradiance volume and forward shading (seed: "splat lights into irradiance
+//! volume in same space (fp16, 180p)", "forward renderer now just samples the light
+//! volumes once per pixel").
+//!
+//! * [`SplatNode`] gathers every light into two fp16 volumes at 180p x 8: [`SH0`] =
+//!   RGB intensity with the `(1 - d)` falloff baked in, [`SH1`] = monochrome direction.
+//!   How much of each light reaches a voxel is a pluggable [`Visibility`] term: none
+//!   here ([`Unshadowed`], LBP0's leaking volumes); the `voxlight-shadow` crate supplies
+//!   the seed's raymarched gather. The node that writes `sh0`/`sh1` is the swap point
+//!   for other propagation techniques.
+//! * [`ForwardNode`] rasterizes the scene and samples the volumes once per pixel:
+//!   `SH0.rgb * dot(SH1, N)` diffuse (so `(1 - d)^2` overall), a specular lobe of
+//!   power 22, albedo and emissive, into an HDR target.
+//! * [`TonemapNode`] maps HDR to the sRGB output.
+//!
+//! The light math on the CPU ([`splat_cpu`]) is what the GPU tests compare against.
+
+mod forward;
+mod splat;
+mod tonemap;
+
+pub use forward::{ForwardNode, ForwardParams, DEPTH, HDR};
+pub use splat::{splat_cpu, voxel_centre, SplatNode, SplatParams, Unshadowed, Visibility, SH0, SH1};
+pub use tonemap::{tonemap_cpu, TonemapNode, TonemapParams, LDR};
+
+/// Splat shader body (needs a visibility term appended).
+pub const SPLAT_WGSL: &str = include_str!("shaders/splat.wgsl");
+/// Forward shading shader body.
+pub const FORWARD_WGSL: &str = include_str!("shaders/forward.wgsl");
+/// Tonemap shader.
+pub const TONEMAP_WGSL: &str = include_str!("shaders/tonemap.wgsl");

@@ -1,0 +1,56 @@
+// Forward shading: rasterize the scene and sample the light volumes once per pixel.
+
+@group(0) @binding(0) var<uniform> frame: Frame;
+@group(0) @binding(1) var<uniform> volume: Volume;
+@group(0) @binding(2) var<storage, read> objects: array<ObjectData>;
+@group(0) @binding(3) var sh0_tex: texture_3d<f32>;
+@group(0) @binding(4) var sh1_tex: texture_3d<f32>;
+@group(0) @binding(5) var lin: sampler;
+// x: specular power, y: normal offset (light-volume voxels), z: ambient scale
+@group(0) @binding(6) var<uniform> fwd: vec4<f32>;
+
+struct VsOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) world: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) @interpolate(flat) object: u32,
+};
+
+@vertex
+fn vs_main(@location(0) position: vec3<f32>, @location(1) normal: vec3<f32>, @location(2) object: u32) -> VsOut {
+    var out: VsOut;
+    out.clip = frame.view_proj * vec4<f32>(position, 1.0);
+    out.world = position;
+    out.normal = normal;
+    out.object = object;
+    return out;
+}
+
+@fragment
+fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    let o = objects[in.object];
+    var n = normalize(in.normal);
+    if (!front) {
+        n = -n;
+    }
+    let v = normalize(frame.camera_pos.xyz - in.world);
+    // sample a little off the surface, so the voxel holding the surface itself does
+    // not shadow it
+    let voxel = volume.extent.xyz / vec3<f32>(textureDimensions(sh0_tex));
+    let uvw = world_to_uvw(volume, in.world + n * voxel * fwd.y);
+    let inside = f32(all(uvw >= vec3<f32>(0.0)) && all(uvw <= vec3<f32>(1.0)));
+    let sh0 = textureSampleLevel(sh0_tex, lin, uvw, 0.0).rgb * inside;
+    let sh1 = textureSampleLevel(sh1_tex, lin, uvw, 0.0);
+    let diffuse = sh0 * max(dot(sh1.xyz, n), 0.0);
+    var specular = vec3<f32>(0.0);
+    let len = length(sh1.xyz);
+    if (len > 1e-5) {
+        let l = sh1.xyz / len;
+        let h = normalize(l + v);
+        // sh1.w: the lights' mean falloff, so one light gives sh0 * falloff * lobe
+        specular = sh0 * sh1.w * pow(max(dot(n, h), 0.0), fwd.x) * f32(dot(n, l) > 0.0);
+    }
+    let albedo = o.albedo_alpha.rgb;
+    let colour = albedo * (diffuse + frame.sky.rgb * fwd.z) + o.emissive_specular.w * specular + o.emissive_specular.rgb;
+    return vec4<f32>(colour, 1.0);
+}

@@ -1,0 +1,266 @@
+//! The splat node: all lights into the SH0/SH1 volumes, through a visibility term.
+
+use glam::Vec3;
+use serde::{Deserialize, Serialize};
+use voxlight_graph::params::{self, Params};
+use voxlight_graph::wgpu::{self, util::DeviceExt};
+use voxlight_graph::{create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Size, Slot, TextureDesc, TextureSlot};
+use voxlight_voxel::gpu::LightGpu;
+use voxlight_voxel::slots::{COVERAGE_MRT, FRAME, LIGHTS, VOLUME};
+use voxlight_voxel::Placement;
+
+/// RGB light intensity with falloff and visibility, fp16 3D (seed: "'SH0' colour intensity").
+pub const SH0: TextureSlot = Slot::new("sh0");
+/// Monochrome direction (xyz) and mean falloff (w), fp16 3D (seed: "'SH1' light direction").
+pub const SH1: TextureSlot = Slot::new("sh1");
+
+/// How much of a light reaches a voxel: the pluggable part of the splat.
+///
+/// `wgsl()` must define `fn visibility(pos: vec3<f32>, to_light: vec3<f32>) -> f32`
+/// (both in the volume's [0, 1] texture space), may read the `vis_params` uniform
+/// ([`Visibility::uniform`]) and, when [`Visibility::reads`] names a texture slot, may
+/// sample it as `@group(1) @binding(0) var coverage_tex: texture_3d<f32>` with
+/// `@group(1) @binding(1) var coverage_sampler: sampler` (trilinear, clamped).
+pub trait Visibility: Send {
+    /// Name shown in reports, e.g. "raymarched gather".
+    fn technique(&self) -> &str;
+    /// The WGSL of `fn visibility`.
+    fn wgsl(&self) -> String;
+    /// Values of `vis_params`.
+    fn uniform(&self) -> [f32; 4];
+    /// The 3D texture the term samples, if any.
+    fn reads(&self) -> Option<TextureSlot>;
+    /// Parameters as a JSON object.
+    fn params(&self) -> serde_json::Value;
+    /// Sets one parameter; `prefix` is the node label, for messages.
+    fn set_param(&mut self, prefix: &str, key: &str, value: &str) -> Result<(), ParamError>;
+}
+
+/// No occlusion at all: every light reaches every voxel in its radius (LBP0's leak).
+#[derive(Clone, Debug, Default)]
+pub struct Unshadowed;
+
+impl Visibility for Unshadowed {
+    fn technique(&self) -> &str {
+        "unshadowed splat"
+    }
+    fn wgsl(&self) -> String {
+        "fn visibility(pos: vec3<f32>, to_light: vec3<f32>) -> f32 {\n    return 1.0;\n}\n".into()
+    }
+    fn uniform(&self) -> [f32; 4] {
+        [0.0; 4]
+    }
+    fn reads(&self) -> Option<TextureSlot> {
+        None
+    }
+    fn params(&self) -> serde_json::Value {
+        serde_json::json!({})
+    }
+    fn set_param(&mut self, prefix: &str, key: &str, _: &str) -> Result<(), ParamError> {
+        Err(ParamError::UnknownKey { key: format!("{prefix}.{key}"), valid: vec![] })
+    }
+}
+
+/// Parameters of the splat itself.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SplatParams {
+    /// Light-volume resolution relative to the coverage (seed: 360p x 16 -> 180p x 8).
+    pub scale: f32,
+}
+
+impl Default for SplatParams {
+    fn default() -> Self {
+        SplatParams { scale: 0.5 }
+    }
+}
+
+impl Params for SplatParams {
+    fn validate(&self) -> Result<(), String> {
+        if !(self.scale > 0.0 && self.scale <= 1.0) {
+            return Err("scale must be in (0, 1]".into());
+        }
+        Ok(())
+    }
+}
+
+struct Prepared {
+    pipeline: wgpu::ComputePipeline,
+    groups: Vec<wgpu::BindGroup>,
+    dispatch: [u32; 3],
+    vis_uniform: wgpu::Buffer,
+}
+
+/// Writes [`SH0`] and [`SH1`] from every light, each attenuated by its [`Visibility`].
+pub struct SplatNode {
+    label: String,
+    technique: String,
+    params: SplatParams,
+    visibility: Box<dyn Visibility>,
+    prepared: Option<Prepared>,
+}
+
+impl SplatNode {
+    /// A splat labelled `label` using `visibility`.
+    pub fn new(label: impl Into<String>, visibility: impl Visibility + 'static) -> Self {
+        let technique = format!("splat + {}", visibility.technique());
+        SplatNode { label: label.into(), technique, params: SplatParams::default(), visibility: Box::new(visibility), prepared: None }
+    }
+
+    /// The unshadowed splat, labelled `shadow` so it can stand in for the gather.
+    pub fn unshadowed() -> Self {
+        Self::new("shadow", Unshadowed)
+    }
+}
+
+impl Node for SplatNode {
+    fn label(&self) -> &str {
+        &self.label
+    }
+    fn technique(&self) -> &str {
+        &self.technique
+    }
+    fn declare(&self, d: &mut Declare) {
+        use wgpu::{BufferUsages as B, TextureUsages as T};
+        d.read(VOLUME, B::UNIFORM).read(FRAME, B::UNIFORM).read(LIGHTS, B::STORAGE);
+        if let Some(slot) = self.visibility.reads() {
+            d.read(slot, T::TEXTURE_BINDING);
+        }
+        let s = self.params.scale;
+        // coverage_mrt has 4 layers of 4 slices: z = 16 * scale (seed: 180p x 8)
+        let desc = TextureDesc {
+            size: Size::Relative { of: COVERAGE_MRT.name(), scale: [s, s, 4.0 * s] },
+            format: wgpu::TextureFormat::Rgba16Float,
+            dimension: wgpu::TextureDimension::D3,
+            mip_level_count: 1,
+            usage: T::STORAGE_BINDING | T::TEXTURE_BINDING,
+        };
+        d.write(SH0, desc.clone()).write(SH1, desc);
+    }
+    fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
+        let device = ctx.device;
+        let src = voxlight_voxel::with_common(&format!("{}\n{}", crate::SPLAT_WGSL, self.visibility.wgsl()));
+        let module = create_shader(device, &self.label, "splat.wgsl", &src)?;
+        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some("splat"),
+            layout: None,
+            module: &module,
+            entry_point: Some("main"),
+            compilation_options: Default::default(),
+            cache: None,
+        });
+        let vis_uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("vis_params"),
+            contents: bytemuck::cast_slice(&self.visibility.uniform()),
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        });
+        let sh0 = ctx.res.texture(SH0)?;
+        let sh0_view = ctx.res.view(SH0)?;
+        let sh1_view = ctx.res.view(SH1)?;
+        let g0 = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("splat"),
+            layout: &pipeline.get_bind_group_layout(0),
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: ctx.res.buffer(VOLUME)?.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 1, resource: ctx.res.buffer(FRAME)?.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 2, resource: ctx.res.buffer(LIGHTS)?.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::TextureView(sh0_view) },
+                wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(sh1_view) },
+                wgpu::BindGroupEntry { binding: 5, resource: vis_uniform.as_entire_binding() },
+            ],
+        });
+        let mut groups = vec![g0];
+        if let Some(slot) = self.visibility.reads() {
+            let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+                label: Some("coverage trilinear"),
+                mag_filter: wgpu::FilterMode::Linear,
+                min_filter: wgpu::FilterMode::Linear,
+                mipmap_filter: wgpu::MipmapFilterMode::Linear,
+                ..Default::default()
+            });
+            groups.push(device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("visibility"),
+                layout: &pipeline.get_bind_group_layout(1),
+                entries: &[
+                    wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(ctx.res.view(slot)?) },
+                    wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::Sampler(&sampler) },
+                ],
+            }));
+        }
+        let s = sh0.size();
+        self.prepared = Some(Prepared {
+            pipeline,
+            groups,
+            dispatch: [s.width.div_ceil(4), s.height.div_ceil(4), s.depth_or_array_layers.div_ceil(4)],
+            vis_uniform,
+        });
+        Ok(())
+    }
+    fn record(&mut self, ctx: &mut RecordCtx) -> Result<(), GraphError> {
+        let Some(p) = &self.prepared else {
+            return Err(GraphError::Pipeline { node: self.label.clone(), message: "record before prepare".into() });
+        };
+        // parameters may change between frames (sample count sweeps)
+        ctx.queue.write_buffer(&p.vis_uniform, 0, bytemuck::cast_slice(&self.visibility.uniform()));
+        let mut pass = ctx.encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("splat"), timestamp_writes: None });
+        pass.set_pipeline(&p.pipeline);
+        for (i, g) in p.groups.iter().enumerate() {
+            pass.set_bind_group(i as u32, g, &[]);
+        }
+        pass.dispatch_workgroups(p.dispatch[0], p.dispatch[1], p.dispatch[2]);
+        Ok(())
+    }
+    fn params(&self) -> serde_json::Value {
+        let mut v = params::to_value(&self.params);
+        if let (serde_json::Value::Object(m), serde_json::Value::Object(vis)) = (&mut v, self.visibility.params()) {
+            m.extend(vis);
+        }
+        v
+    }
+    fn set_param(&mut self, key: &str, value: &str) -> Result<(), ParamError> {
+        if params::keys(&self.params).iter().any(|k| k == key) {
+            params::set(&mut self.params, &self.label, key, value)
+        } else {
+            self.visibility.set_param(&self.label, key, value)
+        }
+    }
+}
+
+/// CPU version of the splat at world point `p`: returns (SH0 rgb, SH1 xyzw) given a
+/// visibility function `vis(light_index) -> [0, 1]`.
+pub fn splat_cpu(lights: &[LightGpu], p: Vec3, vis: impl Fn(usize) -> f32) -> ([f32; 3], [f32; 4]) {
+    let luma = Vec3::new(0.2126, 0.7152, 0.0722);
+    let (mut sh0, mut dir, mut wsum, mut fsum) = (Vec3::ZERO, Vec3::ZERO, 0.0f32, 0.0f32);
+    for (i, l) in lights.iter().enumerate() {
+        let lp = Vec3::from_slice(&l.position_radius[..3]);
+        let (falloff, to_light) = if l.radiance_kind[3] > 0.5 {
+            (1.0, lp.normalize())
+        } else {
+            let d = lp - p;
+            let f = (1.0 - d.length() / l.position_radius[3]).clamp(0.0, 1.0);
+            (f, d.normalize_or_zero())
+        };
+        if falloff <= 0.0 {
+            continue;
+        }
+        let a = falloff * vis(i);
+        let rad = Vec3::from_slice(&l.radiance_kind[..3]);
+        sh0 += rad * a;
+        let w = rad.dot(luma) * a;
+        dir += w * falloff * to_light;
+        wsum += w;
+        fsum += w * falloff;
+    }
+    let sh1 = if wsum > 1e-8 { (dir / wsum).extend(fsum / wsum).to_array() } else { [0.0; 4] };
+    (sh0.to_array(), sh1)
+}
+
+/// World position of the centre of light-volume voxel `id` in a volume of `size`.
+pub fn voxel_centre(placement: &Placement, size: [u32; 3], id: [u32; 3]) -> Vec3 {
+    let uvw = Vec3::new(
+        (id[0] as f32 + 0.5) / size[0] as f32,
+        (id[1] as f32 + 0.5) / size[1] as f32,
+        (id[2] as f32 + 0.5) / size[2] as f32,
+    );
+    placement.origin + uvw * placement.extent
+}

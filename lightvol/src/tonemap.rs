@@ -1,0 +1,147 @@
+//! The tonemap node: HDR -> sRGB output.
+
+use serde::{Deserialize, Serialize};
+use voxlight_graph::params::{self, Params};
+use voxlight_graph::wgpu::{self, util::DeviceExt};
+use voxlight_graph::{create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Size, Slot, TextureDesc, TextureSlot};
+
+use crate::forward::HDR;
+
+/// The tonemapped frame, RGBA8 sRGB.
+pub const LDR: TextureSlot = Slot::new("ldr");
+
+/// Parameters of the tonemap node.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TonemapParams {
+    /// Exposure multiplier applied before the curve.
+    pub exposure: f32,
+}
+
+impl Default for TonemapParams {
+    fn default() -> Self {
+        TonemapParams { exposure: 1.0 }
+    }
+}
+
+impl Params for TonemapParams {
+    fn validate(&self) -> Result<(), String> {
+        if !(self.exposure > 0.0 && self.exposure.is_finite()) {
+            return Err("exposure must be positive".into());
+        }
+        Ok(())
+    }
+}
+
+/// The same curve on the CPU (linear in, display-referred linear out, before sRGB encoding).
+pub fn tonemap_cpu(c: [f32; 3], exposure: f32) -> [f32; 3] {
+    c.map(|x| {
+        let x = (x * exposure).max(0.0);
+        ((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14)).clamp(0.0, 1.0)
+    })
+}
+
+/// Tonemaps [`HDR`] into [`LDR`].
+#[derive(Default)]
+pub struct TonemapNode {
+    params: TonemapParams,
+    prepared: Option<(wgpu::RenderPipeline, wgpu::BindGroup, wgpu::Buffer)>,
+}
+
+impl TonemapNode {
+    /// With default exposure.
+    pub fn new() -> Self {
+        Self::default()
+    }
+}
+
+impl Node for TonemapNode {
+    fn label(&self) -> &str {
+        "tonemap"
+    }
+    fn technique(&self) -> &str {
+        "filmic (ACES fit)"
+    }
+    fn declare(&self, d: &mut Declare) {
+        use wgpu::TextureUsages as T;
+        d.read(HDR, T::TEXTURE_BINDING);
+        d.write(
+            LDR,
+            TextureDesc {
+                size: Size::Relative { of: HDR.name(), scale: [1.0; 3] },
+                format: wgpu::TextureFormat::Rgba8UnormSrgb,
+                dimension: wgpu::TextureDimension::D2,
+                mip_level_count: 1,
+                usage: T::RENDER_ATTACHMENT,
+            },
+        );
+    }
+    fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
+        let device = ctx.device;
+        let module = create_shader(device, "tonemap", "tonemap.wgsl", crate::TONEMAP_WGSL)?;
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("tonemap"),
+            layout: None,
+            vertex: wgpu::VertexState { module: &module, entry_point: Some("vs_main"), compilation_options: Default::default(), buffers: &[] },
+            primitive: Default::default(),
+            depth_stencil: None,
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some("fs_main"),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: wgpu::TextureFormat::Rgba8UnormSrgb,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("tonemap params"),
+            contents: bytemuck::cast_slice(&[self.params.exposure, 0.0, 0.0, 0.0]),
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        });
+        let bg = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("tonemap"),
+            layout: &pipeline.get_bind_group_layout(0),
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(ctx.res.view(HDR)?) },
+                wgpu::BindGroupEntry { binding: 1, resource: uniform.as_entire_binding() },
+            ],
+        });
+        self.prepared = Some((pipeline, bg, uniform));
+        Ok(())
+    }
+    fn record(&mut self, ctx: &mut RecordCtx) -> Result<(), GraphError> {
+        let Some((pipeline, bg, uniform)) = &self.prepared else {
+            return Err(GraphError::Pipeline { node: "tonemap".into(), message: "record before prepare".into() });
+        };
+        ctx.queue.write_buffer(uniform, 0, bytemuck::cast_slice(&[self.params.exposure, 0.0, 0.0, 0.0]));
+        let mut pass = ctx.encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("tonemap"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: ctx.res.view(LDR)?,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_pipeline(pipeline);
+        pass.set_bind_group(0, bg, &[]);
+        pass.draw(0..3, 0..1);
+        Ok(())
+    }
+    fn params(&self) -> serde_json::Value {
+        params::to_value(&self.params)
+    }
+    fn set_param(&mut self, key: &str, value: &str) -> Result<(), ParamError> {
+        params::set(&mut self.params, "tonemap", key, value)
+    }
+}

@@ -1,0 +1,179 @@
+//! The `pyramid` node.
+
+use voxlight_graph::wgpu;
+use voxlight_graph::{create_shader, Declare, GraphError, Node, PrepareCtx, RecordCtx, Size, Slot, TextureDesc, TextureSlot};
+use voxlight_voxel::slots::COVERAGE_MRT;
+
+/// Full-resolution coverage, R32Float 3D (seed: 360p x 16 greyscale slices).
+pub const COVERAGE: TextureSlot = Slot::new("coverage");
+/// Blurred, downsampled coverage, R32Float 3D with [`LEVELS`] mips
+/// (seed: 180p x 16, 90p x 8, 45p x 4).
+pub const PYRAMID: TextureSlot = Slot::new("pyramid");
+/// Mip levels of [`PYRAMID`].
+pub const LEVELS: u32 = 3;
+
+struct Step {
+    bind_group: wgpu::BindGroup,
+    groups: [u32; 3],
+}
+
+/// Unswizzles the voxelization targets and builds the coverage pyramid.
+#[derive(Default)]
+pub struct PyramidNode {
+    unswizzle: Option<(wgpu::ComputePipeline, Step)>,
+    downsample: Option<(wgpu::ComputePipeline, Vec<Step>)>,
+}
+
+impl PyramidNode {
+    /// A new node.
+    pub fn new() -> Self {
+        Self::default()
+    }
+}
+
+fn groups(size: wgpu::Extent3d) -> [u32; 3] {
+    [size.width.div_ceil(8), size.height.div_ceil(8), size.depth_or_array_layers]
+}
+
+fn mip_view(t: &wgpu::Texture, mip: u32) -> wgpu::TextureView {
+    t.create_view(&wgpu::TextureViewDescriptor {
+        label: Some("pyramid mip"),
+        base_mip_level: mip,
+        mip_level_count: Some(1),
+        ..Default::default()
+    })
+}
+
+impl Node for PyramidNode {
+    fn label(&self) -> &str {
+        "pyramid"
+    }
+    fn technique(&self) -> &str {
+        "unswizzle + blur/downsample"
+    }
+    fn declare(&self, d: &mut Declare) {
+        use wgpu::TextureUsages as T;
+        d.read(COVERAGE_MRT, T::TEXTURE_BINDING);
+        let vol = |size, mips| TextureDesc {
+            size,
+            format: wgpu::TextureFormat::R32Float,
+            dimension: wgpu::TextureDimension::D3,
+            mip_level_count: mips,
+            usage: T::STORAGE_BINDING | T::TEXTURE_BINDING,
+        };
+        // 4 layers x 4 channels = 16 slices
+        d.write(COVERAGE, vol(Size::Relative { of: COVERAGE_MRT.name(), scale: [1.0, 1.0, 4.0] }, 1));
+        d.write(PYRAMID, vol(Size::Relative { of: COVERAGE.name(), scale: [0.5, 0.5, 1.0] }, LEVELS));
+    }
+    fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
+        let device = ctx.device;
+        let mrt = ctx.res.texture(COVERAGE_MRT)?;
+        let coverage = ctx.res.texture(COVERAGE)?;
+        let pyramid = ctx.res.texture(PYRAMID)?;
+        let pipeline = |name: &str, src: &str| -> Result<wgpu::ComputePipeline, GraphError> {
+            let module = create_shader(device, "pyramid", name, src)?;
+            Ok(device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(name),
+                layout: None,
+                module: &module,
+                entry_point: Some("main"),
+                compilation_options: Default::default(),
+                cache: None,
+            }))
+        };
+        let bind = |p: &wgpu::ComputePipeline, a: &wgpu::TextureView, b: &wgpu::TextureView| {
+            device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("pyramid"),
+                layout: &p.get_bind_group_layout(0),
+                entries: &[
+                    wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(a) },
+                    wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(b) },
+                ],
+            })
+        };
+        let un = pipeline("unswizzle.wgsl", crate::UNSWIZZLE_WGSL)?;
+        let mrt_view = mrt.create_view(&wgpu::TextureViewDescriptor {
+            dimension: Some(wgpu::TextureViewDimension::D2Array),
+            ..Default::default()
+        });
+        let cov_view = coverage.create_view(&Default::default());
+        let step = Step { bind_group: bind(&un, &mrt_view, &cov_view), groups: groups(coverage.size()) };
+        self.unswizzle = Some((un, step));
+
+        let down = pipeline("downsample.wgsl", crate::DOWNSAMPLE_WGSL)?;
+        let mut steps = Vec::new();
+        for mip in 0..pyramid.mip_level_count() {
+            let src = if mip == 0 { coverage.create_view(&Default::default()) } else { mip_view(pyramid, mip - 1) };
+            let dst = mip_view(pyramid, mip);
+            let size = pyramid.size().mip_level_size(mip, wgpu::TextureDimension::D3);
+            steps.push(Step { bind_group: bind(&down, &src, &dst), groups: groups(size) });
+        }
+        self.downsample = Some((down, steps));
+        Ok(())
+    }
+    fn record(&mut self, ctx: &mut RecordCtx) -> Result<(), GraphError> {
+        let (Some((un, ustep)), Some((down, steps))) = (&self.unswizzle, &self.downsample) else {
+            return Err(GraphError::Pipeline { node: "pyramid".into(), message: "record before prepare".into() });
+        };
+        let run = |enc: &mut wgpu::CommandEncoder, p: &wgpu::ComputePipeline, s: &Step| {
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("pyramid"), timestamp_writes: None });
+            pass.set_pipeline(p);
+            pass.set_bind_group(0, &s.bind_group, &[]);
+            pass.dispatch_workgroups(s.groups[0], s.groups[1], s.groups[2]);
+        };
+        run(ctx.encoder, un, ustep);
+        for s in steps {
+            run(ctx.encoder, down, s);
+        }
+        Ok(())
+    }
+}
+
+/// CPU unswizzle: `mrt` is RGBA texels of `layers` layers of `w x h`; returns
+/// `w x h x 4*layers` coverage, x fastest, clamped to [0, 1].
+pub fn unswizzle_cpu(mrt: &[f32], w: usize, h: usize, layers: usize) -> Vec<f32> {
+    let mut out = vec![0.0; w * h * layers * 4];
+    for z in 0..layers * 4 {
+        let (layer, ch) = (z / 4, z % 4);
+        for y in 0..h {
+            for x in 0..w {
+                out[(z * h + y) * w + x] = mrt[((layer * h + y) * w + x) * 4 + ch].clamp(0.0, 1.0);
+            }
+        }
+    }
+    out
+}
+
+/// CPU blur + downsample of one level, matching `downsample.wgsl`: `src` is
+/// `size` (x fastest); z is reduced when `reduce_z`. Returns the level and its size.
+pub fn downsample_cpu(src: &[f32], size: [usize; 3], reduce_z: bool) -> (Vec<f32>, [usize; 3]) {
+    const W4: [f32; 4] = [0.125, 0.375, 0.375, 0.125];
+    let half = |n: usize| (n / 2).max(1);
+    let out_size = [half(size[0]), half(size[1]), if reduce_z { half(size[2]) } else { size[2] }];
+    let at = |x: i64, y: i64, z: i64| {
+        let c = |v: i64, n: usize| v.clamp(0, n as i64 - 1) as usize;
+        src[(c(z, size[2]) * size[1] + c(y, size[1])) * size[0] + c(x, size[0])]
+    };
+    let mut out = vec![0.0; out_size[0] * out_size[1] * out_size[2]];
+    for z in 0..out_size[2] {
+        for y in 0..out_size[1] {
+            for x in 0..out_size[0] {
+                let mut sum = 0.0;
+                let zt = if reduce_z { 4 } else { 1 };
+                for tz in 0..zt {
+                    let (zz, wz) = if reduce_z { (2 * z as i64 - 1 + tz, W4[tz as usize]) } else { (z as i64, 1.0) };
+                    for ty in 0..4 {
+                        for tx in 0..4 {
+                            sum += W4[tx as usize]
+                                * W4[ty as usize]
+                                * wz
+                                * at(2 * x as i64 - 1 + tx, 2 * y as i64 - 1 + ty, zz);
+                        }
+                    }
+                }
+                out[(z * out_size[1] + y) * out_size[0] + x] = sum;
+            }
+        }
+    }
+    (out, out_size)
+}

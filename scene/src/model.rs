@@ -1,0 +1,416 @@
+//! The scene data model: plain structs that serde reads from RON.
+
+use std::path::PathBuf;
+
+use glam::{Mat3, Mat4, Vec3};
+use serde::{Deserialize, Serialize};
+
+/// A linear RGB colour (not sRGB-encoded). Components are `>= 0`; values
+/// above 1 are allowed (HDR).
+pub type Color = [f32; 3];
+
+/// A complete scene: camera, lighting and objects.
+///
+/// Read one with [`Scene::from_ron`], [`Scene::load`], [`Scene::builtin`] or
+/// [`Scene::open`]; all of them validate. After editing a scene in code, call
+/// [`Scene::validate`] again.
+///
+/// Equality ignores [`base_dir`](Scene::base_dir).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// The viewpoint.
+    pub camera: Camera,
+    /// Ambient light from the sky.
+    #[serde(default)]
+    pub sky: Sky,
+    /// Optional directional light.
+    #[serde(default)]
+    pub sun: Option<Sun>,
+    /// Point lights.
+    #[serde(default)]
+    pub lights: Vec<PointLight>,
+    /// Homogeneous fog extinction coefficient per world unit (`>= 0`).
+    #[serde(default)]
+    pub fog_density: f32,
+    /// How the lighting volume is fitted to the scene.
+    #[serde(default)]
+    pub volume: VolumeSettings,
+    /// The geometry. A valid scene has at least one object.
+    pub objects: Vec<Object>,
+    /// Directory that relative OBJ paths are resolved against; `None` means
+    /// the current working directory. Set by [`Scene::load`] to the scene
+    /// file's directory; never serialised.
+    #[serde(skip)]
+    pub base_dir: Option<PathBuf>,
+}
+
+impl PartialEq for Scene {
+    fn eq(&self, other: &Self) -> bool {
+        self.camera == other.camera
+            && self.sky == other.sky
+            && self.sun == other.sun
+            && self.lights == other.lights
+            && self.fog_density == other.fog_density
+            && self.volume == other.volume
+            && self.objects == other.objects
+    }
+}
+
+impl Default for Scene {
+    /// A scene with a default camera, default sky and *no objects* (so it does
+    /// not validate until objects are added). Handy with struct update
+    /// syntax: `Scene { objects, ..Default::default() }`.
+    fn default() -> Self {
+        Scene {
+            camera: Camera::default(),
+            sky: Sky::default(),
+            sun: None,
+            lights: Vec::new(),
+            fog_density: 0.0,
+            volume: VolumeSettings::default(),
+            objects: Vec::new(),
+            base_dir: None,
+        }
+    }
+}
+
+fn default_fov() -> f32 {
+    45.0
+}
+
+fn default_up() -> [f32; 3] {
+    [0.0, 1.0, 0.0]
+}
+
+/// A perspective pin-hole camera.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Camera {
+    /// Eye position in world space.
+    pub position: [f32; 3],
+    /// Point the camera looks at; must differ from `position`.
+    pub target: [f32; 3],
+    /// Vertical field of view in degrees, in `(0, 180)`. Default 45.
+    #[serde(default = "default_fov")]
+    pub fov: f32,
+    /// Up hint; must not be parallel to the view direction. Default `+Y`.
+    #[serde(default = "default_up")]
+    pub up: [f32; 3],
+}
+
+impl Default for Camera {
+    /// At `(0, 0, 10)` looking at the origin, fov 45, up `+Y`.
+    fn default() -> Self {
+        Camera {
+            position: [0.0, 0.0, 10.0],
+            target: [0.0; 3],
+            fov: default_fov(),
+            up: default_up(),
+        }
+    }
+}
+
+impl Camera {
+    /// Unit view direction (from position towards target).
+    pub fn forward(&self) -> Vec3 {
+        (Vec3::from(self.target) - Vec3::from(self.position)).normalize_or_zero()
+    }
+
+    /// Right-handed world-to-view matrix (the camera looks down its local -Z).
+    pub fn view_matrix(&self) -> Mat4 {
+        Mat4::look_at_rh(
+            Vec3::from(self.position),
+            Vec3::from(self.target),
+            Vec3::from(self.up),
+        )
+    }
+
+    /// Right-handed perspective projection with a `[0, 1]` depth range (as
+    /// wgpu expects), for the given width/height `aspect` and clip planes.
+    pub fn projection_matrix(&self, aspect: f32, near: f32, far: f32) -> Mat4 {
+        Mat4::perspective_rh(self.fov.to_radians(), aspect, near, far)
+    }
+}
+
+fn default_sky_colour() -> Color {
+    [0.45, 0.55, 0.7]
+}
+
+fn default_sky_intensity() -> f32 {
+    0.15
+}
+
+/// Ambient sky light, added everywhere light can reach.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Sky {
+    /// Linear colour. Default `[0.45, 0.55, 0.7]`.
+    pub colour: Color,
+    /// Multiplier (`>= 0`). Default 0.15.
+    pub intensity: f32,
+}
+
+impl Default for Sky {
+    fn default() -> Self {
+        Sky {
+            colour: default_sky_colour(),
+            intensity: default_sky_intensity(),
+        }
+    }
+}
+
+fn white() -> Color {
+    [1.0, 1.0, 1.0]
+}
+
+fn one() -> f32 {
+    1.0
+}
+
+/// A directional light at infinity.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sun {
+    /// Direction the light travels (from the sun towards the scene). Need not
+    /// be normalised; must be non-zero.
+    pub direction: [f32; 3],
+    /// Linear colour. Default white.
+    #[serde(default = "white")]
+    pub colour: Color,
+    /// Multiplier (`>= 0`). Default 1.
+    #[serde(default = "one")]
+    pub intensity: f32,
+}
+
+impl Sun {
+    /// The normalised travel direction (zero if the direction is zero).
+    pub fn direction_normalized(&self) -> Vec3 {
+        Vec3::from(self.direction).normalize_or_zero()
+    }
+}
+
+/// A point light with a finite range.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PointLight {
+    /// World-space position.
+    pub position: [f32; 3],
+    /// Linear colour. Default white.
+    #[serde(default = "white")]
+    pub colour: Color,
+    /// Multiplier (`>= 0`). Default 1.
+    #[serde(default = "one")]
+    pub intensity: f32,
+    /// Distance at which the linear `(1 - d / radius)` falloff reaches zero;
+    /// must be `> 0`.
+    pub radius: f32,
+}
+
+impl PointLight {
+    /// The light's falloff factor `max(0, 1 - d / radius)` at distance `d`.
+    pub fn falloff(&self, d: f32) -> f32 {
+        if self.radius > 0.0 {
+            (1.0 - d / self.radius).max(0.0)
+        } else {
+            0.0
+        }
+    }
+}
+
+/// How the lighting volume is placed around the scene.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct VolumeSettings {
+    /// Largest world-space size of the volume per axis (each `> 0`).
+    /// Default `[48, 27, 12]`.
+    pub max_extent: [f32; 3],
+    /// World units added around the scene bounds on every side (`>= 0`).
+    /// Default 1.
+    pub padding: f32,
+    /// Whether the volume origin snaps to whole voxels. Default `true`.
+    pub snap: bool,
+}
+
+impl Default for VolumeSettings {
+    fn default() -> Self {
+        VolumeSettings {
+            max_extent: [48.0, 27.0, 12.0],
+            padding: 1.0,
+            snap: true,
+        }
+    }
+}
+
+/// One piece of geometry with its placement and surface.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Object {
+    /// Optional human-readable name (for messages and debugging).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// The geometry in local space.
+    pub shape: Shape,
+    /// Local-to-world placement.
+    #[serde(default)]
+    pub transform: Transform,
+    /// Surface properties.
+    #[serde(default)]
+    pub material: Material,
+    /// Voxel thickness in world units: how deep (along -Z) the voxelizer
+    /// fills behind each front-facing surface. `None` derives it; see
+    /// [`Object::thickness`]. Must be `> 0` if given.
+    #[serde(default)]
+    pub thickness: Option<f32>,
+}
+
+impl Object {
+    /// An object with the given shape, identity transform, default material
+    /// and derived thickness.
+    pub fn new(shape: Shape) -> Self {
+        Object {
+            name: None,
+            shape,
+            transform: Transform::default(),
+            material: Material::default(),
+            thickness: None,
+        }
+    }
+}
+
+/// The geometry of an [`Object`], in local space.
+///
+/// Externally tagged, so RON reads e.g. `Box(size: (2.0, 1.0, 1.0))` or
+/// `Sphere(radius: 0.5)`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum Shape {
+    /// A box centred at the origin; `size` holds the full edge lengths (each
+    /// `> 0`).
+    Box {
+        /// Edge lengths along X, Y, Z.
+        size: [f32; 3],
+    },
+    /// A single-sided rectangle in the local XY plane, centred, facing `+Z`.
+    Quad {
+        /// Width (X) and height (Y), each `> 0`.
+        size: [f32; 2],
+    },
+    /// A UV sphere centred at the origin (32 segments x 16 rings).
+    Sphere {
+        /// Radius, `> 0`.
+        radius: f32,
+    },
+    /// A capped cylinder centred at the origin with its axis along local Y
+    /// (32 segments).
+    Cylinder {
+        /// Radius, `> 0`.
+        radius: f32,
+        /// Full height along Y, `> 0`.
+        height: f32,
+    },
+    /// A triangle mesh from a Wavefront OBJ file.
+    Mesh {
+        /// Path of the OBJ file, relative to the scene file's directory (or
+        /// the current directory when the scene has no base directory).
+        path: String,
+    },
+}
+
+impl Shape {
+    /// The variant's name as written in RON (`"Box"`, `"Quad"`, ...).
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Shape::Box { .. } => "Box",
+            Shape::Quad { .. } => "Quad",
+            Shape::Sphere { .. } => "Sphere",
+            Shape::Cylinder { .. } => "Cylinder",
+            Shape::Mesh { .. } => "Mesh",
+        }
+    }
+}
+
+/// Local-to-world placement: scale, then rotate (Euler X, then Y, then Z),
+/// then translate.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Transform {
+    /// World-space offset. Default zero.
+    pub translation: [f32; 3],
+    /// Euler angles in degrees, applied about X first, then Y, then Z.
+    /// Default zero.
+    pub rotation: [f32; 3],
+    /// Per-axis scale; each component non-zero (negative mirrors). Default 1.
+    pub scale: [f32; 3],
+}
+
+impl Default for Transform {
+    fn default() -> Self {
+        Transform {
+            translation: [0.0; 3],
+            rotation: [0.0; 3],
+            scale: [1.0; 3],
+        }
+    }
+}
+
+impl Transform {
+    /// The rotation part, `Rz * Ry * Rx` (so X is applied first).
+    pub fn rotation_matrix(&self) -> Mat3 {
+        let [x, y, z] = self.rotation.map(f32::to_radians);
+        Mat3::from_rotation_z(z) * Mat3::from_rotation_y(y) * Mat3::from_rotation_x(x)
+    }
+
+    /// The linear part `R * S` (no translation).
+    pub fn linear_matrix(&self) -> Mat3 {
+        self.rotation_matrix() * Mat3::from_diagonal(Vec3::from(self.scale))
+    }
+
+    /// The full local-to-world matrix `T * R * S`.
+    pub fn matrix(&self) -> Mat4 {
+        Mat4::from_translation(Vec3::from(self.translation)) * Mat4::from_mat3(self.linear_matrix())
+    }
+
+    /// The matrix that maps local normals to world normals: the
+    /// inverse-transpose of the linear part, i.e. `R * S^-1`. Results still
+    /// need normalising.
+    pub fn normal_matrix(&self) -> Mat3 {
+        let inv = Vec3::from(self.scale).recip();
+        self.rotation_matrix() * Mat3::from_diagonal(inv)
+    }
+
+    /// Whether the transform mirrors space (an odd number of negative scale
+    /// components), which reverses triangle winding.
+    pub fn mirrors(&self) -> bool {
+        self.scale.iter().filter(|s| **s < 0.0).count() % 2 == 1
+    }
+}
+
+fn default_albedo() -> Color {
+    [0.8, 0.8, 0.8]
+}
+
+/// Surface properties of an object.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Material {
+    /// Diffuse reflectance (linear, components `>= 0`). Default 0.8 grey.
+    pub albedo: Color,
+    /// Specular strength in `[0, 1]`. Default 0.2.
+    pub specular: f32,
+    /// Emitted light (linear, components `>= 0`). Default black.
+    pub emissive: Color,
+    /// Opacity in `[0, 1]`. Default 1.
+    pub alpha: f32,
+}
+
+impl Default for Material {
+    fn default() -> Self {
+        Material {
+            albedo: default_albedo(),
+            specular: 0.2,
+            emissive: [0.0; 3],
+            alpha: 1.0,
+        }
+    }
+}

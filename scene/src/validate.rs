@@ -1,0 +1,248 @@
+//! Semantic checks for scenes.
+
+use glam::Vec3;
+
+use crate::tessellate::{load_obj, resolve_path};
+use crate::{Camera, Material, Object, Scene, SceneError, Shape, Transform};
+
+type Result<T = ()> = std::result::Result<T, SceneError>;
+
+const AXES: [&str; 3] = ["x", "y", "z"];
+
+fn finite(field: &str, v: f32) -> Result {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(SceneError::invalid(
+            field,
+            format!("must be finite (got {v})"),
+        ))
+    }
+}
+
+fn finite_n(field: &str, v: &[f32]) -> Result {
+    for (i, c) in v.iter().enumerate() {
+        if !c.is_finite() {
+            let axis = AXES.get(i).copied().unwrap_or("?");
+            return Err(SceneError::invalid(
+                field,
+                format!("must be finite (component {axis} is {c})"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn positive(field: &str, v: f32) -> Result {
+    finite(field, v)?;
+    if v > 0.0 {
+        Ok(())
+    } else {
+        Err(SceneError::invalid(field, format!("must be > 0 (got {v})")))
+    }
+}
+
+fn positive_n(field: &str, v: &[f32]) -> Result {
+    finite_n(field, v)?;
+    for (i, c) in v.iter().enumerate() {
+        if *c <= 0.0 {
+            let axis = AXES.get(i).copied().unwrap_or("?");
+            return Err(SceneError::invalid(
+                field,
+                format!("every component must be > 0 (component {axis} is {c})"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn non_negative(field: &str, v: f32) -> Result {
+    finite(field, v)?;
+    if v >= 0.0 {
+        Ok(())
+    } else {
+        Err(SceneError::invalid(
+            field,
+            format!("must be >= 0 (got {v})"),
+        ))
+    }
+}
+
+fn unit_interval(field: &str, v: f32) -> Result {
+    finite(field, v)?;
+    if (0.0..=1.0).contains(&v) {
+        Ok(())
+    } else {
+        Err(SceneError::invalid(
+            field,
+            format!("must be in [0, 1] (got {v})"),
+        ))
+    }
+}
+
+fn colour(field: &str, c: &[f32; 3]) -> Result {
+    finite_n(field, c)?;
+    for (i, v) in c.iter().enumerate() {
+        if *v < 0.0 {
+            return Err(SceneError::invalid(
+                field,
+                format!(
+                    "colour components must be >= 0 (component {} is {v})",
+                    ["r", "g", "b"][i]
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn nonzero_vector(field: &str, v: &[f32; 3]) -> Result {
+    finite_n(field, v)?;
+    if Vec3::from(*v).length() < 1e-6 {
+        Err(SceneError::invalid(field, "must be a non-zero vector"))
+    } else {
+        Ok(())
+    }
+}
+
+fn check_camera(c: &Camera) -> Result {
+    finite_n("camera.position", &c.position)?;
+    finite_n("camera.target", &c.target)?;
+    finite("camera.fov", c.fov)?;
+    finite_n("camera.up", &c.up)?;
+    let dir = Vec3::from(c.target) - Vec3::from(c.position);
+    if dir.length() < 1e-6 {
+        return Err(SceneError::invalid(
+            "camera.target",
+            "equals the camera position (the camera needs a view direction)",
+        ));
+    }
+    if !(c.fov > 0.0 && c.fov < 180.0) {
+        return Err(SceneError::invalid(
+            "camera.fov",
+            format!(
+                "must be a vertical angle in degrees strictly between 0 and 180 (got {})",
+                c.fov
+            ),
+        ));
+    }
+    let up = Vec3::from(c.up);
+    if up.length() < 1e-6 {
+        return Err(SceneError::invalid(
+            "camera.up",
+            "must be a non-zero vector",
+        ));
+    }
+    if dir.normalize().cross(up.normalize()).length() < 1e-4 {
+        return Err(SceneError::invalid(
+            "camera.up",
+            "is parallel to the view direction (camera.target - camera.position)",
+        ));
+    }
+    Ok(())
+}
+
+fn check_transform(prefix: &str, t: &Transform) -> Result {
+    finite_n(&format!("{prefix}.translation"), &t.translation)?;
+    finite_n(&format!("{prefix}.rotation"), &t.rotation)?;
+    let field = format!("{prefix}.scale");
+    finite_n(&field, &t.scale)?;
+    for (i, s) in t.scale.iter().enumerate() {
+        if s.abs() < 1e-12 {
+            return Err(SceneError::invalid(
+                field,
+                format!("components must be non-zero (component {} is 0)", AXES[i]),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn check_material(prefix: &str, m: &Material) -> Result {
+    colour(&format!("{prefix}.albedo"), &m.albedo)?;
+    unit_interval(&format!("{prefix}.specular"), m.specular)?;
+    colour(&format!("{prefix}.emissive"), &m.emissive)?;
+    unit_interval(&format!("{prefix}.alpha"), m.alpha)?;
+    Ok(())
+}
+
+fn check_shape(prefix: &str, s: &Shape) -> Result {
+    match s {
+        Shape::Box { size } => positive_n(&format!("{prefix}.size"), size),
+        Shape::Quad { size } => positive_n(&format!("{prefix}.size"), size),
+        Shape::Sphere { radius } => positive(&format!("{prefix}.radius"), *radius),
+        Shape::Cylinder { radius, height } => {
+            positive(&format!("{prefix}.radius"), *radius)?;
+            positive(&format!("{prefix}.height"), *height)
+        }
+        Shape::Mesh { path } => {
+            if path.trim().is_empty() {
+                Err(SceneError::invalid(
+                    format!("{prefix}.path"),
+                    "must name an OBJ file",
+                ))
+            } else {
+                Ok(())
+            }
+        }
+    }
+}
+
+fn check_object(i: usize, o: &Object) -> Result {
+    let prefix = format!("objects[{i}]");
+    check_shape(&format!("{prefix}.shape"), &o.shape)?;
+    check_transform(&format!("{prefix}.transform"), &o.transform)?;
+    check_material(&format!("{prefix}.material"), &o.material)?;
+    if let Some(t) = o.thickness {
+        positive(&format!("{prefix}.thickness"), t)?;
+    }
+    Ok(())
+}
+
+impl Scene {
+    /// Checks every value in the scene (without touching the file system).
+    /// [`Scene::validate`] runs this and then checks OBJ files.
+    pub fn validate_values(&self) -> Result {
+        check_camera(&self.camera)?;
+        colour("sky.colour", &self.sky.colour)?;
+        non_negative("sky.intensity", self.sky.intensity)?;
+        if let Some(sun) = &self.sun {
+            nonzero_vector("sun.direction", &sun.direction)?;
+            colour("sun.colour", &sun.colour)?;
+            non_negative("sun.intensity", sun.intensity)?;
+        }
+        for (i, l) in self.lights.iter().enumerate() {
+            finite_n(&format!("lights[{i}].position"), &l.position)?;
+            colour(&format!("lights[{i}].colour"), &l.colour)?;
+            non_negative(&format!("lights[{i}].intensity"), l.intensity)?;
+            positive(&format!("lights[{i}].radius"), l.radius)?;
+        }
+        non_negative("fog_density", self.fog_density)?;
+        positive_n("volume.max_extent", &self.volume.max_extent)?;
+        non_negative("volume.padding", self.volume.padding)?;
+        if self.objects.is_empty() {
+            return Err(SceneError::invalid(
+                "objects",
+                "a scene needs at least one object",
+            ));
+        }
+        for (i, o) in self.objects.iter().enumerate() {
+            check_object(i, o)?;
+        }
+        Ok(())
+    }
+
+    /// Runs every check: all values (finite, in range, consistent camera,
+    /// at least one object) and, for `Mesh` shapes, that the OBJ file exists
+    /// and parses with at least one face. Returns the first problem found.
+    pub fn validate(&self) -> Result {
+        self.validate_values()?;
+        for (i, o) in self.objects.iter().enumerate() {
+            if let Shape::Mesh { path } = &o.shape {
+                let field = format!("objects[{i}].shape.path");
+                load_obj(&field, &resolve_path(self.base_dir.as_deref(), path))?;
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,114 @@
+//! Details of the RON format: defaults, optional values, error positions.
+
+use voxlight_scene::{Scene, SceneError, Shape};
+
+const MINIMAL: &str =
+    "(camera: (position: (0, 1, 5), target: (0, 0, 0)), objects: [(shape: Box(size: (1, 1, 1)))])";
+
+#[test]
+fn minimal_scene_gets_defaults() {
+    let s = Scene::from_ron(MINIMAL, None).expect("valid");
+    assert_eq!(s.camera.fov, 45.0);
+    assert_eq!(s.camera.up, [0.0, 1.0, 0.0]);
+    assert_eq!(s.sky.colour, [0.45, 0.55, 0.7]);
+    assert_eq!(s.sky.intensity, 0.15);
+    assert!(s.sun.is_none() && s.lights.is_empty());
+    assert_eq!(s.fog_density, 0.0);
+    assert_eq!(s.volume.max_extent, [48.0, 27.0, 12.0]);
+    assert_eq!(s.volume.padding, 1.0);
+    assert!(s.volume.snap);
+    let o = &s.objects[0];
+    assert_eq!(o.material.albedo, [0.8, 0.8, 0.8]);
+    assert_eq!(o.material.specular, 0.2);
+    assert_eq!(o.material.alpha, 1.0);
+    assert_eq!(o.transform.scale, [1.0; 3]);
+    assert_eq!(o.thickness, None);
+    assert!((o.thickness() - 1.0).abs() < 1e-6);
+    assert_eq!(Scene::from_ron(&s.to_ron(), None).expect("round trip"), s);
+}
+
+#[test]
+fn optional_values_with_and_without_some() {
+    let src = r#"(
+        camera: (position: (0, 1, 5), target: (0, 0, 0)),
+        sun: (direction: (1, -1, 0), colour: (1, 0.9, 0.8), intensity: 2),
+        objects: [
+            (name: "a", shape: Quad(size: (1, 1)), thickness: 0.5),
+            (name: Some("b"), shape: Sphere(radius: 1), thickness: Some(0.75)),
+        ],
+    )"#;
+    let s = Scene::from_ron(src, None).expect("valid");
+    assert_eq!(s.sun.map(|s| s.intensity), Some(2.0));
+    assert_eq!(s.objects[0].thickness, Some(0.5));
+    assert_eq!(s.objects[1].thickness, Some(0.75));
+    assert_eq!(s.objects[1].name.as_deref(), Some("b"));
+    assert!(matches!(s.objects[1].shape, Shape::Sphere { radius } if radius == 1.0));
+    let text = s.to_ron();
+    assert_eq!(Scene::from_ron(&text, None).expect("round trip"), s);
+}
+
+#[test]
+fn syntax_errors_carry_positions() {
+    let e = Scene::from_ron("(\n  camera: (position: (0, 1, 5), target: (0, 0, 0)),\n  objects: [(shape: Box(size: (1, 1 1)))],\n)", None)
+        .unwrap_err();
+    match &e {
+        SceneError::Syntax { line, column, .. } => {
+            assert_eq!(*line, 3);
+            assert!(*column > 1);
+        }
+        other => panic!("expected a syntax error, got {other:?}"),
+    }
+    assert!(e.to_string().starts_with("scene syntax error at 3:"), "{e}");
+}
+
+#[test]
+fn programmatic_edits_are_revalidated() {
+    let mut s = Scene::from_ron(MINIMAL, None).expect("valid");
+    s.camera.target = s.camera.position;
+    let e = s.validate().unwrap_err();
+    assert!(
+        matches!(&e, SceneError::Invalid { field, reason } if field == "camera.target" && reason.contains("position")),
+        "{e}"
+    );
+    s.camera.target = [0.0; 3];
+    s.objects[0].transform.translation[2] = f32::NAN;
+    let e = s.validate().unwrap_err().to_string();
+    assert_eq!(
+        e,
+        "invalid scene: objects[0].transform.translation: must be finite (component z is NaN)"
+    );
+}
+
+#[test]
+fn garbage_input_never_panics() {
+    let inputs = [
+        "",
+        "(",
+        ")",
+        "[]",
+        "(camera: 5)",
+        "(camera: (position: (0, 0), target: (0, 0, 0)), objects: [])",
+        "(camera: (position: (0, 0, 1), target: (0, 0, 0)), objects: [(shape: Mesh(path: \"\"))])",
+        "(camera: (position: (0, 0, 1), target: (0, 0, 0)), objects: [(shape: Box(size: (1e39, 1, 1)))])",
+        "\u{feff}(camera: (position: (0, 0, 1), target: (0, 0, 0)), objects: [])",
+        "(camera: (position: (0, 0, 1), target: (0, 0, 0)), objects: [(shape: Box(size: (1, 1, 1)), transform: (rotation: (1e30, 0, 0)))])",
+    ];
+    for src in inputs {
+        let r = std::panic::catch_unwind(|| {
+            Scene::from_ron(src, None).map(|s| s.mesh().map(|m| m.triangle_count()))
+        });
+        let r = r.unwrap_or_else(|_| panic!("panicked on {src:?}"));
+        println!("{src:?} -> {r:?}");
+    }
+}
+
+#[test]
+fn to_ron_is_readable() {
+    let text = Scene::builtin("single_box").expect("parses").to_ron();
+    println!("{text}");
+    assert!(text.contains("Box("));
+    assert!(
+        !text.contains("Some("),
+        "implicit_some keeps optional values plain"
+    );
+}

@@ -1,0 +1,96 @@
+//! The raymarched gather visibility.
+
+use serde::{Deserialize, Serialize};
+use voxlight_graph::params::{self, Params};
+use voxlight_graph::{ParamError, TextureSlot};
+use voxlight_lightvol::{SplatNode, Visibility};
+use voxlight_pyramid::{LEVELS, PYRAMID};
+
+/// Parameters of the gather (`--set shadow.KEY=VALUE`), defaults from the seed's code.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GatherParams {
+    /// Taps toward the light (seed: `const int samples = 24`).
+    pub samples: u32,
+    /// Longest march, in volume texture space (seed: `const float max_length = .875`).
+    pub max_length: f32,
+    /// Darkening per unit of occlusion (seed: `env *= saturate(1 - occ * .75)`).
+    pub strength: f32,
+    /// Pyramid level sampled (0 = 180p x 16).
+    pub level: f32,
+}
+
+impl Default for GatherParams {
+    fn default() -> Self {
+        GatherParams { samples: 24, max_length: 0.875, strength: 0.75, level: 0.0 }
+    }
+}
+
+impl Params for GatherParams {
+    fn validate(&self) -> Result<(), String> {
+        if !(2..=256).contains(&self.samples) {
+            return Err("samples must be in 2..=256".into());
+        }
+        if !(self.max_length > 0.0 && self.max_length <= 2.0) {
+            return Err("max_length must be in (0, 2]".into());
+        }
+        if !(self.strength >= 0.0 && self.strength <= 4.0) {
+            return Err("strength must be in [0, 4]".into());
+        }
+        if !(self.level >= 0.0 && self.level <= (LEVELS - 1) as f32) {
+            return Err(format!("level must be in [0, {}]", LEVELS - 1));
+        }
+        Ok(())
+    }
+}
+
+/// The seed's raymarched gather through the coverage pyramid.
+#[derive(Clone, Debug, Default)]
+pub struct Gather {
+    /// Its parameters.
+    pub params: GatherParams,
+}
+
+impl Visibility for Gather {
+    fn technique(&self) -> &str {
+        "raymarched gather"
+    }
+    fn wgsl(&self) -> String {
+        crate::GATHER_WGSL.to_string()
+    }
+    fn uniform(&self) -> [f32; 4] {
+        let p = &self.params;
+        [p.samples as f32, p.max_length, p.strength, p.level]
+    }
+    fn reads(&self) -> Option<TextureSlot> {
+        Some(PYRAMID)
+    }
+    fn params(&self) -> serde_json::Value {
+        params::to_value(&self.params)
+    }
+    fn set_param(&mut self, prefix: &str, key: &str, value: &str) -> Result<(), ParamError> {
+        params::set(&mut self.params, prefix, key, value)
+    }
+}
+
+/// The `shadow` node: lights splatted into `sh0`/`sh1` with the gather as visibility.
+pub fn gather_node(params: GatherParams) -> SplatNode {
+    SplatNode::new("shadow", Gather { params })
+}
+
+/// The gather on the CPU: `sample(uvw)` is the coverage at a texture-space point
+/// (trilinear, as the GPU's sampler), `pos` and `to_light` as in the shader.
+pub fn gather_cpu(params: &GatherParams, pos: [f32; 3], to_light: [f32; 3], sample: impl Fn([f32; 3]) -> f32) -> f32 {
+    let l = (to_light[0].powi(2) + to_light[1].powi(2) + to_light[2].powi(2)).sqrt();
+    let lscale = params.max_length.min(params.max_length / l.max(1e-6));
+    let ff = to_light.map(|v| v * lscale);
+    let n = params.samples as i32;
+    let (mut occ, mut last) = (0.0f32, 0.0f32);
+    for i in (2..=n).rev() {
+        let t = i as f32 / n as f32;
+        let s = sample([pos[0] + ff[0] * t, pos[1] + ff[1] * t, pos[2] + ff[2] * t]);
+        occ += (s - last).clamp(0.0, 1.0);
+        last = s;
+    }
+    (1.0 - occ * params.strength).clamp(0.0, 1.0)
+}

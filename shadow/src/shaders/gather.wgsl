@@ -1,0 +1,25 @@
+// Raymarched gather toward a light through the coverage pyramid, in texture space.
+// vis_params: x samples, y max_length, z strength, w pyramid level.
+
+@group(1) @binding(0) var coverage_tex: texture_3d<f32>;
+@group(1) @binding(1) var coverage_sampler: sampler;
+
+fn visibility(pos: vec3<f32>, to_light: vec3<f32>) -> f32 {
+    let samples = i32(vis_params.x);
+    let max_length = vis_params.y;
+    let l = length(to_light);
+    // march to the light, but never further than max_length
+    let lscale = min(max_length, max_length / max(l, 1e-6));
+    let ff = to_light * lscale;
+    var occ = 0.0;
+    var last = 0.0;
+    // from the light end toward the voxel, stopping short of the voxel itself
+    for (var i = samples; i > 1; i--) {
+        let samp = textureSampleLevel(coverage_tex, coverage_sampler, pos + ff * f32(i) / f32(samples), vis_params.w).r;
+        occ += saturate(samp - last);
+        // The seed's snippet never updates `last`, which would count every tap's
+        // coverage; its evident intent is to count only where coverage rises.
+        last = samp;
+    }
+    return saturate(1.0 - occ * vis_params.z);
+}

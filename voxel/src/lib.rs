@@ -1,0 +1,32 @@
+//! Scene upload and voxelization: the first two nodes of the LBP2 frame.
+//!
+//! * [`SceneNode`] uploads the tessellated scene, its materials and lights, and the
+//!   camera to GPU buffers (slots in [`slots`]).
+//! * [`VoxelizeNode`] places the volume in world space ([`Placement`]: fitted to the
+//!   scene, origin snapped to whole voxels, clamped to a maximum extent) and renders the
+//!   scene once with an orthographic camera into 4 RGBA16F targets = 16 slices of
+//!   *coverage* (seed: "render to 360p x 4MRTs -> 16 slices in one pass"), each
+//!   front-facing fragment adding `saturate(zthick - abs(slice - zcen)) * alpha`.
+//!
+//! The GPU layouts every later node shares ([`gpu`], `shaders/common.wgsl`) live here
+//! because this is where they are produced.
+
+pub mod gpu;
+mod placement;
+mod scene_node;
+pub mod slots;
+mod voxelize;
+
+pub use placement::Placement;
+pub use scene_node::SceneNode;
+pub use voxelize::{coverage_cpu, VoxelParams, VoxelizeNode, SLICES};
+
+/// WGSL structs and helpers shared by every node (include-only: no entry points).
+pub const COMMON_WGSL: &str = include_str!("shaders/common.wgsl");
+/// The voxelization shader (without [`COMMON_WGSL`], which is prepended at build).
+pub const VOXELIZE_WGSL: &str = include_str!("shaders/voxelize.wgsl");
+
+/// `COMMON_WGSL` followed by `body`: how every voxlight shader is assembled.
+pub fn with_common(body: &str) -> String {
+    format!("{COMMON_WGSL}\n{body}")
+}

@@ -1,0 +1,102 @@
+//! Where the volume sits in world space (seed: "but now in world space. world is
+//! flat-ish; quantize to stop crawling; clamp maximum size").
+
+use glam::Vec3;
+use voxlight_scene::Aabb;
+
+/// The world-space box the coverage and light volumes cover.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Placement {
+    /// Min corner.
+    pub origin: Vec3,
+    /// Size.
+    pub extent: Vec3,
+}
+
+impl Placement {
+    /// Fits the volume to `bounds` (padded), no larger than `max_extent` per axis,
+    /// centred on `anchor` where the scene is larger than that, with the origin snapped
+    /// to whole voxels of a `resolution` grid when `snap` is set.
+    ///
+    /// Snapping keeps the voxel lattice fixed in world space while the anchor (the
+    /// camera) moves, so the lighting sampled at a world point does not change as the
+    /// volume follows the camera. The extent is one voxel larger than needed so the
+    /// snapped box still covers what it must.
+    pub fn fit(bounds: Aabb, padding: f32, max_extent: Vec3, anchor: Vec3, resolution: [u32; 3], snap: bool) -> Placement {
+        let b = if bounds.is_empty() {
+            Aabb::new(Vec3::splat(-1.0), Vec3::splat(1.0))
+        } else {
+            bounds.padded(padding)
+        };
+        let res = Vec3::new(resolution[0] as f32, resolution[1] as f32, resolution[2] as f32).max(Vec3::splat(2.0));
+        let needed = b.extent().min(max_extent).max(Vec3::splat(1e-3));
+        let voxel = needed / (res - 1.0);
+        let extent = voxel * res;
+        let lo = b.min;
+        let hi = (b.max - needed).max(lo);
+        let mut origin = (anchor - needed * 0.5).clamp(lo, hi);
+        if snap {
+            origin = (origin / voxel).floor() * voxel;
+        }
+        Placement { origin, extent }
+    }
+
+    /// World size of one voxel at `resolution`.
+    pub fn voxel_size(&self, resolution: [u32; 3]) -> Vec3 {
+        self.extent / Vec3::new(resolution[0] as f32, resolution[1] as f32, resolution[2] as f32)
+    }
+
+    /// World -> clip of an orthographic camera looking down -z at the box: x, y to
+    /// [-1, 1], depth 0 at the front (max z) to 1 at the back.
+    pub fn voxelize_matrix(&self) -> glam::Mat4 {
+        let o = self.origin;
+        let e = self.extent;
+        glam::Mat4::from_cols(
+            glam::Vec4::new(2.0 / e.x, 0.0, 0.0, 0.0),
+            glam::Vec4::new(0.0, 2.0 / e.y, 0.0, 0.0),
+            glam::Vec4::new(0.0, 0.0, -1.0 / e.z, 0.0),
+            glam::Vec4::new(-1.0 - 2.0 * o.x / e.x, -1.0 - 2.0 * o.y / e.y, (o.z + e.z) / e.z, 1.0),
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fits_small_scenes_and_clamps_large_ones() {
+        let b = Aabb::new(Vec3::new(-2.0, 0.0, -1.0), Vec3::new(2.0, 3.0, 1.0));
+        let p = Placement::fit(b, 0.0, Vec3::splat(100.0), Vec3::ZERO, [64, 32, 16], false);
+        assert!((p.origin - b.min).length() < 1e-6);
+        assert!(p.extent.x >= 4.0 && p.extent.x < 4.0 * 1.02, "{p:?}");
+        let big = Aabb::new(Vec3::splat(-50.0), Vec3::splat(50.0));
+        let p = Placement::fit(big, 0.0, Vec3::new(10.0, 10.0, 10.0), Vec3::new(3.0, 0.0, 0.0), [64, 32, 16], false);
+        assert!((p.origin.x - -2.0).abs() < 1e-5, "{p:?}");
+        assert!(p.extent.x <= 10.0 * 64.0 / 63.0 + 1e-4);
+    }
+
+    #[test]
+    fn snapping_keeps_the_lattice_fixed() {
+        let big = Aabb::new(Vec3::splat(-50.0), Vec3::splat(50.0));
+        let res = [64, 32, 16];
+        let p0 = Placement::fit(big, 0.0, Vec3::splat(10.0), Vec3::ZERO, res, true);
+        let v = p0.voxel_size(res);
+        for i in 0..10 {
+            let a = Vec3::new(i as f32 * 0.037, i as f32 * 0.021, 0.0);
+            let p = Placement::fit(big, 0.0, Vec3::splat(10.0), a, res, true);
+            let cells = (p.origin - p0.origin) / v;
+            assert!((cells - cells.round()).abs().max_element() < 1e-3, "{cells:?}");
+        }
+    }
+
+    #[test]
+    fn voxelize_matrix_maps_the_box_to_clip_space() {
+        let p = Placement { origin: Vec3::new(-1.0, 2.0, -3.0), extent: Vec3::new(4.0, 2.0, 6.0) };
+        let m = p.voxelize_matrix();
+        let lo = m * glam::Vec4::new(-1.0, 2.0, -3.0, 1.0);
+        let hi = m * glam::Vec4::new(3.0, 4.0, 3.0, 1.0);
+        assert!((lo - glam::Vec4::new(-1.0, -1.0, 1.0, 1.0)).length() < 1e-5, "{lo}");
+        assert!((hi - glam::Vec4::new(1.0, 1.0, 0.0, 1.0)).length() < 1e-5, "{hi}");
+    }
+}

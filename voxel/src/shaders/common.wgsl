@@ -1,0 +1,43 @@
+// Shared by every voxlight shader (include-only: no entry points).
+// Layouts match voxlight_voxel::gpu.
+
+struct Frame {
+    view_proj: mat4x4<f32>,
+    camera_pos: vec4<f32>,
+    // rgb: sky colour * intensity (ambient), w: unused
+    sky: vec4<f32>,
+    // x: light count (points + sun), y: object count
+    counts: vec4<u32>,
+};
+
+struct Volume {
+    // world-space min corner and size of the box the volumes cover
+    origin: vec4<f32>,
+    extent: vec4<f32>,
+    // world -> clip of the orthographic voxelizing camera (looking down -z)
+    voxelize: mat4x4<f32>,
+    // coverage resolution: xy of the MRTs, z = 16 slices
+    coverage_size: vec4<u32>,
+};
+
+struct Light {
+    // point: xyz position, w radius; sun: xyz unit direction *toward* the sun, w 0
+    position_radius: vec4<f32>,
+    // rgb colour * intensity, w: 0 point, 1 sun
+    radiance_kind: vec4<f32>,
+};
+
+struct ObjectData {
+    albedo_alpha: vec4<f32>,
+    emissive_specular: vec4<f32>,
+    // x: voxel thickness in world units
+    thickness: vec4<f32>,
+};
+
+fn world_to_uvw(vol: Volume, p: vec3<f32>) -> vec3<f32> {
+    return (p - vol.origin.xyz) / vol.extent.xyz;
+}
+
+fn uvw_to_world(vol: Volume, uvw: vec3<f32>) -> vec3<f32> {
+    return vol.origin.xyz + uvw * vol.extent.xyz;
+}

@@ -1,0 +1,48 @@
+// Voxelize: one orthographic pass into 4 RGBA targets = 16 coverage slices.
+// Each front-facing fragment covers [front - thickness, front] in z (the back is a
+// fixed per-object thickness behind the front, the seed's "good enough"), box-filtered
+// per slice: saturate(zthick - abs(slice - zcen)) * alpha, additively blended.
+
+@group(0) @binding(0) var<uniform> volume: Volume;
+@group(0) @binding(1) var<storage, read> objects: array<ObjectData>;
+
+struct VsOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) world_z: f32,
+    @location(1) @interpolate(flat) object: u32,
+};
+
+@vertex
+fn vs_main(@location(0) position: vec3<f32>, @location(1) normal: vec3<f32>, @location(2) object: u32) -> VsOut {
+    var out: VsOut;
+    out.clip = volume.voxelize * vec4<f32>(position, 1.0);
+    out.world_z = position.z;
+    out.object = object;
+    return out;
+}
+
+struct FsOut {
+    @location(0) s0: vec4<f32>,
+    @location(1) s1: vec4<f32>,
+    @location(2) s2: vec4<f32>,
+    @location(3) s3: vec4<f32>,
+};
+
+@fragment
+fn fs_main(in: VsOut) -> FsOut {
+    let o = objects[in.object];
+    // slice units: slice k's centre sits at k
+    let scale = f32(volume.coverage_size.z) / volume.extent.z;
+    let front = (in.world_z - volume.origin.z) * scale - 0.5;
+    let half_thick = 0.5 * o.thickness.x * scale;
+    let zcen = front - half_thick;
+    // +0.5: the box filter of a unit-wide slice turns the interval into a trapezoid
+    let zthick = vec4<f32>(half_thick + 0.5);
+    let alpha = o.albedo_alpha.w;
+    var out: FsOut;
+    out.s0 = saturate(zthick - abs(vec4<f32>(0.0, 1.0, 2.0, 3.0) - zcen)) * alpha;
+    out.s1 = saturate(zthick - abs(vec4<f32>(4.0, 5.0, 6.0, 7.0) - zcen)) * alpha;
+    out.s2 = saturate(zthick - abs(vec4<f32>(8.0, 9.0, 10.0, 11.0) - zcen)) * alpha;
+    out.s3 = saturate(zthick - abs(vec4<f32>(12.0, 13.0, 14.0, 15.0) - zcen)) * alpha;
+    return out;
+}

@@ -1,0 +1,300 @@
+//! The `voxelize` node: 16 coverage slices in one orthographic pass.
+
+use glam::Vec3;
+use serde::{Deserialize, Serialize};
+use voxlight_graph::params::{self, Params};
+use voxlight_graph::wgpu;
+use voxlight_graph::{create_shader, BufferDesc, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Size, TextureDesc};
+use voxlight_scene::{Aabb, Scene};
+
+use crate::gpu::{vertex_layout, VolumeGpu};
+use crate::placement::Placement;
+use crate::slots::{COVERAGE_MRT, DRAW, INDICES, OBJECTS, VERTICES, VOLUME};
+
+/// Coverage slices: 4 render targets x RGBA (seed: "360p x 4MRTs -> 16 slices").
+pub const SLICES: u32 = 16;
+
+/// Parameters of the voxelize node (`--set voxelize.KEY=VALUE`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VoxelParams {
+    /// Coverage width in voxels (seed: 360p, i.e. 640 at 16:9).
+    pub width: u32,
+    /// Coverage height in voxels (seed: 360).
+    pub height: u32,
+    /// Snap the volume origin to whole voxels (seed: "quantize to stop crawling").
+    pub snap: bool,
+    /// Largest world extent of the volume per axis (seed: "clamp maximum size").
+    pub max_extent: [f32; 3],
+    /// World-space margin around the scene bounds.
+    pub padding: f32,
+    /// Offset of the volume's anchor from the camera target (tests move it).
+    pub anchor_shift: [f32; 3],
+}
+
+impl Default for VoxelParams {
+    fn default() -> Self {
+        VoxelParams {
+            width: 640,
+            height: 360,
+            snap: true,
+            max_extent: [48.0, 27.0, 12.0],
+            padding: 1.0,
+            anchor_shift: [0.0; 3],
+        }
+    }
+}
+
+impl Params for VoxelParams {
+    fn validate(&self) -> Result<(), String> {
+        if self.width < 2 || self.height < 2 || self.width > 8192 || self.height > 8192 {
+            return Err("width and height must be in 2..=8192".into());
+        }
+        if self.max_extent.iter().any(|e| !(e.is_finite() && *e > 0.0)) {
+            return Err("max_extent components must be finite and positive".into());
+        }
+        if !(self.padding.is_finite() && self.padding >= 0.0) {
+            return Err("padding must be finite and >= 0".into());
+        }
+        if self.anchor_shift.iter().any(|e| !e.is_finite()) {
+            return Err("anchor_shift must be finite".into());
+        }
+        Ok(())
+    }
+}
+
+/// Renders the scene into [`COVERAGE_MRT`] and publishes the placement in [`VOLUME`].
+pub struct VoxelizeNode {
+    params: VoxelParams,
+    bounds: Aabb,
+    target: Vec3,
+    pipeline: Option<wgpu::RenderPipeline>,
+    bind_group: Option<wgpu::BindGroup>,
+    layers: Vec<wgpu::TextureView>,
+}
+
+impl VoxelizeNode {
+    /// For `scene`, with parameters taken from its volume settings.
+    pub fn new(scene: &Scene) -> Self {
+        let params = VoxelParams {
+            snap: scene.volume.snap,
+            max_extent: scene.volume.max_extent,
+            padding: scene.volume.padding,
+            ..VoxelParams::default()
+        };
+        VoxelizeNode {
+            params,
+            bounds: scene.bounds(),
+            target: Vec3::from(scene.camera.target),
+            pipeline: None,
+            bind_group: None,
+            layers: Vec::new(),
+        }
+    }
+
+    /// With explicit parameters.
+    pub fn with_params(mut self, params: VoxelParams) -> Self {
+        self.params = params;
+        self
+    }
+
+    /// Coverage resolution (x, y, slices).
+    pub fn resolution(&self) -> [u32; 3] {
+        [self.params.width, self.params.height, SLICES]
+    }
+
+    /// This frame's placement.
+    pub fn placement(&self) -> Placement {
+        let p = &self.params;
+        Placement::fit(
+            self.bounds,
+            p.padding,
+            Vec3::from(p.max_extent),
+            self.target + Vec3::from(p.anchor_shift),
+            self.resolution(),
+            p.snap,
+        )
+    }
+}
+
+/// CPU version of the fragment shader: coverage of the 16 slices for a front-facing
+/// surface at world depth `front_z` with `thickness` and `alpha`.
+pub fn coverage_cpu(front_z: f32, thickness: f32, alpha: f32, placement: &Placement) -> [f32; 16] {
+    let scale = SLICES as f32 / placement.extent.z;
+    let front = (front_z - placement.origin.z) * scale - 0.5;
+    let half = 0.5 * thickness * scale;
+    let zcen = front - half;
+    std::array::from_fn(|k| (half + 0.5 - (k as f32 - zcen).abs()).clamp(0.0, 1.0) * alpha)
+}
+
+impl Node for VoxelizeNode {
+    fn label(&self) -> &str {
+        "voxelize"
+    }
+    fn technique(&self) -> &str {
+        "z-coverage MRT"
+    }
+    fn declare(&self, d: &mut Declare) {
+        use wgpu::{BufferUsages as B, TextureUsages as T};
+        d.read(VERTICES, B::VERTEX)
+            .read(INDICES, B::INDEX)
+            .read(OBJECTS, B::STORAGE)
+            .read(DRAW, B::INDIRECT);
+        d.write(
+            COVERAGE_MRT,
+            TextureDesc {
+                size: Size::Absolute([self.params.width, self.params.height, SLICES / 4]),
+                format: wgpu::TextureFormat::Rgba16Float,
+                dimension: wgpu::TextureDimension::D2,
+                mip_level_count: 1,
+                usage: T::RENDER_ATTACHMENT,
+            },
+        );
+        d.write(VOLUME, BufferDesc { size: std::mem::size_of::<VolumeGpu>() as u64, usage: B::UNIFORM | B::COPY_DST });
+    }
+    fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
+        let device = ctx.device;
+        let src = crate::with_common(crate::VOXELIZE_WGSL);
+        let module = create_shader(device, "voxelize", "voxelize.wgsl", &src)?;
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("voxelize"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Storage { read_only: true },
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+            ],
+        });
+        let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("voxelize"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let additive = wgpu::BlendState {
+            color: wgpu::BlendComponent {
+                src_factor: wgpu::BlendFactor::One,
+                dst_factor: wgpu::BlendFactor::One,
+                operation: wgpu::BlendOperation::Add,
+            },
+            alpha: wgpu::BlendComponent {
+                src_factor: wgpu::BlendFactor::One,
+                dst_factor: wgpu::BlendFactor::One,
+                operation: wgpu::BlendOperation::Add,
+            },
+        };
+        let target = Some(wgpu::ColorTargetState {
+            format: wgpu::TextureFormat::Rgba16Float,
+            blend: Some(additive),
+            write_mask: wgpu::ColorWrites::ALL,
+        });
+        self.pipeline = Some(device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("voxelize"),
+            layout: Some(&pl),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[Some(vertex_layout())],
+            },
+            primitive: wgpu::PrimitiveState {
+                front_face: wgpu::FrontFace::Ccw,
+                // Only surfaces facing the voxelizing camera: each covers `thickness` behind it.
+                cull_mode: Some(wgpu::Face::Back),
+                ..Default::default()
+            },
+            depth_stencil: None,
+            multisample: Default::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some("fs_main"),
+                compilation_options: Default::default(),
+                targets: &[target.clone(), target.clone(), target.clone(), target],
+            }),
+            multiview_mask: None,
+            cache: None,
+        }));
+        self.bind_group = Some(device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("voxelize"),
+            layout: &layout,
+            entries: &[
+                wgpu::BindGroupEntry { binding: 0, resource: ctx.res.buffer(VOLUME)?.as_entire_binding() },
+                wgpu::BindGroupEntry { binding: 1, resource: ctx.res.buffer(OBJECTS)?.as_entire_binding() },
+            ],
+        }));
+        let tex = ctx.res.texture(COVERAGE_MRT)?;
+        self.layers = (0..SLICES / 4)
+            .map(|layer| {
+                tex.create_view(&wgpu::TextureViewDescriptor {
+                    label: Some("coverage_mrt layer"),
+                    dimension: Some(wgpu::TextureViewDimension::D2),
+                    base_array_layer: layer,
+                    array_layer_count: Some(1),
+                    ..Default::default()
+                })
+            })
+            .collect();
+        Ok(())
+    }
+    fn record(&mut self, ctx: &mut RecordCtx) -> Result<(), GraphError> {
+        let p = self.placement();
+        let res = self.resolution();
+        let vol = VolumeGpu {
+            origin: p.origin.extend(0.0).to_array(),
+            extent: p.extent.extend(0.0).to_array(),
+            voxelize: p.voxelize_matrix().to_cols_array_2d(),
+            coverage_size: [res[0], res[1], res[2], 0],
+        };
+        ctx.queue.write_buffer(ctx.res.buffer(VOLUME)?, 0, bytemuck::bytes_of(&vol));
+        let attachments: Vec<Option<wgpu::RenderPassColorAttachment>> = self
+            .layers
+            .iter()
+            .map(|view| {
+                Some(wgpu::RenderPassColorAttachment {
+                    view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT), store: wgpu::StoreOp::Store },
+                })
+            })
+            .collect();
+        let mut pass = ctx.encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("voxelize"),
+            color_attachments: &attachments,
+            depth_stencil_attachment: None,
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        let (Some(pipeline), Some(bg)) = (&self.pipeline, &self.bind_group) else {
+            return Err(GraphError::Pipeline { node: "voxelize".into(), message: "record before prepare".into() });
+        };
+        pass.set_pipeline(pipeline);
+        pass.set_bind_group(0, bg, &[]);
+        pass.set_vertex_buffer(0, ctx.res.buffer(VERTICES)?.slice(..));
+        pass.set_index_buffer(ctx.res.buffer(INDICES)?.slice(..), wgpu::IndexFormat::Uint32);
+        pass.draw_indexed_indirect(ctx.res.buffer(DRAW)?, 0);
+        Ok(())
+    }
+    fn params(&self) -> serde_json::Value {
+        params::to_value(&self.params)
+    }
+    fn set_param(&mut self, key: &str, value: &str) -> Result<(), ParamError> {
+        params::set(&mut self.params, "voxelize", key, value)
+    }
+}
