@@ -1,1 +1,182 @@
-fn main() {}
+//! The `voxlight` command line.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+use voxlight::scene::{builtin_names, Scene, DEFAULT_SCENE};
+use voxlight::{apply_settings, bench, standard_graph, write_png, Error, Renderer};
+
+#[derive(Parser)]
+#[command(name = "voxlight", version, about = "Voxel-based real-time lighting after LittleBigPlanet 2, on wgpu")]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render one frame to a PNG (default: the `diorama` scene at 640x360 to voxlight.png).
+    Render {
+        #[command(flatten)]
+        frame: FrameArgs,
+        /// Output PNG.
+        #[arg(short, long, default_value = "voxlight.png")]
+        output: PathBuf,
+        /// Overwrite the output if it exists.
+        #[arg(short, long)]
+        force: bool,
+    },
+    /// Print the compiled frame graph (`--dot` for Graphviz).
+    Graph {
+        #[command(flatten)]
+        frame: FrameArgs,
+        /// Graphviz DOT output.
+        #[arg(long)]
+        dot: bool,
+    },
+    /// List the built-in scenes.
+    Scenes,
+    /// List every node parameter (`--set` key) with its current value.
+    Params {
+        #[command(flatten)]
+        frame: FrameArgs,
+    },
+    /// Time frames: median and p95 GPU ms per node and per frame.
+    Bench {
+        #[command(flatten)]
+        frame: FrameArgs,
+        /// Frames measured after warm-up.
+        #[arg(long, default_value_t = 60)]
+        frames: usize,
+        /// Frames run before measuring.
+        #[arg(long, default_value_t = 5)]
+        warmup: usize,
+        /// Write the report as JSON here.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// Overwrite the JSON file if it exists.
+        #[arg(short, long)]
+        force: bool,
+    },
+}
+
+#[derive(Args, Clone)]
+struct FrameArgs {
+    /// A built-in scene name (see `voxlight scenes`) or a path to a .ron scene file.
+    #[arg(default_value = DEFAULT_SCENE)]
+    scene: String,
+    /// Output width in pixels.
+    #[arg(long, default_value_t = 640)]
+    width: u32,
+    /// Output height in pixels.
+    #[arg(long, default_value_t = 360)]
+    height: u32,
+    /// Set a node parameter, e.g. `--set shadow.samples=16` (see `voxlight params`).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+}
+
+impl FrameArgs {
+    fn graph(&self) -> Result<(Scene, voxlight::graph::Graph), Error> {
+        let scene = Scene::open(&self.scene)?;
+        let mut g = standard_graph(&scene, self.width, self.height)?;
+        apply_settings(&mut g, &self.set)?;
+        Ok((scene, g))
+    }
+    fn renderer(&self) -> Result<Renderer, Error> {
+        let (_, g) = self.graph()?;
+        let gpu = voxlight::graph::Gpu::new().map_err(voxlight::graph::GraphError::from)?;
+        Renderer::new(gpu, g, [self.width, self.height])
+    }
+}
+
+fn run(cli: Cli) -> Result<(), Error> {
+    let command = cli.command.unwrap_or(Command::Render {
+        frame: FrameArgs { scene: DEFAULT_SCENE.into(), width: 640, height: 360, set: vec![] },
+        output: "voxlight.png".into(),
+        force: false,
+    });
+    match command {
+        Command::Render { frame, output, force } => {
+            if output.exists() && !force {
+                return Err(Error::Exists(output));
+            }
+            let mut r = frame.renderer()?;
+            let t = r.frame()?;
+            let px = r.read_output()?;
+            write_png(&output, &px, frame.width, frame.height, force)?;
+            let ms = t.gpu_ms.map(|g| format!("{g:.2} ms GPU")).unwrap_or_else(|| format!("{:.2} ms wall", t.wall_ms));
+            println!("wrote {} ({}x{}, {}, {ms})", output.display(), frame.width, frame.height, frame.scene);
+        }
+        Command::Graph { frame, dot } => {
+            let (_, g) = frame.graph()?;
+            let plan = g.plan(&[voxlight::OUTPUT.name()])?;
+            if dot {
+                print!("{}", plan.dot());
+            } else {
+                for &i in &plan.order {
+                    let reads: Vec<&str> = plan.decls[i].reads.iter().map(|r| r.slot).collect();
+                    let writes: Vec<&str> = plan.decls[i].writes.iter().map(|w| w.slot).collect();
+                    println!("{:<10} {:<34} reads [{}] writes [{}]", plan.labels[i], plan.techniques[i], reads.join(", "), writes.join(", "));
+                }
+                if !plan.culled.is_empty() {
+                    println!("culled: {}", plan.culled.join(", "));
+                }
+            }
+        }
+        Command::Scenes => {
+            for name in builtin_names() {
+                let s = Scene::builtin(name)?;
+                let default = if name == DEFAULT_SCENE { " (default)" } else { "" };
+                println!("{name:<12} {} objects, {} lights{default}", s.objects.len(), s.lights.len());
+            }
+        }
+        Command::Params { frame } => {
+            let (_, g) = frame.graph()?;
+            if let serde_json::Value::Object(nodes) = g.params() {
+                for (label, p) in nodes {
+                    if let serde_json::Value::Object(m) = p {
+                        for (k, v) in m {
+                            println!("{label}.{k} = {v}");
+                        }
+                    }
+                }
+            }
+        }
+        Command::Bench { frame, frames, warmup, json, force } => {
+            if let Some(path) = &json {
+                if path.exists() && !force {
+                    return Err(Error::Exists(path.clone()));
+                }
+            }
+            let mut r = frame.renderer()?;
+            let report = bench::bench(&mut r, &frame.scene, warmup, frames)?;
+            let unit = if report.gpu_timestamps { "GPU" } else { "wall" };
+            println!("{} {}x{} on {}, {} frames", report.scene, report.width, report.height, report.adapter, report.frames);
+            for n in &report.nodes {
+                match (n.gpu_ms_median, n.gpu_ms_p95) {
+                    (Some(m), Some(p)) => println!("  {:<10} median {m:9.3} ms   p95 {p:9.3} ms", n.label),
+                    _ => println!("  {:<10} (no GPU timestamps on this adapter)", n.label),
+                }
+            }
+            println!("  {:<10} median {:9.3} ms   p95 {:9.3} ms ({unit})", "frame", report.frame_ms_median, report.frame_ms_p95);
+            if let Some(path) = json {
+                let text = serde_json::to_string_pretty(&report).map_err(|e| Error::Write { path: path.clone(), message: e.to_string() })?;
+                std::fs::write(&path, text).map_err(|e| Error::Write { path: path.clone(), message: e.to_string() })?;
+                println!("wrote {}", path.display());
+            }
+        }
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

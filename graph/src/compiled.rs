@@ -6,7 +6,8 @@ use crate::declare::AnyDesc;
 use crate::error::{GraphError, ParamError};
 use crate::gpu::Gpu;
 use crate::graph::{declare, usage_union, Plan};
-use crate::node::{Access, Node, PrepareCtx, RecordCtx};
+use crate::node::{Access, Node, PassTimer, PrepareCtx, RecordCtx};
+use std::cell::Cell;
 use crate::slot::{kind, Slot};
 use crate::timing::{FrameTimings, NodeTiming, Timer};
 
@@ -143,21 +144,23 @@ impl CompiledGraph {
             label: Some("voxlight frame"),
         });
         let guard = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let mut passes = Vec::with_capacity(self.nodes.len());
         for (k, node) in self.nodes.iter_mut().enumerate() {
             let decl = &self.plan.decls[self.plan.order[k]];
             let label = node.label().to_string();
-            if let Some(t) = &self.timer {
-                encoder.write_timestamp(&t.query_set, 2 * k as u32);
-            }
-            node.record(&mut RecordCtx {
+            let mut ctx = RecordCtx {
                 device: &gpu.device,
                 queue: &gpu.queue,
                 encoder: &mut encoder,
                 res: Access::new(&label, decl, &self.resources),
-            })?;
-            if let Some(t) = &self.timer {
-                encoder.write_timestamp(&t.query_set, 2 * k as u32 + 1);
-            }
+                timer: self.timer.as_ref().map(|t| PassTimer {
+                    query_set: &t.query_set,
+                    begin: 2 * k as u32,
+                    passes: Cell::new(0),
+                }),
+            };
+            node.record(&mut ctx)?;
+            passes.push(ctx.timer.map_or(0, |t| t.passes.get()));
         }
         if let Some(t) = &self.timer {
             encoder.resolve_query_set(&t.query_set, 0..t.count, &t.resolve, 0);
@@ -176,7 +179,7 @@ impl CompiledGraph {
         let (nodes, gpu_ms) = match &self.timer {
             Some(t) => {
                 let bytes = gpu.read_buffer(&t.resolve)?;
-                t.decode(&bytes, &labels)
+                t.decode(&bytes, &labels, &passes)
             }
             None => (
                 labels.into_iter().map(|label| NodeTiming { label, gpu_ms: None }).collect(),

@@ -45,8 +45,7 @@ pub enum GpuError {
 /// Features every voxlight frame needs: trilinear filtering of the R32Float coverage.
 pub const REQUIRED_FEATURES: wgpu::Features = wgpu::Features::FLOAT32_FILTERABLE;
 /// Features used when present: per-node GPU timestamps.
-pub const TIMESTAMP_FEATURES: wgpu::Features =
-    wgpu::Features::TIMESTAMP_QUERY.union(wgpu::Features::TIMESTAMP_QUERY_INSIDE_ENCODERS);
+pub const TIMESTAMP_FEATURES: wgpu::Features = wgpu::Features::TIMESTAMP_QUERY;
 
 /// An opened device and its queue.
 pub struct Gpu {

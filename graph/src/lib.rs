@@ -24,6 +24,7 @@ mod gpu;
 mod graph;
 mod node;
 pub mod params;
+pub mod texel;
 mod slot;
 mod timing;
 

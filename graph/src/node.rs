@@ -112,6 +112,46 @@ pub struct RecordCtx<'a> {
     pub encoder: &'a mut wgpu::CommandEncoder,
     /// The node's declared resources.
     pub res: Access<'a>,
+    pub(crate) timer: Option<PassTimer<'a>>,
+}
+
+/// Timestamp slots of one node: its first pass writes `begin`, every pass `end`.
+pub(crate) struct PassTimer<'a> {
+    pub query_set: &'a wgpu::QuerySet,
+    pub begin: u32,
+    pub passes: std::cell::Cell<u32>,
+}
+
+impl<'a> PassTimer<'a> {
+    fn next(&self) -> (Option<u32>, Option<u32>) {
+        let n = self.passes.get();
+        self.passes.set(n + 1);
+        ((n == 0).then_some(self.begin), Some(self.begin + 1))
+    }
+}
+
+impl<'a> RecordCtx<'a> {
+    /// Timestamp writes for a compute pass: pass it as the descriptor's
+    /// `timestamp_writes` so the node's GPU time is measured.
+    pub fn compute_timestamps(&self) -> Option<wgpu::ComputePassTimestampWrites<'a>> {
+        let t = self.timer.as_ref()?;
+        let (b, e) = t.next();
+        Some(wgpu::ComputePassTimestampWrites {
+            query_set: t.query_set,
+            beginning_of_pass_write_index: b,
+            end_of_pass_write_index: e,
+        })
+    }
+    /// Timestamp writes for a render pass (see [`RecordCtx::compute_timestamps`]).
+    pub fn render_timestamps(&self) -> Option<wgpu::RenderPassTimestampWrites<'a>> {
+        let t = self.timer.as_ref()?;
+        let (b, e) = t.next();
+        Some(wgpu::RenderPassTimestampWrites {
+            query_set: t.query_set,
+            beginning_of_pass_write_index: b,
+            end_of_pass_write_index: e,
+        })
+    }
 }
 
 /// Validates WGSL with wgpu's error scope, turning a failure into a typed error naming the node.

@@ -51,25 +51,36 @@ impl Timer {
         }
     }
 
-    /// Converts resolved ticks into per-node milliseconds.
-    pub fn decode(&self, bytes: &[u8], labels: &[String]) -> (Vec<NodeTiming>, Option<f64>) {
+    /// Converts resolved ticks into per-node milliseconds. `passes[i]` is how many
+    /// timed passes node `i` recorded; a node with none did no GPU work (0 ms).
+    pub fn decode(&self, bytes: &[u8], labels: &[String], passes: &[u32]) -> (Vec<NodeTiming>, Option<f64>) {
         let ticks: Vec<u64> = bytes
             .chunks_exact(8)
             .map(|c| u64::from_le_bytes(c.try_into().expect("chunks of 8")))
             .collect();
         let ms = |a: u64, b: u64| b.saturating_sub(a) as f64 * self.period_ns / 1e6;
+        let timed: Vec<usize> = (0..labels.len()).filter(|&i| passes[i] > 0).collect();
+        // A node's time runs from the previous timed node's end (the first: from its
+        // own start) to its own end, so barriers count against the node that waits,
+        // times add up to the frame, and adapters that write a compute pass's
+        // timestamps only once its dispatches are done (lavapipe) still attribute the
+        // work to the right node.
         let nodes = labels
             .iter()
             .enumerate()
-            .map(|(i, l)| NodeTiming {
-                label: l.clone(),
-                gpu_ms: Some(ms(ticks[2 * i], ticks[2 * i + 1])),
+            .map(|(i, l)| {
+                let prev = timed.iter().rev().find(|&&j| j < i);
+                let gpu_ms = match (passes[i] > 0, prev) {
+                    (false, _) => 0.0,
+                    (true, Some(&j)) => ms(ticks[2 * j + 1], ticks[2 * i + 1]),
+                    (true, None) => ms(ticks[2 * i], ticks[2 * i + 1]),
+                };
+                NodeTiming { label: l.clone(), gpu_ms: Some(gpu_ms) }
             })
             .collect();
-        let total = if labels.is_empty() {
-            None
-        } else {
-            Some(ms(ticks[0], ticks[2 * labels.len() - 1]))
+        let total = match (timed.first(), timed.last()) {
+            (Some(&a), Some(&b)) => Some(ms(ticks[2 * a], ticks[2 * b + 1])),
+            _ => None,
         };
         (nodes, total)
     }

@@ -169,6 +169,7 @@ impl Node for ForwardNode {
         };
         ctx.queue.write_buffer(&p.uniform, 0, bytemuck::cast_slice(&u));
         let hdr = ctx.res.view(HDR)?;
+        let ts = ctx.render_timestamps();
         let mut pass = ctx.encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("forward"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
@@ -182,7 +183,7 @@ impl Node for ForwardNode {
                 depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Store }),
                 stencil_ops: None,
             }),
-            timestamp_writes: None,
+            timestamp_writes: ts,
             occlusion_query_set: None,
             multiview_mask: None,
         });

@@ -202,7 +202,8 @@ impl Node for SplatNode {
         };
         // parameters may change between frames (sample count sweeps)
         ctx.queue.write_buffer(&p.vis_uniform, 0, bytemuck::cast_slice(&self.visibility.uniform()));
-        let mut pass = ctx.encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("splat"), timestamp_writes: None });
+        let ts = ctx.compute_timestamps();
+        let mut pass = ctx.encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("splat"), timestamp_writes: ts });
         pass.set_pipeline(&p.pipeline);
         for (i, g) in p.groups.iter().enumerate() {
             pass.set_bind_group(i as u32, g, &[]);

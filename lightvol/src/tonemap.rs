@@ -120,6 +120,7 @@ impl Node for TonemapNode {
             return Err(GraphError::Pipeline { node: "tonemap".into(), message: "record before prepare".into() });
         };
         ctx.queue.write_buffer(uniform, 0, bytemuck::cast_slice(&[self.params.exposure, 0.0, 0.0, 0.0]));
+        let ts = ctx.render_timestamps();
         let mut pass = ctx.encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("tonemap"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
@@ -129,7 +130,7 @@ impl Node for TonemapNode {
                 ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store },
             })],
             depth_stencil_attachment: None,
-            timestamp_writes: None,
+            timestamp_writes: ts,
             occlusion_query_set: None,
             multiview_mask: None,
         });

@@ -115,15 +115,16 @@ impl Node for PyramidNode {
         let (Some((un, ustep)), Some((down, steps))) = (&self.unswizzle, &self.downsample) else {
             return Err(GraphError::Pipeline { node: "pyramid".into(), message: "record before prepare".into() });
         };
-        let run = |enc: &mut wgpu::CommandEncoder, p: &wgpu::ComputePipeline, s: &Step| {
-            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("pyramid"), timestamp_writes: None });
+        let run = |ctx: &mut RecordCtx, p: &wgpu::ComputePipeline, s: &Step| {
+            let ts = ctx.compute_timestamps();
+            let mut pass = ctx.encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("pyramid"), timestamp_writes: ts });
             pass.set_pipeline(p);
             pass.set_bind_group(0, &s.bind_group, &[]);
             pass.dispatch_workgroups(s.groups[0], s.groups[1], s.groups[2]);
         };
-        run(ctx.encoder, un, ustep);
+        run(ctx, un, ustep);
         for s in steps {
-            run(ctx.encoder, down, s);
+            run(ctx, down, s);
         }
         Ok(())
     }

@@ -273,11 +273,12 @@ impl Node for VoxelizeNode {
                 })
             })
             .collect();
+        let ts = ctx.render_timestamps();
         let mut pass = ctx.encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("voxelize"),
             color_attachments: &attachments,
             depth_stencil_attachment: None,
-            timestamp_writes: None,
+            timestamp_writes: ts,
             occlusion_query_set: None,
             multiview_mask: None,
         });

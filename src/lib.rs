@@ -1,0 +1,134 @@
+//! voxlight: the lighting system of *LittleBigPlanet 2* (Evans & Kirczenow, SIGGRAPH
+//! 2011) as a render graph of swappable nodes, on wgpu.
+//!
+//! The standard frame ([`standard_graph`]) is
+//! `scene -> voxelize -> pyramid -> shadow (splat + gather) -> forward -> tonemap`.
+//! Every node lives in its own crate and is re-exported here; [`Renderer`] compiles
+//! the graph for a GPU and turns frames into images, and [`bench`] times them.
+
+use std::path::{Path, PathBuf};
+
+pub use voxlight_graph as graph;
+pub use voxlight_lightvol as lightvol;
+pub use voxlight_pyramid as pyramid;
+pub use voxlight_scene as scene;
+pub use voxlight_shadow as shadow;
+pub use voxlight_voxel as voxel;
+
+use graph::{CompiledGraph, FrameTimings, Gpu, Graph, GraphError, ParamError};
+use scene::{Scene, SceneError};
+
+/// Anything that can go wrong between a scene file and an image.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The scene file.
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// Graph wiring or GPU setup.
+    #[error(transparent)]
+    Graph(#[from] GraphError),
+    /// A `--set` parameter.
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    /// A file could not be written.
+    #[error("cannot write {path}: {message}")]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        message: String,
+    },
+    /// An output file exists and overwriting was not asked for.
+    #[error("{0} already exists; pass --force to overwrite it")]
+    Exists(PathBuf),
+    /// A command-line value out of range.
+    #[error("invalid {name}: {reason}")]
+    Arg {
+        /// The argument.
+        name: &'static str,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// Output slot of the standard frame.
+pub const OUTPUT: graph::TextureSlot = lightvol::LDR;
+
+/// The standard LBP2 frame for `scene` at `width` x `height`.
+pub fn standard_graph(scene: &Scene, width: u32, height: u32) -> Result<Graph, Error> {
+    if width == 0 || height == 0 || width > 8192 || height > 8192 {
+        return Err(Error::Arg { name: "size", reason: format!("{width}x{height} must be within 1..=8192 on each side") });
+    }
+    let mut g = Graph::new();
+    g.add(voxel::SceneNode::new(scene, width as f32 / height as f32)?)?;
+    g.add(voxel::VoxelizeNode::new(scene))?;
+    g.add(pyramid::PyramidNode::new())?;
+    g.add(shadow::gather_node(Default::default()))?;
+    g.add(lightvol::ForwardNode::new(width, height))?;
+    g.add(lightvol::TonemapNode::new())?;
+    Ok(g)
+}
+
+/// Applies `key=value` settings to a graph.
+pub fn apply_settings(g: &mut Graph, settings: &[String]) -> Result<(), Error> {
+    for s in settings {
+        let (k, v) = graph::params::split_assignment(s)?;
+        g.set_param(k, v)?;
+    }
+    Ok(())
+}
+
+/// A compiled standard frame on a GPU.
+pub struct Renderer {
+    /// The GPU.
+    pub gpu: Gpu,
+    /// The compiled graph.
+    pub graph: CompiledGraph,
+    /// Output size.
+    pub size: [u32; 2],
+}
+
+impl Renderer {
+    /// Opens the GPU and compiles `g` for the standard output.
+    pub fn new(gpu: Gpu, g: Graph, size: [u32; 2]) -> Result<Self, Error> {
+        let graph = g.compile(&gpu, &[OUTPUT.name()])?;
+        Ok(Renderer { gpu, graph, size })
+    }
+
+    /// Runs one frame.
+    pub fn frame(&mut self) -> Result<FrameTimings, Error> {
+        Ok(self.graph.run(&self.gpu)?)
+    }
+
+    /// Reads the tonemapped output as tightly packed sRGB RGBA8.
+    pub fn read_output(&self) -> Result<Vec<u8>, Error> {
+        Ok(self.graph.read_texture(&self.gpu, OUTPUT, 0)?)
+    }
+
+    /// Reads the linear HDR image (RGBA f32 per pixel).
+    pub fn read_hdr(&self) -> Result<Vec<f32>, Error> {
+        let raw = self.graph.read_texture(&self.gpu, lightvol::HDR, 0)?;
+        Ok(graph::texel::decode_f16(&raw))
+    }
+}
+
+/// Renders one frame of `scene` with `settings` applied; returns RGBA8 sRGB pixels.
+pub fn render(gpu: Gpu, scene: &Scene, width: u32, height: u32, settings: &[String]) -> Result<Vec<u8>, Error> {
+    let mut g = standard_graph(scene, width, height)?;
+    apply_settings(&mut g, settings)?;
+    let mut r = Renderer::new(gpu, g, [width, height])?;
+    r.frame()?;
+    r.read_output()
+}
+
+/// Writes RGBA8 pixels as a PNG, refusing to replace an existing file unless `force`.
+pub fn write_png(path: &Path, rgba: &[u8], width: u32, height: u32, force: bool) -> Result<(), Error> {
+    if path.exists() && !force {
+        return Err(Error::Exists(path.to_path_buf()));
+    }
+    let w = |message: String| Error::Write { path: path.to_path_buf(), message };
+    let img = image::RgbaImage::from_raw(width, height, rgba.to_vec()).ok_or_else(|| w("pixel buffer has the wrong size".into()))?;
+    img.save_with_format(path, image::ImageFormat::Png).map_err(|e| w(e.to_string()))
+}
+
+pub mod bench;
