@@ -89,13 +89,27 @@ impl Gpu {
 
     /// Opens the best adapter without printing.
     pub fn open() -> Result<Gpu, GpuError> {
-        let desc = wgpu::InstanceDescriptor::new_without_display_handle().with_env();
-        let backends = desc.backends;
-        let instance = wgpu::Instance::new(desc);
-        let mut adapters = pollster::block_on(instance.enumerate_adapters(backends));
+        // WGPU_BACKEND picks the backends; otherwise the native ones (Vulkan, Metal,
+        // DX12), and only if they offer nothing, OpenGL (Mesa's llvmpipe through EGL).
+        let forced = wgpu::Backends::from_env();
+        let tries = match forced {
+            Some(b) => vec![b],
+            None => vec![wgpu::Backends::PRIMARY, wgpu::Backends::GL],
+        };
+        let mut adapters = Vec::new();
+        for backends in &tries {
+            let mut desc = wgpu::InstanceDescriptor::new_without_display_handle().with_env();
+            desc.backends = *backends;
+            let instance = wgpu::Instance::new(desc);
+            adapters = pollster::block_on(instance.enumerate_adapters(*backends));
+            adapters.retain(|a| a.features().contains(REQUIRED_FEATURES) || forced.is_some());
+            if !adapters.is_empty() {
+                break;
+            }
+        }
         if adapters.is_empty() {
             return Err(GpuError::NoAdapter {
-                backends: format!("{backends:?}"),
+                backends: tries.iter().map(|b| format!("{b:?}")).collect::<Vec<_>>().join(", then "),
             });
         }
         if let Ok(name) = std::env::var("WGPU_ADAPTER_NAME") {

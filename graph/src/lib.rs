@@ -23,6 +23,7 @@ mod error;
 mod gpu;
 mod graph;
 mod node;
+pub mod layout;
 pub mod params;
 pub mod texel;
 mod slot;
@@ -39,3 +40,9 @@ pub use timing::{FrameTimings, NodeTiming};
 
 /// Re-exported so node crates and users agree on one wgpu.
 pub use wgpu;
+
+/// Parses and validates WGSL with naga on the CPU; the error is naga's annotated report.
+/// Every crate's shader test calls this on its assembled shaders.
+pub fn validate_wgsl(label: &str, source: &str) -> Result<(), String> {
+    node::naga_check("validate", label, source).map_err(|e| e.to_string())
+}

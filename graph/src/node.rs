@@ -168,7 +168,7 @@ pub fn create_shader(
     }))
 }
 
-fn naga_check(node: &str, label: &str, source: &str) -> Result<(), GraphError> {
+pub(crate) fn naga_check(node: &str, label: &str, source: &str) -> Result<(), GraphError> {
     // wgpu would panic (uncaptured error) on a bad shader; parse first so the
     // failure is a typed error with naga's annotated message.
     use wgpu::naga::valid::{Capabilities, ValidationFlags, Validator};

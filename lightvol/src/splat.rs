@@ -141,9 +141,35 @@ impl Node for SplatNode {
         let device = ctx.device;
         let src = voxlight_voxel::with_common(&format!("{}\n{}", crate::SPLAT_WGSL, self.visibility.wgsl()));
         let module = create_shader(device, &self.label, "splat.wgsl", &src)?;
+        use voxlight_graph::layout;
+        use wgpu::{ShaderStages as S, TextureViewDimension as D};
+        let f16 = wgpu::TextureFormat::Rgba16Float;
+        // explicit layouts: a visibility term may leave `vis_params` unused
+        let l0 = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("splat"),
+            entries: &[
+                layout::uniform(0, S::COMPUTE),
+                layout::uniform(1, S::COMPUTE),
+                layout::storage_read(2, S::COMPUTE),
+                layout::storage_texture(3, S::COMPUTE, f16, D::D3),
+                layout::storage_texture(4, S::COMPUTE, f16, D::D3),
+                layout::uniform(5, S::COMPUTE),
+            ],
+        });
+        let l1 = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("visibility"),
+            entries: &[layout::texture(0, S::COMPUTE, D::D3), layout::sampler(1, S::COMPUTE)],
+        });
+        let reads = self.visibility.reads().is_some();
+        let layouts: Vec<Option<&wgpu::BindGroupLayout>> = if reads { vec![Some(&l0), Some(&l1)] } else { vec![Some(&l0)] };
+        let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("splat"),
+            bind_group_layouts: &layouts,
+            immediate_size: 0,
+        });
         let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
             label: Some("splat"),
-            layout: None,
+            layout: Some(&pl),
             module: &module,
             entry_point: Some("main"),
             compilation_options: Default::default(),
@@ -159,7 +185,7 @@ impl Node for SplatNode {
         let sh1_view = ctx.res.view(SH1)?;
         let g0 = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("splat"),
-            layout: &pipeline.get_bind_group_layout(0),
+            layout: &l0,
             entries: &[
                 wgpu::BindGroupEntry { binding: 0, resource: ctx.res.buffer(VOLUME)?.as_entire_binding() },
                 wgpu::BindGroupEntry { binding: 1, resource: ctx.res.buffer(FRAME)?.as_entire_binding() },
@@ -180,7 +206,7 @@ impl Node for SplatNode {
             });
             groups.push(device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("visibility"),
-                layout: &pipeline.get_bind_group_layout(1),
+                layout: &l1,
                 entries: &[
                     wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(ctx.res.view(slot)?) },
                     wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::Sampler(&sampler) },

@@ -46,16 +46,18 @@ impl Placement {
         self.extent / Vec3::new(resolution[0] as f32, resolution[1] as f32, resolution[2] as f32)
     }
 
-    /// World -> clip of an orthographic camera looking down -z at the box: x, y to
-    /// [-1, 1], depth 0 at the front (max z) to 1 at the back.
+    /// World -> clip of an orthographic camera looking down -z at the box: x to
+    /// [-1, 1], y to [1, -1] (flipped, so render-target row 0 holds the volume's min y
+    /// and a texel's row agrees with the texture coordinate `(y - origin.y) / extent.y`),
+    /// depth 0 at the front (max z) to 1 at the back.
     pub fn voxelize_matrix(&self) -> glam::Mat4 {
         let o = self.origin;
         let e = self.extent;
         glam::Mat4::from_cols(
             glam::Vec4::new(2.0 / e.x, 0.0, 0.0, 0.0),
-            glam::Vec4::new(0.0, 2.0 / e.y, 0.0, 0.0),
+            glam::Vec4::new(0.0, -2.0 / e.y, 0.0, 0.0),
             glam::Vec4::new(0.0, 0.0, -1.0 / e.z, 0.0),
-            glam::Vec4::new(-1.0 - 2.0 * o.x / e.x, -1.0 - 2.0 * o.y / e.y, (o.z + e.z) / e.z, 1.0),
+            glam::Vec4::new(-1.0 - 2.0 * o.x / e.x, 1.0 + 2.0 * o.y / e.y, (o.z + e.z) / e.z, 1.0),
         )
     }
 }
@@ -96,7 +98,7 @@ mod tests {
         let m = p.voxelize_matrix();
         let lo = m * glam::Vec4::new(-1.0, 2.0, -3.0, 1.0);
         let hi = m * glam::Vec4::new(3.0, 4.0, 3.0, 1.0);
-        assert!((lo - glam::Vec4::new(-1.0, -1.0, 1.0, 1.0)).length() < 1e-5, "{lo}");
-        assert!((hi - glam::Vec4::new(1.0, 1.0, 0.0, 1.0)).length() < 1e-5, "{hi}");
+        assert!((lo - glam::Vec4::new(-1.0, 1.0, 1.0, 1.0)).length() < 1e-5, "{lo}");
+        assert!((hi - glam::Vec4::new(1.0, -1.0, 0.0, 1.0)).length() < 1e-5, "{hi}");
     }
 }

@@ -213,7 +213,8 @@ impl Node for VoxelizeNode {
                 buffers: &[Some(vertex_layout())],
             },
             primitive: wgpu::PrimitiveState {
-                front_face: wgpu::FrontFace::Ccw,
+                // the y flip of the voxelizing matrix mirrors the winding
+                front_face: wgpu::FrontFace::Cw,
                 // Only surfaces facing the voxelizing camera: each covers `thickness` behind it.
                 cull_mode: Some(wgpu::Face::Back),
                 ..Default::default()

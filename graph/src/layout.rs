@@ -1,0 +1,57 @@
+//! Short constructors for bind group layout entries, for nodes that build explicit
+//! layouts (where an unused binding must not be stripped by an automatic layout).
+
+use wgpu::{BindGroupLayoutEntry as Entry, BindingType, ShaderStages};
+
+/// A uniform buffer.
+pub fn uniform(binding: u32, visibility: ShaderStages) -> Entry {
+    Entry {
+        binding,
+        visibility,
+        ty: BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None },
+        count: None,
+    }
+}
+
+/// A read-only storage buffer.
+pub fn storage_read(binding: u32, visibility: ShaderStages) -> Entry {
+    Entry {
+        binding,
+        visibility,
+        ty: BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only: true },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
+/// A filterable float texture of `dim`.
+pub fn texture(binding: u32, visibility: ShaderStages, dim: wgpu::TextureViewDimension) -> Entry {
+    Entry {
+        binding,
+        visibility,
+        ty: BindingType::Texture {
+            sample_type: wgpu::TextureSampleType::Float { filterable: true },
+            view_dimension: dim,
+            multisampled: false,
+        },
+        count: None,
+    }
+}
+
+/// A write-only storage texture.
+pub fn storage_texture(binding: u32, visibility: ShaderStages, format: wgpu::TextureFormat, dim: wgpu::TextureViewDimension) -> Entry {
+    Entry {
+        binding,
+        visibility,
+        ty: BindingType::StorageTexture { access: wgpu::StorageTextureAccess::WriteOnly, format, view_dimension: dim },
+        count: None,
+    }
+}
+
+/// A filtering sampler.
+pub fn sampler(binding: u32, visibility: ShaderStages) -> Entry {
+    Entry { binding, visibility, ty: BindingType::Sampler(wgpu::SamplerBindingType::Filtering), count: None }
+}

@@ -1,0 +1,121 @@
+//! GPU tests of the splat: one unoccluded light against the analytic SH0/SH1, and 1024
+//! lights in one frame against the CPU splat.
+
+use glam::Vec3;
+use voxlight_graph::{texel::decode_f16, Gpu, Graph};
+use voxlight_lightvol::{splat_cpu, voxel_centre, SplatNode, SH0, SH1};
+use voxlight_scene::{Object, PointLight, Scene, Shape, Transform};
+use voxlight_voxel::{gpu, SceneNode, VoxelizeNode};
+
+fn scene_with(lights: Vec<PointLight>) -> Scene {
+    // a wide thin floor far below defines the bounds; nothing occludes the lights
+    let mut floor = Object::new(Shape::Box { size: [8.0, 0.1, 4.0] });
+    floor.transform = Transform { translation: [0.0, -2.0, 0.0], ..Default::default() };
+    let mut top = Object::new(Shape::Box { size: [0.1, 0.1, 0.1] });
+    top.transform = Transform { translation: [0.0, 2.0, 0.0], ..Default::default() };
+    let mut s = Scene { lights, objects: vec![floor, top], ..Default::default() };
+    s.camera.position = [0.0, 0.0, 10.0];
+    s.camera.target = [0.0, 0.0, 0.0];
+    s.validate().unwrap_or_else(|e| panic!("{e}"));
+    s
+}
+
+/// Runs scene -> voxelize -> unshadowed splat at 64x36 coverage (32x18x8 light volume).
+fn splat(gpu: &Gpu, scene: &Scene) -> (Vec<f32>, Vec<f32>, voxlight_voxel::Placement, [u32; 3]) {
+    let mut g = Graph::new();
+    g.add(SceneNode::new(scene, 16.0 / 9.0).unwrap()).unwrap();
+    g.add(VoxelizeNode::new(scene)).unwrap();
+    g.add(SplatNode::unshadowed()).unwrap();
+    g.set_param("voxelize.width", "64").unwrap();
+    g.set_param("voxelize.height", "36").unwrap();
+    let params = serde_json::from_value(g.params()["voxelize"].clone()).unwrap();
+    let placement = VoxelizeNode::new(scene).with_params(params).placement();
+    let plan = g.plan(&[SH0.name(), SH1.name()]).unwrap();
+    assert_eq!(plan.sizes["sh0"], [32, 18, 8]);
+    let mut cg = g.compile(gpu, &[SH0.name(), SH1.name()]).unwrap_or_else(|e| panic!("{e}"));
+    cg.run(gpu).unwrap();
+    let sh0 = decode_f16(&cg.read_texture(gpu, SH0, 0).unwrap());
+    let sh1 = decode_f16(&cg.read_texture(gpu, SH1, 0).unwrap());
+    (sh0, sh1, placement, [32, 18, 8])
+}
+
+fn close(a: f32, b: f32) -> bool {
+    // fp16 storage: ~1e-3 relative, plus a small absolute floor
+    (a - b).abs() <= 2e-3 * a.abs().max(b.abs()) + 2e-3
+}
+
+#[test]
+fn one_light_matches_analytic_sh() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let light = PointLight { position: [0.3, 0.7, 0.2], colour: [1.0, 0.5, 0.25], intensity: 2.0, radius: 3.0 };
+    let scene = scene_with(vec![light.clone()]);
+    let (sh0, sh1, placement, size) = splat(&gpu, &scene);
+    let lp = Vec3::from(light.position);
+    let (mut lit, mut checked) = (0, 0);
+    for z in 0..size[2] {
+        for y in 0..size[1] {
+            for x in 0..size[0] {
+                let p = voxel_centre(&placement, size, [x, y, z]);
+                let d = lp - p;
+                let f = (1.0 - d.length() / light.radius).clamp(0.0, 1.0);
+                let dir = d.normalize();
+                let want0 = light.colour.map(|c| c * light.intensity * f);
+                let want1 = [dir.x * f, dir.y * f, dir.z * f, f];
+                let i = ((z * size[1] + y) * size[0] + x) as usize;
+                for c in 0..3 {
+                    assert!(close(sh0[i * 4 + c], want0[c]), "sh0 at {p}: {:?} vs {want0:?}", &sh0[i * 4..i * 4 + 3]);
+                }
+                if f > 0.0 {
+                    for c in 0..4 {
+                        assert!(close(sh1[i * 4 + c], want1[c]), "sh1 at {p}: {:?} vs {want1:?}", &sh1[i * 4..i * 4 + 4]);
+                    }
+                    lit += 1;
+                }
+                checked += 1;
+            }
+        }
+    }
+    println!("{checked} voxels checked, {lit} inside the light's radius");
+    assert!(lit > 200 && lit < checked, "{lit} of {checked}");
+}
+
+#[test]
+fn a_thousand_lights_in_one_frame() {
+    let device = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let mut seed = 7u32;
+    let mut rnd = |lo: f32, hi: f32| {
+        seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
+        lo + (hi - lo) * ((seed >> 8) as f32 / (1u32 << 24) as f32)
+    };
+    let lights: Vec<PointLight> = (0..1024)
+        .map(|_| PointLight {
+            position: [rnd(-4.0, 4.0), rnd(-2.0, 2.0), rnd(-2.0, 2.0)],
+            colour: [rnd(0.0, 1.0), rnd(0.0, 1.0), rnd(0.0, 1.0)],
+            intensity: rnd(0.01, 0.05),
+            radius: rnd(0.5, 2.0),
+        })
+        .collect();
+    let scene = scene_with(lights);
+    let gpu_lights = gpu::lights(&scene);
+    assert_eq!(gpu_lights.len(), 1024);
+    let (sh0, sh1, placement, size) = splat(&device, &scene);
+    let mut max_rel = 0.0f32;
+    for z in 0..size[2] {
+        for y in 0..size[1] {
+            for x in 0..size[0] {
+                let p = voxel_centre(&placement, size, [x, y, z]);
+                let (w0, w1) = splat_cpu(&gpu_lights, p, |_| 1.0);
+                let i = ((z * size[1] + y) * size[0] + x) as usize;
+                for c in 0..3 {
+                    let rel = (sh0[i * 4 + c] - w0[c]).abs() / w0[c].abs().max(1e-2);
+                    max_rel = max_rel.max(rel);
+                }
+                for c in 0..4 {
+                    assert!((sh1[i * 4 + c] - w1[c]).abs() < 5e-3, "sh1 at {p}: {:?} vs {w1:?}", &sh1[i * 4..i * 4 + 4]);
+                }
+            }
+        }
+    }
+    println!("1024 lights: max relative SH0 error vs CPU {max_rel:e}");
+    assert!(max_rel < 5e-3, "{max_rel}");
+}

@@ -1,0 +1,82 @@
+//! GPU test: a light behind an opaque slab leaves the voxels in its shadow dark and
+//! those beside it lit.
+
+use glam::Vec3;
+use voxlight_graph::{texel::decode_f16, Gpu, Graph};
+use voxlight_lightvol::{voxel_centre, SplatNode, SH0};
+use voxlight_pyramid::PyramidNode;
+use voxlight_scene::Scene;
+use voxlight_shadow::gather_node;
+use voxlight_voxel::{SceneNode, VoxelizeNode};
+
+fn sh0(gpu: &Gpu, scene: &Scene, shadowed: bool) -> (Vec<f32>, voxlight_voxel::Placement, [u32; 3]) {
+    let mut g = Graph::new();
+    g.add(SceneNode::new(scene, 16.0 / 9.0).unwrap()).unwrap();
+    g.add(VoxelizeNode::new(scene)).unwrap();
+    g.add(PyramidNode::new()).unwrap();
+    if shadowed {
+        g.add(gather_node(Default::default())).unwrap();
+    } else {
+        g.add(SplatNode::unshadowed()).unwrap();
+    }
+    g.set_param("voxelize.width", "160").unwrap();
+    g.set_param("voxelize.height", "90").unwrap();
+    let params = serde_json::from_value(g.params()["voxelize"].clone()).unwrap();
+    let placement = VoxelizeNode::new(scene).with_params(params).placement();
+    let plan = g.plan(&[SH0.name()]).unwrap();
+    // the unshadowed splat reads no coverage: the pyramid is culled
+    assert_eq!(plan.culled.contains(&"pyramid".to_string()), !shadowed);
+    let size = plan.sizes["sh0"];
+    let mut cg = g.compile(gpu, &[SH0.name()]).unwrap_or_else(|e| panic!("{e}"));
+    cg.run(gpu).unwrap();
+    (decode_f16(&cg.read_texture(gpu, SH0, 0).unwrap()), placement, size)
+}
+
+#[test]
+fn slab_casts_a_shadow() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let scene = Scene::builtin("slab").unwrap();
+    let light = Vec3::from(scene.lights[0].position);
+    let (lit, placement, size) = sh0(&gpu, &scene, true);
+    let (free, _, _) = sh0(&gpu, &scene, false);
+    let (mut shadow_ratio, mut beside_ratio) = (Vec::new(), Vec::new());
+    for z in 0..size[2] {
+        for y in 0..size[1] {
+            for x in 0..size[0] {
+                let p = voxel_centre(&placement, size, [x, y, z]);
+                let i = ((z * size[1] + y) * size[0] + x) as usize;
+                let (a, b) = (lit[i * 4 + 1], free[i * 4 + 1]);
+                if b < 0.2 {
+                    continue; // too far from the light to measure
+                }
+                // slab: x in [-0.25, 0.25], y in [0, 6], z in [-3, 3]; light at x = -3
+                let behind = p.x > 1.0 && p.x < 2.5 && (p.y - light.y).abs() < 1.0 && (p.z - light.z).abs() < 1.0;
+                let beside = p.x < -1.0 && p.x > -2.5 && p.y > 0.8;
+                if behind {
+                    shadow_ratio.push(a / b);
+                } else if beside {
+                    if a / b < 0.9 && std::env::var("VOXLIGHT_DEBUG").is_ok() {
+                        println!("dark beside voxel at {p}: {}", a / b);
+                    }
+                    beside_ratio.push(a / b);
+                }
+            }
+        }
+    }
+    let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len() as f32;
+    let max = |v: &[f32]| v.iter().cloned().fold(f32::MIN, f32::max);
+    let min = |v: &[f32]| v.iter().cloned().fold(f32::MAX, f32::min);
+    println!(
+        "behind the slab: {} voxels, lit/unshadowed mean {:.3} max {:.3}; beside: {} voxels, mean {:.3} min {:.3}",
+        shadow_ratio.len(),
+        mean(&shadow_ratio),
+        max(&shadow_ratio),
+        beside_ratio.len(),
+        mean(&beside_ratio),
+        min(&beside_ratio)
+    );
+    assert!(shadow_ratio.len() > 10 && beside_ratio.len() > 10);
+    // one opaque layer: the seed's strength .75 leaves at most ~25% (+ blur)
+    assert!(max(&shadow_ratio) < 0.4, "shadow too light");
+    assert!(min(&beside_ratio) > 0.9, "light side darkened");
+}

@@ -1,0 +1,85 @@
+//! GPU test: a single box of known size voxelizes to the coverage the fragment formula
+//! gives on the CPU.
+
+use voxlight_graph::{texel::decode_f16, Gpu, Graph};
+use voxlight_scene::Scene;
+use voxlight_voxel::{coverage_cpu, slots::COVERAGE_MRT, SceneNode, VoxelizeNode};
+
+#[test]
+fn single_box_coverage_matches_cpu_formula() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let scene = Scene::builtin("single_box").expect("built-in");
+    check_box(&gpu, &scene, [0.0, 0.0, 0.0], 1.0);
+}
+
+#[test]
+fn off_centre_box_lands_where_texture_coordinates_say() {
+    // a second, tiny box far away makes the volume asymmetric, so a flip in x or y
+    // of the render target against the texture convention would show
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let mut scene = Scene::builtin("single_box").expect("built-in");
+    scene.objects[0].transform.translation = [1.5, 0.8, 0.0];
+    let mut far = scene.objects[0].clone();
+    far.transform.translation = [-6.0, -3.0, 0.0];
+    far.transform.scale = [0.05, 0.05, 1.0];
+    scene.objects.push(far);
+    check_box(&gpu, &scene, [1.5, 0.8, 0.0], 1.0);
+}
+
+fn check_box(gpu: &Gpu, scene: &Scene, centre: [f32; 3], half: f32) {
+    let (w, h) = (64u32, 36u32);
+    let vox = VoxelizeNode::new(scene);
+    let mut g = Graph::new();
+    g.add(SceneNode::new(scene, 16.0 / 9.0).expect("tessellates")).unwrap();
+    g.add(vox).unwrap();
+    g.set_param("voxelize.width", &w.to_string()).unwrap();
+    g.set_param("voxelize.height", &h.to_string()).unwrap();
+    let placement = VoxelizeNode::new(scene)
+        .with_params(serde_json::from_value(g.params()["voxelize"].clone()).unwrap())
+        .placement();
+    let mut cg = g.compile(gpu, &[COVERAGE_MRT.name()]).unwrap_or_else(|e| panic!("{e}"));
+    cg.run(gpu).unwrap();
+    let mrt = decode_f16(&cg.read_texture(gpu, COVERAGE_MRT, 0).unwrap());
+
+    // the box spans centre +- half; its front face is z = centre + half, thickness its depth
+    let thickness = scene.objects[0].thickness();
+    assert!((thickness - 2.0 * half).abs() < 1e-5, "thickness {thickness}");
+    let expect_inside = coverage_cpu(centre[2] + half, thickness, 1.0, &placement);
+    let px = placement.extent.x / w as f32;
+    let py = placement.extent.y / h as f32;
+    let (mut max_err, mut checked_in, mut checked_out) = (0.0f32, 0, 0);
+    for y in 0..h {
+        for x in 0..w {
+            let wx = placement.origin.x + (x as f32 + 0.5) * px;
+            let wy = placement.origin.y + (y as f32 + 0.5) * py;
+            // skip pixels whose centre lies within half a pixel of the box's outline
+            let (dx, dy) = ((wx - centre[0]).abs(), (wy - centre[1]).abs());
+            let edge = (dx - half).abs() < px || (dy - half).abs() < py || (wx + 6.0).abs() < 1.0;
+            if edge {
+                continue;
+            }
+            let inside = dx < half && dy < half;
+            // row 0 is the volume's min y, as the texture coordinate
+            let row = y;
+            for k in 0..16usize {
+                let got = mrt[(((k / 4) * h as usize + row as usize) * w as usize + x as usize) * 4 + k % 4];
+                let want = if inside { expect_inside[k] } else { 0.0 };
+                max_err = max_err.max((got - want).abs());
+            }
+            if inside {
+                checked_in += 1;
+            } else {
+                checked_out += 1;
+            }
+        }
+    }
+    println!("max |gpu - cpu| = {max_err:.5} over {checked_in} inside and {checked_out} outside pixels");
+    println!("expected slices inside: {expect_inside:?}");
+    assert!(checked_in > 100 && checked_out > 100);
+    // fp16 targets: 1e-3 relative; one blend of one fragment per pixel
+    assert!(max_err < 2e-3, "max error {max_err}");
+    // slices wholly inside the box are fully covered, those outside empty
+    let full = expect_inside.iter().filter(|&&c| c > 0.999).count();
+    let empty = expect_inside.iter().filter(|&&c| c == 0.0).count();
+    assert!(full >= 4 && empty >= 4, "{expect_inside:?}");
+}
