@@ -17,7 +17,7 @@ mod scene_node;
 pub mod slots;
 mod voxelize;
 
-pub use placement::Placement;
+pub use placement::{Placement, SNAP_CELLS};
 pub use scene_node::SceneNode;
 pub use voxelize::{coverage_cpu, VoxelParams, VoxelizeNode, SLICES};
 

@@ -4,6 +4,10 @@
 use glam::Vec3;
 use voxlight_scene::Aabb;
 
+/// Coverage voxels per snapping unit: the voxel of the pyramid's coarsest level
+/// (x and y halve three times, z twice: 360p x 16 -> 45p x 4).
+pub const SNAP_CELLS: [u32; 3] = [8, 8, 4];
+
 /// The world-space box the coverage and light volumes cover.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Placement {
@@ -20,23 +24,27 @@ impl Placement {
     ///
     /// Snapping keeps the voxel lattice fixed in world space while the anchor (the
     /// camera) moves, so the lighting sampled at a world point does not change as the
-    /// volume follows the camera. The extent is one voxel larger than needed so the
-    /// snapped box still covers what it must.
+    /// volume follows the camera. The unit of the snap is [`SNAP_CELLS`] voxels: the
+    /// voxel of the coarsest pyramid level, so every level's lattice (and the light
+    /// volume's) stays put, not just the finest. The extent is one unit larger than
+    /// needed so the snapped box still covers what it must.
     pub fn fit(bounds: Aabb, padding: f32, max_extent: Vec3, anchor: Vec3, resolution: [u32; 3], snap: bool) -> Placement {
         let b = if bounds.is_empty() {
             Aabb::new(Vec3::splat(-1.0), Vec3::splat(1.0))
         } else {
             bounds.padded(padding)
         };
-        let res = Vec3::new(resolution[0] as f32, resolution[1] as f32, resolution[2] as f32).max(Vec3::splat(2.0));
+        let cells = Vec3::new(SNAP_CELLS[0] as f32, SNAP_CELLS[1] as f32, SNAP_CELLS[2] as f32);
+        let res = Vec3::new(resolution[0] as f32, resolution[1] as f32, resolution[2] as f32).max(cells * 2.0);
         let needed = b.extent().min(max_extent).max(Vec3::splat(1e-3));
-        let voxel = needed / (res - 1.0);
+        let voxel = needed / (res - cells);
         let extent = voxel * res;
         let lo = b.min;
         let hi = (b.max - needed).max(lo);
         let mut origin = (anchor - needed * 0.5).clamp(lo, hi);
         if snap {
-            origin = (origin / voxel).floor() * voxel;
+            let unit = voxel * cells;
+            origin = (origin / unit).floor() * unit;
         }
         Placement { origin, extent }
     }
@@ -71,11 +79,11 @@ mod tests {
         let b = Aabb::new(Vec3::new(-2.0, 0.0, -1.0), Vec3::new(2.0, 3.0, 1.0));
         let p = Placement::fit(b, 0.0, Vec3::splat(100.0), Vec3::ZERO, [64, 32, 16], false);
         assert!((p.origin - b.min).length() < 1e-6);
-        assert!(p.extent.x >= 4.0 && p.extent.x < 4.0 * 1.02, "{p:?}");
+        assert!(p.extent.x >= 4.0 && p.extent.x < 4.0 * 64.0 / 56.0 + 1e-4, "{p:?}");
         let big = Aabb::new(Vec3::splat(-50.0), Vec3::splat(50.0));
         let p = Placement::fit(big, 0.0, Vec3::new(10.0, 10.0, 10.0), Vec3::new(3.0, 0.0, 0.0), [64, 32, 16], false);
         assert!((p.origin.x - -2.0).abs() < 1e-5, "{p:?}");
-        assert!(p.extent.x <= 10.0 * 64.0 / 63.0 + 1e-4);
+        assert!(p.extent.x <= 10.0 * 64.0 / 56.0 + 1e-4);
     }
 
     #[test]
@@ -87,7 +95,7 @@ mod tests {
         for i in 0..10 {
             let a = Vec3::new(i as f32 * 0.037, i as f32 * 0.021, 0.0);
             let p = Placement::fit(big, 0.0, Vec3::splat(10.0), a, res, true);
-            let cells = (p.origin - p0.origin) / v;
+            let cells = (p.origin - p0.origin) / (v * Vec3::new(8.0, 8.0, 4.0));
             assert!((cells - cells.round()).abs().max_element() < 1e-3, "{cells:?}");
         }
     }

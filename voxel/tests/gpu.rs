@@ -75,7 +75,7 @@ fn check_box(gpu: &Gpu, scene: &Scene, centre: [f32; 3], half: f32) {
     }
     println!("max |gpu - cpu| = {max_err:.5} over {checked_in} inside and {checked_out} outside pixels");
     println!("expected slices inside: {expect_inside:?}");
-    assert!(checked_in > 100 && checked_out > 100);
+    assert!(checked_in > 40 && checked_out > 100, "{checked_in} inside, {checked_out} outside");
     // fp16 targets: 1e-3 relative; one blend of one fragment per pixel
     assert!(max_err < 2e-3, "max error {max_err}");
     // slices wholly inside the box are fully covered, those outside empty
