@@ -89,8 +89,10 @@ pub struct Renderer {
 }
 
 impl Renderer {
-    /// Opens the GPU and compiles `g` for the standard output.
-    pub fn new(gpu: Gpu, g: Graph, size: [u32; 2]) -> Result<Self, Error> {
+    /// Compiles `g` for the standard output on `gpu`. Where the adapter cannot
+    /// filter R32Float (wgpu's GL backend), the coverage volumes switch to RGBA16F.
+    pub fn new(gpu: Gpu, mut g: Graph, size: [u32; 2]) -> Result<Self, Error> {
+        adapt_to(&gpu, &mut g)?;
         let graph = g.compile(&gpu, &[OUTPUT.name()])?;
         Ok(Renderer { gpu, graph, size })
     }
@@ -110,6 +112,15 @@ impl Renderer {
         let raw = self.graph.read_texture(&self.gpu, lightvol::HDR, 0)?;
         Ok(graph::texel::decode_f16(&raw))
     }
+}
+
+/// Adjusts parameters the adapter cannot honour (R32Float filtering).
+pub fn adapt_to(gpu: &Gpu, g: &mut Graph) -> Result<(), Error> {
+    let filterable = gpu.features.contains(graph::wgpu::Features::FLOAT32_FILTERABLE);
+    if !filterable && g.param_keys().iter().any(|k| k == "pyramid.format") {
+        g.set_param("pyramid.format", "rgba16float")?;
+    }
+    Ok(())
 }
 
 /// Renders one frame of `scene` with `settings` applied; returns RGBA8 sRGB pixels.

@@ -21,14 +21,6 @@ pub enum GpuError {
         /// Adapters present.
         available: Vec<String>,
     },
-    /// The adapter lacks a feature voxlight needs.
-    #[error("adapter `{adapter}` lacks required feature {feature}; try lavapipe (`apt-get install mesa-vulkan-drivers`, WGPU_BACKEND=vulkan)")]
-    MissingFeature {
-        /// The adapter's name.
-        adapter: String,
-        /// The feature.
-        feature: String,
-    },
     /// Device creation failed.
     #[error("could not open device on `{adapter}`: {message}")]
     Device {
@@ -42,8 +34,11 @@ pub enum GpuError {
     Readback(String),
 }
 
-/// Features every voxlight frame needs: trilinear filtering of the R32Float coverage.
-pub const REQUIRED_FEATURES: wgpu::Features = wgpu::Features::FLOAT32_FILTERABLE;
+/// Features every voxlight frame needs (none beyond WebGPU's core).
+pub const REQUIRED_FEATURES: wgpu::Features = wgpu::Features::empty();
+/// Features used when present: trilinear filtering of R32Float volumes (without it,
+/// nodes fall back to RGBA16F), and per-node GPU timestamps.
+pub const OPTIONAL_FEATURES: wgpu::Features = wgpu::Features::FLOAT32_FILTERABLE.union(wgpu::Features::TIMESTAMP_QUERY);
 /// Features used when present: per-node GPU timestamps.
 pub const TIMESTAMP_FEATURES: wgpu::Features = wgpu::Features::TIMESTAMP_QUERY;
 
@@ -57,6 +52,8 @@ pub struct Gpu {
     pub info: wgpu::AdapterInfo,
     /// Whether per-node GPU timestamps are available.
     pub timestamps: bool,
+    /// The features the device was opened with.
+    pub features: wgpu::Features,
 }
 
 fn rank(info: &wgpu::AdapterInfo) -> (u8, u8) {
@@ -90,11 +87,12 @@ impl Gpu {
     /// Opens the best adapter without printing.
     pub fn open() -> Result<Gpu, GpuError> {
         // WGPU_BACKEND picks the backends; otherwise the native ones (Vulkan, Metal,
-        // DX12), and only if they offer nothing, OpenGL (Mesa's llvmpipe through EGL).
+        // DX12). wgpu's GL backend is not used unless asked for: on Mesa's llvmpipe
+        // it runs every node but the light volumes come out empty.
         let forced = wgpu::Backends::from_env();
         let tries = match forced {
             Some(b) => vec![b],
-            None => vec![wgpu::Backends::PRIMARY, wgpu::Backends::GL],
+            None => vec![wgpu::Backends::PRIMARY],
         };
         let mut adapters = Vec::new();
         for backends in &tries {
@@ -102,7 +100,6 @@ impl Gpu {
             desc.backends = *backends;
             let instance = wgpu::Instance::new(desc);
             adapters = pollster::block_on(instance.enumerate_adapters(*backends));
-            adapters.retain(|a| a.features().contains(REQUIRED_FEATURES) || forced.is_some());
             if !adapters.is_empty() {
                 break;
             }
@@ -121,21 +118,13 @@ impl Gpu {
             }
         }
         adapters.sort_by_key(|a| rank(&a.get_info()));
-        // Prefer the best-ranked adapter that has what we need.
-        let usable = adapters
-            .iter()
-            .position(|a| a.features().contains(REQUIRED_FEATURES))
-            .ok_or_else(|| GpuError::MissingFeature {
-                adapter: adapters[0].get_info().name,
-                feature: format!("{REQUIRED_FEATURES:?}"),
-            })?;
-        let adapter = adapters.swap_remove(usable);
+        let adapter = adapters.swap_remove(0);
+        if adapter.get_info().backend == wgpu::Backend::Gl {
+            eprintln!("voxlight: warning: the GL backend is experimental; on llvmpipe the light volumes are known to come out empty");
+        }
         let info = adapter.get_info();
         let timestamps = adapter.features().contains(TIMESTAMP_FEATURES);
-        let mut features = REQUIRED_FEATURES;
-        if timestamps {
-            features |= TIMESTAMP_FEATURES;
-        }
+        let features = REQUIRED_FEATURES | (adapter.features() & OPTIONAL_FEATURES);
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("voxlight"),
             required_features: features,
@@ -153,6 +142,7 @@ impl Gpu {
             queue,
             info,
             timestamps,
+            features,
         })
     }
 

@@ -1,7 +1,9 @@
 //! The `pyramid` node.
 
+use serde::{Deserialize, Serialize};
+use voxlight_graph::params::{self, Params};
 use voxlight_graph::wgpu;
-use voxlight_graph::{create_shader, Declare, GraphError, Node, PrepareCtx, RecordCtx, Size, Slot, TextureDesc, TextureSlot};
+use voxlight_graph::{create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Size, Slot, TextureDesc, TextureSlot};
 use voxlight_voxel::slots::COVERAGE_MRT;
 
 /// Full-resolution coverage, R32Float 3D (seed: 360p x 16 greyscale slices).
@@ -17,9 +19,47 @@ struct Step {
     groups: [u32; 3],
 }
 
+/// Texel format of the coverage volumes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CoverageFormat {
+    /// One 32-bit float; trilinear filtering needs `FLOAT32_FILTERABLE`.
+    #[default]
+    R32float,
+    /// RGBA16F with only red used: 2x the memory, filterable everywhere (GL).
+    Rgba16float,
+}
+
+impl CoverageFormat {
+    /// The wgpu format.
+    pub fn format(self) -> wgpu::TextureFormat {
+        match self {
+            CoverageFormat::R32float => wgpu::TextureFormat::R32Float,
+            CoverageFormat::Rgba16float => wgpu::TextureFormat::Rgba16Float,
+        }
+    }
+    fn wgsl(self) -> &'static str {
+        match self {
+            CoverageFormat::R32float => "r32float",
+            CoverageFormat::Rgba16float => "rgba16float",
+        }
+    }
+}
+
+/// Parameters of the pyramid node.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PyramidParams {
+    /// Texel format of `coverage` and `pyramid` (`r32float` or `rgba16float`).
+    pub format: CoverageFormat,
+}
+
+impl Params for PyramidParams {}
+
 /// Unswizzles the voxelization targets and builds the coverage pyramid.
 #[derive(Default)]
 pub struct PyramidNode {
+    params: PyramidParams,
     unswizzle: Option<(wgpu::ComputePipeline, Step)>,
     downsample: Option<(wgpu::ComputePipeline, Vec<Step>)>,
 }
@@ -56,7 +96,7 @@ impl Node for PyramidNode {
         d.read(COVERAGE_MRT, T::TEXTURE_BINDING);
         let vol = |size, mips| TextureDesc {
             size,
-            format: wgpu::TextureFormat::R32Float,
+            format: self.params.format.format(),
             dimension: wgpu::TextureDimension::D3,
             mip_level_count: mips,
             usage: T::STORAGE_BINDING | T::TEXTURE_BINDING,
@@ -91,7 +131,8 @@ impl Node for PyramidNode {
                 ],
             })
         };
-        let un = pipeline("unswizzle.wgsl", crate::UNSWIZZLE_WGSL)?;
+        let fmt = self.params.format.wgsl();
+        let un = pipeline("unswizzle.wgsl", &crate::UNSWIZZLE_WGSL.replace("r32float", fmt))?;
         let mrt_view = mrt.create_view(&wgpu::TextureViewDescriptor {
             dimension: Some(wgpu::TextureViewDimension::D2Array),
             ..Default::default()
@@ -100,7 +141,7 @@ impl Node for PyramidNode {
         let step = Step { bind_group: bind(&un, &mrt_view, &cov_view), groups: groups(coverage.size()) };
         self.unswizzle = Some((un, step));
 
-        let down = pipeline("downsample.wgsl", crate::DOWNSAMPLE_WGSL)?;
+        let down = pipeline("downsample.wgsl", &crate::DOWNSAMPLE_WGSL.replace("r32float", fmt))?;
         let mut steps = Vec::new();
         for mip in 0..pyramid.mip_level_count() {
             let src = if mip == 0 { coverage.create_view(&Default::default()) } else { mip_view(pyramid, mip - 1) };
@@ -127,6 +168,12 @@ impl Node for PyramidNode {
             run(ctx, down, s);
         }
         Ok(())
+    }
+    fn params(&self) -> serde_json::Value {
+        params::to_value(&self.params)
+    }
+    fn set_param(&mut self, key: &str, value: &str) -> Result<(), ParamError> {
+        params::set(&mut self.params, "pyramid", key, value)
     }
 }
 

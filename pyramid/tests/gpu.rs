@@ -1,6 +1,6 @@
 //! GPU test: unswizzle and the three pyramid levels against the same math on the CPU.
 
-use voxlight_graph::texel::{decode_f32, f16_to_f32, f32_to_f16};
+use voxlight_graph::texel::{decode_f16, decode_f32, f16_to_f32, f32_to_f16};
 use voxlight_graph::{wgpu, Declare, Gpu, Graph, GraphError, Node, PrepareCtx, RecordCtx, TextureDesc};
 use voxlight_pyramid::{downsample_cpu, unswizzle_cpu, PyramidNode, COVERAGE, LEVELS, PYRAMID};
 use voxlight_voxel::slots::COVERAGE_MRT;
@@ -39,6 +39,13 @@ impl Node for Upload {
 #[test]
 fn pyramid_matches_cpu() {
     let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    for format in ["r32float", "rgba16float"] {
+        check(&gpu, format);
+    }
+}
+
+fn check(gpu: &Gpu, format: &str) {
+    println!("format {format}");
     // odd sizes exercise the clamped edges: 90x46 -> 45x23 -> 22x11 -> 11x5
     let (w, h) = (90u32, 46u32);
     let mut seed = 12345u32;
@@ -53,23 +60,34 @@ fn pyramid_matches_cpu() {
     let mut g = Graph::new();
     g.add(Upload { w, h, halves }).unwrap();
     g.add(PyramidNode::new()).unwrap();
-    let mut cg = g.compile(&gpu, &[PYRAMID.name(), COVERAGE.name()]).unwrap_or_else(|e| panic!("{e}"));
-    cg.run(&gpu).unwrap();
+    g.set_param("pyramid.format", format).unwrap();
+    let mut cg = g.compile(gpu, &[PYRAMID.name(), COVERAGE.name()]).unwrap_or_else(|e| panic!("{e}"));
+    cg.run(gpu).unwrap();
 
     let cpu_cov = unswizzle_cpu(&mrt, w as usize, h as usize, 4);
-    let gpu_cov = decode_f32(&cg.read_texture(&gpu, COVERAGE, 0).unwrap());
+    let read = |slot, mip| {
+        let raw = cg.read_texture(gpu, slot, mip).unwrap();
+        if format == "r32float" {
+            decode_f32(&raw)
+        } else {
+            decode_f16(&raw).chunks_exact(4).map(|t| t[0]).collect()
+        }
+    };
+    // fp16 storage rounds to ~5e-4 relative
+    let tol = if format == "r32float" { 1e-5 } else { 2e-3 };
+    let gpu_cov = read(COVERAGE, 0);
     let err = max_diff(&cpu_cov, &gpu_cov);
     println!("unswizzle: max |gpu - cpu| = {err:e}");
-    assert!(err < 1e-6, "unswizzle differs by {err}");
+    assert!(err < tol, "unswizzle differs by {err}");
 
     let (mut level, mut size) = (cpu_cov, [w as usize, h as usize, 16]);
     for mip in 0..LEVELS {
         let (next, nsize) = downsample_cpu(&level, size, mip > 0);
-        let gpu_level = decode_f32(&cg.read_texture(&gpu, PYRAMID, mip).unwrap());
+        let gpu_level = read(PYRAMID, mip);
         assert_eq!(gpu_level.len(), next.len(), "level {mip} size {nsize:?}");
         let err = max_diff(&next, &gpu_level);
         println!("pyramid level {mip} {nsize:?}: max |gpu - cpu| = {err:e}");
-        assert!(err < 1e-5, "level {mip} differs by {err}");
+        assert!(err < tol, "level {mip} differs by {err}");
         (level, size) = (next, nsize);
     }
     assert_eq!(size, [11, 5, 4]);
