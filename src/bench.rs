@@ -47,15 +47,27 @@ pub fn median_p95(v: &mut [f64]) -> (f64, f64) {
     }
     v.sort_by(|a, b| a.total_cmp(b));
     let n = v.len();
-    let median = if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) };
+    let median = if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    };
     let rank = ((0.95 * n as f64).ceil() as usize).clamp(1, n) - 1;
     (median, v[rank])
 }
 
 /// Runs `warmup` then `frames` frames and summarises them.
-pub fn bench(r: &mut Renderer, scene: &str, warmup: usize, frames: usize) -> Result<BenchReport, Error> {
+pub fn bench(
+    r: &mut Renderer,
+    scene: &str,
+    warmup: usize,
+    frames: usize,
+) -> Result<BenchReport, Error> {
     if frames == 0 {
-        return Err(Error::Arg { name: "--frames", reason: "must be at least 1".into() });
+        return Err(Error::Arg {
+            name: "--frames",
+            reason: "must be at least 1".into(),
+        });
     }
     for _ in 0..warmup {
         r.frame()?;
@@ -70,12 +82,30 @@ pub fn bench(r: &mut Renderer, scene: &str, warmup: usize, frames: usize) -> Res
         .enumerate()
         .map(|(i, label)| {
             let mut v: Vec<f64> = runs.iter().filter_map(|f| f.nodes[i].gpu_ms).collect();
-            let (m, p) = if v.is_empty() { (None, None) } else { let (m, p) = median_p95(&mut v); (Some(m), Some(p)) };
-            NodeStats { label: label.clone(), gpu_ms_median: m, gpu_ms_p95: p }
+            let (m, p) = if v.is_empty() {
+                (None, None)
+            } else {
+                let (m, p) = median_p95(&mut v);
+                (Some(m), Some(p))
+            };
+            NodeStats {
+                label: label.clone(),
+                gpu_ms_median: m,
+                gpu_ms_p95: p,
+            }
         })
         .collect();
     let gpu_timestamps = runs.iter().all(|f| f.gpu_ms.is_some());
-    let mut totals: Vec<f64> = runs.iter().map(|f| if gpu_timestamps { f.gpu_ms.unwrap_or(f.wall_ms) } else { f.wall_ms }).collect();
+    let mut totals: Vec<f64> = runs
+        .iter()
+        .map(|f| {
+            if gpu_timestamps {
+                f.gpu_ms.unwrap_or(f.wall_ms)
+            } else {
+                f.wall_ms
+            }
+        })
+        .collect();
     let (frame_ms_median, frame_ms_p95) = median_p95(&mut totals);
     Ok(BenchReport {
         scene: scene.to_string(),

@@ -57,7 +57,10 @@ pub const OUTPUT: graph::TextureSlot = lightvol::LDR;
 /// The standard LBP2 frame for `scene` at `width` x `height`.
 pub fn standard_graph(scene: &Scene, width: u32, height: u32) -> Result<Graph, Error> {
     if width == 0 || height == 0 || width > 8192 || height > 8192 {
-        return Err(Error::Arg { name: "size", reason: format!("{width}x{height} must be within 1..=8192 on each side") });
+        return Err(Error::Arg {
+            name: "size",
+            reason: format!("{width}x{height} must be within 1..=8192 on each side"),
+        });
     }
     let mut g = Graph::new();
     g.add(voxel::SceneNode::new(scene, width as f32 / height as f32)?)?;
@@ -116,7 +119,9 @@ impl Renderer {
 
 /// Adjusts parameters the adapter cannot honour (R32Float filtering).
 pub fn adapt_to(gpu: &Gpu, g: &mut Graph) -> Result<(), Error> {
-    let filterable = gpu.features.contains(graph::wgpu::Features::FLOAT32_FILTERABLE);
+    let filterable = gpu
+        .features
+        .contains(graph::wgpu::Features::FLOAT32_FILTERABLE);
     if !filterable && g.param_keys().iter().any(|k| k == "pyramid.format") {
         g.set_param("pyramid.format", "rgba16float")?;
     }
@@ -124,7 +129,13 @@ pub fn adapt_to(gpu: &Gpu, g: &mut Graph) -> Result<(), Error> {
 }
 
 /// Renders one frame of `scene` with `settings` applied; returns RGBA8 sRGB pixels.
-pub fn render(gpu: Gpu, scene: &Scene, width: u32, height: u32, settings: &[String]) -> Result<Vec<u8>, Error> {
+pub fn render(
+    gpu: Gpu,
+    scene: &Scene,
+    width: u32,
+    height: u32,
+    settings: &[String],
+) -> Result<Vec<u8>, Error> {
     let mut g = standard_graph(scene, width, height)?;
     apply_settings(&mut g, settings)?;
     let mut r = Renderer::new(gpu, g, [width, height])?;
@@ -133,13 +144,24 @@ pub fn render(gpu: Gpu, scene: &Scene, width: u32, height: u32, settings: &[Stri
 }
 
 /// Writes RGBA8 pixels as a PNG, refusing to replace an existing file unless `force`.
-pub fn write_png(path: &Path, rgba: &[u8], width: u32, height: u32, force: bool) -> Result<(), Error> {
+pub fn write_png(
+    path: &Path,
+    rgba: &[u8],
+    width: u32,
+    height: u32,
+    force: bool,
+) -> Result<(), Error> {
     if path.exists() && !force {
         return Err(Error::Exists(path.to_path_buf()));
     }
-    let w = |message: String| Error::Write { path: path.to_path_buf(), message };
-    let img = image::RgbaImage::from_raw(width, height, rgba.to_vec()).ok_or_else(|| w("pixel buffer has the wrong size".into()))?;
-    img.save_with_format(path, image::ImageFormat::Png).map_err(|e| w(e.to_string()))
+    let w = |message: String| Error::Write {
+        path: path.to_path_buf(),
+        message,
+    };
+    let img = image::RgbaImage::from_raw(width, height, rgba.to_vec())
+        .ok_or_else(|| w("pixel buffer has the wrong size".into()))?;
+    img.save_with_format(path, image::ImageFormat::Png)
+        .map_err(|e| w(e.to_string()))
 }
 
 pub mod bench;

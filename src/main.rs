@@ -8,7 +8,11 @@ use voxlight::scene::{builtin_names, Scene, DEFAULT_SCENE};
 use voxlight::{apply_settings, bench, standard_graph, write_png, Error, Renderer};
 
 #[derive(Parser)]
-#[command(name = "voxlight", version, about = "Voxel-based real-time lighting after LittleBigPlanet 2, on wgpu")]
+#[command(
+    name = "voxlight",
+    version,
+    about = "Voxel-based real-time lighting after LittleBigPlanet 2, on wgpu"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
@@ -93,12 +97,21 @@ impl FrameArgs {
 
 fn run(cli: Cli) -> Result<(), Error> {
     let command = cli.command.unwrap_or(Command::Render {
-        frame: FrameArgs { scene: DEFAULT_SCENE.into(), width: 640, height: 360, set: vec![] },
+        frame: FrameArgs {
+            scene: DEFAULT_SCENE.into(),
+            width: 640,
+            height: 360,
+            set: vec![],
+        },
         output: "voxlight.png".into(),
         force: false,
     });
     match command {
-        Command::Render { frame, output, force } => {
+        Command::Render {
+            frame,
+            output,
+            force,
+        } => {
             if output.exists() && !force {
                 return Err(Error::Exists(output));
             }
@@ -106,8 +119,17 @@ fn run(cli: Cli) -> Result<(), Error> {
             let t = r.frame()?;
             let px = r.read_output()?;
             write_png(&output, &px, frame.width, frame.height, force)?;
-            let ms = t.gpu_ms.map(|g| format!("{g:.2} ms GPU")).unwrap_or_else(|| format!("{:.2} ms wall", t.wall_ms));
-            println!("wrote {} ({}x{}, {}, {ms})", output.display(), frame.width, frame.height, frame.scene);
+            let ms = t
+                .gpu_ms
+                .map(|g| format!("{g:.2} ms GPU"))
+                .unwrap_or_else(|| format!("{:.2} ms wall", t.wall_ms));
+            println!(
+                "wrote {} ({}x{}, {}, {ms})",
+                output.display(),
+                frame.width,
+                frame.height,
+                frame.scene
+            );
         }
         Command::Graph { frame, dot } => {
             let (_, g) = frame.graph()?;
@@ -118,7 +140,13 @@ fn run(cli: Cli) -> Result<(), Error> {
                 for &i in &plan.order {
                     let reads: Vec<&str> = plan.decls[i].reads.iter().map(|r| r.slot).collect();
                     let writes: Vec<&str> = plan.decls[i].writes.iter().map(|w| w.slot).collect();
-                    println!("{:<10} {:<34} reads [{}] writes [{}]", plan.labels[i], plan.techniques[i], reads.join(", "), writes.join(", "));
+                    println!(
+                        "{:<10} {:<34} reads [{}] writes [{}]",
+                        plan.labels[i],
+                        plan.techniques[i],
+                        reads.join(", "),
+                        writes.join(", ")
+                    );
                 }
                 if !plan.culled.is_empty() {
                     println!("culled: {}", plan.culled.join(", "));
@@ -128,8 +156,16 @@ fn run(cli: Cli) -> Result<(), Error> {
         Command::Scenes => {
             for name in builtin_names() {
                 let s = Scene::builtin(name)?;
-                let default = if name == DEFAULT_SCENE { " (default)" } else { "" };
-                println!("{name:<12} {} objects, {} lights{default}", s.objects.len(), s.lights.len());
+                let default = if name == DEFAULT_SCENE {
+                    " (default)"
+                } else {
+                    ""
+                };
+                println!(
+                    "{name:<12} {} objects, {} lights{default}",
+                    s.objects.len(),
+                    s.lights.len()
+                );
             }
         }
         Command::Params { frame } => {
@@ -144,7 +180,13 @@ fn run(cli: Cli) -> Result<(), Error> {
                 }
             }
         }
-        Command::Bench { frame, frames, warmup, json, force } => {
+        Command::Bench {
+            frame,
+            frames,
+            warmup,
+            json,
+            force,
+        } => {
             if let Some(path) = &json {
                 if path.exists() && !force {
                     return Err(Error::Exists(path.clone()));
@@ -153,17 +195,31 @@ fn run(cli: Cli) -> Result<(), Error> {
             let mut r = frame.renderer()?;
             let report = bench::bench(&mut r, &frame.scene, warmup, frames)?;
             let unit = if report.gpu_timestamps { "GPU" } else { "wall" };
-            println!("{} {}x{} on {}, {} frames", report.scene, report.width, report.height, report.adapter, report.frames);
+            println!(
+                "{} {}x{} on {}, {} frames",
+                report.scene, report.width, report.height, report.adapter, report.frames
+            );
             for n in &report.nodes {
                 match (n.gpu_ms_median, n.gpu_ms_p95) {
-                    (Some(m), Some(p)) => println!("  {:<10} median {m:9.3} ms   p95 {p:9.3} ms", n.label),
+                    (Some(m), Some(p)) => {
+                        println!("  {:<10} median {m:9.3} ms   p95 {p:9.3} ms", n.label)
+                    }
                     _ => println!("  {:<10} (no GPU timestamps on this adapter)", n.label),
                 }
             }
-            println!("  {:<10} median {:9.3} ms   p95 {:9.3} ms ({unit})", "frame", report.frame_ms_median, report.frame_ms_p95);
+            println!(
+                "  {:<10} median {:9.3} ms   p95 {:9.3} ms ({unit})",
+                "frame", report.frame_ms_median, report.frame_ms_p95
+            );
             if let Some(path) = json {
-                let text = serde_json::to_string_pretty(&report).map_err(|e| Error::Write { path: path.clone(), message: e.to_string() })?;
-                std::fs::write(&path, text).map_err(|e| Error::Write { path: path.clone(), message: e.to_string() })?;
+                let text = serde_json::to_string_pretty(&report).map_err(|e| Error::Write {
+                    path: path.clone(),
+                    message: e.to_string(),
+                })?;
+                std::fs::write(&path, text).map_err(|e| Error::Write {
+                    path: path.clone(),
+                    message: e.to_string(),
+                })?;
                 println!("wrote {}", path.display());
             }
         }

@@ -4,8 +4,15 @@
 use std::process::Command;
 
 fn voxlight(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_voxlight")).args(args).output().expect("runs");
-    (out.status.success(), String::from_utf8_lossy(&out.stdout).into(), String::from_utf8_lossy(&out.stderr).into())
+    let out = Command::new(env!("CARGO_BIN_EXE_voxlight"))
+        .args(args)
+        .output()
+        .expect("runs");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
 }
 
 fn tmp(name: &str) -> std::path::PathBuf {
@@ -15,20 +22,39 @@ fn tmp(name: &str) -> std::path::PathBuf {
 }
 
 /// Small settings so a GPU run under lavapipe takes a fraction of a second.
-const SMALL: &[&str] = &["--width", "96", "--height", "54", "--set", "voxelize.width=96", "--set", "voxelize.height=54"];
+const SMALL: &[&str] = &[
+    "--width",
+    "96",
+    "--height",
+    "54",
+    "--set",
+    "voxelize.width=96",
+    "--set",
+    "voxelize.height=54",
+];
 
 #[test]
 fn scenes_lists_the_built_ins() {
     let (ok, out, _) = voxlight(&["scenes"]);
     assert!(ok);
-    assert!(out.contains("diorama") && out.contains("(default)") && out.contains("cornell"), "{out}");
+    assert!(
+        out.contains("diorama") && out.contains("(default)") && out.contains("cornell"),
+        "{out}"
+    );
 }
 
 #[test]
 fn graph_dot_shows_the_frame() {
     let (ok, out, err) = voxlight(&["graph", "--dot"]);
     assert!(ok, "{err}");
-    for edge in ["\"scene\" -> \"voxelize\"", "\"voxelize\" -> \"pyramid\"", "\"pyramid\" -> \"shadow\"", "\"shadow\" -> \"forward\"", "\"forward\" -> \"tonemap\"", "\"tonemap\" -> \"output: ldr\""] {
+    for edge in [
+        "\"scene\" -> \"voxelize\"",
+        "\"voxelize\" -> \"pyramid\"",
+        "\"pyramid\" -> \"shadow\"",
+        "\"shadow\" -> \"forward\"",
+        "\"forward\" -> \"tonemap\"",
+        "\"tonemap\" -> \"output: ldr\"",
+    ] {
         assert!(out.contains(edge), "missing {edge} in\n{out}");
     }
 }
@@ -37,10 +63,18 @@ fn graph_dot_shows_the_frame() {
 fn unknown_parameter_lists_valid_ones() {
     let (ok, _, err) = voxlight(&["graph", "--set", "shadow.sample=3"]);
     assert!(!ok);
-    assert!(err.contains("unknown parameter `shadow.sample`") && err.contains("shadow.samples") && err.contains("voxelize.snap"), "{err}");
+    assert!(
+        err.contains("unknown parameter `shadow.sample`")
+            && err.contains("shadow.samples")
+            && err.contains("voxelize.snap"),
+        "{err}"
+    );
     let (ok, _, err) = voxlight(&["graph", "--set", "shadow.samples=0"]);
     assert!(!ok);
-    assert!(err.contains("shadow.samples") && err.contains("2..=256"), "{err}");
+    assert!(
+        err.contains("shadow.samples") && err.contains("2..=256"),
+        "{err}"
+    );
     let (ok, _, err) = voxlight(&["graph", "--set", "shadow.samples"]);
     assert!(!ok && err.contains("key=value"), "{err}");
 }
@@ -49,14 +83,25 @@ fn unknown_parameter_lists_valid_ones() {
 fn params_lists_every_key() {
     let (ok, out, _) = voxlight(&["params"]);
     assert!(ok);
-    for k in ["voxelize.width = 640", "shadow.samples = 24", "shadow.max_length = 0.875", "forward.specular_power = 22.0", "tonemap.exposure"] {
+    for k in [
+        "voxelize.width = 640",
+        "shadow.samples = 24",
+        "shadow.max_length = 0.875",
+        "forward.specular_power = 22.0",
+        "tonemap.exposure",
+    ] {
         assert!(out.contains(k), "missing {k} in\n{out}");
     }
 }
 
 #[test]
 fn bad_scene_is_a_typed_error() {
-    let (ok, _, err) = voxlight(&["render", "no/such/scene.ron", "-o", tmp("x.png").to_str().unwrap()]);
+    let (ok, _, err) = voxlight(&[
+        "render",
+        "no/such/scene.ron",
+        "-o",
+        tmp("x.png").to_str().unwrap(),
+    ]);
     assert!(!ok);
     assert!(err.contains("no/such/scene.ron"), "{err}");
     let broken = tmp("broken.ron");
@@ -78,12 +123,20 @@ fn render_writes_a_png_and_never_overwrites_without_force() {
     let img = image::open(&out).unwrap();
     assert_eq!((img.width(), img.height()), (96, 54));
     // a lit frame, not black
-    let mean: f64 = img.to_rgb8().pixels().map(|p| p.0.iter().map(|&c| c as f64).sum::<f64>()).sum::<f64>() / (96.0 * 54.0 * 3.0);
+    let mean: f64 = img
+        .to_rgb8()
+        .pixels()
+        .map(|p| p.0.iter().map(|&c| c as f64).sum::<f64>())
+        .sum::<f64>()
+        / (96.0 * 54.0 * 3.0);
     assert!(mean > 10.0, "mean {mean}");
 
     std::fs::write(&out, b"precious").unwrap();
     let (ok, _, err) = voxlight(&args);
-    assert!(!ok && err.contains("already exists") && err.contains("--force"), "{err}");
+    assert!(
+        !ok && err.contains("already exists") && err.contains("--force"),
+        "{err}"
+    );
     assert_eq!(std::fs::read(&out).unwrap(), b"precious");
     args.push("--force");
     let (ok, _, err) = voxlight(&args);
@@ -95,24 +148,44 @@ fn render_writes_a_png_and_never_overwrites_without_force() {
 fn bench_writes_json_with_per_node_times() {
     let json = tmp("bench.json");
     let _ = std::fs::remove_file(&json);
-    let mut args = vec!["bench", "--frames", "3", "--warmup", "1", "--json", json.to_str().unwrap()];
+    let mut args = vec![
+        "bench",
+        "--frames",
+        "3",
+        "--warmup",
+        "1",
+        "--json",
+        json.to_str().unwrap(),
+    ];
     args.extend_from_slice(SMALL);
     let (ok, _, err) = voxlight(&args);
     assert!(ok, "{err}");
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert_eq!(v["scene"], "diorama");
     assert_eq!(v["width"], 96);
     assert_eq!(v["height"], 54);
     assert_eq!(v["frames"], 3);
     assert!(v["adapter"].as_str().is_some_and(|a| !a.is_empty()));
-    let labels: Vec<&str> = v["nodes"].as_array().unwrap().iter().map(|n| n["label"].as_str().unwrap()).collect();
-    assert_eq!(labels, ["scene", "voxelize", "pyramid", "shadow", "forward", "tonemap"]);
+    let labels: Vec<&str> = v["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n["label"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        labels,
+        ["scene", "voxelize", "pyramid", "shadow", "forward", "tonemap"]
+    );
     for n in v["nodes"].as_array().unwrap() {
         if v["gpu_timestamps"] == true {
             assert!(n["gpu_ms_median"].as_f64().unwrap() >= 0.0);
             assert!(n["gpu_ms_p95"].as_f64().unwrap() >= n["gpu_ms_median"].as_f64().unwrap());
         }
     }
-    let (m, p) = (v["frame_ms_median"].as_f64().unwrap(), v["frame_ms_p95"].as_f64().unwrap());
+    let (m, p) = (
+        v["frame_ms_median"].as_f64().unwrap(),
+        v["frame_ms_p95"].as_f64().unwrap(),
+    );
     assert!(m > 0.0 && p >= m, "{m} {p}");
 }

@@ -17,11 +17,17 @@ fn golden(name: &str) {
     let scene = voxlight::scene::Scene::builtin(name).unwrap();
     let (w, h) = (320u32, 180u32);
     let rgba = voxlight::render(gpu, &scene, w, h, &[]).unwrap_or_else(|e| panic!("{e}"));
-    let rgb: Vec<u8> = rgba.chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect();
+    let rgb: Vec<u8> = rgba
+        .chunks_exact(4)
+        .flat_map(|p| [p[0], p[1], p[2]])
+        .collect();
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/reference");
     let expected = dir.join(format!("{name}.png"));
     let actual = dir.join(format!("{name}-actual.png"));
-    image::RgbImage::from_raw(w, h, rgb.clone()).unwrap().save(&actual).unwrap();
+    image::RgbImage::from_raw(w, h, rgb.clone())
+        .unwrap()
+        .save(&actual)
+        .unwrap();
     if std::env::var_os("VOXLIGHT_BLESS").is_some() {
         std::fs::copy(&actual, &expected).unwrap();
         println!("blessed {}", expected.display());
@@ -34,12 +40,19 @@ fn golden(name: &str) {
     let t = nv_flip::FlipImageRgb8::with_data(w, h, &rgb);
     let err = nv_flip::flip(r, t, nv_flip::DEFAULT_PIXELS_PER_DEGREE);
     let diff = err.apply_color_lut(&nv_flip::magma_lut());
-    image::RgbImage::from_raw(w, h, diff.to_vec()).unwrap().save(dir.join(format!("{name}-difference.png"))).unwrap();
+    image::RgbImage::from_raw(w, h, diff.to_vec())
+        .unwrap()
+        .save(dir.join(format!("{name}-difference.png")))
+        .unwrap();
     let mut pool = nv_flip::FlipPool::from_image(&err);
     let mean = pool.mean();
     let p95 = pool.get_percentile(0.95, true);
     println!("{name}: FLIP mean {mean:.5}, p95 {p95:.5} (limit mean {MEAN_FLIP_MAX})");
-    assert!(mean <= MEAN_FLIP_MAX, "{name}: FLIP mean {mean} > {MEAN_FLIP_MAX}; see {}", actual.display());
+    assert!(
+        mean <= MEAN_FLIP_MAX,
+        "{name}: FLIP mean {mean} > {MEAN_FLIP_MAX}; see {}",
+        actual.display()
+    );
 }
 
 #[test]

@@ -7,12 +7,15 @@ use crate::error::{GraphError, ParamError};
 use crate::gpu::Gpu;
 use crate::graph::{declare, usage_union, Plan};
 use crate::node::{Access, Node, PassTimer, PrepareCtx, RecordCtx};
-use std::cell::Cell;
 use crate::slot::{kind, Slot};
 use crate::timing::{FrameTimings, NodeTiming, Timer};
+use std::cell::Cell;
 
 enum Resource {
-    Texture { texture: wgpu::Texture, view: wgpu::TextureView },
+    Texture {
+        texture: wgpu::Texture,
+        view: wgpu::TextureView,
+    },
     Buffer(wgpu::Buffer),
 }
 
@@ -23,7 +26,9 @@ pub struct Resources {
 
 impl Resources {
     fn missing(slot: &str) -> GraphError {
-        GraphError::UnknownOutput { slot: slot.to_string() }
+        GraphError::UnknownOutput {
+            slot: slot.to_string(),
+        }
     }
     /// The texture in slot `name`.
     pub fn texture(&self, name: &str) -> Result<&wgpu::Texture, GraphError> {
@@ -61,7 +66,11 @@ impl CompiledGraph {
     pub(crate) fn new(gpu: &Gpu, plan: Plan, all: Vec<Box<dyn Node>>) -> Result<Self, GraphError> {
         // Phase: keep only the nodes that run, in order.
         let mut slots: Vec<Option<Box<dyn Node>>> = all.into_iter().map(Some).collect();
-        let nodes: Vec<Box<dyn Node>> = plan.order.iter().map(|&i| slots[i].take().expect("each index once")).collect();
+        let nodes: Vec<Box<dyn Node>> = plan
+            .order
+            .iter()
+            .map(|&i| slots[i].take().expect("each index once"))
+            .collect();
 
         // Phase: allocate one resource per slot the kept nodes write.
         let mut map = HashMap::new();
@@ -88,12 +97,14 @@ impl CompiledGraph {
                         let view = texture.create_view(&Default::default());
                         Resource::Texture { texture, view }
                     }
-                    AnyDesc::Buffer(d) => Resource::Buffer(gpu.device.create_buffer(&wgpu::BufferDescriptor {
-                        label: Some(w.slot),
-                        size: d.size.max(16).div_ceil(4) * 4,
-                        usage: bu.unwrap_or(d.usage) | wgpu::BufferUsages::COPY_SRC,
-                        mapped_at_creation: false,
-                    })),
+                    AnyDesc::Buffer(d) => {
+                        Resource::Buffer(gpu.device.create_buffer(&wgpu::BufferDescriptor {
+                            label: Some(w.slot),
+                            size: d.size.max(16).div_ceil(4) * 4,
+                            usage: bu.unwrap_or(d.usage) | wgpu::BufferUsages::COPY_SRC,
+                            mapped_at_creation: false,
+                        }))
+                    }
                 };
                 map.insert(w.slot, res);
             }
@@ -101,7 +112,9 @@ impl CompiledGraph {
         let resources = Resources { map };
 
         let mut g = CompiledGraph {
-            timer: gpu.timestamps.then(|| Timer::new(&gpu.device, &gpu.queue, nodes.len())),
+            timer: gpu
+                .timestamps
+                .then(|| Timer::new(&gpu.device, &gpu.queue, nodes.len())),
             plan,
             nodes,
             resources,
@@ -140,9 +153,11 @@ impl CompiledGraph {
 
     /// Records, submits and waits for one frame; returns its timings.
     pub fn run(&mut self, gpu: &Gpu) -> Result<FrameTimings, GraphError> {
-        let mut encoder = gpu.device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
-            label: Some("voxlight frame"),
-        });
+        let mut encoder = gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("voxlight frame"),
+            });
         let guard = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let mut passes = Vec::with_capacity(self.nodes.len());
         for (k, node) in self.nodes.iter_mut().enumerate() {
@@ -182,11 +197,21 @@ impl CompiledGraph {
                 t.decode(&bytes, &labels, &passes)
             }
             None => (
-                labels.into_iter().map(|label| NodeTiming { label, gpu_ms: None }).collect(),
+                labels
+                    .into_iter()
+                    .map(|label| NodeTiming {
+                        label,
+                        gpu_ms: None,
+                    })
+                    .collect(),
                 None,
             ),
         };
-        Ok(FrameTimings { nodes, gpu_ms, wall_ms })
+        Ok(FrameTimings {
+            nodes,
+            gpu_ms,
+            wall_ms,
+        })
     }
 
     /// The texture in `slot` (any slot of a node that ran).
@@ -200,7 +225,12 @@ impl CompiledGraph {
     }
 
     /// Reads back one mip of a texture slot, rows tightly packed.
-    pub fn read_texture(&self, gpu: &Gpu, slot: Slot<kind::Texture>, mip: u32) -> Result<Vec<u8>, GraphError> {
+    pub fn read_texture(
+        &self,
+        gpu: &Gpu,
+        slot: Slot<kind::Texture>,
+        mip: u32,
+    ) -> Result<Vec<u8>, GraphError> {
         Ok(gpu.read_texture(self.texture(slot)?, mip)?)
     }
 
@@ -208,9 +238,17 @@ impl CompiledGraph {
     /// resources (a size, say) is refused: set it before compiling.
     pub fn set_param(&mut self, dotted: &str, value: &str) -> Result<(), ParamError> {
         let label = dotted.split_once('.').map(|(l, _)| l).unwrap_or(dotted);
-        let before = self.nodes.iter().find(|n| n.label() == label).map(|n| declare(n.as_ref()));
+        let before = self
+            .nodes
+            .iter()
+            .find(|n| n.label() == label)
+            .map(|n| declare(n.as_ref()));
         crate::graph::set_param(&mut self.nodes, dotted, value)?;
-        let node = self.nodes.iter().find(|n| n.label() == label).expect("set_param found it");
+        let node = self
+            .nodes
+            .iter()
+            .find(|n| n.label() == label)
+            .expect("set_param found it");
         if before.is_some_and(|b| b != declare(node.as_ref())) {
             return Err(ParamError::InvalidValue {
                 key: dotted.to_string(),

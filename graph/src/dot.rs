@@ -5,21 +5,43 @@ use std::fmt::Write;
 
 /// DOT text of a plan.
 pub fn to_dot(plan: &Plan) -> String {
-    let mut s = String::from("digraph voxlight {\n  rankdir=LR;\n  node [shape=box, fontname=\"monospace\"];\n");
+    let mut s = String::from(
+        "digraph voxlight {\n  rankdir=LR;\n  node [shape=box, fontname=\"monospace\"];\n",
+    );
     for (i, label) in plan.labels.iter().enumerate() {
         let culled = !plan.order.contains(&i);
         let tech = &plan.techniques[i];
-        let text = if tech != label { format!("{label}\\n({tech})") } else { label.clone() };
-        let style = if culled { ", style=dashed, color=gray, fontcolor=gray" } else { "" };
+        let text = if tech != label {
+            format!("{label}\\n({tech})")
+        } else {
+            label.clone()
+        };
+        let style = if culled {
+            ", style=dashed, color=gray, fontcolor=gray"
+        } else {
+            ""
+        };
         let _ = writeln!(s, "  \"{label}\" [label=\"{text}\"{style}];");
     }
     for e in &plan.edges {
-        let _ = writeln!(s, "  \"{}\" -> \"{}\" [label=\"{}\"];", plan.labels[e.from], plan.labels[e.to], e.slot);
+        let _ = writeln!(
+            s,
+            "  \"{}\" -> \"{}\" [label=\"{}\"];",
+            plan.labels[e.from], plan.labels[e.to], e.slot
+        );
     }
     for o in &plan.outputs {
-        if let Some(w) = plan.decls.iter().position(|d| d.writes.iter().any(|x| x.slot == *o)) {
+        if let Some(w) = plan
+            .decls
+            .iter()
+            .position(|d| d.writes.iter().any(|x| x.slot == *o))
+        {
             let _ = writeln!(s, "  \"output: {o}\" [shape=ellipse];");
-            let _ = writeln!(s, "  \"{}\" -> \"output: {o}\" [label=\"{o}\"];", plan.labels[w]);
+            let _ = writeln!(
+                s,
+                "  \"{}\" -> \"output: {o}\" [label=\"{o}\"];",
+                plan.labels[w]
+            );
         }
     }
     s.push_str("}\n");

@@ -38,7 +38,8 @@ pub enum GpuError {
 pub const REQUIRED_FEATURES: wgpu::Features = wgpu::Features::empty();
 /// Features used when present: trilinear filtering of R32Float volumes (without it,
 /// nodes fall back to RGBA16F), and per-node GPU timestamps.
-pub const OPTIONAL_FEATURES: wgpu::Features = wgpu::Features::FLOAT32_FILTERABLE.union(wgpu::Features::TIMESTAMP_QUERY);
+pub const OPTIONAL_FEATURES: wgpu::Features =
+    wgpu::Features::FLOAT32_FILTERABLE.union(wgpu::Features::TIMESTAMP_QUERY);
 /// Features used when present: per-node GPU timestamps.
 pub const TIMESTAMP_FEATURES: wgpu::Features = wgpu::Features::TIMESTAMP_QUERY;
 
@@ -81,7 +82,10 @@ impl Gpu {
 
     /// "name (backend, type)".
     pub fn describe(&self) -> String {
-        format!("{} ({:?}, {:?})", self.info.name, self.info.backend, self.info.device_type)
+        format!(
+            "{} ({:?}, {:?})",
+            self.info.name, self.info.backend, self.info.device_type
+        )
     }
 
     /// Opens the best adapter without printing.
@@ -106,7 +110,11 @@ impl Gpu {
         }
         if adapters.is_empty() {
             return Err(GpuError::NoAdapter {
-                backends: tries.iter().map(|b| format!("{b:?}")).collect::<Vec<_>>().join(", then "),
+                backends: tries
+                    .iter()
+                    .map(|b| format!("{b:?}"))
+                    .collect::<Vec<_>>()
+                    .join(", then "),
             });
         }
         if let Ok(name) = std::env::var("WGPU_ADAPTER_NAME") {
@@ -190,17 +198,17 @@ impl Gpu {
     /// Reads one mip level of a texture (it must have `COPY_SRC`), all depth slices or
     /// layers, rows tightly packed.
     pub fn read_texture(&self, texture: &wgpu::Texture, mip: u32) -> Result<Vec<u8>, GpuError> {
-        let texel = texture
-            .format()
-            .block_copy_size(None)
-            .ok_or_else(|| GpuError::Readback(format!("format {:?} cannot be copied", texture.format())))?;
+        let texel = texture.format().block_copy_size(None).ok_or_else(|| {
+            GpuError::Readback(format!("format {:?} cannot be copied", texture.format()))
+        })?;
         let size = texture.size().mip_level_size(mip, texture.dimension());
         let depth = match texture.dimension() {
             wgpu::TextureDimension::D3 => size.depth_or_array_layers,
             _ => size.depth_or_array_layers,
         };
         let row = size.width * texel;
-        let padded = row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let padded =
+            row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
         let total = padded as u64 * size.height as u64 * depth as u64;
         let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("texture readback"),

@@ -98,7 +98,11 @@ impl Graph {
     /// Swaps the node labelled `label` for `node` (a different technique for the same
     /// job), returning the old one. The new node must still write every slot of the old
     /// one that another node reads.
-    pub fn replace(&mut self, label: &str, node: impl Node + 'static) -> Result<Box<dyn Node>, GraphError> {
+    pub fn replace(
+        &mut self,
+        label: &str,
+        node: impl Node + 'static,
+    ) -> Result<Box<dyn Node>, GraphError> {
         let i = self.index(label).ok_or_else(|| self.unknown(label))?;
         if let Some(j) = self.index(node.label()) {
             if j != i {
@@ -114,7 +118,12 @@ impl Graph {
                 continue;
             }
             for (k, other) in self.nodes.iter().enumerate() {
-                if k != i && declare(other.as_ref()).reads.iter().any(|r| r.slot == w.slot) {
+                if k != i
+                    && declare(other.as_ref())
+                        .reads
+                        .iter()
+                        .any(|r| r.slot == w.slot)
+                {
                     return Err(GraphError::InterfaceMismatch {
                         label: label.to_string(),
                         new_label: node.label().to_string(),
@@ -172,7 +181,12 @@ impl Graph {
                         reader: labels[i].clone(),
                     });
                 };
-                let desc = &decls[w].writes.iter().find(|x| x.slot == r.slot).expect("writer index is consistent").desc;
+                let desc = &decls[w]
+                    .writes
+                    .iter()
+                    .find(|x| x.slot == r.slot)
+                    .expect("writer index is consistent")
+                    .desc;
                 if desc.kind_name() != r.usage.kind_name() {
                     return Err(GraphError::KindMismatch {
                         slot: r.slot.to_string(),
@@ -183,13 +197,19 @@ impl Graph {
                     });
                 }
                 if w != i {
-                    edges.push(Edge { from: w, to: i, slot: r.slot });
+                    edges.push(Edge {
+                        from: w,
+                        to: i,
+                        slot: r.slot,
+                    });
                 }
             }
         }
         for o in outputs {
             if !writer.contains_key(o) {
-                return Err(GraphError::UnknownOutput { slot: o.to_string() });
+                return Err(GraphError::UnknownOutput {
+                    slot: o.to_string(),
+                });
             }
         }
 
@@ -222,14 +242,18 @@ impl Graph {
             }
         }
         let order: Vec<usize> = sorted.iter().map(|n| g[*n]).filter(|&i| keep[i]).collect();
-        let culled = (0..self.nodes.len()).filter(|&i| !keep[i]).map(|i| labels[i].clone()).collect();
+        let culled = (0..self.nodes.len())
+            .filter(|&i| !keep[i])
+            .map(|i| labels[i].clone())
+            .collect();
 
         // Phase 5: resolve texture sizes.
         let mut sizes = HashMap::new();
         for (i, d) in decls.iter().enumerate() {
             for w in &d.writes {
                 if let AnyDesc::Texture(_) = w.desc {
-                    let s = resolve_size(w.slot, &decls, &writer, &labels[i], &mut BTreeSet::new())?;
+                    let s =
+                        resolve_size(w.slot, &decls, &writer, &labels[i], &mut BTreeSet::new())?;
                     sizes.insert(w.slot, s);
                 }
             }
@@ -237,7 +261,11 @@ impl Graph {
 
         Ok(Plan {
             labels,
-            techniques: self.nodes.iter().map(|n| n.technique().to_string()).collect(),
+            techniques: self
+                .nodes
+                .iter()
+                .map(|n| n.technique().to_string())
+                .collect(),
             decls,
             order,
             culled,
@@ -256,7 +284,10 @@ impl Graph {
 }
 
 /// Union of the usages every node declares for `slot`, plus the writer's own.
-pub(crate) fn usage_union(plan: &Plan, slot: &str) -> (Option<wgpu::TextureUsages>, Option<wgpu::BufferUsages>) {
+pub(crate) fn usage_union(
+    plan: &Plan,
+    slot: &str,
+) -> (Option<wgpu::TextureUsages>, Option<wgpu::BufferUsages>) {
     let mut t = None::<wgpu::TextureUsages>;
     let mut b = None::<wgpu::BufferUsages>;
     for &i in &plan.order {
@@ -284,7 +315,13 @@ fn resolve_size(
     visiting: &mut BTreeSet<&'static str>,
 ) -> Result<[u32; 3], GraphError> {
     let w = writer[slot];
-    let desc = match &decls[w].writes.iter().find(|x| x.slot == slot).expect("writer index is consistent").desc {
+    let desc = match &decls[w]
+        .writes
+        .iter()
+        .find(|x| x.slot == slot)
+        .expect("writer index is consistent")
+        .desc
+    {
         AnyDesc::Texture(d) => d.clone(),
         AnyDesc::Buffer(_) => unreachable!("only texture slots are sized"),
     };
@@ -300,7 +337,14 @@ fn resolve_size(
             let Some(&ow) = writer.get(of) else {
                 return Err(bad("no node writes"));
             };
-            if !matches!(decls[ow].writes.iter().find(|x| x.slot == of).map(|x| &x.desc), Some(AnyDesc::Texture(_))) {
+            if !matches!(
+                decls[ow]
+                    .writes
+                    .iter()
+                    .find(|x| x.slot == of)
+                    .map(|x| &x.desc),
+                Some(AnyDesc::Texture(_))
+            ) {
                 return Err(bad("is not a texture"));
             }
             if !visiting.insert(slot) {
@@ -318,14 +362,21 @@ pub(crate) fn declare(node: &dyn Node) -> Declaration {
     d.finish()
 }
 
-pub(crate) fn set_param(nodes: &mut [Box<dyn Node>], dotted: &str, value: &str) -> Result<(), ParamError> {
+pub(crate) fn set_param(
+    nodes: &mut [Box<dyn Node>],
+    dotted: &str,
+    value: &str,
+) -> Result<(), ParamError> {
     let valid = param_keys(nodes);
     let unknown = || ParamError::UnknownKey {
         key: dotted.to_string(),
         valid: valid.clone(),
     };
     let (label, key) = dotted.split_once('.').ok_or_else(unknown)?;
-    let node = nodes.iter_mut().find(|n| n.label() == label).ok_or_else(unknown)?;
+    let node = nodes
+        .iter_mut()
+        .find(|n| n.label() == label)
+        .ok_or_else(unknown)?;
     match node.set_param(key, value) {
         Err(ParamError::UnknownKey { .. }) => Err(unknown()),
         other => other,
@@ -343,5 +394,10 @@ pub(crate) fn param_keys(nodes: &[Box<dyn Node>]) -> Vec<String> {
 }
 
 pub(crate) fn params(nodes: &[Box<dyn Node>]) -> serde_json::Value {
-    serde_json::Value::Object(nodes.iter().map(|n| (n.label().to_string(), n.params())).collect())
+    serde_json::Value::Object(
+        nodes
+            .iter()
+            .map(|n| (n.label().to_string(), n.params()))
+            .collect(),
+    )
 }

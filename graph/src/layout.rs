@@ -8,7 +8,11 @@ pub fn uniform(binding: u32, visibility: ShaderStages) -> Entry {
     Entry {
         binding,
         visibility,
-        ty: BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None },
+        ty: BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
         count: None,
     }
 }
@@ -42,16 +46,30 @@ pub fn texture(binding: u32, visibility: ShaderStages, dim: wgpu::TextureViewDim
 }
 
 /// A write-only storage texture.
-pub fn storage_texture(binding: u32, visibility: ShaderStages, format: wgpu::TextureFormat, dim: wgpu::TextureViewDimension) -> Entry {
+pub fn storage_texture(
+    binding: u32,
+    visibility: ShaderStages,
+    format: wgpu::TextureFormat,
+    dim: wgpu::TextureViewDimension,
+) -> Entry {
     Entry {
         binding,
         visibility,
-        ty: BindingType::StorageTexture { access: wgpu::StorageTextureAccess::WriteOnly, format, view_dimension: dim },
+        ty: BindingType::StorageTexture {
+            access: wgpu::StorageTextureAccess::WriteOnly,
+            format,
+            view_dimension: dim,
+        },
         count: None,
     }
 }
 
 /// A filtering sampler.
 pub fn sampler(binding: u32, visibility: ShaderStages) -> Entry {
-    Entry { binding, visibility, ty: BindingType::Sampler(wgpu::SamplerBindingType::Filtering), count: None }
+    Entry {
+        binding,
+        visibility,
+        ty: BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+        count: None,
+    }
 }

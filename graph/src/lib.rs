@@ -22,15 +22,15 @@ mod dot;
 mod error;
 mod gpu;
 mod graph;
-mod node;
 pub mod layout;
+mod node;
 pub mod params;
-pub mod texel;
 mod slot;
+pub mod texel;
 mod timing;
 
 pub use compiled::{CompiledGraph, Resources};
-pub use declare::{Access, AnyDesc, AnyUsage, Declare, Declaration, Write};
+pub use declare::{Access, AnyDesc, AnyUsage, Declaration, Declare, Write};
 pub use error::{GraphError, ParamError};
 pub use gpu::{Gpu, GpuError};
 pub use graph::{Edge, Graph, Plan};

@@ -176,7 +176,8 @@ pub(crate) fn naga_check(node: &str, label: &str, source: &str) -> Result<(), Gr
         node: node.to_string(),
         message: format!("shader {label}: {message}"),
     };
-    let module = wgpu::naga::front::wgsl::parse_str(source).map_err(|e| fail(e.emit_to_string(source)))?;
+    let module =
+        wgpu::naga::front::wgsl::parse_str(source).map_err(|e| fail(e.emit_to_string(source)))?;
     Validator::new(ValidationFlags::all(), Capabilities::all())
         .validate(&module)
         .map_err(|e| fail(e.emit_to_string(source)))?;

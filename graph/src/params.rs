@@ -91,7 +91,10 @@ mod tests {
 
     #[test]
     fn sets_and_rejects() {
-        let mut p = P { samples: 24, scale: 0.875 };
+        let mut p = P {
+            samples: 24,
+            scale: 0.875,
+        };
         set(&mut p, "shadow", "samples", "16").unwrap();
         assert_eq!(p.samples, 16);
         let e = set(&mut p, "shadow", "sample", "3").unwrap_err();
@@ -102,10 +105,25 @@ mod tests {
                 valid: vec!["shadow.samples".into(), "shadow.scale".into()]
             }
         );
-        assert!(matches!(set(&mut p, "shadow", "samples", "-1"), Err(ParamError::InvalidValue { .. })));
-        assert!(matches!(set(&mut p, "shadow", "samples", "0"), Err(ParamError::InvalidValue { .. })));
-        assert!(matches!(set(&mut p, "shadow", "scale", "abc"), Err(ParamError::InvalidValue { .. })));
-        assert_eq!(p, P { samples: 16, scale: 0.875 });
+        assert!(matches!(
+            set(&mut p, "shadow", "samples", "-1"),
+            Err(ParamError::InvalidValue { .. })
+        ));
+        assert!(matches!(
+            set(&mut p, "shadow", "samples", "0"),
+            Err(ParamError::InvalidValue { .. })
+        ));
+        assert!(matches!(
+            set(&mut p, "shadow", "scale", "abc"),
+            Err(ParamError::InvalidValue { .. })
+        ));
+        assert_eq!(
+            p,
+            P {
+                samples: 16,
+                scale: 0.875
+            }
+        );
         assert_eq!(split_assignment("a.b=3").unwrap(), ("a.b", "3"));
         assert!(split_assignment("a.b").is_err());
     }

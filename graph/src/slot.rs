@@ -121,7 +121,12 @@ pub struct TextureDesc {
 
 impl TextureDesc {
     /// A 2D texture of an absolute size.
-    pub fn d2(width: u32, height: u32, format: wgpu::TextureFormat, usage: wgpu::TextureUsages) -> Self {
+    pub fn d2(
+        width: u32,
+        height: u32,
+        format: wgpu::TextureFormat,
+        usage: wgpu::TextureUsages,
+    ) -> Self {
         TextureDesc {
             size: Size::Absolute([width, height, 1]),
             format,

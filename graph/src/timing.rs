@@ -53,7 +53,12 @@ impl Timer {
 
     /// Converts resolved ticks into per-node milliseconds. `passes[i]` is how many
     /// timed passes node `i` recorded; a node with none did no GPU work (0 ms).
-    pub fn decode(&self, bytes: &[u8], labels: &[String], passes: &[u32]) -> (Vec<NodeTiming>, Option<f64>) {
+    pub fn decode(
+        &self,
+        bytes: &[u8],
+        labels: &[String],
+        passes: &[u32],
+    ) -> (Vec<NodeTiming>, Option<f64>) {
         let ticks: Vec<u64> = bytes
             .chunks_exact(8)
             .map(|c| u64::from_le_bytes(c.try_into().expect("chunks of 8")))
@@ -75,7 +80,10 @@ impl Timer {
                     (true, Some(&j)) => ms(ticks[2 * j + 1], ticks[2 * i + 1]),
                     (true, None) => ms(ticks[2 * i], ticks[2 * i + 1]),
                 };
-                NodeTiming { label: l.clone(), gpu_ms: Some(gpu_ms) }
+                NodeTiming {
+                    label: l.clone(),
+                    gpu_ms: Some(gpu_ms),
+                }
             })
             .collect();
         let total = match (timed.first(), timed.last()) {

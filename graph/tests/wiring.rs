@@ -1,8 +1,8 @@
 //! Graph logic without a GPU: every wiring error is typed and names nodes and slots.
 
 use voxlight_graph::{
-    kind, wgpu, BufferDesc, BufferSlot, Declare, Graph, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Size,
-    Slot, TextureDesc, TextureSlot,
+    kind, wgpu, BufferDesc, BufferSlot, Declare, Graph, GraphError, Node, ParamError, PrepareCtx,
+    RecordCtx, Size, Slot, TextureDesc, TextureSlot,
 };
 
 /// A node that only declares: reads `reads`, writes `writes` (textures, 8x8).
@@ -31,7 +31,12 @@ impl Node for Stub {
         for w in &self.writes {
             d.write(
                 TextureSlot::new(w),
-                TextureDesc::d2(8, 8, wgpu::TextureFormat::Rgba8Unorm, wgpu::TextureUsages::STORAGE_BINDING),
+                TextureDesc::d2(
+                    8,
+                    8,
+                    wgpu::TextureFormat::Rgba8Unorm,
+                    wgpu::TextureUsages::STORAGE_BINDING,
+                ),
             );
         }
     }
@@ -55,7 +60,11 @@ fn chain() -> Graph {
 #[test]
 fn orders_by_slots_and_culls_what_feeds_no_output() {
     let plan = chain().plan(&["out"]).unwrap();
-    let order: Vec<&str> = plan.order.iter().map(|&i| plan.labels[i].as_str()).collect();
+    let order: Vec<&str> = plan
+        .order
+        .iter()
+        .map(|&i| plan.labels[i].as_str())
+        .collect();
     assert_eq!(order, ["a", "b", "c"]);
     assert_eq!(plan.culled, ["unused"]);
     let plan = chain().plan(&["out", "debug"]).unwrap();
@@ -84,8 +93,14 @@ fn missing_producer_names_slot_and_reader() {
     let mut g = Graph::new();
     g.add(stub("forward", &["sh0"], &["hdr"])).unwrap();
     let e = g.plan(&["hdr"]).unwrap_err();
-    assert!(matches!(&e, GraphError::MissingProducer { slot, reader } if slot == "sh0" && reader == "forward"), "{e}");
-    assert_eq!(e.to_string(), "node `forward` reads slot `sh0`, but no node writes it");
+    assert!(
+        matches!(&e, GraphError::MissingProducer { slot, reader } if slot == "sh0" && reader == "forward"),
+        "{e}"
+    );
+    assert_eq!(
+        e.to_string(),
+        "node `forward` reads slot `sh0`, but no node writes it"
+    );
 }
 
 #[test]
@@ -103,8 +118,12 @@ fn duplicate_writer_names_both() {
 #[test]
 fn duplicate_and_unknown_labels() {
     let mut g = chain();
-    assert!(matches!(g.add(stub("a", &[], &["q"])), Err(GraphError::DuplicateLabel { label }) if label == "a"));
-    let Err(e) = g.replace("nope", stub("nope", &[], &[])) else { panic!("replaced an unknown label") };
+    assert!(
+        matches!(g.add(stub("a", &[], &["q"])), Err(GraphError::DuplicateLabel { label }) if label == "a")
+    );
+    let Err(e) = g.replace("nope", stub("nope", &[], &[])) else {
+        panic!("replaced an unknown label")
+    };
     match e {
         GraphError::UnknownLabel { label, available } => {
             assert_eq!(label, "nope");
@@ -112,18 +131,26 @@ fn duplicate_and_unknown_labels() {
         }
         e => panic!("{e}"),
     }
-    assert!(matches!(g.node("zzz").map(|n| n.label().to_string()), Err(GraphError::UnknownLabel { .. })));
+    assert!(matches!(
+        g.node("zzz").map(|n| n.label().to_string()),
+        Err(GraphError::UnknownLabel { .. })
+    ));
 }
 
 #[test]
 fn replacement_must_keep_slots_that_others_read() {
     let mut g = chain();
     // Writes `b` still: accepted, and the old node comes back.
-    let old = g.replace("b", stub("b2", &["a"], &["b"])).map_err(|e| e.to_string()).unwrap();
+    let old = g
+        .replace("b", stub("b2", &["a"], &["b"]))
+        .map_err(|e| e.to_string())
+        .unwrap();
     assert_eq!(old.label(), "b");
     assert_eq!(g.labels(), ["c", "a", "b2", "unused"]);
     // No longer writes `b`, which `c` reads.
-    let Err(e) = g.replace("b2", stub("b3", &["a"], &["other"])) else { panic!("accepted a replacement that drops a read slot") };
+    let Err(e) = g.replace("b2", stub("b3", &["a"], &["other"])) else {
+        panic!("accepted a replacement that drops a read slot")
+    };
     assert!(
         matches!(&e, GraphError::InterfaceMismatch { label, slot, reader, .. } if label == "b2" && slot == "b" && reader == "c"),
         "{e}"
@@ -146,7 +173,13 @@ fn unknown_output_and_kind_mismatch() {
         }
         fn declare(&self, d: &mut Declare) {
             d.read(BufferSlot::new("a"), wgpu::BufferUsages::UNIFORM);
-            d.write(BufferSlot::new("z"), BufferDesc { size: 16, usage: wgpu::BufferUsages::STORAGE });
+            d.write(
+                BufferSlot::new("z"),
+                BufferDesc {
+                    size: 16,
+                    usage: wgpu::BufferUsages::STORAGE,
+                },
+            );
         }
         fn prepare(&mut self, _: &PrepareCtx) -> Result<(), GraphError> {
             Ok(())
@@ -172,8 +205,16 @@ fn relative_sizes_resolve_and_bad_references_are_errors() {
             self.1
         }
         fn declare(&self, d: &mut Declare) {
-            let mut desc = TextureDesc::d2(1, 1, wgpu::TextureFormat::R32Float, wgpu::TextureUsages::STORAGE_BINDING);
-            desc.size = Size::Relative { of: self.0, scale: [0.5, 0.5, 1.0] };
+            let mut desc = TextureDesc::d2(
+                1,
+                1,
+                wgpu::TextureFormat::R32Float,
+                wgpu::TextureUsages::STORAGE_BINDING,
+            );
+            desc.size = Size::Relative {
+                of: self.0,
+                scale: [0.5, 0.5, 1.0],
+            };
             d.write(Slot::<kind::Texture>::new(self.1), desc);
         }
         fn prepare(&mut self, _: &PrepareCtx) -> Result<(), GraphError> {
@@ -192,7 +233,10 @@ fn relative_sizes_resolve_and_bad_references_are_errors() {
     assert_eq!(plan.sizes["quarter"], [2, 2, 1]);
     g.add(Half("missing", "orphan")).unwrap();
     let e = g.plan(&["quarter"]).unwrap_err();
-    assert!(matches!(&e, GraphError::BadRelativeSize { slot, of, .. } if slot == "orphan" && of == "missing"), "{e}");
+    assert!(
+        matches!(&e, GraphError::BadRelativeSize { slot, of, .. } if slot == "orphan" && of == "missing"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -203,7 +247,10 @@ fn dot_shows_edges_slots_outputs_and_culled_nodes() {
     assert!(dot.contains("\"a\" -> \"b\" [label=\"a\"]"), "{dot}");
     assert!(dot.contains("\"b\" -> \"c\" [label=\"b\"]"), "{dot}");
     assert!(dot.contains("\"c\" -> \"output: out\""), "{dot}");
-    assert!(dot.contains("\"unused\" [label=\"unused\", style=dashed"), "{dot}");
+    assert!(
+        dot.contains("\"unused\" [label=\"unused\", style=dashed"),
+        "{dot}"
+    );
 }
 
 #[test]

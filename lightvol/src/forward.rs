@@ -3,7 +3,10 @@
 use serde::{Deserialize, Serialize};
 use voxlight_graph::params::{self, Params};
 use voxlight_graph::wgpu::{self, util::DeviceExt};
-use voxlight_graph::{create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Slot, TextureDesc, TextureSlot};
+use voxlight_graph::{
+    create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Slot, TextureDesc,
+    TextureSlot,
+};
 use voxlight_voxel::gpu::vertex_layout;
 use voxlight_voxel::slots::{DRAW, FRAME, INDICES, OBJECTS, VERTICES, VOLUME};
 
@@ -33,7 +36,13 @@ pub struct ForwardParams {
 
 impl Default for ForwardParams {
     fn default() -> Self {
-        ForwardParams { width: 640, height: 360, specular_power: 22.0, normal_offset: 1.0, ambient: 1.0 }
+        ForwardParams {
+            width: 640,
+            height: 360,
+            specular_power: 22.0,
+            normal_offset: 1.0,
+            ambient: 1.0,
+        }
     }
 }
 
@@ -71,10 +80,22 @@ pub struct ForwardNode {
 impl ForwardNode {
     /// At `width` x `height` with default shading parameters.
     pub fn new(width: u32, height: u32) -> Self {
-        ForwardNode { params: ForwardParams { width, height, ..Default::default() }, prepared: None }
+        ForwardNode {
+            params: ForwardParams {
+                width,
+                height,
+                ..Default::default()
+            },
+            prepared: None,
+        }
     }
     fn uniform(&self) -> [f32; 4] {
-        [self.params.specular_power, self.params.normal_offset, self.params.ambient, 0.0]
+        [
+            self.params.specular_power,
+            self.params.normal_offset,
+            self.params.ambient,
+            0.0,
+        ]
     }
 }
 
@@ -96,8 +117,24 @@ impl Node for ForwardNode {
             .read(SH0, T::TEXTURE_BINDING)
             .read(SH1, T::TEXTURE_BINDING);
         let (w, h) = (self.params.width, self.params.height);
-        d.write(HDR, TextureDesc::d2(w, h, wgpu::TextureFormat::Rgba16Float, T::RENDER_ATTACHMENT | T::TEXTURE_BINDING));
-        d.write(DEPTH, TextureDesc::d2(w, h, wgpu::TextureFormat::Depth32Float, T::RENDER_ATTACHMENT));
+        d.write(
+            HDR,
+            TextureDesc::d2(
+                w,
+                h,
+                wgpu::TextureFormat::Rgba16Float,
+                T::RENDER_ATTACHMENT | T::TEXTURE_BINDING,
+            ),
+        );
+        d.write(
+            DEPTH,
+            TextureDesc::d2(
+                w,
+                h,
+                wgpu::TextureFormat::Depth32Float,
+                T::RENDER_ATTACHMENT,
+            ),
+        );
     }
     fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
         let device = ctx.device;
@@ -112,7 +149,11 @@ impl Node for ForwardNode {
                 compilation_options: Default::default(),
                 buffers: &[Some(vertex_layout())],
             },
-            primitive: wgpu::PrimitiveState { front_face: wgpu::FrontFace::Ccw, cull_mode: None, ..Default::default() },
+            primitive: wgpu::PrimitiveState {
+                front_face: wgpu::FrontFace::Ccw,
+                cull_mode: None,
+                ..Default::default()
+            },
             depth_stencil: Some(wgpu::DepthStencilState {
                 format: wgpu::TextureFormat::Depth32Float,
                 depth_write_enabled: Some(true),
@@ -149,25 +190,55 @@ impl Node for ForwardNode {
             label: Some("forward"),
             layout: &pipeline.get_bind_group_layout(0),
             entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: ctx.res.buffer(FRAME)?.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: ctx.res.buffer(VOLUME)?.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 2, resource: ctx.res.buffer(OBJECTS)?.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::TextureView(ctx.res.view(SH0)?) },
-                wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(ctx.res.view(SH1)?) },
-                wgpu::BindGroupEntry { binding: 5, resource: wgpu::BindingResource::Sampler(&sampler) },
-                wgpu::BindGroupEntry { binding: 6, resource: uniform.as_entire_binding() },
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: ctx.res.buffer(FRAME)?.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: ctx.res.buffer(VOLUME)?.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: ctx.res.buffer(OBJECTS)?.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: wgpu::BindingResource::TextureView(ctx.res.view(SH0)?),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: wgpu::BindingResource::TextureView(ctx.res.view(SH1)?),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 5,
+                    resource: wgpu::BindingResource::Sampler(&sampler),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 6,
+                    resource: uniform.as_entire_binding(),
+                },
             ],
         });
         let depth_view = ctx.res.view(DEPTH)?.clone();
-        self.prepared = Some(Prepared { pipeline, bind_group, uniform, depth_view });
+        self.prepared = Some(Prepared {
+            pipeline,
+            bind_group,
+            uniform,
+            depth_view,
+        });
         Ok(())
     }
     fn record(&mut self, ctx: &mut RecordCtx) -> Result<(), GraphError> {
         let u = self.uniform();
         let Some(p) = &self.prepared else {
-            return Err(GraphError::Pipeline { node: "forward".into(), message: "record before prepare".into() });
+            return Err(GraphError::Pipeline {
+                node: "forward".into(),
+                message: "record before prepare".into(),
+            });
         };
-        ctx.queue.write_buffer(&p.uniform, 0, bytemuck::cast_slice(&u));
+        ctx.queue
+            .write_buffer(&p.uniform, 0, bytemuck::cast_slice(&u));
         let hdr = ctx.res.view(HDR)?;
         let ts = ctx.render_timestamps();
         let mut pass = ctx.encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -176,11 +247,17 @@ impl Node for ForwardNode {
                 view: hdr,
                 depth_slice: None,
                 resolve_target: None,
-                ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store },
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                    store: wgpu::StoreOp::Store,
+                },
             })],
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                 view: &p.depth_view,
-                depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(1.0), store: wgpu::StoreOp::Store }),
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Store,
+                }),
                 stencil_ops: None,
             }),
             timestamp_writes: ts,
@@ -190,7 +267,10 @@ impl Node for ForwardNode {
         pass.set_pipeline(&p.pipeline);
         pass.set_bind_group(0, &p.bind_group, &[]);
         pass.set_vertex_buffer(0, ctx.res.buffer(VERTICES)?.slice(..));
-        pass.set_index_buffer(ctx.res.buffer(INDICES)?.slice(..), wgpu::IndexFormat::Uint32);
+        pass.set_index_buffer(
+            ctx.res.buffer(INDICES)?.slice(..),
+            wgpu::IndexFormat::Uint32,
+        );
         pass.draw_indexed_indirect(ctx.res.buffer(DRAW)?, 0);
         Ok(())
     }

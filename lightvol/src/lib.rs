@@ -20,7 +20,9 @@ mod splat;
 mod tonemap;
 
 pub use forward::{ForwardNode, ForwardParams, DEPTH, HDR};
-pub use splat::{splat_cpu, voxel_centre, SplatNode, SplatParams, Unshadowed, Visibility, SH0, SH1};
+pub use splat::{
+    splat_cpu, voxel_centre, SplatNode, SplatParams, Unshadowed, Visibility, SH0, SH1,
+};
 pub use tonemap::{tonemap_cpu, TonemapNode, TonemapParams, LDR};
 
 /// Splat shader body (needs a visibility term appended).

@@ -4,7 +4,10 @@ use glam::Vec3;
 use serde::{Deserialize, Serialize};
 use voxlight_graph::params::{self, Params};
 use voxlight_graph::wgpu::{self, util::DeviceExt};
-use voxlight_graph::{create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Size, Slot, TextureDesc, TextureSlot};
+use voxlight_graph::{
+    create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Size, Slot,
+    TextureDesc, TextureSlot,
+};
 use voxlight_voxel::gpu::LightGpu;
 use voxlight_voxel::slots::{COVERAGE_MRT, FRAME, LIGHTS, VOLUME};
 use voxlight_voxel::Placement;
@@ -57,7 +60,10 @@ impl Visibility for Unshadowed {
         serde_json::json!({})
     }
     fn set_param(&mut self, prefix: &str, key: &str, _: &str) -> Result<(), ParamError> {
-        Err(ParamError::UnknownKey { key: format!("{prefix}.{key}"), valid: vec![] })
+        Err(ParamError::UnknownKey {
+            key: format!("{prefix}.{key}"),
+            valid: vec![],
+        })
     }
 }
 
@@ -66,19 +72,21 @@ impl Visibility for Unshadowed {
 #[serde(deny_unknown_fields)]
 pub struct SplatParams {
     /// Light-volume resolution relative to the coverage (seed: 360p x 16 -> 180p x 8).
-    pub scale: f32,
+    pub resolution_scale: f32,
 }
 
 impl Default for SplatParams {
     fn default() -> Self {
-        SplatParams { scale: 0.5 }
+        SplatParams {
+            resolution_scale: 0.5,
+        }
     }
 }
 
 impl Params for SplatParams {
     fn validate(&self) -> Result<(), String> {
-        if !(self.scale > 0.0 && self.scale <= 1.0) {
-            return Err("scale must be in (0, 1]".into());
+        if !(self.resolution_scale > 0.0 && self.resolution_scale <= 1.0) {
+            return Err("resolution_scale must be in (0, 1]".into());
         }
         Ok(())
     }
@@ -104,7 +112,13 @@ impl SplatNode {
     /// A splat labelled `label` using `visibility`.
     pub fn new(label: impl Into<String>, visibility: impl Visibility + 'static) -> Self {
         let technique = format!("splat + {}", visibility.technique());
-        SplatNode { label: label.into(), technique, params: SplatParams::default(), visibility: Box::new(visibility), prepared: None }
+        SplatNode {
+            label: label.into(),
+            technique,
+            params: SplatParams::default(),
+            visibility: Box::new(visibility),
+            prepared: None,
+        }
     }
 
     /// The unshadowed splat, labelled `shadow` so it can stand in for the gather.
@@ -122,14 +136,19 @@ impl Node for SplatNode {
     }
     fn declare(&self, d: &mut Declare) {
         use wgpu::{BufferUsages as B, TextureUsages as T};
-        d.read(VOLUME, B::UNIFORM).read(FRAME, B::UNIFORM).read(LIGHTS, B::STORAGE);
+        d.read(VOLUME, B::UNIFORM)
+            .read(FRAME, B::UNIFORM)
+            .read(LIGHTS, B::STORAGE);
         if let Some(slot) = self.visibility.reads() {
             d.read(slot, T::TEXTURE_BINDING);
         }
-        let s = self.params.scale;
+        let s = self.params.resolution_scale;
         // coverage_mrt has 4 layers of 4 slices: z = 16 * scale (seed: 180p x 8)
         let desc = TextureDesc {
-            size: Size::Relative { of: COVERAGE_MRT.name(), scale: [s, s, 4.0 * s] },
+            size: Size::Relative {
+                of: COVERAGE_MRT.name(),
+                scale: [s, s, 4.0 * s],
+            },
             format: wgpu::TextureFormat::Rgba16Float,
             dimension: wgpu::TextureDimension::D3,
             mip_level_count: 1,
@@ -139,7 +158,11 @@ impl Node for SplatNode {
     }
     fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
         let device = ctx.device;
-        let src = voxlight_voxel::with_common(&format!("{}\n{}", crate::SPLAT_WGSL, self.visibility.wgsl()));
+        let src = voxlight_voxel::with_common(&format!(
+            "{}\n{}",
+            crate::SPLAT_WGSL,
+            self.visibility.wgsl()
+        ));
         let module = create_shader(device, &self.label, "splat.wgsl", &src)?;
         use voxlight_graph::layout;
         use wgpu::{ShaderStages as S, TextureViewDimension as D};
@@ -158,10 +181,17 @@ impl Node for SplatNode {
         });
         let l1 = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("visibility"),
-            entries: &[layout::texture(0, S::COMPUTE, D::D3), layout::sampler(1, S::COMPUTE)],
+            entries: &[
+                layout::texture(0, S::COMPUTE, D::D3),
+                layout::sampler(1, S::COMPUTE),
+            ],
         });
         let reads = self.visibility.reads().is_some();
-        let layouts: Vec<Option<&wgpu::BindGroupLayout>> = if reads { vec![Some(&l0), Some(&l1)] } else { vec![Some(&l0)] };
+        let layouts: Vec<Option<&wgpu::BindGroupLayout>> = if reads {
+            vec![Some(&l0), Some(&l1)]
+        } else {
+            vec![Some(&l0)]
+        };
         let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("splat"),
             bind_group_layouts: &layouts,
@@ -187,12 +217,30 @@ impl Node for SplatNode {
             label: Some("splat"),
             layout: &l0,
             entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: ctx.res.buffer(VOLUME)?.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: ctx.res.buffer(FRAME)?.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 2, resource: ctx.res.buffer(LIGHTS)?.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 3, resource: wgpu::BindingResource::TextureView(sh0_view) },
-                wgpu::BindGroupEntry { binding: 4, resource: wgpu::BindingResource::TextureView(sh1_view) },
-                wgpu::BindGroupEntry { binding: 5, resource: vis_uniform.as_entire_binding() },
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: ctx.res.buffer(VOLUME)?.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: ctx.res.buffer(FRAME)?.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: ctx.res.buffer(LIGHTS)?.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: wgpu::BindingResource::TextureView(sh0_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: wgpu::BindingResource::TextureView(sh1_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 5,
+                    resource: vis_uniform.as_entire_binding(),
+                },
             ],
         });
         let mut groups = vec![g0];
@@ -208,8 +256,14 @@ impl Node for SplatNode {
                 label: Some("visibility"),
                 layout: &l1,
                 entries: &[
-                    wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(ctx.res.view(slot)?) },
-                    wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::Sampler(&sampler) },
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: wgpu::BindingResource::TextureView(ctx.res.view(slot)?),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: wgpu::BindingResource::Sampler(&sampler),
+                    },
                 ],
             }));
         }
@@ -217,19 +271,35 @@ impl Node for SplatNode {
         self.prepared = Some(Prepared {
             pipeline,
             groups,
-            dispatch: [s.width.div_ceil(4), s.height.div_ceil(4), s.depth_or_array_layers.div_ceil(4)],
+            dispatch: [
+                s.width.div_ceil(4),
+                s.height.div_ceil(4),
+                s.depth_or_array_layers.div_ceil(4),
+            ],
             vis_uniform,
         });
         Ok(())
     }
     fn record(&mut self, ctx: &mut RecordCtx) -> Result<(), GraphError> {
         let Some(p) = &self.prepared else {
-            return Err(GraphError::Pipeline { node: self.label.clone(), message: "record before prepare".into() });
+            return Err(GraphError::Pipeline {
+                node: self.label.clone(),
+                message: "record before prepare".into(),
+            });
         };
         // parameters may change between frames (sample count sweeps)
-        ctx.queue.write_buffer(&p.vis_uniform, 0, bytemuck::cast_slice(&self.visibility.uniform()));
+        ctx.queue.write_buffer(
+            &p.vis_uniform,
+            0,
+            bytemuck::cast_slice(&self.visibility.uniform()),
+        );
         let ts = ctx.compute_timestamps();
-        let mut pass = ctx.encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("splat"), timestamp_writes: ts });
+        let mut pass = ctx
+            .encoder
+            .begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("splat"),
+                timestamp_writes: ts,
+            });
         pass.set_pipeline(&p.pipeline);
         for (i, g) in p.groups.iter().enumerate() {
             pass.set_bind_group(i as u32, g, &[]);
@@ -239,7 +309,9 @@ impl Node for SplatNode {
     }
     fn params(&self) -> serde_json::Value {
         let mut v = params::to_value(&self.params);
-        if let (serde_json::Value::Object(m), serde_json::Value::Object(vis)) = (&mut v, self.visibility.params()) {
+        if let (serde_json::Value::Object(m), serde_json::Value::Object(vis)) =
+            (&mut v, self.visibility.params())
+        {
             m.extend(vis);
         }
         v
@@ -278,7 +350,11 @@ pub fn splat_cpu(lights: &[LightGpu], p: Vec3, vis: impl Fn(usize) -> f32) -> ([
         wsum += w;
         fsum += w * falloff;
     }
-    let sh1 = if wsum > 1e-8 { (dir / wsum).extend(fsum / wsum).to_array() } else { [0.0; 4] };
+    let sh1 = if wsum > 1e-8 {
+        (dir / wsum).extend(fsum / wsum).to_array()
+    } else {
+        [0.0; 4]
+    };
     (sh0.to_array(), sh1)
 }
 

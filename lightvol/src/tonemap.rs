@@ -3,7 +3,10 @@
 use serde::{Deserialize, Serialize};
 use voxlight_graph::params::{self, Params};
 use voxlight_graph::wgpu::{self, util::DeviceExt};
-use voxlight_graph::{create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Size, Slot, TextureDesc, TextureSlot};
+use voxlight_graph::{
+    create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Size, Slot,
+    TextureDesc, TextureSlot,
+};
 
 use crate::forward::HDR;
 
@@ -68,7 +71,10 @@ impl Node for TonemapNode {
         d.write(
             LDR,
             TextureDesc {
-                size: Size::Relative { of: HDR.name(), scale: [1.0; 3] },
+                size: Size::Relative {
+                    of: HDR.name(),
+                    scale: [1.0; 3],
+                },
                 format: wgpu::TextureFormat::Rgba8UnormSrgb,
                 dimension: wgpu::TextureDimension::D2,
                 mip_level_count: 1,
@@ -82,7 +88,12 @@ impl Node for TonemapNode {
         let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("tonemap"),
             layout: None,
-            vertex: wgpu::VertexState { module: &module, entry_point: Some("vs_main"), compilation_options: Default::default(), buffers: &[] },
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
             primitive: Default::default(),
             depth_stencil: None,
             multisample: Default::default(),
@@ -108,8 +119,14 @@ impl Node for TonemapNode {
             label: Some("tonemap"),
             layout: &pipeline.get_bind_group_layout(0),
             entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(ctx.res.view(HDR)?) },
-                wgpu::BindGroupEntry { binding: 1, resource: uniform.as_entire_binding() },
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::TextureView(ctx.res.view(HDR)?),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: uniform.as_entire_binding(),
+                },
             ],
         });
         self.prepared = Some((pipeline, bg, uniform));
@@ -117,9 +134,16 @@ impl Node for TonemapNode {
     }
     fn record(&mut self, ctx: &mut RecordCtx) -> Result<(), GraphError> {
         let Some((pipeline, bg, uniform)) = &self.prepared else {
-            return Err(GraphError::Pipeline { node: "tonemap".into(), message: "record before prepare".into() });
+            return Err(GraphError::Pipeline {
+                node: "tonemap".into(),
+                message: "record before prepare".into(),
+            });
         };
-        ctx.queue.write_buffer(uniform, 0, bytemuck::cast_slice(&[self.params.exposure, 0.0, 0.0, 0.0]));
+        ctx.queue.write_buffer(
+            uniform,
+            0,
+            bytemuck::cast_slice(&[self.params.exposure, 0.0, 0.0, 0.0]),
+        );
         let ts = ctx.render_timestamps();
         let mut pass = ctx.encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("tonemap"),
@@ -127,7 +151,10 @@ impl Node for TonemapNode {
                 view: ctx.res.view(LDR)?,
                 depth_slice: None,
                 resolve_target: None,
-                ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::BLACK), store: wgpu::StoreOp::Store },
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                    store: wgpu::StoreOp::Store,
+                },
             })],
             depth_stencil_attachment: None,
             timestamp_writes: ts,

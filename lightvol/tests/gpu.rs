@@ -9,11 +9,25 @@ use voxlight_voxel::{gpu, SceneNode, VoxelizeNode};
 
 fn scene_with(lights: Vec<PointLight>) -> Scene {
     // a wide thin floor far below defines the bounds; nothing occludes the lights
-    let mut floor = Object::new(Shape::Box { size: [8.0, 0.1, 4.0] });
-    floor.transform = Transform { translation: [0.0, -2.0, 0.0], ..Default::default() };
-    let mut top = Object::new(Shape::Box { size: [0.1, 0.1, 0.1] });
-    top.transform = Transform { translation: [0.0, 2.0, 0.0], ..Default::default() };
-    let mut s = Scene { lights, objects: vec![floor, top], ..Default::default() };
+    let mut floor = Object::new(Shape::Box {
+        size: [8.0, 0.1, 4.0],
+    });
+    floor.transform = Transform {
+        translation: [0.0, -2.0, 0.0],
+        ..Default::default()
+    };
+    let mut top = Object::new(Shape::Box {
+        size: [0.1, 0.1, 0.1],
+    });
+    top.transform = Transform {
+        translation: [0.0, 2.0, 0.0],
+        ..Default::default()
+    };
+    let mut s = Scene {
+        lights,
+        objects: vec![floor, top],
+        ..Default::default()
+    };
     s.camera.position = [0.0, 0.0, 10.0];
     s.camera.target = [0.0, 0.0, 0.0];
     s.validate().unwrap_or_else(|e| panic!("{e}"));
@@ -32,7 +46,9 @@ fn splat(gpu: &Gpu, scene: &Scene) -> (Vec<f32>, Vec<f32>, voxlight_voxel::Place
     let placement = VoxelizeNode::new(scene).with_params(params).placement();
     let plan = g.plan(&[SH0.name(), SH1.name()]).unwrap();
     assert_eq!(plan.sizes["sh0"], [32, 18, 8]);
-    let mut cg = g.compile(gpu, &[SH0.name(), SH1.name()]).unwrap_or_else(|e| panic!("{e}"));
+    let mut cg = g
+        .compile(gpu, &[SH0.name(), SH1.name()])
+        .unwrap_or_else(|e| panic!("{e}"));
     cg.run(gpu).unwrap();
     let sh0 = decode_f16(&cg.read_texture(gpu, SH0, 0).unwrap());
     let sh1 = decode_f16(&cg.read_texture(gpu, SH1, 0).unwrap());
@@ -47,7 +63,12 @@ fn close(a: f32, b: f32) -> bool {
 #[test]
 fn one_light_matches_analytic_sh() {
     let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
-    let light = PointLight { position: [0.3, 0.7, 0.2], colour: [1.0, 0.5, 0.25], intensity: 2.0, radius: 3.0 };
+    let light = PointLight {
+        position: [0.3, 0.7, 0.2],
+        colour: [1.0, 0.5, 0.25],
+        intensity: 2.0,
+        radius: 3.0,
+    };
     let scene = scene_with(vec![light.clone()]);
     let (sh0, sh1, placement, size) = splat(&gpu, &scene);
     let lp = Vec3::from(light.position);
@@ -63,11 +84,19 @@ fn one_light_matches_analytic_sh() {
                 let want1 = [dir.x * f, dir.y * f, dir.z * f, f];
                 let i = ((z * size[1] + y) * size[0] + x) as usize;
                 for c in 0..3 {
-                    assert!(close(sh0[i * 4 + c], want0[c]), "sh0 at {p}: {:?} vs {want0:?}", &sh0[i * 4..i * 4 + 3]);
+                    assert!(
+                        close(sh0[i * 4 + c], want0[c]),
+                        "sh0 at {p}: {:?} vs {want0:?}",
+                        &sh0[i * 4..i * 4 + 3]
+                    );
                 }
                 if f > 0.0 {
                     for c in 0..4 {
-                        assert!(close(sh1[i * 4 + c], want1[c]), "sh1 at {p}: {:?} vs {want1:?}", &sh1[i * 4..i * 4 + 4]);
+                        assert!(
+                            close(sh1[i * 4 + c], want1[c]),
+                            "sh1 at {p}: {:?} vs {want1:?}",
+                            &sh1[i * 4..i * 4 + 4]
+                        );
                     }
                     lit += 1;
                 }
@@ -111,7 +140,11 @@ fn a_thousand_lights_in_one_frame() {
                     max_rel = max_rel.max(rel);
                 }
                 for c in 0..4 {
-                    assert!((sh1[i * 4 + c] - w1[c]).abs() < 5e-3, "sh1 at {p}: {:?} vs {w1:?}", &sh1[i * 4..i * 4 + 4]);
+                    assert!(
+                        (sh1[i * 4 + c] - w1[c]).abs() < 5e-3,
+                        "sh1 at {p}: {:?} vs {w1:?}",
+                        &sh1[i * 4..i * 4 + 4]
+                    );
                 }
             }
         }

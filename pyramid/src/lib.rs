@@ -13,7 +13,10 @@
 
 mod pyramid;
 
-pub use pyramid::{downsample_cpu, unswizzle_cpu, CoverageFormat, PyramidNode, PyramidParams, COVERAGE, LEVELS, PYRAMID};
+pub use pyramid::{
+    downsample_cpu, unswizzle_cpu, CoverageFormat, PyramidNode, PyramidParams, COVERAGE, LEVELS,
+    PYRAMID,
+};
 
 /// Unswizzle shader source.
 pub const UNSWIZZLE_WGSL: &str = include_str!("shaders/unswizzle.wgsl");

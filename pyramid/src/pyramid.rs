@@ -3,7 +3,10 @@
 use serde::{Deserialize, Serialize};
 use voxlight_graph::params::{self, Params};
 use voxlight_graph::wgpu;
-use voxlight_graph::{create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Size, Slot, TextureDesc, TextureSlot};
+use voxlight_graph::{
+    create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Size, Slot,
+    TextureDesc, TextureSlot,
+};
 use voxlight_voxel::slots::COVERAGE_MRT;
 
 /// Full-resolution coverage, R32Float 3D (seed: 360p x 16 greyscale slices).
@@ -72,7 +75,11 @@ impl PyramidNode {
 }
 
 fn groups(size: wgpu::Extent3d) -> [u32; 3] {
-    [size.width.div_ceil(8), size.height.div_ceil(8), size.depth_or_array_layers]
+    [
+        size.width.div_ceil(8),
+        size.height.div_ceil(8),
+        size.depth_or_array_layers,
+    ]
 }
 
 fn mip_view(t: &wgpu::Texture, mip: u32) -> wgpu::TextureView {
@@ -102,8 +109,26 @@ impl Node for PyramidNode {
             usage: T::STORAGE_BINDING | T::TEXTURE_BINDING,
         };
         // 4 layers x 4 channels = 16 slices
-        d.write(COVERAGE, vol(Size::Relative { of: COVERAGE_MRT.name(), scale: [1.0, 1.0, 4.0] }, 1));
-        d.write(PYRAMID, vol(Size::Relative { of: COVERAGE.name(), scale: [0.5, 0.5, 1.0] }, LEVELS));
+        d.write(
+            COVERAGE,
+            vol(
+                Size::Relative {
+                    of: COVERAGE_MRT.name(),
+                    scale: [1.0, 1.0, 4.0],
+                },
+                1,
+            ),
+        );
+        d.write(
+            PYRAMID,
+            vol(
+                Size::Relative {
+                    of: COVERAGE.name(),
+                    scale: [0.5, 0.5, 1.0],
+                },
+                LEVELS,
+            ),
+        );
     }
     fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
         let device = ctx.device;
@@ -112,53 +137,87 @@ impl Node for PyramidNode {
         let pyramid = ctx.res.texture(PYRAMID)?;
         let pipeline = |name: &str, src: &str| -> Result<wgpu::ComputePipeline, GraphError> {
             let module = create_shader(device, "pyramid", name, src)?;
-            Ok(device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(name),
-                layout: None,
-                module: &module,
-                entry_point: Some("main"),
-                compilation_options: Default::default(),
-                cache: None,
-            }))
+            Ok(
+                device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some(name),
+                    layout: None,
+                    module: &module,
+                    entry_point: Some("main"),
+                    compilation_options: Default::default(),
+                    cache: None,
+                }),
+            )
         };
         let bind = |p: &wgpu::ComputePipeline, a: &wgpu::TextureView, b: &wgpu::TextureView| {
             device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("pyramid"),
                 layout: &p.get_bind_group_layout(0),
                 entries: &[
-                    wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(a) },
-                    wgpu::BindGroupEntry { binding: 1, resource: wgpu::BindingResource::TextureView(b) },
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: wgpu::BindingResource::TextureView(a),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: wgpu::BindingResource::TextureView(b),
+                    },
                 ],
             })
         };
         let fmt = self.params.format.wgsl();
-        let un = pipeline("unswizzle.wgsl", &crate::UNSWIZZLE_WGSL.replace("r32float", fmt))?;
+        let un = pipeline(
+            "unswizzle.wgsl",
+            &crate::UNSWIZZLE_WGSL.replace("r32float", fmt),
+        )?;
         let mrt_view = mrt.create_view(&wgpu::TextureViewDescriptor {
             dimension: Some(wgpu::TextureViewDimension::D2Array),
             ..Default::default()
         });
         let cov_view = coverage.create_view(&Default::default());
-        let step = Step { bind_group: bind(&un, &mrt_view, &cov_view), groups: groups(coverage.size()) };
+        let step = Step {
+            bind_group: bind(&un, &mrt_view, &cov_view),
+            groups: groups(coverage.size()),
+        };
         self.unswizzle = Some((un, step));
 
-        let down = pipeline("downsample.wgsl", &crate::DOWNSAMPLE_WGSL.replace("r32float", fmt))?;
+        let down = pipeline(
+            "downsample.wgsl",
+            &crate::DOWNSAMPLE_WGSL.replace("r32float", fmt),
+        )?;
         let mut steps = Vec::new();
         for mip in 0..pyramid.mip_level_count() {
-            let src = if mip == 0 { coverage.create_view(&Default::default()) } else { mip_view(pyramid, mip - 1) };
+            let src = if mip == 0 {
+                coverage.create_view(&Default::default())
+            } else {
+                mip_view(pyramid, mip - 1)
+            };
             let dst = mip_view(pyramid, mip);
-            let size = pyramid.size().mip_level_size(mip, wgpu::TextureDimension::D3);
-            steps.push(Step { bind_group: bind(&down, &src, &dst), groups: groups(size) });
+            let size = pyramid
+                .size()
+                .mip_level_size(mip, wgpu::TextureDimension::D3);
+            steps.push(Step {
+                bind_group: bind(&down, &src, &dst),
+                groups: groups(size),
+            });
         }
         self.downsample = Some((down, steps));
         Ok(())
     }
     fn record(&mut self, ctx: &mut RecordCtx) -> Result<(), GraphError> {
         let (Some((un, ustep)), Some((down, steps))) = (&self.unswizzle, &self.downsample) else {
-            return Err(GraphError::Pipeline { node: "pyramid".into(), message: "record before prepare".into() });
+            return Err(GraphError::Pipeline {
+                node: "pyramid".into(),
+                message: "record before prepare".into(),
+            });
         };
         let run = |ctx: &mut RecordCtx, p: &wgpu::ComputePipeline, s: &Step| {
             let ts = ctx.compute_timestamps();
-            let mut pass = ctx.encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("pyramid"), timestamp_writes: ts });
+            let mut pass = ctx
+                .encoder
+                .begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("pyramid"),
+                    timestamp_writes: ts,
+                });
             pass.set_pipeline(p);
             pass.set_bind_group(0, &s.bind_group, &[]);
             pass.dispatch_workgroups(s.groups[0], s.groups[1], s.groups[2]);
@@ -197,7 +256,11 @@ pub fn unswizzle_cpu(mrt: &[f32], w: usize, h: usize, layers: usize) -> Vec<f32>
 pub fn downsample_cpu(src: &[f32], size: [usize; 3], reduce_z: bool) -> (Vec<f32>, [usize; 3]) {
     const W4: [f32; 4] = [0.125, 0.375, 0.375, 0.125];
     let half = |n: usize| (n / 2).max(1);
-    let out_size = [half(size[0]), half(size[1]), if reduce_z { half(size[2]) } else { size[2] }];
+    let out_size = [
+        half(size[0]),
+        half(size[1]),
+        if reduce_z { half(size[2]) } else { size[2] },
+    ];
     let at = |x: i64, y: i64, z: i64| {
         let c = |v: i64, n: usize| v.clamp(0, n as i64 - 1) as usize;
         src[(c(z, size[2]) * size[1] + c(y, size[1])) * size[0] + c(x, size[0])]
@@ -209,7 +272,11 @@ pub fn downsample_cpu(src: &[f32], size: [usize; 3], reduce_z: bool) -> (Vec<f32
                 let mut sum = 0.0;
                 let zt = if reduce_z { 4 } else { 1 };
                 for tz in 0..zt {
-                    let (zz, wz) = if reduce_z { (2 * z as i64 - 1 + tz, W4[tz as usize]) } else { (z as i64, 1.0) };
+                    let (zz, wz) = if reduce_z {
+                        (2 * z as i64 - 1 + tz, W4[tz as usize])
+                    } else {
+                        (z as i64, 1.0)
+                    };
                     for ty in 0..4 {
                         for tx in 0..4 {
                             sum += W4[tx as usize]

@@ -1,7 +1,9 @@
 //! GPU test: unswizzle and the three pyramid levels against the same math on the CPU.
 
 use voxlight_graph::texel::{decode_f16, decode_f32, f16_to_f32, f32_to_f16};
-use voxlight_graph::{wgpu, Declare, Gpu, Graph, GraphError, Node, PrepareCtx, RecordCtx, TextureDesc};
+use voxlight_graph::{
+    wgpu, Declare, Gpu, Graph, GraphError, Node, PrepareCtx, RecordCtx, TextureDesc,
+};
 use voxlight_pyramid::{downsample_cpu, unswizzle_cpu, PyramidNode, COVERAGE, LEVELS, PYRAMID};
 use voxlight_voxel::slots::COVERAGE_MRT;
 
@@ -17,7 +19,12 @@ impl Node for Upload {
         "upload"
     }
     fn declare(&self, d: &mut Declare) {
-        let mut desc = TextureDesc::d2(self.w, self.h, wgpu::TextureFormat::Rgba16Float, wgpu::TextureUsages::COPY_DST);
+        let mut desc = TextureDesc::d2(
+            self.w,
+            self.h,
+            wgpu::TextureFormat::Rgba16Float,
+            wgpu::TextureUsages::COPY_DST,
+        );
         desc.size = voxlight_graph::Size::Absolute([self.w, self.h, 4]);
         d.write(COVERAGE_MRT, desc);
     }
@@ -26,7 +33,11 @@ impl Node for Upload {
         ctx.queue.write_texture(
             tex.as_image_copy(),
             bytemuck::cast_slice(&self.halves),
-            wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(self.w * 8), rows_per_image: Some(self.h) },
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(self.w * 8),
+                rows_per_image: Some(self.h),
+            },
             tex.size(),
         );
         Ok(())
@@ -61,7 +72,9 @@ fn check(gpu: &Gpu, format: &str) {
     g.add(Upload { w, h, halves }).unwrap();
     g.add(PyramidNode::new()).unwrap();
     g.set_param("pyramid.format", format).unwrap();
-    let mut cg = g.compile(gpu, &[PYRAMID.name(), COVERAGE.name()]).unwrap_or_else(|e| panic!("{e}"));
+    let mut cg = g
+        .compile(gpu, &[PYRAMID.name(), COVERAGE.name()])
+        .unwrap_or_else(|e| panic!("{e}"));
     cg.run(gpu).unwrap();
 
     let cpu_cov = unswizzle_cpu(&mrt, w as usize, h as usize, 4);
@@ -95,5 +108,8 @@ fn check(gpu: &Gpu, format: &str) {
 
 fn max_diff(a: &[f32], b: &[f32]) -> f32 {
     assert_eq!(a.len(), b.len());
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
 }

@@ -2,7 +2,10 @@
 
 #[test]
 fn pyramid_shaders_validate() {
-    for (name, src) in [("unswizzle.wgsl", voxlight_pyramid::UNSWIZZLE_WGSL), ("downsample.wgsl", voxlight_pyramid::DOWNSAMPLE_WGSL)] {
+    for (name, src) in [
+        ("unswizzle.wgsl", voxlight_pyramid::UNSWIZZLE_WGSL),
+        ("downsample.wgsl", voxlight_pyramid::DOWNSAMPLE_WGSL),
+    ] {
         voxlight_graph::validate_wgsl(name, src).unwrap_or_else(|e| panic!("{e}"));
     }
 }

@@ -22,7 +22,12 @@ pub struct GatherParams {
 
 impl Default for GatherParams {
     fn default() -> Self {
-        GatherParams { samples: 24, max_length: 0.875, strength: 0.75, level: 0.0 }
+        GatherParams {
+            samples: 24,
+            max_length: 0.875,
+            strength: 0.75,
+            level: 0.0,
+        }
     }
 }
 
@@ -80,7 +85,12 @@ pub fn gather_node(params: GatherParams) -> SplatNode {
 
 /// The gather on the CPU: `sample(uvw)` is the coverage at a texture-space point
 /// (trilinear, as the GPU's sampler), `pos` and `to_light` as in the shader.
-pub fn gather_cpu(params: &GatherParams, pos: [f32; 3], to_light: [f32; 3], sample: impl Fn([f32; 3]) -> f32) -> f32 {
+pub fn gather_cpu(
+    params: &GatherParams,
+    pos: [f32; 3],
+    to_light: [f32; 3],
+    sample: impl Fn([f32; 3]) -> f32,
+) -> f32 {
     let l = (to_light[0].powi(2) + to_light[1].powi(2) + to_light[2].powi(2)).sqrt();
     let lscale = params.max_length.min(params.max_length / l.max(1e-6));
     let ff = to_light.map(|v| v * lscale);

@@ -9,7 +9,11 @@ use voxlight_scene::Scene;
 use voxlight_shadow::gather_node;
 use voxlight_voxel::{SceneNode, VoxelizeNode};
 
-fn sh0(gpu: &Gpu, scene: &Scene, shadowed: bool) -> (Vec<f32>, voxlight_voxel::Placement, [u32; 3]) {
+fn sh0(
+    gpu: &Gpu,
+    scene: &Scene,
+    shadowed: bool,
+) -> (Vec<f32>, voxlight_voxel::Placement, [u32; 3]) {
     let mut g = Graph::new();
     g.add(SceneNode::new(scene, 16.0 / 9.0).unwrap()).unwrap();
     g.add(VoxelizeNode::new(scene)).unwrap();
@@ -27,9 +31,15 @@ fn sh0(gpu: &Gpu, scene: &Scene, shadowed: bool) -> (Vec<f32>, voxlight_voxel::P
     // the unshadowed splat reads no coverage: the pyramid is culled
     assert_eq!(plan.culled.contains(&"pyramid".to_string()), !shadowed);
     let size = plan.sizes["sh0"];
-    let mut cg = g.compile(gpu, &[SH0.name()]).unwrap_or_else(|e| panic!("{e}"));
+    let mut cg = g
+        .compile(gpu, &[SH0.name()])
+        .unwrap_or_else(|e| panic!("{e}"));
     cg.run(gpu).unwrap();
-    (decode_f16(&cg.read_texture(gpu, SH0, 0).unwrap()), placement, size)
+    (
+        decode_f16(&cg.read_texture(gpu, SH0, 0).unwrap()),
+        placement,
+        size,
+    )
 }
 
 #[test]
@@ -50,7 +60,10 @@ fn slab_casts_a_shadow() {
                     continue; // too far from the light to measure
                 }
                 // slab: x in [-0.25, 0.25], y in [0, 6], z in [-3, 3]; light at x = -3
-                let behind = p.x > 1.0 && p.x < 2.5 && (p.y - light.y).abs() < 1.0 && (p.z - light.z).abs() < 1.0;
+                let behind = p.x > 1.0
+                    && p.x < 2.5
+                    && (p.y - light.y).abs() < 1.0
+                    && (p.z - light.z).abs() < 1.0;
                 let beside = p.x < -1.0 && p.x > -2.5 && p.y > 0.8;
                 if behind {
                     shadow_ratio.push(a / b);

@@ -112,7 +112,11 @@ pub fn frame(scene: &Scene, aspect: f32, light_count: u32) -> FrameGpu {
 pub fn clip_planes(scene: &Scene) -> (f32, f32) {
     let b = scene.bounds();
     let cam = glam::Vec3::from(scene.camera.position);
-    let far = if b.is_empty() { 100.0 } else { (b.center() - cam).length() + b.extent().length() };
+    let far = if b.is_empty() {
+        100.0
+    } else {
+        (b.center() - cam).length() + b.extent().length()
+    };
     (0.05, far.max(1.0) * 1.5)
 }
 

@@ -28,14 +28,30 @@ impl Placement {
     /// voxel of the coarsest pyramid level, so every level's lattice (and the light
     /// volume's) stays put, not just the finest. The extent is one unit larger than
     /// needed so the snapped box still covers what it must.
-    pub fn fit(bounds: Aabb, padding: f32, max_extent: Vec3, anchor: Vec3, resolution: [u32; 3], snap: bool) -> Placement {
+    pub fn fit(
+        bounds: Aabb,
+        padding: f32,
+        max_extent: Vec3,
+        anchor: Vec3,
+        resolution: [u32; 3],
+        snap: bool,
+    ) -> Placement {
         let b = if bounds.is_empty() {
             Aabb::new(Vec3::splat(-1.0), Vec3::splat(1.0))
         } else {
             bounds.padded(padding)
         };
-        let cells = Vec3::new(SNAP_CELLS[0] as f32, SNAP_CELLS[1] as f32, SNAP_CELLS[2] as f32);
-        let res = Vec3::new(resolution[0] as f32, resolution[1] as f32, resolution[2] as f32).max(cells * 2.0);
+        let cells = Vec3::new(
+            SNAP_CELLS[0] as f32,
+            SNAP_CELLS[1] as f32,
+            SNAP_CELLS[2] as f32,
+        );
+        let res = Vec3::new(
+            resolution[0] as f32,
+            resolution[1] as f32,
+            resolution[2] as f32,
+        )
+        .max(cells * 2.0);
         let needed = b.extent().min(max_extent).max(Vec3::splat(1e-3));
         let voxel = needed / (res - cells);
         let extent = voxel * res;
@@ -51,7 +67,12 @@ impl Placement {
 
     /// World size of one voxel at `resolution`.
     pub fn voxel_size(&self, resolution: [u32; 3]) -> Vec3 {
-        self.extent / Vec3::new(resolution[0] as f32, resolution[1] as f32, resolution[2] as f32)
+        self.extent
+            / Vec3::new(
+                resolution[0] as f32,
+                resolution[1] as f32,
+                resolution[2] as f32,
+            )
     }
 
     /// World -> clip of an orthographic camera looking down -z at the box: x to
@@ -65,7 +86,12 @@ impl Placement {
             glam::Vec4::new(2.0 / e.x, 0.0, 0.0, 0.0),
             glam::Vec4::new(0.0, -2.0 / e.y, 0.0, 0.0),
             glam::Vec4::new(0.0, 0.0, -1.0 / e.z, 0.0),
-            glam::Vec4::new(-1.0 - 2.0 * o.x / e.x, 1.0 + 2.0 * o.y / e.y, (o.z + e.z) / e.z, 1.0),
+            glam::Vec4::new(
+                -1.0 - 2.0 * o.x / e.x,
+                1.0 + 2.0 * o.y / e.y,
+                (o.z + e.z) / e.z,
+                1.0,
+            ),
         )
     }
 }
@@ -79,9 +105,19 @@ mod tests {
         let b = Aabb::new(Vec3::new(-2.0, 0.0, -1.0), Vec3::new(2.0, 3.0, 1.0));
         let p = Placement::fit(b, 0.0, Vec3::splat(100.0), Vec3::ZERO, [64, 32, 16], false);
         assert!((p.origin - b.min).length() < 1e-6);
-        assert!(p.extent.x >= 4.0 && p.extent.x < 4.0 * 64.0 / 56.0 + 1e-4, "{p:?}");
+        assert!(
+            p.extent.x >= 4.0 && p.extent.x < 4.0 * 64.0 / 56.0 + 1e-4,
+            "{p:?}"
+        );
         let big = Aabb::new(Vec3::splat(-50.0), Vec3::splat(50.0));
-        let p = Placement::fit(big, 0.0, Vec3::new(10.0, 10.0, 10.0), Vec3::new(3.0, 0.0, 0.0), [64, 32, 16], false);
+        let p = Placement::fit(
+            big,
+            0.0,
+            Vec3::new(10.0, 10.0, 10.0),
+            Vec3::new(3.0, 0.0, 0.0),
+            [64, 32, 16],
+            false,
+        );
         assert!((p.origin.x - -2.0).abs() < 1e-5, "{p:?}");
         assert!(p.extent.x <= 10.0 * 64.0 / 56.0 + 1e-4);
     }
@@ -96,17 +132,29 @@ mod tests {
             let a = Vec3::new(i as f32 * 0.037, i as f32 * 0.021, 0.0);
             let p = Placement::fit(big, 0.0, Vec3::splat(10.0), a, res, true);
             let cells = (p.origin - p0.origin) / (v * Vec3::new(8.0, 8.0, 4.0));
-            assert!((cells - cells.round()).abs().max_element() < 1e-3, "{cells:?}");
+            assert!(
+                (cells - cells.round()).abs().max_element() < 1e-3,
+                "{cells:?}"
+            );
         }
     }
 
     #[test]
     fn voxelize_matrix_maps_the_box_to_clip_space() {
-        let p = Placement { origin: Vec3::new(-1.0, 2.0, -3.0), extent: Vec3::new(4.0, 2.0, 6.0) };
+        let p = Placement {
+            origin: Vec3::new(-1.0, 2.0, -3.0),
+            extent: Vec3::new(4.0, 2.0, 6.0),
+        };
         let m = p.voxelize_matrix();
         let lo = m * glam::Vec4::new(-1.0, 2.0, -3.0, 1.0);
         let hi = m * glam::Vec4::new(3.0, 4.0, 3.0, 1.0);
-        assert!((lo - glam::Vec4::new(-1.0, 1.0, 1.0, 1.0)).length() < 1e-5, "{lo}");
-        assert!((hi - glam::Vec4::new(1.0, -1.0, 0.0, 1.0)).length() < 1e-5, "{hi}");
+        assert!(
+            (lo - glam::Vec4::new(-1.0, 1.0, 1.0, 1.0)).length() < 1e-5,
+            "{lo}"
+        );
+        assert!(
+            (hi - glam::Vec4::new(1.0, -1.0, 0.0, 1.0)).length() < 1e-5,
+            "{hi}"
+        );
     }
 }

@@ -54,19 +54,67 @@ impl Node for SceneNode {
     fn declare(&self, d: &mut Declare) {
         use wgpu::BufferUsages as U;
         let sz = |n: usize| (n as u64).max(16);
-        d.write(VERTICES, BufferDesc { size: sz(self.vertices.len()), usage: U::VERTEX | U::COPY_DST });
-        d.write(INDICES, BufferDesc { size: sz(self.indices.len() * 4), usage: U::INDEX | U::COPY_DST });
-        d.write(OBJECTS, BufferDesc { size: sz(bytes_of_at_least_one(&self.objects).len()), usage: U::STORAGE | U::COPY_DST });
-        d.write(LIGHTS, BufferDesc { size: sz(bytes_of_at_least_one(&self.lights).len()), usage: U::STORAGE | U::COPY_DST });
-        d.write(FRAME, BufferDesc { size: std::mem::size_of::<FrameGpu>() as u64, usage: U::UNIFORM | U::COPY_DST });
-        d.write(DRAW, BufferDesc { size: std::mem::size_of::<DrawIndexedIndirectArgs>() as u64, usage: U::INDIRECT | U::COPY_DST });
+        d.write(
+            VERTICES,
+            BufferDesc {
+                size: sz(self.vertices.len()),
+                usage: U::VERTEX | U::COPY_DST,
+            },
+        );
+        d.write(
+            INDICES,
+            BufferDesc {
+                size: sz(self.indices.len() * 4),
+                usage: U::INDEX | U::COPY_DST,
+            },
+        );
+        d.write(
+            OBJECTS,
+            BufferDesc {
+                size: sz(bytes_of_at_least_one(&self.objects).len()),
+                usage: U::STORAGE | U::COPY_DST,
+            },
+        );
+        d.write(
+            LIGHTS,
+            BufferDesc {
+                size: sz(bytes_of_at_least_one(&self.lights).len()),
+                usage: U::STORAGE | U::COPY_DST,
+            },
+        );
+        d.write(
+            FRAME,
+            BufferDesc {
+                size: std::mem::size_of::<FrameGpu>() as u64,
+                usage: U::UNIFORM | U::COPY_DST,
+            },
+        );
+        d.write(
+            DRAW,
+            BufferDesc {
+                size: std::mem::size_of::<DrawIndexedIndirectArgs>() as u64,
+                usage: U::INDIRECT | U::COPY_DST,
+            },
+        );
     }
     fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
         let q = ctx.queue;
         q.write_buffer(ctx.res.buffer(VERTICES)?, 0, &self.vertices);
-        q.write_buffer(ctx.res.buffer(INDICES)?, 0, bytemuck::cast_slice(&self.indices));
-        q.write_buffer(ctx.res.buffer(OBJECTS)?, 0, &bytes_of_at_least_one(&self.objects));
-        q.write_buffer(ctx.res.buffer(LIGHTS)?, 0, &bytes_of_at_least_one(&self.lights));
+        q.write_buffer(
+            ctx.res.buffer(INDICES)?,
+            0,
+            bytemuck::cast_slice(&self.indices),
+        );
+        q.write_buffer(
+            ctx.res.buffer(OBJECTS)?,
+            0,
+            &bytes_of_at_least_one(&self.objects),
+        );
+        q.write_buffer(
+            ctx.res.buffer(LIGHTS)?,
+            0,
+            &bytes_of_at_least_one(&self.lights),
+        );
         q.write_buffer(ctx.res.buffer(FRAME)?, 0, bytemuck::bytes_of(&self.frame));
         let args = DrawIndexedIndirectArgs {
             index_count: self.indices.len() as u32,

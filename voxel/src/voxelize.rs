@@ -4,7 +4,10 @@ use glam::Vec3;
 use serde::{Deserialize, Serialize};
 use voxlight_graph::params::{self, Params};
 use voxlight_graph::wgpu;
-use voxlight_graph::{create_shader, BufferDesc, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Size, TextureDesc};
+use voxlight_graph::{
+    create_shader, BufferDesc, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Size,
+    TextureDesc,
+};
 use voxlight_scene::{Aabb, Scene};
 
 use crate::gpu::{vertex_layout, VolumeGpu};
@@ -150,7 +153,13 @@ impl Node for VoxelizeNode {
                 usage: T::RENDER_ATTACHMENT,
             },
         );
-        d.write(VOLUME, BufferDesc { size: std::mem::size_of::<VolumeGpu>() as u64, usage: B::UNIFORM | B::COPY_DST });
+        d.write(
+            VOLUME,
+            BufferDesc {
+                size: std::mem::size_of::<VolumeGpu>() as u64,
+                usage: B::UNIFORM | B::COPY_DST,
+            },
+        );
     }
     fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
         let device = ctx.device;
@@ -203,39 +212,47 @@ impl Node for VoxelizeNode {
             blend: Some(additive),
             write_mask: wgpu::ColorWrites::ALL,
         });
-        self.pipeline = Some(device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("voxelize"),
-            layout: Some(&pl),
-            vertex: wgpu::VertexState {
-                module: &module,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[Some(vertex_layout())],
-            },
-            primitive: wgpu::PrimitiveState {
-                // the y flip of the voxelizing matrix mirrors the winding
-                front_face: wgpu::FrontFace::Cw,
-                // Only surfaces facing the voxelizing camera: each covers `thickness` behind it.
-                cull_mode: Some(wgpu::Face::Back),
-                ..Default::default()
-            },
-            depth_stencil: None,
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &module,
-                entry_point: Some("fs_main"),
-                compilation_options: Default::default(),
-                targets: &[target.clone(), target.clone(), target.clone(), target],
+        self.pipeline = Some(
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("voxelize"),
+                layout: Some(&pl),
+                vertex: wgpu::VertexState {
+                    module: &module,
+                    entry_point: Some("vs_main"),
+                    compilation_options: Default::default(),
+                    buffers: &[Some(vertex_layout())],
+                },
+                primitive: wgpu::PrimitiveState {
+                    // the y flip of the voxelizing matrix mirrors the winding
+                    front_face: wgpu::FrontFace::Cw,
+                    // Only surfaces facing the voxelizing camera: each covers `thickness` behind it.
+                    cull_mode: Some(wgpu::Face::Back),
+                    ..Default::default()
+                },
+                depth_stencil: None,
+                multisample: Default::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &module,
+                    entry_point: Some("fs_main"),
+                    compilation_options: Default::default(),
+                    targets: &[target.clone(), target.clone(), target.clone(), target],
+                }),
+                multiview_mask: None,
+                cache: None,
             }),
-            multiview_mask: None,
-            cache: None,
-        }));
+        );
         self.bind_group = Some(device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("voxelize"),
             layout: &layout,
             entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: ctx.res.buffer(VOLUME)?.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: ctx.res.buffer(OBJECTS)?.as_entire_binding() },
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: ctx.res.buffer(VOLUME)?.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: ctx.res.buffer(OBJECTS)?.as_entire_binding(),
+                },
             ],
         }));
         let tex = ctx.res.texture(COVERAGE_MRT)?;
@@ -261,7 +278,8 @@ impl Node for VoxelizeNode {
             voxelize: p.voxelize_matrix().to_cols_array_2d(),
             coverage_size: [res[0], res[1], res[2], 0],
         };
-        ctx.queue.write_buffer(ctx.res.buffer(VOLUME)?, 0, bytemuck::bytes_of(&vol));
+        ctx.queue
+            .write_buffer(ctx.res.buffer(VOLUME)?, 0, bytemuck::bytes_of(&vol));
         let attachments: Vec<Option<wgpu::RenderPassColorAttachment>> = self
             .layers
             .iter()
@@ -270,7 +288,10 @@ impl Node for VoxelizeNode {
                     view,
                     depth_slice: None,
                     resolve_target: None,
-                    ops: wgpu::Operations { load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT), store: wgpu::StoreOp::Store },
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                        store: wgpu::StoreOp::Store,
+                    },
                 })
             })
             .collect();
@@ -284,12 +305,18 @@ impl Node for VoxelizeNode {
             multiview_mask: None,
         });
         let (Some(pipeline), Some(bg)) = (&self.pipeline, &self.bind_group) else {
-            return Err(GraphError::Pipeline { node: "voxelize".into(), message: "record before prepare".into() });
+            return Err(GraphError::Pipeline {
+                node: "voxelize".into(),
+                message: "record before prepare".into(),
+            });
         };
         pass.set_pipeline(pipeline);
         pass.set_bind_group(0, bg, &[]);
         pass.set_vertex_buffer(0, ctx.res.buffer(VERTICES)?.slice(..));
-        pass.set_index_buffer(ctx.res.buffer(INDICES)?.slice(..), wgpu::IndexFormat::Uint32);
+        pass.set_index_buffer(
+            ctx.res.buffer(INDICES)?.slice(..),
+            wgpu::IndexFormat::Uint32,
+        );
         pass.draw_indexed_indirect(ctx.res.buffer(DRAW)?, 0);
         Ok(())
     }

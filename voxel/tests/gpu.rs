@@ -30,20 +30,26 @@ fn check_box(gpu: &Gpu, scene: &Scene, centre: [f32; 3], half: f32) {
     let (w, h) = (64u32, 36u32);
     let vox = VoxelizeNode::new(scene);
     let mut g = Graph::new();
-    g.add(SceneNode::new(scene, 16.0 / 9.0).expect("tessellates")).unwrap();
+    g.add(SceneNode::new(scene, 16.0 / 9.0).expect("tessellates"))
+        .unwrap();
     g.add(vox).unwrap();
     g.set_param("voxelize.width", &w.to_string()).unwrap();
     g.set_param("voxelize.height", &h.to_string()).unwrap();
     let placement = VoxelizeNode::new(scene)
         .with_params(serde_json::from_value(g.params()["voxelize"].clone()).unwrap())
         .placement();
-    let mut cg = g.compile(gpu, &[COVERAGE_MRT.name()]).unwrap_or_else(|e| panic!("{e}"));
+    let mut cg = g
+        .compile(gpu, &[COVERAGE_MRT.name()])
+        .unwrap_or_else(|e| panic!("{e}"));
     cg.run(gpu).unwrap();
     let mrt = decode_f16(&cg.read_texture(gpu, COVERAGE_MRT, 0).unwrap());
 
     // the box spans centre +- half; its front face is z = centre + half, thickness its depth
     let thickness = scene.objects[0].thickness();
-    assert!((thickness - 2.0 * half).abs() < 1e-5, "thickness {thickness}");
+    assert!(
+        (thickness - 2.0 * half).abs() < 1e-5,
+        "thickness {thickness}"
+    );
     let expect_inside = coverage_cpu(centre[2] + half, thickness, 1.0, &placement);
     let px = placement.extent.x / w as f32;
     let py = placement.extent.y / h as f32;
@@ -62,7 +68,8 @@ fn check_box(gpu: &Gpu, scene: &Scene, centre: [f32; 3], half: f32) {
             // row 0 is the volume's min y, as the texture coordinate
             let row = y;
             for k in 0..16usize {
-                let got = mrt[(((k / 4) * h as usize + row as usize) * w as usize + x as usize) * 4 + k % 4];
+                let got = mrt
+                    [(((k / 4) * h as usize + row as usize) * w as usize + x as usize) * 4 + k % 4];
                 let want = if inside { expect_inside[k] } else { 0.0 };
                 max_err = max_err.max((got - want).abs());
             }
@@ -73,9 +80,14 @@ fn check_box(gpu: &Gpu, scene: &Scene, centre: [f32; 3], half: f32) {
             }
         }
     }
-    println!("max |gpu - cpu| = {max_err:.5} over {checked_in} inside and {checked_out} outside pixels");
+    println!(
+        "max |gpu - cpu| = {max_err:.5} over {checked_in} inside and {checked_out} outside pixels"
+    );
     println!("expected slices inside: {expect_inside:?}");
-    assert!(checked_in > 40 && checked_out > 100, "{checked_in} inside, {checked_out} outside");
+    assert!(
+        checked_in > 40 && checked_out > 100,
+        "{checked_in} inside, {checked_out} outside"
+    );
     // fp16 targets: 1e-3 relative; one blend of one fragment per pixel
     assert!(max_err < 2e-3, "max error {max_err}");
     // slices wholly inside the box are fully covered, those outside empty

@@ -2,6 +2,9 @@
 
 #[test]
 fn voxelize_shader_validates() {
-    voxlight_graph::validate_wgsl("voxelize.wgsl", &voxlight_voxel::with_common(voxlight_voxel::VOXELIZE_WGSL))
-        .unwrap_or_else(|e| panic!("{e}"));
+    voxlight_graph::validate_wgsl(
+        "voxelize.wgsl",
+        &voxlight_voxel::with_common(voxlight_voxel::VOXELIZE_WGSL),
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
 }
