@@ -1,0 +1,168 @@
+//! `move_particles_in_grid`: second-order Runge-Kutta advection through
+//! the grid velocity, with collision against solid cells and closed walls.
+
+use rayon::prelude::*;
+
+use crate::grid::{cell_index, ffloor, CellType, GridFrame, MacGrid};
+use crate::particles::Particles;
+
+/// Distance (cells) kept between particles and solid faces.
+const MARGIN: f32 = 1e-3;
+/// Longest single move (cells) inside one advection piece.
+const MAX_MOVE: f32 = 0.9;
+/// Cap on pieces per particle per substep.
+const MAX_PIECES: u32 = 64;
+
+struct Collider<'a> {
+    dims: [usize; 3],
+    cells: &'a [CellType],
+    closed: bool,
+}
+
+impl Collider<'_> {
+    #[inline]
+    fn solid_at(&self, q: [f32; 3]) -> bool {
+        let mut c = [0usize; 3];
+        for a in 0..3 {
+            if !(q[a] >= 0.0 && q[a] < self.dims[a] as f32) {
+                return self.closed;
+            }
+            c[a] = (q[a] as i32 as usize).min(self.dims[a] - 1);
+        }
+        self.cells[cell_index(self.dims, c[0], c[1], c[2])] == CellType::Solid
+    }
+
+    #[inline]
+    fn solid_cell(&self, c: [isize; 3]) -> bool {
+        for a in 0..3 {
+            if c[a] < 0 || c[a] >= self.dims[a] as isize {
+                return self.closed;
+            }
+        }
+        self.cells[cell_index(self.dims, c[0] as usize, c[1] as usize, c[2] as usize)]
+            == CellType::Solid
+    }
+
+    /// Resolves a move `prev -> next`; returns the corrected position and,
+    /// per axis, the direction of a wall that stopped it (-1, 0, +1).
+    fn resolve(&self, prev: [f32; 3], mut next: [f32; 3]) -> ([f32; 3], [i8; 3]) {
+        let mut hit = [0i8; 3];
+        if self.solid_at(next) {
+            for a in 0..3 {
+                let pc = ffloor(prev[a]);
+                if ffloor(next[a]) != pc {
+                    hit[a] = if next[a] > prev[a] { 1 } else { -1 };
+                    next[a] = next[a].clamp(pc + MARGIN, pc + 1.0 - MARGIN);
+                    if !self.solid_at(next) {
+                        break;
+                    }
+                }
+            }
+            if self.solid_at(next) {
+                next = prev;
+            }
+        }
+        // keep a margin from solid faces of the containing cell
+        let c = [ffloor(next[0]), ffloor(next[1]), ffloor(next[2])];
+        let ci = [c[0] as isize, c[1] as isize, c[2] as isize];
+        for a in 0..3 {
+            let f = next[a] - c[a];
+            let mut lo = ci;
+            lo[a] -= 1;
+            let mut hi = ci;
+            hi[a] += 1;
+            if f < MARGIN && self.solid_cell(lo) {
+                next[a] = c[a] + MARGIN;
+                hit[a] = -1;
+            } else if f > 1.0 - MARGIN && self.solid_cell(hi) {
+                next[a] = c[a] + 1.0 - MARGIN;
+                hit[a] = 1;
+            }
+        }
+        (next, hit)
+    }
+}
+
+/// Advects every particle by `dt` with RK2 (midpoint) through `grid`
+/// (cells/s). Each particle splits its move into pieces of at most 0.9
+/// cell (and never 1 cell or more per axis), so it can never skip over a one-cell wall; a move into a solid is
+/// clamped back into the previous cell (sliding along the wall) and the
+/// particle's velocity component into the wall is removed.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn advect(
+    p: &mut Particles,
+    local: &[Vec<f32>; 3],
+    v_start: &[[f32; 3]],
+    frame: &GridFrame,
+    grid: &MacGrid,
+    cells: &[CellType],
+    closed: bool,
+    dt: f64,
+) {
+    let h = frame.cell_size;
+    let col = Collider {
+        dims: frame.dims,
+        cells,
+        closed,
+    };
+    let dt = dt as f32;
+    (
+        p.px.par_iter_mut(),
+        p.py.par_iter_mut(),
+        p.pz.par_iter_mut(),
+        p.vx.par_iter_mut(),
+        p.vy.par_iter_mut(),
+        p.vz.par_iter_mut(),
+    )
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(idx, (px, py, pz, vx, vy, vz))| {
+            let q0 = [local[0][idx], local[1][idx], local[2][idx]];
+            let vel = |q: [f32; 3]| -> [f32; 3] {
+                let v = grid.velocity(q);
+                [v[0] as f32, v[1] as f32, v[2] as f32]
+            };
+            let v0 = v_start[idx];
+            let s0 = crate::util::len3(v0) * dt;
+            if s0 == 0.0 {
+                return;
+            }
+            let pieces = ((s0 / MAX_MOVE).ceil() as u32).clamp(1, MAX_PIECES);
+            let sub = dt / pieces as f32;
+            let mut q = q0;
+            let mut v = v0;
+            let mut hits = [0i8; 3];
+            for piece in 0..pieces {
+                if piece > 0 {
+                    v = vel(q);
+                }
+                let mid = [
+                    q[0] + 0.5 * sub * v[0],
+                    q[1] + 0.5 * sub * v[1],
+                    q[2] + 0.5 * sub * v[2],
+                ];
+                let vm = vel(mid);
+                let mut d = [sub * vm[0], sub * vm[1], sub * vm[2]];
+                for dv in d.iter_mut() {
+                    *dv = dv.clamp(-0.99, 0.99);
+                }
+                let next = [q[0] + d[0], q[1] + d[1], q[2] + d[2]];
+                let (next, hit) = col.resolve(q, next);
+                for a in 0..3 {
+                    if hit[a] != 0 {
+                        hits[a] = hit[a];
+                    }
+                }
+                q = next;
+            }
+            *px += (q[0] - q0[0]) * h;
+            *py += (q[1] - q0[1]) * h;
+            *pz += (q[2] - q0[2]) * h;
+            let pv = [vx, vy, vz];
+            for (a, pva) in pv.into_iter().enumerate() {
+                if (hits[a] > 0 && *pva > 0.0) || (hits[a] < 0 && *pva < 0.0) {
+                    *pva = 0.0;
+                }
+            }
+        });
+}

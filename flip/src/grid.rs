@@ -1,0 +1,510 @@
+//! Staggered MAC grid, its placement in the world, cell markers, face
+//! masks and velocity extrapolation (`zero`, `apply_boundary_markers`,
+//! `apply_boundary_velocity`, `stagger`).
+//!
+//! All grid quantities are in *grid units*: positions in cells, velocities
+//! in cells per second. Particles live in world space; the conversion is
+//! done by [`GridFrame`].
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Placement of the fixed-resolution grid in the world.
+///
+/// The grid origin is always a whole multiple of the cell size, so that
+/// scrolling by whole cells keeps cells aligned with the world.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GridFrame {
+    /// Cells per axis.
+    pub dims: [usize; 3],
+    /// World size of one cell.
+    pub cell_size: f32,
+    /// World cell index of the grid's (0,0,0) cell.
+    pub origin_cell: [i64; 3],
+}
+
+impl GridFrame {
+    /// Frame with `dims` cells of `cell_size`, centred (to the nearest
+    /// whole cell) on `centre`.
+    pub fn centred(dims: [usize; 3], cell_size: f32, centre: [f32; 3]) -> Self {
+        let mut origin_cell = [0i64; 3];
+        for a in 0..3 {
+            let c = (centre[a] as f64 / cell_size as f64 - dims[a] as f64 * 0.5).round();
+            origin_cell[a] = c as i64;
+        }
+        Self {
+            dims,
+            cell_size,
+            origin_cell,
+        }
+    }
+
+    /// World position of the grid's lower corner.
+    pub fn origin(&self) -> [f32; 3] {
+        let h = self.cell_size as f64;
+        [
+            (self.origin_cell[0] as f64 * h) as f32,
+            (self.origin_cell[1] as f64 * h) as f32,
+            (self.origin_cell[2] as f64 * h) as f32,
+        ]
+    }
+
+    /// World position of the grid's upper corner.
+    pub fn max_corner(&self) -> [f32; 3] {
+        let h = self.cell_size as f64;
+        let mut m = [0f32; 3];
+        for (a, v) in m.iter_mut().enumerate() {
+            *v = ((self.origin_cell[a] + self.dims[a] as i64) as f64 * h) as f32;
+        }
+        m
+    }
+
+    /// World centre of the grid box.
+    pub fn centre(&self) -> [f32; 3] {
+        let h = self.cell_size as f64;
+        let mut m = [0f32; 3];
+        for (a, v) in m.iter_mut().enumerate() {
+            *v = ((self.origin_cell[a] as f64 + self.dims[a] as f64 * 0.5) * h) as f32;
+        }
+        m
+    }
+
+    /// Number of cells.
+    pub fn cell_count(&self) -> usize {
+        self.dims[0] * self.dims[1] * self.dims[2]
+    }
+
+    /// World to grid coordinates (cells).
+    #[inline]
+    pub fn to_grid(&self, p: [f32; 3]) -> [f32; 3] {
+        let o = self.origin();
+        let ih = 1.0 / self.cell_size;
+        [(p[0] - o[0]) * ih, (p[1] - o[1]) * ih, (p[2] - o[2]) * ih]
+    }
+
+    /// Grid coordinates (cells) to world.
+    #[inline]
+    pub fn to_world(&self, g: [f32; 3]) -> [f32; 3] {
+        let o = self.origin();
+        let h = self.cell_size;
+        [o[0] + g[0] * h, o[1] + g[1] * h, o[2] + g[2] * h]
+    }
+}
+
+/// Marker of one cell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[repr(u8)]
+pub enum CellType {
+    /// No fluid: zero pressure (free surface).
+    Air = 0,
+    /// Unknown pressure, solved for.
+    Fluid = 1,
+    /// Collision: zero normal velocity on its faces.
+    Solid = 2,
+}
+
+/// Linear cell index, x fastest.
+#[inline]
+pub(crate) fn cell_index(dims: [usize; 3], i: usize, j: usize, k: usize) -> usize {
+    i + dims[0] * (j + dims[1] * k)
+}
+
+/// Face-grid dimensions of velocity component `c` (0 = u, 1 = v, 2 = w).
+#[inline]
+pub(crate) fn face_dims(dims: [usize; 3], c: usize) -> [usize; 3] {
+    let mut d = dims;
+    d[c] += 1;
+    d
+}
+
+/// Velocities on the staggered grid (cells/s). `u[c]` holds component `c`
+/// at the centres of the faces normal to axis `c`, x fastest.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MacGrid {
+    /// Cells per axis.
+    pub dims: [usize; 3],
+    /// The three face arrays.
+    pub u: [Vec<f64>; 3],
+}
+
+impl MacGrid {
+    /// Zero velocities (`zero` stage).
+    pub fn new(dims: [usize; 3]) -> Self {
+        let mk = |c| vec![0.0; face_dims(dims, c).iter().product()];
+        Self {
+            dims,
+            u: [mk(0), mk(1), mk(2)],
+        }
+    }
+
+    /// Trilinear sample of component `c` at grid position `p` (cells);
+    /// outside the grid the nearest face values are used.
+    #[inline]
+    pub fn sample(&self, c: usize, p: [f32; 3]) -> f64 {
+        sample_component(&self.u[c], self.dims, c, p)
+    }
+
+    /// Trilinear sample of the full velocity at `p` (cells).
+    #[inline]
+    pub fn velocity(&self, p: [f32; 3]) -> [f64; 3] {
+        Stencil::new(self.dims, p).velocity(self)
+    }
+
+    /// Max |component| over all faces.
+    pub fn max_abs(&self) -> f64 {
+        self.u
+            .iter()
+            .map(|a| crate::util::max_abs(a))
+            .fold(0.0, f64::max)
+    }
+
+    /// Net outflow (divergence, cells/s) of cell (i, j, k).
+    #[inline]
+    pub fn divergence(&self, i: usize, j: usize, k: usize) -> f64 {
+        let d = self.dims;
+        let u = &self.u[0][i + (d[0] + 1) * (j + d[1] * k)..];
+        let v0 = i + d[0] * (j + (d[1] + 1) * k);
+        let w0 = i + d[0] * (j + d[1] * k);
+        (u[1] - u[0])
+            + (self.u[1][v0 + d[0]] - self.u[1][v0])
+            + (self.u[2][w0 + d[0] * d[1]] - self.u[2][w0])
+    }
+}
+
+/// `floor` without a libm call (the baseline x86-64 target has no SSE4.1
+/// rounding instruction). Exact for |x| < 2^31.
+#[inline(always)]
+pub(crate) fn ffloor(x: f32) -> f32 {
+    let i = x as i32 as f32;
+    if i > x {
+        i - 1.0
+    } else {
+        i
+    }
+}
+
+/// Index and fraction of a sample coordinate on an axis with `n` samples at
+/// integer positions (clamped to the end samples).
+#[inline(always)]
+fn axis_weights(x: f32, n: usize) -> (usize, f64) {
+    let xf = x.clamp(0.0, (n - 1) as f32);
+    let i0 = (xf as i32 as usize).min(n - 2);
+    (i0, (xf - i0 as f32) as f64)
+}
+
+/// Precomputed trilinear stencils of the three components at one point,
+/// reusable for several face arrays of the same grid shape.
+#[derive(Clone, Copy)]
+pub(crate) struct Stencil {
+    base: [usize; 3],
+    sy: [usize; 3],
+    sz: [usize; 3],
+    t: [[f64; 3]; 3],
+}
+
+impl Stencil {
+    /// Stencils at grid position `p` (cells) for a grid of `dims`.
+    #[inline(always)]
+    pub(crate) fn new(dims: [usize; 3], p: [f32; 3]) -> Self {
+        // per axis: (index, frac) at face offset 0 and at centre offset 0.5
+        let mut face = [(0usize, 0f64); 3];
+        let mut cent = [(0usize, 0f64); 3];
+        for a in 0..3 {
+            face[a] = axis_weights(p[a], dims[a] + 1);
+            cent[a] = axis_weights(p[a] - 0.5, dims[a]);
+        }
+        let mut st = Stencil {
+            base: [0; 3],
+            sy: [0; 3],
+            sz: [0; 3],
+            t: [[0.0; 3]; 3],
+        };
+        for c in 0..3 {
+            let mut fd = dims;
+            fd[c] += 1;
+            let pick = |a: usize| if a == c { face[a] } else { cent[a] };
+            let (i, tx) = pick(0);
+            let (j, ty) = pick(1);
+            let (k, tz) = pick(2);
+            st.sy[c] = fd[0];
+            st.sz[c] = fd[0] * fd[1];
+            st.base[c] = i + fd[0] * j + fd[0] * fd[1] * k;
+            st.t[c] = [tx, ty, tz];
+        }
+        st
+    }
+
+    /// Interpolates component `c` from its face array `a`.
+    #[inline(always)]
+    pub(crate) fn apply(&self, c: usize, a: &[f64]) -> f64 {
+        let b = self.base[c];
+        let (sy, sz) = (self.sy[c], self.sz[c]);
+        let [tx, ty, tz] = self.t[c];
+        let pair = |o: usize| -> f64 {
+            let r = &a[b + o..b + o + 2];
+            r[0] + (r[1] - r[0]) * tx
+        };
+        let c00 = pair(0);
+        let c10 = pair(sy);
+        let c01 = pair(sz);
+        let c11 = pair(sz + sy);
+        let c0 = c00 + (c10 - c00) * ty;
+        let c1 = c01 + (c11 - c01) * ty;
+        c0 + (c1 - c0) * tz
+    }
+
+    /// Full velocity from a grid.
+    #[inline(always)]
+    pub(crate) fn velocity(&self, g: &MacGrid) -> [f64; 3] {
+        [
+            self.apply(0, &g.u[0]),
+            self.apply(1, &g.u[1]),
+            self.apply(2, &g.u[2]),
+        ]
+    }
+}
+
+#[inline]
+pub(crate) fn sample_component(a: &[f64], dims: [usize; 3], c: usize, p: [f32; 3]) -> f64 {
+    Stencil::new(dims, p).apply(c, a)
+}
+
+/// Per-face classification derived from the cell markers.
+pub(crate) const FACE_FREE: u8 = 0; // neither side fluid: extrapolated
+pub(crate) const FACE_FLUID: u8 = 1; // a fluid side, no solid side: solved
+pub(crate) const FACE_WALL: u8 = 2; // exactly one solid side: zero normal velocity
+
+/// Builds the face masks of the three components from cell markers
+/// (`apply_boundary_markers`). Outside the grid counts as solid for a
+/// closed boundary and as air for an open one.
+pub(crate) fn face_masks(dims: [usize; 3], cells: &[CellType], closed: bool) -> [Vec<u8>; 3] {
+    let outside = if closed {
+        CellType::Solid
+    } else {
+        CellType::Air
+    };
+    let classify = |a: CellType, b: CellType| -> u8 {
+        let sa = a == CellType::Solid;
+        let sb = b == CellType::Solid;
+        if sa != sb {
+            FACE_WALL
+        } else if sa {
+            FACE_FREE
+        } else if a == CellType::Fluid || b == CellType::Fluid {
+            FACE_FLUID
+        } else {
+            FACE_FREE
+        }
+    };
+    let cstride = [1usize, dims[0], dims[0] * dims[1]];
+    let mk = |c: usize| -> Vec<u8> {
+        let fd = face_dims(dims, c);
+        let mut m = vec![0u8; fd.iter().product()];
+        m.par_chunks_mut(fd[0]).enumerate().for_each(|(row, out)| {
+            let j = row % fd[1];
+            let k = row / fd[1];
+            let q = [0usize, j, k];
+            for (i, o) in out.iter_mut().enumerate() {
+                let mut qq = q;
+                qq[0] = i;
+                let pos = qq[c];
+                let cell_hi = (pos < dims[c]).then(|| i + dims[0] * (j + dims[1] * k));
+                let cell_lo = (pos > 0).then(|| {
+                    // same (i, j, k) one step down along c
+                    (if c == 0 { i - 1 } else { i }) + dims[0] * (j + dims[1] * k)
+                        - if c == 0 { 0 } else { cstride[c] }
+                });
+                let a = cell_lo.map_or(outside, |x| cells[x]);
+                let b = cell_hi.map_or(outside, |x| cells[x]);
+                *o = classify(a, b);
+            }
+        });
+        m
+    };
+    [mk(0), mk(1), mk(2)]
+}
+
+/// Which faces velocity extrapolation fills, layer by layer, and from
+/// which neighbours: computed once per substep from the face masks and
+/// applied after the transfer and again after the projection.
+pub(crate) struct ExtrapolationPlan {
+    /// Per component, per layer: (face, neighbours from earlier layers).
+    layers: [Vec<Vec<(u32, [u32; 6], u8)>>; 3],
+    /// Per component: wall faces (zero normal velocity).
+    walls: [Vec<u32>; 3],
+    /// Per component: free faces (neither fluid nor wall).
+    free: [Vec<u32>; 3],
+}
+
+impl ExtrapolationPlan {
+    /// Breadth-first layers (Jacobi order, deterministic) up to `layers`
+    /// rings beyond the valid (fluid or wall) faces.
+    pub(crate) fn new(dims: [usize; 3], masks: &[Vec<u8>; 3], layers: u32) -> Self {
+        let mut plan = Self {
+            layers: Default::default(),
+            walls: Default::default(),
+            free: Default::default(),
+        };
+        let per_comp: Vec<_> = (0..3)
+            .into_par_iter()
+            .map(|c| Self::component(face_dims(dims, c), &masks[c], layers.min(250) as u8))
+            .collect();
+        for (c, (l, w, f)) in per_comp.into_iter().enumerate() {
+            plan.layers[c] = l;
+            plan.walls[c] = w;
+            plan.free[c] = f;
+        }
+        plan
+    }
+
+    /// Sets wall faces to zero normal velocity (`apply_boundary_velocity`).
+    pub(crate) fn apply_walls(&self, grid: &mut MacGrid) {
+        for c in 0..3 {
+            let u = &mut grid.u[c];
+            for &f in &self.walls[c] {
+                u[f as usize] = 0.0;
+            }
+        }
+    }
+
+    #[allow(clippy::type_complexity)]
+    fn component(
+        fd: [usize; 3],
+        mask: &[u8],
+        layers: u8,
+    ) -> (Vec<Vec<(u32, [u32; 6], u8)>>, Vec<u32>, Vec<u32>) {
+        let walls: Vec<u32> = (0..mask.len() as u32)
+            .filter(|&f| mask[f as usize] == FACE_WALL)
+            .collect();
+        let free: Vec<u32> = (0..mask.len() as u32)
+            .filter(|&f| mask[f as usize] == FACE_FREE)
+            .collect();
+        if layers == 0 {
+            return (Vec::new(), walls, free);
+        }
+        let sx = 1usize;
+        let sy = fd[0];
+        let sz = fd[0] * fd[1];
+        // 0 = valid, 255 = unknown, 254 = queued, else layer index
+        let mut dist: Vec<u8> = mask
+            .iter()
+            .map(|&m| if m == FACE_FREE { 255 } else { 0 })
+            .collect();
+        let nbrs = |f: usize, q: [u16; 3]| -> ([(usize, [u16; 3]); 6], usize) {
+            let mut nb = [(0usize, [0u16; 3]); 6];
+            let mut m = 0;
+            let (i, j, k) = (q[0] as usize, q[1] as usize, q[2] as usize);
+            if i > 0 {
+                nb[m] = (f - sx, [q[0] - 1, q[1], q[2]]);
+                m += 1;
+            }
+            if i + 1 < fd[0] {
+                nb[m] = (f + sx, [q[0] + 1, q[1], q[2]]);
+                m += 1;
+            }
+            if j > 0 {
+                nb[m] = (f - sy, [q[0], q[1] - 1, q[2]]);
+                m += 1;
+            }
+            if j + 1 < fd[1] {
+                nb[m] = (f + sy, [q[0], q[1] + 1, q[2]]);
+                m += 1;
+            }
+            if k > 0 {
+                nb[m] = (f - sz, [q[0], q[1], q[2] - 1]);
+                m += 1;
+            }
+            if k + 1 < fd[2] {
+                nb[m] = (f + sz, [q[0], q[1], q[2] + 1]);
+                m += 1;
+            }
+            (nb, m)
+        };
+        // layer-1 candidates: free faces with a valid neighbour
+        let mut cand: Vec<(u32, [u16; 3])> = Vec::new();
+        for k in 0..fd[2] {
+            for j in 0..fd[1] {
+                let row = sy * j + sz * k;
+                for i in 0..fd[0] {
+                    let f = row + i;
+                    if dist[f] != 255 {
+                        continue;
+                    }
+                    let q = [i as u16, j as u16, k as u16];
+                    let (nb, m) = nbrs(f, q);
+                    if nb[..m].iter().any(|&(g, _)| dist[g] == 0) {
+                        cand.push((f as u32, q));
+                    }
+                }
+            }
+        }
+        let mut out = Vec::new();
+        for layer in 1..=layers {
+            if cand.is_empty() {
+                break;
+            }
+            let mut found = Vec::with_capacity(cand.len());
+            for &(f, q) in &cand {
+                let (nb, m) = nbrs(f as usize, q);
+                let mut e = (f, [0u32; 6], 0u8);
+                for &(g, _) in &nb[..m] {
+                    if dist[g] < layer {
+                        e.1[e.2 as usize] = g as u32;
+                        e.2 += 1;
+                    }
+                }
+                if e.2 > 0 {
+                    found.push(e);
+                }
+            }
+            for e in &found {
+                dist[e.0 as usize] = layer;
+            }
+            let mut next = Vec::new();
+            if layer < layers {
+                for &(f, q) in &cand {
+                    if dist[f as usize] != layer {
+                        continue;
+                    }
+                    let (nb, m) = nbrs(f as usize, q);
+                    for &(g, gq) in &nb[..m] {
+                        if dist[g] == 255 {
+                            dist[g] = 254;
+                            next.push((g as u32, gq));
+                        }
+                    }
+                }
+                next.sort_unstable_by_key(|e| e.0);
+                for &(g, _) in &next {
+                    dist[g as usize] = 255;
+                }
+            }
+            cand = next;
+            out.push(found);
+        }
+        (out, walls, free)
+    }
+
+    /// Zeroes every free face, then fills the planned layers with the mean
+    /// of their already-known neighbours.
+    pub(crate) fn apply(&self, grid: &mut MacGrid) {
+        for c in 0..3 {
+            let vals = &mut grid.u[c];
+            for &f in &self.free[c] {
+                vals[f as usize] = 0.0;
+            }
+            for layer in &self.layers[c] {
+                let v: Vec<f64> = layer
+                    .iter()
+                    .map(|(_, nb, cnt)| {
+                        let s: f64 = nb[..*cnt as usize].iter().map(|&q| vals[q as usize]).sum();
+                        s / *cnt as f64
+                    })
+                    .collect();
+                for ((f, _, _), x) in layer.iter().zip(v) {
+                    vals[*f as usize] = x;
+                }
+            }
+        }
+    }
+}

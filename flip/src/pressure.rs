@@ -1,0 +1,374 @@
+//! Pressure projection: `compress_markers`/`form_poisson` (a compact,
+//! matrix-free 7-point Poisson system over fluid cells),
+//! `find_divergence`, `form_preconditioner` (MIC(0)),
+//! `apply_preconditioner` (two triangular sweeps), `apply_poisson`, `dot`,
+//! the PCG loop, and `add_gradient`.
+//!
+//! Unknowns are `q = dt * p / rho` in grid units (h = 1), so that the face
+//! update is `u -= q[b] - q[a]` and the system reads `A q = -div u`, with
+//! `A[i][i]` = number of non-solid neighbours and `A[i][j]` = -1 for fluid
+//! neighbours (air neighbours have `q = 0`: the free surface).
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::grid::{face_dims, CellType, MacGrid, FACE_FLUID};
+use crate::params::{Preconditioner, PressureParams};
+use crate::util::{dot, max_abs, zip_apply, PAR_MIN};
+
+/// Sentinel for "no fluid neighbour".
+pub const NONE: u32 = u32::MAX;
+
+/// The compact Poisson system over fluid cells, in lexicographic cell order
+/// (x fastest), which is also the MIC(0) elimination order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PoissonSystem {
+    /// Grid dimensions the system was formed on.
+    pub dims: [usize; 3],
+    /// Linear cell index of each unknown.
+    pub cells: Vec<u32>,
+    /// Diagonal: count of non-solid neighbours.
+    pub diag: Vec<f64>,
+    /// Neighbour unknowns in order -x, +x, -y, +y, -z, +z, or [`NONE`].
+    pub nbr: Vec<[u32; 6]>,
+}
+
+impl PoissonSystem {
+    /// `form_poisson` from cell markers. Outside the grid counts as solid
+    /// when `closed`, else as air.
+    pub fn new(dims: [usize; 3], cells: &[CellType], closed: bool) -> Self {
+        let n = dims[0] * dims[1] * dims[2];
+        // compress_markers: fluid cell -> unknown index
+        let mut map = vec![NONE; n];
+        let mut list = Vec::new();
+        for (c, t) in cells.iter().enumerate().take(n) {
+            if *t == CellType::Fluid {
+                map[c] = list.len() as u32;
+                list.push(c as u32);
+            }
+        }
+        let out_diag = if closed { 0.0 } else { 1.0 };
+        let stride = [1, dims[0], dims[0] * dims[1]];
+        let mut diag = Vec::with_capacity(list.len());
+        let mut nbr = Vec::with_capacity(list.len());
+        let (mut i, mut j, mut k) = (0usize, 0usize, 0usize);
+        let mut last = 0usize;
+        for &c in &list {
+            let c = c as usize;
+            // walk the coordinates forward instead of dividing
+            let mut step = c - last;
+            last = c;
+            while step > 0 {
+                let room = dims[0] - 1 - i;
+                if step <= room {
+                    i += step;
+                    step = 0;
+                } else {
+                    step -= room + 1;
+                    i = 0;
+                    j += 1;
+                    if j == dims[1] {
+                        j = 0;
+                        k += 1;
+                    }
+                }
+            }
+            let q = [i, j, k];
+            let mut d = 0.0;
+            let mut nb = [NONE; 6];
+            for a in 0..3 {
+                for (s, lo) in [(0usize, true), (1, false)] {
+                    let edge = if lo { q[a] == 0 } else { q[a] + 1 == dims[a] };
+                    if edge {
+                        d += out_diag;
+                        continue;
+                    }
+                    let cc = if lo { c - stride[a] } else { c + stride[a] };
+                    match cells[cc] {
+                        CellType::Solid => {}
+                        CellType::Air => d += 1.0,
+                        CellType::Fluid => {
+                            d += 1.0;
+                            nb[2 * a + s] = map[cc];
+                        }
+                    }
+                }
+            }
+            diag.push(d);
+            nbr.push(nb);
+        }
+        Self {
+            dims,
+            cells: list,
+            diag,
+            nbr,
+        }
+    }
+
+    /// Number of unknowns.
+    pub fn len(&self) -> usize {
+        self.cells.len()
+    }
+
+    /// True when there is no fluid cell.
+    pub fn is_empty(&self) -> bool {
+        self.cells.is_empty()
+    }
+
+    /// `apply_poisson`: `out = A x`.
+    pub fn apply(&self, x: &[f64], out: &mut [f64]) {
+        let row = |(r, o): (usize, &mut f64)| {
+            let mut s = self.diag[r] * x[r];
+            for &n in &self.nbr[r] {
+                if n != NONE {
+                    s -= x[n as usize];
+                }
+            }
+            *o = s;
+        };
+        if out.len() <= PAR_MIN {
+            out.iter_mut().enumerate().for_each(row);
+        } else {
+            out.par_iter_mut().enumerate().for_each(row);
+        }
+    }
+
+    /// Dense copy of `A` (row major), for validation on small grids.
+    pub fn to_dense(&self) -> Vec<f64> {
+        let n = self.len();
+        let mut a = vec![0.0; n * n];
+        for r in 0..n {
+            a[r * n + r] = self.diag[r];
+            for &c in &self.nbr[r] {
+                if c != NONE {
+                    a[r * n + c as usize] = -1.0;
+                }
+            }
+        }
+        a
+    }
+
+    /// `find_divergence`: right-hand side `-div u` per unknown.
+    pub fn rhs(&self, grid: &MacGrid) -> Vec<f64> {
+        let d = self.dims;
+        self.cells
+            .par_iter()
+            .map(|&c| {
+                let c = c as usize;
+                let i = c % d[0];
+                let j = (c / d[0]) % d[1];
+                let k = c / (d[0] * d[1]);
+                -grid.divergence(i, j, k)
+            })
+            .collect()
+    }
+}
+
+/// `form_preconditioner`: MIC(0) inverse pivots (Bridson, "Fluid Simulation
+/// for Computer Graphics", 2nd ed., fig. 5.7). Sequential: each pivot needs
+/// its lower neighbours'.
+pub fn form_preconditioner(sys: &PoissonSystem, tau: f64, sigma: f64) -> Vec<f64> {
+    let n = sys.len();
+    let mut precon = vec![0.0f64; n];
+    let has = |r: usize, s: usize| -> f64 {
+        if sys.nbr[r][s] != NONE {
+            1.0
+        } else {
+            0.0
+        }
+    };
+    for r in 0..n {
+        let mut e = sys.diag[r];
+        // lower neighbours: -x (slot 0), -y (2), -z (4)
+        for a in 0..3 {
+            let l = sys.nbr[r][2 * a];
+            if l == NONE {
+                continue;
+            }
+            let l = l as usize;
+            let pl = precon[l];
+            // A_plus(axis a) of l is -1 (r is fluid); square term
+            e -= pl * pl;
+            // the other two "plus" couplings of l
+            let others: f64 = (0..3).filter(|&b| b != a).map(|b| has(l, 2 * b + 1)).sum();
+            e -= tau * others * pl * pl;
+        }
+        if e < sigma * sys.diag[r] {
+            e = sys.diag[r];
+        }
+        precon[r] = if e > 0.0 { 1.0 / e.sqrt() } else { 0.0 };
+    }
+    precon
+}
+
+/// `apply_preconditioner`: `z = M^-1 r` with the two triangular sweeps
+/// (`apply_preconditioner1` forward, `apply_preconditioner2` backward).
+pub fn apply_preconditioner(sys: &PoissonSystem, precon: &[f64], r: &[f64], z: &mut [f64]) {
+    let n = sys.len();
+    // forward: L q = r
+    for i in 0..n {
+        let mut t = r[i];
+        for a in 0..3 {
+            let l = sys.nbr[i][2 * a];
+            if l != NONE {
+                let l = l as usize;
+                t += precon[l] * z[l];
+            }
+        }
+        z[i] = t * precon[i];
+    }
+    // backward: L^T z = q
+    for i in (0..n).rev() {
+        let mut t = z[i];
+        let mut s = 0.0;
+        for a in 0..3 {
+            let u = sys.nbr[i][2 * a + 1];
+            if u != NONE {
+                s += z[u as usize];
+            }
+        }
+        t += precon[i] * s;
+        z[i] = t * precon[i];
+    }
+}
+
+/// Outcome of one pressure solve.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct SolveStats {
+    /// Unknowns (fluid cells).
+    pub unknowns: usize,
+    /// PCG iterations taken.
+    pub iterations: u32,
+    /// Max-norm of the right-hand side (pre-projection divergence).
+    pub initial_residual: f64,
+    /// Max-norm of the final residual (divergence left).
+    pub final_residual: f64,
+    /// Whether the tolerance was reached within the cap.
+    pub converged: bool,
+}
+
+/// Preconditioned conjugate gradient on `A x = b`, starting from `x`
+/// (warm start). Stops when `|r|_inf <= tolerance * |b|_inf`.
+pub fn pcg(sys: &PoissonSystem, b: &[f64], x: &mut [f64], params: &PressureParams) -> SolveStats {
+    let n = sys.len();
+    let bnorm = max_abs(b);
+    let mut stats = SolveStats {
+        unknowns: n,
+        initial_residual: bnorm,
+        ..Default::default()
+    };
+    if n == 0 {
+        stats.converged = true;
+        return stats;
+    }
+    let target = params.tolerance * bnorm.max(1e-300);
+    let mut r = vec![0.0; n];
+    sys.apply(x, &mut r);
+    zip_apply(&mut r, b, |ri, bi| bi - ri);
+    let mut rn = max_abs(&r);
+    if bnorm == 0.0 || rn <= target {
+        if bnorm == 0.0 {
+            x.iter_mut().for_each(|v| *v = 0.0);
+            rn = 0.0;
+        }
+        stats.final_residual = rn;
+        stats.converged = true;
+        return stats;
+    }
+    let precon = match params.preconditioner {
+        Preconditioner::Mic0 { tau, sigma } => Some(form_preconditioner(sys, tau, sigma)),
+        Preconditioner::None => None,
+    };
+    let mut z = vec![0.0; n];
+    let precond = |r: &[f64], z: &mut [f64]| match &precon {
+        Some(p) => apply_preconditioner(sys, p, r, z),
+        None => z.copy_from_slice(r),
+    };
+    precond(&r, &mut z);
+    let mut s = z.clone();
+    let mut sigma = dot(&z, &r);
+    let mut t = vec![0.0; n];
+    for it in 1..=params.max_iterations {
+        sys.apply(&s, &mut t);
+        let st = dot(&s, &t);
+        if st.abs() < 1e-300 {
+            stats.iterations = it;
+            break;
+        }
+        let alpha = sigma / st;
+        zip_apply(x, &s, |xi, si| xi + alpha * si);
+        zip_apply(&mut r, &t, |ri, ti| ri - alpha * ti);
+        rn = max_abs(&r);
+        stats.iterations = it;
+        if rn <= target {
+            stats.converged = true;
+            break;
+        }
+        precond(&r, &mut z);
+        let sigma_new = dot(&z, &r);
+        let beta = sigma_new / sigma;
+        zip_apply(&mut s, &z, |si, zi| zi + beta * si);
+        sigma = sigma_new;
+    }
+    stats.final_residual = rn;
+    stats
+}
+
+/// `add_gradient`: subtracts the pressure gradient from every face with a
+/// fluid side and no solid side (`q = 0` in air and outside an open box).
+/// Visits only the faces of fluid cells: each cell's low faces, and its
+/// high faces where the neighbour above is not fluid, so every face once.
+pub(crate) fn add_gradient(
+    grid: &mut MacGrid,
+    sys: &PoissonSystem,
+    q: &[f64],
+    masks: &[Vec<u8>; 3],
+) {
+    let d = grid.dims;
+    for c in 0..3 {
+        let fd = face_dims(d, c);
+        let fstride = [1, fd[0], fd[0] * fd[1]][c];
+        let u = &mut grid.u[c];
+        let mask = &masks[c];
+        let (mut i, mut j, mut k) = (0usize, 0usize, 0usize);
+        let mut last = 0usize;
+        for (r, &cell) in sys.cells.iter().enumerate() {
+            let cell = cell as usize;
+            let mut step = cell - last;
+            last = cell;
+            while step > 0 {
+                let room = d[0] - 1 - i;
+                if step <= room {
+                    i += step;
+                    step = 0;
+                } else {
+                    step -= room + 1;
+                    i = 0;
+                    j += 1;
+                    if j == d[1] {
+                        j = 0;
+                        k += 1;
+                    }
+                }
+            }
+            let lo_face = i + fd[0] * (j + fd[1] * k);
+            let nb = sys.nbr[r];
+            // low face: between the lower neighbour (fluid, air or outside) and r
+            if mask[lo_face] == FACE_FLUID {
+                let qa = if nb[2 * c] != NONE {
+                    q[nb[2 * c] as usize]
+                } else {
+                    0.0
+                };
+                u[lo_face] -= q[r] - qa;
+            }
+            // high face, unless the upper neighbour is fluid (it owns it)
+            if nb[2 * c + 1] == NONE {
+                let hi_face = lo_face + fstride;
+                if mask[hi_face] == FACE_FLUID {
+                    u[hi_face] -= 0.0 - q[r];
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,780 @@
+//! The simulation driver: one [`Sim`] per sim type, stepping the stages in
+//! LBP2's order with CFL substepping, plus camera tracking and zoom.
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::advect::advect;
+use crate::emit::Emitter;
+use crate::error::{check_finite3, check_positive, FlipError, Result};
+use crate::forces::{
+    add_buoyancy, add_uniform, add_vorticity_confinement, enstrophy, world_to_grid_accel,
+};
+use crate::grid::{face_masks, CellType, ExtrapolationPlan, GridFrame, MacGrid};
+use crate::params::{Boundary, SimKind, SimParams};
+use crate::particles::{Particle, Particles};
+use crate::pressure::{add_gradient, pcg, PoissonSystem, SolveStats};
+use crate::solid::{SolidGrid, SolidScene};
+use crate::sort::{keys, sort_particles, Removed};
+use crate::transfer::{accumulate, accumulate_centres, barify, update_from_grid, velocity_update};
+use crate::util::Rng;
+
+/// Wall-clock milliseconds spent per stage group (summed over substeps).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct StageTimings {
+    /// Spawning, ageing, cooling.
+    pub spawn: f64,
+    /// Cell keys, removal and counting sort, cell markers.
+    pub sort: f64,
+    /// Particle-to-grid gather, boundary, extrapolation, saving old velocities.
+    pub p2g: f64,
+    /// Gravity / buoyancy / vorticity confinement.
+    pub forces: f64,
+    /// Poisson formation, MIC(0), PCG, gradient.
+    pub pressure: f64,
+    /// Extrapolation, velocity update and grid-to-particle FLIP/PIC blend.
+    pub g2p: f64,
+    /// RK2 advection with collision.
+    pub advect: f64,
+    /// Whole step.
+    pub total: f64,
+}
+
+impl StageTimings {
+    fn add(&mut self, o: &StageTimings) {
+        self.spawn += o.spawn;
+        self.sort += o.sort;
+        self.p2g += o.p2g;
+        self.forces += o.forces;
+        self.pressure += o.pressure;
+        self.g2p += o.g2p;
+        self.advect += o.advect;
+        self.total += o.total;
+    }
+}
+
+/// What one [`Sim::step`] did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct StepStats {
+    /// Substeps taken.
+    pub substeps: u32,
+    /// Length of each substep (s).
+    pub substep_dt: f64,
+    /// Pressure solve of the last substep.
+    pub pressure: SolveStats,
+    /// PCG iterations summed over substeps.
+    pub pressure_iterations: u32,
+    /// Particles removed, summed over substeps.
+    pub removed: Removed,
+    /// Particles spawned.
+    pub spawned: usize,
+    /// Stage timings (ms).
+    pub timings: StageTimings,
+}
+
+struct EmitterState {
+    emitter: Emitter,
+    rng: Rng,
+    carry: f64,
+}
+
+/// One FLIP simulation (water or gas) on a camera-tracking grid.
+pub struct Sim {
+    params: SimParams,
+    frame: GridFrame,
+    particles: Particles,
+    solid: SolidGrid,
+    solid_scene: Option<SolidScene>,
+    cells: Vec<CellType>,
+    proj_cells: Vec<CellType>,
+    cell_start: Vec<u32>,
+    grid: MacGrid,
+    warm: Vec<f64>,
+    emitters: Vec<EmitterState>,
+    time: f64,
+    last: StepStats,
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+impl Sim {
+    /// New empty simulation; validates `params`.
+    pub fn new(params: SimParams) -> Result<Self> {
+        params.validate()?;
+        let frame = GridFrame::centred(params.dims, params.cell_size, params.centre);
+        let n = frame.cell_count();
+        Ok(Self {
+            params,
+            frame,
+            particles: Particles::default(),
+            solid: SolidGrid::empty(params.dims),
+            solid_scene: None,
+            cells: vec![CellType::Air; n],
+            proj_cells: vec![CellType::Air; n],
+            cell_start: vec![0; n + 1],
+            grid: MacGrid::new(params.dims),
+            warm: vec![0.0; n],
+            emitters: Vec::new(),
+            time: 0.0,
+            last: StepStats::default(),
+        })
+    }
+
+    /// Parameters in force.
+    pub fn params(&self) -> &SimParams {
+        &self.params
+    }
+
+    /// Replaces the non-structural parameters (everything but `dims`,
+    /// `cell_size` and `centre`, which change through [`Sim::track`] and
+    /// [`Sim::set_cell_size`]).
+    pub fn set_params(&mut self, mut params: SimParams) -> Result<()> {
+        params.validate()?;
+        if params.dims != self.params.dims {
+            return Err(FlipError::Dimensions(
+                "dims cannot change on a live Sim; build a new one".into(),
+            ));
+        }
+        params.cell_size = self.params.cell_size;
+        params.centre = self.params.centre;
+        self.params = params;
+        Ok(())
+    }
+
+    /// Where the grid is.
+    pub fn frame(&self) -> &GridFrame {
+        &self.frame
+    }
+
+    /// The particle streams (world space, sorted by cell after each step).
+    pub fn particles(&self) -> &Particles {
+        &self.particles
+    }
+
+    /// Cell markers for the current particles (refreshed after every step).
+    pub fn cells(&self) -> &[CellType] {
+        &self.cells
+    }
+
+    /// Cell markers the last pressure projection used (they belong with
+    /// [`Sim::grid`]).
+    pub fn projection_cells(&self) -> &[CellType] {
+        &self.proj_cells
+    }
+
+    /// Grid velocities (cells/s) after the last projection.
+    pub fn grid(&self) -> &MacGrid {
+        &self.grid
+    }
+
+    /// Solid occupancy in use.
+    pub fn solid(&self) -> &SolidGrid {
+        &self.solid
+    }
+
+    /// Simulated time (s).
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Stats of the last [`Sim::step`].
+    pub fn last_step(&self) -> &StepStats {
+        &self.last
+    }
+
+    /// Uses a solid occupancy grid (e.g. from
+    /// [`crate::downsample_coverage`]) in grid coordinates. It is shifted
+    /// with the grid on [`Sim::track`] (cells scrolled in are empty) and kept
+    /// as is on [`Sim::set_cell_size`]; supply a new one after either for
+    /// exact collision. Particles now inside solids are removed.
+    pub fn set_solid_grid(&mut self, solid: SolidGrid) -> Result<()> {
+        if solid.dims != self.params.dims {
+            return Err(FlipError::Dimensions(format!(
+                "solid grid {:?} does not match sim dims {:?}",
+                solid.dims, self.params.dims
+            )));
+        }
+        self.solid = solid;
+        self.solid_scene = None;
+        self.resort();
+        Ok(())
+    }
+
+    /// Uses world-space solid geometry, re-rasterised whenever the grid
+    /// moves or zooms. Particles now inside solids are removed.
+    pub fn set_solid_scene(&mut self, scene: SolidScene) -> Result<()> {
+        self.solid = scene.rasterize(&self.frame)?;
+        self.solid_scene = Some(scene);
+        self.resort();
+        Ok(())
+    }
+
+    /// Adds a continuous emitter; returns its index.
+    pub fn add_emitter(&mut self, emitter: Emitter) -> Result<usize> {
+        emitter.validate()?;
+        let rng = Rng::new(emitter.seed);
+        self.emitters.push(EmitterState {
+            emitter,
+            rng,
+            carry: 0.0,
+        });
+        Ok(self.emitters.len() - 1)
+    }
+
+    /// Emits `count` particles from `emitter` now; returns how many were
+    /// kept (those inside the grid, outside solids, under `max_particles`).
+    pub fn emit_burst(&mut self, emitter: &Emitter, count: usize) -> Result<usize> {
+        emitter.validate()?;
+        let mut rng = Rng::new(emitter.seed);
+        let mut v = Vec::with_capacity(count);
+        emitter.sample(&mut rng, count, &mut v);
+        Ok(self.push_filtered(v.into_iter()))
+    }
+
+    /// Adds particles; returns how many were kept (finite, inside the grid,
+    /// outside solids, under `max_particles`).
+    pub fn add_particles(&mut self, p: &Particles) -> usize {
+        let it = (0..p.len()).filter_map(|i| p.get(i));
+        self.push_filtered(it)
+    }
+
+    fn push_filtered(&mut self, it: impl Iterator<Item = Particle>) -> usize {
+        let mut kept = 0;
+        let d = self.frame.dims;
+        for p in it {
+            if self.particles.len() >= self.params.max_particles {
+                break;
+            }
+            if !p
+                .position
+                .iter()
+                .chain(p.velocity.iter())
+                .all(|x| x.is_finite())
+            {
+                continue;
+            }
+            let g = self.frame.to_grid(p.position);
+            if (0..3).any(|a| !(g[a] >= 0.0 && g[a] < d[a] as f32)) {
+                continue;
+            }
+            let c = [
+                (g[0] as usize).min(d[0] - 1),
+                (g[1] as usize).min(d[1] - 1),
+                (g[2] as usize).min(d[2] - 1),
+            ];
+            if self.solid.get(c[0], c[1], c[2]) {
+                continue;
+            }
+            self.particles.push(p);
+            kept += 1;
+        }
+        if kept > 0 {
+            self.resort();
+        }
+        kept
+    }
+
+    /// Re-keys, removes dead particles and sorts; refreshes markers.
+    fn resort(&mut self) -> Removed {
+        let t0 = Instant::now();
+        self.mark_solid_only();
+        let t1 = Instant::now();
+        let k = keys(
+            &self.particles,
+            &self.frame,
+            &self.cells,
+            self.params.max_speed,
+        );
+        let t2 = Instant::now();
+        let (start, removed) = sort_particles(&mut self.particles, &k, self.frame.cell_count());
+        let t3 = Instant::now();
+        self.cell_start = start;
+        self.mark();
+        if std::env::var_os("FLIP_PROFILE").is_some() {
+            let f = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
+            eprintln!(
+                "resort: solid {:.3} keys {:.3} sort {:.3} mark {:.3}",
+                f(t0, t1),
+                f(t1, t2),
+                f(t2, t3),
+                ms(t3)
+            );
+        }
+        removed
+    }
+
+    fn mark_solid_only(&mut self) {
+        self.cells = self
+            .solid
+            .solid
+            .par_iter()
+            .map(|&s| if s { CellType::Solid } else { CellType::Air })
+            .collect();
+    }
+
+    /// `splat_fluid_markers`: water cells holding particles are fluid; for
+    /// gas every non-solid cell is.
+    fn mark(&mut self) {
+        let gas = self.params.kind == SimKind::Gas;
+        let cs = &self.cell_start;
+        self.cells = self
+            .solid
+            .solid
+            .par_iter()
+            .enumerate()
+            .map(|(c, &s)| {
+                if s {
+                    CellType::Solid
+                } else if gas || cs[c + 1] > cs[c] {
+                    CellType::Fluid
+                } else {
+                    CellType::Air
+                }
+            })
+            .collect();
+    }
+
+    /// Advances by `dt` seconds, split into CFL substeps.
+    pub fn step(&mut self, dt: f32) -> Result<&StepStats> {
+        if !(dt.is_finite() && dt >= 0.0) {
+            return Err(FlipError::InvalidParameter {
+                name: "dt",
+                reason: format!("must be finite and >= 0, got {dt}"),
+            });
+        }
+        let t0 = Instant::now();
+        let p = &self.particles;
+        let vmax = (0..p.len())
+            .into_par_iter()
+            .map(|i| p.speed(i))
+            .reduce(|| 0.0f32, f32::max);
+        let g = match self.params.kind {
+            SimKind::Water => crate::util::len3(self.params.water.gravity),
+            SimKind::Gas => self.params.gas.temperature_weight.abs() * 4.0,
+        };
+        let umax = vmax + g * dt;
+        let cfl_dt = self.params.cfl * self.frame.cell_size / umax.max(1e-6);
+        let n = ((dt / cfl_dt).ceil() as u32).clamp(1, self.params.max_substeps);
+        let sub = dt as f64 / n as f64;
+        let mut stats = StepStats {
+            substeps: n,
+            substep_dt: sub,
+            ..Default::default()
+        };
+        for _ in 0..n {
+            if dt > 0.0 {
+                self.substep(sub, &mut stats);
+            }
+        }
+        stats.timings.total = ms(t0);
+        self.last = stats;
+        Ok(&self.last)
+    }
+
+    fn substep(&mut self, dt: f64, stats: &mut StepStats) {
+        let mut tm = StageTimings::default();
+        let t_all = Instant::now();
+        let closed = self.params.boundary == Boundary::Closed;
+
+        // spawn, age, cool
+        let t = Instant::now();
+        let mut fresh = Vec::new();
+        for e in &mut self.emitters {
+            e.carry += e.emitter.rate as f64 * dt;
+            let k = e.carry.floor();
+            e.carry -= k;
+            e.emitter.sample(&mut e.rng, k as usize, &mut fresh);
+        }
+        let before = self.particles.len();
+        if !fresh.is_empty() {
+            let d = self.frame.dims;
+            for p in fresh {
+                if self.particles.len() >= self.params.max_particles {
+                    break;
+                }
+                if !p
+                    .position
+                    .iter()
+                    .chain(p.velocity.iter())
+                    .all(|x| x.is_finite())
+                {
+                    continue;
+                }
+                let g = self.frame.to_grid(p.position);
+                if (0..3).any(|a| !(g[a] >= 0.0 && g[a] < d[a] as f32)) {
+                    continue;
+                }
+                if self.solid.get(g[0] as usize, g[1] as usize, g[2] as usize) {
+                    continue;
+                }
+                self.particles.push(p);
+            }
+        }
+        let spawned = self.particles.len() - before;
+        stats.spawned += spawned;
+        let dtf = dt as f32;
+        let expired = self
+            .particles
+            .age
+            .par_iter_mut()
+            .zip(self.particles.lifetime.par_iter())
+            .map(|(a, l)| {
+                *a += dtf;
+                *a >= *l
+            })
+            .reduce(|| false, |x, y| x || y);
+        if self.params.kind == SimKind::Gas && self.params.gas.cooling_rate > 0.0 {
+            let amb = self.params.gas.ambient_temperature;
+            let f = (-(self.params.gas.cooling_rate as f64) * dt).exp() as f32;
+            self.particles
+                .temperature
+                .par_iter_mut()
+                .for_each(|t| *t = amb + (*t - amb) * f);
+        }
+        tm.spawn = ms(t);
+
+        // keys, alive, sort, markers (the previous substep ended sorted)
+        let t = Instant::now();
+        if spawned > 0 || expired {
+            let r = self.resort();
+            stats.removed.add(&r);
+        }
+        let dims = self.frame.dims;
+        let prof = std::env::var_os("FLIP_PROFILE").is_some();
+        let t1 = Instant::now();
+        let masks = face_masks(dims, &self.cells, closed);
+        let t2 = Instant::now();
+        let plan = ExtrapolationPlan::new(dims, &masks, self.params.extrapolation_layers);
+        if prof {
+            eprintln!(
+                "masks {:.3} plan {:.3}",
+                (t2 - t1).as_secs_f64() * 1e3,
+                ms(t2)
+            );
+        }
+        tm.sort = ms(t);
+
+        // particle to grid
+        let t = Instant::now();
+        let local = barify(&self.particles, &self.frame);
+        let mut grid = accumulate(dims, &self.cell_start, &local);
+        plan.apply_walls(&mut grid);
+        plan.apply(&mut grid);
+        let old = grid.clone();
+        tm.p2g = ms(t);
+
+        // forces
+        let t = Instant::now();
+        let h = self.frame.cell_size;
+        match self.params.kind {
+            SimKind::Water => {
+                add_uniform(
+                    &mut grid,
+                    world_to_grid_accel(self.params.water.gravity, h),
+                    dt,
+                );
+            }
+            SimKind::Gas => {
+                let gp = self.params.gas;
+                let (_, td) = accumulate_centres(
+                    dims,
+                    &self.cell_start,
+                    &local,
+                    &self.particles,
+                    Some(gp.ambient_temperature),
+                );
+                let (temp, dens) = td.unwrap_or_default();
+                add_buoyancy(
+                    &mut grid,
+                    &self.cells,
+                    &temp,
+                    &dens,
+                    gp.up,
+                    gp.density_weight,
+                    gp.temperature_weight,
+                    gp.ambient_temperature,
+                    h,
+                    dt,
+                );
+                add_vorticity_confinement(&mut grid, &self.cells, gp.vorticity, dt);
+            }
+        }
+        plan.apply_walls(&mut grid);
+        tm.forces = ms(t);
+
+        // pressure
+        let t = Instant::now();
+        let sys = PoissonSystem::new(dims, &self.cells, closed);
+        let mut b = sys.rhs(&grid);
+        let kappa = self.params.volume_correction as f64;
+        if self.params.kind == SimKind::Water && kappa > 0.0 {
+            let ppc = self.params.particles_per_cell as f64;
+            let thr = self.params.volume_correction_threshold as f64;
+            let (m, _) = accumulate_centres(dims, &self.cell_start, &local, &self.particles, None);
+            b.par_iter_mut()
+                .zip(sys.cells.par_iter())
+                .for_each(|(bi, &c)| {
+                    let rho = m[c as usize] / ppc;
+                    if rho > thr {
+                        *bi += kappa * (rho - thr) / dt;
+                    }
+                });
+        }
+        let mut x: Vec<f64> = if self.params.pressure.warm_start {
+            sys.cells
+                .iter()
+                .map(|&c| self.warm[c as usize] * dt)
+                .collect()
+        } else {
+            vec![0.0; sys.len()]
+        };
+        let solve = pcg(&sys, &b, &mut x, &self.params.pressure);
+        add_gradient(&mut grid, &sys, &x, &masks);
+        self.warm.iter_mut().for_each(|w| *w = 0.0);
+        for (r, &c) in sys.cells.iter().enumerate() {
+            self.warm[c as usize] = x[r] / dt;
+        }
+        stats.pressure = solve;
+        stats.pressure_iterations += solve.iterations;
+        tm.pressure = ms(t);
+
+        // grid to particles
+        let t = Instant::now();
+        plan.apply(&mut grid);
+        plan.apply_walls(&mut grid);
+        let delta = velocity_update(&grid, &old);
+        let v_start = update_from_grid(
+            &mut self.particles,
+            &local,
+            &grid,
+            &delta,
+            self.params.flip_blend,
+            h,
+        );
+        tm.g2p = ms(t);
+
+        // advection
+        let t = Instant::now();
+        advect(
+            &mut self.particles,
+            &local.x,
+            &v_start,
+            &self.frame,
+            &grid,
+            &self.cells,
+            closed,
+            dt,
+        );
+        tm.advect = ms(t);
+
+        // re-key, remove (speed cap, left the box) and sort for the next pass
+        let t = Instant::now();
+        self.proj_cells.clone_from(&self.cells);
+        let r = self.resort();
+        stats.removed.add(&r);
+        tm.sort += ms(t);
+
+        self.grid = grid;
+        self.time += dt;
+        tm.total = ms(t_all);
+        let keep_total = stats.timings.total;
+        stats.timings.add(&tm);
+        stats.timings.total = keep_total + tm.total;
+    }
+
+    /// Camera tracking: moves the grid so that it is centred on `centre`
+    /// (world), in whole-cell steps. Particles stay where they are in world
+    /// space; those now outside the grid are removed. Returns the shift in
+    /// cells.
+    pub fn track(&mut self, centre: [f32; 3]) -> Result<[i64; 3]> {
+        check_finite3("centre", centre)?;
+        let target = GridFrame::centred(self.frame.dims, self.frame.cell_size, centre);
+        let s = [
+            target.origin_cell[0] - self.frame.origin_cell[0],
+            target.origin_cell[1] - self.frame.origin_cell[1],
+            target.origin_cell[2] - self.frame.origin_cell[2],
+        ];
+        if s != [0; 3] {
+            self.scroll(s)?;
+        }
+        Ok(s)
+    }
+
+    /// Scrolls the grid by whole cells (`shift`, grid axes).
+    pub fn scroll(&mut self, shift: [i64; 3]) -> Result<()> {
+        let d = self.frame.dims;
+        let moved = |old: &[f64]| -> Vec<f64> {
+            let mut out = vec![0.0; old.len()];
+            for k in 0..d[2] {
+                for j in 0..d[1] {
+                    for i in 0..d[0] {
+                        let src = [
+                            i as i64 + shift[0],
+                            j as i64 + shift[1],
+                            k as i64 + shift[2],
+                        ];
+                        if (0..3).all(|a| src[a] >= 0 && src[a] < d[a] as i64) {
+                            out[i + d[0] * (j + d[1] * k)] = old[src[0] as usize
+                                + d[0] * (src[1] as usize + d[1] * src[2] as usize)];
+                        }
+                    }
+                }
+            }
+            out
+        };
+        self.warm = moved(&self.warm);
+        for a in 0..3 {
+            self.frame.origin_cell[a] += shift[a];
+        }
+        self.params.centre = self.frame.centre();
+        if let Some(scene) = &self.solid_scene {
+            self.solid = scene.rasterize(&self.frame)?;
+        } else {
+            let f: Vec<f64> = self.solid.solid.iter().map(|&s| s as u8 as f64).collect();
+            let g = moved(&f);
+            self.solid.solid = g.iter().map(|&x| x > 0.5).collect();
+        }
+        self.grid = MacGrid::new(d);
+        self.resort();
+        Ok(())
+    }
+
+    /// Zoom: changes the world size of a cell at fixed resolution, keeping
+    /// the grid centred where it was. World-space forces are re-expressed
+    /// in grid units every step (see [`crate::world_to_grid_accel`]), so
+    /// gravity stays constant in world units. `particles_per_cell` is scaled
+    /// by the cell volume ratio (the same particles are the same water), the
+    /// warm-start pressure is reset, particles outside the new box are
+    /// removed.
+    pub fn set_cell_size(&mut self, cell_size: f32) -> Result<()> {
+        check_positive("cell_size", cell_size)?;
+        let centre = self.frame.centre();
+        let r = (cell_size / self.frame.cell_size) as f64;
+        self.frame = GridFrame::centred(self.frame.dims, cell_size, centre);
+        self.params.cell_size = cell_size;
+        self.params.particles_per_cell = (self.params.particles_per_cell as f64 * r * r * r) as f32;
+        self.params.centre = self.frame.centre();
+        self.warm.iter_mut().for_each(|w| *w = 0.0);
+        if let Some(scene) = &self.solid_scene {
+            self.solid = scene.rasterize(&self.frame)?;
+        }
+        self.grid = MacGrid::new(self.frame.dims);
+        self.resort();
+        Ok(())
+    }
+
+    /// Particle mass per cell relative to rest (`particles_per_cell`):
+    /// particles are splatted to cell centres with tent weights, stencils
+    /// clamped into the grid so every particle's mass is kept. 1 = rest
+    /// density.
+    pub fn density_field(&self) -> Vec<f64> {
+        let ppc = self.params.particles_per_cell as f64;
+        let local = barify(&self.particles, &self.frame);
+        let (mut m, _) = accumulate_centres(
+            self.frame.dims,
+            &self.cell_start,
+            &local,
+            &self.particles,
+            None,
+        );
+        m.iter_mut().for_each(|x| *x /= ppc);
+        m
+    }
+
+    /// Fluid volume estimate (world units^3): each cell counts
+    /// `min(1, density)` of its volume, with the density of
+    /// [`Sim::density_field`]. Compression (particles clumping, the usual
+    /// FLIP volume loss) lowers it; spray counts at its own density.
+    pub fn fluid_volume(&self) -> f64 {
+        let h = self.frame.cell_size as f64;
+        self.density_field()
+            .iter()
+            .map(|&x| x.min(1.0))
+            .sum::<f64>()
+            * h
+            * h
+            * h
+    }
+
+    /// Max |divergence| (cells/s) of the current grid over fluid cells.
+    pub fn max_fluid_divergence(&self) -> f64 {
+        let d = self.frame.dims;
+        (0..self.frame.cell_count())
+            .into_par_iter()
+            .filter(|&c| self.proj_cells[c] == CellType::Fluid)
+            .map(|c| {
+                let (i, j, k) = (c % d[0], (c / d[0]) % d[1], c / (d[0] * d[1]));
+                self.grid.divergence(i, j, k).abs()
+            })
+            .reduce(|| 0.0, f64::max)
+    }
+
+    /// Total enstrophy of the current grid velocity (see
+    /// [`crate::forces::enstrophy`]).
+    pub fn enstrophy(&self) -> f64 {
+        enstrophy(&self.grid, &self.proj_cells)
+    }
+
+    /// Mean particle speed (world units/s).
+    pub fn mean_speed(&self) -> f64 {
+        let p = &self.particles;
+        if p.is_empty() {
+            return 0.0;
+        }
+        (0..p.len()).map(|i| p.speed(i) as f64).sum::<f64>() / p.len() as f64
+    }
+}
+
+/// Front position for dam-break style runs, measured from `wall_x` along
+/// +x: the farthest x at which the fluid interface reaches, taken as the
+/// `iso` level (0.5 = half rest density, the usual smoothed-particle
+/// interface) of the particle density ([`Sim::density_field`]) averaged
+/// over z, maximised over height, with linear interpolation between cell
+/// centres. Returns 0 without fluid.
+pub fn front_position(sim: &Sim, wall_x: f32, iso: f64) -> f32 {
+    let f = sim.frame();
+    let d = f.dims;
+    let rho = sim.density_field();
+    let prof: Vec<f64> = (0..d[0])
+        .map(|i| {
+            (0..d[1])
+                .map(|j| {
+                    (0..d[2])
+                        .map(|k| rho[i + d[0] * (j + d[1] * k)])
+                        .sum::<f64>()
+                        / d[2] as f64
+                })
+                .fold(0.0, f64::max)
+        })
+        .collect();
+    let Some(last) = (0..d[0]).rev().find(|&i| prof[i] >= iso) else {
+        return 0.0;
+    };
+    let mut x = last as f64 + 0.5;
+    if last + 1 < d[0] {
+        let (a, b) = (prof[last], prof[last + 1]);
+        if a > b {
+            x += ((a - iso) / (a - b)).clamp(0.0, 1.0);
+        }
+    }
+    f.origin()[0] + (x * f.cell_size as f64) as f32 - wall_x
+}
+
+/// Front position as the `quantile` (e.g. 0.999) of particle world x,
+/// minus `wall_x`: the leading particles themselves, the top
+/// `1 - quantile` treated as spray. Returns 0 without particles.
+pub fn front_position_quantile(sim: &Sim, wall_x: f32, quantile: f32) -> f32 {
+    let p = &sim.particles;
+    if p.is_empty() {
+        return 0.0;
+    }
+    let mut xs = p.px.clone();
+    xs.sort_by(f32::total_cmp);
+    let q = quantile.clamp(0.0, 1.0);
+    let idx = ((xs.len() - 1) as f32 * q).round() as usize;
+    xs[idx.min(xs.len() - 1)] - wall_x
+}

@@ -1,0 +1,169 @@
+//! Public API: typed errors, collision grids, plotting and the bench hook.
+
+use voxlight_flip::scenes::{DamBreak, GasPlume};
+use voxlight_flip::{
+    bench_report, downsample_coverage, plot_particles, BenchConfig, Emitter, EmitterShape,
+    FlipError, GridFrame, Sim, SimParams, SolidScene,
+};
+
+#[test]
+fn bad_parameters_are_typed_errors() {
+    let bad = |p: SimParams| matches!(Sim::new(p), Err(FlipError::InvalidParameter { .. }));
+    assert!(bad(SimParams {
+        cell_size: 0.0,
+        ..SimParams::water()
+    }));
+    assert!(bad(SimParams {
+        cell_size: -1.0,
+        ..SimParams::water()
+    }));
+    assert!(bad(SimParams {
+        cell_size: f32::NAN,
+        ..SimParams::water()
+    }));
+    assert!(bad(SimParams {
+        dims: [1, 32, 8],
+        ..SimParams::water()
+    }));
+    assert!(bad(SimParams {
+        flip_blend: 1.5,
+        ..SimParams::water()
+    }));
+    let mut p = SimParams::water();
+    p.water.gravity[1] = f32::NAN;
+    assert!(bad(p));
+    let mut p = SimParams::water();
+    p.pressure.tolerance = 0.0;
+    assert!(bad(p));
+
+    let mut sim = Sim::new(SimParams::water()).unwrap();
+    assert!(sim.step(f32::NAN).is_err());
+    assert!(sim.step(-1.0).is_err());
+    assert!(sim.set_cell_size(0.0).is_err());
+    assert!(sim.track([f32::INFINITY, 0.0, 0.0]).is_err());
+    let e = Emitter::new(EmitterShape::Mesh {
+        positions: vec![[0.0; 3]; 3],
+        indices: vec![0, 1, 5],
+    });
+    assert!(sim.add_emitter(e).is_err());
+    let e = Emitter::new(EmitterShape::Sphere {
+        centre: [0.0; 3],
+        radius: -1.0,
+    });
+    assert!(sim.emit_burst(&e, 10).is_err());
+    assert!(sim
+        .set_solid_scene(SolidScene::new().with_sphere([0.5; 3], 0.0))
+        .is_err());
+    assert!(matches!(
+        downsample_coverage(&[0.0; 10], [4, 4, 4], [2, 2, 2], 0.5),
+        Err(FlipError::LengthMismatch { .. })
+    ));
+    assert!(matches!(
+        downsample_coverage(&[0.0; 27], [3, 3, 3], [2, 2, 2], 0.5),
+        Err(FlipError::Dimensions(_))
+    ));
+    assert!(downsample_coverage(&[0.0; 8], [2, 2, 2], [1, 1, 1], 1.5).is_err());
+}
+
+#[test]
+fn coverage_downsampling_and_shape_rasterisation() {
+    // 4x4x4 fine grid, the x < 2 half fully covered, plus a quarter-covered
+    // coarse cell at x >= 2, y < 2, z < 2
+    let mut cov = vec![0.0f32; 64];
+    for k in 0..4 {
+        for j in 0..4 {
+            for i in 0..4 {
+                let c = i + 4 * (j + 4 * k);
+                if i < 2 {
+                    cov[c] = 1.0;
+                } else if i == 2 && j == 0 && k < 2 {
+                    cov[c] = 1.0;
+                }
+            }
+        }
+    }
+    let s = downsample_coverage(&cov, [4, 4, 4], [2, 2, 2], 0.5).unwrap();
+    assert_eq!(s.count(), 4);
+    assert!(s.get(0, 0, 0) && s.get(0, 1, 1) && !s.get(1, 0, 0));
+    let s = downsample_coverage(&cov, [4, 4, 4], [2, 2, 2], 0.25).unwrap();
+    assert_eq!(s.count(), 5);
+    assert!(s.get(1, 0, 0));
+
+    let frame = GridFrame::centred([32, 32, 32], 1.0 / 32.0, [0.5; 3]);
+    let r = 0.25f32;
+    let s = SolidScene::new()
+        .with_sphere([0.5; 3], r)
+        .rasterize(&frame)
+        .unwrap();
+    let expect = 4.0 / 3.0 * std::f32::consts::PI * (r * 32.0).powi(3);
+    let got = s.count() as f32;
+    println!("sphere r = 8 cells: {got} solid cells, analytic volume {expect:.1}");
+    assert!((got / expect - 1.0).abs() < 0.05);
+}
+
+#[test]
+fn particles_avoid_a_solid_sphere() {
+    let mut sc = DamBreak::seed();
+    sc.column_cells = 10;
+    let mut sim = sc.build().unwrap();
+    let h = sc.cell_size;
+    sim.set_solid_scene(SolidScene::new().with_sphere([25.0 * h, 4.0 * h, 4.0 * h], 4.0 * h))
+        .unwrap();
+    for _ in 0..60 {
+        sim.step(1.0 / 120.0).unwrap();
+        let p = sim.particles();
+        let f = sim.frame();
+        for i in 0..p.len() {
+            let g = f.to_grid([p.px[i], p.py[i], p.pz[i]]);
+            assert!(!sim.solid().get(g[0] as usize, g[1] as usize, g[2] as usize));
+        }
+    }
+}
+
+#[test]
+fn plot_has_particles_and_solids() {
+    let mut sim = DamBreak::seed().build().unwrap();
+    sim.set_solid_scene(SolidScene::new().with_box([0.25, 0.0, 0.0], [0.27, 0.05, 1.0]))
+        .unwrap();
+    let img = plot_particles(&sim, 128, 64);
+    assert_eq!(img.len(), 128 * 64 * 4);
+    let bg = [16u8, 18, 24, 255];
+    let lit = img.chunks_exact(4).filter(|p| *p != bg).count();
+    assert!(lit > 500, "{lit} non-background pixels");
+    assert!(plot_particles(&sim, 0, 10).is_empty());
+    let mut gas = GasPlume::default().build().unwrap();
+    for _ in 0..10 {
+        gas.step(1.0 / 60.0).unwrap();
+    }
+    assert_eq!(plot_particles(&gas, 64, 32).len(), 64 * 32 * 4);
+}
+
+#[test]
+fn params_round_trip_through_serde() {
+    let p = SimParams::gas();
+    let s = serde_json::to_string(&p).unwrap();
+    let q: SimParams = serde_json::from_str(&s).unwrap();
+    assert_eq!(p, q);
+    let partial: SimParams = serde_json::from_str(r#"{"flip_blend": 0.5}"#).unwrap();
+    assert_eq!(partial.flip_blend, 0.5);
+    assert_eq!(partial.dims, [64, 32, 8]);
+}
+
+#[test]
+fn bench_report_runs_and_serialises() {
+    let cfg = BenchConfig {
+        warmup_steps: 1,
+        steps: 3,
+        large: false,
+        threads: vec![1],
+    };
+    let r = bench_report(&cfg).unwrap();
+    assert_eq!(r.cases.len(), 1);
+    let c = &r.cases[0];
+    assert_eq!(c.particles, 16384);
+    assert!(c.step_ms > 0.0 && c.pressure_iterations >= 1.0);
+    let json = serde_json::to_string(&r).unwrap();
+    assert!(json.contains("dam16k"));
+    assert!(r.to_markdown().contains("| dam16k |"));
+    assert!(bench_report(&BenchConfig { steps: 0, ..cfg }).is_err());
+}

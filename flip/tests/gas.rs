@@ -1,0 +1,98 @@
+//! Gas-type validation: a buoyant plume rises, vorticity confinement adds
+//! enstrophy, emitters and lifetimes behave.
+
+use voxlight_flip::scenes::GasPlume;
+use voxlight_flip::{Emitter, EmitterShape, Sim, SimParams};
+
+fn run_plume(vorticity: f32, seconds: f32) -> Sim {
+    let mut sc = GasPlume::default();
+    sc.params.gas.vorticity = vorticity;
+    let mut sim = sc.build().unwrap();
+    let frames = (seconds * 60.0).round() as usize;
+    for _ in 0..frames {
+        sim.step(1.0 / 60.0).unwrap();
+    }
+    sim
+}
+
+fn mean(v: &[f32]) -> f64 {
+    v.iter().map(|&x| x as f64).sum::<f64>() / v.len().max(1) as f64
+}
+
+#[test]
+fn buoyant_plume_rises() {
+    let sc = GasPlume::default();
+    let src_y = match sc.emitter.shape {
+        EmitterShape::Sphere { centre, .. } => centre[1] as f64,
+        _ => unreachable!(),
+    };
+    let sim = run_plume(sc.params.gas.vorticity, 1.5);
+    let p = sim.particles();
+    let my = mean(&p.py);
+    let mvy = mean(&p.vy);
+    let top = p.py.iter().cloned().fold(f32::MIN, f32::max) as f64;
+    println!(
+        "plume after 1.5 s: {} particles, mean height {:.3} (source {:.3}), top {:.3}, mean vy {:.3} m/s",
+        p.len(),
+        my,
+        src_y,
+        top,
+        mvy
+    );
+    assert!(p.len() > 1000);
+    assert!(mvy > 0.05, "mean vertical velocity {mvy}");
+    assert!(my > src_y + 0.05, "plume did not rise: mean y {my}");
+    assert!(top > src_y + 0.25, "plume top {top}");
+}
+
+#[test]
+fn vorticity_confinement_raises_enstrophy() {
+    let a = run_plume(0.0, 1.5);
+    let b = run_plume(GasPlume::default().params.gas.vorticity, 1.5);
+    let (ea, eb) = (a.enstrophy(), b.enstrophy());
+    println!(
+        "enstrophy after 1.5 s: no confinement {ea:.1}, epsilon {} -> {eb:.1} (ratio {:.2})",
+        GasPlume::default().params.gas.vorticity,
+        eb / ea
+    );
+    assert!(
+        eb > ea * 1.05,
+        "confinement did not raise enstrophy: {ea} -> {eb}"
+    );
+}
+
+#[test]
+fn mesh_emitter_explodes_along_normals_and_particles_expire() {
+    let mut sim = Sim::new(SimParams {
+        water: voxlight_flip::WaterParams { gravity: [0.0; 3] },
+        ..SimParams::gas()
+    })
+    .unwrap();
+    // a single upward-facing quad at y = 0.4, in the middle of the box
+    let positions = vec![
+        [0.8, 0.4, 0.05],
+        [1.2, 0.4, 0.05],
+        [1.2, 0.4, 0.2],
+        [0.8, 0.4, 0.2],
+    ];
+    let indices = vec![0, 2, 1, 0, 3, 2];
+    let mut e = Emitter::new(EmitterShape::Mesh { positions, indices });
+    e.explosiveness = 1.0;
+    e.velocity = [0.5, 0.0, 0.0];
+    e.lifetime = [0.2, 0.3];
+    let kept = sim.emit_burst(&e, 500).unwrap();
+    assert_eq!(kept, 500);
+    let p = sim.particles();
+    for i in 0..p.len() {
+        assert!((p.py[i] - 0.4).abs() < 1e-5, "not on the surface");
+        assert!(
+            (p.vy[i] - 1.0).abs() < 1e-5 && (p.vx[i] - 0.5).abs() < 1e-5,
+            "velocity"
+        );
+        assert!(p.px[i] >= 0.8 && p.px[i] <= 1.2 && p.pz[i] >= 0.05 && p.pz[i] <= 0.2);
+    }
+    for _ in 0..10 {
+        sim.step(1.0 / 30.0).unwrap();
+    }
+    assert_eq!(sim.particles().len(), 0, "lifetimes did not expire");
+}

@@ -1,0 +1,158 @@
+//! Pressure projection validation: PCG with MIC(0) against a dense direct
+//! solve, against plain CG, and the divergence left after projection.
+
+use voxlight_flip::pressure::{pcg, PoissonSystem};
+use voxlight_flip::scenes::DamBreak;
+use voxlight_flip::util::Rng;
+use voxlight_flip::{CellType, Preconditioner, PressureParams};
+
+/// Dense Cholesky solve of an SPD system (row-major `a`, n x n).
+fn cholesky_solve(a: &[f64], b: &[f64]) -> Vec<f64> {
+    let n = b.len();
+    let mut l = vec![0.0; n * n];
+    for i in 0..n {
+        for j in 0..=i {
+            let mut s = a[i * n + j];
+            for k in 0..j {
+                s -= l[i * n + k] * l[j * n + k];
+            }
+            if i == j {
+                assert!(s > 0.0, "matrix not SPD at {i}");
+                l[i * n + i] = s.sqrt();
+            } else {
+                l[i * n + j] = s / l[j * n + j];
+            }
+        }
+    }
+    let mut y = vec![0.0; n];
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[i * n + k] * y[k];
+        }
+        y[i] = s / l[i * n + i];
+    }
+    let mut x = vec![0.0; n];
+    for i in (0..n).rev() {
+        let mut s = y[i];
+        for k in i + 1..n {
+            s -= l[k * n + i] * x[k];
+        }
+        x[i] = s / l[i * n + i];
+    }
+    x
+}
+
+fn small_cells(dims: [usize; 3]) -> Vec<CellType> {
+    let mut cells = vec![CellType::Fluid; dims.iter().product()];
+    for k in 0..dims[2] {
+        for j in 0..dims[1] {
+            for i in 0..dims[0] {
+                let c = i + dims[0] * (j + dims[1] * k);
+                // air above a sloped surface, a solid block inside
+                if j as f32 > 4.0 + 0.3 * i as f32 {
+                    cells[c] = CellType::Air;
+                }
+                if (2..4).contains(&i) && (1..3).contains(&j) && (1..3).contains(&k) {
+                    cells[c] = CellType::Solid;
+                }
+            }
+        }
+    }
+    cells
+}
+
+#[test]
+fn pcg_mic0_matches_dense_direct_solve() {
+    let dims = [8, 7, 4];
+    let cells = small_cells(dims);
+    for closed in [true, false] {
+        let sys = PoissonSystem::new(dims, &cells, closed);
+        let n = sys.len();
+        assert!(n > 50 && n < 300, "{n} unknowns");
+        let mut rng = Rng::new(5);
+        let b: Vec<f64> = (0..n).map(|_| rng.range(-1.0, 1.0) as f64).collect();
+        let xd = cholesky_solve(&sys.to_dense(), &b);
+        let mut x = vec![0.0; n];
+        let params = PressureParams {
+            tolerance: 1e-12,
+            max_iterations: 500,
+            ..Default::default()
+        };
+        let st = pcg(&sys, &b, &mut x, &params);
+        let scale = xd.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let err = x
+            .iter()
+            .zip(&xd)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()))
+            / scale;
+        println!(
+            "closed={closed}: {n} unknowns, {} PCG iterations, max rel error vs dense {err:.3e}",
+            st.iterations
+        );
+        assert!(st.converged);
+        assert!(err <= 1e-6, "relative error {err:e} > 1e-6");
+    }
+}
+
+#[test]
+fn mic0_needs_at_least_half_the_iterations_of_plain_cg() {
+    // a developed dam-break state on the seed's 64x32x8 grid
+    let sc = DamBreak::seed();
+    let mut sim = sc.build().unwrap();
+    for _ in 0..30 {
+        sim.step(1.0 / 240.0).unwrap();
+    }
+    let dims = sim.frame().dims;
+    let sys = PoissonSystem::new(dims, sim.cells(), true);
+    let n = sys.len();
+    let mut rng = Rng::new(9);
+    let b: Vec<f64> = (0..n).map(|_| rng.range(-1.0, 1.0) as f64).collect();
+    let run = |pc: Preconditioner| {
+        let mut x = vec![0.0; n];
+        let p = PressureParams {
+            tolerance: 1e-6,
+            max_iterations: 2000,
+            preconditioner: pc,
+            warm_start: false,
+        };
+        pcg(&sys, &b, &mut x, &p)
+    };
+    let mic = run(Preconditioner::default());
+    let cg = run(Preconditioner::None);
+    println!(
+        "64x32x8, {n} fluid cells: MIC(0) {} iterations, plain CG {} iterations, ratio {:.2}",
+        mic.iterations,
+        cg.iterations,
+        cg.iterations as f64 / mic.iterations as f64
+    );
+    assert!(mic.converged && cg.converged);
+    assert!(
+        cg.iterations >= 2 * mic.iterations,
+        "MIC(0) {} vs CG {}",
+        mic.iterations,
+        cg.iterations
+    );
+}
+
+#[test]
+fn projection_removes_divergence_to_1e5_relative_within_200_iterations() {
+    let sc = DamBreak::seed();
+    let mut sim = sc.build().unwrap();
+    let mut worst = 0.0f64;
+    let mut max_it = 0;
+    for _ in 0..60 {
+        let s = *sim.step(1.0 / 240.0).unwrap();
+        let pre = s.pressure.initial_residual;
+        let post = sim.max_fluid_divergence();
+        let rel = post / pre;
+        worst = worst.max(rel);
+        max_it = max_it.max(s.pressure.iterations);
+        assert!(s.pressure.iterations <= 200);
+        assert!(
+            rel <= 1e-5,
+            "relative divergence {rel:e} (pre {pre:e}, post {post:e})"
+        );
+    }
+    println!("worst relative max-norm divergence {worst:.3e}, max iterations per solve {max_it}");
+}

@@ -1,0 +1,103 @@
+//! Camera tracking: whole-cell scrolling and zoom with constant world-space
+//! gravity.
+
+use voxlight_flip::scenes::DamBreak;
+use voxlight_flip::{fill_box_lattice, Particle, Sim, SimParams};
+
+#[test]
+fn scrolled_dam_break_matches_unscrolled_run() {
+    let mut sc = DamBreak::seed();
+    sc.tank_margin_cells = 3;
+    let dt = 1.0 / 480.0;
+    let steps = 90; // T = 3.1
+    let run = |scroll_at: Option<usize>| {
+        let mut sim = sc.build().unwrap();
+        let mut fronts = Vec::new();
+        for s in 0..steps {
+            if Some(s) == scroll_at {
+                let c = sim.frame().centre();
+                let h = sc.cell_size;
+                let shift = sim.track([c[0] + 2.0 * h, c[1] + 1.0 * h, c[2]]).unwrap();
+                assert_eq!(shift, [2, 1, 0]);
+            }
+            sim.step(dt).unwrap();
+            fronts.push(sc.front(&sim));
+        }
+        (sim, fronts)
+    };
+    let (a, fa) = run(None);
+    let (b, fb) = run(Some(45));
+    assert_eq!(b.frame().origin_cell, [2, 1, 0]);
+    let pa = a.particles();
+    let pb = b.particles();
+    assert_eq!(pa.len(), pb.len(), "scrolling removed particles");
+    let h = sc.cell_size as f64;
+    let mut mean = 0.0f64;
+    let mut maxd = 0.0f64;
+    for i in 0..pa.len() {
+        let d = (((pa.px[i] - pb.px[i]) as f64).powi(2)
+            + ((pa.py[i] - pb.py[i]) as f64).powi(2)
+            + ((pa.pz[i] - pb.pz[i]) as f64).powi(2))
+        .sqrt()
+            / h;
+        mean += d;
+        maxd = maxd.max(d);
+    }
+    mean /= pa.len() as f64;
+    let front_diff = fa
+        .iter()
+        .zip(&fb)
+        .map(|(x, y)| (x.1 - y.1).abs())
+        .fold(0.0f64, f64::max);
+    println!(
+        "scroll by (2,1,0) cells at T = {:.2}: mean particle offset {mean:.3e} cells (max {maxd:.3e}), max front difference {front_diff:.3e} (Z units)",
+        fa[45].0
+    );
+    // tolerance: mean offset below 0.05 cell, front within 0.02 a
+    assert!(mean < 0.05, "mean particle offset {mean} cells");
+    assert!(front_diff < 0.02, "front difference {front_diff}");
+}
+
+#[test]
+fn zoom_keeps_world_gravity_constant() {
+    let h = 1.0f32 / 32.0;
+    let run = |zoom: bool| {
+        let mut sim = Sim::new(SimParams::water()).unwrap();
+        let p = fill_box_lattice(
+            [28.0 * h, 22.0 * h, 0.0],
+            [36.0 * h, 28.0 * h, 8.0 * h],
+            [16, 12, 16],
+            1.0,
+            2,
+            Particle::default(),
+        )
+        .unwrap();
+        sim.add_particles(&p);
+        let y0: f64 = sim.particles().py.iter().map(|&y| y as f64).sum::<f64>()
+            / sim.particles().len() as f64;
+        for s in 0..30 {
+            if zoom && s == 15 {
+                sim.set_cell_size(1.0 / 24.0).unwrap();
+            }
+            sim.step(1.0 / 120.0).unwrap();
+        }
+        let n = sim.particles().len();
+        let y1: f64 = sim.particles().py.iter().map(|&y| y as f64).sum::<f64>() / n as f64;
+        (y0 - y1, sim.time(), n)
+    };
+    let (fa, t, na) = run(false);
+    let (fb, _, nb) = run(true);
+    // gravity is applied to the grid before advection (symplectic Euler),
+    // so after n steps of dt the fall is g dt^2 n (n + 1) / 2
+    let dt = 1.0 / 120.0;
+    let exact = 0.5 * 9.81 * t * (t + dt);
+    println!(
+        "free fall {t:.3} s: discrete exact {exact:.4} m, fixed grid {fa:.4} m ({:+.2}%), zoomed 1/32 -> 1/24 mid-fall {fb:.4} m ({:+.2}%)",
+        100.0 * (fa / exact - 1.0),
+        100.0 * (fb / exact - 1.0)
+    );
+    assert_eq!(na, nb);
+    assert!((fa / exact - 1.0).abs() < 0.01);
+    assert!((fb / exact - 1.0).abs() < 0.01);
+    assert!((fb / fa - 1.0).abs() < 0.01);
+}
