@@ -72,13 +72,74 @@ pub fn standard_graph(scene: &Scene, width: u32, height: u32) -> Result<Graph, E
     Ok(g)
 }
 
-/// Applies `key=value` settings to a graph.
+/// The swappable nodes of the standard frame and the techniques each can be:
+/// `--set shadow.technique=unshadowed` replaces the node before other settings apply.
+pub const TECHNIQUES: &[(&str, &[&str])] = &[("shadow", &["gather", "unshadowed"])];
+
+fn technique_node(label: &str, name: &str) -> Option<Box<dyn graph::Node>> {
+    match (label, name) {
+        ("shadow", "gather") => Some(Box::new(shadow::gather_node(Default::default()))),
+        ("shadow", "unshadowed") => Some(Box::new(lightvol::SplatNode::unshadowed())),
+        _ => None,
+    }
+}
+
+/// Applies `key=value` settings to a graph: first every `LABEL.technique` (which
+/// swaps the node), then the node parameters.
 pub fn apply_settings(g: &mut Graph, settings: &[String]) -> Result<(), Error> {
-    for s in settings {
-        let (k, v) = graph::params::split_assignment(s)?;
-        g.set_param(k, v)?;
+    let pairs = settings
+        .iter()
+        .map(|s| graph::params::split_assignment(s))
+        .collect::<Result<Vec<_>, _>>()?;
+    for (k, v) in pairs.iter().filter(|(k, _)| k.ends_with(".technique")) {
+        let label = k.trim_end_matches(".technique");
+        let Some((_, names)) = TECHNIQUES.iter().find(|(l, _)| *l == label) else {
+            return Err(ParamError::UnknownKey {
+                key: k.to_string(),
+                valid: technique_keys(),
+            }
+            .into());
+        };
+        let node = technique_node(label, v).ok_or_else(|| ParamError::InvalidValue {
+            key: k.to_string(),
+            value: v.to_string(),
+            reason: format!("techniques: {}", names.join(", ")),
+        })?;
+        g.replace_boxed(label, node)?;
+    }
+    for (k, v) in pairs.iter().filter(|(k, _)| !k.ends_with(".technique")) {
+        g.set_param(k, v).map_err(|e| match e {
+            ParamError::UnknownKey { key, mut valid } => {
+                valid.extend(technique_keys());
+                valid.sort();
+                ParamError::UnknownKey { key, valid }
+            }
+            e => e,
+        })?;
     }
     Ok(())
+}
+
+/// The technique name (as `--set LABEL.technique` takes it) of the node now in `label`.
+pub fn technique_name(g: &Graph, label: &str) -> Result<String, Error> {
+    let current = g.node(label)?.technique().to_string();
+    let names = TECHNIQUES
+        .iter()
+        .find(|(l, _)| *l == label)
+        .map(|(_, n)| *n)
+        .unwrap_or(&[]);
+    Ok(names
+        .iter()
+        .find(|n| technique_node(label, n).is_some_and(|node| node.technique() == current))
+        .map(|n| n.to_string())
+        .unwrap_or(current))
+}
+
+fn technique_keys() -> Vec<String> {
+    TECHNIQUES
+        .iter()
+        .map(|(l, _)| format!("{l}.technique"))
+        .collect()
 }
 
 /// A compiled standard frame on a GPU.

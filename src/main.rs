@@ -170,6 +170,13 @@ fn run(cli: Cli) -> Result<(), Error> {
         }
         Command::Params { frame } => {
             let (_, g) = frame.graph()?;
+            for (label, names) in voxlight::TECHNIQUES {
+                let current = voxlight::technique_name(&g, label)?;
+                println!(
+                    "{label}.technique = {current:?} (one of: {})",
+                    names.join(", ")
+                );
+            }
             if let serde_json::Value::Object(nodes) = g.params() {
                 for (label, p) in nodes {
                     if let serde_json::Value::Object(m) = p {

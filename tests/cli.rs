@@ -60,6 +60,18 @@ fn graph_dot_shows_the_frame() {
 }
 
 #[test]
+fn technique_swap_culls_what_no_longer_feeds_the_output() {
+    let (ok, out, err) = voxlight(&["graph", "--set", "shadow.technique=unshadowed"]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("unshadowed splat") && out.contains("culled: pyramid"),
+        "{out}"
+    );
+    let (ok, _, err) = voxlight(&["graph", "--set", "shadow.technique=smoke"]);
+    assert!(!ok && err.contains("gather, unshadowed"), "{err}");
+}
+
+#[test]
 fn unknown_parameter_lists_valid_ones() {
     let (ok, _, err) = voxlight(&["graph", "--set", "shadow.sample=3"]);
     assert!(!ok);

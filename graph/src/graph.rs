@@ -103,6 +103,15 @@ impl Graph {
         label: &str,
         node: impl Node + 'static,
     ) -> Result<Box<dyn Node>, GraphError> {
+        self.replace_boxed(label, Box::new(node))
+    }
+
+    /// [`Graph::replace`] for a boxed node.
+    pub fn replace_boxed(
+        &mut self,
+        label: &str,
+        node: Box<dyn Node>,
+    ) -> Result<Box<dyn Node>, GraphError> {
         let i = self.index(label).ok_or_else(|| self.unknown(label))?;
         if let Some(j) = self.index(node.label()) {
             if j != i {
@@ -112,7 +121,7 @@ impl Graph {
             }
         }
         let old = declare(self.nodes[i].as_ref());
-        let new = declare(&node);
+        let new = declare(node.as_ref());
         for w in &old.writes {
             if new.writes.iter().any(|n| n.slot == w.slot) {
                 continue;
@@ -133,7 +142,7 @@ impl Graph {
                 }
             }
         }
-        Ok(std::mem::replace(&mut self.nodes[i], Box::new(node)))
+        Ok(std::mem::replace(&mut self.nodes[i], node))
     }
 
     /// Sets `label.key` to `value`. An unknown label or key lists every valid key.

@@ -21,10 +21,6 @@ pub const DEPTH: TextureSlot = Slot::new("depth");
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ForwardParams {
-    /// Output width in pixels.
-    pub width: u32,
-    /// Output height in pixels.
-    pub height: u32,
     /// Specular power (seed: every LBP material used the default, 22).
     pub specular_power: f32,
     /// Offset of the volume lookup along the normal, in light-volume voxels, so a
@@ -37,8 +33,6 @@ pub struct ForwardParams {
 impl Default for ForwardParams {
     fn default() -> Self {
         ForwardParams {
-            width: 640,
-            height: 360,
             specular_power: 22.0,
             normal_offset: 1.0,
             ambient: 1.0,
@@ -48,9 +42,6 @@ impl Default for ForwardParams {
 
 impl Params for ForwardParams {
     fn validate(&self) -> Result<(), String> {
-        if self.width == 0 || self.height == 0 || self.width > 8192 || self.height > 8192 {
-            return Err("width and height must be in 1..=8192".into());
-        }
         if !(self.specular_power >= 1.0 && self.specular_power <= 4096.0) {
             return Err("specular_power must be in [1, 4096]".into());
         }
@@ -73,6 +64,8 @@ struct Prepared {
 
 /// Shades the scene from the light volumes into [`HDR`].
 pub struct ForwardNode {
+    /// Output size; the camera's aspect ratio is set from the same numbers.
+    size: [u32; 2],
     params: ForwardParams,
     prepared: Option<Prepared>,
 }
@@ -81,11 +74,8 @@ impl ForwardNode {
     /// At `width` x `height` with default shading parameters.
     pub fn new(width: u32, height: u32) -> Self {
         ForwardNode {
-            params: ForwardParams {
-                width,
-                height,
-                ..Default::default()
-            },
+            size: [width, height],
+            params: ForwardParams::default(),
             prepared: None,
         }
     }
@@ -116,7 +106,7 @@ impl Node for ForwardNode {
             .read(VOLUME, B::UNIFORM)
             .read(SH0, T::TEXTURE_BINDING)
             .read(SH1, T::TEXTURE_BINDING);
-        let (w, h) = (self.params.width, self.params.height);
+        let [w, h] = self.size;
         d.write(
             HDR,
             TextureDesc::d2(
