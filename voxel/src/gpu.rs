@@ -83,12 +83,14 @@ pub fn objects(scene: &Scene) -> Vec<ObjectGpu> {
     scene
         .objects
         .iter()
-        .map(|o| {
+        .enumerate()
+        .map(|(i, o)| {
             let m = &o.material;
             ObjectGpu {
                 albedo_alpha: [m.albedo[0], m.albedo[1], m.albedo[2], m.alpha],
                 emissive_specular: [m.emissive[0], m.emissive[1], m.emissive[2], m.specular],
-                thickness: [o.thickness(), 0.0, 0.0, 0.0],
+                // resolves OBJ paths against the scene file's directory
+                thickness: [scene.object_thickness(i).unwrap_or_else(|| o.thickness()), 0.0, 0.0, 0.0],
             }
         })
         .collect()
