@@ -25,30 +25,31 @@ pub struct Resources {
 }
 
 impl Resources {
-    fn missing(slot: &str) -> GraphError {
-        GraphError::UnknownOutput {
+    fn missing(slot: &str, kind: &'static str) -> GraphError {
+        GraphError::NotAllocated {
             slot: slot.to_string(),
+            kind,
         }
     }
     /// The texture in slot `name`.
     pub fn texture(&self, name: &str) -> Result<&wgpu::Texture, GraphError> {
         match self.map.get(name) {
             Some(Resource::Texture { texture, .. }) => Ok(texture),
-            _ => Err(Self::missing(name)),
+            _ => Err(Self::missing(name, "texture")),
         }
     }
     /// A whole-texture view of slot `name`.
     pub fn view(&self, name: &str) -> Result<&wgpu::TextureView, GraphError> {
         match self.map.get(name) {
             Some(Resource::Texture { view, .. }) => Ok(view),
-            _ => Err(Self::missing(name)),
+            _ => Err(Self::missing(name, "texture")),
         }
     }
     /// The buffer in slot `name`.
     pub fn buffer(&self, name: &str) -> Result<&wgpu::Buffer, GraphError> {
         match self.map.get(name) {
             Some(Resource::Buffer(b)) => Ok(b),
-            _ => Err(Self::missing(name)),
+            _ => Err(Self::missing(name, "buffer")),
         }
     }
 }
@@ -72,7 +73,9 @@ impl CompiledGraph {
             .map(|&i| slots[i].take().expect("each index once"))
             .collect();
 
-        // Phase: allocate one resource per slot the kept nodes write.
+        // Phase: allocate one resource per slot the kept nodes write, catching
+        // limits violations (a texture or buffer too large) as typed errors.
+        let alloc_scope = gpu.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let mut map = HashMap::new();
         for &i in &plan.order {
             for w in &plan.decls[i].writes {
@@ -108,6 +111,12 @@ impl CompiledGraph {
                 };
                 map.insert(w.slot, res);
             }
+        }
+        if let Some(e) = pollster::block_on(alloc_scope.pop()) {
+            return Err(GraphError::Pipeline {
+                node: "allocation".into(),
+                message: e.to_string(),
+            });
         }
         let resources = Resources { map };
 

@@ -86,6 +86,15 @@ pub enum GraphError {
         /// What is wrong with it.
         why: &'static str,
     },
+    /// A slot has no resource in the compiled graph: its writer was culled, or nothing
+    /// writes it, or it holds the other kind.
+    #[error("slot `{slot}` has no {kind} in the compiled graph (is it an output, or read by a node that runs?)")]
+    NotAllocated {
+        /// Slot.
+        slot: String,
+        /// "texture" or "buffer".
+        kind: &'static str,
+    },
     /// A node touched a slot it did not declare.
     #[error("node `{node}` accessed slot `{slot}` without declaring it")]
     UndeclaredAccess {
