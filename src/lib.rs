@@ -8,6 +8,7 @@
 
 use std::path::{Path, PathBuf};
 
+pub use voxlight_flip as flip;
 pub use voxlight_graph as graph;
 pub use voxlight_lightvol as lightvol;
 pub use voxlight_pyramid as pyramid;
@@ -38,6 +39,9 @@ pub enum Error {
         /// Why.
         message: String,
     },
+    /// The fluid solver rejected its setup.
+    #[error(transparent)]
+    Flip(#[from] voxlight_flip::FlipError),
     /// An output file exists and overwriting was not asked for.
     #[error("{0} already exists; pass --force to overwrite it")]
     Exists(PathBuf),
@@ -226,3 +230,4 @@ pub fn write_png(
 }
 
 pub mod bench;
+pub mod fluid;

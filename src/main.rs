@@ -63,6 +63,53 @@ enum Command {
         #[arg(short, long)]
         force: bool,
     },
+    /// Run the FLIP fluid solver: a PNG particle plot per frame and front.csv.
+    Fluid {
+        /// Which simulation.
+        #[arg(long, value_enum, default_value = "water")]
+        sim: SimArg,
+        /// Frames to simulate.
+        #[arg(long, default_value_t = 120)]
+        frames: usize,
+        /// Seconds per frame.
+        #[arg(long, default_value_t = 1.0 / 60.0)]
+        dt: f32,
+        /// Plot width in pixels.
+        #[arg(long, default_value_t = 512)]
+        width: usize,
+        /// Plot height in pixels.
+        #[arg(long, default_value_t = 256)]
+        height: usize,
+        /// Output directory (must be empty or absent unless --force).
+        #[arg(long)]
+        out: PathBuf,
+        /// Write into a non-empty directory.
+        #[arg(short, long)]
+        force: bool,
+    },
+    /// Benchmark the FLIP solver: median ms per step and per stage.
+    FlipBench {
+        /// Measured steps per case.
+        #[arg(long, default_value_t = 60)]
+        steps: usize,
+        /// Skip the 131072-particle 128x64x16 case.
+        #[arg(long)]
+        small_only: bool,
+        /// Write the report as JSON here.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// Overwrite the JSON file if it exists.
+        #[arg(short, long)]
+        force: bool,
+    },
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum SimArg {
+    /// The Martin & Moyce dam break (water type).
+    Water,
+    /// A buoyant plume from a hot source (gas type).
+    Gas,
 }
 
 #[derive(Args, Clone)]
@@ -218,6 +265,52 @@ fn run(cli: Cli) -> Result<(), Error> {
                 "  {:<10} median {:9.3} ms   p95 {:9.3} ms ({unit})",
                 "frame", report.frame_ms_median, report.frame_ms_p95
             );
+            if let Some(path) = json {
+                let text = serde_json::to_string_pretty(&report).map_err(|e| Error::Write {
+                    path: path.clone(),
+                    message: e.to_string(),
+                })?;
+                std::fs::write(&path, text).map_err(|e| Error::Write {
+                    path: path.clone(),
+                    message: e.to_string(),
+                })?;
+                println!("wrote {}", path.display());
+            }
+        }
+        Command::Fluid {
+            sim,
+            frames,
+            dt,
+            width,
+            height,
+            out,
+            force,
+        } => {
+            let kind = match sim {
+                SimArg::Water => voxlight::fluid::SimChoice::Water,
+                SimArg::Gas => voxlight::fluid::SimChoice::Gas,
+            };
+            voxlight::fluid::run(kind, frames, dt, [width, height], &out, force)?;
+            println!("wrote {frames} frames and front.csv to {}", out.display());
+        }
+        Command::FlipBench {
+            steps,
+            small_only,
+            json,
+            force,
+        } => {
+            if let Some(path) = &json {
+                if path.exists() && !force {
+                    return Err(Error::Exists(path.clone()));
+                }
+            }
+            let config = voxlight::flip::BenchConfig {
+                steps,
+                large: !small_only,
+                ..Default::default()
+            };
+            let report = voxlight::flip::bench_report(&config)?;
+            print!("{}", report.to_markdown());
             if let Some(path) = json {
                 let text = serde_json::to_string_pretty(&report).map_err(|e| Error::Write {
                     path: path.clone(),

@@ -201,3 +201,48 @@ fn bench_writes_json_with_per_node_times() {
     );
     assert!(m > 0.0 && p >= m, "{m} {p}");
 }
+
+#[test]
+fn fluid_writes_frames_and_csv_and_refuses_a_non_empty_directory() {
+    let dir = tmp("fluid");
+    let _ = std::fs::remove_dir_all(&dir);
+    let (ok, _, err) = voxlight(&[
+        "fluid",
+        "--frames",
+        "3",
+        "--width",
+        "64",
+        "--height",
+        "32",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    for f in 0..3 {
+        let img = image::open(dir.join(format!("frame_{f:04}.png"))).unwrap();
+        assert_eq!((img.width(), img.height()), (64, 32));
+    }
+    let csv = std::fs::read_to_string(dir.join("front.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines[0], "frame,time_s,particles,T,Z,pressure_iterations");
+    assert_eq!(lines.len(), 4, "{csv}");
+    // the front starts at the column's width (Z = 1) and only moves out
+    let z: Vec<f64> = lines[1..]
+        .iter()
+        .map(|l| l.split(',').nth(4).unwrap().parse().unwrap())
+        .collect();
+    assert!(
+        z.windows(2).all(|w| w[1] >= w[0] - 1e-9) && z[0] >= 0.99,
+        "{z:?}"
+    );
+    let (ok, _, err) = voxlight(&["fluid", "--frames", "1", "--out", dir.to_str().unwrap()]);
+    assert!(!ok && err.contains("already exists"), "{err}");
+    let (ok, _, err) = voxlight(&[
+        "fluid",
+        "--frames",
+        "0",
+        "--out",
+        tmp("fluid0").to_str().unwrap(),
+    ]);
+    assert!(!ok && err.contains("--frames"), "{err}");
+}
