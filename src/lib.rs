@@ -12,6 +12,7 @@ pub use voxlight_flip as flip;
 pub use voxlight_graph as graph;
 pub use voxlight_lightvol as lightvol;
 pub use voxlight_pyramid as pyramid;
+pub use voxlight_reference as reference;
 pub use voxlight_scene as scene;
 pub use voxlight_shadow as shadow;
 pub use voxlight_voxel as voxel;
@@ -39,6 +40,9 @@ pub enum Error {
         /// Why.
         message: String,
     },
+    /// The reference renderer.
+    #[error(transparent)]
+    Reference(#[from] voxlight_reference::RefError),
     /// The fluid solver rejected its setup.
     #[error(transparent)]
     Flip(#[from] voxlight_flip::FlipError),
@@ -175,6 +179,11 @@ impl Renderer {
         Ok(self.graph.read_texture(&self.gpu, OUTPUT, 0)?)
     }
 
+    /// Gives the GPU back (to compile another graph on it).
+    pub fn into_gpu(self) -> Gpu {
+        self.gpu
+    }
+
     /// Reads the linear HDR image (RGBA f32 per pixel).
     pub fn read_hdr(&self) -> Result<Vec<f32>, Error> {
         let raw = self.graph.read_texture(&self.gpu, lightvol::HDR, 0)?;
@@ -230,4 +239,6 @@ pub fn write_png(
 }
 
 pub mod bench;
+pub mod chart;
+pub mod compare;
 pub mod fluid;

@@ -63,6 +63,62 @@ enum Command {
         #[arg(short, long)]
         force: bool,
     },
+    /// Render the CPU ground truth: linear HDR EXR plus a tonemapped PNG beside it.
+    Reference {
+        /// A built-in scene name or a .ron path.
+        #[arg(default_value = DEFAULT_SCENE)]
+        scene: String,
+        /// Output EXR (the PNG goes beside it).
+        #[arg(short, long, default_value = "reference.exr")]
+        output: PathBuf,
+        /// Width in pixels.
+        #[arg(long, default_value_t = 640)]
+        width: u32,
+        /// Height in pixels.
+        #[arg(long, default_value_t = 360)]
+        height: u32,
+        /// Terms to render: any of direct, sky, fog, emissive, or all.
+        #[arg(long, value_delimiter = ',', default_value = "all")]
+        terms: Vec<String>,
+        /// Target relative standard error per pixel for the Monte Carlo terms.
+        #[arg(long, default_value_t = 0.01)]
+        target: f32,
+        /// Random seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Cache directory for finished renders.
+        #[arg(long, default_value = ".voxlight-cache")]
+        cache: PathBuf,
+        /// Overwrite existing outputs.
+        #[arg(short, long)]
+        force: bool,
+    },
+    /// Sweep settings and techniques; time each run and measure its error against the reference.
+    Compare {
+        #[command(flatten)]
+        frame: FrameArgs,
+        /// KEY=V1,V2,... (any --set key, including shadow.technique); repeat for a cartesian product.
+        #[arg(long, value_name = "KEY=V1,V2,...", required = true)]
+        vary: Vec<String>,
+        /// Frames timed per run, after warm-up.
+        #[arg(long, default_value_t = 10)]
+        frames: usize,
+        /// Frames run before timing.
+        #[arg(long, default_value_t = 2)]
+        warmup: usize,
+        /// Output directory (must be empty or absent unless --force).
+        #[arg(long)]
+        out: PathBuf,
+        /// Target relative standard error of the reference.
+        #[arg(long, default_value_t = 0.01)]
+        target: f32,
+        /// Cache directory for reference renders.
+        #[arg(long, default_value = ".voxlight-cache")]
+        cache: PathBuf,
+        /// Write into a non-empty output directory.
+        #[arg(short, long)]
+        force: bool,
+    },
     /// Run the FLIP fluid solver: a PNG particle plot per frame and front.csv.
     Fluid {
         /// Which simulation.
@@ -277,6 +333,105 @@ fn run(cli: Cli) -> Result<(), Error> {
                 println!("wrote {}", path.display());
             }
         }
+        Command::Reference {
+            scene,
+            output,
+            width,
+            height,
+            terms,
+            target,
+            seed,
+            cache,
+            force,
+        } => {
+            let png = output.with_extension("png");
+            for p in [&output, &png] {
+                if p.exists() && !force {
+                    return Err(Error::Exists(p.clone()));
+                }
+            }
+            let s = Scene::open(&scene)?;
+            let mut settings = voxlight::reference::Settings::new(width, height);
+            settings.terms = parse_terms(&terms)?;
+            settings.target_rel_error = target;
+            settings.seed = seed;
+            let bar = indicatif::ProgressBar::new(1000);
+            bar.set_style(
+                indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {percent}% {elapsed}")
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            bar.set_message(format!("reference {scene}"));
+            let progress = |f: f32| bar.set_position((f.clamp(0.0, 1.0) * 1000.0) as u64);
+            let img = voxlight::reference::render_cached_with_progress(
+                &s,
+                &settings,
+                &cache,
+                Some(&progress),
+            )?;
+            bar.finish_and_clear();
+            voxlight::reference::write_exr(&output, &img)?;
+            voxlight::reference::write_png(&png, &img, settings.exposure)?;
+            let r = &img.report;
+            println!(
+                "wrote {} and {} ({width}x{height}); Monte Carlo pixels {}, mean relative standard error {:.4} (target {target}), unconverged {}",
+                output.display(),
+                png.display(),
+                r.mc_pixels,
+                r.mean_rel_error,
+                r.unconverged_pixels
+            );
+        }
+        Command::Compare {
+            frame,
+            vary,
+            frames,
+            warmup,
+            out,
+            target,
+            cache,
+            force,
+        } => {
+            let scene = Scene::open(&frame.scene)?;
+            let mut reference = voxlight::reference::Settings::new(frame.width, frame.height);
+            reference.target_rel_error = target;
+            let cfg = voxlight::compare::CompareConfig {
+                scene_name: frame.scene.clone(),
+                width: frame.width,
+                height: frame.height,
+                frames,
+                warmup,
+                base: frame.set.clone(),
+                vary: vary
+                    .iter()
+                    .map(|v| voxlight::compare::parse_vary(v))
+                    .collect::<Result<_, _>>()?,
+                out: out.clone(),
+                cache,
+                reference,
+                force,
+            };
+            let gpu = voxlight::graph::Gpu::new().map_err(voxlight::graph::GraphError::from)?;
+            let results = voxlight::compare::compare(&scene, &cfg, gpu, |r| {
+                let s: Vec<String> = r.settings.iter().map(|(k, v)| format!("{k}={v}")).collect();
+                println!(
+                    "run {:>3}  {:<40} {:>9.3} ms (p95 {:>9.3})  FLIP {:.4} (p95 {:.4})  RMSE {:.4}  SSIM {:.4}  direct FLIP {:.4}",
+                    r.id,
+                    s.join(" "),
+                    r.frame_ms_median,
+                    r.frame_ms_p95,
+                    r.errors.full.flip_mean,
+                    r.errors.full.flip_p95,
+                    r.errors.full.rmse,
+                    r.errors.full.ssim,
+                    r.errors.direct.flip_mean
+                );
+            })?;
+            println!(
+                "wrote {} runs to {} (results.json, chart.png, chart.svg, index.html)",
+                results.runs.len(),
+                out.display()
+            );
+        }
         Command::Fluid {
             sim,
             frames,
@@ -325,6 +480,29 @@ fn run(cli: Cli) -> Result<(), Error> {
         }
     }
     Ok(())
+}
+
+fn parse_terms(terms: &[String]) -> Result<voxlight::reference::Terms, Error> {
+    use voxlight::reference::Terms;
+    let mut t = Terms::NONE;
+    for name in terms {
+        match name.trim() {
+            "all" => t = Terms::ALL,
+            "direct" => t.direct = true,
+            "sky" => t.sky = true,
+            "fog" => t.fog = true,
+            "emissive" => t.emissive = true,
+            other => {
+                return Err(Error::Arg {
+                    name: "--terms",
+                    reason: format!(
+                        "unknown term `{other}`; terms: direct, sky, fog, emissive, all"
+                    ),
+                });
+            }
+        }
+    }
+    Ok(t)
 }
 
 fn main() -> ExitCode {

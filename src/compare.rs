@@ -1,0 +1,424 @@
+//! `voxlight compare`: sweep settings and techniques, time every run, measure its error
+//! against the CPU reference, and write results.json, a chart and an HTML report.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+use voxlight_reference as reference;
+
+use crate::bench::{bench, NodeStats};
+use crate::chart::{Chart, Point};
+use crate::graph::Gpu;
+use crate::scene::Scene;
+use crate::{apply_settings, standard_graph, technique_name, Error, Renderer};
+
+/// What to sweep.
+#[derive(Clone, Debug)]
+pub struct CompareConfig {
+    /// Scene name or path, for the report.
+    pub scene_name: String,
+    /// Output size.
+    pub width: u32,
+    /// Output size.
+    pub height: u32,
+    /// Frames timed per run (after `warmup`).
+    pub frames: usize,
+    /// Frames run before timing.
+    pub warmup: usize,
+    /// Settings applied to every run.
+    pub base: Vec<String>,
+    /// `KEY -> values`: the runs are their cartesian product, in order.
+    pub vary: Vec<(String, Vec<String>)>,
+    /// Output directory.
+    pub out: PathBuf,
+    /// Reference cache directory.
+    pub cache: PathBuf,
+    /// Reference render settings (size is overwritten).
+    pub reference: reference::Settings,
+    /// Write into a non-empty `out`.
+    pub force: bool,
+}
+
+/// Errors of one run against one reference.
+#[derive(Clone, Debug, Serialize)]
+pub struct RunErrors {
+    /// The whole frame (direct + sky + emissive, and fog where the scene has it).
+    pub full: reference::metrics::Metrics,
+    /// The shadow node's own term: direct light + emissive (forward.ambient = 0).
+    pub direct: reference::metrics::Metrics,
+}
+
+/// One run of the sweep.
+#[derive(Clone, Debug, Serialize)]
+pub struct RunRecord {
+    /// Index, also in the image names.
+    pub id: usize,
+    /// The varied settings of this run.
+    pub settings: BTreeMap<String, String>,
+    /// Technique of the `shadow` node.
+    pub technique: String,
+    /// Per-node GPU ms.
+    pub nodes: Vec<NodeStats>,
+    /// Median frame ms.
+    pub frame_ms_median: f64,
+    /// p95 frame ms.
+    pub frame_ms_p95: f64,
+    /// Whether frame times are GPU timestamps.
+    pub gpu_timestamps: bool,
+    /// Errors against the reference.
+    pub errors: RunErrors,
+    /// Image files, relative to the output directory.
+    pub images: BTreeMap<String, String>,
+    /// Parameters of every node.
+    pub params: serde_json::Value,
+}
+
+/// The reference the runs were measured against.
+#[derive(Clone, Debug, Serialize)]
+pub struct ReferenceRecord {
+    /// Render settings.
+    pub settings: reference::Settings,
+    /// Convergence of the full reference.
+    pub report: reference::Report,
+    /// Convergence of the direct-light reference.
+    pub direct_report: reference::Report,
+    /// Image files, relative to the output directory.
+    pub images: BTreeMap<String, String>,
+}
+
+/// results.json.
+#[derive(Clone, Debug, Serialize)]
+pub struct Results {
+    /// Scene name or path.
+    pub scene: String,
+    /// Adapter.
+    pub adapter: String,
+    /// Output width.
+    pub width: u32,
+    /// Output height.
+    pub height: u32,
+    /// Frames timed per run.
+    pub frames: usize,
+    /// The reference.
+    pub reference: ReferenceRecord,
+    /// Every run.
+    pub runs: Vec<RunRecord>,
+}
+
+/// Parses `KEY=V1,V2,...`.
+pub fn parse_vary(s: &str) -> Result<(String, Vec<String>), Error> {
+    let (k, v) = crate::graph::params::split_assignment(s)?;
+    let values: Vec<String> = v
+        .split(',')
+        .map(|x| x.trim().to_string())
+        .filter(|x| !x.is_empty())
+        .collect();
+    if values.is_empty() {
+        return Err(Error::Arg {
+            name: "--vary",
+            reason: format!("`{s}` lists no values"),
+        });
+    }
+    Ok((k.to_string(), values))
+}
+
+fn product(vary: &[(String, Vec<String>)]) -> Vec<Vec<(String, String)>> {
+    let mut out = vec![Vec::new()];
+    for (k, vals) in vary {
+        out = out
+            .into_iter()
+            .flat_map(|prefix| {
+                vals.iter().map(move |v| {
+                    let mut p = prefix.clone();
+                    p.push((k.clone(), v.clone()));
+                    p
+                })
+            })
+            .collect();
+    }
+    out
+}
+
+fn io(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::Write {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
+}
+
+fn rgb_of(hdr_rgba: &[f32]) -> Vec<[f32; 3]> {
+    hdr_rgba
+        .chunks_exact(4)
+        .map(|p| [p[0], p[1], p[2]])
+        .collect()
+}
+
+/// Runs the sweep. `on_run` sees each record as soon as it is measured.
+pub fn compare(
+    scene: &Scene,
+    cfg: &CompareConfig,
+    mut gpu: Gpu,
+    mut on_run: impl FnMut(&RunRecord),
+) -> Result<Results, Error> {
+    if cfg.frames == 0 {
+        return Err(Error::Arg {
+            name: "--frames",
+            reason: "must be at least 1".into(),
+        });
+    }
+    let out = &cfg.out;
+    if out.exists()
+        && !cfg.force
+        && std::fs::read_dir(out)
+            .map_err(|e| io(out, e))?
+            .next()
+            .is_some()
+    {
+        return Err(Error::Exists(out.clone()));
+    }
+    std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
+    let runs = product(&cfg.vary);
+    // Check every run's settings before the (slow) reference render.
+    for run in &runs {
+        let mut g = standard_graph(scene, cfg.width, cfg.height)?;
+        let sets: Vec<String> = cfg
+            .base
+            .iter()
+            .cloned()
+            .chain(run.iter().map(|(k, v)| format!("{k}={v}")))
+            .collect();
+        apply_settings(&mut g, &sets)?;
+    }
+
+    let mut rs = cfg.reference.clone();
+    rs.width = cfg.width;
+    rs.height = cfg.height;
+    let exposure = rs.exposure;
+    rs.terms = reference::Terms {
+        fog: scene.fog_density > 0.0,
+        ..reference::Terms::ALL
+    };
+    let full_ref = reference::render_cached(scene, &rs, &cfg.cache)?;
+    let mut direct_settings = rs.clone();
+    direct_settings.terms = reference::Terms {
+        direct: true,
+        emissive: true,
+        ..reference::Terms::NONE
+    };
+    let direct_ref = reference::render_cached(scene, &direct_settings, &cfg.cache)?;
+    reference::write_png(&out.join("reference.png"), &full_ref, exposure)?;
+    reference::write_exr(&out.join("reference.exr"), &full_ref)?;
+    reference::write_png(&out.join("reference-direct.png"), &direct_ref, exposure)?;
+    let mut ref_images = BTreeMap::new();
+    ref_images.insert("full".into(), "reference.png".into());
+    ref_images.insert("full_exr".into(), "reference.exr".into());
+    ref_images.insert("direct".into(), "reference-direct.png".into());
+
+    let mut records = Vec::new();
+    let mut adapter = gpu.describe();
+    for (id, run) in runs.iter().enumerate() {
+        let mut g = standard_graph(scene, cfg.width, cfg.height)?;
+        let sets: Vec<String> = cfg
+            .base
+            .iter()
+            .cloned()
+            .chain(run.iter().map(|(k, v)| format!("{k}={v}")))
+            .collect();
+        apply_settings(&mut g, &sets)?;
+        let technique = technique_name(&g, "shadow")?;
+        let mut r = Renderer::new(gpu, g, [cfg.width, cfg.height])?;
+        adapter = r.gpu.describe();
+        let report = bench(&mut r, &cfg.scene_name, cfg.warmup, cfg.frames)?;
+        let full = rgb_of(&r.read_hdr()?);
+        r.graph.set_param("forward.ambient", "0")?;
+        r.frame()?;
+        let direct = rgb_of(&r.read_hdr()?);
+        let errors = RunErrors {
+            full: reference::metrics::compare(&full_ref, &full, exposure)?,
+            direct: reference::metrics::compare(&direct_ref, &direct, exposure)?,
+        };
+        let mut images = BTreeMap::new();
+        let render_name = format!("run{id:03}.png");
+        let rgb8: Vec<[u8; 3]> = full
+            .iter()
+            .map(|&p| reference::tonemap(p, exposure))
+            .collect();
+        reference::write_rgb8(&out.join(&render_name), cfg.width, cfg.height, &rgb8)?;
+        images.insert("render".into(), render_name);
+        let flip =
+            reference::metrics::flip(&full_ref.to_rgb8(exposure), &rgb8, cfg.width, cfg.height)?;
+        let heat_name = format!("run{id:03}-heatmap.png");
+        reference::metrics::write_heatmap(
+            &out.join(&heat_name),
+            &flip.errors,
+            cfg.width,
+            cfg.height,
+            1.0,
+        )?;
+        images.insert("heatmap".into(), heat_name);
+        let rec = RunRecord {
+            id,
+            settings: run.iter().cloned().collect(),
+            technique,
+            nodes: report.nodes,
+            frame_ms_median: report.frame_ms_median,
+            frame_ms_p95: report.frame_ms_p95,
+            gpu_timestamps: report.gpu_timestamps,
+            errors,
+            images,
+            params: report.params,
+        };
+        on_run(&rec);
+        records.push(rec);
+        gpu = r.into_gpu();
+    }
+    let results = Results {
+        scene: cfg.scene_name.clone(),
+        adapter,
+        width: cfg.width,
+        height: cfg.height,
+        frames: cfg.frames,
+        reference: ReferenceRecord {
+            settings: rs,
+            report: full_ref.report.clone(),
+            direct_report: direct_ref.report.clone(),
+            images: ref_images,
+        },
+        runs: records,
+    };
+    write_outputs(&results, out)?;
+    Ok(results)
+}
+
+/// The chart of a result set: frame time against mean FLIP, one series per technique.
+pub fn chart(results: &Results) -> Chart {
+    Chart {
+        title: format!(
+            "{}: speed vs accuracy ({}x{})",
+            results.scene, results.width, results.height
+        ),
+        x_title: "frame time (ms, median)".into(),
+        y_title: "error (mean FLIP vs reference)".into(),
+        points: results
+            .runs
+            .iter()
+            .map(|r| Point {
+                x: r.frame_ms_median,
+                y: r.errors.full.flip_mean as f64,
+                series: r.technique.clone(),
+                label: r
+                    .settings
+                    .iter()
+                    .map(|(k, v)| format!("{k}={v}"))
+                    .collect::<Vec<_>>()
+                    .join(" "),
+            })
+            .collect(),
+    }
+}
+
+fn write_outputs(results: &Results, out: &Path) -> Result<(), Error> {
+    let json = serde_json::to_string_pretty(results).map_err(|e| io(out, e))?;
+    let p = out.join("results.json");
+    std::fs::write(&p, json).map_err(|e| io(&p, e))?;
+    let c = chart(results);
+    let p = out.join("chart.svg");
+    std::fs::write(&p, c.svg()).map_err(|e| io(&p, e))?;
+    let (px, w, h) = c.png_pixels();
+    let p = out.join("chart.png");
+    image::RgbImage::from_raw(w, h, px)
+        .ok_or_else(|| io(&p, "bad chart size"))?
+        .save(&p)
+        .map_err(|e| io(&p, e))?;
+    let p = out.join("index.html");
+    std::fs::write(&p, html(results)).map_err(|e| io(&p, e))?;
+    Ok(())
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+fn html(r: &Results) -> String {
+    let mut rows = String::new();
+    let mut figures = String::new();
+    for run in &r.runs {
+        let settings = run
+            .settings
+            .iter()
+            .map(|(k, v)| format!("{k}={v}"))
+            .collect::<Vec<_>>()
+            .join(" ");
+        let e = &run.errors;
+        rows.push_str(&format!(
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{:.3}</td><td>{:.3}</td><td>{:.4}</td><td>{:.4}</td><td>{:.4}</td><td>{:.4}</td><td>{:.2}</td><td>{:.4}</td><td>{:.4}</td></tr>\n",
+            run.id,
+            esc(&settings),
+            esc(&run.technique),
+            run.frame_ms_median,
+            run.frame_ms_p95,
+            e.full.flip_mean,
+            e.full.flip_p95,
+            e.full.rmse,
+            e.full.rel_mse,
+            e.full.psnr,
+            e.full.ssim,
+            e.direct.flip_mean
+        ));
+        figures.push_str(&format!(
+            "<figure><img src=\"{}\"><img src=\"{}\"><figcaption>run {}: {} ({}), {:.2} ms, FLIP {:.4}</figcaption></figure>\n",
+            run.images["render"],
+            run.images["heatmap"],
+            run.id,
+            esc(&settings),
+            esc(&run.technique),
+            run.frame_ms_median,
+            e.full.flip_mean
+        ));
+    }
+    format!(
+        r#"<!doctype html>
+<html><head><meta charset="utf-8"><title>voxlight compare: {scene}</title>
+<style>body{{font-family:sans-serif;margin:2em}} table{{border-collapse:collapse}} td,th{{border:1px solid #ccc;padding:3px 8px;text-align:right}} th{{cursor:pointer;background:#eee}} figure{{display:inline-block;margin:8px}} img{{image-rendering:pixelated;margin-right:4px}}</style></head>
+<body>
+<h1>voxlight compare: {scene}</h1>
+<p>{w}x{h} on {adapter}; {frames} timed frames per run. Errors against the CPU reference (direct light with exact ray-traced visibility, exact sky visibility, emissive; mean relative standard error {rel:.4}).</p>
+<h2>Speed vs accuracy</h2>
+<img src="chart.png" alt="frame time vs error"> <p><a href="chart.svg">chart.svg</a> · <a href="results.json">results.json</a></p>
+<h2>Runs</h2>
+<p>Click a column to sort.</p>
+<table id="runs"><thead><tr><th>run</th><th>settings</th><th>technique</th><th>frame ms (median)</th><th>frame ms (p95)</th><th>FLIP mean</th><th>FLIP p95</th><th>RMSE</th><th>rel MSE</th><th>PSNR dB</th><th>SSIM</th><th>direct FLIP mean</th></tr></thead>
+<tbody>
+{rows}</tbody></table>
+<h2>Reference</h2>
+<figure><img src="reference.png"><figcaption>full reference</figcaption></figure>
+<figure><img src="reference-direct.png"><figcaption>direct light only</figcaption></figure>
+<h2>Each run (render, FLIP error map)</h2>
+{figures}
+<script>
+document.querySelectorAll('#runs th').forEach((th, col) => th.addEventListener('click', () => {{
+  const body = document.querySelector('#runs tbody');
+  const rows = Array.from(body.rows);
+  const num = rows.every(r => !isNaN(parseFloat(r.cells[col].textContent)));
+  const dir = th.dataset.dir === 'asc' ? -1 : 1; th.dataset.dir = dir === 1 ? 'asc' : 'desc';
+  rows.sort((a, b) => {{ const x = a.cells[col].textContent, y = b.cells[col].textContent;
+    return dir * (num ? parseFloat(x) - parseFloat(y) : x.localeCompare(y)); }});
+  rows.forEach(r => body.appendChild(r));
+}}));
+</script>
+</body></html>
+"#,
+        scene = esc(&r.scene),
+        w = r.width,
+        h = r.height,
+        adapter = esc(&r.adapter),
+        frames = r.frames,
+        rel = r.reference.report.mean_rel_error,
+        rows = rows,
+        figures = figures
+    )
+}

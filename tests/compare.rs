@@ -1,0 +1,109 @@
+//! `voxlight compare` end to end on a tiny scene: a 2x2 sweep writes a complete
+//! results.json, chart and report, and more gather samples mean less error.
+
+use voxlight::compare::{compare, CompareConfig};
+use voxlight::graph::Gpu;
+use voxlight::scene::Scene;
+
+#[test]
+fn two_by_two_sweep_reports_and_more_samples_reduce_error() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let scene = Scene::builtin("slab").unwrap();
+    let out = std::env::temp_dir().join(format!("voxlight-compare-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let (w, h) = (96, 54);
+    let cfg = CompareConfig {
+        scene_name: "slab".into(),
+        width: w,
+        height: h,
+        frames: 2,
+        warmup: 1,
+        base: vec![
+            format!("voxelize.width={w}"),
+            format!("voxelize.height={h}"),
+        ],
+        vary: vec![
+            ("shadow.samples".into(), vec!["2".into(), "24".into()]),
+            (
+                "forward.normal_offset".into(),
+                vec!["1.0".into(), "0.5".into()],
+            ),
+        ],
+        out: out.clone(),
+        cache: out.join("cache"),
+        reference: voxlight::reference::Settings::new(w, h),
+        force: false,
+    };
+    let mut seen = 0;
+    let results = compare(&scene, &cfg, gpu, |_| seen += 1).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(seen, 4);
+
+    for f in [
+        "results.json",
+        "chart.png",
+        "chart.svg",
+        "index.html",
+        "reference.png",
+        "reference.exr",
+    ] {
+        assert!(out.join(f).is_file(), "missing {f}");
+    }
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(v["scene"], "slab");
+    assert!(v["adapter"].as_str().is_some_and(|a| !a.is_empty()));
+    let runs = v["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 4);
+    for r in runs {
+        for key in [
+            "settings",
+            "technique",
+            "nodes",
+            "frame_ms_median",
+            "frame_ms_p95",
+            "errors",
+            "images",
+            "params",
+        ] {
+            assert!(!r[key].is_null(), "run lacks {key}: {r}");
+        }
+        for term in ["full", "direct"] {
+            for m in ["rmse", "rel_mse", "psnr", "ssim", "flip_mean", "flip_p95"] {
+                assert!(
+                    r["errors"][term][m].is_number(),
+                    "{term}.{m} missing in {r}"
+                );
+            }
+        }
+        for img in r["images"].as_object().unwrap().values() {
+            assert!(out.join(img.as_str().unwrap()).is_file());
+        }
+        assert_eq!(r["technique"], "gather");
+    }
+    let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+    assert!(html.contains("chart.png") && html.contains("run003.png") && html.contains("<table"));
+
+    // runs are the cartesian product in order: samples 2 first, then 24
+    for offset in ["1.0", "0.5"] {
+        let err = |samples: &str| {
+            results
+                .runs
+                .iter()
+                .find(|r| {
+                    r.settings["shadow.samples"] == samples
+                        && r.settings["forward.normal_offset"] == offset
+                })
+                .map(|r| r.errors.direct.rmse)
+                .unwrap()
+        };
+        println!(
+            "normal offset {offset}: direct-light RMSE with 2 samples {:.4}, with 24 samples {:.4}",
+            err("2"),
+            err("24")
+        );
+        assert!(
+            err("24") < err("2"),
+            "more gather samples must reduce the error"
+        );
+    }
+}
