@@ -4,7 +4,7 @@
 
 use rayon::prelude::*;
 
-use crate::grid::{cell_index, face_dims, CellType, MacGrid};
+use crate::grid::{cell_index, face_dims, CellType, MacGrid, Region};
 
 /// Converts a world acceleration (units/s^2) to grid units (cells/s^2) for
 /// cell size `h`.
@@ -20,12 +20,23 @@ pub fn world_to_grid_accel(a: [f32; 3], h: f32) -> [f64; 3] {
     [a[0] as f64 * ih, a[1] as f64 * ih, a[2] as f64 * ih]
 }
 
-/// `add_gravity`: uniform acceleration (grid units) on every face.
-pub(crate) fn add_uniform(grid: &mut MacGrid, accel: [f64; 3], dt: f64) {
+/// `add_gravity`: uniform acceleration (grid units) on every face of `region`.
+pub(crate) fn add_uniform(grid: &mut MacGrid, accel: [f64; 3], dt: f64, region: &Region) {
+    let d = grid.dims;
     for c in 0..3 {
         let dv = accel[c] * dt;
-        if dv != 0.0 {
-            grid.u[c].par_iter_mut().for_each(|u| *u += dv);
+        if dv == 0.0 {
+            continue;
+        }
+        let fd = face_dims(d, c);
+        let (ri, rj, rk) = (region.faces(c, 0), region.faces(c, 1), region.faces(c, 2));
+        for k in rk.clone() {
+            for j in rj.clone() {
+                let row = fd[0] * (j + fd[1] * k);
+                for u in &mut grid.u[c][row + ri.start..row + ri.end] {
+                    *u += dv;
+                }
+            }
         }
     }
 }

@@ -137,10 +137,14 @@ impl MacGrid {
         }
     }
 
-    /// Trilinear sample of component `c` at grid position `p` (cells);
-    /// outside the grid the nearest face values are used.
+    /// Trilinear sample of component `c` (0 = u, 1 = v, 2 = w) at grid
+    /// position `p` (cells); outside the grid the nearest face values are
+    /// used. Returns 0 for `c > 2`.
     #[inline]
     pub fn sample(&self, c: usize, p: [f32; 3]) -> f64 {
+        if c > 2 {
+            return 0.0;
+        }
         sample_component(&self.u[c], self.dims, c, p)
     }
 
@@ -158,10 +162,13 @@ impl MacGrid {
             .fold(0.0, f64::max)
     }
 
-    /// Net outflow (divergence, cells/s) of cell (i, j, k).
+    /// Net outflow (divergence, cells/s) of cell (i, j, k); 0 outside.
     #[inline]
     pub fn divergence(&self, i: usize, j: usize, k: usize) -> f64 {
         let d = self.dims;
+        if i >= d[0] || j >= d[1] || k >= d[2] {
+            return 0.0;
+        }
         let u = &self.u[0][i + (d[0] + 1) * (j + d[1] * k)..];
         let v0 = i + d[0] * (j + (d[1] + 1) * k);
         let w0 = i + d[0] * (j + d[1] * k);
@@ -269,6 +276,55 @@ pub(crate) fn sample_component(a: &[f64], dims: [usize; 3], c: usize, p: [f32; 3
     Stencil::new(dims, p).apply(c, a)
 }
 
+/// A box of cells (`lo` inclusive, `hi` exclusive) outside which the
+/// face stages do no work: everything there is zero velocity.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Region {
+    pub lo: [usize; 3],
+    pub hi: [usize; 3],
+}
+
+impl Region {
+    /// Bounding box of the fluid cells, grown by `margin` cells.
+    pub(crate) fn around_fluid(dims: [usize; 3], cells: &[CellType], margin: usize) -> Self {
+        let mut lo = dims;
+        let mut hi = [0usize; 3];
+        let mut any = false;
+        for k in 0..dims[2] {
+            for j in 0..dims[1] {
+                let row = &cells[dims[0] * (j + dims[1] * k)..dims[0] * (j + dims[1] * k + 1)];
+                let first = row.iter().position(|&c| c == CellType::Fluid);
+                if let Some(f) = first {
+                    let last = row.iter().rposition(|&c| c == CellType::Fluid).unwrap_or(f);
+                    any = true;
+                    lo = [lo[0].min(f), lo[1].min(j), lo[2].min(k)];
+                    hi = [hi[0].max(last + 1), hi[1].max(j + 1), hi[2].max(k + 1)];
+                }
+            }
+        }
+        if !any {
+            return Self {
+                lo: [0; 3],
+                hi: [0; 3],
+            };
+        }
+        for a in 0..3 {
+            lo[a] = lo[a].saturating_sub(margin);
+            hi[a] = (hi[a] + margin).min(dims[a]);
+        }
+        Self { lo, hi }
+    }
+
+    /// Face-index range along axis `a` of component `c`.
+    #[inline]
+    pub(crate) fn faces(&self, c: usize, a: usize) -> std::ops::Range<usize> {
+        if self.hi[a] <= self.lo[a] {
+            return 0..0;
+        }
+        self.lo[a]..self.hi[a] + (a == c) as usize
+    }
+}
+
 /// Per-face classification derived from the cell markers.
 pub(crate) const FACE_FREE: u8 = 0; // neither side fluid: extrapolated
 pub(crate) const FACE_FLUID: u8 = 1; // a fluid side, no solid side: solved
@@ -277,7 +333,12 @@ pub(crate) const FACE_WALL: u8 = 2; // exactly one solid side: zero normal veloc
 /// Builds the face masks of the three components from cell markers
 /// (`apply_boundary_markers`). Outside the grid counts as solid for a
 /// closed boundary and as air for an open one.
-pub(crate) fn face_masks(dims: [usize; 3], cells: &[CellType], closed: bool) -> [Vec<u8>; 3] {
+pub(crate) fn face_masks(
+    dims: [usize; 3],
+    cells: &[CellType],
+    closed: bool,
+    region: &Region,
+) -> [Vec<u8>; 3] {
     let outside = if closed {
         CellType::Solid
     } else {
@@ -300,11 +361,15 @@ pub(crate) fn face_masks(dims: [usize; 3], cells: &[CellType], closed: bool) -> 
     let mk = |c: usize| -> Vec<u8> {
         let fd = face_dims(dims, c);
         let mut m = vec![0u8; fd.iter().product()];
+        let (ri, rj, rk) = (region.faces(c, 0), region.faces(c, 1), region.faces(c, 2));
         m.par_chunks_mut(fd[0]).enumerate().for_each(|(row, out)| {
             let j = row % fd[1];
             let k = row / fd[1];
+            if !rj.contains(&j) || !rk.contains(&k) {
+                return;
+            }
             let q = [0usize, j, k];
-            for (i, o) in out.iter_mut().enumerate() {
+            for (i, o) in out.iter_mut().enumerate().take(ri.end).skip(ri.start) {
                 let mut qq = q;
                 qq[0] = i;
                 let pos = qq[c];
@@ -324,12 +389,15 @@ pub(crate) fn face_masks(dims: [usize; 3], cells: &[CellType], closed: bool) -> 
     [mk(0), mk(1), mk(2)]
 }
 
+/// One extrapolation layer: (face, neighbours from earlier layers, count).
+type Layer = Vec<(u32, [u32; 6], u8)>;
+
 /// Which faces velocity extrapolation fills, layer by layer, and from
 /// which neighbours: computed once per substep from the face masks and
 /// applied after the transfer and again after the projection.
 pub(crate) struct ExtrapolationPlan {
     /// Per component, per layer: (face, neighbours from earlier layers).
-    layers: [Vec<Vec<(u32, [u32; 6], u8)>>; 3],
+    layers: [Vec<Layer>; 3],
     /// Per component: wall faces (zero normal velocity).
     walls: [Vec<u32>; 3],
     /// Per component: free faces (neither fluid nor wall).
@@ -339,7 +407,12 @@ pub(crate) struct ExtrapolationPlan {
 impl ExtrapolationPlan {
     /// Breadth-first layers (Jacobi order, deterministic) up to `layers`
     /// rings beyond the valid (fluid or wall) faces.
-    pub(crate) fn new(dims: [usize; 3], masks: &[Vec<u8>; 3], layers: u32) -> Self {
+    pub(crate) fn new(
+        dims: [usize; 3],
+        masks: &[Vec<u8>; 3],
+        layers: u32,
+        region: &Region,
+    ) -> Self {
         let mut plan = Self {
             layers: Default::default(),
             walls: Default::default(),
@@ -347,7 +420,10 @@ impl ExtrapolationPlan {
         };
         let per_comp: Vec<_> = (0..3)
             .into_par_iter()
-            .map(|c| Self::component(face_dims(dims, c), &masks[c], layers.min(250) as u8))
+            .map(|c| {
+                let r = [region.faces(c, 0), region.faces(c, 1), region.faces(c, 2)];
+                Self::component(face_dims(dims, c), &masks[c], layers.min(250) as u8, r)
+            })
             .collect();
         for (c, (l, w, f)) in per_comp.into_iter().enumerate() {
             plan.layers[c] = l;
@@ -372,13 +448,23 @@ impl ExtrapolationPlan {
         fd: [usize; 3],
         mask: &[u8],
         layers: u8,
-    ) -> (Vec<Vec<(u32, [u32; 6], u8)>>, Vec<u32>, Vec<u32>) {
-        let walls: Vec<u32> = (0..mask.len() as u32)
-            .filter(|&f| mask[f as usize] == FACE_WALL)
-            .collect();
-        let free: Vec<u32> = (0..mask.len() as u32)
-            .filter(|&f| mask[f as usize] == FACE_FREE)
-            .collect();
+        r: [std::ops::Range<usize>; 3],
+    ) -> (Vec<Layer>, Vec<u32>, Vec<u32>) {
+        let mut walls = Vec::new();
+        let mut free = Vec::new();
+        for k in r[2].clone() {
+            for j in r[1].clone() {
+                let row = fd[0] * (j + fd[1] * k);
+                for i in r[0].clone() {
+                    let f = row + i;
+                    match mask[f] {
+                        FACE_WALL => walls.push(f as u32),
+                        FACE_FREE => free.push(f as u32),
+                        _ => {}
+                    }
+                }
+            }
+        }
         if layers == 0 {
             return (Vec::new(), walls, free);
         }
@@ -422,10 +508,10 @@ impl ExtrapolationPlan {
         };
         // layer-1 candidates: free faces with a valid neighbour
         let mut cand: Vec<(u32, [u16; 3])> = Vec::new();
-        for k in 0..fd[2] {
-            for j in 0..fd[1] {
+        for k in r[2].clone() {
+            for j in r[1].clone() {
                 let row = sy * j + sz * k;
-                for i in 0..fd[0] {
+                for i in r[0].clone() {
                     let f = row + i;
                     if dist[f] != 255 {
                         continue;
@@ -443,7 +529,7 @@ impl ExtrapolationPlan {
             if cand.is_empty() {
                 break;
             }
-            let mut found = Vec::with_capacity(cand.len());
+            let mut found: Layer = Vec::with_capacity(cand.len());
             for &(f, q) in &cand {
                 let (nb, m) = nbrs(f as usize, q);
                 let mut e = (f, [0u32; 6], 0u8);

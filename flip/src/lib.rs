@@ -21,7 +21,7 @@
 //!
 //! Design points:
 //! * The particle-to-grid transfer is a *gather*: particles are sorted by
-//!   cell, and each output row of faces reads the contiguous runs of
+//!   cell, and each output z-layer of faces reads the contiguous runs of
 //!   particles that can reach it in a fixed order. Every reduction uses a
 //!   fixed partition, so results are bit-identical for any thread count.
 //! * The grid works in grid units (cells, cells/s); particles live in world
@@ -36,6 +36,10 @@
 //!
 //! Entry points: [`Sim`] (with [`SimParams`]), ready-made scenes in
 //! [`scenes`], [`plot_particles`], [`front_position`] and [`bench_report`].
+
+#![warn(missing_docs)]
+// index loops over the three axes of parallel arrays read clearer here
+#![allow(clippy::needless_range_loop)]
 
 mod advect;
 pub mod bench;

@@ -189,7 +189,7 @@ pub struct SimParams {
     pub cfl: f32,
     /// Maximum substeps per [`crate::Sim::step`]. Default 8. When more would
     /// be needed each substep moves more than `cfl` cells, but advection
-    /// itself splits each particle's move into half-cell pieces, so
+    /// itself splits each particle's move into pieces shorter than a cell, so
     /// collisions stay exact.
     pub max_substeps: u32,
     /// Particles faster than this (world units/s) are removed. Default 50.

@@ -249,7 +249,146 @@ pub struct SolveStats {
 
 /// Preconditioned conjugate gradient on `A x = b`, starting from `x`
 /// (warm start). Stops when `|r|_inf <= tolerance * |b|_inf`.
+///
+/// Systems up to [`PAR_MIN`] unknowns (the seed's grids) take a fused,
+/// branch-free single-thread path; larger ones parallelise the vector
+/// kernels. Both are deterministic; which runs depends on the size only.
 pub fn pcg(sys: &PoissonSystem, b: &[f64], x: &mut [f64], params: &PressureParams) -> SolveStats {
+    if sys.len() <= PAR_MIN {
+        return pcg_small(sys, b, x, params);
+    }
+    pcg_large(sys, b, x, params)
+}
+
+/// Fused sequential PCG. Neighbour slots point at a padding entry `n`
+/// that always holds 0, so the kernels have no branches.
+fn pcg_small(sys: &PoissonSystem, b: &[f64], x: &mut [f64], params: &PressureParams) -> SolveStats {
+    let n = sys.len();
+    let bnorm = max_abs(b);
+    let mut stats = SolveStats {
+        unknowns: n,
+        initial_residual: bnorm,
+        ..Default::default()
+    };
+    if n == 0 {
+        stats.converged = true;
+        return stats;
+    }
+    let pad = n as u32;
+    let nb: Vec<[u32; 6]> = sys
+        .nbr
+        .iter()
+        .map(|r| r.map(|c| if c == NONE { pad } else { c }))
+        .collect();
+    let diag = &sys.diag;
+    // A v for a padded vector v (v[n] == 0)
+    let apply = |v: &[f64], out: &mut [f64]| -> f64 {
+        // returns v . (A v)
+        let mut d = 0.0;
+        for r in 0..n {
+            let m = &nb[r];
+            let s = diag[r] * v[r]
+                - (v[m[0] as usize] + v[m[1] as usize])
+                - (v[m[2] as usize] + v[m[3] as usize])
+                - (v[m[4] as usize] + v[m[5] as usize]);
+            out[r] = s;
+            d += v[r] * s;
+        }
+        d
+    };
+    let target = params.tolerance * bnorm.max(1e-300);
+    let mut xp = vec![0.0; n + 1];
+    xp[..n].copy_from_slice(x);
+    let mut r = vec![0.0; n + 1];
+    apply(&xp, &mut r);
+    let mut rn = 0.0f64;
+    for i in 0..n {
+        r[i] = b[i] - r[i];
+        rn = rn.max(r[i].abs());
+    }
+    if bnorm == 0.0 || rn <= target {
+        if bnorm == 0.0 {
+            x.iter_mut().for_each(|v| *v = 0.0);
+            rn = 0.0;
+        }
+        stats.final_residual = rn;
+        stats.converged = true;
+        return stats;
+    }
+    let precon: Option<Vec<f64>> = match params.preconditioner {
+        Preconditioner::Mic0 { tau, sigma } => {
+            let mut p = form_preconditioner(sys, tau, sigma);
+            p.push(0.0);
+            Some(p)
+        }
+        Preconditioner::None => None,
+    };
+    // z = M^-1 r, returns z . r
+    let precond = |r: &[f64], z: &mut [f64]| -> f64 {
+        match &precon {
+            Some(p) => {
+                for i in 0..n {
+                    let m = &nb[i];
+                    let t = r[i]
+                        + p[m[0] as usize] * z[m[0] as usize]
+                        + p[m[2] as usize] * z[m[2] as usize]
+                        + p[m[4] as usize] * z[m[4] as usize];
+                    z[i] = t * p[i];
+                }
+                let mut d = 0.0;
+                for i in (0..n).rev() {
+                    let m = &nb[i];
+                    let s = z[m[1] as usize] + z[m[3] as usize] + z[m[5] as usize];
+                    let zi = (z[i] + p[i] * s) * p[i];
+                    z[i] = zi;
+                    d += zi * r[i];
+                }
+                d
+            }
+            None => {
+                let mut d = 0.0;
+                for i in 0..n {
+                    z[i] = r[i];
+                    d += r[i] * r[i];
+                }
+                d
+            }
+        }
+    };
+    let mut z = vec![0.0; n + 1];
+    let mut sigma = precond(&r, &mut z);
+    let mut s = z.clone();
+    let mut t = vec![0.0; n + 1];
+    for it in 1..=params.max_iterations {
+        let st = apply(&s, &mut t);
+        stats.iterations = it;
+        if st.abs() < 1e-300 {
+            break;
+        }
+        let alpha = sigma / st;
+        rn = 0.0;
+        for i in 0..n {
+            xp[i] += alpha * s[i];
+            r[i] -= alpha * t[i];
+            rn = rn.max(r[i].abs());
+        }
+        if rn <= target {
+            stats.converged = true;
+            break;
+        }
+        let sigma_new = precond(&r, &mut z);
+        let beta = sigma_new / sigma;
+        for i in 0..n {
+            s[i] = z[i] + beta * s[i];
+        }
+        sigma = sigma_new;
+    }
+    x.copy_from_slice(&xp[..n]);
+    stats.final_residual = rn;
+    stats
+}
+
+fn pcg_large(sys: &PoissonSystem, b: &[f64], x: &mut [f64], params: &PressureParams) -> SolveStats {
     let n = sys.len();
     let bnorm = max_abs(b);
     let mut stats = SolveStats {

@@ -274,3 +274,129 @@ impl GasPlume {
         Ok(sim)
     }
 }
+
+/// One frame of a [`Demo`] run, for the CLI's CSV.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FrameRecord {
+    /// Frame index (0 = after the first step).
+    pub frame: usize,
+    /// Simulated time (s).
+    pub time: f64,
+    /// Live particles.
+    pub particles: usize,
+    /// Dam break only: dimensionless time `T = t sqrt(2g/a)` (NaN for gas).
+    pub t_star: f64,
+    /// Dam break only: dimensionless front `Z = x/a` (NaN for gas).
+    pub z_front: f64,
+    /// Mean particle height (world y).
+    pub mean_height: f64,
+    /// Mean particle speed (world units/s).
+    pub mean_speed: f64,
+    /// PCG iterations summed over the frame's substeps.
+    pub pressure_iterations: u32,
+    /// Substeps taken.
+    pub substeps: u32,
+}
+
+impl FrameRecord {
+    /// CSV header matching [`FrameRecord::csv_row`].
+    pub const CSV_HEADER: &'static str =
+        "frame,time,particles,T,Z,mean_height,mean_speed,pressure_iterations,substeps";
+
+    /// One CSV row (no newline).
+    pub fn csv_row(&self) -> String {
+        format!(
+            "{},{:.6},{},{:.5},{:.5},{:.6},{:.6},{},{}",
+            self.frame,
+            self.time,
+            self.particles,
+            self.t_star,
+            self.z_front,
+            self.mean_height,
+            self.mean_speed,
+            self.pressure_iterations,
+            self.substeps
+        )
+    }
+}
+
+/// A ready-made demo for the CLI's `voxlight fluid --sim water|gas`: the
+/// seed's dam break (water) or the gas plume, stepped a frame at a time.
+///
+/// ```no_run
+/// use voxlight_flip::scenes::{Demo, FrameRecord};
+/// use voxlight_flip::{plot_particles, SimKind};
+/// let mut demo = Demo::new(SimKind::Water)?;
+/// println!("{}", FrameRecord::CSV_HEADER);
+/// for _ in 0..120 {
+///     let rec = demo.step_frame(1.0 / 60.0)?;
+///     let rgba = plot_particles(demo.sim(), 512, 256); // write as PNG
+///     println!("{}", rec.csv_row());
+/// #   let _ = rgba;
+/// }
+/// # Ok::<(), voxlight_flip::FlipError>(())
+/// ```
+pub struct Demo {
+    sim: Sim,
+    dam: Option<DamBreak>,
+    frame: usize,
+}
+
+impl Demo {
+    /// Builds the default scene of `kind`.
+    pub fn new(kind: crate::params::SimKind) -> Result<Self> {
+        match kind {
+            crate::params::SimKind::Water => {
+                let dam = DamBreak::seed();
+                Ok(Self {
+                    sim: dam.build()?,
+                    dam: Some(dam),
+                    frame: 0,
+                })
+            }
+            crate::params::SimKind::Gas => Ok(Self {
+                sim: GasPlume::default().build()?,
+                dam: None,
+                frame: 0,
+            }),
+        }
+    }
+
+    /// The simulation.
+    pub fn sim(&self) -> &Sim {
+        &self.sim
+    }
+
+    /// The simulation, mutably (e.g. to track a camera).
+    pub fn sim_mut(&mut self) -> &mut Sim {
+        &mut self.sim
+    }
+
+    /// Advances one frame of `dt` seconds and reports it.
+    pub fn step_frame(&mut self, dt: f32) -> Result<FrameRecord> {
+        let s = *self.sim.step(dt)?;
+        let (t_star, z_front) = match &self.dam {
+            Some(d) => d.front(&self.sim),
+            None => (f64::NAN, f64::NAN),
+        };
+        let p = self.sim.particles();
+        let mean_height = if p.is_empty() {
+            0.0
+        } else {
+            p.py.iter().map(|&y| y as f64).sum::<f64>() / p.len() as f64
+        };
+        let rec = FrameRecord {
+            frame: self.frame,
+            time: self.sim.time(),
+            particles: p.len(),
+            t_star,
+            z_front,
+            mean_height,
+            mean_speed: self.sim.mean_speed(),
+            pressure_iterations: s.pressure_iterations,
+            substeps: s.substeps,
+        };
+        self.frame += 1;
+        Ok(rec)
+    }
+}

@@ -12,7 +12,7 @@ use crate::error::{check_finite3, check_positive, FlipError, Result};
 use crate::forces::{
     add_buoyancy, add_uniform, add_vorticity_confinement, enstrophy, world_to_grid_accel,
 };
-use crate::grid::{face_masks, CellType, ExtrapolationPlan, GridFrame, MacGrid};
+use crate::grid::{face_masks, CellType, ExtrapolationPlan, GridFrame, MacGrid, Region};
 use crate::params::{Boundary, SimKind, SimParams};
 use crate::particles::{Particle, Particles};
 use crate::pressure::{add_gradient, pcg, PoissonSystem, SolveStats};
@@ -280,30 +280,16 @@ impl Sim {
 
     /// Re-keys, removes dead particles and sorts; refreshes markers.
     fn resort(&mut self) -> Removed {
-        let t0 = Instant::now();
         self.mark_solid_only();
-        let t1 = Instant::now();
         let k = keys(
             &self.particles,
             &self.frame,
             &self.cells,
             self.params.max_speed,
         );
-        let t2 = Instant::now();
         let (start, removed) = sort_particles(&mut self.particles, &k, self.frame.cell_count());
-        let t3 = Instant::now();
         self.cell_start = start;
         self.mark();
-        if std::env::var_os("FLIP_PROFILE").is_some() {
-            let f = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
-            eprintln!(
-                "resort: solid {:.3} keys {:.3} sort {:.3} mark {:.3}",
-                f(t0, t1),
-                f(t1, t2),
-                f(t2, t3),
-                ms(t3)
-            );
-        }
         removed
     }
 
@@ -444,18 +430,15 @@ impl Sim {
             stats.removed.add(&r);
         }
         let dims = self.frame.dims;
-        let prof = std::env::var_os("FLIP_PROFILE").is_some();
-        let t1 = Instant::now();
-        let masks = face_masks(dims, &self.cells, closed);
-        let t2 = Instant::now();
-        let plan = ExtrapolationPlan::new(dims, &masks, self.params.extrapolation_layers);
-        if prof {
-            eprintln!(
-                "masks {:.3} plan {:.3}",
-                (t2 - t1).as_secs_f64() * 1e3,
-                ms(t2)
-            );
-        }
+        // face work is limited to the fluid's bounding box plus the
+        // extrapolation rings and one cell of stencil reach
+        let region = Region::around_fluid(
+            dims,
+            &self.cells,
+            self.params.extrapolation_layers as usize + 2,
+        );
+        let masks = face_masks(dims, &self.cells, closed, &region);
+        let plan = ExtrapolationPlan::new(dims, &masks, self.params.extrapolation_layers, &region);
         tm.sort = ms(t);
 
         // particle to grid
@@ -476,6 +459,7 @@ impl Sim {
                     &mut grid,
                     world_to_grid_accel(self.params.water.gravity, h),
                     dt,
+                    &region,
                 );
             }
             SimKind::Gas => {
@@ -508,21 +492,30 @@ impl Sim {
 
         // pressure
         let t = Instant::now();
-        let sys = PoissonSystem::new(dims, &self.cells, closed);
-        let mut b = sys.rhs(&grid);
         let kappa = self.params.volume_correction as f64;
-        if self.params.kind == SimKind::Water && kappa > 0.0 {
+        let correct = self.params.kind == SimKind::Water && kappa > 0.0;
+        // form the system while the density gather runs on the other thread
+        let ((sys, mut b), density) = rayon::join(
+            || {
+                let sys = PoissonSystem::new(dims, &self.cells, closed);
+                let b = sys.rhs(&grid);
+                (sys, b)
+            },
+            || {
+                correct.then(|| {
+                    accumulate_centres(dims, &self.cell_start, &local, &self.particles, None).0
+                })
+            },
+        );
+        if let Some(m) = density {
             let ppc = self.params.particles_per_cell as f64;
             let thr = self.params.volume_correction_threshold as f64;
-            let (m, _) = accumulate_centres(dims, &self.cell_start, &local, &self.particles, None);
-            b.par_iter_mut()
-                .zip(sys.cells.par_iter())
-                .for_each(|(bi, &c)| {
-                    let rho = m[c as usize] / ppc;
-                    if rho > thr {
-                        *bi += kappa * (rho - thr) / dt;
-                    }
-                });
+            for (bi, &c) in b.iter_mut().zip(sys.cells.iter()) {
+                let rho = m[c as usize] / ppc;
+                if rho > thr {
+                    *bi += kappa * (rho - thr) / dt;
+                }
+            }
         }
         let mut x: Vec<f64> = if self.params.pressure.warm_start {
             sys.cells

@@ -180,7 +180,8 @@ impl SolidShape {
 }
 
 /// Solid geometry in world space, rasterised onto the moving grid.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct SolidScene {
     /// The shapes (union).
     pub shapes: Vec<SolidShape>,
@@ -188,6 +189,12 @@ pub struct SolidScene {
     pub samples_per_axis: usize,
     /// Coverage at or above which a cell is solid. Default 0.5.
     pub threshold: f32,
+}
+
+impl Default for SolidScene {
+    fn default() -> Self {
+        Self::new()
+    }
 }
 
 impl SolidScene {

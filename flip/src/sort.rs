@@ -59,7 +59,7 @@ pub(crate) fn keys(
                 return DEAD_EXPIRED;
             }
             let s2 = p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i];
-            if !(s2 <= ms2) {
+            if s2.is_nan() || s2 > ms2 {
                 return DEAD_FAST;
             }
             let g = [

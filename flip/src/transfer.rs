@@ -101,15 +101,13 @@ pub(crate) fn gather<const N: usize>(
                         continue;
                     }
                     // +1: padded coordinates; particles are inside the grid,
-                    // so the stencil base is in [-1, n - 1] before padding
+                    // so the values are positive and truncation is floor
                     let xf = xs[p] - offset[0] + 1.0;
                     let yf = ys[p] - offset[1] + 1.0;
-                    let flx = ffloor(xf);
-                    let fly = ffloor(yf);
-                    let tx = (xf - flx) as f64;
-                    let ty = (yf - fly) as f64;
-                    let i0 = (flx as usize).min(px_n - 2);
-                    let j0 = (fly as usize).min(py_n - 2);
+                    let i0 = (xf as i32 as usize).min(px_n - 2);
+                    let j0 = (yf as i32 as usize).min(py_n - 2);
+                    let tx = (xf - i0 as f32) as f64;
+                    let ty = (yf - j0 as f32) as f64;
                     let wz = wz as f64;
                     let w00 = (1.0 - tx) * (1.0 - ty) * wz;
                     let w10 = tx * (1.0 - ty) * wz;
@@ -191,6 +189,9 @@ pub(crate) fn accumulate(dims: [usize; 3], cell_start: &[u32], local: &Local) ->
     grid
 }
 
+/// Weight sums per cell and, for gas, (temperature, density) per cell.
+pub(crate) type Centres = (Vec<f64>, Option<(Vec<f64>, Vec<f64>)>);
+
 /// Cell-centred gather with clamped (mass-conserving) stencils: returns the
 /// weight sum per cell (particle count density) and, for gas, the weighted
 /// average temperature and smoke density (ambient / 0 where no particle
@@ -201,10 +202,10 @@ pub(crate) fn accumulate_centres(
     local: &Local,
     p: &Particles,
     ambient: Option<f32>,
-) -> (Vec<f64>, Option<(Vec<f64>, Vec<f64>)>) {
+) -> Centres {
     match ambient {
         None => {
-            let ([_], w) = gather(dims, dims, [0.5; 3], true, cell_start, &local.x, [&p.age]);
+            let ([], w) = gather::<0>(dims, dims, [0.5; 3], true, cell_start, &local.x, []);
             (w, None)
         }
         Some(ambient) => {

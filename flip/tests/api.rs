@@ -74,9 +74,7 @@ fn coverage_downsampling_and_shape_rasterisation() {
         for j in 0..4 {
             for i in 0..4 {
                 let c = i + 4 * (j + 4 * k);
-                if i < 2 {
-                    cov[c] = 1.0;
-                } else if i == 2 && j == 0 && k < 2 {
+                if i < 2 || (i == 2 && j == 0 && k < 2) {
                     cov[c] = 1.0;
                 }
             }
@@ -166,4 +164,25 @@ fn bench_report_runs_and_serialises() {
     assert!(json.contains("dam16k"));
     assert!(r.to_markdown().contains("| dam16k |"));
     assert!(bench_report(&BenchConfig { steps: 0, ..cfg }).is_err());
+}
+
+#[test]
+fn demo_frames_produce_csv_rows() {
+    use voxlight_flip::scenes::{Demo, FrameRecord};
+    for kind in [voxlight_flip::SimKind::Water, voxlight_flip::SimKind::Gas] {
+        let mut demo = Demo::new(kind).unwrap();
+        let mut last = None;
+        for _ in 0..3 {
+            last = Some(demo.step_frame(1.0 / 60.0).unwrap());
+        }
+        let rec = last.unwrap();
+        assert_eq!(rec.frame, 2);
+        let row = rec.csv_row();
+        assert_eq!(
+            row.split(',').count(),
+            FrameRecord::CSV_HEADER.split(',').count()
+        );
+        assert!(rec.particles > 0);
+        assert_eq!(plot_particles(demo.sim(), 32, 16).len(), 32 * 16 * 4);
+    }
 }

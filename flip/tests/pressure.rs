@@ -137,7 +137,10 @@ fn mic0_needs_at_least_half_the_iterations_of_plain_cg() {
 
 #[test]
 fn projection_removes_divergence_to_1e5_relative_within_200_iterations() {
-    let sc = DamBreak::seed();
+    let mut sc = DamBreak::seed();
+    // the volume correction deliberately targets a non-zero divergence in
+    // over-dense cells; measure the plain projection
+    sc.params.volume_correction = 0.0;
     let mut sim = sc.build().unwrap();
     let mut worst = 0.0f64;
     let mut max_it = 0;

@@ -1,0 +1,228 @@
+//! An on-disk cache of reference renders, keyed by a hash of the scene and
+//! the settings, in a small binary format that stores every bit of an
+//! [`Image`].
+//!
+//! File layout (little-endian): the magic `VXREF\x01\0\0`; the key's length
+//! (u64) and UTF-8 text; width and height (u32); the [`Report`] fields; then
+//! `pixels`, `std_error` (3 f32 each per pixel) and `samples` (u32).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use voxlight_scene::Scene;
+
+use crate::{render, Image, RefError, Report, Settings};
+
+const MAGIC: &[u8; 8] = b"VXREF\x01\0\0";
+/// Bump when the renderer's output changes, so old cache files miss.
+const RENDERER_VERSION: &str = "voxlight-reference render v1";
+
+fn fnv1a(bytes: &[u8], basis: u64) -> u64 {
+    bytes
+        .iter()
+        .fold(basis, |h, &b| (h ^ b as u64).wrapping_mul(0x0100_0000_01B3))
+}
+
+/// The cache key text: renderer version, settings JSON, scene RON, and a
+/// hash of the tessellated mesh (so edited OBJ files miss too).
+pub fn cache_key(scene: &Scene, settings: &Settings) -> Result<String, RefError> {
+    let json = serde_json::to_string(settings)
+        .map_err(|e| RefError::setting("settings", format!("cannot serialise: {e}")))?;
+    let mesh = scene.mesh()?;
+    let mut h = 0xCBF2_9CE4_8422_2325u64;
+    for v in &mesh.vertices {
+        for f in v.position.iter().chain(&v.normal) {
+            h = fnv1a(&f.to_le_bytes(), h);
+        }
+        h = fnv1a(&v.object.to_le_bytes(), h);
+    }
+    for i in &mesh.indices {
+        h = fnv1a(&i.to_le_bytes(), h);
+    }
+    Ok(format!(
+        "{RENDERER_VERSION}\nsettings: {json}\nmesh: {h:016x}\nscene:\n{}",
+        scene.to_ron()
+    ))
+}
+
+/// The cache file of this scene and settings inside `cache_dir`: a 128-bit
+/// hash of [`cache_key`] as hex, extension `.vxref`.
+pub fn cache_path(
+    scene: &Scene,
+    settings: &Settings,
+    cache_dir: &Path,
+) -> Result<PathBuf, RefError> {
+    let key = cache_key(scene, settings)?;
+    Ok(cache_dir.join(key_file(&key)))
+}
+
+fn key_file(key: &str) -> String {
+    let a = fnv1a(key.as_bytes(), 0xCBF2_9CE4_8422_2325);
+    let b = fnv1a(key.as_bytes(), 0x6C62_272E_07BB_0142);
+    format!("{a:016x}{b:016x}.vxref")
+}
+
+/// Like [`render`], but first looks in `cache_dir` (created if missing) for
+/// a render of the same scene and settings and returns it bit for bit; on a
+/// miss (or an unreadable or mismatched file) it renders and stores the
+/// result. `progress` is only called when rendering.
+pub fn render_cached(
+    scene: &Scene,
+    settings: &Settings,
+    cache_dir: &Path,
+) -> Result<Image, RefError> {
+    render_cached_with_progress(scene, settings, cache_dir, None)
+}
+
+/// [`render_cached`] with a progress callback (see [`render`]).
+pub fn render_cached_with_progress(
+    scene: &Scene,
+    settings: &Settings,
+    cache_dir: &Path,
+    progress: Option<&dyn Fn(f32)>,
+) -> Result<Image, RefError> {
+    settings.validate()?;
+    let key = cache_key(scene, settings)?;
+    let path = cache_dir.join(key_file(&key));
+    if path.exists() {
+        if let Ok((stored, image)) = read_file(&path) {
+            if stored == key {
+                return Ok(image);
+            }
+        }
+    }
+    let image = render(scene, settings, progress)?;
+    std::fs::create_dir_all(cache_dir).map_err(|e| RefError::io(cache_dir, e))?;
+    // Write to a temporary name, then rename, so readers never see a
+    // partial file.
+    let tmp = cache_dir.join(format!(".{}.tmp{}", key_file(&key), std::process::id()));
+    write_file(&tmp, &key, &image)?;
+    std::fs::rename(&tmp, &path).map_err(|e| RefError::io(&path, e))?;
+    Ok(image)
+}
+
+/// Writes `image` in the cache's binary format (with an empty key).
+pub fn write_image(path: &Path, image: &Image) -> Result<(), RefError> {
+    write_file(path, "", image)
+}
+
+/// Reads a file written by [`write_image`] or the cache.
+pub fn read_image(path: &Path) -> Result<Image, RefError> {
+    read_file(path).map(|(_, image)| image)
+}
+
+fn write_file(path: &Path, key: &str, image: &Image) -> Result<(), RefError> {
+    let n = image.width as usize * image.height as usize;
+    if image.pixels.len() != n || image.std_error.len() != n || image.samples.len() != n {
+        return Err(RefError::SizeMismatch(format!(
+            "image {}x{} with {} pixels, {} errors, {} sample counts",
+            image.width,
+            image.height,
+            image.pixels.len(),
+            image.std_error.len(),
+            image.samples.len()
+        )));
+    }
+    let mut buf = Vec::with_capacity(64 + key.len() + n * 28);
+    buf.extend_from_slice(MAGIC);
+    buf.extend_from_slice(&(key.len() as u64).to_le_bytes());
+    buf.extend_from_slice(key.as_bytes());
+    buf.extend_from_slice(&image.width.to_le_bytes());
+    buf.extend_from_slice(&image.height.to_le_bytes());
+    let r = &image.report;
+    buf.extend_from_slice(&r.mean_rel_error.to_le_bytes());
+    buf.extend_from_slice(&r.max_rel_error.to_le_bytes());
+    buf.extend_from_slice(&r.mc_pixels.to_le_bytes());
+    buf.extend_from_slice(&r.unconverged_pixels.to_le_bytes());
+    buf.extend_from_slice(&r.total_samples.to_le_bytes());
+    buf.extend_from_slice(&r.triangles.to_le_bytes());
+    for p in image.pixels.iter().chain(&image.std_error) {
+        for c in p {
+            buf.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    for s in &image.samples {
+        buf.extend_from_slice(&s.to_le_bytes());
+    }
+    let mut f = std::fs::File::create(path).map_err(|e| RefError::io(path, e))?;
+    f.write_all(&buf).map_err(|e| RefError::io(path, e))?;
+    Ok(())
+}
+
+struct Reader<'a> {
+    data: &'a [u8],
+    path: &'a Path,
+}
+
+impl Reader<'_> {
+    fn take(&mut self, n: usize) -> Result<&[u8], RefError> {
+        if self.data.len() < n {
+            return Err(RefError::CorruptCache {
+                path: self.path.to_path_buf(),
+                reason: "truncated".into(),
+            });
+        }
+        let (a, b) = self.data.split_at(n);
+        self.data = b;
+        Ok(a)
+    }
+    fn u32(&mut self) -> Result<u32, RefError> {
+        Ok(u32::from_le_bytes(
+            self.take(4)?.try_into().unwrap_or([0; 4]),
+        ))
+    }
+    fn u64(&mut self) -> Result<u64, RefError> {
+        Ok(u64::from_le_bytes(
+            self.take(8)?.try_into().unwrap_or([0; 8]),
+        ))
+    }
+    fn f32(&mut self) -> Result<f32, RefError> {
+        Ok(f32::from_bits(self.u32()?))
+    }
+}
+
+fn read_file(path: &Path) -> Result<(String, Image), RefError> {
+    let data = std::fs::read(path).map_err(|e| RefError::io(path, e))?;
+    let corrupt = |reason: &str| RefError::CorruptCache {
+        path: path.to_path_buf(),
+        reason: reason.into(),
+    };
+    let mut r = Reader { data: &data, path };
+    if r.take(8)? != MAGIC {
+        return Err(corrupt("not a voxlight reference file (bad magic)"));
+    }
+    let key_len = r.u64()? as usize;
+    let key =
+        String::from_utf8(r.take(key_len)?.to_vec()).map_err(|_| corrupt("key is not UTF-8"))?;
+    let width = r.u32()?;
+    let height = r.u32()?;
+    let report = Report {
+        mean_rel_error: r.f32()?,
+        max_rel_error: r.f32()?,
+        mc_pixels: r.u32()?,
+        unconverged_pixels: r.u32()?,
+        total_samples: r.u64()?,
+        triangles: r.u32()?,
+    };
+    let n = width as usize * height as usize;
+    if r.data.len() != n * 28 {
+        return Err(corrupt("pixel data does not match the image size"));
+    }
+    let rgb = |r: &mut Reader| -> Result<Vec<[f32; 3]>, RefError> {
+        (0..n).map(|_| Ok([r.f32()?, r.f32()?, r.f32()?])).collect()
+    };
+    let pixels = rgb(&mut r)?;
+    let std_error = rgb(&mut r)?;
+    let samples = (0..n).map(|_| r.u32()).collect::<Result<_, _>>()?;
+    Ok((
+        key,
+        Image {
+            width,
+            height,
+            pixels,
+            std_error,
+            samples,
+            report,
+        },
+    ))
+}

@@ -1,0 +1,109 @@
+//! Display transform and image writers.
+
+use std::path::Path;
+
+use crate::{Image, RefError};
+
+/// The pipeline's filmic curve (Narkowicz's ACES fit) on one channel, after
+/// exposure: display-referred linear in `[0, 1]`.
+pub fn filmic(x: f32, exposure: f32) -> f32 {
+    let x = (x * exposure).max(0.0);
+    if !x.is_finite() {
+        return if x > 0.0 { 1.0 } else { 0.0 };
+    }
+    ((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14)).clamp(0.0, 1.0)
+}
+
+/// The sRGB transfer function (linear `[0, 1]` to encoded `[0, 1]`).
+pub fn srgb_encode(x: f32) -> f32 {
+    let x = x.clamp(0.0, 1.0);
+    if x <= 0.003_130_8 {
+        12.92 * x
+    } else {
+        1.055 * x.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+/// Linear HDR to display 8-bit sRGB exactly as the pipeline's tonemap node
+/// does: multiply by `exposure`, apply [`filmic`] per channel, then
+/// sRGB-encode and round to 8 bits. NaN maps to 0.
+pub fn tonemap(linear: [f32; 3], exposure: f32) -> [u8; 3] {
+    linear.map(|c| {
+        let c = if c.is_nan() { 0.0 } else { c };
+        (srgb_encode(filmic(c, exposure)) * 255.0 + 0.5).floor() as u8
+    })
+}
+
+fn check_len(image: &Image) -> Result<(), RefError> {
+    let n = image.width as usize * image.height as usize;
+    if image.pixels.len() != n || image.width == 0 || image.height == 0 {
+        return Err(RefError::SizeMismatch(format!(
+            "{} pixels for a {}x{} image",
+            image.pixels.len(),
+            image.width,
+            image.height
+        )));
+    }
+    Ok(())
+}
+
+/// Writes the linear HDR pixels as an OpenEXR file (RGB, 32-bit float).
+pub fn write_exr(path: &Path, image: &Image) -> Result<(), RefError> {
+    check_len(image)?;
+    let data: Vec<f32> = image.pixels.iter().flatten().copied().collect();
+    let buf = image::Rgb32FImage::from_raw(image.width, image.height, data)
+        .ok_or_else(|| RefError::SizeMismatch("EXR buffer".into()))?;
+    image::DynamicImage::ImageRgb32F(buf)
+        .save_with_format(path, image::ImageFormat::OpenExr)
+        .map_err(|source| RefError::Image {
+            path: path.to_path_buf(),
+            source,
+        })
+}
+
+/// Writes the tonemapped image ([`tonemap`] at `exposure`) as an 8-bit
+/// sRGB PNG.
+pub fn write_png(path: &Path, image: &Image, exposure: f32) -> Result<(), RefError> {
+    check_len(image)?;
+    if !(exposure.is_finite() && exposure > 0.0) {
+        return Err(RefError::setting(
+            "exposure",
+            format!("must be finite and > 0, got {exposure}"),
+        ));
+    }
+    write_rgb8(path, image.width, image.height, &image.to_rgb8(exposure))
+}
+
+/// Writes 8-bit RGB pixels (row-major, row 0 at the top) as a PNG.
+pub fn write_rgb8(path: &Path, width: u32, height: u32, rgb: &[[u8; 3]]) -> Result<(), RefError> {
+    if rgb.len() != width as usize * height as usize {
+        return Err(RefError::SizeMismatch(format!(
+            "{} pixels for a {width}x{height} PNG",
+            rgb.len()
+        )));
+    }
+    let data: Vec<u8> = rgb.iter().flatten().copied().collect();
+    let buf = image::RgbImage::from_raw(width, height, data)
+        .ok_or_else(|| RefError::SizeMismatch("PNG buffer".into()))?;
+    buf.save_with_format(path, image::ImageFormat::Png)
+        .map_err(|source| RefError::Image {
+            path: path.to_path_buf(),
+            source,
+        })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tonemap_endpoints() {
+        assert_eq!(tonemap([0.0, -1.0, f32::NAN], 1.0), [0, 0, 0]);
+        assert_eq!(tonemap([1e6, f32::INFINITY, 100.0], 1.0), [255, 255, 255]);
+        // x = 0.18: curve = 0.18*(2.51*0.18+0.03)/(0.18*(2.43*0.18+0.59)+0.14)
+        let c = 0.18f32 * (2.51 * 0.18 + 0.03) / (0.18 * (2.43 * 0.18 + 0.59) + 0.14);
+        let expect = (srgb_encode(c) * 255.0 + 0.5).floor() as u8;
+        assert_eq!(tonemap([0.18; 3], 1.0), [expect; 3]);
+        assert_eq!(tonemap([0.09; 3], 2.0), [expect; 3]);
+    }
+}

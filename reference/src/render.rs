@@ -1,0 +1,506 @@
+//! The reference renderer: primary rays, exact direct light, Monte Carlo sky
+//! visibility and single-scattered fog, with per-pixel convergence.
+
+use std::f32::consts::PI;
+
+use glam::{Mat4, Vec3};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use voxlight_scene::{Camera, Material, Scene};
+
+use crate::bvh::Bvh;
+use crate::sampling::{cosine_hemisphere, pixel_seed, Rng};
+use crate::{RefError, Settings};
+
+/// The specular exponent of the pipeline's Blinn-Phong lobe.
+pub const SPECULAR_POWER: f32 = 22.0;
+
+/// Summary of a render's convergence.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    /// Mean over Monte Carlo pixels of the achieved relative standard error
+    /// of the luminance (`std_error / max(mean, error_floor)`); 0 if no
+    /// pixel needed Monte Carlo.
+    pub mean_rel_error: f32,
+    /// Largest achieved relative standard error.
+    pub max_rel_error: f32,
+    /// Pixels that needed Monte Carlo (sky or fog contributes).
+    pub mc_pixels: u32,
+    /// Monte Carlo pixels that stopped at `max_samples` above the target.
+    pub unconverged_pixels: u32,
+    /// Sum of passes over all pixels.
+    pub total_samples: u64,
+    /// Triangles in the acceleration structure.
+    pub triangles: u32,
+}
+
+/// A reference render: linear HDR RGB per pixel with its standard error.
+///
+/// Pixels are row-major, row 0 at the top.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Image {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Linear HDR radiance (the pipeline's shading value, before exposure
+    /// and tonemapping).
+    pub pixels: Vec<[f32; 3]>,
+    /// Per-channel standard error of each pixel's mean (0 where the pixel
+    /// is deterministic).
+    pub std_error: Vec<[f32; 3]>,
+    /// Monte Carlo passes used per pixel (0: deterministic, no sampling).
+    pub samples: Vec<u32>,
+    /// Convergence summary.
+    pub report: Report,
+}
+
+impl Image {
+    /// The pixel at `(x, y)` (row 0 at the top), or `None` outside.
+    pub fn pixel(&self, x: u32, y: u32) -> Option<[f32; 3]> {
+        if x >= self.width || y >= self.height {
+            return None;
+        }
+        self.pixels
+            .get(y as usize * self.width as usize + x as usize)
+            .copied()
+    }
+
+    /// The standard error at `(x, y)`, or `None` outside.
+    pub fn error(&self, x: u32, y: u32) -> Option<[f32; 3]> {
+        if x >= self.width || y >= self.height {
+            return None;
+        }
+        self.std_error
+            .get(y as usize * self.width as usize + x as usize)
+            .copied()
+    }
+
+    /// Tonemapped 8-bit sRGB pixels, exactly as the pipeline displays them
+    /// (see [`tonemap`](crate::tonemap)).
+    pub fn to_rgb8(&self, exposure: f32) -> Vec<[u8; 3]> {
+        self.pixels
+            .iter()
+            .map(|&p| crate::tonemap(p, exposure))
+            .collect()
+    }
+}
+
+/// The world-space ray through the image point `(px, py)` in pixel units
+/// (`(x + 0.5, y + 0.5)` is the centre of pixel `(x, y)`, `y = 0` the top
+/// row) of a `width x height` image: `(origin, unit direction)`. The same
+/// projection as `camera.view_matrix()` and `camera.projection_matrix()`.
+pub fn camera_ray(camera: &Camera, width: u32, height: u32, px: f32, py: f32) -> (Vec3, Vec3) {
+    let aspect = width.max(1) as f32 / height.max(1) as f32;
+    let tan_half = (camera.fov.to_radians() * 0.5).tan();
+    let ndc_x = 2.0 * px / width.max(1) as f32 - 1.0;
+    let ndc_y = 1.0 - 2.0 * py / height.max(1) as f32;
+    let view_dir = Vec3::new(ndc_x * tan_half * aspect, ndc_y * tan_half, -1.0);
+    let inv_view: Mat4 = camera.view_matrix().inverse();
+    let dir = inv_view.transform_vector3(view_dir).normalize();
+    (Vec3::from(camera.position), dir)
+}
+
+/// Everything the per-pixel code needs, prepared once.
+struct Ctx<'a> {
+    bvh: Bvh,
+    alpha: Vec<f32>,
+    materials: Vec<Material>,
+    scene: &'a Scene,
+    settings: &'a Settings,
+    sigma: f32,
+    fog: bool,
+    sky: Vec3,
+}
+
+/// A pixel's result.
+struct PixelOut {
+    mean: [f32; 3],
+    se: [f32; 3],
+    samples: u32,
+    rel: Option<f32>,
+    converged: bool,
+}
+
+fn luminance(c: Vec3) -> f64 {
+    0.2126 * c.x as f64 + 0.7152 * c.y as f64 + 0.0722 * c.z as f64
+}
+
+/// The surface seen by a primary ray.
+struct Surface {
+    p: Vec3,
+    /// Shading normal, flipped with `ng`.
+    n: Vec3,
+    /// Offset origin for secondary rays.
+    origin: Vec3,
+    t: f32,
+    object: usize,
+}
+
+fn offset_eps(p: Vec3) -> f32 {
+    2e-4 * (1.0 + p.abs().max_element())
+}
+
+impl Ctx<'_> {
+    fn visibility(&self, from: Vec3, to: Vec3) -> f32 {
+        let d = to - from;
+        let len = d.length();
+        if len <= 0.0 {
+            return 1.0;
+        }
+        self.bvh.transmittance(from, d / len, 0.0, len, &self.alpha)
+    }
+
+    fn surface(&self, o: Vec3, d: Vec3) -> Option<Surface> {
+        let hit = self.bvh.closest(o, d, 0.0, f32::INFINITY)?;
+        let tri = &self.bvh.tris[hit.tri as usize];
+        let p = tri.v0 + tri.e1 * hit.u + tri.e2 * hit.v;
+        let mut ng = tri.geometric_normal().normalize_or(Vec3::Z);
+        let mut n = tri.shading_normal(hit.u, hit.v);
+        if ng.dot(-d) < 0.0 {
+            ng = -ng;
+            n = -n;
+        }
+        Some(Surface {
+            p,
+            n,
+            origin: p + ng * offset_eps(p),
+            t: hit.t,
+            object: tri.object as usize,
+        })
+    }
+
+    /// Deterministic surface radiance: direct light and emission.
+    fn direct(&self, s: &Surface, v: Vec3) -> Vec3 {
+        let m = &self.materials[s.object];
+        let albedo = Vec3::from(m.albedo);
+        let mut out = Vec3::ZERO;
+        let terms = self.settings.terms;
+        if terms.direct {
+            let mut shade = |l: Vec3, radiance: Vec3, f: f32, target: Option<Vec3>| {
+                let ndl = s.n.dot(l);
+                if ndl <= 0.0 || f <= 0.0 || radiance == Vec3::ZERO {
+                    return;
+                }
+                let vis = match target {
+                    Some(t) => self.visibility(s.origin, t),
+                    None => self
+                        .bvh
+                        .transmittance(s.origin, l, 0.0, f32::INFINITY, &self.alpha),
+                };
+                if vis <= 0.0 {
+                    return;
+                }
+                let h = (l + v).normalize_or_zero();
+                let spec = s.n.dot(h).max(0.0).powf(SPECULAR_POWER);
+                out += radiance * (f * f * vis) * (albedo * ndl + Vec3::splat(m.specular * spec));
+            };
+            for light in &self.scene.lights {
+                let lp = Vec3::from(light.position);
+                let to = lp - s.p;
+                let d = to.length();
+                if d <= 0.0 {
+                    continue;
+                }
+                let f = light.falloff(d).clamp(0.0, 1.0);
+                let c = Vec3::from(light.colour) * light.intensity;
+                shade(to / d, c, f, Some(lp));
+            }
+            if let Some(sun) = &self.scene.sun {
+                let l = -sun.direction_normalized();
+                shade(l, Vec3::from(sun.colour) * sun.intensity, 1.0, None);
+            }
+        }
+        if terms.emissive {
+            out += Vec3::from(m.emissive);
+        }
+        out
+    }
+
+    /// Whether the sky term of this surface is non-zero.
+    fn sky_radiance(&self, s: &Surface) -> Vec3 {
+        if !self.settings.terms.sky {
+            return Vec3::ZERO;
+        }
+        Vec3::from(self.materials[s.object].albedo) * self.sky
+    }
+
+    /// One stratified estimate of the sky visibility `S`.
+    fn sky_visibility(&self, s: &Surface, rng: &mut Rng) -> f32 {
+        let m = self.settings.sky_strata;
+        let inv = 1.0 / m as f32;
+        let mut sum = 0.0f32;
+        for i in 0..m {
+            for j in 0..m {
+                let u1 = (i as f32 + rng.next_f32()) * inv;
+                let u2 = (j as f32 + rng.next_f32()) * inv;
+                let dir = cosine_hemisphere(s.n, u1.min(0.999_999), u2);
+                sum += self
+                    .bvh
+                    .transmittance(s.origin, dir, 0.0, f32::INFINITY, &self.alpha);
+            }
+        }
+        sum * inv * inv
+    }
+
+    /// One stratified estimate of the single-scattered radiance along the
+    /// camera ray `o + s d`, `s` in `[0, t_end]` (`t_end` may be infinite).
+    fn fog(&self, o: Vec3, d: Vec3, t_end: f32, rng: &mut Rng) -> Vec3 {
+        let sigma = self.sigma;
+        let k = self.settings.fog_strata;
+        let phase = 1.0 / (4.0 * PI);
+        let mut out = Vec3::ZERO;
+        // Samples s in [a, b] with density proportional to exp(-sigma s),
+        // stratified in the CDF; `weight` = (exp(-sigma a) - exp(-sigma b)).
+        let mut march = |a: f32, b: f32, h: &mut dyn FnMut(Vec3) -> Vec3| {
+            if a.is_nan() || b.is_nan() || b <= a {
+                return;
+            }
+            let span = b - a;
+            let w = if span.is_finite() {
+                -(-sigma * span).exp_m1()
+            } else {
+                1.0
+            };
+            let weight = (-sigma * a).exp() * w;
+            let mut sum = Vec3::ZERO;
+            for i in 0..k {
+                let u = ((i as f32 + rng.next_f32()) / k as f32).min(0.999_999);
+                let s = a - (-u * w).ln_1p() / sigma;
+                let s = s.clamp(a, if span.is_finite() { b } else { f32::MAX });
+                sum += h(o + d * s);
+            }
+            out += sum * (weight / k as f32) * phase;
+        };
+        for light in &self.scene.lights {
+            let c = Vec3::from(light.colour) * light.intensity;
+            if c == Vec3::ZERO {
+                continue;
+            }
+            let lp = Vec3::from(light.position);
+            // The ray's interval inside the light's sphere of influence.
+            let oc = o - lp;
+            let b = oc.dot(d);
+            let disc = b * b - (oc.length_squared() - light.radius * light.radius);
+            if disc <= 0.0 {
+                continue;
+            }
+            let r = disc.sqrt();
+            let (t0, t1) = ((-b - r).max(0.0), (-b + r).min(t_end));
+            march(t0, t1, &mut |x: Vec3| {
+                let f = light.falloff((lp - x).length());
+                if f <= 0.0 {
+                    return Vec3::ZERO;
+                }
+                c * (f * f * self.visibility(x, lp))
+            });
+        }
+        if let Some(sun) = &self.scene.sun {
+            let c = Vec3::from(sun.colour) * sun.intensity;
+            if c != Vec3::ZERO {
+                let l = -sun.direction_normalized();
+                march(0.0, t_end, &mut |x: Vec3| {
+                    c * self
+                        .bvh
+                        .transmittance(x, l, 0.0, f32::INFINITY, &self.alpha)
+                });
+            }
+        }
+        out
+    }
+
+    fn pixel(&self, x: u32, y: u32) -> PixelOut {
+        let st = self.settings;
+        let (o, d) = camera_ray(
+            &self.scene.camera,
+            st.width,
+            st.height,
+            x as f32 + 0.5,
+            y as f32 + 0.5,
+        );
+        let surface = self.surface(o, d);
+        let (base, sky, t_end) = match &surface {
+            Some(s) => (self.direct(s, -d), self.sky_radiance(s), s.t),
+            None => (Vec3::ZERO, Vec3::ZERO, f32::INFINITY),
+        };
+        let fog_light = self.fog && (!self.scene.lights.is_empty() || self.scene.sun.is_some());
+        let cam_trans = if self.fog {
+            (-self.sigma * t_end).exp()
+        } else {
+            1.0
+        };
+        let base = base * cam_trans;
+        let needs_sky = sky != Vec3::ZERO;
+        if !needs_sky && !fog_light {
+            return PixelOut {
+                mean: base.to_array(),
+                se: [0.0; 3],
+                samples: 0,
+                rel: None,
+                converged: true,
+            };
+        }
+        let mut rng = Rng::new(pixel_seed(st.seed, x, y));
+        // Welford accumulators (f64) per channel and for the luminance.
+        let mut n = 0u32;
+        let mut mean = [0.0f64; 4];
+        let mut m2 = [0.0f64; 4];
+        let floor = st.error_floor as f64;
+        loop {
+            for _ in 0..st.batch {
+                let mut v = base;
+                if let Some(s) = surface.as_ref().filter(|_| needs_sky) {
+                    v += sky * (self.sky_visibility(s, &mut rng) * cam_trans);
+                }
+                if fog_light {
+                    v += self.fog(o, d, t_end, &mut rng);
+                }
+                n += 1;
+                let vals = [v.x as f64, v.y as f64, v.z as f64, luminance(v)];
+                for c in 0..4 {
+                    let delta = vals[c] - mean[c];
+                    mean[c] += delta / n as f64;
+                    m2[c] += delta * (vals[c] - mean[c]);
+                }
+                if n >= st.max_samples {
+                    break;
+                }
+            }
+            let se = |c: usize| (m2[c] / (n as f64 - 1.0) / n as f64).max(0.0).sqrt();
+            let rel = se(3) / mean[3].max(floor);
+            let converged = rel <= st.target_rel_error as f64;
+            if (n >= st.min_samples && converged) || n >= st.max_samples {
+                return PixelOut {
+                    mean: [mean[0] as f32, mean[1] as f32, mean[2] as f32],
+                    se: [se(0) as f32, se(1) as f32, se(2) as f32],
+                    samples: n,
+                    rel: Some(rel as f32),
+                    converged,
+                };
+            }
+        }
+    }
+}
+
+/// Renders the sky visibility `S` itself (the ground truth of an ambient
+/// occlusion node): the [`Terms::SKY`](crate::Terms::SKY) image of a copy of
+/// `scene` whose albedos and sky are white with intensity 1, so every
+/// channel of a hit pixel is `S` in `[0, 1]` (0 for background pixels).
+/// `settings.terms` is ignored.
+pub fn render_sky_visibility(
+    scene: &Scene,
+    settings: &Settings,
+    progress: Option<&dyn Fn(f32)>,
+) -> Result<Image, RefError> {
+    let mut white = scene.clone();
+    white.sky.colour = [1.0; 3];
+    white.sky.intensity = 1.0;
+    for o in &mut white.objects {
+        o.material.albedo = [1.0; 3];
+    }
+    let settings = settings.clone().with_terms(crate::Terms::SKY);
+    render(&white, &settings, progress)
+}
+
+/// Renders the reference image of `scene` with `settings`.
+///
+/// `progress`, if given, is called from the calling thread with the
+/// fraction of rows done (0 to 1). The result depends only on the scene and
+/// the settings (not on the thread count).
+pub fn render(
+    scene: &Scene,
+    settings: &Settings,
+    progress: Option<&dyn Fn(f32)>,
+) -> Result<Image, RefError> {
+    settings.validate()?;
+    scene.validate_values()?;
+    let mesh = scene.mesh()?;
+    let bvh = Bvh::new(&mesh);
+    let sky = if settings.terms.sky {
+        Vec3::from(scene.sky.colour) * scene.sky.intensity
+    } else {
+        Vec3::ZERO
+    };
+    let ctx = Ctx {
+        bvh,
+        alpha: scene
+            .objects
+            .iter()
+            .map(|o| o.material.alpha.clamp(0.0, 1.0))
+            .collect(),
+        materials: scene.objects.iter().map(|o| o.material).collect(),
+        scene,
+        settings,
+        sigma: scene.fog_density,
+        fog: settings.terms.fog && scene.fog_density > 0.0,
+        sky,
+    };
+    let (w, h) = (settings.width, settings.height);
+    let rows_per_chunk = (h / 32).max(1);
+    let mut outs: Vec<PixelOut> = Vec::with_capacity((w * h) as usize);
+    let mut row = 0;
+    while row < h {
+        let end = (row + rows_per_chunk).min(h);
+        let chunk: Vec<PixelOut> = (row * w..end * w)
+            .into_par_iter()
+            .map(|i| ctx.pixel(i % w, i / w))
+            .collect();
+        outs.extend(chunk);
+        row = end;
+        if let Some(p) = progress {
+            p(row as f32 / h as f32);
+        }
+    }
+    let rels: Vec<f32> = outs.iter().filter_map(|o| o.rel).collect();
+    let report = Report {
+        mean_rel_error: if rels.is_empty() {
+            0.0
+        } else {
+            (rels.iter().map(|&r| r as f64).sum::<f64>() / rels.len() as f64) as f32
+        },
+        max_rel_error: rels.iter().copied().fold(0.0, f32::max),
+        mc_pixels: rels.len() as u32,
+        unconverged_pixels: outs.iter().filter(|o| !o.converged).count() as u32,
+        total_samples: outs.iter().map(|o| o.samples as u64).sum(),
+        triangles: ctx.bvh.tris.len() as u32,
+    };
+    Ok(Image {
+        width: w,
+        height: h,
+        pixels: outs.iter().map(|o| o.mean).collect(),
+        std_error: outs.iter().map(|o| o.se).collect(),
+        samples: outs.iter().map(|o| o.samples).collect(),
+        report,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `camera_ray` inverts the pipeline's view-projection: points along the
+    /// ray of pixel `(x, y)` project to that pixel's centre.
+    #[test]
+    fn camera_ray_matches_projection() {
+        let camera = Camera {
+            position: [1.0, 3.0, 9.0],
+            target: [-0.5, 1.0, 0.0],
+            fov: 38.0,
+            up: [0.0, 1.0, 0.0],
+        };
+        let (w, h) = (48u32, 27u32);
+        let vp = camera.projection_matrix(w as f32 / h as f32, 0.1, 100.0) * camera.view_matrix();
+        for (x, y) in [(0u32, 0u32), (47, 0), (0, 26), (47, 26), (20, 13), (5, 17)] {
+            let (o, d) = camera_ray(&camera, w, h, x as f32 + 0.5, y as f32 + 0.5);
+            for t in [1.0, 7.5, 40.0] {
+                let clip = vp * (o + d * t).extend(1.0);
+                let ndc = clip.truncate() / clip.w;
+                let px = (ndc.x + 1.0) * 0.5 * w as f32;
+                let py = (1.0 - ndc.y) * 0.5 * h as f32;
+                assert!((px - (x as f32 + 0.5)).abs() < 1e-3, "x {x}: {px}");
+                assert!((py - (y as f32 + 0.5)).abs() < 1e-3, "y {y}: {py}");
+                assert!((0.0..=1.0).contains(&ndc.z));
+            }
+        }
+    }
+}

@@ -1,0 +1,219 @@
+//! Settings validation, reproducibility, the cache and the writers.
+
+use std::path::PathBuf;
+use std::sync::Mutex;
+
+use voxlight_reference::{
+    cache_path, read_image, render, render_cached, tonemap, write_exr, write_image, write_png,
+    RefError, Settings, Terms,
+};
+use voxlight_scene::Scene;
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir =
+        std::env::temp_dir().join(format!("voxlight-reference-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn field_of(err: RefError) -> &'static str {
+    match err {
+        RefError::InvalidSetting { field, .. } => field,
+        other => panic!("expected InvalidSetting, got {other}"),
+    }
+}
+
+#[test]
+fn bad_settings_are_named() {
+    let scene = Scene::builtin("single_box").unwrap();
+    let cases: Vec<(Settings, &str)> = vec![
+        (Settings::new(0, 4), "width"),
+        (Settings::new(4, 0), "height"),
+        (
+            Settings {
+                target_rel_error: f32::NAN,
+                ..Settings::new(4, 4)
+            },
+            "target_rel_error",
+        ),
+        (
+            Settings {
+                target_rel_error: 0.0,
+                ..Settings::new(4, 4)
+            },
+            "target_rel_error",
+        ),
+        (
+            Settings {
+                error_floor: -1.0,
+                ..Settings::new(4, 4)
+            },
+            "error_floor",
+        ),
+        (
+            Settings {
+                min_samples: 1,
+                ..Settings::new(4, 4)
+            },
+            "min_samples",
+        ),
+        (
+            Settings {
+                max_samples: 3,
+                ..Settings::new(4, 4)
+            },
+            "max_samples",
+        ),
+        (
+            Settings {
+                batch: 0,
+                ..Settings::new(4, 4)
+            },
+            "batch",
+        ),
+        (
+            Settings {
+                sky_strata: 0,
+                ..Settings::new(4, 4)
+            },
+            "sky_strata",
+        ),
+        (
+            Settings {
+                fog_strata: 0,
+                ..Settings::new(4, 4)
+            },
+            "fog_strata",
+        ),
+        (
+            Settings {
+                exposure: f32::INFINITY,
+                ..Settings::new(4, 4)
+            },
+            "exposure",
+        ),
+    ];
+    for (settings, field) in cases {
+        let err = render(&scene, &settings, None).unwrap_err();
+        println!("{err}");
+        assert_eq!(field_of(err), field);
+    }
+    let mut bad = scene.clone();
+    bad.lights[0].radius = f32::NAN;
+    assert!(matches!(
+        render(&bad, &Settings::new(4, 4), None),
+        Err(RefError::Scene(_))
+    ));
+    // Settings round-trip through JSON (the cache key).
+    let s = Settings {
+        seed: 9,
+        terms: Terms::SKY,
+        ..Settings::new(7, 5)
+    };
+    let json = serde_json::to_string(&s).unwrap();
+    assert_eq!(serde_json::from_str::<Settings>(&json).unwrap(), s);
+}
+
+#[test]
+fn cache_hit_is_identical_and_writers_work() {
+    let dir = temp_dir("cache");
+    let scene = Scene::builtin("diorama").unwrap();
+    let settings = Settings {
+        target_rel_error: 0.02,
+        ..Settings::new(32, 18)
+    };
+    let t0 = std::time::Instant::now();
+    let first = render_cached(&scene, &settings, &dir).unwrap();
+    let t_render = t0.elapsed();
+    let path = cache_path(&scene, &settings, &dir).unwrap();
+    assert!(path.exists());
+    let t1 = std::time::Instant::now();
+    let second = render_cached(&scene, &settings, &dir).unwrap();
+    let t_hit = t1.elapsed();
+    assert_eq!(first, second);
+    let direct = render(&scene, &settings, None).unwrap();
+    assert_eq!(first, direct, "the cache returns what render returns");
+    println!(
+        "diorama 32x18: rendered in {t_render:?}, cache hit in {t_hit:?}; {:?}",
+        first.report
+    );
+    assert!(first.report.unconverged_pixels == 0);
+    assert!(first.report.max_rel_error <= 0.02);
+    // Other settings miss.
+    let other = Settings {
+        seed: 1,
+        ..settings.clone()
+    };
+    assert_ne!(cache_path(&scene, &other, &dir).unwrap(), path);
+    // A corrupt file is replaced, not trusted.
+    std::fs::write(&path, b"garbage").unwrap();
+    assert!(read_image(&path).is_err());
+    assert_eq!(render_cached(&scene, &settings, &dir).unwrap(), first);
+
+    // Writers.
+    let png = dir.join("diorama.png");
+    let exr = dir.join("diorama.exr");
+    let bin = dir.join("diorama.vxref");
+    write_png(&png, &first, 1.0).unwrap();
+    write_exr(&exr, &first).unwrap();
+    write_image(&bin, &first).unwrap();
+    assert_eq!(read_image(&bin).unwrap(), first);
+    let back = image::open(&exr).unwrap().into_rgb32f();
+    assert_eq!(back.dimensions(), (32, 18));
+    for (p, q) in back.pixels().zip(&first.pixels) {
+        assert_eq!(&p.0, q);
+    }
+    let back = image::open(&png).unwrap().into_rgb8();
+    for (p, q) in back.pixels().zip(&first.pixels) {
+        assert_eq!(p.0, tonemap(*q, 1.0));
+    }
+    let heat = dir.join("heat.png");
+    let errors: Vec<f32> = (0..32 * 18).map(|i| i as f32 / (32.0 * 18.0)).collect();
+    voxlight_reference::metrics::write_heatmap(&heat, &errors, 32, 18, 1.0).unwrap();
+    assert_eq!(
+        image::open(&heat).unwrap().into_rgb8().dimensions(),
+        (32, 18)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn terms_add_up_and_progress_reports() {
+    let scene = Scene::builtin("cornell").unwrap();
+    let base = Settings::new(16, 12);
+    let calls = Mutex::new(Vec::new());
+    let progress = |f: f32| calls.lock().unwrap().push(f);
+    let all = render(
+        &scene,
+        &Settings {
+            terms: Terms {
+                fog: false,
+                ..Terms::ALL
+            },
+            ..base.clone()
+        },
+        Some(&progress),
+    )
+    .unwrap();
+    let calls = calls.into_inner().unwrap();
+    assert_eq!(calls.last(), Some(&1.0));
+    assert!(calls.windows(2).all(|w| w[0] <= w[1]));
+    let direct = render(&scene, &base.clone().with_terms(Terms::DIRECT), None).unwrap();
+    let sky = render(&scene, &base.clone().with_terms(Terms::SKY), None).unwrap();
+    let emissive = render(&scene, &base.clone().with_terms(Terms::EMISSIVE), None).unwrap();
+    let none = render(&scene, &base.clone().with_terms(Terms::NONE), None).unwrap();
+    assert!(none.pixels.iter().flatten().all(|&v| v == 0.0));
+    for i in 0..all.pixels.len() {
+        for c in 0..3 {
+            let sum = direct.pixels[i][c] + sky.pixels[i][c] + emissive.pixels[i][c];
+            let tol =
+                4.0 * (all.std_error[i][c].powi(2) + sky.std_error[i][c].powi(2)).sqrt() + 1e-6;
+            assert!(
+                (all.pixels[i][c] - sum).abs() <= tol,
+                "pixel {i}: {} vs {sum}",
+                all.pixels[i][c]
+            );
+        }
+    }
+}

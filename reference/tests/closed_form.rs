@@ -1,0 +1,583 @@
+//! Closed-form checks of the reference renderer. Each test prints what it
+//! measured; run with `--nocapture` to see the values.
+
+use glam::Vec3;
+use voxlight_reference::{camera_ray, render, Image, Settings, Terms};
+use voxlight_scene::Scene;
+
+fn scene(ron: &str) -> Scene {
+    Scene::from_ron(ron, None).expect("test scene parses")
+}
+
+fn settings(w: u32, h: u32, terms: Terms) -> Settings {
+    Settings {
+        terms,
+        ..Settings::new(w, h)
+    }
+}
+
+/// The floor point `(y = 0)` seen through pixel `(x, y)`, with the ray.
+fn floor_point(scene: &Scene, img: &Image, x: u32, y: u32) -> Option<(Vec3, Vec3, f32)> {
+    let (o, d) = camera_ray(
+        &scene.camera,
+        img.width,
+        img.height,
+        x as f32 + 0.5,
+        y as f32 + 0.5,
+    );
+    (d.y < 0.0).then(|| {
+        let t = -o.y / d.y;
+        (o + d * t, d, t)
+    })
+}
+
+const PLANE_LIGHT: &str = r#"(
+    camera: (position: (0, 8, 0), target: (0, 0, 0), up: (0, 0, -1), fov: 60),
+    sky: (intensity: 0),
+    lights: [(position: (0.3, 2, -0.2), colour: (1, 0.5, 0.25), intensity: 2, radius: 6)],
+    objects: [(shape: Box(size: (40, 1, 40)), transform: (translation: (0, -0.5, 0)),
+               material: (albedo: (ALBEDO, ALBEDO, ALBEDO), specular: SPEC))],
+)"#;
+
+fn plane_light(albedo: f32, spec: f32) -> Scene {
+    scene(
+        &PLANE_LIGHT
+            .replace("ALBEDO", &albedo.to_string())
+            .replace("SPEC", &spec.to_string()),
+    )
+}
+
+/// (a) A point light at height h over a plane: the shading value
+/// `c f² (albedo cos + spec (N·H)^22)` at every visible floor point.
+#[test]
+fn point_light_over_plane() {
+    for (albedo, spec) in [(1.0f32, 0.0f32), (0.5, 1.0)] {
+        let sc = plane_light(albedo, spec);
+        let img = render(&sc, &settings(24, 16, Terms::DIRECT), None).unwrap();
+        let light = sc.lights[0];
+        let lp = Vec3::from(light.position);
+        let c = Vec3::from(light.colour) * light.intensity;
+        let mut worst = 0.0f32;
+        let mut checked = 0;
+        for y in 0..img.height {
+            for x in 0..img.width {
+                let (p, d, _) = floor_point(&sc, &img, x, y).unwrap();
+                let to = lp - p;
+                let dist = to.length();
+                let l = to / dist;
+                let cos = l.y;
+                let f = (1.0 - dist / light.radius).clamp(0.0, 1.0);
+                let h = (l - d).normalize();
+                let lobe = h.y.max(0.0).powf(22.0);
+                let expect = c * f * f * (albedo * cos + spec * lobe);
+                let got = Vec3::from(img.pixel(x, y).unwrap());
+                assert_eq!(
+                    img.samples[(y * img.width + x) as usize],
+                    0,
+                    "deterministic"
+                );
+                if expect.x > 0.05 {
+                    let rel = ((got - expect) / expect).abs().max_element();
+                    worst = worst.max(rel);
+                    checked += 1;
+                } else {
+                    assert!(
+                        (got - expect).abs().max_element() < 2e-3,
+                        "{got} vs {expect}"
+                    );
+                }
+            }
+        }
+        println!(
+            "plane + point light (albedo {albedo}, specular {spec}): {checked} pixels, worst relative error {worst:.2e}"
+        );
+        assert!(checked > 100);
+        assert!(worst < 0.01, "worst relative error {worst}");
+    }
+}
+
+/// (b) A light inside a closed box lights nothing outside; with a
+/// half-transparent box the floor gets exactly half (one face crossed).
+#[test]
+fn enclosed_light() {
+    let base = r#"(
+        camera: (position: (0, 8, 0.5), target: (0, 0, 0), fov: 70),
+        sky: (intensity: 0),
+        lights: [(position: (0, 1.5, 0), intensity: 2, radius: 10)],
+        objects: [
+            (shape: Box(size: (40, 1, 40)), transform: (translation: (0, -0.5, 0)),
+             material: (albedo: (1, 1, 1), specular: 0.3)),
+            BOX
+        ],
+    )"#;
+    let boxed = |alpha: &str| {
+        base.replace(
+            "BOX",
+            &format!(
+                "(shape: Box(size: (1, 1, 1)), transform: (translation: (0, 1.5, 0)), material: (alpha: {alpha}))"
+            ),
+        )
+    };
+    let st = settings(24, 16, Terms::DIRECT);
+    let closed = render(&scene(&boxed("1")), &st, None).unwrap();
+    let max = closed
+        .pixels
+        .iter()
+        .flatten()
+        .fold(0.0f32, |m, &v| m.max(v));
+    println!("light in a closed box: brightest pixel {max}");
+    assert_eq!(max, 0.0);
+
+    let open = render(&scene(&base.replace("BOX", "")), &st, None).unwrap();
+    let glass = render(&scene(&boxed("0.5")), &st, None).unwrap();
+    let open_max = open.pixels.iter().flatten().fold(0.0f32, |m, &v| m.max(v));
+    assert!(
+        open_max > 0.1,
+        "without the box the floor is lit ({open_max})"
+    );
+    // Compare floor pixels not covered by the box's image.
+    let sc = scene(&boxed("0.5"));
+    let mut worst = 0.0f32;
+    let mut n = 0;
+    for y in 0..st.height {
+        for x in 0..st.width {
+            let (p, _, _) = floor_point(&sc, &glass, x, y).unwrap();
+            let (o, d) = camera_ray(
+                &sc.camera,
+                st.width,
+                st.height,
+                x as f32 + 0.5,
+                y as f32 + 0.5,
+            );
+            // Skip rays that pass through the box's footprint volume.
+            let hits_box = (0..=400).any(|i| {
+                let q = o + d * (i as f32 / 400.0) * (p - o).length();
+                q.abs().cmple(Vec3::new(0.55, 2.05, 0.55)).all() && q.y > 0.95
+            });
+            if hits_box {
+                continue;
+            }
+            let a = glass.pixel(x, y).unwrap();
+            let b = open.pixel(x, y).unwrap();
+            for c in 0..3 {
+                if b[c] > 1e-3 {
+                    worst = worst.max((a[c] / b[c] - 0.5).abs() / 0.5);
+                    n += 1;
+                }
+            }
+        }
+    }
+    println!("alpha 0.5 box: {n} channel values, worst deviation from 1/2: {worst:.2e} (relative)");
+    assert!(n > 100);
+    assert!(worst < 1e-4);
+}
+
+/// (c) Sky visibility: 1 on an open plane; next to a wall of height H the
+/// 2D view factor gives `S(x) = 1 - (1 - x / sqrt(x² + H²)) / 2`
+/// (0.5 at the wall, 1 far away).
+#[test]
+fn sky_visibility() {
+    let open = scene(
+        r#"(
+        camera: (position: (0, 8, 0), target: (0, 0, 0), up: (0, 0, -1), fov: 60),
+        sky: (colour: (1, 1, 1), intensity: 1),
+        objects: [(shape: Box(size: (40, 1, 40)), transform: (translation: (0, -0.5, 0)),
+                   material: (albedo: (1, 1, 1)))],
+    )"#,
+    );
+    let img = render(&open, &settings(16, 12, Terms::SKY), None).unwrap();
+    let worst = img
+        .pixels
+        .iter()
+        .flatten()
+        .fold(0.0f32, |m, &v| m.max((v - 1.0).abs()));
+    println!(
+        "open plane: max |S - 1| = {worst:e}, max se = {:e}",
+        img.report.max_rel_error
+    );
+    assert!(worst < 1e-6);
+
+    let h = 2.0f32;
+    let corner = scene(
+        r#"(
+        camera: (position: (0.4, 6, 0), target: (0.4, 0, 0), up: (0, 0, -1), fov: 50),
+        sky: (colour: (1, 1, 1), intensity: 1),
+        objects: [
+            (shape: Box(size: (400, 1, 400)), transform: (translation: (0, -0.5, 0)),
+             material: (albedo: (1, 1, 1))),
+            (shape: Box(size: (1, 2, 400)), transform: (translation: (-0.5, 1, 0)),
+             material: (albedo: (0.2, 0.3, 0.4))),
+        ],
+    )"#,
+    );
+    let st = Settings {
+        target_rel_error: 0.002,
+        ..settings(20, 8, Terms::SKY)
+    };
+    let img = voxlight_reference::render_sky_visibility(&corner, &st, None).unwrap();
+    let mut worst = 0.0f32;
+    let mut near_wall = (f32::INFINITY, 0.0, 0.0);
+    let mut far = (0.0f32, 0.0, 0.0);
+    let mut n = 0;
+    for y in 0..st.height {
+        for x in 0..st.width {
+            let (p, _, _) = floor_point(&corner, &img, x, y).unwrap();
+            if p.x <= 0.0 {
+                continue;
+            }
+            let expect = 1.0 - (1.0 - p.x / (p.x * p.x + h * h).sqrt()) / 2.0;
+            let got = img.pixel(x, y).unwrap()[0];
+            worst = worst.max(((got - expect) / expect).abs());
+            n += 1;
+            if p.x < near_wall.0 {
+                near_wall = (p.x, got, expect);
+            }
+            if p.x > far.0 {
+                far = (p.x, got, expect);
+            }
+        }
+    }
+    println!(
+        "corner (wall height {h}): {n} pixels, worst relative error {worst:.2e}; nearest the wall x = {:.3}: S = {:.4} (exact {:.4}); farthest x = {:.3}: S = {:.4} (exact {:.4}); mean rel se {:.2e}, {} passes",
+        near_wall.0, near_wall.1, near_wall.2, far.0, far.1, far.2,
+        img.report.mean_rel_error, img.report.total_samples
+    );
+    assert!(n > 60);
+    assert!(worst < 0.01);
+    assert!(near_wall.0 < 0.1, "a pixel right at the wall");
+}
+
+#[allow(clippy::too_many_arguments)] // the classic recursive form
+fn simpson(
+    f: &dyn Fn(f64) -> f64,
+    a: f64,
+    b: f64,
+    fa: f64,
+    fm: f64,
+    fb: f64,
+    whole: f64,
+    eps: f64,
+    depth: u32,
+) -> f64 {
+    let m = 0.5 * (a + b);
+    let (lm, rm) = (0.5 * (a + m), 0.5 * (m + b));
+    let (flm, frm) = (f(lm), f(rm));
+    let left = (m - a) / 6.0 * (fa + 4.0 * flm + fm);
+    let right = (b - m) / 6.0 * (fm + 4.0 * frm + fb);
+    if depth == 0 || (left + right - whole).abs() <= 15.0 * eps {
+        left + right + (left + right - whole) / 15.0
+    } else {
+        simpson(f, a, m, fa, flm, fm, left, eps / 2.0, depth - 1)
+            + simpson(f, m, b, fm, frm, fb, right, eps / 2.0, depth - 1)
+    }
+}
+
+/// Adaptive Simpson over `[a, b]`, split first into 64 panels so that no
+/// compact feature is missed.
+fn integrate(f: &dyn Fn(f64) -> f64, a: f64, b: f64) -> f64 {
+    let panels = 64;
+    (0..panels)
+        .map(|i| {
+            let x0 = a + (b - a) * i as f64 / panels as f64;
+            let x1 = a + (b - a) * (i + 1) as f64 / panels as f64;
+            let (f0, fm, f1) = (f(x0), f(0.5 * (x0 + x1)), f(x1));
+            let whole = (x1 - x0) / 6.0 * (f0 + 4.0 * fm + f1);
+            simpson(f, x0, x1, f0, fm, f1, whole, 1e-9, 30)
+        })
+        .sum()
+}
+
+/// (d) Single scattering past a point light (no occluders) against an
+/// independent 1D quadrature; also `all = exp(-sigma t) direct + fog`.
+#[test]
+fn fog_single_scattering() {
+    let sc = scene(
+        r#"(
+        camera: (position: (0, 1.5, 8), target: (0, 1, 0), fov: 40),
+        sky: (intensity: 0),
+        fog_density: 0.3,
+        lights: [(position: (0.5, 1.5, 0), colour: (1, 0.5, 0.25), intensity: 3, radius: 4)],
+        objects: [(shape: Box(size: (40, 1, 40)), transform: (translation: (0, -0.5, 0)),
+                   material: (albedo: (0.7, 0.7, 0.7), specular: 0))],
+    )"#,
+    );
+    let st = Settings {
+        target_rel_error: 0.002,
+        error_floor: 1e-4,
+        ..settings(24, 16, Terms::FOG)
+    };
+    let img = render(&sc, &st, None).unwrap();
+    let light = sc.lights[0];
+    let lp = Vec3::from(light.position).as_dvec3();
+    let sigma = sc.fog_density as f64;
+    let c = light.colour[0] as f64 * light.intensity as f64;
+    let mut worst = 0.0f64;
+    let (mut n, mut hits) = (0, 0);
+    let mut zsum = 0.0;
+    for y in 0..st.height {
+        for x in 0..st.width {
+            let (o, d) = camera_ray(
+                &sc.camera,
+                st.width,
+                st.height,
+                x as f32 + 0.5,
+                y as f32 + 0.5,
+            );
+            let (o, d) = (o.as_dvec3(), d.as_dvec3());
+            let t_end = if d.y < 0.0 { -o.y / d.y } else { 60.0 };
+            hits += (d.y < 0.0) as u32;
+            let g = |s: f64| {
+                let dist = (o + d * s - lp).length();
+                let f = (1.0 - dist / light.radius as f64).clamp(0.0, 1.0);
+                (-sigma * s).exp() * sigma / (4.0 * std::f64::consts::PI) * c * f * f
+            };
+            let expect = integrate(&g, 0.0, t_end);
+            let got = img.pixel(x, y).unwrap()[0] as f64;
+            if expect > 1e-3 {
+                let rel = ((got - expect) / expect).abs();
+                worst = worst.max(rel);
+                zsum += (got - expect) / img.error(x, y).unwrap()[0] as f64;
+                n += 1;
+            } else {
+                assert!((got - expect).abs() < 1e-4, "{got} vs {expect}");
+            }
+        }
+    }
+    println!(
+        "fog: {n} pixels ({hits} hit the floor), worst relative error vs Simpson {worst:.2e}; mean rel se {:.2e}, mean passes {:.1}",
+        img.report.mean_rel_error,
+        img.report.total_samples as f64 / img.report.mc_pixels.max(1) as f64
+    );
+    println!("fog: mean (got - exact) / se = {:.3}", zsum / n as f64);
+    assert!(n > 200);
+    assert!(worst < 0.01);
+
+    // Composition: with the medium, surfaces are attenuated by exp(-sigma t).
+    let direct = render(&sc, &settings(24, 16, Terms::DIRECT), None).unwrap();
+    let all = render(
+        &sc,
+        &Settings {
+            terms: Terms {
+                direct: true,
+                fog: true,
+                ..Terms::NONE
+            },
+            ..st.clone()
+        },
+        None,
+    )
+    .unwrap();
+    let mut worst = 0.0f32;
+    for y in 0..st.height {
+        for x in 0..st.width {
+            let (_, _, t) = match floor_point(&sc, &img, x, y) {
+                Some(v) => v,
+                None => continue,
+            };
+            let i = (y * st.width + x) as usize;
+            let expect = direct.pixels[i][0] * (-sc.fog_density * t).exp() + img.pixels[i][0];
+            if expect > 1e-2 {
+                worst = worst.max(((all.pixels[i][0] - expect) / expect).abs());
+            }
+        }
+    }
+    println!("fog composition: worst relative deviation {worst:.2e}");
+    assert!(worst < 0.01);
+}
+
+/// (e) Two seeds agree within their standard errors; one seed is
+/// reproducible bit for bit on any number of threads.
+#[test]
+fn seeds_agree_and_threads_do_not_matter() {
+    let mut sc = Scene::builtin("cornell").unwrap();
+    sc.fog_density = 0.05;
+    sc.sky.intensity = 0.3;
+    let st = Settings {
+        target_rel_error: 0.01,
+        ..settings(24, 18, Terms::ALL)
+    };
+    let a = render(&sc, &st, None).unwrap();
+    let b = render(
+        &sc,
+        &Settings {
+            seed: 12345,
+            ..st.clone()
+        },
+        None,
+    )
+    .unwrap();
+    let mut ok = 0;
+    let mut worst_z = 0.0f32;
+    for i in 0..a.pixels.len() {
+        let good = (0..3).all(|c| {
+            let diff = (a.pixels[i][c] - b.pixels[i][c]).abs();
+            let se = (a.std_error[i][c].powi(2) + b.std_error[i][c].powi(2)).sqrt();
+            if se > 0.0 {
+                worst_z = worst_z.max(diff / se);
+            }
+            diff <= 4.0 * se + 1e-6 * a.pixels[i][c].abs()
+        });
+        if !good {
+            println!(
+                "  pixel {i}: a {:?} ± {:?} ({} passes), b {:?} ± {:?} ({} passes)",
+                a.pixels[i],
+                a.std_error[i],
+                a.samples[i],
+                b.pixels[i],
+                b.std_error[i],
+                b.samples[i]
+            );
+        }
+        ok += good as usize;
+    }
+    let frac = ok as f32 / a.pixels.len() as f32;
+    println!(
+        "two seeds: {:.2}% of pixels within 4 sigma (largest |a-b|/se = {worst_z:.2}); report {:?}",
+        100.0 * frac,
+        a.report
+    );
+    assert!(frac >= 0.99);
+
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let c = one.install(|| render(&sc, &st, None)).unwrap();
+    assert_eq!(a, c, "thread count must not change the image");
+}
+
+/// (f) The sun: direct `c cos` on a plane (plus its specular lobe), and in
+/// fog with nothing above the camera ray the in-scattering has the closed
+/// form `c / (4π) (1 - exp(-sigma t))` (`c / 4π` for rays that miss).
+#[test]
+fn sun_direct_and_fog() {
+    let sc = scene(
+        r#"(
+        camera: (position: (0, 1.5, 8), target: (0, 1, 0), fov: 40),
+        sky: (intensity: 0),
+        sun: (direction: (0.3, -1, -0.4), colour: (1, 0.9, 0.8), intensity: 1.5),
+        fog_density: 0.2,
+        objects: [(shape: Box(size: (400, 1, 400)), transform: (translation: (0, -0.5, 0)),
+                   material: (albedo: (0.6, 0.6, 0.6), specular: 0.5))],
+    )"#,
+    );
+    let sun = sc.sun.unwrap();
+    let c = Vec3::from(sun.colour) * sun.intensity;
+    let l = -sun.direction_normalized();
+    let sigma = sc.fog_density;
+    let st = Settings {
+        target_rel_error: 0.002,
+        ..settings(
+            20,
+            14,
+            Terms {
+                direct: true,
+                fog: true,
+                ..Terms::NONE
+            },
+        )
+    };
+    let img = render(&sc, &st, None).unwrap();
+    let (mut worst, mut n) = (0.0f32, 0);
+    for y in 0..st.height {
+        for x in 0..st.width {
+            let (o, d) = camera_ray(
+                &sc.camera,
+                st.width,
+                st.height,
+                x as f32 + 0.5,
+                y as f32 + 0.5,
+            );
+            let scatter = c / (4.0 * std::f32::consts::PI);
+            let expect = if d.y < 0.0 {
+                let t = -o.y / d.y;
+                let h = (l - d).normalize();
+                let surface = c * (0.6 * l.y + 0.5 * h.y.max(0.0).powf(22.0));
+                surface * (-sigma * t).exp() + scatter * (1.0 - (-sigma * t).exp())
+            } else {
+                scatter
+            };
+            let got = Vec3::from(img.pixel(x, y).unwrap());
+            worst = worst.max(((got - expect) / expect).abs().max_element());
+            n += 1;
+        }
+    }
+    println!(
+        "sun + fog: {n} pixels, worst relative error {worst:.2e}; {:?}",
+        img.report
+    );
+    assert!(worst < 0.01);
+}
+
+/// (c') Sky visibility under a floating sphere (radius R, centre height h >
+/// R, so it is above every floor point's horizon): the sphere blocks the
+/// view factor `F = h R² / D³`, `D` the distance to the centre, so
+/// `S = 1 - F` (the tessellated sphere is slightly smaller). Under a huge
+/// overhead sheet of alpha 0.5 every sky ray is halved: `S = 0.5`.
+#[test]
+fn sky_under_sphere_and_sheet() {
+    let (r, h) = (1.0f32, 2.0f32);
+    let sc = scene(
+        r#"(
+        camera: (position: (0, 9, 0), target: (0, 0, 0), up: (0, 0, -1), fov: 50),
+        objects: [
+            (shape: Box(size: (40, 1, 40)), transform: (translation: (0, -0.5, 0))),
+            (shape: Sphere(radius: 1), transform: (translation: (0, 2, 0))),
+        ],
+    )"#,
+    );
+    let st = Settings {
+        target_rel_error: 0.002,
+        ..settings(16, 12, Terms::SKY)
+    };
+    let img = voxlight_reference::render_sky_visibility(&sc, &st, None).unwrap();
+    let centre = Vec3::new(0.0, h, 0.0);
+    let (mut worst, mut n, mut min_s) = (0.0f32, 0, 1.0f32);
+    for y in 0..st.height {
+        for x in 0..st.width {
+            let (p, d, _) = floor_point(&sc, &img, x, y).unwrap();
+            // Skip floor points hidden behind the sphere from the camera.
+            let (o, _) = camera_ray(
+                &sc.camera,
+                st.width,
+                st.height,
+                x as f32 + 0.5,
+                y as f32 + 0.5,
+            );
+            let oc = o - centre;
+            let b = oc.dot(d);
+            if b * b - (oc.length_squared() - r * r) > 0.0 {
+                continue;
+            }
+            let dist = (centre - p).length();
+            let expect = 1.0 - h * r * r / dist.powi(3);
+            let got = img.pixel(x, y).unwrap()[0];
+            worst = worst.max(((got - expect) / expect).abs());
+            min_s = min_s.min(expect);
+            n += 1;
+        }
+    }
+    println!("floor under a sphere: {n} pixels (exact S down to {min_s:.3}), worst relative error {worst:.2e}");
+    assert!(n > 100);
+    assert!(worst < 0.01);
+
+    let sheet = scene(
+        r#"(
+        camera: (position: (0, 2, 0), target: (0, 0, 0), up: (0, 0, -1), fov: 50),
+        objects: [
+            (shape: Box(size: (40, 1, 40)), transform: (translation: (0, -0.5, 0))),
+            (shape: Quad(size: (100000, 100000)), material: (alpha: 0.5),
+             transform: (translation: (0, 3, 0), rotation: (90, 0, 0))),
+        ],
+    )"#,
+    );
+    // Seen from below the sheet (primary rays see it as opaque).
+    let img = voxlight_reference::render_sky_visibility(&sheet, &settings(8, 6, Terms::SKY), None)
+        .unwrap();
+    let worst = img
+        .pixels
+        .iter()
+        .fold(0.0f32, |m, p| m.max((p[0] - 0.5).abs()));
+    println!("under an alpha-0.5 sheet: max |S - 0.5| = {worst:.2e}");
+    assert!(worst < 1e-3, "{worst}");
+}
