@@ -154,6 +154,42 @@ fn rgb_of(hdr_rgba: &[f32]) -> Vec<[f32; 3]> {
         .collect()
 }
 
+/// The graph of one run: the base settings, then the run's. A setting of a node whose
+/// technique this run swapped, which the new technique does not have (the gather's
+/// `samples` for the unshadowed splat), is left out; the applied settings come back.
+fn build(
+    scene: &Scene,
+    cfg: &CompareConfig,
+    run: &[(String, String)],
+) -> Result<(crate::graph::Graph, Vec<(String, String)>), Error> {
+    let mut g = standard_graph(scene, cfg.width, cfg.height)?;
+    apply_settings(&mut g, &cfg.base)?;
+    let (tech, rest): (Vec<_>, Vec<_>) = run
+        .iter()
+        .cloned()
+        .partition(|(k, _)| k.ends_with(".technique"));
+    apply_settings(
+        &mut g,
+        &tech
+            .iter()
+            .map(|(k, v)| format!("{k}={v}"))
+            .collect::<Vec<_>>(),
+    )?;
+    let mut applied = tech.clone();
+    for (k, v) in rest {
+        let label = k.split('.').next().unwrap_or("");
+        let swapped = tech
+            .iter()
+            .any(|(t, _)| t.trim_end_matches(".technique") == label);
+        match apply_settings(&mut g, &[format!("{k}={v}")]) {
+            Ok(()) => applied.push((k, v)),
+            Err(Error::Param(crate::graph::ParamError::UnknownKey { .. })) if swapped => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok((g, applied))
+}
+
 /// Runs the sweep. `on_run` sees each record as soon as it is measured.
 pub fn compare(
     scene: &Scene,
@@ -178,17 +214,17 @@ pub fn compare(
         return Err(Error::Exists(out.clone()));
     }
     std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
-    let runs = product(&cfg.vary);
-    // Check every run's settings before the (slow) reference render.
-    for run in &runs {
-        let mut g = standard_graph(scene, cfg.width, cfg.height)?;
-        let sets: Vec<String> = cfg
-            .base
-            .iter()
-            .cloned()
-            .chain(run.iter().map(|(k, v)| format!("{k}={v}")))
-            .collect();
-        apply_settings(&mut g, &sets)?;
+    // Check every run's settings before the (slow) reference render, drop settings a
+    // run's technique does not have, and drop runs that end up identical.
+    let mut runs: Vec<Vec<(String, String)>> = Vec::new();
+    let mut seen = Vec::new();
+    for run in product(&cfg.vary) {
+        let (g, applied) = build(scene, cfg, &run)?;
+        let key = (technique_name(&g, "shadow")?, g.params().to_string());
+        if !seen.contains(&key) {
+            seen.push(key);
+            runs.push(applied);
+        }
     }
 
     let mut rs = cfg.reference.clone();
@@ -218,14 +254,7 @@ pub fn compare(
     let mut records = Vec::new();
     let mut adapter = gpu.describe();
     for (id, run) in runs.iter().enumerate() {
-        let mut g = standard_graph(scene, cfg.width, cfg.height)?;
-        let sets: Vec<String> = cfg
-            .base
-            .iter()
-            .cloned()
-            .chain(run.iter().map(|(k, v)| format!("{k}={v}")))
-            .collect();
-        apply_settings(&mut g, &sets)?;
+        let (g, _) = build(scene, cfg, run)?;
         let technique = technique_name(&g, "shadow")?;
         let mut r = Renderer::new(gpu, g, [cfg.width, cfg.height])?;
         adapter = r.gpu.describe();
