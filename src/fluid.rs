@@ -3,7 +3,8 @@
 use std::io::Write;
 use std::path::Path;
 
-use voxlight_flip::scenes::{DamBreak, GasPlume};
+use voxlight_flip::scenes::{Demo, FrameRecord};
+use voxlight_flip::SimKind;
 
 use crate::Error;
 
@@ -56,38 +57,17 @@ pub fn run(
         return Err(Error::Exists(out.to_path_buf()));
     }
     std::fs::create_dir_all(out).map_err(|e| write_err(out, e))?;
-    let dam = DamBreak::default();
-    let mut sim = match sim_kind {
-        SimChoice::Water => dam.build()?,
-        SimChoice::Gas => GasPlume::default().build()?,
-    };
+    let mut demo = Demo::new(match sim_kind {
+        SimChoice::Water => SimKind::Water,
+        SimChoice::Gas => SimKind::Gas,
+    })?;
     let csv_path = out.join("front.csv");
     let mut csv = std::fs::File::create(&csv_path).map_err(|e| write_err(&csv_path, e))?;
-    let header = match sim_kind {
-        SimChoice::Water => "frame,time_s,particles,T,Z,pressure_iterations",
-        SimChoice::Gas => "frame,time_s,particles,mean_height,pressure_iterations",
-    };
-    writeln!(csv, "{header}").map_err(|e| write_err(&csv_path, e))?;
+    writeln!(csv, "{}", FrameRecord::CSV_HEADER).map_err(|e| write_err(&csv_path, e))?;
     for frame in 0..frames {
-        let iterations = sim.step(dt)?.pressure_iterations;
-        let p = sim.particles();
-        let n = p.px.len();
-        let line = match sim_kind {
-            SimChoice::Water => {
-                let (t, z) = dam.front(&sim);
-                format!("{frame},{:.5},{n},{t:.5},{z:.5},{iterations}", sim.time())
-            }
-            SimChoice::Gas => {
-                let mean_y = if n == 0 {
-                    0.0
-                } else {
-                    p.py.iter().map(|&y| y as f64).sum::<f64>() / n as f64
-                };
-                format!("{frame},{:.5},{n},{mean_y:.5},{iterations}", sim.time())
-            }
-        };
-        writeln!(csv, "{line}").map_err(|e| write_err(&csv_path, e))?;
-        let rgba = voxlight_flip::plot_particles(&sim, size[0], size[1]);
+        let rec = demo.step_frame(dt)?;
+        writeln!(csv, "{}", rec.csv_row()).map_err(|e| write_err(&csv_path, e))?;
+        let rgba = voxlight_flip::plot_particles(demo.sim(), size[0], size[1]);
         let path = out.join(format!("frame_{frame:04}.png"));
         crate::write_png(&path, &rgba, size[0] as u32, size[1] as u32, true)?;
     }

@@ -11,7 +11,12 @@ const W: u32 = 160;
 const H: u32 = 90;
 
 /// (scene, measured FLIP mean, measured RMSE) at 160x90, default settings.
-const MEASURED: &[(&str, f32, f32)] = &[("diorama", 0.2790, 0.1084), ("cornell", 0.1111, 0.1283), ("single_box", 0.0199, 0.0131), ("slab", 0.0168, 0.0099)];
+const MEASURED: &[(&str, f32, f32)] = &[
+    ("diorama", 0.2790, 0.1084),
+    ("cornell", 0.1111, 0.1283),
+    ("single_box", 0.0199, 0.0131),
+    ("slab", 0.0168, 0.0099),
+];
 
 fn limit(measured: f32) -> f32 {
     measured * 1.15 + 0.002
@@ -24,12 +29,20 @@ fn default_settings_stay_within_recorded_error() {
     for &(name, flip_measured, rmse_measured) in MEASURED {
         let scene = Scene::builtin(name).unwrap();
         let mut settings = Settings::new(W, H);
-        settings.terms = Terms { fog: scene.fog_density > 0.0, ..Terms::ALL };
+        settings.terms = Terms {
+            fog: scene.fog_density > 0.0,
+            ..Terms::ALL
+        };
         let truth = reference::render(&scene, &settings, None).unwrap_or_else(|e| panic!("{e}"));
         let g = voxlight::standard_graph(&scene, W, H).unwrap();
         let mut r = voxlight::Renderer::new(gpu.take().unwrap(), g, [W, H]).unwrap();
         r.frame().unwrap();
-        let hdr: Vec<[f32; 3]> = r.read_hdr().unwrap().chunks_exact(4).map(|p| [p[0], p[1], p[2]]).collect();
+        let hdr: Vec<[f32; 3]> = r
+            .read_hdr()
+            .unwrap()
+            .chunks_exact(4)
+            .map(|p| [p[0], p[1], p[2]])
+            .collect();
         let m = metrics::compare(&truth, &hdr, 1.0).unwrap();
         println!(
             "{name}: FLIP mean {:.4} (limit {:.4}), RMSE {:.4} (limit {:.4}), SSIM {:.4}, PSNR {:.2} dB",

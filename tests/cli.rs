@@ -224,7 +224,10 @@ fn fluid_writes_frames_and_csv_and_refuses_a_non_empty_directory() {
     }
     let csv = std::fs::read_to_string(dir.join("front.csv")).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
-    assert_eq!(lines[0], "frame,time_s,particles,T,Z,pressure_iterations");
+    assert_eq!(
+        lines[0],
+        "frame,time,particles,T,Z,mean_height,mean_speed,pressure_iterations,substeps"
+    );
     assert_eq!(lines.len(), 4, "{csv}");
     // the front starts at the column's width (Z = 1) and only moves out
     let z: Vec<f64> = lines[1..]
