@@ -90,7 +90,12 @@ pub fn objects(scene: &Scene) -> Vec<ObjectGpu> {
                 albedo_alpha: [m.albedo[0], m.albedo[1], m.albedo[2], m.alpha],
                 emissive_specular: [m.emissive[0], m.emissive[1], m.emissive[2], m.specular],
                 // resolves OBJ paths against the scene file's directory
-                thickness: [scene.object_thickness(i).unwrap_or_else(|| o.thickness()), 0.0, 0.0, 0.0],
+                thickness: [
+                    scene.object_thickness(i).unwrap_or_else(|| o.thickness()),
+                    0.0,
+                    0.0,
+                    0.0,
+                ],
             }
         })
         .collect()
