@@ -12,10 +12,10 @@ const H: u32 = 90;
 
 /// (scene, measured FLIP mean, measured RMSE) at 160x90, default settings.
 const MEASURED: &[(&str, f32, f32)] = &[
-    ("diorama", 0.2790, 0.1084),
-    ("cornell", 0.1111, 0.1283),
-    ("single_box", 0.0199, 0.0131),
-    ("slab", 0.0168, 0.0099),
+    ("diorama", 0.1699, 0.0572),
+    ("cornell", 0.0713, 0.0546),
+    ("single_box", 0.0104, 0.0055),
+    ("slab", 0.0169, 0.0102),
 ];
 
 fn limit(measured: f32) -> f32 {

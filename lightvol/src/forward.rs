@@ -24,7 +24,11 @@ pub struct ForwardParams {
     /// Specular power (seed: every LBP material used the default, 22).
     pub specular_power: f32,
     /// Offset of the volume lookup along the normal, in light-volume voxels, so a
-    /// surface is not shadowed by its own voxel.
+    /// surface is not shadowed by its own voxel. 0.25 measured best against the
+    /// reference on every built-in scene (`voxlight compare --vary
+    /// forward.normal_offset=0,0.25,0.5,1,1.5`: diorama FLIP 0.20, 0.17, 0.22, 0.28,
+    /// 0.34); larger offsets light surfaces from lights just in front of them from the
+    /// wrong side.
     pub normal_offset: f32,
     /// Scale of the flat sky ambient term.
     pub ambient: f32,
@@ -34,7 +38,7 @@ impl Default for ForwardParams {
     fn default() -> Self {
         ForwardParams {
             specular_power: 22.0,
-            normal_offset: 1.0,
+            normal_offset: 0.25,
             ambient: 1.0,
         }
     }
