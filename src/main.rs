@@ -322,15 +322,7 @@ fn run(cli: Cli) -> Result<(), Error> {
                 "frame", report.frame_ms_median, report.frame_ms_p95
             );
             if let Some(path) = json {
-                let text = serde_json::to_string_pretty(&report).map_err(|e| Error::Write {
-                    path: path.clone(),
-                    message: e.to_string(),
-                })?;
-                std::fs::write(&path, text).map_err(|e| Error::Write {
-                    path: path.clone(),
-                    message: e.to_string(),
-                })?;
-                println!("wrote {}", path.display());
+                write_json(&path, &report)?;
             }
         }
         Command::Reference {
@@ -467,18 +459,21 @@ fn run(cli: Cli) -> Result<(), Error> {
             let report = voxlight::flip::bench_report(&config)?;
             print!("{}", report.to_markdown());
             if let Some(path) = json {
-                let text = serde_json::to_string_pretty(&report).map_err(|e| Error::Write {
-                    path: path.clone(),
-                    message: e.to_string(),
-                })?;
-                std::fs::write(&path, text).map_err(|e| Error::Write {
-                    path: path.clone(),
-                    message: e.to_string(),
-                })?;
-                println!("wrote {}", path.display());
+                write_json(&path, &report)?;
             }
         }
     }
+    Ok(())
+}
+
+fn write_json(path: &std::path::Path, value: &impl serde::Serialize) -> Result<(), Error> {
+    let fail = |e: &dyn std::fmt::Display| Error::Write {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    };
+    let text = serde_json::to_string_pretty(value).map_err(|e| fail(&e))?;
+    std::fs::write(path, text).map_err(|e| fail(&e))?;
+    println!("wrote {}", path.display());
     Ok(())
 }
 

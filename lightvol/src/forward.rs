@@ -7,7 +7,7 @@ use voxlight_graph::{
     create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Slot, TextureDesc,
     TextureSlot,
 };
-use voxlight_voxel::gpu::vertex_layout;
+use voxlight_voxel::gpu::{draw_scene, vertex_layout};
 use voxlight_voxel::slots::{DRAW, FRAME, INDICES, OBJECTS, VERTICES, VOLUME};
 
 use crate::splat::{SH0, SH1};
@@ -260,13 +260,7 @@ impl Node for ForwardNode {
         });
         pass.set_pipeline(&p.pipeline);
         pass.set_bind_group(0, &p.bind_group, &[]);
-        pass.set_vertex_buffer(0, ctx.res.buffer(VERTICES)?.slice(..));
-        pass.set_index_buffer(
-            ctx.res.buffer(INDICES)?.slice(..),
-            wgpu::IndexFormat::Uint32,
-        );
-        pass.draw_indexed_indirect(ctx.res.buffer(DRAW)?, 0);
-        Ok(())
+        draw_scene(&mut pass, &ctx.res)
     }
     fn params(&self) -> serde_json::Value {
         params::to_value(&self.params)

@@ -139,3 +139,19 @@ pub fn vertex_layout() -> voxlight_graph::wgpu::VertexBufferLayout<'static> {
         attributes: &VERTEX_ATTRIBUTES,
     }
 }
+
+/// Draws the whole scene mesh (`vertices`, `indices`, `draw` slots) in `pass`, with
+/// whatever pipeline and bind groups are set.
+pub fn draw_scene(
+    pass: &mut voxlight_graph::wgpu::RenderPass<'_>,
+    res: &voxlight_graph::ResourceAccess<'_>,
+) -> Result<(), voxlight_graph::GraphError> {
+    use crate::slots::{DRAW, INDICES, VERTICES};
+    pass.set_vertex_buffer(0, res.buffer(VERTICES)?.slice(..));
+    pass.set_index_buffer(
+        res.buffer(INDICES)?.slice(..),
+        voxlight_graph::wgpu::IndexFormat::Uint32,
+    );
+    pass.draw_indexed_indirect(res.buffer(DRAW)?, 0);
+    Ok(())
+}

@@ -10,7 +10,7 @@ use voxlight_graph::{
 };
 use voxlight_scene::{Aabb, Scene};
 
-use crate::gpu::{vertex_layout, VolumeGpu};
+use crate::gpu::{draw_scene, vertex_layout, VolumeGpu};
 use crate::placement::Placement;
 use crate::slots::{COVERAGE_MRT, DRAW, INDICES, OBJECTS, VERTICES, VOLUME};
 
@@ -312,13 +312,7 @@ impl Node for VoxelizeNode {
         };
         pass.set_pipeline(pipeline);
         pass.set_bind_group(0, bg, &[]);
-        pass.set_vertex_buffer(0, ctx.res.buffer(VERTICES)?.slice(..));
-        pass.set_index_buffer(
-            ctx.res.buffer(INDICES)?.slice(..),
-            wgpu::IndexFormat::Uint32,
-        );
-        pass.draw_indexed_indirect(ctx.res.buffer(DRAW)?, 0);
-        Ok(())
+        draw_scene(&mut pass, &ctx.res)
     }
     fn params(&self) -> serde_json::Value {
         params::to_value(&self.params)
