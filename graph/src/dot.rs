@@ -23,11 +23,21 @@ pub fn to_dot(plan: &Plan) -> String {
         };
         let _ = writeln!(s, "  \"{label}\" [label=\"{text}\"{style}];");
     }
+    // one arrow per pair of nodes, labelled with every slot it carries
+    let mut pairs: Vec<((usize, usize), Vec<&str>)> = Vec::new();
     for e in &plan.edges {
+        match pairs.iter_mut().find(|(k, _)| *k == (e.from, e.to)) {
+            Some((_, slots)) => slots.push(e.slot),
+            None => pairs.push(((e.from, e.to), vec![e.slot])),
+        }
+    }
+    for ((from, to), slots) in pairs {
         let _ = writeln!(
             s,
             "  \"{}\" -> \"{}\" [label=\"{}\"];",
-            plan.labels[e.from], plan.labels[e.to], e.slot
+            plan.labels[from],
+            plan.labels[to],
+            slots.join(", ")
         );
     }
     for o in &plan.outputs {
