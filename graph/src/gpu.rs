@@ -92,7 +92,7 @@ impl Gpu {
     pub fn open() -> Result<Gpu, GpuError> {
         // WGPU_BACKEND picks the backends; otherwise the native ones (Vulkan, Metal,
         // DX12). wgpu's GL backend is not used unless asked for: on Mesa's llvmpipe
-        // it runs every node but the light volumes come out empty.
+        // it runs every node but the splat's 3D storage writes land in the wrong voxels.
         let forced = wgpu::Backends::from_env();
         let tries = match forced {
             Some(b) => vec![b],
@@ -128,7 +128,7 @@ impl Gpu {
         adapters.sort_by_key(|a| rank(&a.get_info()));
         let adapter = adapters.swap_remove(0);
         if adapter.get_info().backend == wgpu::Backend::Gl {
-            eprintln!("voxlight: warning: the GL backend is experimental; on llvmpipe the light volumes are known to come out empty");
+            eprintln!("voxlight: warning: the GL backend is experimental; on llvmpipe the light volumes are known to come out wrong (unlit frames)");
         }
         let info = adapter.get_info();
         let timestamps = adapter.features().contains(TIMESTAMP_FEATURES);
