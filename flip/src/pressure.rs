@@ -56,23 +56,9 @@ impl PoissonSystem {
         for &c in &list {
             let c = c as usize;
             // walk the coordinates forward instead of dividing
-            let mut step = c - last;
+            let step = c - last;
             last = c;
-            while step > 0 {
-                let room = dims[0] - 1 - i;
-                if step <= room {
-                    i += step;
-                    step = 0;
-                } else {
-                    step -= room + 1;
-                    i = 0;
-                    j += 1;
-                    if j == dims[1] {
-                        j = 0;
-                        k += 1;
-                    }
-                }
-            }
+            walk(&mut i, &mut j, &mut k, step, dims);
             let q = [i, j, k];
             let mut d = 0.0;
             let mut nb = [NONE; 6];
@@ -473,23 +459,9 @@ pub(crate) fn add_gradient(
         let mut last = 0usize;
         for (r, &cell) in sys.cells.iter().enumerate() {
             let cell = cell as usize;
-            let mut step = cell - last;
+            let step = cell - last;
             last = cell;
-            while step > 0 {
-                let room = d[0] - 1 - i;
-                if step <= room {
-                    i += step;
-                    step = 0;
-                } else {
-                    step -= room + 1;
-                    i = 0;
-                    j += 1;
-                    if j == d[1] {
-                        j = 0;
-                        k += 1;
-                    }
-                }
-            }
+            walk(&mut i, &mut j, &mut k, step, d);
             let lo_face = i + fd[0] * (j + fd[1] * k);
             let nb = sys.nbr[r];
             // low face: between the lower neighbour (fluid, air or outside) and r
@@ -507,6 +479,26 @@ pub(crate) fn add_gradient(
                 if mask[hi_face] == FACE_FLUID {
                     u[hi_face] -= 0.0 - q[r];
                 }
+            }
+        }
+    }
+}
+
+/// Advances the cell coordinates `(i, j, k)` by `step` cells in x-fastest order
+/// without dividing (the cell lists are sorted, so steps are small).
+fn walk(i: &mut usize, j: &mut usize, k: &mut usize, mut step: usize, dims: [usize; 3]) {
+    while step > 0 {
+        let room = dims[0] - 1 - *i;
+        if step <= room {
+            *i += step;
+            step = 0;
+        } else {
+            step -= room + 1;
+            *i = 0;
+            *j += 1;
+            if *j == dims[1] {
+                *j = 0;
+                *k += 1;
             }
         }
     }

@@ -243,6 +243,16 @@ impl Sim {
     }
 
     fn push_filtered(&mut self, it: impl Iterator<Item = Particle>) -> usize {
+        let kept = self.push_valid(it);
+        if kept > 0 {
+            self.resort();
+        }
+        kept
+    }
+
+    /// Appends the particles that are finite, inside the grid and outside solids,
+    /// up to `max_particles`; returns how many (no re-sort).
+    fn push_valid(&mut self, it: impl Iterator<Item = Particle>) -> usize {
         let mut kept = 0;
         let d = self.frame.dims;
         for p in it {
@@ -271,9 +281,6 @@ impl Sim {
             }
             self.particles.push(p);
             kept += 1;
-        }
-        if kept > 0 {
-            self.resort();
         }
         kept
     }
@@ -376,30 +383,7 @@ impl Sim {
             e.emitter.sample(&mut e.rng, k as usize, &mut fresh);
         }
         let before = self.particles.len();
-        if !fresh.is_empty() {
-            let d = self.frame.dims;
-            for p in fresh {
-                if self.particles.len() >= self.params.max_particles {
-                    break;
-                }
-                if !p
-                    .position
-                    .iter()
-                    .chain(p.velocity.iter())
-                    .all(|x| x.is_finite())
-                {
-                    continue;
-                }
-                let g = self.frame.to_grid(p.position);
-                if (0..3).any(|a| !(g[a] >= 0.0 && g[a] < d[a] as f32)) {
-                    continue;
-                }
-                if self.solid.get(g[0] as usize, g[1] as usize, g[2] as usize) {
-                    continue;
-                }
-                self.particles.push(p);
-            }
-        }
+        self.push_valid(fresh.into_iter());
         let spawned = self.particles.len() - before;
         stats.spawned += spawned;
         let dtf = dt as f32;

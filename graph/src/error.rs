@@ -95,6 +95,13 @@ pub enum GraphError {
         /// "texture" or "buffer".
         kind: &'static str,
     },
+    /// A node was asked to record before it was prepared (a bug in the caller: only a
+    /// compiled graph runs nodes).
+    #[error("node `{node}` recorded before it was prepared")]
+    NotPrepared {
+        /// Node.
+        node: String,
+    },
     /// A node touched a slot it did not declare.
     #[error("node `{node}` accessed slot `{slot}` without declaring it")]
     UndeclaredAccess {

@@ -226,9 +226,8 @@ impl Node for ForwardNode {
     fn record(&mut self, ctx: &mut RecordCtx) -> Result<(), GraphError> {
         let u = self.uniform();
         let Some(p) = &self.prepared else {
-            return Err(GraphError::Pipeline {
+            return Err(GraphError::NotPrepared {
                 node: "forward".into(),
-                message: "record before prepare".into(),
             });
         };
         ctx.queue

@@ -282,9 +282,8 @@ impl Node for SplatNode {
     }
     fn record(&mut self, ctx: &mut RecordCtx) -> Result<(), GraphError> {
         let Some(p) = &self.prepared else {
-            return Err(GraphError::Pipeline {
+            return Err(GraphError::NotPrepared {
                 node: self.label.clone(),
-                message: "record before prepare".into(),
             });
         };
         // parameters may change between frames (sample count sweeps)

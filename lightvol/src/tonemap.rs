@@ -134,9 +134,8 @@ impl Node for TonemapNode {
     }
     fn record(&mut self, ctx: &mut RecordCtx) -> Result<(), GraphError> {
         let Some((pipeline, bg, uniform)) = &self.prepared else {
-            return Err(GraphError::Pipeline {
+            return Err(GraphError::NotPrepared {
                 node: "tonemap".into(),
-                message: "record before prepare".into(),
             });
         };
         ctx.queue.write_buffer(

@@ -205,9 +205,8 @@ impl Node for PyramidNode {
     }
     fn record(&mut self, ctx: &mut RecordCtx) -> Result<(), GraphError> {
         let (Some((un, ustep)), Some((down, steps))) = (&self.unswizzle, &self.downsample) else {
-            return Err(GraphError::Pipeline {
+            return Err(GraphError::NotPrepared {
                 node: "pyramid".into(),
-                message: "record before prepare".into(),
             });
         };
         let run = |ctx: &mut RecordCtx, p: &wgpu::ComputePipeline, s: &Step| {

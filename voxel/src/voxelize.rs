@@ -305,9 +305,8 @@ impl Node for VoxelizeNode {
             multiview_mask: None,
         });
         let (Some(pipeline), Some(bg)) = (&self.pipeline, &self.bind_group) else {
-            return Err(GraphError::Pipeline {
+            return Err(GraphError::NotPrepared {
                 node: "voxelize".into(),
-                message: "record before prepare".into(),
             });
         };
         pass.set_pipeline(pipeline);
