@@ -260,6 +260,25 @@ impl Stencil {
         c0 + (c1 - c0) * tz
     }
 
+    /// Interpolates both halves of interleaved face pairs of component
+    /// `c` (each half exactly as [`Stencil::apply`] would).
+    #[inline(always)]
+    pub(crate) fn apply_pair(&self, c: usize, a: &[[f64; 2]]) -> [f64; 2] {
+        let b = self.base[c];
+        let (sy, sz) = (self.sy[c], self.sz[c]);
+        let [tx, ty, tz] = self.t[c];
+        let w = &a[b..b + sz + sy + 2];
+        let lerp =
+            |p: [f64; 2], q: [f64; 2], t: f64| [p[0] + (q[0] - p[0]) * t, p[1] + (q[1] - p[1]) * t];
+        let c00 = lerp(w[0], w[1], tx);
+        let c10 = lerp(w[sy], w[sy + 1], tx);
+        let c01 = lerp(w[sz], w[sz + 1], tx);
+        let c11 = lerp(w[sz + sy], w[sz + sy + 1], tx);
+        let c0 = lerp(c00, c10, ty);
+        let c1 = lerp(c01, c11, ty);
+        lerp(c0, c1, tz)
+    }
+
     /// Full velocity from a grid.
     #[inline(always)]
     pub(crate) fn velocity(&self, g: &MacGrid) -> [f64; 3] {
@@ -465,61 +484,59 @@ impl ExtrapolationPlan {
                 }
             }
         }
-        if layers == 0 {
+        if layers == 0 || r.iter().any(|x| x.is_empty()) {
             return (Vec::new(), walls, free);
         }
-        let sx = 1usize;
-        let sy = fd[0];
-        let sz = fd[0] * fd[1];
-        // 0 = valid, 255 = unknown, 254 = queued, else layer index
-        let mut dist: Vec<u8> = mask
-            .iter()
-            .map(|&m| if m == FACE_FREE { 255 } else { 0 })
-            .collect();
-        let nbrs = |f: usize, q: [u16; 3]| -> ([(usize, [u16; 3]); 6], usize) {
-            let mut nb = [(0usize, [0u16; 3]); 6];
-            let mut m = 0;
-            let (i, j, k) = (q[0] as usize, q[1] as usize, q[2] as usize);
-            if i > 0 {
-                nb[m] = (f - sx, [q[0] - 1, q[1], q[2]]);
-                m += 1;
+        // distances live on the region's faces plus a one-face border
+        // (never valid, never filled: the region reaches `layers + 2` cells
+        // beyond the fluid, so the front never gets there), which makes every
+        // neighbour offset constant
+        const NEVER: u8 = 253;
+        const QUEUED: u8 = 254;
+        const UNKNOWN: u8 = 255;
+        let bd = [r[0].len() + 2, r[1].len() + 2, r[2].len() + 2];
+        let (by, bz) = (bd[0], bd[0] * bd[1]);
+        let (gy, gz) = (fd[0], fd[0] * fd[1]);
+        // neighbour order -x, +x, -y, +y, -z, +z (box and grid offsets)
+        let boff: [isize; 6] = [
+            -1,
+            1,
+            -(by as isize),
+            by as isize,
+            -(bz as isize),
+            bz as isize,
+        ];
+        let goff: [isize; 6] = [
+            -1,
+            1,
+            -(gy as isize),
+            gy as isize,
+            -(gz as isize),
+            gz as isize,
+        ];
+        let mut dist = vec![NEVER; bd[0] * bd[1] * bd[2]];
+        for (bk, k) in r[2].clone().enumerate() {
+            for (bj, j) in r[1].clone().enumerate() {
+                let brow = 1 + by * (bj + 1) + bz * (bk + 1);
+                let grow = r[0].start + gy * j + gz * k;
+                let src = &mask[grow..grow + r[0].len()];
+                for (d, &m) in dist[brow..brow + r[0].len()].iter_mut().zip(src) {
+                    *d = if m == FACE_FREE { UNKNOWN } else { 0 };
+                }
             }
-            if i + 1 < fd[0] {
-                nb[m] = (f + sx, [q[0] + 1, q[1], q[2]]);
-                m += 1;
-            }
-            if j > 0 {
-                nb[m] = (f - sy, [q[0], q[1] - 1, q[2]]);
-                m += 1;
-            }
-            if j + 1 < fd[1] {
-                nb[m] = (f + sy, [q[0], q[1] + 1, q[2]]);
-                m += 1;
-            }
-            if k > 0 {
-                nb[m] = (f - sz, [q[0], q[1], q[2] - 1]);
-                m += 1;
-            }
-            if k + 1 < fd[2] {
-                nb[m] = (f + sz, [q[0], q[1], q[2] + 1]);
-                m += 1;
-            }
-            (nb, m)
-        };
-        // layer-1 candidates: free faces with a valid neighbour
-        let mut cand: Vec<(u32, [u16; 3])> = Vec::new();
-        for k in r[2].clone() {
-            for j in r[1].clone() {
-                let row = sy * j + sz * k;
-                for i in r[0].clone() {
-                    let f = row + i;
-                    if dist[f] != 255 {
-                        continue;
-                    }
-                    let q = [i as u16, j as u16, k as u16];
-                    let (nb, m) = nbrs(f, q);
-                    if nb[..m].iter().any(|&(g, _)| dist[g] == 0) {
-                        cand.push((f as u32, q));
+        }
+        let at = |b: usize, n: usize| (b as isize + boff[n]) as usize;
+        // layer-1 candidates: free faces with a valid neighbour, as (box
+        // index, grid face index), in face order
+        let mut cand: Vec<(u32, u32)> = Vec::new();
+        for (bk, k) in r[2].clone().enumerate() {
+            for (bj, j) in r[1].clone().enumerate() {
+                let brow = 1 + by * (bj + 1) + bz * (bk + 1);
+                let grow = r[0].start + gy * j + gz * k;
+                for bi in 0..r[0].len() {
+                    let b = brow + bi;
+                    if dist[b] == UNKNOWN && (0..6).any(|n| dist[at(b, n)] == 0) {
+                        cand.push((b as u32, (grow + bi) as u32));
                     }
                 }
             }
@@ -530,39 +547,39 @@ impl ExtrapolationPlan {
                 break;
             }
             let mut found: Layer = Vec::with_capacity(cand.len());
-            for &(f, q) in &cand {
-                let (nb, m) = nbrs(f as usize, q);
-                let mut e = (f, [0u32; 6], 0u8);
-                for &(g, _) in &nb[..m] {
-                    if dist[g] < layer {
-                        e.1[e.2 as usize] = g as u32;
+            let mut found_box = Vec::with_capacity(cand.len());
+            for &(b, g) in &cand {
+                let b = b as usize;
+                let mut e = (g, [0u32; 6], 0u8);
+                for n in 0..6 {
+                    if dist[at(b, n)] < layer {
+                        e.1[e.2 as usize] = (g as isize + goff[n]) as u32;
                         e.2 += 1;
                     }
                 }
                 if e.2 > 0 {
                     found.push(e);
+                    found_box.push(b);
                 }
             }
-            for e in &found {
-                dist[e.0 as usize] = layer;
+            for &b in &found_box {
+                dist[b] = layer;
             }
             let mut next = Vec::new();
             if layer < layers {
-                for &(f, q) in &cand {
-                    if dist[f as usize] != layer {
-                        continue;
-                    }
-                    let (nb, m) = nbrs(f as usize, q);
-                    for &(g, gq) in &nb[..m] {
-                        if dist[g] == 255 {
-                            dist[g] = 254;
-                            next.push((g as u32, gq));
+                for (e, &b) in found.iter().zip(&found_box) {
+                    for n in 0..6 {
+                        let q = at(b, n);
+                        if dist[q] == UNKNOWN {
+                            dist[q] = QUEUED;
+                            let g = (e.0 as isize + goff[n]) as u32;
+                            next.push((q as u32, g));
                         }
                     }
                 }
                 next.sort_unstable_by_key(|e| e.0);
-                for &(g, _) in &next {
-                    dist[g as usize] = 255;
+                for &(q, _) in &next {
+                    dist[q as usize] = UNKNOWN;
                 }
             }
             cand = next;

@@ -126,14 +126,52 @@ impl Particles {
             .sum()
     }
 
-    /// Gathers every stream through a permutation: `new[i] = old[perm[i]]`.
+    /// Gathers every stream through a permutation: `new[i] = old[perm[i]]`
+    /// (one parallel pass over fixed chunks of the output, all streams).
     pub(crate) fn permute(&mut self, perm: &[u32]) {
         use rayon::prelude::*;
-        fn g<T: Copy + Send + Sync>(v: &mut Vec<T>, perm: &[u32]) {
-            let out: Vec<T> = perm.par_iter().map(|&i| v[i as usize]).collect();
-            *v = out;
+        const CHUNK: usize = 4096;
+        let m = perm.len();
+        let f32s: [&Vec<f32>; 10] = [
+            &self.px,
+            &self.py,
+            &self.pz,
+            &self.vx,
+            &self.vy,
+            &self.vz,
+            &self.age,
+            &self.lifetime,
+            &self.temperature,
+            &self.density,
+        ];
+        let mut out: [Vec<f32>; 10] = std::array::from_fn(|_| vec![0.0f32; m]);
+        let mut colour = vec![0u32; m];
+        let mut pieces: Vec<(Vec<&mut [f32]>, &mut [u32])> = colour
+            .chunks_mut(CHUNK)
+            .map(|c| (Vec::with_capacity(10), c))
+            .collect();
+        for v in out.iter_mut() {
+            for (k, c) in v.chunks_mut(CHUNK).enumerate() {
+                pieces[k].0.push(c);
+            }
         }
-        let Particles {
+        let col = &self.colour;
+        pieces
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(k, (mut dst, cdst))| {
+                let idx = &perm[k * CHUNK..k * CHUNK + cdst.len()];
+                for (d, s) in dst.iter_mut().zip(f32s.iter()) {
+                    for (y, &i) in d.iter_mut().zip(idx) {
+                        *y = s[i as usize];
+                    }
+                }
+                for (y, &i) in cdst.iter_mut().zip(idx) {
+                    *y = col[i as usize];
+                }
+            });
+        let [px, py, pz, vx, vy, vz, age, lifetime, temperature, density] = out;
+        *self = Particles {
             px,
             py,
             pz,
@@ -145,24 +183,7 @@ impl Particles {
             temperature,
             density,
             colour,
-        } = self;
-        rayon::join(
-            || {
-                g(px, perm);
-                g(py, perm);
-                g(pz, perm);
-                g(vx, perm);
-                g(vy, perm);
-                g(vz, perm);
-            },
-            || {
-                g(age, perm);
-                g(lifetime, perm);
-                g(temperature, perm);
-                g(density, perm);
-                g(colour, perm);
-            },
-        );
+        };
     }
 }
 

@@ -425,10 +425,13 @@ impl Sim {
         let plan = ExtrapolationPlan::new(dims, &masks, self.params.extrapolation_layers, &region);
         tm.sort = ms(t);
 
-        // particle to grid
+        // particle to grid (with the cell densities of the volume
+        // correction in the same pass)
         let t = Instant::now();
+        let kappa = self.params.volume_correction as f64;
+        let correct = self.params.kind == SimKind::Water && kappa > 0.0;
         let local = barify(&self.particles, &self.frame);
-        let mut grid = accumulate(dims, &self.cell_start, &local);
+        let (mut grid, density) = accumulate(dims, &self.cell_start, &local, correct);
         plan.apply_walls(&mut grid);
         plan.apply(&mut grid);
         let old = grid.clone();
@@ -476,21 +479,8 @@ impl Sim {
 
         // pressure
         let t = Instant::now();
-        let kappa = self.params.volume_correction as f64;
-        let correct = self.params.kind == SimKind::Water && kappa > 0.0;
-        // form the system while the density gather runs on the other thread
-        let ((sys, mut b), density) = rayon::join(
-            || {
-                let sys = PoissonSystem::new(dims, &self.cells, closed);
-                let b = sys.rhs(&grid);
-                (sys, b)
-            },
-            || {
-                correct.then(|| {
-                    accumulate_centres(dims, &self.cell_start, &local, &self.particles, None).0
-                })
-            },
-        );
+        let sys = PoissonSystem::new(dims, &self.cells, closed);
+        let mut b = sys.rhs(&grid);
         if let Some(m) = density {
             let ppc = self.params.particles_per_cell as f64;
             let thr = self.params.volume_correction_threshold as f64;
@@ -523,12 +513,12 @@ impl Sim {
         let t = Instant::now();
         plan.apply(&mut grid);
         plan.apply_walls(&mut grid);
-        let delta = velocity_update(&grid, &old);
+        let pairs = velocity_update(&grid, &old);
         let v_start = update_from_grid(
             &mut self.particles,
             &local,
-            &grid,
-            &delta,
+            &pairs,
+            dims,
             self.params.flip_blend,
             h,
         );

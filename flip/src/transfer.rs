@@ -16,26 +16,42 @@ pub(crate) struct Local {
     pub v: [Vec<f32>; 3],
 }
 
-/// `barify`: world to grid-local coordinates and grid-unit velocities.
+/// Particles per task of the streaming stages that touch many arrays
+/// at once (one parallel region for all of them).
+pub(crate) const STREAM_CHUNK: usize = 4096;
+
+/// `barify`: world to grid-local coordinates and grid-unit velocities (one
+/// parallel pass over fixed chunks writing all six streams).
 pub(crate) fn barify(p: &Particles, frame: &GridFrame) -> Local {
     let o = frame.origin();
     let ih = 1.0 / frame.cell_size;
-    let conv =
-        |src: &[f32], off: f32| -> Vec<f32> { src.par_iter().map(|&x| (x - off) * ih).collect() };
-    let ((x0, x1), (x2, (v0, (v1, v2)))) = rayon::join(
-        || rayon::join(|| conv(&p.px, o[0]), || conv(&p.py, o[1])),
-        || {
-            rayon::join(
-                || conv(&p.pz, o[2]),
-                || {
-                    rayon::join(
-                        || conv(&p.vx, 0.0),
-                        || rayon::join(|| conv(&p.vy, 0.0), || conv(&p.vz, 0.0)),
-                    )
-                },
-            )
-        },
-    );
+    let n = p.len();
+    let mut out: [Vec<f32>; 6] = std::array::from_fn(|_| vec![0.0f32; n]);
+    let src: [(&[f32], f32); 6] = [
+        (&p.px, o[0]),
+        (&p.py, o[1]),
+        (&p.pz, o[2]),
+        (&p.vx, 0.0),
+        (&p.vy, 0.0),
+        (&p.vz, 0.0),
+    ];
+    let mut pieces: Vec<Vec<&mut [f32]>> =
+        (0..n.div_ceil(STREAM_CHUNK)).map(|_| Vec::new()).collect();
+    for v in out.iter_mut() {
+        for (k, c) in v.chunks_mut(STREAM_CHUNK).enumerate() {
+            pieces[k].push(c);
+        }
+    }
+    pieces.into_par_iter().enumerate().for_each(|(k, mut dst)| {
+        let at = k * STREAM_CHUNK;
+        for (d, (s, off)) in dst.iter_mut().zip(src.iter()) {
+            let len = d.len();
+            for (y, &x) in d.iter_mut().zip(&s[at..at + len]) {
+                *y = (x - off) * ih;
+            }
+        }
+    });
+    let [x0, x1, x2, v0, v1, v2] = out;
     Local {
         x: [x0, x1, x2],
         v: [v0, v1, v2],
@@ -129,27 +145,9 @@ pub(crate) fn gather<const N: usize>(
                     }
                 }
             }
-            // fold (clamp) or drop the ghost samples
-            let crop = |buf: &mut Vec<f64>| -> Vec<f64> {
-                if clamp {
-                    for j in 0..py_n {
-                        let r = j * px_n;
-                        buf[r + 1] += buf[r];
-                        buf[r + px_n - 2] += buf[r + px_n - 1];
-                    }
-                    for i in 0..px_n {
-                        buf[px_n + i] += buf[i];
-                        buf[(py_n - 2) * px_n + i] += buf[(py_n - 1) * px_n + i];
-                    }
-                }
-                let mut out = Vec::with_capacity(nx * ny);
-                for j in 1..=ny {
-                    out.extend_from_slice(&buf[j * px_n + 1..j * px_n + 1 + nx]);
-                }
-                out
-            };
-            let w = crop(&mut wacc);
-            let a: [Vec<f64>; N] = std::array::from_fn(|c| crop(&mut acc[c]));
+            let w = crop(&mut wacc, px_n, py_n, nx, ny, clamp);
+            let a: [Vec<f64>; N] =
+                std::array::from_fn(|c| crop(&mut acc[c], px_n, py_n, nx, ny, clamp));
             (w, a)
         })
         .collect();
@@ -164,29 +162,190 @@ pub(crate) fn gather<const N: usize>(
     (outs, w_out)
 }
 
-/// `accumulate`: particle velocities to the MAC grid (normalised weighted
-/// average per face; faces without weight get 0).
-pub(crate) fn accumulate(dims: [usize; 3], cell_start: &[u32], local: &Local) -> MacGrid {
-    let mut grid = MacGrid::new(dims);
-    for c in 0..3 {
-        let mut off = [0.5f32; 3];
-        off[c] = 0.0;
-        let ([sum], w) = gather(
-            dims,
-            face_dims(dims, c),
-            off,
-            false,
-            cell_start,
-            &local.x,
-            [&local.v[c]],
-        );
-        grid.u[c] = sum
-            .par_iter()
-            .zip(w.par_iter())
-            .map(|(&s, &w)| if w > 1e-9 { s / w } else { 0.0 })
-            .collect();
+/// Folds (with `clamp`) or drops the ghost ring of a padded `px_n`-wide
+/// layer buffer and returns the `nx * ny` samples inside.
+fn crop(buf: &mut [f64], px_n: usize, py_n: usize, nx: usize, ny: usize, clamp: bool) -> Vec<f64> {
+    if clamp {
+        for j in 0..py_n {
+            let r = j * px_n;
+            buf[r + 1] += buf[r];
+            buf[r + nx] += buf[r + nx + 1];
+        }
+        for i in 0..px_n {
+            buf[px_n + i] += buf[i];
+            buf[ny * px_n + i] += buf[(ny + 1) * px_n + i];
+        }
     }
-    grid
+    let mut out = Vec::with_capacity(nx * ny);
+    for j in 1..=ny {
+        out.extend_from_slice(&buf[j * px_n + 1..j * px_n + 1 + nx]);
+    }
+    out
+}
+
+/// Weighted averages (`sum / weight`, 0 where no weight reaches).
+fn normalise(sum: &[f64], w: &[f64]) -> Vec<f64> {
+    sum.iter()
+        .zip(w)
+        .map(|(&s, &w)| if w > 1e-9 { s / w } else { 0.0 })
+        .collect()
+}
+
+/// `accumulate`: particle velocities to the MAC grid (normalised weighted
+/// average per face; faces without weight get 0) and, with `density`, the
+/// clamped cell-centred weight sums of [`accumulate_centres`] in the same
+/// pass.
+///
+/// One task per output z-layer (faces of `u`/`v` and cell centres at
+/// `z = fk + 0.5`, faces of `w` at `z = fk`) reads the particles of the
+/// cell layers `fk - 1 ..= fk + 1` once and computes every component's
+/// weights from shared per-axis fractions; the sums per sample are taken in
+/// the same particle order as [`gather`], so the result equals three
+/// per-component gathers bit for bit.
+pub(crate) fn accumulate(
+    dims: [usize; 3],
+    cell_start: &[u32],
+    local: &Local,
+    density: bool,
+) -> (MacGrid, Option<Vec<f64>>) {
+    let [nx, ny, nz] = dims;
+    // one padded layer shape for every component: sample (i, j) at
+    // (i + 1, j + 1), room for the nx + 1 / ny + 1 face samples
+    let px_n = nx + 3;
+    let py_n = ny + 3;
+    let len = px_n * py_n;
+    let cells_per_layer = nx * ny;
+    let tent = |d: f32| (1.0 - d.abs()).max(0.0);
+    struct Layer {
+        u: Vec<f64>,
+        v: Vec<f64>,
+        w: Vec<f64>,
+        rho: Vec<f64>,
+    }
+    let layers: Vec<Layer> = (0..=nz)
+        .into_par_iter()
+        .map(|fk| {
+            // 0..3: sums of u, v, w; 3..6: their weights; 6: centre weight
+            let mut b: [Vec<f64>; 7] = std::array::from_fn(|_| vec![0.0f64; len]);
+            let has_c = fk < nz;
+            let zc = fk as f32 + 0.5;
+            let zf = fk as f32;
+            let zlo = density && fk == 0;
+            let zhi = density && fk + 1 == nz;
+            let klo = fk.saturating_sub(1);
+            let khi = (fk + 1).min(nz - 1);
+            let s = cell_start[klo * cells_per_layer] as usize;
+            let e = cell_start[(khi + 1) * cells_per_layer] as usize;
+            let (xs, ys, zs) = (&local.x[0][s..e], &local.x[1][s..e], &local.x[2][s..e]);
+            let (us, vs, ws) = (&local.v[0][s..e], &local.v[1][s..e], &local.v[2][s..e]);
+            for p in 0..xs.len() {
+                let z = zs[p];
+                let (wc, mut wd) = if has_c {
+                    let wc = tent(z - zc);
+                    (wc, wc)
+                } else {
+                    (0.0, 0.0)
+                };
+                if zlo {
+                    wd += tent(z - (zc - 1.0));
+                }
+                if zhi {
+                    wd += tent(z - (zc + 1.0));
+                }
+                let wf = tent(z - zf);
+                if wc <= 0.0 && wd <= 0.0 && wf <= 0.0 {
+                    continue;
+                }
+                // per axis: face samples at integer positions, centre
+                // samples at +0.5; padded coordinates are positive, so
+                // truncation is floor
+                let axis = |x: f32, n: usize| -> [(usize, f64); 2] {
+                    let xf = x + 1.0;
+                    let xc = (x - 0.5) + 1.0;
+                    let i_f = (xf as i32 as usize).min(n + 1);
+                    let i_c = (xc as i32 as usize).min(n);
+                    [
+                        (i_f, (xf - i_f as f32) as f64),
+                        (i_c, (xc - i_c as f32) as f64),
+                    ]
+                };
+                let [(xi_f, tx_f), (xi_c, tx_c)] = axis(xs[p], nx);
+                let [(yj_f, ty_f), (yj_c, ty_c)] = axis(ys[p], ny);
+                let mut splat = |bufs: [usize; 2],
+                                 i0: usize,
+                                 j0: usize,
+                                 tx: f64,
+                                 ty: f64,
+                                 wz: f32,
+                                 val: f64| {
+                    let wz = wz as f64;
+                    let w00 = (1.0 - tx) * (1.0 - ty) * wz;
+                    let w10 = tx * (1.0 - ty) * wz;
+                    let w01 = (1.0 - tx) * ty * wz;
+                    let w11 = tx * ty * wz;
+                    let o = j0 * px_n + i0;
+                    let [bs, bw] = bufs;
+                    let wb = &mut b[bw][o..o + px_n + 2];
+                    wb[0] += w00;
+                    wb[1] += w10;
+                    wb[px_n] += w01;
+                    wb[px_n + 1] += w11;
+                    if bs < 3 {
+                        let sb = &mut b[bs][o..o + px_n + 2];
+                        sb[0] += w00 * val;
+                        sb[1] += w10 * val;
+                        sb[px_n] += w01 * val;
+                        sb[px_n + 1] += w11 * val;
+                    }
+                };
+                if wc > 0.0 {
+                    splat([0, 3], xi_f, yj_c, tx_f, ty_c, wc, us[p] as f64);
+                    splat([1, 4], xi_c, yj_f, tx_c, ty_f, wc, vs[p] as f64);
+                }
+                if wf > 0.0 {
+                    splat([2, 5], xi_c, yj_c, tx_c, ty_c, wf, ws[p] as f64);
+                }
+                if density && wd > 0.0 {
+                    splat([usize::MAX, 6], xi_c, yj_c, tx_c, ty_c, wd, 0.0);
+                }
+            }
+            let [su, sv, sw, wu, wv, ww, mut wr] = b;
+            let cr = |buf: &[f64], mx: usize, my: usize| {
+                let mut out = Vec::with_capacity(mx * my);
+                for j in 1..=my {
+                    out.extend_from_slice(&buf[j * px_n + 1..j * px_n + 1 + mx]);
+                }
+                out
+            };
+            let rho = if density && has_c {
+                crop(&mut wr, px_n, py_n, nx, ny, true)
+            } else {
+                Vec::new()
+            };
+            let (u, v) = if has_c {
+                (
+                    normalise(&cr(&su, nx + 1, ny), &cr(&wu, nx + 1, ny)),
+                    normalise(&cr(&sv, nx, ny + 1), &cr(&wv, nx, ny + 1)),
+                )
+            } else {
+                (Vec::new(), Vec::new())
+            };
+            let w = normalise(&cr(&sw, nx, ny), &cr(&ww, nx, ny));
+            Layer { u, v, w, rho }
+        })
+        .collect();
+    let mut grid = MacGrid {
+        dims,
+        u: std::array::from_fn(|c| Vec::with_capacity(face_dims(dims, c).iter().product())),
+    };
+    let mut rho = Vec::with_capacity(if density { nx * ny * nz } else { 0 });
+    for l in layers {
+        grid.u[0].extend_from_slice(&l.u);
+        grid.u[1].extend_from_slice(&l.v);
+        grid.u[2].extend_from_slice(&l.w);
+        rho.extend_from_slice(&l.rho);
+    }
+    (grid, density.then_some(rho))
 }
 
 /// Weight sums per cell and, for gas, (temperature, density) per cell.
@@ -233,28 +392,28 @@ pub(crate) fn accumulate_centres(
     }
 }
 
-/// `get_velocity_update`: `new - old` per face.
-pub(crate) fn velocity_update(new: &MacGrid, old: &MacGrid) -> MacGrid {
-    let mut d = MacGrid::new(new.dims);
-    for c in 0..3 {
-        d.u[c] = new.u[c]
+/// `get_velocity_update`: per face the pair `[new, new - old]`,
+/// interleaved so that `trilerp_velocities` reads both through one stencil.
+pub(crate) fn velocity_update(new: &MacGrid, old: &MacGrid) -> [Vec<[f64; 2]>; 3] {
+    std::array::from_fn(|c| {
+        new.u[c]
             .par_iter()
             .zip(old.u[c].par_iter())
-            .map(|(a, b)| a - b)
-            .collect();
-    }
-    d
+            .map(|(&a, &b)| [a, a - b])
+            .collect()
+    })
 }
 
 /// `update_from_grid`: FLIP/PIC blend of the particle velocities with
-/// `trilerp_velocities` of the new grid and of its change. Returns the new
+/// `trilerp_velocities` of the new grid and of its change (`pairs`, from
+/// [`velocity_update`]). Returns the new
 /// grid velocity at each particle (cells/s), the first RK2 sample of the
 /// advection.
 pub(crate) fn update_from_grid(
     p: &mut Particles,
     local: &Local,
-    new: &MacGrid,
-    delta: &MacGrid,
+    pairs: &[Vec<[f64; 2]>; 3],
+    dims: [usize; 3],
     blend: f32,
     cell_size: f32,
 ) -> Vec<[f32; 3]> {
@@ -268,9 +427,11 @@ pub(crate) fn update_from_grid(
         .zip(gv.par_iter_mut())
         .enumerate()
         .for_each(|(i, (((vx, vy), vz), g))| {
-            let st = Stencil::new(new.dims, [lx[i], ly[i], lz[i]]);
-            let un = st.velocity(new);
-            let du = st.velocity(delta);
+            let st = Stencil::new(dims, [lx[i], ly[i], lz[i]]);
+            let [u0, d0] = st.apply_pair(0, &pairs[0]);
+            let [u1, d1] = st.apply_pair(1, &pairs[1]);
+            let [u2, d2] = st.apply_pair(2, &pairs[2]);
+            let (un, du) = ([u0, u1, u2], [d0, d1, d2]);
             let old = [*vx as f64, *vy as f64, *vz as f64];
             let mut out = [0f32; 3];
             for a in 0..3 {
