@@ -124,24 +124,11 @@ pub(crate) fn gather<const N: usize>(
                     let j0 = (yf as i32 as usize).min(py_n - 2);
                     let tx = (xf - i0 as f32) as f64;
                     let ty = (yf - j0 as f32) as f64;
-                    let wz = wz as f64;
-                    let w00 = (1.0 - tx) * (1.0 - ty) * wz;
-                    let w10 = tx * (1.0 - ty) * wz;
-                    let w01 = (1.0 - tx) * ty * wz;
-                    let w11 = tx * ty * wz;
+                    let w = corner_weights(tx, ty, wz);
                     let o = j0 * px_n + i0;
-                    let cell = &mut wacc[o..o + px_n + 2];
-                    cell[0] += w00;
-                    cell[1] += w10;
-                    cell[px_n] += w01;
-                    cell[px_n + 1] += w11;
+                    add_corners(&mut wacc, o, px_n, w, None);
                     for c in 0..N {
-                        let v = ch[c][p] as f64;
-                        let a = &mut acc[c][o..o + px_n + 2];
-                        a[0] += w00 * v;
-                        a[1] += w10 * v;
-                        a[px_n] += w01 * v;
-                        a[px_n + 1] += w11 * v;
+                        add_corners(&mut acc[c], o, px_n, w, Some(ch[c][p] as f64));
                     }
                 }
             }
@@ -160,6 +147,40 @@ pub(crate) fn gather<const N: usize>(
         }
     }
     (outs, w_out)
+}
+
+/// The bilinear weights of the samples (0,0), (1,0), (0,1), (1,1) for
+/// fractions `tx`, `ty`, times the z weight `wz`.
+#[inline(always)]
+fn corner_weights(tx: f64, ty: f64, wz: f32) -> [f64; 4] {
+    let wz = wz as f64;
+    [
+        (1.0 - tx) * (1.0 - ty) * wz,
+        tx * (1.0 - ty) * wz,
+        (1.0 - tx) * ty * wz,
+        tx * ty * wz,
+    ]
+}
+
+/// Adds the weights `w` (or `w * value`) to the 2x2 samples starting at
+/// `o` of a padded layer `px_n` samples wide.
+#[inline(always)]
+fn add_corners(buf: &mut [f64], o: usize, px_n: usize, w: [f64; 4], value: Option<f64>) {
+    let c = &mut buf[o..o + px_n + 2];
+    match value {
+        None => {
+            c[0] += w[0];
+            c[1] += w[1];
+            c[px_n] += w[2];
+            c[px_n + 1] += w[3];
+        }
+        Some(v) => {
+            c[0] += w[0] * v;
+            c[1] += w[1] * v;
+            c[px_n] += w[2] * v;
+            c[px_n + 1] += w[3] * v;
+        }
+    }
 }
 
 /// Folds (with `clamp`) or drops the ghost ring of a padded `px_n`-wide
@@ -278,24 +299,12 @@ pub(crate) fn accumulate(
                                  ty: f64,
                                  wz: f32,
                                  val: f64| {
-                    let wz = wz as f64;
-                    let w00 = (1.0 - tx) * (1.0 - ty) * wz;
-                    let w10 = tx * (1.0 - ty) * wz;
-                    let w01 = (1.0 - tx) * ty * wz;
-                    let w11 = tx * ty * wz;
+                    let w = corner_weights(tx, ty, wz);
                     let o = j0 * px_n + i0;
                     let [bs, bw] = bufs;
-                    let wb = &mut b[bw][o..o + px_n + 2];
-                    wb[0] += w00;
-                    wb[1] += w10;
-                    wb[px_n] += w01;
-                    wb[px_n + 1] += w11;
+                    add_corners(&mut b[bw], o, px_n, w, None);
                     if bs < 3 {
-                        let sb = &mut b[bs][o..o + px_n + 2];
-                        sb[0] += w00 * val;
-                        sb[1] += w10 * val;
-                        sb[px_n] += w01 * val;
-                        sb[px_n + 1] += w11 * val;
+                        add_corners(&mut b[bs], o, px_n, w, Some(val));
                     }
                 };
                 if wc > 0.0 {
