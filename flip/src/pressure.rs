@@ -240,15 +240,6 @@ pub struct SolveStats {
 /// branch-free single-thread path; larger ones parallelise the vector
 /// kernels. Both are deterministic; which runs depends on the size only.
 pub fn pcg(sys: &PoissonSystem, b: &[f64], x: &mut [f64], params: &PressureParams) -> SolveStats {
-    if sys.len() <= PAR_MIN {
-        return pcg_small(sys, b, x, params);
-    }
-    pcg_large(sys, b, x, params)
-}
-
-/// Fused sequential PCG. Neighbour slots point at a padding entry `n`
-/// that always holds 0, so the kernels have no branches.
-fn pcg_small(sys: &PoissonSystem, b: &[f64], x: &mut [f64], params: &PressureParams) -> SolveStats {
     let n = sys.len();
     let bnorm = max_abs(b);
     let mut stats = SolveStats {
@@ -260,6 +251,39 @@ fn pcg_small(sys: &PoissonSystem, b: &[f64], x: &mut [f64], params: &PressurePar
         stats.converged = true;
         return stats;
     }
+    if n <= PAR_MIN {
+        pcg_small(sys, b, x, params, stats)
+    } else {
+        pcg_large(sys, b, x, params, stats)
+    }
+}
+
+/// The start is already a solution (zero right-hand side: `x = 0`, or the
+/// warm start within tolerance): records it and returns true.
+fn settled(stats: &mut SolveStats, x: &mut [f64], rn: f64, target: f64) -> bool {
+    if stats.initial_residual == 0.0 {
+        x.iter_mut().for_each(|v| *v = 0.0);
+        stats.final_residual = 0.0;
+    } else if rn <= target {
+        stats.final_residual = rn;
+    } else {
+        return false;
+    }
+    stats.converged = true;
+    true
+}
+
+/// Fused sequential PCG. Neighbour slots point at a padding entry `n`
+/// that always holds 0, so the kernels have no branches.
+fn pcg_small(
+    sys: &PoissonSystem,
+    b: &[f64],
+    x: &mut [f64],
+    params: &PressureParams,
+    mut stats: SolveStats,
+) -> SolveStats {
+    let n = sys.len();
+    let bnorm = stats.initial_residual;
     let pad = n as u32;
     let nb: Vec<[u32; 6]> = sys
         .nbr
@@ -292,13 +316,7 @@ fn pcg_small(sys: &PoissonSystem, b: &[f64], x: &mut [f64], params: &PressurePar
         r[i] = b[i] - r[i];
         rn = rn.max(r[i].abs());
     }
-    if bnorm == 0.0 || rn <= target {
-        if bnorm == 0.0 {
-            x.iter_mut().for_each(|v| *v = 0.0);
-            rn = 0.0;
-        }
-        stats.final_residual = rn;
-        stats.converged = true;
+    if settled(&mut stats, x, rn, target) {
         return stats;
     }
     let precon: Option<Vec<f64>> = match params.preconditioner {
@@ -374,30 +392,21 @@ fn pcg_small(sys: &PoissonSystem, b: &[f64], x: &mut [f64], params: &PressurePar
     stats
 }
 
-fn pcg_large(sys: &PoissonSystem, b: &[f64], x: &mut [f64], params: &PressureParams) -> SolveStats {
+fn pcg_large(
+    sys: &PoissonSystem,
+    b: &[f64],
+    x: &mut [f64],
+    params: &PressureParams,
+    mut stats: SolveStats,
+) -> SolveStats {
     let n = sys.len();
-    let bnorm = max_abs(b);
-    let mut stats = SolveStats {
-        unknowns: n,
-        initial_residual: bnorm,
-        ..Default::default()
-    };
-    if n == 0 {
-        stats.converged = true;
-        return stats;
-    }
+    let bnorm = stats.initial_residual;
     let target = params.tolerance * bnorm.max(1e-300);
     let mut r = vec![0.0; n];
     sys.apply(x, &mut r);
     zip_apply(&mut r, b, |ri, bi| bi - ri);
     let mut rn = max_abs(&r);
-    if bnorm == 0.0 || rn <= target {
-        if bnorm == 0.0 {
-            x.iter_mut().for_each(|v| *v = 0.0);
-            rn = 0.0;
-        }
-        stats.final_residual = rn;
-        stats.converged = true;
+    if settled(&mut stats, x, rn, target) {
         return stats;
     }
     let precon = match params.preconditioner {
