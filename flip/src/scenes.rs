@@ -10,6 +10,19 @@ use crate::particles::Particle;
 use crate::sim::{front_position, Sim};
 use crate::solid::SolidScene;
 
+/// Grid placement of a tank scene: `dims` cells of `h`, lower corner at
+/// the world origin.
+fn tank_params(mut params: SimParams, dims: [usize; 3], h: f32) -> SimParams {
+    params.dims = dims;
+    params.cell_size = h;
+    params.centre = [
+        dims[0] as f32 * h * 0.5,
+        dims[1] as f32 * h * 0.5,
+        dims[2] as f32 * h * 0.5,
+    ];
+    params
+}
+
 /// Collapse of a liquid column of width `a` and height `2a` against the
 /// left wall of a tank (Martin & Moyce 1952), quasi-2D with walls in z.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -99,14 +112,7 @@ impl DamBreak {
             });
         }
         let h = self.cell_size;
-        let mut params = self.params;
-        params.dims = d;
-        params.cell_size = h;
-        params.centre = [
-            d[0] as f32 * h * 0.5,
-            d[1] as f32 * h * 0.5,
-            d[2] as f32 * h * 0.5,
-        ];
+        let mut params = tank_params(self.params, d, h);
         params.max_particles = params
             .max_particles
             .max(self.lattice.iter().product::<usize>());
@@ -207,14 +213,7 @@ impl HydrostaticTank {
                 reason: "must be in [1, dims[1]] with per_axis >= 1".into(),
             });
         }
-        let mut params = self.params;
-        params.dims = d;
-        params.cell_size = h;
-        params.centre = [
-            d[0] as f32 * h * 0.5,
-            d[1] as f32 * h * 0.5,
-            d[2] as f32 * h * 0.5,
-        ];
+        let mut params = tank_params(self.params, d, h);
         let n = self.per_axis;
         params.particles_per_cell = (n * n * n) as f32;
         let counts = [d[0] * n, self.fill_cells * n, d[2] * n];

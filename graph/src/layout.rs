@@ -73,3 +73,18 @@ pub fn sampler(binding: u32, visibility: ShaderStages) -> Entry {
         count: None,
     }
 }
+
+/// Bind group entries for `resources` in binding order: the i-th resource
+/// is bound at binding i.
+pub fn entries<'a>(
+    resources: impl IntoIterator<Item = wgpu::BindingResource<'a>>,
+) -> Vec<wgpu::BindGroupEntry<'a>> {
+    resources
+        .into_iter()
+        .enumerate()
+        .map(|(binding, resource)| wgpu::BindGroupEntry {
+            binding: binding as u32,
+            resource,
+        })
+        .collect()
+}

@@ -183,36 +183,15 @@ impl Node for ForwardNode {
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("forward"),
             layout: &pipeline.get_bind_group_layout(0),
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: ctx.res.buffer(FRAME)?.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: ctx.res.buffer(VOLUME)?.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: ctx.res.buffer(OBJECTS)?.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: wgpu::BindingResource::TextureView(ctx.res.view(SH0)?),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 4,
-                    resource: wgpu::BindingResource::TextureView(ctx.res.view(SH1)?),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 5,
-                    resource: wgpu::BindingResource::Sampler(&sampler),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 6,
-                    resource: uniform.as_entire_binding(),
-                },
-            ],
+            entries: &voxlight_graph::layout::entries([
+                ctx.res.buffer(FRAME)?.as_entire_binding(),
+                ctx.res.buffer(VOLUME)?.as_entire_binding(),
+                ctx.res.buffer(OBJECTS)?.as_entire_binding(),
+                wgpu::BindingResource::TextureView(ctx.res.view(SH0)?),
+                wgpu::BindingResource::TextureView(ctx.res.view(SH1)?),
+                wgpu::BindingResource::Sampler(&sampler),
+                uniform.as_entire_binding(),
+            ]),
         });
         let depth_view = ctx.res.view(DEPTH)?.clone();
         self.prepared = Some(Prepared {

@@ -216,32 +216,14 @@ impl Node for SplatNode {
         let g0 = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("splat"),
             layout: &l0,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: ctx.res.buffer(VOLUME)?.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: ctx.res.buffer(FRAME)?.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: ctx.res.buffer(LIGHTS)?.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: wgpu::BindingResource::TextureView(sh0_view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 4,
-                    resource: wgpu::BindingResource::TextureView(sh1_view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 5,
-                    resource: vis_uniform.as_entire_binding(),
-                },
-            ],
+            entries: &voxlight_graph::layout::entries([
+                ctx.res.buffer(VOLUME)?.as_entire_binding(),
+                ctx.res.buffer(FRAME)?.as_entire_binding(),
+                ctx.res.buffer(LIGHTS)?.as_entire_binding(),
+                wgpu::BindingResource::TextureView(sh0_view),
+                wgpu::BindingResource::TextureView(sh1_view),
+                vis_uniform.as_entire_binding(),
+            ]),
         });
         let mut groups = vec![g0];
         if let Some(slot) = self.visibility.reads() {
@@ -255,16 +237,10 @@ impl Node for SplatNode {
             groups.push(device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("visibility"),
                 layout: &l1,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: wgpu::BindingResource::TextureView(ctx.res.view(slot)?),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: wgpu::BindingResource::Sampler(&sampler),
-                    },
-                ],
+                entries: &voxlight_graph::layout::entries([
+                    wgpu::BindingResource::TextureView(ctx.res.view(slot)?),
+                    wgpu::BindingResource::Sampler(&sampler),
+                ]),
             }));
         }
         let s = sh0.size();

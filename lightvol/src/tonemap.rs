@@ -118,16 +118,10 @@ impl Node for TonemapNode {
         let bg = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("tonemap"),
             layout: &pipeline.get_bind_group_layout(0),
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: wgpu::BindingResource::TextureView(ctx.res.view(HDR)?),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: uniform.as_entire_binding(),
-                },
-            ],
+            entries: &voxlight_graph::layout::entries([
+                wgpu::BindingResource::TextureView(ctx.res.view(HDR)?),
+                uniform.as_entire_binding(),
+            ]),
         });
         self.prepared = Some((pipeline, bg, uniform));
         Ok(())

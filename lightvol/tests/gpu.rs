@@ -69,7 +69,7 @@ fn one_light_matches_analytic_sh() {
         intensity: 2.0,
         radius: 3.0,
     };
-    let scene = scene_with(vec![light.clone()]);
+    let scene = scene_with(vec![light]);
     let (sh0, sh1, placement, size) = splat(&gpu, &scene);
     let lp = Vec3::from(light.position);
     let (mut lit, mut checked) = (0, 0);

@@ -152,16 +152,10 @@ impl Node for PyramidNode {
             device.create_bind_group(&wgpu::BindGroupDescriptor {
                 label: Some("pyramid"),
                 layout: &p.get_bind_group_layout(0),
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: wgpu::BindingResource::TextureView(a),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: wgpu::BindingResource::TextureView(b),
-                    },
-                ],
+                entries: &voxlight_graph::layout::entries([
+                    wgpu::BindingResource::TextureView(a),
+                    wgpu::BindingResource::TextureView(b),
+                ]),
             })
         };
         let fmt = self.params.format.wgsl();

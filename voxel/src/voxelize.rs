@@ -244,16 +244,10 @@ impl Node for VoxelizeNode {
         self.bind_group = Some(device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("voxelize"),
             layout: &layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: ctx.res.buffer(VOLUME)?.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: ctx.res.buffer(OBJECTS)?.as_entire_binding(),
-                },
-            ],
+            entries: &voxlight_graph::layout::entries([
+                ctx.res.buffer(VOLUME)?.as_entire_binding(),
+                ctx.res.buffer(OBJECTS)?.as_entire_binding(),
+            ]),
         }));
         let tex = ctx.res.texture(COVERAGE_MRT)?;
         self.layers = (0..SLICES / 4)
