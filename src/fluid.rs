@@ -4,7 +4,8 @@ use std::io::Write;
 use std::path::Path;
 
 use voxlight_flip::scenes::{Demo, FrameRecord};
-use voxlight_flip::SimKind;
+use voxlight_flip::{Emitter, EmitterShape, Sim, SimKind, SimParams, SolidScene, ThickSurface};
+use voxlight_scene::Scene;
 
 use crate::Error;
 
@@ -24,11 +25,73 @@ fn write_err(path: &Path, e: impl std::fmt::Display) -> Error {
     }
 }
 
-/// Simulates `frames` frames of `dt` seconds and writes `frame_NNNN.png` (an
+/// The scene's geometry as FLIP collision, built on the CPU: each object's
+/// triangles, solid from every front-facing surface back by the object's
+/// voxel thickness along -z, which is how the voxelizer fills the world
+/// voxel grid. [`Sim::set_solid_scene`] rasterises it onto the grid and
+/// downsamples it ("downsample world voxel grid for collision"), again on
+/// every scroll or zoom.
+pub fn solid_scene(scene: &Scene) -> Result<SolidScene, Error> {
+    let mesh = scene.mesh()?;
+    let mut per_object: Vec<Vec<[[f32; 3]; 3]>> = vec![Vec::new(); scene.objects.len()];
+    for t in mesh.triangles() {
+        if let Some(list) = per_object.get_mut(t[0].object as usize) {
+            list.push([t[0].position, t[1].position, t[2].position]);
+        }
+    }
+    let mut solids = SolidScene::new();
+    for (i, triangles) in per_object.into_iter().enumerate() {
+        let Some(thickness) = scene.object_thickness(i) else {
+            continue;
+        };
+        if !triangles.is_empty() {
+            solids = solids.with_surface(ThickSurface {
+                triangles,
+                thickness,
+            });
+        }
+    }
+    Ok(solids)
+}
+
+/// Water poured onto a scene: the seed's 64x32x8 grid fitted to the
+/// scene's width and height (centred on its bounds; the 8 cells of depth
+/// cover the middle of the scene), collision from [`solid_scene`], and a
+/// box emitter near the top centre pouring 8192 particles per second
+/// downwards, up to 16384.
+pub fn scene_pour(scene: &Scene) -> Result<Sim, Error> {
+    let b = scene.bounds();
+    if b.is_empty() {
+        return Err(Error::Arg {
+            name: "--scene",
+            reason: "the scene has no geometry to pour onto".into(),
+        });
+    }
+    let mut params = SimParams::water();
+    let (ext, c) = (b.extent(), b.center());
+    params.cell_size = (ext.x / params.dims[0] as f32).max(ext.y / params.dims[1] as f32) * 1.02;
+    params.centre = c.to_array();
+    let mut sim = Sim::new(params)?;
+    sim.set_solid_scene(solid_scene(scene)?)?;
+    let h = params.cell_size;
+    let top = sim.frame().max_corner()[1];
+    let mut emitter = Emitter::new(EmitterShape::Box {
+        min: [c.x - 2.0 * h, top - 4.0 * h, c.z - 2.0 * h],
+        max: [c.x + 2.0 * h, top - 2.0 * h, c.z + 2.0 * h],
+    });
+    emitter.rate = 8192.0;
+    emitter.velocity = [0.0, -4.0 * h, 0.0];
+    sim.add_emitter(emitter)?;
+    Ok(sim)
+}
+
+/// Simulates `frames` frames of `dt` seconds (the dam break or gas plume,
+/// or with `scene` water poured onto it, see [`scene_pour`]) and writes `frame_NNNN.png` (an
 /// orthographic particle plot) per frame and `front.csv` to `out`. `out` must be empty
 /// or absent unless `force`.
 pub fn run(
     sim_kind: SimChoice,
+    scene: Option<&Scene>,
     frames: usize,
     dt: f32,
     size: [usize; 2],
@@ -56,11 +119,18 @@ pub fn run(
     {
         return Err(Error::Exists(out.to_path_buf()));
     }
+    let mut demo = match (scene, sim_kind) {
+        (Some(scene), SimChoice::Water) => Demo::from_sim(scene_pour(scene)?),
+        (Some(_), SimChoice::Gas) => {
+            return Err(Error::Arg {
+                name: "--scene",
+                reason: "pours water; use it with --sim water".into(),
+            })
+        }
+        (None, SimChoice::Water) => Demo::new(SimKind::Water)?,
+        (None, SimChoice::Gas) => Demo::new(SimKind::Gas)?,
+    };
     std::fs::create_dir_all(out).map_err(|e| write_err(out, e))?;
-    let mut demo = Demo::new(match sim_kind {
-        SimChoice::Water => SimKind::Water,
-        SimChoice::Gas => SimKind::Gas,
-    })?;
     let csv_path = out.join("front.csv");
     let mut csv = std::fs::File::create(&csv_path).map_err(|e| write_err(&csv_path, e))?;
     writeln!(csv, "{}", FrameRecord::CSV_HEADER).map_err(|e| write_err(&csv_path, e))?;

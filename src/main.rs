@@ -124,6 +124,10 @@ enum Command {
         /// Which simulation.
         #[arg(long, value_enum, default_value = "water")]
         sim: SimArg,
+        /// Pour water onto this scene (a built-in name or a RON file) instead
+        /// of the dam break; its geometry is the collision.
+        #[arg(long)]
+        scene: Option<String>,
         /// Frames to simulate.
         #[arg(long, default_value_t = 120)]
         frames: usize,
@@ -426,6 +430,7 @@ fn run(cli: Cli) -> Result<(), Error> {
         }
         Command::Fluid {
             sim,
+            scene,
             frames,
             dt,
             width,
@@ -437,7 +442,16 @@ fn run(cli: Cli) -> Result<(), Error> {
                 SimArg::Water => voxlight::fluid::SimChoice::Water,
                 SimArg::Gas => voxlight::fluid::SimChoice::Gas,
             };
-            voxlight::fluid::run(kind, frames, dt, [width, height], &out, force)?;
+            let scene = scene.as_deref().map(Scene::open).transpose()?;
+            voxlight::fluid::run(
+                kind,
+                scene.as_ref(),
+                frames,
+                dt,
+                [width, height],
+                &out,
+                force,
+            )?;
             println!("wrote {frames} frames and front.csv to {}", out.display());
         }
         Command::FlipBench {

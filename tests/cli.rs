@@ -249,3 +249,58 @@ fn fluid_writes_frames_and_csv_and_refuses_a_non_empty_directory() {
     ]);
     assert!(!ok && err.contains("--frames"), "{err}");
 }
+
+#[test]
+fn fluid_pours_onto_a_scene_and_names_bad_scene_arguments() {
+    let dir = tmp("fluid-scene");
+    let _ = std::fs::remove_dir_all(&dir);
+    let (ok, _, err) = voxlight(&[
+        "fluid",
+        "--scene",
+        "diorama",
+        "--frames",
+        "4",
+        "--width",
+        "64",
+        "--height",
+        "32",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let csv = std::fs::read_to_string(dir.join("front.csv")).unwrap();
+    let particles: Vec<usize> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(2).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(particles.len(), 4, "{csv}");
+    // the emitter pours 8192 particles per second: ~137 per frame
+    assert!(
+        particles.windows(2).all(|w| w[1] > w[0]) && particles[3] > 400,
+        "{particles:?}"
+    );
+    assert!(dir.join("frame_0003.png").exists());
+    // a scene that does not exist, and a scene with gas: errors that name
+    // the argument, nothing created
+    let none = tmp("fluid-none");
+    let (ok, _, err) = voxlight(&[
+        "fluid",
+        "--scene",
+        "no_such_scene",
+        "--out",
+        none.to_str().unwrap(),
+    ]);
+    assert!(!ok && err.contains("no_such_scene"), "{err}");
+    let (ok, _, err) = voxlight(&[
+        "fluid",
+        "--scene",
+        "diorama",
+        "--sim",
+        "gas",
+        "--out",
+        none.to_str().unwrap(),
+    ]);
+    assert!(!ok && err.contains("--scene"), "{err}");
+    assert!(!none.exists());
+}

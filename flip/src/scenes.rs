@@ -361,6 +361,15 @@ impl Demo {
         }
     }
 
+    /// Wraps any simulation (no dam-break front: `T` and `Z` are NaN).
+    pub fn from_sim(sim: Sim) -> Self {
+        Self {
+            sim,
+            dam: None,
+            frame: 0,
+        }
+    }
+
     /// The simulation.
     pub fn sim(&self) -> &Sim {
         &self.sim

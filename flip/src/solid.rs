@@ -138,13 +138,57 @@ pub struct Sphere {
     pub radius: f32,
 }
 
+/// Triangles made solid the way the voxelizer fills the world voxel grid:
+/// from each front-facing surface (geometric normal towards +z, the camera
+/// side) back to `thickness` behind it along -z.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ThickSurface {
+    /// World-space triangles, counter-clockwise seen from outside.
+    pub triangles: Vec<[[f32; 3]; 3]>,
+    /// Depth filled behind each front-facing surface (> 0).
+    pub thickness: f32,
+}
+
+impl ThickSurface {
+    /// The front-facing triangles as (xy edge functions, plane) for the
+    /// column fill: returns `None` for back-facing or edge-on triangles.
+    fn front(t: &[[f32; 3]; 3]) -> Option<FrontTriangle> {
+        let [a, b, c] = *t;
+        // twice the signed xy area; > 0 for a normal towards +z
+        let area = (b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]);
+        (area > 0.0).then_some(FrontTriangle { v: *t, area })
+    }
+}
+
+struct FrontTriangle {
+    v: [[f32; 3]; 3],
+    area: f32,
+}
+
+impl FrontTriangle {
+    /// Depth of the surface above (x, y), when the point projects inside.
+    #[inline]
+    fn depth_at(&self, x: f32, y: f32) -> Option<f32> {
+        let [a, b, c] = self.v;
+        let edge =
+            |p: [f32; 3], q: [f32; 3]| (q[0] - p[0]) * (y - p[1]) - (x - p[0]) * (q[1] - p[1]);
+        let (w0, w1, w2) = (edge(b, c), edge(c, a), edge(a, b));
+        if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
+            return None;
+        }
+        Some((w0 * a[2] + w1 * b[2] + w2 * c[2]) / self.area)
+    }
+}
+
 /// A solid shape.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum SolidShape {
     /// Axis-aligned box.
     Box(AaBox),
     /// Sphere.
     Sphere(Sphere),
+    /// Scene geometry, filled like the voxelizer does.
+    Surface(ThickSurface),
 }
 
 impl SolidShape {
@@ -155,6 +199,11 @@ impl SolidShape {
                 let d = crate::util::sub(p, s.centre);
                 d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < s.radius * s.radius
             }
+            SolidShape::Surface(t) => t.triangles.iter().any(|tri| {
+                ThickSurface::front(tri)
+                    .and_then(|f| f.depth_at(p[0], p[1]))
+                    .is_some_and(|z| p[2] <= z && p[2] >= z - t.thickness)
+            }),
         }
     }
 
@@ -174,6 +223,20 @@ impl SolidShape {
             SolidShape::Sphere(s) => {
                 check_finite3("sphere.centre", s.centre)?;
                 check_positive("sphere.radius", s.radius)
+            }
+            SolidShape::Surface(t) => {
+                check_positive("surface.thickness", t.thickness)?;
+                for (i, tri) in t.triangles.iter().enumerate() {
+                    for v in tri {
+                        if !v.iter().all(|x| x.is_finite()) {
+                            return Err(FlipError::InvalidParameter {
+                                name: "surface.triangles",
+                                reason: format!("triangle {i} has a non-finite vertex {v:?}"),
+                            });
+                        }
+                    }
+                }
+                Ok(())
             }
         }
     }
@@ -220,6 +283,12 @@ impl SolidScene {
         self
     }
 
+    /// Adds scene geometry filled like the voxelizer (builder style).
+    pub fn with_surface(mut self, surface: ThickSurface) -> Self {
+        self.shapes.push(SolidShape::Surface(surface));
+        self
+    }
+
     /// Checks every shape and the sampling settings.
     pub fn validate(&self) -> Result<()> {
         if !(1..=16).contains(&self.samples_per_axis) {
@@ -233,7 +302,9 @@ impl SolidScene {
     }
 
     /// Rasterises the scene on the CPU: builds a fine coverage grid with
-    /// `samples_per_axis` samples per cell axis and downsamples it with
+    /// `samples_per_axis` samples per cell axis (box and sphere by point
+    /// sampling, surfaces by filling the sample columns under each
+    /// front-facing triangle) and downsamples it with
     /// [`downsample_coverage`].
     pub fn rasterize(&self, frame: &GridFrame) -> Result<SolidGrid> {
         self.validate()?;
@@ -241,25 +312,157 @@ impl SolidScene {
         let fd = [frame.dims[0] * s, frame.dims[1] * s, frame.dims[2] * s];
         let o = frame.origin();
         let fh = frame.cell_size / s as f32;
-        let shapes = &self.shapes;
-        let cov: Vec<f32> = (0..fd.iter().product::<usize>())
+        let analytic: Vec<&SolidShape> = self
+            .shapes
+            .iter()
+            .filter(|sh| !matches!(sh, SolidShape::Surface(_)))
+            .collect();
+        let centre = |i: usize, a: usize| o[a] + (i as f32 + 0.5) * fh;
+        let mut cov: Vec<f32> = (0..fd.iter().product::<usize>())
             .into_par_iter()
             .map(|c| {
-                let i = c % fd[0];
-                let j = (c / fd[0]) % fd[1];
-                let k = c / (fd[0] * fd[1]);
                 let p = [
-                    o[0] + (i as f32 + 0.5) * fh,
-                    o[1] + (j as f32 + 0.5) * fh,
-                    o[2] + (k as f32 + 0.5) * fh,
+                    centre(c % fd[0], 0),
+                    centre((c / fd[0]) % fd[1], 1),
+                    centre(c / (fd[0] * fd[1]), 2),
                 ];
-                if shapes.iter().any(|sh| sh.contains(p)) {
+                if analytic.iter().any(|sh| sh.contains(p)) {
                     1.0
                 } else {
                     0.0
                 }
             })
             .collect();
+        // surfaces: per front-facing triangle, fill the sample columns it
+        // covers from the surface down to `thickness` behind it
+        for sh in &self.shapes {
+            let SolidShape::Surface(t) = sh else {
+                continue;
+            };
+            for f in t.triangles.iter().filter_map(ThickSurface::front) {
+                let lo = |a: usize| f.v.iter().map(|v| v[a]).fold(f32::INFINITY, f32::min);
+                let hi = |a: usize| f.v.iter().map(|v| v[a]).fold(f32::NEG_INFINITY, f32::max);
+                // sample index range whose centres can lie in [lo, hi]
+                let range = |a: usize, l: f32, h: f32| {
+                    let first = ((l - o[a]) / fh - 0.5).ceil().max(0.0) as usize;
+                    let last =
+                        (((h - o[a]) / fh - 0.5).floor() + 1.0).clamp(0.0, fd[a] as f32) as usize;
+                    first..last.max(first)
+                };
+                for j in range(1, lo(1), hi(1)) {
+                    for i in range(0, lo(0), hi(0)) {
+                        let Some(z) = f.depth_at(centre(i, 0), centre(j, 1)) else {
+                            continue;
+                        };
+                        for k in range(2, z - t.thickness, z) {
+                            cov[i + fd[0] * (j + fd[1] * k)] = 1.0;
+                        }
+                    }
+                }
+            }
+        }
         downsample_coverage(&cov, fd, frame.dims, self.threshold)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Closed box as 12 counter-clockwise triangles.
+    fn box_triangles(min: [f32; 3], max: [f32; 3]) -> Vec<[[f32; 3]; 3]> {
+        let c = |i: usize| {
+            [
+                if i & 1 == 0 { min[0] } else { max[0] },
+                if i & 2 == 0 { min[1] } else { max[1] },
+                if i & 4 == 0 { min[2] } else { max[2] },
+            ]
+        };
+        // faces as corner quads, counter-clockwise from outside
+        let quads = [
+            [0, 2, 3, 1], // -z
+            [4, 5, 7, 6], // +z
+            [0, 1, 5, 4], // -y
+            [2, 6, 7, 3], // +y
+            [0, 4, 6, 2], // -x
+            [1, 3, 7, 5], // +x
+        ];
+        quads
+            .iter()
+            .flat_map(|q| [[c(q[0]), c(q[1]), c(q[2])], [c(q[0]), c(q[2]), c(q[3])]])
+            .collect()
+    }
+
+    #[test]
+    fn surface_column_fill_matches_point_test_and_the_analytic_box() {
+        let frame = GridFrame {
+            dims: [24, 20, 12],
+            cell_size: 0.1,
+            origin_cell: [-12, -10, -6],
+        };
+        let (min, max) = ([-0.73, -0.41, -0.32], [0.52, 0.66, 0.27]);
+        // a tilted triangle pair above the box, thickness 0.25
+        let tilted = vec![
+            [[-1.0, 0.7, 0.1], [1.0, 0.7, 0.3], [1.0, 0.95, 0.5]],
+            [[-1.0, 0.7, 0.1], [1.0, 0.95, 0.5], [-1.0, 0.95, 0.3]],
+        ];
+        let surf = ThickSurface {
+            triangles: box_triangles(min, max),
+            thickness: max[2] - min[2],
+        };
+        let tilt = ThickSurface {
+            triangles: tilted,
+            thickness: 0.25,
+        };
+        let scene = SolidScene {
+            shapes: vec![
+                SolidShape::Surface(surf.clone()),
+                SolidShape::Surface(tilt.clone()),
+            ],
+            samples_per_axis: 1,
+            threshold: 0.5,
+        };
+        let grid = scene.rasterize(&frame).unwrap();
+        let shapes = [SolidShape::Surface(surf), SolidShape::Surface(tilt)];
+        let analytic = SolidShape::Box(AaBox { min, max });
+        let d = frame.dims;
+        let (mut solid, mut box_cells) = (0, 0);
+        for k in 0..d[2] {
+            for j in 0..d[1] {
+                for i in 0..d[0] {
+                    let p = frame.to_world([i as f32 + 0.5, j as f32 + 0.5, k as f32 + 0.5]);
+                    let want = shapes.iter().any(|s| s.contains(p));
+                    assert_eq!(grid.get(i, j, k), want, "cell ({i}, {j}, {k}) at {p:?}");
+                    solid += want as usize;
+                    if analytic.contains(p) {
+                        box_cells += 1;
+                        assert!(want, "box cell ({i}, {j}, {k}) not filled");
+                    }
+                }
+            }
+        }
+        println!("{solid} solid cells, {box_cells} of them in the box");
+        assert!(box_cells > 100 && solid > box_cells);
+    }
+
+    #[test]
+    fn surface_with_bad_thickness_or_vertex_is_a_typed_error() {
+        let mut t = ThickSurface {
+            triangles: vec![[[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]],
+            thickness: 0.0,
+        };
+        let frame = GridFrame::centred([8, 8, 8], 0.25, [0.0; 3]);
+        let err = SolidScene::new()
+            .with_surface(t.clone())
+            .rasterize(&frame)
+            .unwrap_err();
+        assert!(err.to_string().contains("surface.thickness"), "{err}");
+        t.thickness = 1.0;
+        t.triangles[0][1][2] = f32::NAN;
+        let err = SolidScene::new()
+            .with_surface(t)
+            .rasterize(&frame)
+            .unwrap_err();
+        assert!(err.to_string().contains("surface.triangles"), "{err}");
     }
 }
