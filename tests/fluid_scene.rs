@@ -89,18 +89,8 @@ fn diorama_solids_cover_its_boxes_and_nothing_far_from_its_objects() {
 }
 
 fn assert_outside_solids(sim: &Sim) {
-    let (f, p) = (sim.frame(), sim.particles());
-    for n in 0..p.len() {
-        let g = f.to_grid([p.px[n], p.py[n], p.pz[n]]);
-        let c: Vec<usize> = g.iter().map(|&x| x.floor() as usize).collect();
-        assert!(
-            (0..3).all(|a| c[a] < f.dims[a]),
-            "particle {n} outside the grid at {g:?}"
-        );
-        assert!(
-            !sim.solid().get(c[0], c[1], c[2]),
-            "particle {n} inside a solid at {g:?}"
-        );
+    if let Some((i, g)) = sim.misplaced_particle() {
+        panic!("particle {i} at grid position {g:?} is outside the grid or in a solid");
     }
 }
 

@@ -686,6 +686,19 @@ impl Sim {
         enstrophy(&self.grid, &self.proj_cells)
     }
 
+    /// The first particle that is not where the solver guarantees it to be
+    /// (finite, inside the grid, outside solid cells): its index and grid
+    /// position. `None` when every particle is fine.
+    pub fn misplaced_particle(&self) -> Option<(usize, [f32; 3])> {
+        let (p, f) = (&self.particles, &self.frame);
+        (0..p.len()).find_map(|i| {
+            let g = f.to_grid([p.px[i], p.py[i], p.pz[i]]);
+            let inside = (0..3).all(|a| g[a].is_finite() && g[a] >= 0.0 && g[a] < f.dims[a] as f32);
+            let ok = inside && !self.solid.get(g[0] as usize, g[1] as usize, g[2] as usize);
+            (!ok).then_some((i, g))
+        })
+    }
+
     /// Mean particle speed (world units/s).
     pub fn mean_speed(&self) -> f64 {
         let p = &self.particles;
@@ -744,4 +757,42 @@ pub fn front_position_quantile(sim: &Sim, wall_x: f32, quantile: f32) -> f32 {
     let q = quantile.clamp(0.0, 1.0);
     let idx = ((xs.len() - 1) as f32 * q).round() as usize;
     xs[idx.min(xs.len() - 1)] - wall_x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn misplaced_particle_finds_particles_in_solids_outside_or_not_finite() {
+        let mut sim = Sim::new(SimParams::water()).unwrap();
+        let mut solid = SolidGrid::empty(sim.params.dims);
+        solid.set(3, 4, 2, true);
+        sim.set_solid_grid(solid).unwrap();
+        let frame = sim.frame;
+        let at = |g: [f32; 3]| Particle {
+            position: frame.to_world(g),
+            ..Default::default()
+        };
+        let fine = at([10.5, 10.5, 4.5]);
+        assert_eq!(sim.add_particles(&one(fine)), 1);
+        assert_eq!(sim.misplaced_particle(), None);
+        // bypass the admission filter, as a solver bug would
+        for (g, want) in [
+            ([3.5, 4.5, 2.5], 1),
+            ([-0.25, 1.0, 1.0], 1),
+            ([1.0, 1.0, f32::NAN], 1),
+        ] {
+            sim.particles.push(at(g));
+            let (i, _) = sim.misplaced_particle().expect("found");
+            assert_eq!(i, want, "{g:?}");
+            sim.particles = one(fine);
+        }
+    }
+
+    fn one(p: Particle) -> Particles {
+        let mut ps = Particles::default();
+        ps.push(p);
+        ps
+    }
 }

@@ -47,21 +47,8 @@ fn interp(series: &[(f64, f64)], t: f64) -> f64 {
 }
 
 fn assert_inside_and_not_solid(sim: &Sim) {
-    let p = sim.particles();
-    let f = sim.frame();
-    let d = f.dims;
-    for i in 0..p.len() {
-        let g = f.to_grid([p.px[i], p.py[i], p.pz[i]]);
-        assert!(g.iter().all(|x| x.is_finite()), "non-finite particle {i}");
-        let c: Vec<usize> = (0..3).map(|a| g[a].floor() as usize).collect();
-        assert!(
-            (0..3).all(|a| c[a] < d[a]),
-            "particle {i} outside the grid at {g:?}"
-        );
-        assert!(
-            !sim.solid().get(c[0], c[1], c[2]),
-            "particle {i} inside a solid at {g:?}"
-        );
+    if let Some((i, g)) = sim.misplaced_particle() {
+        panic!("particle {i} at grid position {g:?} is outside the grid, not finite or in a solid");
     }
 }
 
