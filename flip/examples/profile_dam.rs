@@ -46,7 +46,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
         }
         println!("state hash {hash:016x} ({} particles)", p.len());
-        println!("median step {:.3} ms over {steps} steps, {threads} threads", total[steps / 2]);
+        println!(
+            "median step {:.3} ms (fastest {:.3}, 10th percentile {:.3}) over {steps} steps, {threads} threads",
+            total[steps / 2],
+            total[0],
+            total[steps / 10]
+        );
         Ok(())
     })?;
     Ok(())

@@ -5,6 +5,7 @@ use rayon::prelude::*;
 
 use crate::grid::{cell_index, ffloor, CellType, GridFrame, MacGrid};
 use crate::particles::Particles;
+use crate::sort::KeyRule;
 
 /// Distance (cells) kept between particles and solid faces.
 const MARGIN: f32 = 1e-3;
@@ -84,9 +85,11 @@ impl Collider<'_> {
 }
 
 /// Advects every particle by `dt` with RK2 (midpoint) through `grid`
-/// (cells/s). Each particle splits its move into pieces of at most 0.9
-/// cell (and never 1 cell or more per axis), so it can never skip over a one-cell wall; a move into a solid is
-/// clamped back into the previous cell (sliding along the wall) and the
+/// (cells/s) and returns each particle's new cell key by `rule` (the
+/// `keys` stage, fused so the streams are read once). Each particle splits
+/// its move into pieces of at most 0.9 cell (and never 1 cell or more per
+/// axis), so it can never skip over a one-cell wall; a move into a solid
+/// is clamped back into the previous cell (sliding along the wall) and the
 /// particle's velocity component into the wall is removed.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn advect(
@@ -98,7 +101,8 @@ pub(crate) fn advect(
     cells: &[CellType],
     closed: bool,
     dt: f64,
-) {
+    rule: &KeyRule,
+) -> Vec<u32> {
     let h = frame.cell_size;
     let col = Collider {
         dims: frame.dims,
@@ -106,6 +110,8 @@ pub(crate) fn advect(
         closed,
     };
     let dt = dt as f32;
+    let (age, lifetime) = (&p.age, &p.lifetime);
+    let mut keys = vec![0u32; p.len()];
     (
         p.px.par_iter_mut(),
         p.py.par_iter_mut(),
@@ -113,56 +119,75 @@ pub(crate) fn advect(
         p.vx.par_iter_mut(),
         p.vy.par_iter_mut(),
         p.vz.par_iter_mut(),
+        keys.par_iter_mut(),
     )
         .into_par_iter()
         .enumerate()
-        .for_each(|(idx, (px, py, pz, vx, vy, vz))| {
-            let q0 = [local[0][idx], local[1][idx], local[2][idx]];
-            let vel = |q: [f32; 3]| -> [f32; 3] {
-                let v = grid.velocity(q);
-                [v[0] as f32, v[1] as f32, v[2] as f32]
-            };
+        .for_each(|(idx, (px, py, pz, vx, vy, vz, key))| {
             let v0 = v_start[idx];
             let s0 = crate::util::len3(v0) * dt;
-            if s0 == 0.0 {
-                return;
-            }
-            let pieces = ((s0 / MAX_MOVE).ceil() as u32).clamp(1, MAX_PIECES);
-            let sub = dt / pieces as f32;
-            let mut q = q0;
-            let mut v = v0;
-            let mut hits = [0i8; 3];
-            for piece in 0..pieces {
-                if piece > 0 {
-                    v = vel(q);
-                }
-                let mid = [
-                    q[0] + 0.5 * sub * v[0],
-                    q[1] + 0.5 * sub * v[1],
-                    q[2] + 0.5 * sub * v[2],
-                ];
-                let vm = vel(mid);
-                let mut d = [sub * vm[0], sub * vm[1], sub * vm[2]];
-                for dv in d.iter_mut() {
-                    *dv = dv.clamp(-0.99, 0.99);
-                }
-                let next = [q[0] + d[0], q[1] + d[1], q[2] + d[2]];
-                let (next, hit) = col.resolve(q, next);
-                for a in 0..3 {
-                    if hit[a] != 0 {
-                        hits[a] = hit[a];
+            if s0 != 0.0 {
+                let q0 = [local[0][idx], local[1][idx], local[2][idx]];
+                let (q, hits) = col.path(grid, q0, v0, s0, dt);
+                *px += (q[0] - q0[0]) * h;
+                *py += (q[1] - q0[1]) * h;
+                *pz += (q[2] - q0[2]) * h;
+                for (a, pva) in [&mut *vx, &mut *vy, &mut *vz].into_iter().enumerate() {
+                    if (hits[a] > 0 && *pva > 0.0) || (hits[a] < 0 && *pva < 0.0) {
+                        *pva = 0.0;
                     }
                 }
-                q = next;
             }
-            *px += (q[0] - q0[0]) * h;
-            *py += (q[1] - q0[1]) * h;
-            *pz += (q[2] - q0[2]) * h;
-            let pv = [vx, vy, vz];
-            for (a, pva) in pv.into_iter().enumerate() {
-                if (hits[a] > 0 && *pva > 0.0) || (hits[a] < 0 && *pva < 0.0) {
-                    *pva = 0.0;
+            *key = rule.key([*px, *py, *pz], [*vx, *vy, *vz], age[idx], lifetime[idx]);
+        });
+    keys
+}
+
+impl Collider<'_> {
+    /// One particle's RK2 path from `q0` (cells) with start velocity `v0`
+    /// and start move length `s0` (cells): the end point and, per axis, the
+    /// direction of the last wall that stopped it.
+    #[inline]
+    fn path(
+        &self,
+        grid: &MacGrid,
+        q0: [f32; 3],
+        v0: [f32; 3],
+        s0: f32,
+        dt: f32,
+    ) -> ([f32; 3], [i8; 3]) {
+        let vel = |q: [f32; 3]| -> [f32; 3] {
+            let v = grid.velocity(q);
+            [v[0] as f32, v[1] as f32, v[2] as f32]
+        };
+        let pieces = ((s0 / MAX_MOVE).ceil() as u32).clamp(1, MAX_PIECES);
+        let sub = dt / pieces as f32;
+        let mut q = q0;
+        let mut v = v0;
+        let mut hits = [0i8; 3];
+        for piece in 0..pieces {
+            if piece > 0 {
+                v = vel(q);
+            }
+            let mid = [
+                q[0] + 0.5 * sub * v[0],
+                q[1] + 0.5 * sub * v[1],
+                q[2] + 0.5 * sub * v[2],
+            ];
+            let vm = vel(mid);
+            let mut d = [sub * vm[0], sub * vm[1], sub * vm[2]];
+            for dv in d.iter_mut() {
+                *dv = dv.clamp(-0.99, 0.99);
+            }
+            let next = [q[0] + d[0], q[1] + d[1], q[2] + d[2]];
+            let (next, hit) = self.resolve(q, next);
+            for a in 0..3 {
+                if hit[a] != 0 {
+                    hits[a] = hit[a];
                 }
             }
-        });
+            q = next;
+        }
+        (q, hits)
+    }
 }

@@ -17,7 +17,7 @@ use crate::params::{Boundary, SimKind, SimParams};
 use crate::particles::{Particle, Particles};
 use crate::pressure::{add_gradient, pcg, PoissonSystem, SolveStats};
 use crate::solid::{SolidGrid, SolidScene};
-use crate::sort::{keys, sort_particles, Removed};
+use crate::sort::{keys, sort_particles, KeyRule, Removed};
 use crate::transfer::{accumulate, accumulate_centres, barify, update_from_grid, velocity_update};
 use crate::util::Rng;
 
@@ -28,7 +28,8 @@ pub struct StageTimings {
     pub spawn: f64,
     /// Cell keys, removal and counting sort, cell markers.
     pub sort: f64,
-    /// Particle-to-grid gather, boundary, extrapolation, saving old velocities.
+    /// Particle-to-grid gather (and, alongside it, the face masks and the
+    /// extrapolation plan), boundary, extrapolation, saving old velocities.
     pub p2g: f64,
     /// Gravity / buoyancy / vorticity confinement.
     pub forces: f64,
@@ -287,26 +288,18 @@ impl Sim {
 
     /// Re-keys, removes dead particles and sorts; refreshes markers.
     fn resort(&mut self) -> Removed {
-        self.mark_solid_only();
-        let k = keys(
-            &self.particles,
-            &self.frame,
-            &self.cells,
-            self.params.max_speed,
-        );
-        let (start, removed) = sort_particles(&mut self.particles, &k, self.frame.cell_count());
+        let rule = KeyRule::new(&self.frame, &self.solid.solid, self.params.max_speed);
+        let k = keys(&self.particles, &rule);
+        self.sort_by_keys(&k)
+    }
+
+    /// Removes dead particles and sorts by precomputed keys (`alive` +
+    /// `sort`); refreshes markers.
+    fn sort_by_keys(&mut self, keys: &[u32]) -> Removed {
+        let (start, removed) = sort_particles(&mut self.particles, keys, self.frame.cell_count());
         self.cell_start = start;
         self.mark();
         removed
-    }
-
-    fn mark_solid_only(&mut self) {
-        self.cells = self
-            .solid
-            .solid
-            .par_iter()
-            .map(|&s| if s { CellType::Solid } else { CellType::Air })
-            .collect();
     }
 
     /// `splat_fluid_markers`: water cells holding particles are fluid; for
@@ -414,24 +407,34 @@ impl Sim {
             stats.removed.add(&r);
         }
         let dims = self.frame.dims;
-        // face work is limited to the fluid's bounding box plus the
-        // extrapolation rings and one cell of stencil reach
-        let region = Region::around_fluid(
-            dims,
-            &self.cells,
-            self.params.extrapolation_layers as usize + 2,
-        );
-        let masks = face_masks(dims, &self.cells, closed, &region);
-        let plan = ExtrapolationPlan::new(dims, &masks, self.params.extrapolation_layers, &region);
         tm.sort = ms(t);
 
         // particle to grid (with the cell densities of the volume
-        // correction in the same pass)
+        // correction in the same pass), alongside the face masks and the
+        // extrapolation plan, which need only the cell markers
         let t = Instant::now();
         let kappa = self.params.volume_correction as f64;
         let correct = self.params.kind == SimKind::Water && kappa > 0.0;
-        let local = barify(&self.particles, &self.frame);
-        let (mut grid, density) = accumulate(dims, &self.cell_start, &local, correct);
+        let ((region, masks, plan), (local, (mut grid, density))) = rayon::join(
+            || {
+                // face work is limited to the fluid's bounding box plus the
+                // extrapolation rings and one cell of stencil reach
+                let region = Region::around_fluid(
+                    dims,
+                    &self.cells,
+                    self.params.extrapolation_layers as usize + 2,
+                );
+                let masks = face_masks(dims, &self.cells, closed, &region);
+                let plan =
+                    ExtrapolationPlan::new(dims, &masks, self.params.extrapolation_layers, &region);
+                (region, masks, plan)
+            },
+            || {
+                let local = barify(&self.particles, &self.frame);
+                let acc = accumulate(dims, &self.cell_start, &local, correct);
+                (local, acc)
+            },
+        );
         plan.apply_walls(&mut grid);
         plan.apply(&mut grid);
         let old = grid.clone();
@@ -524,9 +527,10 @@ impl Sim {
         );
         tm.g2p = ms(t);
 
-        // advection
+        // advection, keying each moved particle (`keys` + `alive`)
         let t = Instant::now();
-        advect(
+        let rule = KeyRule::new(&self.frame, &self.solid.solid, self.params.max_speed);
+        let keys = advect(
             &mut self.particles,
             &local.x,
             &v_start,
@@ -535,13 +539,15 @@ impl Sim {
             &self.cells,
             closed,
             dt,
+            &rule,
         );
         tm.advect = ms(t);
 
-        // re-key, remove (speed cap, left the box) and sort for the next pass
+        // remove (speed cap, left the box, in a solid) and sort for the
+        // next pass
         let t = Instant::now();
         self.proj_cells.clone_from(&self.cells);
-        let r = self.resort();
+        let r = self.sort_by_keys(&keys);
         stats.removed.add(&r);
         tm.sort += ms(t);
 

@@ -4,7 +4,7 @@
 
 use rayon::prelude::*;
 
-use crate::grid::{CellType, GridFrame};
+use crate::grid::GridFrame;
 use crate::particles::Particles;
 
 /// Why a particle was removed in the last `alive` stage (counts).
@@ -40,45 +40,68 @@ const DEAD_FAST: u32 = u32::MAX - 1;
 const DEAD_SOLID: u32 = u32::MAX - 2;
 const DEAD_EXPIRED: u32 = u32::MAX - 3;
 
-/// Computes each particle's cell key (`keys` + `alive`): the linear cell
-/// index, or a dead marker.
-pub(crate) fn keys(
-    p: &Particles,
-    frame: &GridFrame,
-    cells: &[CellType],
-    max_speed: f32,
-) -> Vec<u32> {
-    let o = frame.origin();
-    let ih = 1.0 / frame.cell_size;
-    let d = frame.dims;
-    let ms2 = max_speed * max_speed;
+/// The `keys` + `alive` rule: a particle's linear cell index, or a dead
+/// marker when it expired, is too fast (or not finite), left the grid box
+/// or sits in a solid cell. Shared by [`keys`] and by the advection stage,
+/// which keys each particle right after moving it.
+#[derive(Clone, Copy)]
+pub(crate) struct KeyRule<'a> {
+    origin: [f32; 3],
+    inv_h: f32,
+    dims: [usize; 3],
+    max_speed2: f32,
+    solid: &'a [bool],
+}
+
+impl<'a> KeyRule<'a> {
+    pub(crate) fn new(frame: &GridFrame, solid: &'a [bool], max_speed: f32) -> Self {
+        Self {
+            origin: frame.origin(),
+            inv_h: 1.0 / frame.cell_size,
+            dims: frame.dims,
+            max_speed2: max_speed * max_speed,
+            solid,
+        }
+    }
+
+    /// Key of a particle at world `pos` with velocity `vel`.
+    #[inline(always)]
+    pub(crate) fn key(&self, pos: [f32; 3], vel: [f32; 3], age: f32, lifetime: f32) -> u32 {
+        if age >= lifetime {
+            return DEAD_EXPIRED;
+        }
+        let s2 = vel[0] * vel[0] + vel[1] * vel[1] + vel[2] * vel[2];
+        if s2.is_nan() || s2 > self.max_speed2 {
+            return DEAD_FAST;
+        }
+        let d = self.dims;
+        let mut c = [0usize; 3];
+        for a in 0..3 {
+            let g = (pos[a] - self.origin[a]) * self.inv_h;
+            if !(g >= 0.0 && g < d[a] as f32) {
+                return DEAD_OUTSIDE;
+            }
+            c[a] = (g as i32 as usize).min(d[a] - 1);
+        }
+        let key = c[0] + d[0] * (c[1] + d[1] * c[2]);
+        if self.solid[key] {
+            return DEAD_SOLID;
+        }
+        key as u32
+    }
+}
+
+/// Computes every particle's cell key with [`KeyRule`].
+pub(crate) fn keys(p: &Particles, rule: &KeyRule) -> Vec<u32> {
     (0..p.len())
         .into_par_iter()
         .map(|i| {
-            if p.age[i] >= p.lifetime[i] {
-                return DEAD_EXPIRED;
-            }
-            let s2 = p.vx[i] * p.vx[i] + p.vy[i] * p.vy[i] + p.vz[i] * p.vz[i];
-            if s2.is_nan() || s2 > ms2 {
-                return DEAD_FAST;
-            }
-            let g = [
-                (p.px[i] - o[0]) * ih,
-                (p.py[i] - o[1]) * ih,
-                (p.pz[i] - o[2]) * ih,
-            ];
-            let mut c = [0usize; 3];
-            for a in 0..3 {
-                if !(g[a] >= 0.0 && g[a] < d[a] as f32) {
-                    return DEAD_OUTSIDE;
-                }
-                c[a] = (g[a] as i32 as usize).min(d[a] - 1);
-            }
-            let key = c[0] + d[0] * (c[1] + d[1] * c[2]);
-            if cells[key] == CellType::Solid {
-                return DEAD_SOLID;
-            }
-            key as u32
+            rule.key(
+                [p.px[i], p.py[i], p.pz[i]],
+                [p.vx[i], p.vy[i], p.vz[i]],
+                p.age[i],
+                p.lifetime[i],
+            )
         })
         .collect()
 }
