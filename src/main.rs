@@ -340,6 +340,19 @@ fn run(cli: Cli) -> Result<(), Error> {
             cache,
             force,
         } => {
+            // the EXR and its PNG preview share a stem: `-o x.exr` writes x.exr and x.png
+            if !output
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("exr"))
+            {
+                return Err(Error::Arg {
+                    name: "--output",
+                    reason: format!(
+                        "{} must end in .exr (a PNG preview is written beside it)",
+                        output.display()
+                    ),
+                });
+            }
             let png = output.with_extension("png");
             for p in [&output, &png] {
                 if p.exists() && !force {

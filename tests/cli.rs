@@ -304,3 +304,12 @@ fn fluid_pours_onto_a_scene_and_names_bad_scene_arguments() {
     assert!(!ok && err.contains("--scene"), "{err}");
     assert!(!none.exists());
 }
+
+#[test]
+fn reference_output_must_be_exr_so_the_png_preview_cannot_replace_it() {
+    let out = tmp("preview.png");
+    let (ok, _, err) = voxlight(&["reference", "-o", out.to_str().unwrap(), "--width", "8"]);
+    assert!(!ok, "a .png output was accepted");
+    assert!(err.contains("--output") && err.contains(".exr"), "{err}");
+    assert!(!out.exists(), "nothing may be written when the output is refused");
+}

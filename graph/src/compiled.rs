@@ -244,21 +244,29 @@ impl CompiledGraph {
     }
 
     /// Sets a parameter between frames. A parameter that would change the node's
-    /// resources (a size, say) is refused: set it before compiling.
+    /// resources (a size, say) is refused, and the node keeps its old value: set it
+    /// before compiling.
     pub fn set_param(&mut self, dotted: &str, value: &str) -> Result<(), ParamError> {
-        let label = dotted.split_once('.').map(|(l, _)| l).unwrap_or(dotted);
-        let before = self
-            .nodes
-            .iter()
-            .find(|n| n.label() == label)
-            .map(|n| declare(n.as_ref()));
+        let (label, key) = dotted.split_once('.').unwrap_or((dotted, ""));
+        let find = |nodes: &[Box<dyn Node>]| nodes.iter().position(|n| n.label() == label);
+        // the old value in the form set_param parses: strings bare, the rest as JSON
+        let before = find(&self.nodes).map(|i| {
+            let n = self.nodes[i].as_ref();
+            let old = n.params().get(key).map(|v| match v {
+                serde_json::Value::String(s) => s.clone(),
+                other => other.to_string(),
+            });
+            (declare(n), old)
+        });
         crate::graph::set_param(&mut self.nodes, dotted, value)?;
-        let node = self
-            .nodes
-            .iter()
-            .find(|n| n.label() == label)
-            .expect("set_param found it");
-        if before.is_some_and(|b| b != declare(node.as_ref())) {
+        let (Some(i), Some((decl, old))) = (find(&self.nodes), before) else {
+            return Ok(());
+        };
+        if decl != declare(self.nodes[i].as_ref()) {
+            if let Some(old) = old {
+                // the old value was accepted once, so it is accepted again
+                let _ = self.nodes[i].set_param(key, &old);
+            }
             return Err(ParamError::InvalidValue {
                 key: dotted.to_string(),
                 value: value.to_string(),

@@ -12,12 +12,18 @@ use std::path::PathBuf;
 pub enum SceneError {
     /// The RON text could not be parsed, or did not match the scene schema
     /// (unknown field, missing field, wrong type).
-    #[error("scene syntax error at {line}:{column}: {message}")]
+    #[error(
+        "scene syntax error at {line}:{column}{}: {message}",
+        field.as_deref().map(|f| format!(" in `{f}`")).unwrap_or_default()
+    )]
     Syntax {
         /// 1-based line of the error.
         line: usize,
         /// 1-based column of the error.
         column: usize,
+        /// Path of the value being read, e.g. `objects[0].shape.radius`, where the
+        /// text parsed but did not match the schema.
+        field: Option<String>,
         /// What the parser expected or found.
         message: String,
     },
@@ -76,7 +82,18 @@ impl SceneError {
         SceneError::Syntax {
             line: err.span.start.line,
             column: err.span.start.col,
+            field: None,
             message: err.code.to_string(),
         }
+    }
+
+    /// Like [`SceneError::from_ron`], naming the field being read (the root `.`
+    /// and an unknown place `?` name none).
+    pub(crate) fn from_ron_at(err: ron::error::SpannedError, field: String) -> Self {
+        let mut e = Self::from_ron(err);
+        if let SceneError::Syntax { field: f, .. } = &mut e {
+            *f = (field != "." && !field.contains('?')).then_some(field);
+        }
+        e
     }
 }

@@ -105,7 +105,16 @@ impl Scene {
     pub fn from_ron(src: &str, base_dir: Option<&Path>) -> Result<Scene, SceneError> {
         // Tolerate a UTF-8 byte-order mark left by some editors.
         let src = src.strip_prefix('\u{feff}').unwrap_or(src);
-        let mut scene: Scene = ron_options().from_str(src).map_err(SceneError::from_ron)?;
+        let mut de = ron::Deserializer::from_str_with_options(src, &ron_options())
+            .map_err(SceneError::from_ron)?;
+        // the path of the value being read, so a type error names its field
+        let mut scene: Scene = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+            let field = e.path().to_string();
+            let err = de.span_error(e.into_inner());
+            SceneError::from_ron_at(err, field)
+        })?;
+        de.end()
+            .map_err(|e| SceneError::from_ron(de.span_error(e)))?;
         scene.base_dir = base_dir.map(Path::to_path_buf);
         scene.validate()?;
         Ok(scene)

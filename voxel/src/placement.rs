@@ -18,16 +18,18 @@ pub struct Placement {
 }
 
 impl Placement {
-    /// Fits the volume to `bounds` (padded), no larger than `max_extent` per axis,
-    /// centred on `anchor` where the scene is larger than that, with the origin snapped
+    /// Fits the volume to `bounds` (padded): it covers at most `max_extent` per axis
+    /// of them, centred on `anchor` where the scene is larger than that, with the origin snapped
     /// to whole voxels of a `resolution` grid when `snap` is set.
     ///
     /// Snapping keeps the voxel lattice fixed in world space while the anchor (the
     /// camera) moves, so the lighting sampled at a world point does not change as the
     /// volume follows the camera. The unit of the snap is [`SNAP_CELLS`] voxels: the
     /// voxel of the coarsest pyramid level, so every level's lattice (and the light
-    /// volume's) stays put, not just the finest. The extent is one unit larger than
-    /// needed so the snapped box still covers what it must.
+    /// volume's) stays put, not just the finest, when `resolution` is a whole number
+    /// of units per axis (640 x 360 x 16 is); other sizes keep only the finest lattice. The extent is one unit larger than
+    /// the covered size (`res / (res - SNAP_CELLS)` times it: 640/632 in x at 640
+    /// voxels, 16/12 in z at 16 slices) so the snapped box still covers what it must.
     pub fn fit(
         bounds: Aabb,
         padding: f32,

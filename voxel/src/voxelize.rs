@@ -27,7 +27,8 @@ pub struct VoxelParams {
     pub height: u32,
     /// Snap the volume origin to whole voxels (seed: "quantize to stop crawling").
     pub snap: bool,
-    /// Largest world extent of the volume per axis (seed: "clamp maximum size").
+    /// Largest world extent the volume covers per axis (seed: "clamp maximum size");
+    /// its textures span one snapping unit more (see [`Placement::fit`]).
     pub max_extent: [f32; 3],
     /// World-space margin around the scene bounds.
     pub padding: f32,

@@ -95,3 +95,26 @@ fn check_box(gpu: &Gpu, scene: &Scene, centre: [f32; 3], half: f32) {
     let empty = expect_inside.iter().filter(|&&c| c == 0.0).count();
     assert!(full >= 4 && empty >= 4, "{expect_inside:?}");
 }
+
+#[test]
+fn a_refused_size_change_after_compiling_keeps_the_old_size() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let scene = Scene::builtin("single_box").expect("built-in");
+    let mut g = Graph::new();
+    g.add(SceneNode::new(&scene, 16.0 / 9.0).expect("tessellates"))
+        .unwrap();
+    g.add(VoxelizeNode::new(&scene)).unwrap();
+    g.set_param("voxelize.width", "32").unwrap();
+    g.set_param("voxelize.height", "16").unwrap();
+    let mut cg = g
+        .compile(&gpu, &[COVERAGE_MRT.name()])
+        .unwrap_or_else(|e| panic!("{e}"));
+    let e = cg.set_param("voxelize.width", "64").unwrap_err();
+    assert!(e.to_string().contains("voxelize.width"), "{e}");
+    assert_eq!(cg.params()["voxelize"]["width"], 32, "the refused value stuck");
+    // a change that keeps the resources still applies
+    cg.set_param("voxelize.anchor_shift", "[0.5, 0.0, 0.0]")
+        .unwrap();
+    assert_eq!(cg.params()["voxelize"]["anchor_shift"][0], 0.5);
+    cg.run(&gpu).unwrap();
+}
