@@ -54,7 +54,7 @@ pub fn solid_scene(scene: &Scene) -> Result<SolidScene, Error> {
     Ok(solids)
 }
 
-/// Water poured onto a scene: the seed's 64x32x8 grid fitted to the
+/// Water poured onto a scene: the talk's 64x32x8 grid fitted to the
 /// scene's width and height (centred on its bounds; the 8 cells of depth
 /// cover the middle of the scene), collision from [`solid_scene`], and a
 /// box emitter near the top centre pouring 8192 particles per second
@@ -109,6 +109,14 @@ pub fn run(
             name: "--dt",
             reason: format!("{dt} must be in (0, 0.1] seconds"),
         });
+    }
+    for (name, v) in [("--width", size[0]), ("--height", size[1])] {
+        if !(1..=8192).contains(&v) {
+            return Err(Error::Arg {
+                name,
+                reason: format!("{v} must be in 1..=8192 pixels"),
+            });
+        }
     }
     if out.exists()
         && !force

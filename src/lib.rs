@@ -64,11 +64,13 @@ pub const OUTPUT: graph::TextureSlot = lightvol::LDR;
 
 /// The standard LBP2 frame for `scene` at `width` x `height`.
 pub fn standard_graph(scene: &Scene, width: u32, height: u32) -> Result<Graph, Error> {
-    if width == 0 || height == 0 || width > 8192 || height > 8192 {
-        return Err(Error::Arg {
-            name: "size",
-            reason: format!("{width}x{height} must be within 1..=8192 on each side"),
-        });
+    for (name, v) in [("--width", width), ("--height", height)] {
+        if !(1..=8192).contains(&v) {
+            return Err(Error::Arg {
+                name,
+                reason: format!("{v} must be in 1..=8192 pixels"),
+            });
+        }
     }
     let mut g = Graph::new();
     g.add(voxel::SceneNode::new(scene, width as f32 / height as f32)?)?;

@@ -219,6 +219,12 @@ fn run(cli: Cli) -> Result<(), Error> {
             output,
             force,
         } => {
+            if output.is_dir() {
+                return Err(Error::Arg {
+                    name: "--output",
+                    reason: format!("{} is a directory; name a .png file", output.display()),
+                });
+            }
             if output.exists() && !force {
                 return Err(Error::Exists(output));
             }
@@ -364,6 +370,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             settings.terms = parse_terms(&terms)?;
             settings.target_rel_error = target;
             settings.seed = seed;
+            settings.validate().map_err(cli_setting)?;
             let bar = indicatif::ProgressBar::new(1000);
             bar.set_style(
                 indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {percent}% {elapsed}")
@@ -403,6 +410,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             let scene = Scene::open(&frame.scene)?;
             let mut reference = voxlight::reference::Settings::new(frame.width, frame.height);
             reference.target_rel_error = target;
+            reference.validate().map_err(cli_setting)?;
             let cfg = voxlight::compare::CompareConfig {
                 scene_name: frame.scene.clone(),
                 width: frame.width,
@@ -473,6 +481,12 @@ fn run(cli: Cli) -> Result<(), Error> {
             json,
             force,
         } => {
+            if steps == 0 {
+                return Err(Error::Arg {
+                    name: "--steps",
+                    reason: "must be at least 1".into(),
+                });
+            }
             if let Some(path) = &json {
                 if path.exists() && !force {
                     return Err(Error::Exists(path.clone()));
@@ -491,6 +505,23 @@ fn run(cli: Cli) -> Result<(), Error> {
         }
     }
     Ok(())
+}
+
+/// A reference setting the command line sets, named by its flag.
+fn cli_setting(e: voxlight::reference::RefError) -> Error {
+    use voxlight::reference::RefError;
+    match e {
+        RefError::InvalidSetting { field, reason } => Error::Arg {
+            name: match field {
+                "width" => "--width",
+                "height" => "--height",
+                "target_rel_error" => "--target",
+                other => other,
+            },
+            reason,
+        },
+        other => other.into(),
+    }
 }
 
 fn write_json(path: &std::path::Path, value: &impl serde::Serialize) -> Result<(), Error> {

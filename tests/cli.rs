@@ -313,3 +313,30 @@ fn reference_output_must_be_exr_so_the_png_preview_cannot_replace_it() {
     assert!(err.contains("--output") && err.contains(".exr"), "{err}");
     assert!(!out.exists(), "nothing may be written when the output is refused");
 }
+
+#[test]
+fn out_of_range_values_name_their_flag_and_create_nothing() {
+    let dir = tmp("fluid-width");
+    let _ = std::fs::remove_dir_all(&dir);
+    let d = dir.to_str().unwrap();
+    let exr = dir.join("r.exr");
+    let exr = exr.to_str().unwrap();
+    for (args, flag) in [
+        (vec!["fluid", "--width", "0", "--out", d], "--width"),
+        (vec!["fluid", "--height", "9000", "--out", d], "--height"),
+        (vec!["flip-bench", "--steps", "0"], "--steps"),
+        (vec!["reference", "--target", "0", "-o", exr], "--target"),
+        (vec!["render", "--width", "0", "-o", d], "--width"),
+    ] {
+        let (ok, _, err) = voxlight(&args);
+        assert!(!ok, "{args:?} was accepted");
+        assert!(err.contains(flag), "{args:?}: {err}");
+        assert!(!dir.exists(), "{args:?} created {d}");
+    }
+    // an existing directory as the render output is named as such, not as a file
+    // to overwrite with --force
+    let existing = tmp("a-directory");
+    std::fs::create_dir_all(&existing).unwrap();
+    let (ok, _, err) = voxlight(&["render", "-o", existing.to_str().unwrap(), "--force"]);
+    assert!(!ok && err.contains("is a directory"), "{err}");
+}

@@ -1,4 +1,4 @@
-//! The seed's "quantize to stop crawling": as the volume follows the camera in
+//! The talk's "quantize to stop crawling": as the volume follows the camera in
 //! sub-voxel steps, the lighting at fixed world points stays constant when the volume
 //! origin is snapped, and visibly changes when it is not.
 

@@ -28,7 +28,13 @@ fn golden(name: &str) {
         .unwrap()
         .save(&actual)
         .unwrap();
-    if std::env::var_os("VOXLIGHT_BLESS").is_some() {
+    let bless = std::env::var("VOXLIGHT_BLESS").is_ok_and(|v| v == "1");
+    if bless {
+        // blessing makes the comparison below trivially pass: never in CI
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "VOXLIGHT_BLESS=1 with CI set: references are blessed by hand, not in CI"
+        );
         std::fs::copy(&actual, &expected).unwrap();
         println!("blessed {}", expected.display());
     }

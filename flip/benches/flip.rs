@@ -36,10 +36,10 @@ fn bench_scene(bencher: divan::Bencher, scene: DamBreak, dt: f32, threads: usize
     });
 }
 
-/// 16384 particles on 64x32x8 (the seed's configuration).
+/// 16384 particles on 64x32x8 (the talk's configuration).
 #[divan::bench(args = [1, 2], sample_count = 60, sample_size = 1)]
 fn dam16k_step(bencher: divan::Bencher, threads: usize) {
-    bench_scene(bencher, DamBreak::seed(), 0.002, threads);
+    bench_scene(bencher, DamBreak::lbp2(), 0.002, threads);
 }
 
 /// 131072 particles on 128x64x16.

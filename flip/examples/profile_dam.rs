@@ -12,7 +12,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .num_threads(threads)
         .build()?;
     pool.install(|| -> voxlight_flip::Result<()> {
-        let mut sc = DamBreak::seed();
+        let mut sc = DamBreak::lbp2();
         sc.params.max_substeps = 1;
         let mut sim = sc.build()?;
         for _ in 0..40 {

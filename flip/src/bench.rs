@@ -181,13 +181,19 @@ pub fn bench_case(
 /// `config.large`, 131072 on 128x64x16) for each thread count, returning
 /// per-stage medians. Each case runs inside its own rayon pool.
 pub fn bench_report(config: &BenchConfig) -> Result<BenchReport> {
-    if config.steps == 0 || config.threads.is_empty() || config.threads.contains(&0) {
+    if config.steps == 0 {
         return Err(FlipError::InvalidParameter {
-            name: "bench",
-            reason: "need steps >= 1 and thread counts >= 1".into(),
+            name: "steps",
+            reason: "need at least 1 measured step".into(),
         });
     }
-    let mut scenes = vec![("dam16k", DamBreak::seed(), 0.002f32)];
+    if config.threads.is_empty() || config.threads.contains(&0) {
+        return Err(FlipError::InvalidParameter {
+            name: "threads",
+            reason: format!("need thread counts >= 1, got {:?}", config.threads),
+        });
+    }
+    let mut scenes = vec![("dam16k", DamBreak::lbp2(), 0.002f32)];
     if config.large {
         scenes.push(("dam131k", DamBreak::large(), 0.001));
     }

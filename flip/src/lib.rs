@@ -6,7 +6,7 @@
 //! "Voxels in LBP2", slides "Particles & Fluids" to "Gas cloud particles").
 //! This crate keeps that shape: particles are structure-of-arrays streams,
 //! and each step is a fixed sequence of data-parallel stage functions
-//! (rayon), named after the seed's kernels:
+//! (rayon), named after the talk's kernels:
 //!
 //! | stage | module | seed kernels |
 //! |---|---|---|

@@ -173,7 +173,7 @@ impl Default for GasParams {
 pub struct SimParams {
     /// Water or gas. Default water.
     pub kind: SimKind,
-    /// Grid resolution in cells. Default 64 x 32 x 8 (the seed's). Each >= 2.
+    /// Grid resolution in cells. Default 64 x 32 x 8 (the talk's). Each >= 2.
     pub dims: [usize; 3],
     /// World size of one cell. Default 1/32. Must be > 0.
     pub cell_size: f32,

@@ -51,13 +51,13 @@ pub struct DamBreak {
 
 impl Default for DamBreak {
     fn default() -> Self {
-        Self::seed()
+        Self::lbp2()
     }
 }
 
 impl DamBreak {
-    /// The seed's configuration: 16384 particles on 64x32x8.
-    pub fn seed() -> Self {
+    /// The talk's configuration: 16384 particles on 64x32x8.
+    pub fn lbp2() -> Self {
         Self {
             dims: [64, 32, 8],
             cell_size: 0.005,
@@ -81,7 +81,7 @@ impl DamBreak {
                 max_particles: 131072,
                 ..SimParams::water()
             },
-            ..Self::seed()
+            ..Self::lbp2()
         }
     }
 
@@ -320,7 +320,7 @@ impl FrameRecord {
 }
 
 /// A ready-made demo for the CLI's `voxlight fluid --sim water|gas`: the
-/// seed's dam break (water) or the gas plume, stepped a frame at a time.
+/// talk's dam break (water) or the gas plume, stepped a frame at a time.
 ///
 /// ```no_run
 /// use voxlight_flip::scenes::{Demo, FrameRecord};
@@ -346,7 +346,7 @@ impl Demo {
     pub fn new(kind: crate::params::SimKind) -> Result<Self> {
         match kind {
             crate::params::SimKind::Water => {
-                let dam = DamBreak::seed();
+                let dam = DamBreak::lbp2();
                 Ok(Self {
                     sim: dam.build()?,
                     dam: Some(dam),

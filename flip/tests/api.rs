@@ -101,7 +101,7 @@ fn coverage_downsampling_and_shape_rasterisation() {
 
 #[test]
 fn particles_avoid_a_solid_sphere() {
-    let mut sc = DamBreak::seed();
+    let mut sc = DamBreak::lbp2();
     sc.column_cells = 10;
     let mut sim = sc.build().unwrap();
     let h = sc.cell_size;
@@ -120,7 +120,7 @@ fn particles_avoid_a_solid_sphere() {
 
 #[test]
 fn plot_has_particles_and_solids() {
-    let mut sim = DamBreak::seed().build().unwrap();
+    let mut sim = DamBreak::lbp2().build().unwrap();
     sim.set_solid_scene(SolidScene::new().with_box([0.25, 0.0, 0.0], [0.27, 0.05, 1.0]))
         .unwrap();
     let img = plot_particles(&sim, 128, 64);

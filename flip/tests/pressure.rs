@@ -97,8 +97,8 @@ fn pcg_mic0_matches_dense_direct_solve() {
 
 #[test]
 fn mic0_needs_at_least_half_the_iterations_of_plain_cg() {
-    // a developed dam-break state on the seed's 64x32x8 grid
-    let sc = DamBreak::seed();
+    // a developed dam-break state on the talk's 64x32x8 grid
+    let sc = DamBreak::lbp2();
     let mut sim = sc.build().unwrap();
     for _ in 0..30 {
         sim.step(1.0 / 240.0).unwrap();
@@ -137,7 +137,7 @@ fn mic0_needs_at_least_half_the_iterations_of_plain_cg() {
 
 #[test]
 fn projection_removes_divergence_to_1e5_relative_within_200_iterations() {
-    let mut sc = DamBreak::seed();
+    let mut sc = DamBreak::lbp2();
     // the volume correction deliberately targets a non-zero divergence in
     // over-dense cells; measure the plain projection
     sc.params.volume_correction = 0.0;

@@ -6,7 +6,7 @@ use voxlight_flip::{fill_box_lattice, Particle, Sim, SimParams};
 
 #[test]
 fn scrolled_dam_break_matches_unscrolled_run() {
-    let mut sc = DamBreak::seed();
+    let mut sc = DamBreak::lbp2();
     sc.tank_margin_cells = 3;
     let dt = 1.0 / 480.0;
     let steps = 90; // T = 3.1

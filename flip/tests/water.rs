@@ -95,7 +95,7 @@ fn hydrostatic_rest_stays_still_and_keeps_volume() {
 #[test]
 fn dam_break_front_within_15_percent_of_martin_moyce_for_t_up_to_3() {
     let data = experiment();
-    let sc = DamBreak::seed();
+    let sc = DamBreak::lbp2();
     let mut sim = sc.build().unwrap();
     let mut series = vec![sc.front(&sim)];
     let mut series_q = vec![sc.front_quantile(&sim, 0.999)];
@@ -141,7 +141,7 @@ fn dam_break_front_within_15_percent_of_martin_moyce_for_t_up_to_3() {
 
 #[test]
 fn dam_break_keeps_volume_after_settling_10s() {
-    let sc = DamBreak::seed();
+    let sc = DamBreak::lbp2();
     let mut sim = sc.build().unwrap();
     let v0 = sim.fluid_volume();
     let n0 = sim.particles().len();
@@ -165,7 +165,7 @@ fn dam_break_keeps_volume_after_settling_10s() {
 
 #[test]
 fn high_cfl_substepping_stays_finite_and_bounded() {
-    let mut sc = DamBreak::seed();
+    let mut sc = DamBreak::lbp2();
     sc.params.cfl = 5.0;
     sc.params.max_substeps = 4;
     let mut sim = sc.build().unwrap();
@@ -277,7 +277,7 @@ fn one_and_two_threads_give_bit_identical_particles() {
             .build()
             .unwrap();
         pool.install(|| {
-            let mut sim = DamBreak::seed().build().unwrap();
+            let mut sim = DamBreak::lbp2().build().unwrap();
             for _ in 0..100 {
                 sim.step(1.0 / 240.0).unwrap();
             }
@@ -306,7 +306,7 @@ fn one_and_two_threads_give_bit_identical_particles() {
 
 #[test]
 fn cells_are_marked_from_particles() {
-    let sim = DamBreak::seed().build().unwrap();
+    let sim = DamBreak::lbp2().build().unwrap();
     let fluid = sim
         .cells()
         .iter()

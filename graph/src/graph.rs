@@ -258,11 +258,10 @@ impl Graph {
 
         // Phase 5: resolve texture sizes.
         let mut sizes = HashMap::new();
-        for (i, d) in decls.iter().enumerate() {
+        for d in &decls {
             for w in &d.writes {
                 if let AnyDesc::Texture(_) = w.desc {
-                    let s =
-                        resolve_size(w.slot, &decls, &writer, &labels[i], &mut BTreeSet::new())?;
+                    let s = resolve_size(w.slot, &decls, &writer, &labels, &mut BTreeSet::new())?;
                     sizes.insert(w.slot, s);
                 }
             }
@@ -316,14 +315,17 @@ pub(crate) fn usage_union(
     (t, b)
 }
 
+/// The size of `slot`, following relative sizes back through their writers; an error
+/// names the node that declared the bad relative size.
 fn resolve_size(
     slot: &'static str,
     decls: &[Declaration],
     writer: &HashMap<&'static str, usize>,
-    node: &str,
+    labels: &[String],
     visiting: &mut BTreeSet<&'static str>,
 ) -> Result<[u32; 3], GraphError> {
     let w = writer[slot];
+    let node = &labels[w];
     let desc = match &decls[w]
         .writes
         .iter()
@@ -359,7 +361,7 @@ fn resolve_size(
             if !visiting.insert(slot) {
                 return Err(bad("leads back to itself"));
             }
-            let base = resolve_size(of, decls, writer, node, visiting)?;
+            let base = resolve_size(of, decls, writer, labels, visiting)?;
             Ok([0, 1, 2].map(|k| ((base[k] as f32 * scale[k]).round() as u32).max(1)))
         }
     }

@@ -7,11 +7,15 @@
 //! [`Graph::compile`] reads as a list of phases, in the manner of Granite's `bake()`:
 //!
 //! 1. **declare** every node and index writers by slot (duplicate writers are errors);
-//! 2. **cull**: walk back from the requested outputs and drop every node that feeds none;
-//! 3. **validate**: every read has a producer, kinds agree, relative sizes resolve;
-//! 4. **order** the survivors with petgraph's topological sort (a cycle is an error);
-//! 5. **allocate** one GPU resource per slot, with the union of the usages declared;
-//! 6. **prepare** each node (pipelines, bind groups).
+//! 2. **validate** every node, culled or not: every read has a producer and kinds agree;
+//! 3. **order** all nodes with petgraph's topological sort (a cycle is an error wherever
+//!    it is);
+//! 4. **cull**: walk back from the requested outputs and drop every node that feeds none;
+//! 5. **size**: resolve relative texture sizes (a bad reference is an error);
+//! 6. **allocate** one GPU resource per slot, with the union of the usages declared;
+//! 7. **prepare** each node (pipelines, bind groups).
+//!
+//! Phases 1-5 are [`Graph::plan`] (pure, no GPU); [`Graph::compile`] adds 6 and 7.
 //!
 //! The result, [`CompiledGraph`], runs a frame and returns per-node GPU timestamps.
 //! Nothing in this crate knows about lighting.

@@ -12,7 +12,7 @@ use crate::slot::{kind, Slot};
 /// then [`record`](Node::record) once per frame.
 pub trait Node: Send {
     /// Unique label within a graph, e.g. `"voxelize"`. Also the prefix of its
-    /// parameters: `--set voxelize.slices=16`.
+    /// parameters: `--set voxelize.width=320`.
     fn label(&self) -> &str;
 
     /// Which technique this node implements (shown in DOT output and reports),

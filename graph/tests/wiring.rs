@@ -237,6 +237,16 @@ fn relative_sizes_resolve_and_bad_references_are_errors() {
         matches!(&e, GraphError::BadRelativeSize { slot, of, .. } if slot == "orphan" && of == "missing"),
         "{e}"
     );
+    // found through a chain (child is sized from orphan, declared first): the error
+    // still names the node whose reference is bad, not the one being sized
+    let mut g = Graph::new();
+    g.add(Half("orphan", "child")).unwrap();
+    g.add(Half("missing", "orphan")).unwrap();
+    let e = g.plan(&["child"]).unwrap_err();
+    assert!(
+        matches!(&e, GraphError::BadRelativeSize { node, of, .. } if node == "orphan" && of == "missing"),
+        "{e}"
+    );
 }
 
 #[test]

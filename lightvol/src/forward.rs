@@ -21,7 +21,7 @@ pub const DEPTH: TextureSlot = Slot::new("depth");
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ForwardParams {
-    /// Specular power (seed: every LBP material used the default, 22).
+    /// Specular power (talk: every LBP material used the default, 22).
     pub specular_power: f32,
     /// Offset of the volume lookup along the normal, in light-volume voxels, so a
     /// surface is not shadowed by its own voxel. 0.25 measured best against the

@@ -1,4 +1,4 @@
-//! The irradiance volume and forward shading (seed: "splat lights into irradiance
+//! The irradiance volume and forward shading (talk: "splat lights into irradiance
 //! volume in same space (fp16, 180p)", "forward renderer now just samples the light
 //! volumes once per pixel").
 //!
@@ -6,7 +6,7 @@
 //!   RGB intensity with the `(1 - d)` falloff baked in, [`SH1`] = monochrome direction.
 //!   How much of each light reaches a voxel is a pluggable [`Visibility`] term: none
 //!   here ([`Unshadowed`], LBP0's leaking volumes); the `voxlight-shadow` crate supplies
-//!   the seed's raymarched gather. The node that writes `sh0`/`sh1` is the swap point
+//!   the talk's raymarched gather. The node that writes `sh0`/`sh1` is the swap point
 //!   for other propagation techniques.
 //! * [`ForwardNode`] rasterizes the scene and samples the volumes once per pixel:
 //!   `SH0.rgb * dot(SH1, N)` diffuse (so `(1 - d)^2` overall), a specular lobe of

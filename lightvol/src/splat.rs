@@ -12,9 +12,9 @@ use voxlight_voxel::gpu::LightGpu;
 use voxlight_voxel::slots::{COVERAGE_MRT, FRAME, LIGHTS, VOLUME};
 use voxlight_voxel::Placement;
 
-/// RGB light intensity with falloff and visibility, fp16 3D (seed: "'SH0' colour intensity").
+/// RGB light intensity with falloff and visibility, fp16 3D (talk: "'SH0' colour intensity").
 pub const SH0: TextureSlot = Slot::new("sh0");
-/// Monochrome direction (xyz) and mean falloff (w), fp16 3D (seed: "'SH1' light direction").
+/// Monochrome direction (xyz) and mean falloff (w), fp16 3D (talk: "'SH1' light direction").
 pub const SH1: TextureSlot = Slot::new("sh1");
 
 /// How much of a light reaches a voxel: the pluggable part of the splat.
@@ -71,7 +71,7 @@ impl Visibility for Unshadowed {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SplatParams {
-    /// Light-volume resolution relative to the coverage (seed: 360p x 16 -> 180p x 8).
+    /// Light-volume resolution relative to the coverage (talk: 360p x 16 -> 180p x 8).
     pub resolution_scale: f32,
 }
 
@@ -143,7 +143,7 @@ impl Node for SplatNode {
             d.read(slot, T::TEXTURE_BINDING);
         }
         let s = self.params.resolution_scale;
-        // coverage_mrt has 4 layers of 4 slices: z = 16 * scale (seed: 180p x 8)
+        // coverage_mrt has 4 layers of 4 slices: z = 16 * scale (talk: 180p x 8)
         let desc = TextureDesc {
             size: Size::Relative {
                 of: COVERAGE_MRT.name(),

@@ -9,10 +9,10 @@ use voxlight_graph::{
 };
 use voxlight_voxel::slots::COVERAGE_MRT;
 
-/// Full-resolution coverage, R32Float 3D (seed: 360p x 16 greyscale slices).
+/// Full-resolution coverage, R32Float 3D (talk: 360p x 16 greyscale slices).
 pub const COVERAGE: TextureSlot = Slot::new("coverage");
 /// Blurred, downsampled coverage, R32Float 3D with [`LEVELS`] mips
-/// (seed: 180p x 16, 90p x 8, 45p x 4).
+/// (talk: 180p x 16, 90p x 8, 45p x 4).
 pub const PYRAMID: TextureSlot = Slot::new("pyramid");
 /// Mip levels of [`PYRAMID`].
 pub const LEVELS: u32 = 3;

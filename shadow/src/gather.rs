@@ -6,15 +6,15 @@ use voxlight_graph::{ParamError, TextureSlot};
 use voxlight_lightvol::{SplatNode, Visibility};
 use voxlight_pyramid::{LEVELS, PYRAMID};
 
-/// Parameters of the gather (`--set shadow.KEY=VALUE`), defaults from the seed's code.
+/// Parameters of the gather (`--set shadow.KEY=VALUE`), defaults from the talk's code.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GatherParams {
-    /// Taps toward the light (seed: `const int samples = 24`).
+    /// Taps toward the light (talk: `const int samples = 24`).
     pub samples: u32,
-    /// Longest march, in volume texture space (seed: `const float max_length = .875`).
+    /// Longest march, in volume texture space (talk: `const float max_length = .875`).
     pub max_length: f32,
-    /// Darkening per unit of occlusion (seed: `env *= saturate(1 - occ * .75)`).
+    /// Darkening per unit of occlusion (talk: `env *= saturate(1 - occ * .75)`).
     pub strength: f32,
     /// Pyramid level sampled (0 = 180p x 16).
     pub level: f32,
@@ -49,7 +49,7 @@ impl Params for GatherParams {
     }
 }
 
-/// The seed's raymarched gather through the coverage pyramid.
+/// The talk's raymarched gather through the coverage pyramid.
 #[derive(Clone, Debug, Default)]
 pub struct Gather {
     /// Its parameters.

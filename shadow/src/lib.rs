@@ -1,4 +1,4 @@
-//! Shadows for the light volume (seed: "in a quick hack we just sampled the voxel
+//! Shadows for the light volume (talk: "in a quick hack we just sampled the voxel
 //! texture 24 times towards the light. It was fast! Real raycast shadows FTW!").
 //!
 //! [`Gather`] is the raymarched visibility used while each light is splatted: from a

@@ -89,7 +89,13 @@ fn slab_casts_a_shadow() {
         min(&beside_ratio)
     );
     assert!(shadow_ratio.len() > 10 && beside_ratio.len() > 10);
-    // one opaque layer: the seed's strength .75 leaves at most ~25% (+ blur)
-    assert!(max(&shadow_ratio) < 0.4, "shadow too light");
-    assert!(min(&beside_ratio) > 0.9, "light side darkened");
+    // one opaque layer counted once: the talk's strength .75 leaves 1 - .75 = 25%
+    // (fp16 storage of both volumes: ~1e-3 relative)
+    let (m, hi) = (mean(&shadow_ratio), max(&shadow_ratio));
+    assert!(
+        (m - 0.25).abs() < 0.01 && hi < 0.26,
+        "behind the slab: mean {m}, max {hi}; expected 0.25"
+    );
+    let lo = min(&beside_ratio);
+    assert!(lo > 0.99, "light side darkened to {lo}");
 }

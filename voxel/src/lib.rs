@@ -5,7 +5,7 @@
 //! * [`VoxelizeNode`] places the volume in world space ([`Placement`]: fitted to the
 //!   scene, origin snapped to whole voxels, clamped to a maximum extent) and renders the
 //!   scene once with an orthographic camera into 4 RGBA16F targets = 16 slices of
-//!   *coverage* (seed: "render to 360p x 4MRTs -> 16 slices in one pass"), each
+//!   *coverage* (talk: "render to 360p x 4MRTs -> 16 slices in one pass"), each
 //!   front-facing fragment adding `saturate(zthick - abs(slice - zcen)) * alpha`.
 //!
 //! The GPU layouts every later node shares ([`gpu`], `shaders/common.wgsl`) live here

@@ -1,4 +1,4 @@
-//! Where the volume sits in world space (seed: "but now in world space. world is
+//! Where the volume sits in world space (talk: "but now in world space. world is
 //! flat-ish; quantize to stop crawling; clamp maximum size").
 
 use glam::Vec3;

@@ -14,20 +14,20 @@ use crate::gpu::{draw_scene, vertex_layout, VolumeGpu};
 use crate::placement::Placement;
 use crate::slots::{COVERAGE_MRT, DRAW, INDICES, OBJECTS, VERTICES, VOLUME};
 
-/// Coverage slices: 4 render targets x RGBA (seed: "360p x 4MRTs -> 16 slices").
+/// Coverage slices: 4 render targets x RGBA (talk: "360p x 4MRTs -> 16 slices").
 pub const SLICES: u32 = 16;
 
 /// Parameters of the voxelize node (`--set voxelize.KEY=VALUE`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct VoxelParams {
-    /// Coverage width in voxels (seed: 360p, i.e. 640 at 16:9).
+    /// Coverage width in voxels (talk: 360p, i.e. 640 at 16:9).
     pub width: u32,
-    /// Coverage height in voxels (seed: 360).
+    /// Coverage height in voxels (talk: 360).
     pub height: u32,
-    /// Snap the volume origin to whole voxels (seed: "quantize to stop crawling").
+    /// Snap the volume origin to whole voxels (talk: "quantize to stop crawling").
     pub snap: bool,
-    /// Largest world extent the volume covers per axis (seed: "clamp maximum size");
+    /// Largest world extent the volume covers per axis (talk: "clamp maximum size");
     /// its textures span one snapping unit more (see [`Placement::fit`]).
     pub max_extent: [f32; 3],
     /// World-space margin around the scene bounds.

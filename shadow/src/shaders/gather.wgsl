@@ -17,7 +17,7 @@ fn visibility(pos: vec3<f32>, to_light: vec3<f32>) -> f32 {
     for (var i = samples; i > 1; i--) {
         let samp = textureSampleLevel(coverage_tex, coverage_sampler, pos + ff * f32(i) / f32(samples), vis_params.w).r;
         occ += saturate(samp - last);
-        // The seed's snippet never updates `last`, which would count every tap's
+        // The talk's snippet never updates `last`, which would count every tap's
         // coverage; its evident intent is to count only where coverage rises.
         last = samp;
     }

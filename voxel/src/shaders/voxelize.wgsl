@@ -1,6 +1,6 @@
 // Voxelize: one orthographic pass into 4 RGBA targets = 16 coverage slices.
 // Each front-facing fragment covers [front - thickness, front] in z (the back is a
-// fixed per-object thickness behind the front, the seed's "good enough"), box-filtered
+// fixed per-object thickness behind the front, the talk's "good enough"), box-filtered
 // per slice: saturate(zthick - abs(slice - zcen)) * alpha, additively blended.
 
 @group(0) @binding(0) var<uniform> volume: Volume;
