@@ -113,8 +113,7 @@ impl CompiledGraph {
             }
         }
         if let Some(e) = pollster::block_on(alloc_scope.pop()) {
-            return Err(GraphError::Pipeline {
-                node: "allocation".into(),
+            return Err(GraphError::Allocation {
                 message: e.to_string(),
             });
         }
@@ -194,8 +193,7 @@ impl CompiledGraph {
         gpu.wait()?;
         let wall_ms = start.elapsed().as_secs_f64() * 1e3;
         if let Some(e) = pollster::block_on(guard.pop()) {
-            return Err(GraphError::Pipeline {
-                node: "frame".into(),
+            return Err(GraphError::Frame {
                 message: e.to_string(),
             });
         }

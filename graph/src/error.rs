@@ -118,6 +118,18 @@ pub enum GraphError {
         /// The validation message from wgpu or naga.
         message: String,
     },
+    /// The device refused a slot's texture or buffer (its label is the slot name).
+    #[error("allocating the graph's resources: {message}")]
+    Allocation {
+        /// The validation message from wgpu.
+        message: String,
+    },
+    /// The device reported a validation error while the frame ran.
+    #[error("running the frame: {message}")]
+    Frame {
+        /// The validation message from wgpu (it names the pass or resource).
+        message: String,
+    },
     /// A node parameter was rejected.
     #[error(transparent)]
     Param(#[from] ParamError),

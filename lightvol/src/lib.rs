@@ -21,7 +21,7 @@ mod tonemap;
 
 pub use forward::{ForwardNode, ForwardParams, DEPTH, HDR};
 pub use splat::{
-    splat_cpu, voxel_centre, SplatNode, SplatParams, Unshadowed, Visibility, SH0, SH1,
+    splat_cpu, splat_source, voxel_centre, SplatNode, SplatParams, Unshadowed, Visibility, SH0, SH1,
 };
 pub use tonemap::{tonemap_cpu, TonemapNode, TonemapParams, LDR};
 

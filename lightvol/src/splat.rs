@@ -17,6 +17,12 @@ pub const SH0: TextureSlot = Slot::new("sh0");
 /// Monochrome direction (xyz) and mean falloff (w), fp16 3D (talk: "'SH1' light direction").
 pub const SH1: TextureSlot = Slot::new("sh1");
 
+/// The splat shader as the node compiles it: the shared voxel helpers, the splat body
+/// and `visibility`'s `fn visibility`.
+pub fn splat_source(visibility: &dyn Visibility) -> String {
+    voxlight_voxel::with_common(&format!("{}\n{}", crate::SPLAT_WGSL, visibility.wgsl()))
+}
+
 /// How much of a light reaches a voxel: the pluggable part of the splat.
 ///
 /// `wgsl()` must define `fn visibility(pos: vec3<f32>, to_light: vec3<f32>) -> f32`
@@ -158,11 +164,7 @@ impl Node for SplatNode {
     }
     fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
         let device = ctx.device;
-        let src = voxlight_voxel::with_common(&format!(
-            "{}\n{}",
-            crate::SPLAT_WGSL,
-            self.visibility.wgsl()
-        ));
+        let src = splat_source(self.visibility.as_ref());
         let module = create_shader(device, &self.label, "splat.wgsl", &src)?;
         use voxlight_graph::layout;
         use wgpu::{ShaderStages as S, TextureViewDimension as D};

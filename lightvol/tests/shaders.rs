@@ -1,11 +1,12 @@
 //! Every WGSL file of this crate, assembled as at runtime, validated by naga on the CPU.
 
-use voxlight_lightvol::{Unshadowed, Visibility, FORWARD_WGSL, SPLAT_WGSL, TONEMAP_WGSL};
+use voxlight_lightvol::{splat_source, Unshadowed, FORWARD_WGSL, TONEMAP_WGSL};
 use voxlight_voxel::with_common;
 
 #[test]
 fn lightvol_shaders_validate() {
-    let splat = with_common(&format!("{SPLAT_WGSL}\n{}", Unshadowed.wgsl()));
+    // the splat through the function the node itself compiles
+    let splat = splat_source(&Unshadowed);
     for (name, src) in [
         ("splat.wgsl", splat),
         ("forward.wgsl", with_common(FORWARD_WGSL)),

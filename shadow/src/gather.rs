@@ -16,7 +16,8 @@ pub struct GatherParams {
     pub max_length: f32,
     /// Darkening per unit of occlusion (talk: `env *= saturate(1 - occ * .75)`).
     pub strength: f32,
-    /// Pyramid level sampled (0 = 180p x 16).
+    /// Pyramid level sampled (0 = 180p x 16); a fractional level blends the two
+    /// nearest, as `textureSampleLevel` does.
     pub level: f32,
 }
 

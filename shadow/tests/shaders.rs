@@ -2,11 +2,9 @@
 
 #[test]
 fn gather_shader_validates() {
-    let src = voxlight_voxel::with_common(&format!(
-        "{}\n{}",
-        voxlight_lightvol::SPLAT_WGSL,
-        voxlight_shadow::GATHER_WGSL
-    ));
+    // the source the splat node compiles with the gather as its visibility term
+    let src = voxlight_lightvol::splat_source(&voxlight_shadow::Gather::default());
+    assert!(src.contains(voxlight_shadow::GATHER_WGSL));
     voxlight_graph::validate_wgsl("splat.wgsl + gather.wgsl", &src)
         .unwrap_or_else(|e| panic!("{e}"));
 }
