@@ -26,7 +26,8 @@ use crate::util::Rng;
 pub struct StageTimings {
     /// Spawning, ageing, cooling.
     pub spawn: f64,
-    /// Cell keys, removal and counting sort, cell markers.
+    /// Removal and counting sort, cell markers (and the cell keys when particles
+    /// were spawned or expired; otherwise the advection pass keys them).
     pub sort: f64,
     /// Particle-to-grid gather (and, alongside it, the face masks and the
     /// extrapolation plan), boundary, extrapolation, saving old velocities.
@@ -37,7 +38,7 @@ pub struct StageTimings {
     pub pressure: f64,
     /// Extrapolation, velocity update and grid-to-particle FLIP/PIC blend.
     pub g2p: f64,
-    /// RK2 advection with collision.
+    /// RK2 advection with collision, and each moved particle's cell key.
     pub advect: f64,
     /// Whole step.
     pub total: f64,
