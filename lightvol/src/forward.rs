@@ -8,7 +8,7 @@ use voxlight_graph::{
     TextureSlot,
 };
 use voxlight_voxel::gpu::{draw_scene, vertex_layout};
-use voxlight_voxel::slots::{DRAW, FRAME, INDICES, OBJECTS, VERTICES, VOLUME};
+use voxlight_voxel::slots::{DRAW, FRAME, INDICES, OBJECTS, VERTICES, PLACEMENT};
 
 use crate::splat::{SH0, SH1};
 
@@ -107,7 +107,7 @@ impl Node for ForwardNode {
             .read(DRAW, B::INDIRECT)
             .read(OBJECTS, B::STORAGE)
             .read(FRAME, B::UNIFORM)
-            .read(VOLUME, B::UNIFORM)
+            .read(PLACEMENT, B::UNIFORM)
             .read(SH0, T::TEXTURE_BINDING)
             .read(SH1, T::TEXTURE_BINDING);
         let [w, h] = self.size;
@@ -185,7 +185,7 @@ impl Node for ForwardNode {
             layout: &pipeline.get_bind_group_layout(0),
             entries: &voxlight_graph::layout::entries([
                 ctx.res.buffer(FRAME)?.as_entire_binding(),
-                ctx.res.buffer(VOLUME)?.as_entire_binding(),
+                ctx.res.buffer(PLACEMENT)?.as_entire_binding(),
                 ctx.res.buffer(OBJECTS)?.as_entire_binding(),
                 wgpu::BindingResource::TextureView(ctx.res.view(SH0)?),
                 wgpu::BindingResource::TextureView(ctx.res.view(SH1)?),

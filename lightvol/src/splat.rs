@@ -9,7 +9,7 @@ use voxlight_graph::{
     TextureDesc, TextureSlot,
 };
 use voxlight_voxel::gpu::LightGpu;
-use voxlight_voxel::slots::{COVERAGE_MRT, FRAME, LIGHTS, VOLUME};
+use voxlight_voxel::slots::{COVERAGE_MRT, FRAME, LIGHTS, PLACEMENT};
 use voxlight_voxel::Placement;
 
 /// RGB light intensity with falloff and visibility, fp16 3D (talk: "'SH0' colour intensity").
@@ -142,7 +142,7 @@ impl Node for SplatNode {
     }
     fn declare(&self, d: &mut Declare) {
         use wgpu::{BufferUsages as B, TextureUsages as T};
-        d.read(VOLUME, B::UNIFORM)
+        d.read(PLACEMENT, B::UNIFORM)
             .read(FRAME, B::UNIFORM)
             .read(LIGHTS, B::STORAGE);
         if let Some(slot) = self.visibility.reads() {
@@ -219,7 +219,7 @@ impl Node for SplatNode {
             label: Some("splat"),
             layout: &l0,
             entries: &voxlight_graph::layout::entries([
-                ctx.res.buffer(VOLUME)?.as_entire_binding(),
+                ctx.res.buffer(PLACEMENT)?.as_entire_binding(),
                 ctx.res.buffer(FRAME)?.as_entire_binding(),
                 ctx.res.buffer(LIGHTS)?.as_entire_binding(),
                 wgpu::BindingResource::TextureView(sh0_view),

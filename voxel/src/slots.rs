@@ -15,6 +15,6 @@ pub const DRAW: BufferSlot = Slot::new("draw");
 /// Camera and frame constants (`gpu::FrameGpu`, uniform).
 pub const FRAME: BufferSlot = Slot::new("frame");
 /// World-space placement of the volume (`gpu::VolumeGpu`, uniform).
-pub const VOLUME: BufferSlot = Slot::new("volume");
+pub const PLACEMENT: BufferSlot = Slot::new("placement");
 /// 4 RGBA16F layers = 16 coverage slices at the voxelization resolution.
 pub const COVERAGE_MRT: TextureSlot = Slot::new("coverage_mrt");

@@ -12,7 +12,7 @@ use voxlight_scene::{Aabb, Scene};
 
 use crate::gpu::{draw_scene, vertex_layout, VolumeGpu};
 use crate::placement::Placement;
-use crate::slots::{COVERAGE_MRT, DRAW, INDICES, OBJECTS, VERTICES, VOLUME};
+use crate::slots::{COVERAGE_MRT, DRAW, INDICES, OBJECTS, VERTICES, PLACEMENT};
 
 /// Coverage slices: 4 render targets x RGBA (talk: "360p x 4MRTs -> 16 slices").
 pub const SLICES: u32 = 16;
@@ -67,7 +67,7 @@ impl Params for VoxelParams {
     }
 }
 
-/// Renders the scene into [`COVERAGE_MRT`] and publishes the placement in [`VOLUME`].
+/// Renders the scene into [`COVERAGE_MRT`] and publishes the placement in [`PLACEMENT`].
 pub struct VoxelizeNode {
     params: VoxelParams,
     bounds: Aabb,
@@ -155,7 +155,7 @@ impl Node for VoxelizeNode {
             },
         );
         d.write(
-            VOLUME,
+            PLACEMENT,
             BufferDesc {
                 size: std::mem::size_of::<VolumeGpu>() as u64,
                 usage: B::UNIFORM | B::COPY_DST,
@@ -246,7 +246,7 @@ impl Node for VoxelizeNode {
             label: Some("voxelize"),
             layout: &layout,
             entries: &voxlight_graph::layout::entries([
-                ctx.res.buffer(VOLUME)?.as_entire_binding(),
+                ctx.res.buffer(PLACEMENT)?.as_entire_binding(),
                 ctx.res.buffer(OBJECTS)?.as_entire_binding(),
             ]),
         }));
@@ -274,7 +274,7 @@ impl Node for VoxelizeNode {
             coverage_size: [res[0], res[1], res[2], 0],
         };
         ctx.queue
-            .write_buffer(ctx.res.buffer(VOLUME)?, 0, bytemuck::bytes_of(&vol));
+            .write_buffer(ctx.res.buffer(PLACEMENT)?, 0, bytemuck::bytes_of(&vol));
         let attachments: Vec<Option<wgpu::RenderPassColorAttachment>> = self
             .layers
             .iter()
