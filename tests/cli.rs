@@ -311,7 +311,10 @@ fn reference_output_must_be_exr_so_the_png_preview_cannot_replace_it() {
     let (ok, _, err) = voxlight(&["reference", "-o", out.to_str().unwrap(), "--width", "8"]);
     assert!(!ok, "a .png output was accepted");
     assert!(err.contains("--output") && err.contains(".exr"), "{err}");
-    assert!(!out.exists(), "nothing may be written when the output is refused");
+    assert!(
+        !out.exists(),
+        "nothing may be written when the output is refused"
+    );
 }
 
 #[test]

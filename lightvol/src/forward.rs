@@ -8,7 +8,7 @@ use voxlight_graph::{
     TextureSlot,
 };
 use voxlight_voxel::gpu::{draw_scene, vertex_layout};
-use voxlight_voxel::slots::{DRAW, FRAME, INDICES, OBJECTS, VERTICES, PLACEMENT};
+use voxlight_voxel::slots::{DRAW, FRAME, INDICES, OBJECTS, PLACEMENT, VERTICES};
 
 use crate::splat::{SH0, SH1};
 

@@ -17,7 +17,11 @@ fn broken_scenes_fail_with_useful_errors() {
         .filter(|p| p.extension().is_some_and(|e| e == "ron"))
         .collect();
     files.sort();
-    assert_eq!(files.len(), 33, "broken scenes found (update the count with the README)");
+    assert_eq!(
+        files.len(),
+        33,
+        "broken scenes found (update the count with the README)"
+    );
 
     let mut failures = Vec::new();
     for path in &files {

@@ -12,7 +12,7 @@ use voxlight_scene::{Aabb, Scene};
 
 use crate::gpu::{draw_scene, vertex_layout, VolumeGpu};
 use crate::placement::Placement;
-use crate::slots::{COVERAGE_MRT, DRAW, INDICES, OBJECTS, VERTICES, PLACEMENT};
+use crate::slots::{COVERAGE_MRT, DRAW, INDICES, OBJECTS, PLACEMENT, VERTICES};
 
 /// Coverage slices: 4 render targets x RGBA (talk: "360p x 4MRTs -> 16 slices").
 pub const SLICES: u32 = 16;

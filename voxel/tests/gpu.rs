@@ -111,7 +111,11 @@ fn a_refused_size_change_after_compiling_keeps_the_old_size() {
         .unwrap_or_else(|e| panic!("{e}"));
     let e = cg.set_param("voxelize.width", "64").unwrap_err();
     assert!(e.to_string().contains("voxelize.width"), "{e}");
-    assert_eq!(cg.params()["voxelize"]["width"], 32, "the refused value stuck");
+    assert_eq!(
+        cg.params()["voxelize"]["width"],
+        32,
+        "the refused value stuck"
+    );
     // a change that keeps the resources still applies
     cg.set_param("voxelize.anchor_shift", "[0.5, 0.0, 0.0]")
         .unwrap();
