@@ -349,63 +349,63 @@ pub(crate) const FACE_FREE: u8 = 0; // neither side fluid: extrapolated
 pub(crate) const FACE_FLUID: u8 = 1; // a fluid side, no solid side: solved
 pub(crate) const FACE_WALL: u8 = 2; // exactly one solid side: zero normal velocity
 
-/// Builds the face masks of the three components from cell markers
-/// (`apply_boundary_markers`). Outside the grid counts as solid for a
-/// closed boundary and as air for an open one.
-pub(crate) fn face_masks(
+/// Builds the face mask of component `c` from cell markers
+/// (`apply_boundary_markers`) inside `region` (faces outside it stay
+/// [`FACE_FREE`]). Outside the grid counts as solid for a closed boundary
+/// and as air for an open one.
+pub(crate) fn face_mask(
     dims: [usize; 3],
     cells: &[CellType],
     closed: bool,
     region: &Region,
-) -> [Vec<u8>; 3] {
+    c: usize,
+) -> Vec<u8> {
     let outside = if closed {
         CellType::Solid
     } else {
         CellType::Air
     };
-    let classify = |a: CellType, b: CellType| -> u8 {
-        let sa = a == CellType::Solid;
-        let sb = b == CellType::Solid;
-        if sa != sb {
-            FACE_WALL
-        } else if sa {
-            FACE_FREE
-        } else if a == CellType::Fluid || b == CellType::Fluid {
-            FACE_FLUID
-        } else {
-            FACE_FREE
+    // face class by (lower cell, upper cell) marker: one solid side is a
+    // wall, a fluid side without solid is solved, anything else is free
+    const CLASS: [[u8; 3]; 3] = {
+        let (a, f, s) = (0usize, 1usize, 2usize);
+        let mut t = [[FACE_FREE; 3]; 3];
+        t[a][f] = FACE_FLUID;
+        t[f][a] = FACE_FLUID;
+        t[f][f] = FACE_FLUID;
+        t[a][s] = FACE_WALL;
+        t[s][a] = FACE_WALL;
+        t[f][s] = FACE_WALL;
+        t[s][f] = FACE_WALL;
+        t
+    };
+    let fd = face_dims(dims, c);
+    let mut m = vec![FACE_FREE; fd.iter().product()];
+    let stride = [1usize, dims[0], dims[0] * dims[1]][c];
+    let (ri, rj, rk) = (region.faces(c, 0), region.faces(c, 1), region.faces(c, 2));
+    for k in rk {
+        for j in rj.clone() {
+            let frow = fd[0] * (j + fd[1] * k);
+            let crow = dims[0] * (j + dims[1] * k);
+            for i in ri.clone() {
+                let pos = [i, j, k][c];
+                // the cell above the face has the face's own index; the one
+                // below is a stride lower along c
+                let hi = if pos < dims[c] {
+                    cells[crow + i]
+                } else {
+                    outside
+                };
+                let lo = if pos > 0 {
+                    cells[crow + i - stride]
+                } else {
+                    outside
+                };
+                m[frow + i] = CLASS[lo as usize][hi as usize];
+            }
         }
-    };
-    let cstride = [1usize, dims[0], dims[0] * dims[1]];
-    let mk = |c: usize| -> Vec<u8> {
-        let fd = face_dims(dims, c);
-        let mut m = vec![0u8; fd.iter().product()];
-        let (ri, rj, rk) = (region.faces(c, 0), region.faces(c, 1), region.faces(c, 2));
-        m.par_chunks_mut(fd[0]).enumerate().for_each(|(row, out)| {
-            let j = row % fd[1];
-            let k = row / fd[1];
-            if !rj.contains(&j) || !rk.contains(&k) {
-                return;
-            }
-            let q = [0usize, j, k];
-            for (i, o) in out.iter_mut().enumerate().take(ri.end).skip(ri.start) {
-                let mut qq = q;
-                qq[0] = i;
-                let pos = qq[c];
-                let cell_hi = (pos < dims[c]).then(|| i + dims[0] * (j + dims[1] * k));
-                let cell_lo = (pos > 0).then(|| {
-                    // same (i, j, k) one step down along c
-                    (if c == 0 { i - 1 } else { i }) + dims[0] * (j + dims[1] * k)
-                        - if c == 0 { 0 } else { cstride[c] }
-                });
-                let a = cell_lo.map_or(outside, |x| cells[x]);
-                let b = cell_hi.map_or(outside, |x| cells[x]);
-                *o = classify(a, b);
-            }
-        });
-        m
-    };
-    [mk(0), mk(1), mk(2)]
+    }
+    m
 }
 
 /// One extrapolation layer: (face, neighbours from earlier layers, count).
@@ -424,14 +424,17 @@ pub(crate) struct ExtrapolationPlan {
 }
 
 impl ExtrapolationPlan {
-    /// Breadth-first layers (Jacobi order, deterministic) up to `layers`
-    /// rings beyond the valid (fluid or wall) faces.
-    pub(crate) fn new(
+    /// The face masks of the three components (see [`face_mask`]) and the
+    /// extrapolation plan built from them: breadth-first layers (Jacobi
+    /// order, deterministic) up to `layers` rings beyond the valid (fluid
+    /// or wall) faces. One task per component.
+    pub(crate) fn build(
         dims: [usize; 3],
-        masks: &[Vec<u8>; 3],
+        cells: &[CellType],
+        closed: bool,
         layers: u32,
         region: &Region,
-    ) -> Self {
+    ) -> ([Vec<u8>; 3], Self) {
         let mut plan = Self {
             layers: Default::default(),
             walls: Default::default(),
@@ -440,16 +443,20 @@ impl ExtrapolationPlan {
         let per_comp: Vec<_> = (0..3)
             .into_par_iter()
             .map(|c| {
+                let mask = face_mask(dims, cells, closed, region, c);
                 let r = [region.faces(c, 0), region.faces(c, 1), region.faces(c, 2)];
-                Self::component(face_dims(dims, c), &masks[c], layers.min(250) as u8, r)
+                let p = Self::component(face_dims(dims, c), &mask, layers.min(250) as u8, r);
+                (mask, p)
             })
             .collect();
-        for (c, (l, w, f)) in per_comp.into_iter().enumerate() {
+        let mut masks: [Vec<u8>; 3] = Default::default();
+        for (c, (m, (l, w, f))) in per_comp.into_iter().enumerate() {
+            masks[c] = m;
             plan.layers[c] = l;
             plan.walls[c] = w;
             plan.free[c] = f;
         }
-        plan
+        (masks, plan)
     }
 
     /// Sets wall faces to zero normal velocity (`apply_boundary_velocity`).

@@ -319,32 +319,58 @@ fn pcg_small(
     if settled(&mut stats, x, rn, target) {
         return stats;
     }
-    let precon: Option<Vec<f64>> = match params.preconditioner {
+    // MIC(0) in a form whose sweeps carry one multiply-add from unknown
+    // to unknown. With `p` the inverse pivots, the sweeps of
+    // [`apply_preconditioner`] are
+    //   forward   z_i = p_i (r_i + sum over lower l of p_l z_l)
+    //   backward  z_i = p_i (z_i + p_i sum over upper u of z_u).
+    // With w_i = p_i z_i after the forward sweep, and since a fluid -x
+    // (+x) neighbour is always unknown i - 1 (i + 1) in x-fastest order:
+    //   forward   w_i = pp_i (r_i + w_-y + w_-z) + fx_i w_(i-1)
+    //   backward  z_i = w_i + pp_i (z_+y + z_+z) + bx_i z_(i+1)
+    // where pp_i = p_i^2 and fx_i / bx_i is pp_i when the -x / +x
+    // neighbour is fluid, else 0. The same operator, up to rounding.
+    struct Mic {
+        pp: Vec<f64>,
+        fx: Vec<f64>,
+        bx: Vec<f64>,
+    }
+    let precon: Option<Mic> = match params.preconditioner {
         Preconditioner::Mic0 { tau, sigma } => {
-            let mut p = form_preconditioner(sys, tau, sigma);
-            p.push(0.0);
-            Some(p)
+            let p = form_preconditioner(sys, tau, sigma);
+            let pp: Vec<f64> = p.iter().map(|v| v * v).collect();
+            let side = |s: usize| -> Vec<f64> {
+                (0..n)
+                    .map(|i| if sys.nbr[i][s] != NONE { pp[i] } else { 0.0 })
+                    .collect()
+            };
+            Some(Mic {
+                fx: side(0),
+                bx: side(1),
+                pp,
+            })
         }
         Preconditioner::None => None,
     };
     // z = M^-1 r, returns z . r
     let precond = |r: &[f64], z: &mut [f64]| -> f64 {
         match &precon {
-            Some(p) => {
+            Some(mic) => {
+                let (pp, fx, bx) = (&mic.pp, &mic.fx, &mic.bx);
+                let mut prev = 0.0;
                 for i in 0..n {
                     let m = &nb[i];
-                    let t = r[i]
-                        + p[m[0] as usize] * z[m[0] as usize]
-                        + p[m[2] as usize] * z[m[2] as usize]
-                        + p[m[4] as usize] * z[m[4] as usize];
-                    z[i] = t * p[i];
+                    let wi = pp[i] * (r[i] + (z[m[2] as usize] + z[m[4] as usize])) + fx[i] * prev;
+                    z[i] = wi;
+                    prev = wi;
                 }
                 let mut d = 0.0;
+                let mut next = 0.0;
                 for i in (0..n).rev() {
                     let m = &nb[i];
-                    let s = z[m[1] as usize] + z[m[3] as usize] + z[m[5] as usize];
-                    let zi = (z[i] + p[i] * s) * p[i];
+                    let zi = (z[i] + pp[i] * (z[m[3] as usize] + z[m[5] as usize])) + bx[i] * next;
                     z[i] = zi;
+                    next = zi;
                     d += zi * r[i];
                 }
                 d

@@ -12,7 +12,7 @@ use crate::error::{check_finite3, check_positive, FlipError, Result};
 use crate::forces::{
     add_buoyancy, add_uniform, add_vorticity_confinement, enstrophy, world_to_grid_accel,
 };
-use crate::grid::{face_masks, CellType, ExtrapolationPlan, GridFrame, MacGrid, Region};
+use crate::grid::{CellType, ExtrapolationPlan, GridFrame, MacGrid, Region};
 use crate::params::{Boundary, SimKind, SimParams};
 use crate::particles::{Particle, Particles};
 use crate::pressure::{add_gradient, pcg, PoissonSystem, SolveStats};
@@ -425,9 +425,13 @@ impl Sim {
                     &self.cells,
                     self.params.extrapolation_layers as usize + 2,
                 );
-                let masks = face_masks(dims, &self.cells, closed, &region);
-                let plan =
-                    ExtrapolationPlan::new(dims, &masks, self.params.extrapolation_layers, &region);
+                let (masks, plan) = ExtrapolationPlan::build(
+                    dims,
+                    &self.cells,
+                    closed,
+                    self.params.extrapolation_layers,
+                    &region,
+                );
                 (region, masks, plan)
             },
             || {

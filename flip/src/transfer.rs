@@ -204,25 +204,24 @@ fn crop(buf: &mut [f64], px_n: usize, py_n: usize, nx: usize, ny: usize, clamp: 
     out
 }
 
-/// Weighted averages (`sum / weight`, 0 where no weight reaches).
-fn normalise(sum: &[f64], w: &[f64]) -> Vec<f64> {
-    sum.iter()
-        .zip(w)
-        .map(|(&s, &w)| if w > 1e-9 { s / w } else { 0.0 })
-        .collect()
-}
-
 /// `accumulate`: particle velocities to the MAC grid (normalised weighted
 /// average per face; faces without weight get 0) and, with `density`, the
 /// clamped cell-centred weight sums of [`accumulate_centres`] in the same
 /// pass.
 ///
-/// One task per output z-layer (faces of `u`/`v` and cell centres at
-/// `z = fk + 0.5`, faces of `w` at `z = fk`) reads the particles of the
-/// cell layers `fk - 1 ..= fk + 1` once and computes every component's
-/// weights from shared per-axis fractions; the sums per sample are taken in
-/// the same particle order as [`gather`], so the result equals three
-/// per-component gathers bit for bit.
+/// Two passes, neither with atomics:
+/// 1. one task per particle layer `k` (the sorted, contiguous particles of
+///    cell layer `k`) visits each of its particles once, computes the
+///    per-axis fractions once, and adds every component's eight trilinear
+///    weights into the task's own buffers: cell-centred sample layers
+///    `k - 1 ..= k + 1` (u, v, density) and face layers `k ..= k + 1` (w);
+/// 2. one task per output layer sums the buffers of the particle layers
+///    that reach it, in increasing `k`, then normalises (and, for the
+///    density, folds the weight that fell outside the grid back onto the
+///    wall samples).
+///
+/// The partition into layers depends on the grid only, so the sums are
+/// bit-identical for any thread count.
 pub(crate) fn accumulate(
     dims: [usize; 3],
     cell_start: &[u32],
@@ -231,115 +230,124 @@ pub(crate) fn accumulate(
 ) -> (MacGrid, Option<Vec<f64>>) {
     let [nx, ny, nz] = dims;
     // one padded layer shape for every component: sample (i, j) at
-    // (i + 1, j + 1), room for the nx + 1 / ny + 1 face samples
+    // (i + 1, j + 1), room for the nx + 1 / ny + 1 face samples and a
+    // ghost ring for the cell-centred stencils
     let px_n = nx + 3;
     let py_n = ny + 3;
     let len = px_n * py_n;
     let cells_per_layer = nx * ny;
-    let tent = |d: f32| (1.0 - d.abs()).max(0.0);
+    /// One particle layer's partial sums: `[weighted value, weight]` of u
+    /// and v and the density weight on its three centre layers, and of w
+    /// on its two face layers.
+    struct Partial {
+        u: Vec<[f64; 2]>,
+        v: Vec<[f64; 2]>,
+        rho: Vec<f64>,
+        w: Vec<[f64; 2]>,
+    }
+    let partials: Vec<Partial> = (0..nz)
+        .into_par_iter()
+        .map(|k| {
+            let mut b = Partial {
+                u: vec![[0.0; 2]; 3 * len],
+                v: vec![[0.0; 2]; 3 * len],
+                rho: vec![0.0; if density { 3 * len } else { 0 }],
+                w: vec![[0.0; 2]; 2 * len],
+            };
+            let s = cell_start[k * cells_per_layer] as usize;
+            let e = cell_start[(k + 1) * cells_per_layer] as usize;
+            let (xs, ys, zs) = (&local.x[0][s..e], &local.x[1][s..e], &local.x[2][s..e]);
+            let (us, vs, ws) = (&local.v[0][s..e], &local.v[1][s..e], &local.v[2][s..e]);
+            let kf = k as f32;
+            for p in 0..xs.len() {
+                // per axis: face samples at integer positions, centre
+                // samples at +0.5; padded coordinates are positive, so
+                // truncation is floor
+                let [(xi_f, tx_f), (xi_c, tx_c)] = axis(xs[p], nx);
+                let [(yj_f, ty_f), (yj_c, ty_c)] = axis(ys[p], ny);
+                // z: the particle sits in layer k; centre samples of the
+                // buffer's layers 0..3 lie at k - 0.5, k + 0.5, k + 1.5,
+                // face samples of layers 0..2 at k, k + 1
+                let zc = zs[p] - kf + 0.5;
+                let lc = (zc as i32 as usize).min(1);
+                let tz_c = (zc - lc as f32) as f64;
+                let tz_f = (zs[p] - kf) as f64;
+                let zw_c = [(lc * len, 1.0 - tz_c), ((lc + 1) * len, tz_c)];
+                let zw_f = [(0, 1.0 - tz_f), (len, tz_f)];
+                let u = us[p] as f64;
+                let v = vs[p] as f64;
+                let w = ws[p] as f64;
+                let o_u = yj_c * px_n + xi_f;
+                let o_v = yj_f * px_n + xi_c;
+                let o_c = yj_c * px_n + xi_c;
+                let xy_u = bilinear(tx_f, ty_c);
+                let xy_v = bilinear(tx_c, ty_f);
+                let xy_c = bilinear(tx_c, ty_c);
+                for (lz, wz) in zw_c {
+                    add_pairs(&mut b.u[lz + o_u..], px_n, xy_u, wz, u);
+                    add_pairs(&mut b.v[lz + o_v..], px_n, xy_v, wz, v);
+                    if density {
+                        add_weights(&mut b.rho[lz + o_c..], px_n, xy_c, wz);
+                    }
+                }
+                for (lz, wz) in zw_f {
+                    add_pairs(&mut b.w[lz + o_c..], px_n, xy_c, wz, w);
+                }
+            }
+            b
+        })
+        .collect();
     struct Layer {
         u: Vec<f64>,
         v: Vec<f64>,
         w: Vec<f64>,
         rho: Vec<f64>,
     }
+    // buffer layer `l` of particle layer `k` holds output centre layer
+    // k - 1 + l and output face layer k + l
     let layers: Vec<Layer> = (0..=nz)
         .into_par_iter()
-        .map(|fk| {
-            // 0..3: sums of u, v, w; 3..6: their weights; 6: centre weight
-            let mut b: [Vec<f64>; 7] = std::array::from_fn(|_| vec![0.0f64; len]);
-            let has_c = fk < nz;
-            let zc = fk as f32 + 0.5;
-            let zf = fk as f32;
-            let zlo = density && fk == 0;
-            let zhi = density && fk + 1 == nz;
-            let klo = fk.saturating_sub(1);
-            let khi = (fk + 1).min(nz - 1);
-            let s = cell_start[klo * cells_per_layer] as usize;
-            let e = cell_start[(khi + 1) * cells_per_layer] as usize;
-            let (xs, ys, zs) = (&local.x[0][s..e], &local.x[1][s..e], &local.x[2][s..e]);
-            let (us, vs, ws) = (&local.v[0][s..e], &local.v[1][s..e], &local.v[2][s..e]);
-            for p in 0..xs.len() {
-                let z = zs[p];
-                let (wc, mut wd) = if has_c {
-                    let wc = tent(z - zc);
-                    (wc, wc)
-                } else {
-                    (0.0, 0.0)
-                };
-                if zlo {
-                    wd += tent(z - (zc - 1.0));
+        .map(|m| {
+            let centre = |pick: &dyn Fn(&Partial) -> &[[f64; 2]]| -> Vec<[f64; 2]> {
+                let mut acc = vec![[0.0; 2]; len];
+                for k in m.saturating_sub(1)..(m + 2).min(nz) {
+                    let l = m + 1 - k;
+                    add_layer(&mut acc, &pick(&partials[k])[l * len..(l + 1) * len]);
                 }
-                if zhi {
-                    wd += tent(z - (zc + 1.0));
-                }
-                let wf = tent(z - zf);
-                if wc <= 0.0 && wd <= 0.0 && wf <= 0.0 {
-                    continue;
-                }
-                // per axis: face samples at integer positions, centre
-                // samples at +0.5; padded coordinates are positive, so
-                // truncation is floor
-                let axis = |x: f32, n: usize| -> [(usize, f64); 2] {
-                    let xf = x + 1.0;
-                    let xc = (x - 0.5) + 1.0;
-                    let i_f = (xf as i32 as usize).min(n + 1);
-                    let i_c = (xc as i32 as usize).min(n);
-                    [
-                        (i_f, (xf - i_f as f32) as f64),
-                        (i_c, (xc - i_c as f32) as f64),
-                    ]
-                };
-                let [(xi_f, tx_f), (xi_c, tx_c)] = axis(xs[p], nx);
-                let [(yj_f, ty_f), (yj_c, ty_c)] = axis(ys[p], ny);
-                let mut splat = |bufs: [usize; 2],
-                                 i0: usize,
-                                 j0: usize,
-                                 tx: f64,
-                                 ty: f64,
-                                 wz: f32,
-                                 val: f64| {
-                    let w = corner_weights(tx, ty, wz);
-                    let o = j0 * px_n + i0;
-                    let [bs, bw] = bufs;
-                    add_corners(&mut b[bw], o, px_n, w, None);
-                    if bs < 3 {
-                        add_corners(&mut b[bs], o, px_n, w, Some(val));
+                acc
+            };
+            let (u, v, rho) = if m < nz {
+                let u = centre(&|b| &b.u);
+                let v = centre(&|b| &b.v);
+                let rho = if density {
+                    let mut acc = vec![0.0; len];
+                    // the weight below the floor and above the top folds
+                    // onto the first and last layers
+                    let ghost_lo = (m == 0).then_some((0, 0));
+                    let ghost_hi = (m + 1 == nz).then_some((nz - 1, 2));
+                    let reach = (m.saturating_sub(1)..(m + 2).min(nz)).map(|k| (k, m + 1 - k));
+                    for (k, l) in ghost_lo.into_iter().chain(reach).chain(ghost_hi) {
+                        let src = &partials[k].rho[l * len..(l + 1) * len];
+                        acc.iter_mut().zip(src).for_each(|(a, s)| *a += s);
                     }
+                    crop(&mut acc, px_n, py_n, nx, ny, true)
+                } else {
+                    Vec::new()
                 };
-                if wc > 0.0 {
-                    splat([0, 3], xi_f, yj_c, tx_f, ty_c, wc, us[p] as f64);
-                    splat([1, 4], xi_c, yj_f, tx_c, ty_f, wc, vs[p] as f64);
-                }
-                if wf > 0.0 {
-                    splat([2, 5], xi_c, yj_c, tx_c, ty_c, wf, ws[p] as f64);
-                }
-                if density && wd > 0.0 {
-                    splat([usize::MAX, 6], xi_c, yj_c, tx_c, ty_c, wd, 0.0);
-                }
-            }
-            let [su, sv, sw, wu, wv, ww, mut wr] = b;
-            let cr = |buf: &[f64], mx: usize, my: usize| {
-                let mut out = Vec::with_capacity(mx * my);
-                for j in 1..=my {
-                    out.extend_from_slice(&buf[j * px_n + 1..j * px_n + 1 + mx]);
-                }
-                out
-            };
-            let rho = if density && has_c {
-                crop(&mut wr, px_n, py_n, nx, ny, true)
-            } else {
-                Vec::new()
-            };
-            let (u, v) = if has_c {
                 (
-                    normalise(&cr(&su, nx + 1, ny), &cr(&wu, nx + 1, ny)),
-                    normalise(&cr(&sv, nx, ny + 1), &cr(&wv, nx, ny + 1)),
+                    normalise_pairs(&u, px_n, nx + 1, ny),
+                    normalise_pairs(&v, px_n, nx, ny + 1),
+                    rho,
                 )
             } else {
-                (Vec::new(), Vec::new())
+                (Vec::new(), Vec::new(), Vec::new())
             };
-            let w = normalise(&cr(&sw, nx, ny), &cr(&ww, nx, ny));
+            let mut wacc = vec![[0.0; 2]; len];
+            for k in m.saturating_sub(1)..(m + 1).min(nz) {
+                let l = m - k;
+                add_layer(&mut wacc, &partials[k].w[l * len..(l + 1) * len]);
+            }
+            let w = normalise_pairs(&wacc, px_n, nx, ny);
             Layer { u, v, w, rho }
         })
         .collect();
@@ -355,6 +363,77 @@ pub(crate) fn accumulate(
         rho.extend_from_slice(&l.rho);
     }
     (grid, density.then_some(rho))
+}
+
+/// Per-axis sample indices and fractions of grid coordinate `x` on an axis
+/// of `n` cells, in padded coordinates (sample `i` at `i + 1`): the face
+/// samples (integer positions) and the cell-centred samples (at +0.5).
+#[inline(always)]
+fn axis(x: f32, n: usize) -> [(usize, f64); 2] {
+    let xf = x + 1.0;
+    let xc = (x - 0.5) + 1.0;
+    let i_f = (xf as i32 as usize).min(n + 1);
+    let i_c = (xc as i32 as usize).min(n);
+    [
+        (i_f, (xf - i_f as f32) as f64),
+        (i_c, (xc - i_c as f32) as f64),
+    ]
+}
+
+/// The bilinear weights of the samples (0,0), (1,0), (0,1), (1,1) for
+/// fractions `tx`, `ty`.
+#[inline(always)]
+fn bilinear(tx: f64, ty: f64) -> [f64; 4] {
+    [
+        (1.0 - tx) * (1.0 - ty),
+        tx * (1.0 - ty),
+        (1.0 - tx) * ty,
+        tx * ty,
+    ]
+}
+
+/// Adds `[w * value, w]` with `w = xy[c] * wz` to the 2x2 samples at the
+/// start of `buf` (rows `px_n` apart).
+#[inline(always)]
+fn add_pairs(buf: &mut [[f64; 2]], px_n: usize, xy: [f64; 4], wz: f64, value: f64) {
+    let c = &mut buf[..px_n + 2];
+    for (o, w) in [(0, xy[0]), (1, xy[1]), (px_n, xy[2]), (px_n + 1, xy[3])] {
+        let w = w * wz;
+        c[o][0] += w * value;
+        c[o][1] += w;
+    }
+}
+
+/// Adds the weights `xy[c] * wz` to the 2x2 samples at the start of `buf`.
+#[inline(always)]
+fn add_weights(buf: &mut [f64], px_n: usize, xy: [f64; 4], wz: f64) {
+    let c = &mut buf[..px_n + 2];
+    for (o, w) in [(0, xy[0]), (1, xy[1]), (px_n, xy[2]), (px_n + 1, xy[3])] {
+        c[o] += w * wz;
+    }
+}
+
+fn add_layer(acc: &mut [[f64; 2]], src: &[[f64; 2]]) {
+    for (a, s) in acc.iter_mut().zip(src) {
+        a[0] += s[0];
+        a[1] += s[1];
+    }
+}
+
+/// Weighted averages of the `mx * my` samples inside a padded pair layer
+/// (`sum / weight`, 0 where no weight reaches).
+fn normalise_pairs(buf: &[[f64; 2]], px_n: usize, mx: usize, my: usize) -> Vec<f64> {
+    let mut out = Vec::with_capacity(mx * my);
+    for j in 1..=my {
+        out.extend(buf[j * px_n + 1..j * px_n + 1 + mx].iter().map(|&[s, w]| {
+            if w > 1e-9 {
+                s / w
+            } else {
+                0.0
+            }
+        }));
+    }
+    out
 }
 
 /// Weight sums per cell and, for gas, (temperature, density) per cell.
