@@ -239,25 +239,60 @@ pub(crate) fn accumulate(
     /// One particle layer's partial sums: `[weighted value, weight]` of u
     /// and v and the density weight on its three centre layers, and of w
     /// on its two face layers.
+    ///
+    /// The buffers cover only the padded rows `row0..row0 + rows` that the
+    /// layer's particles reach.
     struct Partial {
+        row0: usize,
+        rows: usize,
         u: Vec<[f64; 2]>,
         v: Vec<[f64; 2]>,
         rho: Vec<f64>,
         w: Vec<[f64; 2]>,
     }
+    impl Partial {
+        /// Adds buffer layer `l` of `pick` into a full padded layer.
+        fn add_to<T: Sample>(
+            &self,
+            pick: impl Fn(&Self) -> &[T],
+            l: usize,
+            px_n: usize,
+            acc: &mut [T],
+        ) {
+            let plen = self.rows * px_n;
+            let src = &pick(self)[l * plen..(l + 1) * plen];
+            let dst = &mut acc[self.row0 * px_n..self.row0 * px_n + plen];
+            dst.iter_mut().zip(src).for_each(|(a, s)| a.add(s));
+        }
+    }
     let partials: Vec<Partial> = (0..nz)
         .into_par_iter()
         .map(|k| {
-            let mut b = Partial {
-                u: vec![[0.0; 2]; 3 * len],
-                v: vec![[0.0; 2]; 3 * len],
-                rho: vec![0.0; if density { 3 * len } else { 0 }],
-                w: vec![[0.0; 2]; 2 * len],
-            };
             let s = cell_start[k * cells_per_layer] as usize;
             let e = cell_start[(k + 1) * cells_per_layer] as usize;
             let (xs, ys, zs) = (&local.x[0][s..e], &local.x[1][s..e], &local.x[2][s..e]);
             let (us, vs, ws) = (&local.v[0][s..e], &local.v[1][s..e], &local.v[2][s..e]);
+            // padded rows reached: from the lowest centre sample of the
+            // lowest particle to the face sample above the highest one
+            let (ymin, ymax) = ys
+                .iter()
+                .fold((f32::MAX, f32::MIN), |(a, b), &y| (a.min(y), b.max(y)));
+            let (row0, rows) = if ys.is_empty() {
+                (0, 0)
+            } else {
+                let lo = axis(ymin, ny)[1].0;
+                let hi = axis(ymax, ny)[0].0 + 1;
+                (lo, hi + 1 - lo)
+            };
+            let plen = rows * px_n;
+            let mut b = Partial {
+                row0,
+                rows,
+                u: vec![[0.0; 2]; 3 * plen],
+                v: vec![[0.0; 2]; 3 * plen],
+                rho: vec![0.0; if density { 3 * plen } else { 0 }],
+                w: vec![[0.0; 2]; 2 * plen],
+            };
             let kf = k as f32;
             for p in 0..xs.len() {
                 // per axis: face samples at integer positions, centre
@@ -272,14 +307,14 @@ pub(crate) fn accumulate(
                 let lc = (zc as i32 as usize).min(1);
                 let tz_c = (zc - lc as f32) as f64;
                 let tz_f = (zs[p] - kf) as f64;
-                let zw_c = [(lc * len, 1.0 - tz_c), ((lc + 1) * len, tz_c)];
-                let zw_f = [(0, 1.0 - tz_f), (len, tz_f)];
+                let zw_c = [(lc * plen, 1.0 - tz_c), ((lc + 1) * plen, tz_c)];
+                let zw_f = [(0, 1.0 - tz_f), (plen, tz_f)];
                 let u = us[p] as f64;
                 let v = vs[p] as f64;
                 let w = ws[p] as f64;
-                let o_u = yj_c * px_n + xi_f;
-                let o_v = yj_f * px_n + xi_c;
-                let o_c = yj_c * px_n + xi_c;
+                let o_u = (yj_c - row0) * px_n + xi_f;
+                let o_v = (yj_f - row0) * px_n + xi_c;
+                let o_c = (yj_c - row0) * px_n + xi_c;
                 let xy_u = bilinear(tx_f, ty_c);
                 let xy_v = bilinear(tx_c, ty_f);
                 let xy_c = bilinear(tx_c, ty_c);
@@ -308,17 +343,16 @@ pub(crate) fn accumulate(
     let layers: Vec<Layer> = (0..=nz)
         .into_par_iter()
         .map(|m| {
-            let centre = |pick: &dyn Fn(&Partial) -> &[[f64; 2]]| -> Vec<[f64; 2]> {
+            let centre = |pick: fn(&Partial) -> &[[f64; 2]]| -> Vec<[f64; 2]> {
                 let mut acc = vec![[0.0; 2]; len];
                 for k in m.saturating_sub(1)..(m + 2).min(nz) {
-                    let l = m + 1 - k;
-                    add_layer(&mut acc, &pick(&partials[k])[l * len..(l + 1) * len]);
+                    partials[k].add_to(pick, m + 1 - k, px_n, &mut acc);
                 }
                 acc
             };
             let (u, v, rho) = if m < nz {
-                let u = centre(&|b| &b.u);
-                let v = centre(&|b| &b.v);
+                let u = centre(|b| &b.u);
+                let v = centre(|b| &b.v);
                 let rho = if density {
                     let mut acc = vec![0.0; len];
                     // the weight below the floor and above the top folds
@@ -327,8 +361,7 @@ pub(crate) fn accumulate(
                     let ghost_hi = (m + 1 == nz).then_some((nz - 1, 2));
                     let reach = (m.saturating_sub(1)..(m + 2).min(nz)).map(|k| (k, m + 1 - k));
                     for (k, l) in ghost_lo.into_iter().chain(reach).chain(ghost_hi) {
-                        let src = &partials[k].rho[l * len..(l + 1) * len];
-                        acc.iter_mut().zip(src).for_each(|(a, s)| *a += s);
+                        partials[k].add_to(|b| &b.rho, l, px_n, &mut acc);
                     }
                     crop(&mut acc, px_n, py_n, nx, ny, true)
                 } else {
@@ -344,8 +377,7 @@ pub(crate) fn accumulate(
             };
             let mut wacc = vec![[0.0; 2]; len];
             for k in m.saturating_sub(1)..(m + 1).min(nz) {
-                let l = m - k;
-                add_layer(&mut wacc, &partials[k].w[l * len..(l + 1) * len]);
+                partials[k].add_to(|b| &b.w, m - k, px_n, &mut wacc);
             }
             let w = normalise_pairs(&wacc, px_n, nx, ny);
             Layer { u, v, w, rho }
@@ -413,10 +445,23 @@ fn add_weights(buf: &mut [f64], px_n: usize, xy: [f64; 4], wz: f64) {
     }
 }
 
-fn add_layer(acc: &mut [[f64; 2]], src: &[[f64; 2]]) {
-    for (a, s) in acc.iter_mut().zip(src) {
-        a[0] += s[0];
-        a[1] += s[1];
+/// A value summed sample by sample when partial layers are combined.
+trait Sample {
+    fn add(&mut self, other: &Self);
+}
+
+impl Sample for f64 {
+    #[inline(always)]
+    fn add(&mut self, other: &Self) {
+        *self += other;
+    }
+}
+
+impl Sample for [f64; 2] {
+    #[inline(always)]
+    fn add(&mut self, other: &Self) {
+        self[0] += other[0];
+        self[1] += other[1];
     }
 }
 
