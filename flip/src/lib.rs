@@ -20,10 +20,12 @@
 //! | advection | `advect` | `flip_move_particles_in_grid1/2` (RK2) |
 //!
 //! Design points:
-//! * The particle-to-grid transfer is a *gather*: particles are sorted by
-//!   cell, and each output z-layer of faces reads the contiguous runs of
-//!   particles that can reach it in a fixed order. Every reduction uses a
-//!   fixed partition, so results are bit-identical for any thread count.
+//! * The particle-to-grid transfer has no atomics: particles are sorted by
+//!   cell, each cell layer's particles (a contiguous run) add their
+//!   trilinear weights into that layer's own partial buffers, and each
+//!   output z-layer of faces gathers the partials of the layers that reach
+//!   it in a fixed order. Every reduction uses a fixed partition, so
+//!   results are bit-identical for any thread count.
 //! * The grid works in grid units (cells, cells/s); particles live in world
 //!   space. World forces are divided by the cell size each step, which is
 //!   what keeps gravity constant when the camera-tracking grid zooms.

@@ -38,8 +38,8 @@ impl Default for Particle {
 /// The particle streams. All vectors always have the same length.
 ///
 /// After every [`crate::Sim::step`] the particles are sorted by grid cell
-/// (the `sort` stage), which is what makes the particle-to-grid gather
-/// deterministic.
+/// (the `sort` stage), which is what makes the particle-to-grid transfer
+/// deterministic without atomics.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Particles {
     /// World x.

@@ -29,7 +29,7 @@ pub struct StageTimings {
     /// Removal and counting sort, cell markers (and the cell keys when particles
     /// were spawned or expired; otherwise the advection pass keys them).
     pub sort: f64,
-    /// Particle-to-grid gather (and, alongside it, the face masks and the
+    /// Particle-to-grid transfer (and, alongside it, the face masks and the
     /// extrapolation plan), boundary, extrapolation, saving old velocities.
     pub p2g: f64,
     /// Gravity / buoyancy / vorticity confinement.

@@ -1,5 +1,5 @@
 //! Particle/grid transfer stages: `barify` (grid-local coordinates),
-//! `accumulate` (particle-to-grid as a gather over sorted particles),
+//! `accumulate` (particle-to-grid over sorted particles, without atomics),
 //! `save_velocities`/`get_velocity_update` and `update_from_grid`
 //! (grid-to-particle FLIP/PIC blend via `trilerp_velocities`).
 
