@@ -160,7 +160,12 @@ impl Collider<'_> {
             let v = grid.velocity(q);
             [v[0] as f32, v[1] as f32, v[2] as f32]
         };
-        let pieces = ((s0 / MAX_MOVE).ceil() as u32).clamp(1, MAX_PIECES);
+        // most moves are one piece: skip the (libm) ceil for them
+        let pieces = if s0 <= MAX_MOVE {
+            1
+        } else {
+            ((s0 / MAX_MOVE).ceil() as u32).clamp(1, MAX_PIECES)
+        };
         let sub = dt / pieces as f32;
         let mut q = q0;
         let mut v = v0;

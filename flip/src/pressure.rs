@@ -137,13 +137,14 @@ impl PoissonSystem {
     /// `find_divergence`: right-hand side `-div u` per unknown.
     pub fn rhs(&self, grid: &MacGrid) -> Vec<f64> {
         let d = self.dims;
+        let (mut i, mut j, mut k) = (0usize, 0usize, 0usize);
+        let mut last = 0usize;
         self.cells
-            .par_iter()
+            .iter()
             .map(|&c| {
                 let c = c as usize;
-                let i = c % d[0];
-                let j = (c / d[0]) % d[1];
-                let k = c / (d[0] * d[1]);
+                walk(&mut i, &mut j, &mut k, c - last, d);
+                last = c;
                 -grid.divergence(i, j, k)
             })
             .collect()
