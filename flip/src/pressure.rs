@@ -285,12 +285,7 @@ fn pcg_small(
 ) -> SolveStats {
     let n = sys.len();
     let bnorm = stats.initial_residual;
-    let pad = n as u32;
-    let nb: Vec<[u32; 6]> = sys
-        .nbr
-        .iter()
-        .map(|r| r.map(|c| if c == NONE { pad } else { c }))
-        .collect();
+    let nb = padded_neighbours(sys);
     let diag = &sys.diag;
     // A v for a padded vector v (v[n] == 0)
     let apply = |v: &[f64], out: &mut [f64]| -> f64 {
@@ -320,62 +315,16 @@ fn pcg_small(
     if settled(&mut stats, x, rn, target) {
         return stats;
     }
-    // MIC(0) in a form whose sweeps carry one multiply-add from unknown
-    // to unknown. With `p` the inverse pivots, the sweeps of
-    // [`apply_preconditioner`] are
-    //   forward   z_i = p_i (r_i + sum over lower l of p_l z_l)
-    //   backward  z_i = p_i (z_i + p_i sum over upper u of z_u).
-    // With w_i = p_i z_i after the forward sweep, and since a fluid -x
-    // (+x) neighbour is always unknown i - 1 (i + 1) in x-fastest order:
-    //   forward   w_i = pp_i (r_i + w_-y + w_-z) + fx_i w_(i-1)
-    //   backward  z_i = w_i + pp_i (z_+y + z_+z) + bx_i z_(i+1)
-    // where pp_i = p_i^2 and fx_i / bx_i is pp_i when the -x / +x
-    // neighbour is fluid, else 0. The same operator, up to rounding.
-    struct Mic {
-        pp: Vec<f64>,
-        fx: Vec<f64>,
-        bx: Vec<f64>,
-    }
-    let precon: Option<Mic> = match params.preconditioner {
+    let precon = match params.preconditioner {
         Preconditioner::Mic0 { tau, sigma } => {
-            let p = form_preconditioner(sys, tau, sigma);
-            let pp: Vec<f64> = p.iter().map(|v| v * v).collect();
-            let side = |s: usize| -> Vec<f64> {
-                (0..n)
-                    .map(|i| if sys.nbr[i][s] != NONE { pp[i] } else { 0.0 })
-                    .collect()
-            };
-            Some(Mic {
-                fx: side(0),
-                bx: side(1),
-                pp,
-            })
+            Some(ChainMic::new(sys, &form_preconditioner(sys, tau, sigma)))
         }
         Preconditioner::None => None,
     };
     // z = M^-1 r, returns z . r
     let precond = |r: &[f64], z: &mut [f64]| -> f64 {
         match &precon {
-            Some(mic) => {
-                let (pp, fx, bx) = (&mic.pp, &mic.fx, &mic.bx);
-                let mut prev = 0.0;
-                for i in 0..n {
-                    let m = &nb[i];
-                    let wi = pp[i] * (r[i] + (z[m[2] as usize] + z[m[4] as usize])) + fx[i] * prev;
-                    z[i] = wi;
-                    prev = wi;
-                }
-                let mut d = 0.0;
-                let mut next = 0.0;
-                for i in (0..n).rev() {
-                    let m = &nb[i];
-                    let zi = (z[i] + pp[i] * (z[m[3] as usize] + z[m[5] as usize])) + bx[i] * next;
-                    z[i] = zi;
-                    next = zi;
-                    d += zi * r[i];
-                }
-                d
-            }
+            Some(mic) => mic.apply(&nb, r, z),
             None => {
                 let mut d = 0.0;
                 for i in 0..n {
@@ -417,6 +366,75 @@ fn pcg_small(
     x.copy_from_slice(&xp[..n]);
     stats.final_residual = rn;
     stats
+}
+
+/// Neighbour slots with [`NONE`] replaced by `n`, the index of a padding
+/// entry that always holds 0.
+fn padded_neighbours(sys: &PoissonSystem) -> Vec<[u32; 6]> {
+    let pad = sys.len() as u32;
+    sys.nbr
+        .iter()
+        .map(|r| r.map(|c| if c == NONE { pad } else { c }))
+        .collect()
+}
+
+/// MIC(0) in a form whose sweeps carry a single multiply-add from one
+/// unknown to the next (the single-thread PCG path's preconditioner).
+///
+/// With `p` the inverse pivots, the sweeps of [`apply_preconditioner`] are
+///   forward   z_i = p_i (r_i + sum over lower l of p_l z_l)
+///   backward  z_i = p_i (z_i + p_i sum over upper u of z_u).
+/// With w_i = p_i z_i after the forward sweep, and since a fluid -x (+x)
+/// neighbour is always unknown i - 1 (i + 1) in x-fastest order:
+///   forward   w_i = pp_i (r_i + w_-y + w_-z) + fx_i w_(i-1)
+///   backward  z_i = w_i + pp_i (z_+y + z_+z) + bx_i z_(i+1)
+/// where pp_i = p_i^2 and fx_i (bx_i) is pp_i when the -x (+x) neighbour
+/// is fluid, else 0: the same operator, up to rounding, with the x-chain
+/// down from three dependent operations per unknown to two.
+struct ChainMic {
+    pp: Vec<f64>,
+    fx: Vec<f64>,
+    bx: Vec<f64>,
+}
+
+impl ChainMic {
+    fn new(sys: &PoissonSystem, p: &[f64]) -> Self {
+        let pp: Vec<f64> = p.iter().map(|v| v * v).collect();
+        let side = |s: usize| -> Vec<f64> {
+            (0..sys.len())
+                .map(|i| if sys.nbr[i][s] != NONE { pp[i] } else { 0.0 })
+                .collect()
+        };
+        Self {
+            fx: side(0),
+            bx: side(1),
+            pp,
+        }
+    }
+
+    /// `z = M^-1 r` for padded vectors (`z[n]` must hold 0, `nb` from
+    /// [`padded_neighbours`]); returns `z . r`.
+    fn apply(&self, nb: &[[u32; 6]], r: &[f64], z: &mut [f64]) -> f64 {
+        let (pp, fx, bx) = (&self.pp, &self.fx, &self.bx);
+        let n = pp.len();
+        let mut prev = 0.0;
+        for i in 0..n {
+            let m = &nb[i];
+            let wi = pp[i] * (r[i] + (z[m[2] as usize] + z[m[4] as usize])) + fx[i] * prev;
+            z[i] = wi;
+            prev = wi;
+        }
+        let mut d = 0.0;
+        let mut next = 0.0;
+        for i in (0..n).rev() {
+            let m = &nb[i];
+            let zi = (z[i] + pp[i] * (z[m[3] as usize] + z[m[5] as usize])) + bx[i] * next;
+            z[i] = zi;
+            next = zi;
+            d += zi * r[i];
+        }
+        d
+    }
 }
 
 fn pcg_large(
@@ -536,6 +554,53 @@ fn walk(i: &mut usize, j: &mut usize, k: &mut usize, mut step: usize, dims: [usi
                 *j = 0;
                 *k += 1;
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::util::Rng;
+
+    #[test]
+    fn chained_sweeps_match_the_textbook_mic0_sweeps() {
+        // a small box with solid and air cells scattered through it
+        let dims = [7, 5, 4];
+        let mut rng = Rng::new(11);
+        let cells: Vec<CellType> = (0..dims.iter().product::<usize>())
+            .map(|_| match (rng.next_f32() * 10.0) as u32 {
+                0 => CellType::Solid,
+                1 => CellType::Air,
+                _ => CellType::Fluid,
+            })
+            .collect();
+        for closed in [true, false] {
+            let sys = PoissonSystem::new(dims, &cells, closed);
+            let n = sys.len();
+            assert!(n > 80, "{n} unknowns");
+            let p = form_preconditioner(&sys, 0.97, 0.25);
+            let r: Vec<f64> = (0..n).map(|_| rng.range(-1.0, 1.0) as f64).collect();
+            let mut want = vec![0.0; n];
+            apply_preconditioner(&sys, &p, &r, &mut want);
+            let mut rp = r.clone();
+            rp.push(0.0);
+            let mut got = vec![0.0; n + 1];
+            let d = ChainMic::new(&sys, &p).apply(&padded_neighbours(&sys), &rp, &mut got);
+            let scale = max_abs(&want);
+            let err = want
+                .iter()
+                .zip(&got)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            println!("closed={closed}: {n} unknowns, max |difference| {err:e} (of {scale:e})");
+            assert!(err <= 1e-12 * scale, "sweeps differ by {err:e}");
+            assert_eq!(got[n], 0.0, "padding entry written");
+            let d_want: f64 = want.iter().zip(&r).map(|(a, b)| a * b).sum();
+            assert!(
+                (d - d_want).abs() <= 1e-12 * d_want.abs(),
+                "{d} vs {d_want}"
+            );
         }
     }
 }
