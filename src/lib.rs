@@ -4,7 +4,7 @@
 //! The standard frame ([`standard_graph`]) is
 //! `scene -> voxelize -> pyramid -> shadow (splat + gather) -> forward -> tonemap`.
 //! Every node lives in its own crate and is re-exported here; [`Renderer`] compiles
-//! the graph for a GPU and turns frames into images, and [`bench`] times them.
+//! the graph for a GPU and turns frames into images, and [`bench`](mod@bench) times them.
 
 use std::path::{Path, PathBuf};
 

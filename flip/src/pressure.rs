@@ -237,7 +237,7 @@ pub struct SolveStats {
 /// Preconditioned conjugate gradient on `A x = b`, starting from `x`
 /// (warm start). Stops when `|r|_inf <= tolerance * |b|_inf`.
 ///
-/// Systems up to [`PAR_MIN`] unknowns (the talk's grids) take a fused,
+/// Systems up to 32768 unknowns (`PAR_MIN`; the talk's grids) take a fused,
 /// branch-free single-thread path; larger ones parallelise the vector
 /// kernels. Both are deterministic; which runs depends on the size only.
 pub fn pcg(sys: &PoissonSystem, b: &[f64], x: &mut [f64], params: &PressureParams) -> SolveStats {
