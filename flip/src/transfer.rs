@@ -577,3 +577,130 @@ pub(crate) fn update_from_grid(
         });
     gv
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::util::Rng;
+
+    fn tent(d: f64) -> f64 {
+        (1.0 - d.abs()).max(0.0)
+    }
+
+    /// Random particles in grid coordinates, sorted by cell, with the
+    /// per-cell start offsets.
+    fn sorted_particles(dims: [usize; 3], n: usize, seed: u64) -> (Local, Vec<u32>) {
+        let mut rng = Rng::new(seed);
+        let cell = |p: [f32; 3]| {
+            let c = [0, 1, 2].map(|a| (p[a] as usize).min(dims[a] - 1));
+            c[0] + dims[0] * (c[1] + dims[1] * c[2])
+        };
+        let mut ps: Vec<([f32; 3], [f32; 3])> = (0..n)
+            .map(|_| {
+                let x = [0, 1, 2].map(|a| rng.range(0.0, dims[a] as f32));
+                let v = [0, 1, 2].map(|_| rng.range(-3.0, 3.0));
+                (x, v)
+            })
+            .collect();
+        ps.sort_by_key(|p| cell(p.0));
+        let mut start = vec![0u32; dims.iter().product::<usize>() + 1];
+        for p in &ps {
+            start[cell(p.0) + 1] += 1;
+        }
+        for c in 1..start.len() {
+            start[c] += start[c - 1];
+        }
+        let local = Local {
+            x: [0, 1, 2].map(|a| ps.iter().map(|p| p.0[a]).collect()),
+            v: [0, 1, 2].map(|a| ps.iter().map(|p| p.1[a]).collect()),
+        };
+        (local, start)
+    }
+
+    #[test]
+    fn accumulate_matches_a_direct_trilinear_sum_for_any_thread_count() {
+        let dims = [6, 5, 4];
+        let (local, start) = sorted_particles(dims, 400, 7);
+        let n = local.x[0].len();
+        let pos = |p: usize| [0, 1, 2].map(|a| local.x[a][p] as f64);
+        // faces: weighted average of the particle velocity component
+        let (grid, rho) = accumulate(dims, &start, &local, true);
+        let mut worst = 0.0f64;
+        for c in 0..3 {
+            let fd = face_dims(dims, c);
+            for k in 0..fd[2] {
+                for j in 0..fd[1] {
+                    for i in 0..fd[0] {
+                        let s = [i, j, k].map(|q| q as f64);
+                        let at = [0, 1, 2].map(|a| s[a] + if a == c { 0.0 } else { 0.5 });
+                        let (mut sum, mut wsum) = (0.0, 0.0);
+                        for p in 0..n {
+                            let x = pos(p);
+                            let w: f64 = (0..3).map(|a| tent(x[a] - at[a])).product();
+                            sum += w * local.v[c][p] as f64;
+                            wsum += w;
+                        }
+                        let want = if wsum > 1e-9 { sum / wsum } else { 0.0 };
+                        let got = grid.u[c][i + fd[0] * (j + fd[1] * k)];
+                        worst = worst.max((got - want).abs());
+                    }
+                }
+            }
+        }
+        // cell centres: weight sums, weight outside the grid folded onto
+        // the nearest cell inside
+        let rho = rho.expect("density requested");
+        let mut want = vec![0.0f64; rho.len()];
+        for p in 0..n {
+            let x = pos(p);
+            let axis = |a: usize| {
+                let t = x[a] - 0.5;
+                let i0 = t.floor();
+                let f = t - i0;
+                let clampi = |i: f64| (i.max(0.0) as usize).min(dims[a] - 1);
+                [(clampi(i0), 1.0 - f), (clampi(i0 + 1.0), f)]
+            };
+            for (i, wx) in axis(0) {
+                for (j, wy) in axis(1) {
+                    for (k, wz) in axis(2) {
+                        want[i + dims[0] * (j + dims[1] * k)] += wx * wy * wz;
+                    }
+                }
+            }
+        }
+        let worst_rho = want
+            .iter()
+            .zip(&rho)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        let total: f64 = rho.iter().sum();
+        println!(
+            "accumulate: max face error {worst:e}, max density error {worst_rho:e}, density total {total} for {n} particles"
+        );
+        // the transfer takes the fractions from f32 positions (a few cells,
+        // so ~5e-7 of a cell): allow 1e-5 on speeds up to 3 cells/s and on
+        // weight sums of a few particles
+        assert!(worst < 1e-5, "face velocities differ by {worst:e}");
+        assert!(worst_rho < 1e-5, "densities differ by {worst_rho:e}");
+        assert!(
+            (total - n as f64).abs() < 1e-9,
+            "density does not conserve mass"
+        );
+        // the same sums, bit for bit, on one and on two threads
+        let run = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| accumulate(dims, &start, &local, true))
+        };
+        let (g1, r1) = run(1);
+        let (g2, r2) = run(2);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for c in 0..3 {
+            assert_eq!(bits(&g1.u[c]), bits(&g2.u[c]), "component {c}");
+            assert_eq!(bits(&g1.u[c]), bits(&grid.u[c]), "component {c}");
+        }
+        assert_eq!(bits(&r1.unwrap()), bits(&r2.unwrap()));
+    }
+}
