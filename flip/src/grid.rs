@@ -368,7 +368,11 @@ pub(crate) fn face_mask(
     // face class by (lower cell, upper cell) marker: one solid side is a
     // wall, a fluid side without solid is solved, anything else is free
     const CLASS: [[u8; 3]; 3] = {
-        let (a, f, s) = (0usize, 1usize, 2usize);
+        let (a, f, s) = (
+            CellType::Air as usize,
+            CellType::Fluid as usize,
+            CellType::Solid as usize,
+        );
         let mut t = [[FACE_FREE; 3]; 3];
         t[a][f] = FACE_FLUID;
         t[f][a] = FACE_FLUID;

@@ -134,7 +134,9 @@ impl PoissonSystem {
         a
     }
 
-    /// `find_divergence`: right-hand side `-div u` per unknown.
+    /// `find_divergence`: right-hand side `-div u` per unknown, in one
+    /// sequential pass (the rayon version was no faster at the talk's
+    /// sizes, where a hand-off costs about as much as the pass).
     pub fn rhs(&self, grid: &MacGrid) -> Vec<f64> {
         let d = self.dims;
         let (mut i, mut j, mut k) = (0usize, 0usize, 0usize);
@@ -237,7 +239,7 @@ pub struct SolveStats {
 /// Preconditioned conjugate gradient on `A x = b`, starting from `x`
 /// (warm start). Stops when `|r|_inf <= tolerance * |b|_inf`.
 ///
-/// Systems up to 32768 unknowns (`PAR_MIN`; the talk's grids) take a fused,
+/// Systems up to [`PAR_MIN`] unknowns (the talk's grids) take a fused,
 /// branch-free single-thread path; larger ones parallelise the vector
 /// kernels. Both are deterministic; which runs depends on the size only.
 pub fn pcg(sys: &PoissonSystem, b: &[f64], x: &mut [f64], params: &PressureParams) -> SolveStats {
@@ -399,6 +401,13 @@ struct ChainMic {
 
 impl ChainMic {
     fn new(sys: &PoissonSystem, p: &[f64]) -> Self {
+        debug_assert!(
+            sys.nbr.iter().enumerate().all(|(i, nb)| {
+                (nb[0] == NONE || nb[0] as usize + 1 == i)
+                    && (nb[1] == NONE || nb[1] as usize == i + 1)
+            }),
+            "x neighbours must be the adjacent unknowns (x-fastest order)"
+        );
         let pp: Vec<f64> = p.iter().map(|v| v * v).collect();
         let side = |s: usize| -> Vec<f64> {
             (0..sys.len())

@@ -206,182 +206,43 @@ fn crop(buf: &mut [f64], px_n: usize, py_n: usize, nx: usize, ny: usize, clamp: 
 
 /// `accumulate`: particle velocities to the MAC grid (normalised weighted
 /// average per face; faces without weight get 0) and, with `density`, the
-/// clamped cell-centred weight sums of [`accumulate_centres`] in the same
-/// pass.
+/// clamped cell-centred weight sums of [`accumulate_centres`] (up to
+/// rounding) in the same pass.
 ///
 /// Two passes, neither with atomics:
 /// 1. one task per particle layer `k` (the sorted, contiguous particles of
-///    cell layer `k`) visits each of its particles once, computes the
-///    per-axis fractions once, and adds every component's eight trilinear
-///    weights into the task's own buffers: cell-centred sample layers
-///    `k - 1 ..= k + 1` (u, v, density) and face layers `k ..= k + 1` (w);
-/// 2. one task per output layer sums the buffers of the particle layers
+///    cell layer `k`) visits each of its particles once and adds its
+///    trilinear weights into the layer's own [`Partial`] buffers;
+/// 2. one task per output z-layer sums the partials of the particle layers
 ///    that reach it, in increasing `k`, then normalises (and, for the
 ///    density, folds the weight that fell outside the grid back onto the
 ///    wall samples).
 ///
 /// The partition into layers depends on the grid only, so the sums are
 /// bit-identical for any thread count.
+///
+/// Precondition (what `barify` of particles keyed by `KeyRule` gives):
+/// every particle of cell layer `k` lies inside the grid with
+/// `k <= z < k + 1`.
 pub(crate) fn accumulate(
     dims: [usize; 3],
     cell_start: &[u32],
     local: &Local,
     density: bool,
 ) -> (MacGrid, Option<Vec<f64>>) {
+    let shape = Padded::new(dims);
     let [nx, ny, nz] = dims;
-    // one padded layer shape for every component: sample (i, j) at
-    // (i + 1, j + 1), room for the nx + 1 / ny + 1 face samples and a
-    // ghost ring for the cell-centred stencils
-    let px_n = nx + 3;
-    let py_n = ny + 3;
-    let len = px_n * py_n;
-    let cells_per_layer = nx * ny;
-    /// One particle layer's partial sums: `[weighted value, weight]` of u
-    /// and v and the density weight on its three centre layers, and of w
-    /// on its two face layers.
-    ///
-    /// The buffers cover only the padded rows `row0..row0 + rows` that the
-    /// layer's particles reach.
-    struct Partial {
-        row0: usize,
-        rows: usize,
-        u: Vec<[f64; 2]>,
-        v: Vec<[f64; 2]>,
-        rho: Vec<f64>,
-        w: Vec<[f64; 2]>,
-    }
-    impl Partial {
-        /// Adds buffer layer `l` of `pick` into a full padded layer.
-        fn add_to<T: Sample>(
-            &self,
-            pick: impl Fn(&Self) -> &[T],
-            l: usize,
-            px_n: usize,
-            acc: &mut [T],
-        ) {
-            let plen = self.rows * px_n;
-            let src = &pick(self)[l * plen..(l + 1) * plen];
-            let dst = &mut acc[self.row0 * px_n..self.row0 * px_n + plen];
-            dst.iter_mut().zip(src).for_each(|(a, s)| a.add(s));
-        }
-    }
     let partials: Vec<Partial> = (0..nz)
         .into_par_iter()
         .map(|k| {
-            let s = cell_start[k * cells_per_layer] as usize;
-            let e = cell_start[(k + 1) * cells_per_layer] as usize;
-            let (xs, ys, zs) = (&local.x[0][s..e], &local.x[1][s..e], &local.x[2][s..e]);
-            let (us, vs, ws) = (&local.v[0][s..e], &local.v[1][s..e], &local.v[2][s..e]);
-            // padded rows reached: from the lowest centre sample of the
-            // lowest particle to the face sample above the highest one
-            let (ymin, ymax) = ys
-                .iter()
-                .fold((f32::MAX, f32::MIN), |(a, b), &y| (a.min(y), b.max(y)));
-            let (row0, rows) = if ys.is_empty() {
-                (0, 0)
-            } else {
-                let lo = axis(ymin, ny)[1].0;
-                let hi = axis(ymax, ny)[0].0 + 1;
-                (lo, hi + 1 - lo)
-            };
-            let plen = rows * px_n;
-            let mut b = Partial {
-                row0,
-                rows,
-                u: vec![[0.0; 2]; 3 * plen],
-                v: vec![[0.0; 2]; 3 * plen],
-                rho: vec![0.0; if density { 3 * plen } else { 0 }],
-                w: vec![[0.0; 2]; 2 * plen],
-            };
-            let kf = k as f32;
-            for p in 0..xs.len() {
-                // per axis: face samples at integer positions, centre
-                // samples at +0.5; padded coordinates are positive, so
-                // truncation is floor
-                let [(xi_f, tx_f), (xi_c, tx_c)] = axis(xs[p], nx);
-                let [(yj_f, ty_f), (yj_c, ty_c)] = axis(ys[p], ny);
-                // z: the particle sits in layer k; centre samples of the
-                // buffer's layers 0..3 lie at k - 0.5, k + 0.5, k + 1.5,
-                // face samples of layers 0..2 at k, k + 1
-                let zc = zs[p] - kf + 0.5;
-                let lc = (zc as i32 as usize).min(1);
-                let tz_c = (zc - lc as f32) as f64;
-                let tz_f = (zs[p] - kf) as f64;
-                let zw_c = [(lc * plen, 1.0 - tz_c), ((lc + 1) * plen, tz_c)];
-                let zw_f = [(0, 1.0 - tz_f), (plen, tz_f)];
-                let u = us[p] as f64;
-                let v = vs[p] as f64;
-                let w = ws[p] as f64;
-                let o_u = (yj_c - row0) * px_n + xi_f;
-                let o_v = (yj_f - row0) * px_n + xi_c;
-                let o_c = (yj_c - row0) * px_n + xi_c;
-                let xy_u = bilinear(tx_f, ty_c);
-                let xy_v = bilinear(tx_c, ty_f);
-                let xy_c = bilinear(tx_c, ty_c);
-                for (lz, wz) in zw_c {
-                    add_pairs(&mut b.u[lz + o_u..], px_n, xy_u, wz, u);
-                    add_pairs(&mut b.v[lz + o_v..], px_n, xy_v, wz, v);
-                    if density {
-                        add_weights(&mut b.rho[lz + o_c..], px_n, xy_c, wz);
-                    }
-                }
-                for (lz, wz) in zw_f {
-                    add_pairs(&mut b.w[lz + o_c..], px_n, xy_c, wz, w);
-                }
-            }
-            b
+            let s = cell_start[k * nx * ny] as usize;
+            let e = cell_start[(k + 1) * nx * ny] as usize;
+            Partial::of_layer(&shape, k, local, s..e, density)
         })
         .collect();
-    struct Layer {
-        u: Vec<f64>,
-        v: Vec<f64>,
-        w: Vec<f64>,
-        rho: Vec<f64>,
-    }
-    // buffer layer `l` of particle layer `k` holds output centre layer
-    // k - 1 + l and output face layer k + l
-    let layers: Vec<Layer> = (0..=nz)
+    let layers: Vec<OutputLayer> = (0..=nz)
         .into_par_iter()
-        .map(|m| {
-            let centre = |pick: fn(&Partial) -> &[[f64; 2]]| -> Vec<[f64; 2]> {
-                let mut acc = vec![[0.0; 2]; len];
-                for k in m.saturating_sub(1)..(m + 2).min(nz) {
-                    partials[k].add_to(pick, m + 1 - k, px_n, &mut acc);
-                }
-                acc
-            };
-            let (u, v, rho) = if m < nz {
-                let u = centre(|b| &b.u);
-                let v = centre(|b| &b.v);
-                let rho = if density {
-                    let mut acc = vec![0.0; len];
-                    // the weight below the floor and above the top folds
-                    // onto the first and last layers
-                    let ghost_lo = (m == 0).then_some((0, 0));
-                    let ghost_hi = (m + 1 == nz).then_some((nz - 1, 2));
-                    let reach = (m.saturating_sub(1)..(m + 2).min(nz)).map(|k| (k, m + 1 - k));
-                    for (k, l) in ghost_lo.into_iter().chain(reach).chain(ghost_hi) {
-                        partials[k].add_to(|b| &b.rho, l, px_n, &mut acc);
-                    }
-                    crop(&mut acc, px_n, py_n, nx, ny, true)
-                } else {
-                    Vec::new()
-                };
-                (
-                    normalise_pairs(&u, px_n, nx + 1, ny),
-                    normalise_pairs(&v, px_n, nx, ny + 1),
-                    rho,
-                )
-            } else {
-                (Vec::new(), Vec::new(), Vec::new())
-            };
-            let mut wacc = vec![[0.0; 2]; len];
-            for k in m.saturating_sub(1)..(m + 1).min(nz) {
-                partials[k].add_to(|b| &b.w, m - k, px_n, &mut wacc);
-            }
-            let w = normalise_pairs(&wacc, px_n, nx, ny);
-            Layer { u, v, w, rho }
-        })
+        .map(|m| OutputLayer::sum(&shape, &partials, m, density))
         .collect();
     let mut grid = MacGrid {
         dims,
@@ -397,19 +258,226 @@ pub(crate) fn accumulate(
     (grid, density.then_some(rho))
 }
 
-/// Per-axis sample indices and fractions of grid coordinate `x` on an axis
-/// of `n` cells, in padded coordinates (sample `i` at `i + 1`): the face
-/// samples (integer positions) and the cell-centred samples (at +0.5).
-#[inline(always)]
-fn axis(x: f32, n: usize) -> [(usize, f64); 2] {
-    let xf = x + 1.0;
-    let xc = (x - 0.5) + 1.0;
-    let i_f = (xf as i32 as usize).min(n + 1);
-    let i_c = (xc as i32 as usize).min(n);
-    [
-        (i_f, (xf - i_f as f32) as f64),
-        (i_c, (xc - i_c as f32) as f64),
-    ]
+/// The padded z-layer shape every component shares in [`accumulate`]:
+/// sample `(i, j)` at `(i + 1, j + 1)`, with room for the `nx + 1` / `ny + 1`
+/// face samples and a ghost ring for the cell-centred stencils.
+struct Padded {
+    dims: [usize; 3],
+    /// Row length.
+    px_n: usize,
+    /// Rows.
+    py_n: usize,
+}
+
+impl Padded {
+    fn new(dims: [usize; 3]) -> Self {
+        Self {
+            dims,
+            px_n: dims[0] + 3,
+            py_n: dims[1] + 3,
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.px_n * self.py_n
+    }
+}
+
+/// One particle layer's partial sums: `[weighted value, weight]` of u and
+/// v and the density weight on three z-layers of samples at cell-centre
+/// heights, and `[weighted value, weight]` of w on two z-layers of face
+/// samples.
+///
+/// Buffer layer `l` of particle layer `k` holds output layer `k - 1 + l`
+/// (u, v, density; `l` in 0..3) or `k + l` (w; `l` in 0..2). The buffers
+/// cover only the padded rows `row0..row0 + rows` that the layer's
+/// particles reach.
+struct Partial {
+    row0: usize,
+    rows: usize,
+    u: Vec<[f64; 2]>,
+    v: Vec<[f64; 2]>,
+    rho: Vec<f64>,
+    w: Vec<[f64; 2]>,
+}
+
+impl Partial {
+    /// Sums the particles `range` of cell layer `k`.
+    fn of_layer(
+        shape: &Padded,
+        k: usize,
+        local: &Local,
+        range: std::ops::Range<usize>,
+        density: bool,
+    ) -> Self {
+        let [nx, ny, _] = shape.dims;
+        let px_n = shape.px_n;
+        let (xs, ys, zs) = (
+            &local.x[0][range.clone()],
+            &local.x[1][range.clone()],
+            &local.x[2][range.clone()],
+        );
+        let (us, vs, ws) = (
+            &local.v[0][range.clone()],
+            &local.v[1][range.clone()],
+            &local.v[2][range],
+        );
+        let kf = k as f32;
+        debug_assert!(
+            zs.iter().all(|&z| z >= kf && z < kf + 1.0),
+            "a particle of cell layer {k} lies outside it"
+        );
+        // padded rows reached: from the lower centre sample of the lowest
+        // particle to the upper face sample of the highest one
+        let (ymin, ymax) = ys
+            .iter()
+            .fold((f32::MAX, f32::MIN), |(a, b), &y| (a.min(y), b.max(y)));
+        let (row0, rows) = if ys.is_empty() {
+            (0, 0)
+        } else {
+            let lo = AxisSamples::at(ymin, ny).centre.0;
+            let hi = AxisSamples::at(ymax, ny).face.0 + 1;
+            (lo, hi + 1 - lo)
+        };
+        let plen = rows * px_n;
+        let mut b = Partial {
+            row0,
+            rows,
+            u: vec![[0.0; 2]; 3 * plen],
+            v: vec![[0.0; 2]; 3 * plen],
+            rho: vec![0.0; if density { 3 * plen } else { 0 }],
+            w: vec![[0.0; 2]; 2 * plen],
+        };
+        for p in 0..xs.len() {
+            let x = AxisSamples::at(xs[p], nx);
+            let y = AxisSamples::at(ys[p], ny);
+            // z: the particle sits in layer k; the centre-height samples of
+            // buffer layers 0..3 lie at k - 0.5, k + 0.5, k + 1.5, the face
+            // samples of buffer layers 0..2 at k, k + 1
+            let zc = zs[p] - kf + 0.5;
+            let lc = (zc as i32 as usize).min(1);
+            let tz_c = (zc - lc as f32) as f64;
+            let tz_f = (zs[p] - kf) as f64;
+            let zw_c = [(lc * plen, 1.0 - tz_c), ((lc + 1) * plen, tz_c)];
+            let zw_f = [(0, 1.0 - tz_f), (plen, tz_f)];
+            let row = |j: usize| (j - row0) * px_n;
+            // u: face in x; v: face in y; w and density: centres in x and y
+            let o_u = row(y.centre.0) + x.face.0;
+            let o_v = row(y.face.0) + x.centre.0;
+            let o_c = row(y.centre.0) + x.centre.0;
+            let xy_u = bilinear(x.face.1, y.centre.1);
+            let xy_v = bilinear(x.centre.1, y.face.1);
+            let xy_c = bilinear(x.centre.1, y.centre.1);
+            let (u, v, w) = (us[p] as f64, vs[p] as f64, ws[p] as f64);
+            for (lz, wz) in zw_c {
+                add_pairs(&mut b.u[lz + o_u..], px_n, xy_u, wz, u);
+                add_pairs(&mut b.v[lz + o_v..], px_n, xy_v, wz, v);
+                if density {
+                    add_weights(&mut b.rho[lz + o_c..], px_n, xy_c, wz);
+                }
+            }
+            for (lz, wz) in zw_f {
+                add_pairs(&mut b.w[lz + o_c..], px_n, xy_c, wz, w);
+            }
+        }
+        b
+    }
+
+    /// Adds buffer layer `l` of the buffer `pick` selects into a full
+    /// padded layer.
+    fn add_to<T: Sample>(
+        &self,
+        pick: impl Fn(&Self) -> &[T],
+        l: usize,
+        px_n: usize,
+        acc: &mut [T],
+    ) {
+        let plen = self.rows * px_n;
+        let src = &pick(self)[l * plen..(l + 1) * plen];
+        let dst = &mut acc[self.row0 * px_n..self.row0 * px_n + plen];
+        dst.iter_mut().zip(src).for_each(|(a, s)| a.add(s));
+    }
+}
+
+/// One output z-layer of [`accumulate`]: u, v and density at cell-centre
+/// height `m + 0.5` (empty for the top layer `m == nz`), w at face height `m`.
+struct OutputLayer {
+    u: Vec<f64>,
+    v: Vec<f64>,
+    w: Vec<f64>,
+    rho: Vec<f64>,
+}
+
+impl OutputLayer {
+    /// Sums, in increasing `k`, the partials that reach output layer `m`.
+    fn sum(shape: &Padded, partials: &[Partial], m: usize, density: bool) -> Self {
+        let [nx, ny, nz] = shape.dims;
+        let (px_n, len) = (shape.px_n, shape.len());
+        // (particle layer, buffer layer) pairs reaching this layer
+        let centre_reach = (m.saturating_sub(1)..(m + 2).min(nz)).map(|k| (k, m + 1 - k));
+        let face_reach = (m.saturating_sub(1)..(m + 1).min(nz)).map(|k| (k, m - k));
+        let pairs = |pick: fn(&Partial) -> &[[f64; 2]],
+                     reach: &mut dyn Iterator<Item = (usize, usize)>| {
+            let mut acc = vec![[0.0; 2]; len];
+            for (k, l) in reach {
+                partials[k].add_to(pick, l, px_n, &mut acc);
+            }
+            acc
+        };
+        let (u, v, rho) = if m < nz {
+            let u = pairs(|b| &b.u, &mut centre_reach.clone());
+            let v = pairs(|b| &b.v, &mut centre_reach.clone());
+            let rho = if density {
+                let mut acc = vec![0.0; len];
+                // the weight below the floor and above the top (buffer
+                // layers holding output layers -1 and nz) folds onto the
+                // first and last layers
+                let ghost_lo = (m == 0).then_some((0, 0));
+                let ghost_hi = (m + 1 == nz).then_some((nz - 1, 2));
+                for (k, l) in ghost_lo.into_iter().chain(centre_reach).chain(ghost_hi) {
+                    partials[k].add_to(|b| &b.rho, l, px_n, &mut acc);
+                }
+                crop(&mut acc, px_n, shape.py_n, nx, ny, true)
+            } else {
+                Vec::new()
+            };
+            (
+                normalise_pairs(&u, px_n, nx + 1, ny),
+                normalise_pairs(&v, px_n, nx, ny + 1),
+                rho,
+            )
+        } else {
+            (Vec::new(), Vec::new(), Vec::new())
+        };
+        let w = normalise_pairs(&pairs(|b| &b.w, &mut face_reach.into_iter()), px_n, nx, ny);
+        Self { u, v, w, rho }
+    }
+}
+
+/// Sample indices and fractions of grid coordinate `x` on an axis of `n`
+/// cells, in padded coordinates (sample `i` at `i + 1`).
+struct AxisSamples {
+    /// Lower face sample (faces at integer positions) and the fraction
+    /// towards the next.
+    face: (usize, f64),
+    /// Lower cell-centred sample (centres at +0.5) and the fraction.
+    centre: (usize, f64),
+}
+
+impl AxisSamples {
+    /// Particles are inside the grid, so the padded coordinates are
+    /// positive and truncation is floor.
+    #[inline(always)]
+    fn at(x: f32, n: usize) -> Self {
+        let xf = x + 1.0;
+        let xc = (x - 0.5) + 1.0;
+        let i_f = (xf as i32 as usize).min(n + 1);
+        let i_c = (xc as i32 as usize).min(n);
+        Self {
+            face: (i_f, (xf - i_f as f32) as f64),
+            centre: (i_c, (xc - i_c as f32) as f64),
+        }
+    }
 }
 
 /// The bilinear weights of the samples (0,0), (1,0), (0,1), (1,1) for
@@ -587,17 +655,28 @@ mod tests {
         (1.0 - d.abs()).max(0.0)
     }
 
-    /// Random particles in grid coordinates, sorted by cell, with the
-    /// per-cell start offsets.
-    fn sorted_particles(dims: [usize; 3], n: usize, seed: u64) -> (Local, Vec<u32>) {
+    /// Random particles in grid coordinates, y in `ys`, z in the cell
+    /// layers `layers`, sorted by cell, with the per-cell start offsets.
+    fn sorted_particles(
+        dims: [usize; 3],
+        n: usize,
+        seed: u64,
+        ys: (f32, f32),
+        layers: &[usize],
+    ) -> (Local, Vec<u32>) {
         let mut rng = Rng::new(seed);
         let cell = |p: [f32; 3]| {
             let c = [0, 1, 2].map(|a| (p[a] as usize).min(dims[a] - 1));
             c[0] + dims[0] * (c[1] + dims[1] * c[2])
         };
         let mut ps: Vec<([f32; 3], [f32; 3])> = (0..n)
-            .map(|_| {
-                let x = [0, 1, 2].map(|a| rng.range(0.0, dims[a] as f32));
+            .map(|i| {
+                let k = layers[i % layers.len()] as f32;
+                let x = [
+                    rng.range(0.0, dims[0] as f32),
+                    rng.range(ys.0, ys.1),
+                    rng.range(k, k + 1.0).min(k + 0.999),
+                ];
                 let v = [0, 1, 2].map(|_| rng.range(-3.0, 3.0));
                 (x, v)
             })
@@ -617,14 +696,14 @@ mod tests {
         (local, start)
     }
 
-    #[test]
-    fn accumulate_matches_a_direct_trilinear_sum_for_any_thread_count() {
-        let dims = [6, 5, 4];
-        let (local, start) = sorted_particles(dims, 400, 7);
+    /// Checks [`accumulate`] against a direct sum over all particles and
+    /// samples, and its bit-identity on 1 and 2 threads and without the
+    /// density.
+    fn check_accumulate(name: &str, dims: [usize; 3], local: &Local, start: &[u32]) {
         let n = local.x[0].len();
         let pos = |p: usize| [0, 1, 2].map(|a| local.x[a][p] as f64);
         // faces: weighted average of the particle velocity component
-        let (grid, rho) = accumulate(dims, &start, &local, true);
+        let (grid, rho) = accumulate(dims, start, local, true);
         let mut worst = 0.0f64;
         for c in 0..3 {
             let fd = face_dims(dims, c);
@@ -675,32 +754,58 @@ mod tests {
             .fold(0.0, f64::max);
         let total: f64 = rho.iter().sum();
         println!(
-            "accumulate: max face error {worst:e}, max density error {worst_rho:e}, density total {total} for {n} particles"
+            "{name}: max face error {worst:e}, max density error {worst_rho:e}, density total {total} for {n} particles"
         );
         // the transfer takes the fractions from f32 positions (a few cells,
         // so ~5e-7 of a cell): allow 1e-5 on speeds up to 3 cells/s and on
         // weight sums of a few particles
-        assert!(worst < 1e-5, "face velocities differ by {worst:e}");
-        assert!(worst_rho < 1e-5, "densities differ by {worst_rho:e}");
+        assert!(worst < 1e-5, "{name}: face velocities differ by {worst:e}");
+        assert!(
+            worst_rho < 1e-5,
+            "{name}: densities differ by {worst_rho:e}"
+        );
         assert!(
             (total - n as f64).abs() < 1e-9,
-            "density does not conserve mass"
+            "{name}: density does not conserve mass"
         );
-        // the same sums, bit for bit, on one and on two threads
-        let run = |threads: usize| {
+        // the same sums, bit for bit, on one and on two threads, and the
+        // same velocities without the density
+        let run = |threads: usize, density: bool| {
             rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
                 .build()
                 .unwrap()
-                .install(|| accumulate(dims, &start, &local, true))
+                .install(|| accumulate(dims, start, local, density))
         };
-        let (g1, r1) = run(1);
-        let (g2, r2) = run(2);
+        let (g1, r1) = run(1, true);
+        let (g2, r2) = run(2, true);
+        let (g0, r0) = run(2, false);
+        assert!(r0.is_none());
         let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         for c in 0..3 {
-            assert_eq!(bits(&g1.u[c]), bits(&g2.u[c]), "component {c}");
-            assert_eq!(bits(&g1.u[c]), bits(&grid.u[c]), "component {c}");
+            assert_eq!(bits(&g1.u[c]), bits(&g2.u[c]), "{name}: component {c}");
+            assert_eq!(bits(&g1.u[c]), bits(&grid.u[c]), "{name}: component {c}");
+            assert_eq!(bits(&g0.u[c]), bits(&grid.u[c]), "{name}: component {c}");
         }
-        assert_eq!(bits(&r1.unwrap()), bits(&r2.unwrap()));
+        assert_eq!(bits(&r1.unwrap()), bits(&r2.unwrap()), "{name}: density");
+    }
+
+    #[test]
+    fn accumulate_matches_a_direct_trilinear_sum_for_any_thread_count() {
+        let dims = [6, 5, 4];
+        let (local, start) = sorted_particles(dims, 400, 7, (0.0, 5.0), &[0, 1, 2, 3]);
+        check_accumulate("filled box", dims, &local, &start);
+        // a thin band of rows (the partial buffers start above row 0) and
+        // empty layers 1 and 3
+        let dims = [6, 9, 4];
+        let (local, start) = sorted_particles(dims, 200, 8, (4.2, 5.6), &[0, 2]);
+        check_accumulate("thin band, empty layers", dims, &local, &start);
+        // a single layer: both density folds land on it
+        let dims = [5, 4, 1];
+        let (local, start) = sorted_particles(dims, 150, 9, (0.0, 4.0), &[0]);
+        check_accumulate("one layer", dims, &local, &start);
+        // no particles at all
+        let (local, start) = sorted_particles(dims, 0, 9, (0.0, 4.0), &[0]);
+        check_accumulate("empty", dims, &local, &start);
     }
 }

@@ -41,7 +41,7 @@ pub(crate) const SUM_CHUNK: usize = 2048;
 /// (thread hand-off costs more than the work). The choice depends on the
 /// length only, never on the thread count, and both paths do the same
 /// arithmetic in the same order.
-pub(crate) const PAR_MIN: usize = 32768;
+pub const PAR_MIN: usize = 32768;
 
 /// Deterministic dot product: sum of fixed-size chunk sums, in order.
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
