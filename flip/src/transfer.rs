@@ -414,19 +414,22 @@ impl OutputLayer {
         let [nx, ny, nz] = shape.dims;
         let (px_n, len) = (shape.px_n, shape.len());
         // (particle layer, buffer layer) pairs reaching this layer
-        let centre_reach = (m.saturating_sub(1)..(m + 2).min(nz)).map(|k| (k, m + 1 - k));
-        let face_reach = (m.saturating_sub(1)..(m + 1).min(nz)).map(|k| (k, m - k));
-        let pairs = |pick: fn(&Partial) -> &[[f64; 2]],
-                     reach: &mut dyn Iterator<Item = (usize, usize)>| {
+        let centre_reach: Vec<(usize, usize)> = (m.saturating_sub(1)..(m + 2).min(nz))
+            .map(|k| (k, m + 1 - k))
+            .collect();
+        let face_reach: Vec<(usize, usize)> = (m.saturating_sub(1)..(m + 1).min(nz))
+            .map(|k| (k, m - k))
+            .collect();
+        let pairs = |pick: fn(&Partial) -> &[[f64; 2]], reach: &[(usize, usize)]| {
             let mut acc = vec![[0.0; 2]; len];
-            for (k, l) in reach {
+            for &(k, l) in reach {
                 partials[k].add_to(pick, l, px_n, &mut acc);
             }
             acc
         };
         let (u, v, rho) = if m < nz {
-            let u = pairs(|b| &b.u, &mut centre_reach.clone());
-            let v = pairs(|b| &b.v, &mut centre_reach.clone());
+            let u = pairs(|b| &b.u, &centre_reach);
+            let v = pairs(|b| &b.v, &centre_reach);
             let rho = if density {
                 let mut acc = vec![0.0; len];
                 // the weight below the floor and above the top (buffer
@@ -449,7 +452,7 @@ impl OutputLayer {
         } else {
             (Vec::new(), Vec::new(), Vec::new())
         };
-        let w = normalise_pairs(&pairs(|b| &b.w, &mut face_reach.into_iter()), px_n, nx, ny);
+        let w = normalise_pairs(&pairs(|b| &b.w, &face_reach), px_n, nx, ny);
         Self { u, v, w, rho }
     }
 }
