@@ -251,18 +251,9 @@ fn run(cli: Cli) -> Result<(), Error> {
                 print!("{}", plan.dot());
             } else {
                 // columns as wide as their longest entry
-                let lw = plan
-                    .order
-                    .iter()
-                    .map(|&i| plan.labels[i].len())
-                    .max()
-                    .unwrap_or(0);
-                let tw = plan
-                    .order
-                    .iter()
-                    .map(|&i| plan.techniques[i].len())
-                    .max()
-                    .unwrap_or(0);
+                let widest =
+                    |col: &[String]| plan.order.iter().map(|&i| col[i].len()).max().unwrap_or(0);
+                let (lw, tw) = (widest(&plan.labels), widest(&plan.techniques));
                 for &i in &plan.order {
                     let reads: Vec<&str> = plan.decls[i].reads.iter().map(|r| r.slot).collect();
                     let writes: Vec<&str> = plan.decls[i].writes.iter().map(|w| w.slot).collect();
