@@ -2,7 +2,7 @@
 //! 2011) as a render graph of swappable nodes, on wgpu.
 //!
 //! The standard frame ([`standard_graph`]) is
-//! `scene -> voxelize -> pyramid -> shadow (splat + gather) -> forward -> tonemap`.
+//! `scene -> voxelize -> pyramid -> shadow (splat + gather) -> forward -> fog -> tonemap`.
 //! Every node lives in its own crate and is re-exported here; [`Renderer`] compiles
 //! the graph for a GPU and turns frames into images, and [`bench`](mod@bench) times them.
 
@@ -78,7 +78,8 @@ pub fn standard_graph(scene: &Scene, width: u32, height: u32) -> Result<Graph, E
     g.add(pyramid::PyramidNode::new())?;
     g.add(shadow::gather_node(Default::default()))?;
     g.add(lightvol::ForwardNode::new(width, height))?;
-    g.add(lightvol::TonemapNode::new())?;
+    g.add(lightvol::FogNode::new(scene, width, height))?;
+    g.add(lightvol::TonemapNode::reading(lightvol::FOGGED))?;
     Ok(g)
 }
 
@@ -186,9 +187,16 @@ impl Renderer {
         self.gpu
     }
 
-    /// Reads the linear HDR image (RGBA f32 per pixel).
+    /// Reads the linear HDR image the output was tonemapped from (RGBA f32 per
+    /// pixel): the fog node's [`lightvol::FOGGED`] where the graph has one, else
+    /// the forward pass's [`lightvol::HDR`].
     pub fn read_hdr(&self) -> Result<Vec<f32>, Error> {
-        let raw = self.graph.read_texture(&self.gpu, lightvol::HDR, 0)?;
+        let slot = if self.graph.plan().sizes.contains_key(lightvol::FOGGED.name()) {
+            lightvol::FOGGED
+        } else {
+            lightvol::HDR
+        };
+        let raw = self.graph.read_texture(&self.gpu, slot, 0)?;
         Ok(graph::texel::decode_f16(&raw))
     }
 }

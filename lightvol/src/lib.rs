@@ -11,14 +11,20 @@
 //! * [`ForwardNode`] rasterizes the scene and samples the volumes once per pixel:
 //!   `SH0.rgb * dot(SH1, N)` diffuse (so `(1 - d)^2` overall), a specular lobe of
 //!   power 22, albedo and emissive, into an HDR target.
-//! * [`TonemapNode`] maps HDR to the sRGB output.
+//! * [`FogNode`] adds the talk's single scattering: eye rays marched through SH0 at
+//!   160p with 2x2 stratified jitter, a separable gaussian blur, and the composite
+//!   `hdr * exp(-sigma t) + scattered` into [`FOGGED`].
+//! * [`TonemapNode`] maps HDR (by default [`FOGGED`] in the standard frame) to the sRGB
+//!   output.
 //!
 //! The light math on the CPU ([`splat_cpu`]) is what the GPU tests compare against.
 
+mod fog;
 mod forward;
 mod splat;
 mod tonemap;
 
+pub use fog::{FogNode, FogParams, FOGGED, SCATTER, SCATTER_BLUR};
 pub use forward::{ForwardNode, ForwardParams, DEPTH, HDR};
 pub use splat::{
     splat_cpu, splat_source, voxel_centre, SplatNode, SplatParams, Unshadowed, Visibility, SH0, SH1,
@@ -29,5 +35,7 @@ pub use tonemap::{tonemap_cpu, TonemapNode, TonemapParams, LDR};
 pub const SPLAT_WGSL: &str = include_str!("shaders/splat.wgsl");
 /// Forward shading shader body.
 pub const FORWARD_WGSL: &str = include_str!("shaders/forward.wgsl");
+/// Single-scattering shader body (needs the common WGSL prepended).
+pub const FOG_WGSL: &str = include_str!("shaders/fog.wgsl");
 /// Tonemap shader.
 pub const TONEMAP_WGSL: &str = include_str!("shaders/tonemap.wgsl");

@@ -44,17 +44,38 @@ pub fn tonemap_cpu(c: [f32; 3], exposure: f32) -> [f32; 3] {
     })
 }
 
-/// Tonemaps [`HDR`] into [`LDR`].
-#[derive(Default)]
+/// Tonemaps an HDR slot ([`HDR`] unless built with [`TonemapNode::reading`]) into
+/// [`LDR`].
 pub struct TonemapNode {
+    input: TextureSlot,
     params: TonemapParams,
     prepared: Option<(wgpu::RenderPipeline, wgpu::BindGroup, wgpu::Buffer)>,
 }
 
+impl Default for TonemapNode {
+    fn default() -> Self {
+        Self::reading(HDR)
+    }
+}
+
 impl TonemapNode {
-    /// With default exposure.
+    /// Tonemaps [`HDR`], with default exposure.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// Tonemaps `input` (an RGBA16F texture, e.g. the fog node's output).
+    pub fn reading(input: TextureSlot) -> Self {
+        TonemapNode {
+            input,
+            params: TonemapParams::default(),
+            prepared: None,
+        }
+    }
+
+    /// The HDR slot it reads.
+    pub fn input(&self) -> TextureSlot {
+        self.input
     }
 }
 
@@ -67,12 +88,12 @@ impl Node for TonemapNode {
     }
     fn declare(&self, d: &mut Declare) {
         use wgpu::TextureUsages as T;
-        d.read(HDR, T::TEXTURE_BINDING);
+        d.read(self.input, T::TEXTURE_BINDING);
         d.write(
             LDR,
             TextureDesc {
                 size: Size::Relative {
-                    of: HDR.name(),
+                    of: self.input.name(),
                     scale: [1.0; 3],
                 },
                 format: wgpu::TextureFormat::Rgba8UnormSrgb,
@@ -119,7 +140,7 @@ impl Node for TonemapNode {
             label: Some("tonemap"),
             layout: &pipeline.get_bind_group_layout(0),
             entries: &voxlight_graph::layout::entries([
-                wgpu::BindingResource::TextureView(ctx.res.view(HDR)?),
+                wgpu::BindingResource::TextureView(ctx.res.view(self.input)?),
                 uniform.as_entire_binding(),
             ]),
         });

@@ -1,6 +1,6 @@
 //! Every WGSL file of this crate, assembled as at runtime, validated by naga on the CPU.
 
-use voxlight_lightvol::{splat_source, Unshadowed, FORWARD_WGSL, TONEMAP_WGSL};
+use voxlight_lightvol::{splat_source, Unshadowed, FOG_WGSL, FORWARD_WGSL, TONEMAP_WGSL};
 use voxlight_voxel::with_common;
 
 #[test]
@@ -10,6 +10,7 @@ fn lightvol_shaders_validate() {
     for (name, src) in [
         ("splat.wgsl", splat),
         ("forward.wgsl", with_common(FORWARD_WGSL)),
+        ("fog.wgsl", with_common(FOG_WGSL)),
         ("tonemap.wgsl", TONEMAP_WGSL.to_string()),
     ] {
         voxlight_graph::validate_wgsl(name, &src).unwrap_or_else(|e| panic!("{e}"));

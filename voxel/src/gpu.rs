@@ -11,10 +11,12 @@ pub struct FrameGpu {
     pub view_proj: [[f32; 4]; 4],
     /// Camera position (w unused).
     pub camera_pos: [f32; 4],
-    /// Sky colour * intensity (w unused).
+    /// Sky colour * intensity; w: the scene's fog density (extinction per world unit).
     pub sky: [f32; 4],
     /// x: light count, y: object count.
     pub counts: [u32; 4],
+    /// Clip -> world of the viewing camera (the inverse of `view_proj`).
+    pub inv_view_proj: [[f32; 4]; 4],
 }
 
 /// World placement of the volume (uniform `Volume`).
@@ -110,8 +112,9 @@ pub fn frame(scene: &Scene, aspect: f32, light_count: u32) -> FrameGpu {
     FrameGpu {
         view_proj: vp.to_cols_array_2d(),
         camera_pos: [c[0], c[1], c[2], 1.0],
-        sky: [s[0], s[1], s[2], 0.0],
+        sky: [s[0], s[1], s[2], scene.fog_density],
         counts: [light_count, scene.objects.len() as u32, 0, 0],
+        inv_view_proj: vp.inverse().to_cols_array_2d(),
     }
 }
 

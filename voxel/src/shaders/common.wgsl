@@ -4,10 +4,12 @@
 struct Frame {
     view_proj: mat4x4<f32>,
     camera_pos: vec4<f32>,
-    // rgb: sky colour * intensity (ambient), w: unused
+    // rgb: sky colour * intensity (ambient), w: fog density (extinction per world unit)
     sky: vec4<f32>,
     // x: light count (points + sun), y: object count
     counts: vec4<u32>,
+    // clip -> world of the viewing camera
+    inv_view_proj: mat4x4<f32>,
 };
 
 struct Volume {

@@ -1,0 +1,350 @@
+//! The single-scattering node: eye rays marched through the SH0 volume at low
+//! resolution, blurred, and composited over the shaded frame (talk: "Single
+//! scattering ... probably the most defining thing of the LBP2 atmosphere/look").
+
+use serde::{Deserialize, Serialize};
+use voxlight_graph::params::{self, Params};
+use voxlight_graph::wgpu::{self, util::DeviceExt};
+use voxlight_graph::{
+    create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Size, Slot,
+    TextureDesc, TextureSlot,
+};
+use voxlight_scene::Scene;
+use voxlight_voxel::slots::{FRAME, PLACEMENT};
+
+use crate::forward::{DEPTH, HDR};
+use crate::splat::{SH0, SH1};
+
+/// The shaded frame seen through the fog: linear HDR, RGBA16F, the size of [`HDR`].
+pub const FOGGED: TextureSlot = Slot::new("hdr_fog");
+/// The in-scattered light at the march resolution (blurred), RGBA16F.
+pub const SCATTER: TextureSlot = Slot::new("scatter");
+/// The blur's intermediate (after the horizontal pass).
+pub const SCATTER_BLUR: TextureSlot = Slot::new("scatter_blur");
+
+/// Parameters of the fog node (`--set fog.KEY=VALUE`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FogParams {
+    /// The talk's "foginess" slider: scales the scene's `fog_density` (extinction per
+    /// world unit). 0 turns the pass into a copy.
+    pub foginess: f32,
+    /// Rows of the march (the talk: 160p); the width follows the output's aspect
+    /// ratio. Never more than the output's rows.
+    pub height: u32,
+    /// Samples per eye ray, spread evenly between the eye (or where the ray enters
+    /// the light volume) and the z buffer (or where it leaves).
+    pub steps: u32,
+    /// Standard deviation of the separable gaussian blur, in march pixels (0: none).
+    pub blur_sigma: f32,
+}
+
+impl Default for FogParams {
+    fn default() -> Self {
+        FogParams {
+            foginess: 1.0,
+            height: 160,
+            steps: 32,
+            blur_sigma: 1.0,
+        }
+    }
+}
+
+impl Params for FogParams {
+    fn validate(&self) -> Result<(), String> {
+        if !(self.foginess >= 0.0 && self.foginess <= 1e3) {
+            return Err("foginess must be in [0, 1000]".into());
+        }
+        if !(1..=4320).contains(&self.height) {
+            return Err("height must be in 1..=4320".into());
+        }
+        if !(1..=1024).contains(&self.steps) {
+            return Err("steps must be in 1..=1024".into());
+        }
+        if !(self.blur_sigma >= 0.0 && self.blur_sigma <= 4.0) {
+            return Err("blur_sigma must be in [0, 4] (the kernel reaches 3 sigma)".into());
+        }
+        Ok(())
+    }
+}
+
+impl FogParams {
+    /// The march resolution for an output of `size`.
+    pub fn march_size(&self, size: [u32; 2]) -> [u32; 2] {
+        let h = self.height.min(size[1]).max(1);
+        let w = ((size[0] as u64 * h as u64 + size[1] as u64 / 2) / size[1] as u64) as u32;
+        [w.clamp(1, size[0]), h]
+    }
+}
+
+struct Prepared {
+    march: wgpu::RenderPipeline,
+    blur_x: wgpu::RenderPipeline,
+    blur_y: wgpu::RenderPipeline,
+    composite: wgpu::RenderPipeline,
+    march_bg: wgpu::BindGroup,
+    blur_x_bg: wgpu::BindGroup,
+    blur_y_bg: wgpu::BindGroup,
+    composite_bg: wgpu::BindGroup,
+    uniform: wgpu::Buffer,
+}
+
+/// Adds single-scattered light from the SH0/SH1 volumes to [`HDR`], into [`FOGGED`].
+///
+/// The medium is homogeneous, of extinction `fog_density * foginess`, albedo 1 and
+/// isotropic phase `1 / 4π`, and the light reaching a point of it is
+/// `SH0.rgb * SH1.w` (for one light exactly `colour * falloff² * visibility`, what
+/// the forward pass shades with). Four passes: the march at `height` rows, each
+/// pixel of a 2x2 block offsetting its samples by a different quarter step; a
+/// horizontal and a vertical gaussian blur; and, at the output resolution,
+/// `hdr * exp(-sigma t) + scattered` with `t` from the z buffer. With no fog
+/// (density or foginess 0) only the composite runs, and it copies [`HDR`]
+/// unchanged. Light outside the volume does not scatter.
+pub struct FogNode {
+    size: [u32; 2],
+    density: f32,
+    params: FogParams,
+    prepared: Option<Prepared>,
+}
+
+impl FogNode {
+    /// For `scene` (its `fog_density`) rendered at `width` x `height`.
+    pub fn new(scene: &Scene, width: u32, height: u32) -> Self {
+        FogNode {
+            size: [width, height],
+            density: scene.fog_density,
+            params: FogParams::default(),
+            prepared: None,
+        }
+    }
+
+    fn active(&self) -> bool {
+        self.density * self.params.foginess > 0.0
+    }
+
+    fn uniform(&self) -> [f32; 8] {
+        let lo = self.params.march_size(self.size);
+        let p = &self.params;
+        [
+            p.foginess,
+            p.steps as f32,
+            p.blur_sigma,
+            0.0,
+            lo[0] as f32,
+            lo[1] as f32,
+            self.size[0] as f32,
+            self.size[1] as f32,
+        ]
+    }
+}
+
+fn pipeline(
+    device: &wgpu::Device,
+    module: &wgpu::ShaderModule,
+    entry: &str,
+) -> wgpu::RenderPipeline {
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(entry),
+        layout: None,
+        vertex: wgpu::VertexState {
+            module,
+            entry_point: Some("vs_main"),
+            compilation_options: Default::default(),
+            buffers: &[],
+        },
+        primitive: Default::default(),
+        depth_stencil: None,
+        multisample: Default::default(),
+        fragment: Some(wgpu::FragmentState {
+            module,
+            entry_point: Some(entry),
+            compilation_options: Default::default(),
+            targets: &[Some(wgpu::ColorTargetState {
+                format: wgpu::TextureFormat::Rgba16Float,
+                blend: None,
+                write_mask: wgpu::ColorWrites::ALL,
+            })],
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
+fn bind_group(
+    device: &wgpu::Device,
+    label: &str,
+    pipeline: &wgpu::RenderPipeline,
+    entries: &[(u32, wgpu::BindingResource)],
+) -> wgpu::BindGroup {
+    let entries: Vec<_> = entries
+        .iter()
+        .map(|(binding, resource)| wgpu::BindGroupEntry {
+            binding: *binding,
+            resource: resource.clone(),
+        })
+        .collect();
+    device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some(label),
+        layout: &pipeline.get_bind_group_layout(0),
+        entries: &entries,
+    })
+}
+
+impl Node for FogNode {
+    fn label(&self) -> &str {
+        "fog"
+    }
+    fn technique(&self) -> &str {
+        "single scattering, raymarched through SH0 at low resolution"
+    }
+    fn declare(&self, d: &mut Declare) {
+        use wgpu::TextureUsages as T;
+        d.read(FRAME, wgpu::BufferUsages::UNIFORM)
+            .read(PLACEMENT, wgpu::BufferUsages::UNIFORM)
+            .read(HDR, T::TEXTURE_BINDING)
+            .read(DEPTH, T::TEXTURE_BINDING)
+            .read(SH0, T::TEXTURE_BINDING)
+            .read(SH1, T::TEXTURE_BINDING);
+        let lo = self.params.march_size(self.size);
+        let low = T::RENDER_ATTACHMENT | T::TEXTURE_BINDING;
+        let f = wgpu::TextureFormat::Rgba16Float;
+        d.write(SCATTER, TextureDesc::d2(lo[0], lo[1], f, low));
+        d.write(SCATTER_BLUR, TextureDesc::d2(lo[0], lo[1], f, low));
+        d.write(
+            FOGGED,
+            TextureDesc {
+                size: Size::Relative {
+                    of: HDR.name(),
+                    scale: [1.0; 3],
+                },
+                format: f,
+                dimension: wgpu::TextureDimension::D2,
+                mip_level_count: 1,
+                usage: T::RENDER_ATTACHMENT | T::TEXTURE_BINDING,
+            },
+        );
+    }
+    fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
+        let device = ctx.device;
+        let src = voxlight_voxel::with_common(crate::FOG_WGSL);
+        let module = create_shader(device, "fog", "fog.wgsl", &src)?;
+        let march = pipeline(device, &module, "fs_march");
+        let blur_x = pipeline(device, &module, "fs_blur_x");
+        let blur_y = pipeline(device, &module, "fs_blur_y");
+        let composite = pipeline(device, &module, "fs_composite");
+        let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("fog params"),
+            contents: bytemuck::cast_slice(&self.uniform()),
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        });
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("fog"),
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            ..Default::default()
+        });
+        use wgpu::BindingResource as R;
+        let r = &ctx.res;
+        let (frame, placement) = (r.buffer(FRAME)?, r.buffer(PLACEMENT)?);
+        let (depth, scatter, blur) = (r.view(DEPTH)?, r.view(SCATTER)?, r.view(SCATTER_BLUR)?);
+        let march_bg = bind_group(
+            device,
+            "fog march",
+            &march,
+            &[
+                (0, frame.as_entire_binding()),
+                (1, placement.as_entire_binding()),
+                (2, R::TextureView(depth)),
+                (3, R::TextureView(r.view(SH0)?)),
+                (4, R::TextureView(r.view(SH1)?)),
+                (5, R::Sampler(&sampler)),
+                (6, uniform.as_entire_binding()),
+            ],
+        );
+        let blur_bg = |label: &str, p: &wgpu::RenderPipeline, src: &wgpu::TextureView| {
+            bind_group(
+                device,
+                label,
+                p,
+                &[(6, uniform.as_entire_binding()), (7, R::TextureView(src))],
+            )
+        };
+        let blur_x_bg = blur_bg("fog blur x", &blur_x, scatter);
+        let blur_y_bg = blur_bg("fog blur y", &blur_y, blur);
+        let composite_bg = bind_group(
+            device,
+            "fog composite",
+            &composite,
+            &[
+                (0, frame.as_entire_binding()),
+                (2, R::TextureView(depth)),
+                (5, R::Sampler(&sampler)),
+                (6, uniform.as_entire_binding()),
+                (8, R::TextureView(r.view(HDR)?)),
+                (9, R::TextureView(scatter)),
+            ],
+        );
+        self.prepared = Some(Prepared {
+            march,
+            blur_x,
+            blur_y,
+            composite,
+            march_bg,
+            blur_x_bg,
+            blur_y_bg,
+            composite_bg,
+            uniform,
+        });
+        Ok(())
+    }
+    fn record(&mut self, ctx: &mut RecordCtx) -> Result<(), GraphError> {
+        let u = self.uniform();
+        let active = self.active();
+        let Some(p) = &self.prepared else {
+            return Err(GraphError::NotPrepared {
+                node: "fog".into(),
+            });
+        };
+        ctx.queue
+            .write_buffer(&p.uniform, 0, bytemuck::cast_slice(&u));
+        let pass = |ctx: &mut RecordCtx,
+                    target: TextureSlot,
+                    pipeline: &wgpu::RenderPipeline,
+                    bg: &wgpu::BindGroup|
+         -> Result<(), GraphError> {
+            let ts = ctx.render_timestamps();
+            let mut pass = ctx.encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("fog"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: ctx.res.view(target)?,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: None,
+                timestamp_writes: ts,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, bg, &[]);
+            pass.draw(0..3, 0..1);
+            Ok(())
+        };
+        if active {
+            pass(ctx, SCATTER, &p.march, &p.march_bg)?;
+            pass(ctx, SCATTER_BLUR, &p.blur_x, &p.blur_x_bg)?;
+            pass(ctx, SCATTER, &p.blur_y, &p.blur_y_bg)?;
+        }
+        pass(ctx, FOGGED, &p.composite, &p.composite_bg)
+    }
+    fn params(&self) -> serde_json::Value {
+        params::to_value(&self.params)
+    }
+    fn set_param(&mut self, key: &str, value: &str) -> Result<(), ParamError> {
+        params::set(&mut self.params, "fog", key, value)
+    }
+}

@@ -1,0 +1,152 @@
+// Single scattering (talk: "we ray-march in screenspace rays from eye to z buffer,
+// through SH0 volume ... at 160p and we jitter the rays on a 2x2 stratified grid, and
+// then blur it out with a separable gaussian blur ... final comp controlled by user
+// with 'foginess' slider").
+//
+// A homogeneous medium of extinction sigma = fog density * foginess, albedo 1 and an
+// isotropic phase 1 / 4pi. The light reaching a point is SH0.rgb * SH1.w, the
+// volume's estimate of sum(colour * falloff^2 * visibility) that the forward pass
+// also shades with (one light: exactly that). Four passes, all full-screen triangles:
+// fs_march (low resolution), fs_blur_x, fs_blur_y, fs_composite (output resolution).
+
+@group(0) @binding(0) var<uniform> frame: Frame;
+@group(0) @binding(1) var<uniform> volume: Volume;
+@group(0) @binding(2) var depth_tex: texture_depth_2d;
+@group(0) @binding(3) var sh0_tex: texture_3d<f32>;
+@group(0) @binding(4) var sh1_tex: texture_3d<f32>;
+@group(0) @binding(5) var lin: sampler;
+@group(0) @binding(6) var<uniform> fog: FogParams;
+@group(0) @binding(7) var blur_src: texture_2d<f32>;
+@group(0) @binding(8) var hdr_tex: texture_2d<f32>;
+@group(0) @binding(9) var fog_tex: texture_2d<f32>;
+
+struct FogParams {
+    // x: foginess (scales the scene's fog density), y: march steps, z: blur sigma
+    // (low-resolution pixels), w: unused
+    knobs: vec4<f32>,
+    // xy: march resolution, zw: output resolution
+    sizes: vec4<f32>,
+};
+
+const INV_4PI: f32 = 0.07957747;
+// "no surface": rays that hit nothing march to the far side of the volume
+const FAR: f32 = 1e30;
+
+@vertex
+fn vs_main(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
+    let uv = vec2<f32>(f32((i << 1u) & 2u), f32(i & 2u));
+    return vec4<f32>(uv * 2.0 - 1.0, 0.0, 1.0);
+}
+
+fn sigma() -> f32 {
+    return frame.sky.w * fog.knobs.x;
+}
+
+// World position of output pixel `px` at depth-buffer value `d`.
+fn unproject(px: vec2<i32>, d: f32) -> vec3<f32> {
+    let full = fog.sizes.zw;
+    let ndc = vec2<f32>(
+        (f32(px.x) + 0.5) / full.x * 2.0 - 1.0,
+        1.0 - (f32(px.y) + 0.5) / full.y * 2.0,
+    );
+    let p = frame.inv_view_proj * vec4<f32>(ndc, d, 1.0);
+    return p.xyz / p.w;
+}
+
+// Distance from the eye to the surface seen through output pixel `px` (FAR if none).
+fn surface_distance(px: vec2<i32>) -> f32 {
+    let d = textureLoad(depth_tex, px, 0);
+    if (d >= 1.0) {
+        return FAR;
+    }
+    return distance(unproject(px, d), frame.camera_pos.xyz);
+}
+
+@fragment
+fn fs_march(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
+    let s = sigma();
+    if (s <= 0.0) {
+        return vec4<f32>(0.0, 0.0, 0.0, 1.0);
+    }
+    // the output pixel under this march pixel's centre
+    let full = fog.sizes.zw;
+    let px = vec2<i32>(min(floor(pos.xy / fog.sizes.xy * full), full - 1.0));
+    let eye = frame.camera_pos.xyz;
+    let dir = normalize(unproject(px, 1.0) - eye);
+    let t_end = surface_distance(px);
+    // the part of the ray inside the light volume, before the surface
+    let inv = 1.0 / select(dir, vec3<f32>(1e-20), abs(dir) < vec3<f32>(1e-20));
+    let ta = (volume.origin.xyz - eye) * inv;
+    let tb = (volume.origin.xyz + volume.extent.xyz - eye) * inv;
+    let t_in = max(max(min(ta.x, tb.x), min(ta.y, tb.y)), min(ta.z, tb.z));
+    let t_out = min(min(max(ta.x, tb.x), max(ta.y, tb.y)), max(ta.z, tb.z));
+    let a = max(t_in, 0.0);
+    let b = min(t_out, t_end);
+    if (b <= a) {
+        return vec4<f32>(0.0, 0.0, 0.0, 1.0);
+    }
+    let n = max(u32(fog.knobs.y), 1u);
+    let step = (b - a) / f32(n);
+    // 2x2 stratified jitter of the sample points: each pixel of a 2x2 block samples
+    // its own quarter of every step; the blur averages the four
+    let q = vec2<u32>(pos.xy) & vec2<u32>(1u);
+    let jitter = (f32(q.x + 2u * q.y) + 0.5) * 0.25;
+    var sum = vec3<f32>(0.0);
+    var t0 = exp(-s * a);
+    for (var k = 0u; k < n; k++) {
+        let s0 = a + f32(k) * step;
+        let t1 = exp(-s * (s0 + step));
+        let uvw = world_to_uvw(volume, eye + dir * (s0 + jitter * step));
+        let sh0 = textureSampleLevel(sh0_tex, lin, uvw, 0.0).rgb;
+        let sh1 = textureSampleLevel(sh1_tex, lin, uvw, 0.0);
+        // exact integral of sigma * exp(-sigma t) over the step
+        sum += (t0 - t1) * sh0 * sh1.w;
+        t0 = t1;
+    }
+    return vec4<f32>(sum * INV_4PI, 1.0);
+}
+
+// One axis of the separable gaussian blur of the march result.
+fn blur(pos: vec4<f32>, axis: vec2<i32>) -> vec4<f32> {
+    let p = vec2<i32>(pos.xy);
+    let sig = fog.knobs.z;
+    let r = i32(clamp(ceil(3.0 * sig), 0.0, 12.0));
+    if (r == 0) {
+        return textureLoad(blur_src, p, 0);
+    }
+    let last = vec2<i32>(textureDimensions(blur_src)) - 1;
+    var sum = vec3<f32>(0.0);
+    var wsum = 0.0;
+    for (var k = -r; k <= r; k++) {
+        let w = exp(-f32(k * k) / (2.0 * sig * sig));
+        sum += w * textureLoad(blur_src, clamp(p + k * axis, vec2<i32>(0), last), 0).rgb;
+        wsum += w;
+    }
+    return vec4<f32>(sum / wsum, 1.0);
+}
+
+@fragment
+fn fs_blur_x(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
+    return blur(pos, vec2<i32>(1, 0));
+}
+
+@fragment
+fn fs_blur_y(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
+    return blur(pos, vec2<i32>(0, 1));
+}
+
+// The surface seen through the fog, plus the in-scattered light (bilinear from the
+// blurred low-resolution result).
+@fragment
+fn fs_composite(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
+    let p = vec2<i32>(pos.xy);
+    let c = textureLoad(hdr_tex, p, 0);
+    let s = sigma();
+    if (s <= 0.0) {
+        return c;
+    }
+    let t = surface_distance(p);
+    let transmittance = select(exp(-s * t), 0.0, t >= FAR);
+    let scattered = textureSampleLevel(fog_tex, lin, pos.xy / fog.sizes.zw, 0.0).rgb;
+    return vec4<f32>(c.rgb * transmittance + scattered, c.a);
+}
