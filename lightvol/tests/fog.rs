@@ -1,0 +1,149 @@
+//! GPU test of the fog node against the closed form: under a sun alone, with nothing
+//! between it and the volume, SH0 * SH1.w is the sun's radiance `c` everywhere, so
+//! the single-scattered light along an eye ray that enters the volume at `a` and
+//! meets a wall at `b` is `c / 4π (exp(-σ a) - exp(-σ b))` and the wall is seen
+//! through `exp(-σ b)`. With no fog the node copies the shaded frame unchanged.
+
+use glam::{Mat4, Vec3, Vec4};
+use voxlight_graph::{texel::decode_f16, Gpu, Graph};
+use voxlight_lightvol::{FogNode, ForwardNode, SplatNode, FOGGED, HDR, SCATTER};
+use voxlight_scene::{Object, Scene, Shape, Sun, Transform};
+use voxlight_voxel::{gpu::frame, SceneNode, VoxelizeNode};
+
+const W: u32 = 192;
+const H: u32 = 108;
+const SIGMA: f32 = 0.1;
+
+fn boxed(size: [f32; 3], at: [f32; 3]) -> Object {
+    let mut o = Object::new(Shape::Box { size });
+    o.transform = Transform {
+        translation: at,
+        ..Default::default()
+    };
+    o
+}
+
+/// A wall filling the view at z = -0.9 (front face), and a small box outside the
+/// view near the camera so that the light volume reaches towards the eye.
+fn scene(fog_density: f32) -> Scene {
+    let mut s = Scene {
+        objects: vec![
+            boxed([20.0, 12.0, 0.2], [0.0, 0.0, -1.0]),
+            boxed([0.2, 0.2, 0.2], [9.5, 5.8, 6.0]),
+        ],
+        sun: Some(Sun {
+            direction: [0.3, -1.0, -0.4],
+            colour: [1.0, 0.8, 0.6],
+            intensity: 2.0,
+        }),
+        lights: vec![],
+        fog_density,
+        ..Default::default()
+    };
+    s.camera.position = [0.0, 0.0, 10.0];
+    s.camera.target = [0.0, 0.0, 0.0];
+    s.validate().unwrap_or_else(|e| panic!("{e}"));
+    s
+}
+
+struct Run {
+    hdr: Vec<f32>,
+    fogged: Vec<f32>,
+    scatter_size: [u32; 3],
+    placement: voxlight_voxel::Placement,
+}
+
+/// scene -> voxelize -> unshadowed splat -> forward -> fog, with the march at 54 rows
+/// (half the output's).
+fn run(gpu: &Gpu, scene: &Scene, foginess: &str) -> Run {
+    let mut g = Graph::new();
+    g.add(SceneNode::new(scene, W as f32 / H as f32).unwrap())
+        .unwrap();
+    g.add(VoxelizeNode::new(scene)).unwrap();
+    g.add(SplatNode::unshadowed()).unwrap();
+    g.add(ForwardNode::new(W, H)).unwrap();
+    g.add(FogNode::new(scene, W, H)).unwrap();
+    for (k, v) in [
+        ("voxelize.width", "64"),
+        ("voxelize.height", "36"),
+        ("fog.height", "54"),
+        ("fog.foginess", foginess),
+    ] {
+        g.set_param(k, v).unwrap_or_else(|e| panic!("{e}"));
+    }
+    let params = serde_json::from_value(g.params()["voxelize"].clone()).unwrap();
+    let placement = VoxelizeNode::new(scene).with_params(params).placement();
+    let outputs = [FOGGED.name(), HDR.name()];
+    let scatter_size = g.plan(&outputs).unwrap().sizes[SCATTER.name()];
+    let mut cg = g.compile(gpu, &outputs).unwrap_or_else(|e| panic!("{e}"));
+    cg.run(gpu).unwrap();
+    Run {
+        hdr: decode_f16(&cg.read_texture(gpu, HDR, 0).unwrap()),
+        fogged: decode_f16(&cg.read_texture(gpu, FOGGED, 0).unwrap()),
+        scatter_size,
+        placement,
+    }
+}
+
+/// Where the eye ray of pixel (x, y) enters the volume box and where it meets the
+/// wall (its distances from the eye).
+fn ray_interval(scene: &Scene, placement: &voxlight_voxel::Placement, x: u32, y: u32) -> (f32, f32) {
+    let f = frame(scene, W as f32 / H as f32, 1);
+    let inv = Mat4::from_cols_array_2d(&f.inv_view_proj);
+    let ndc = [
+        (x as f32 + 0.5) / W as f32 * 2.0 - 1.0,
+        1.0 - (y as f32 + 0.5) / H as f32 * 2.0,
+    ];
+    let p = inv * Vec4::new(ndc[0], ndc[1], 1.0, 1.0);
+    let eye = Vec3::from(scene.camera.position);
+    let d = (p.truncate() / p.w - eye).normalize();
+    let lo = (placement.origin - eye) / d;
+    let hi = (placement.origin + placement.extent - eye) / d;
+    let t_in = lo.min(hi).max_element().max(0.0);
+    let wall = (-0.9 - eye.z) / d.z;
+    (t_in, wall)
+}
+
+#[test]
+fn sunlit_fog_matches_the_closed_form_and_no_fog_is_a_copy() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let s = scene(SIGMA);
+    let fog = run(&gpu, &s, "1");
+    assert_eq!(fog.scatter_size, [96, 54, 1], "march resolution");
+    let p = &fog.placement;
+    assert!(
+        p.origin.z + p.extent.z > 5.0 && p.origin.z < -0.9,
+        "the volume should reach from the wall towards the eye: {p:?}"
+    );
+    let c = Vec3::new(1.0, 0.8, 0.6) * 2.0;
+    let (mut worst, mut checked) = (0.0f32, 0);
+    // pixels away from the image border (the blur clamps there)
+    for y in (8..H - 8).step_by(5) {
+        for x in (8..W - 8).step_by(7) {
+            let (a, b) = ray_interval(&s, p, x, y);
+            assert!(b > a + 1.0, "pixel ({x}, {y}): the ray should cross the volume");
+            let scattered = c / (4.0 * std::f32::consts::PI)
+                * ((-SIGMA * a).exp() - (-SIGMA * b).exp());
+            let i = ((y * W + x) * 4) as usize;
+            let surface = Vec3::from_slice(&fog.hdr[i..i + 3]);
+            let want = surface * (-SIGMA * b).exp() + scattered;
+            let got = Vec3::from_slice(&fog.fogged[i..i + 3]);
+            let err = ((got - want).abs() / (want.abs() + Vec3::splat(1e-3))).max_element();
+            worst = worst.max(err);
+            checked += 1;
+            assert!(
+                err <= 0.01,
+                "pixel ({x}, {y}): fogged {got} != {want} (surface {surface}, scattered {scattered}, a {a}, b {b})"
+            );
+        }
+    }
+    println!("fog: {checked} pixels within {worst:.2e} (relative) of the closed form");
+
+    // no fog: density 0 in the scene, or foginess 0, copies the shaded frame
+    for (name, r) in [
+        ("fog_density 0", run(&gpu, &scene(0.0), "1")),
+        ("foginess 0", run(&gpu, &s, "0")),
+    ] {
+        assert_eq!(r.fogged, r.hdr, "{name}: the fog node must copy its input");
+    }
+}
