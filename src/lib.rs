@@ -191,7 +191,12 @@ impl Renderer {
     /// pixel): the fog node's [`lightvol::FOGGED`] where the graph has one, else
     /// the forward pass's [`lightvol::HDR`].
     pub fn read_hdr(&self) -> Result<Vec<f32>, Error> {
-        let slot = if self.graph.plan().sizes.contains_key(lightvol::FOGGED.name()) {
+        let slot = if self
+            .graph
+            .plan()
+            .sizes
+            .contains_key(lightvol::FOGGED.name())
+        {
             lightvol::FOGGED
         } else {
             lightvol::HDR

@@ -16,10 +16,52 @@ const MEASURED: &[(&str, f32, f32)] = &[
     ("cornell", 0.0713, 0.0546),
     ("single_box", 0.0104, 0.0055),
     ("slab", 0.0169, 0.0102),
+    ("fog", 0.1553, 0.0471),
 ];
 
 fn limit(measured: f32) -> f32 {
     measured * 1.15 + 0.002
+}
+
+/// The standard frame's linear HDR output for `scene` at W x H with `settings`.
+fn gpu_hdr(gpu: Gpu, scene: &Scene, settings: &[String]) -> (Vec<[f32; 3]>, Gpu) {
+    let mut g = voxlight::standard_graph(scene, W, H).unwrap();
+    voxlight::apply_settings(&mut g, settings).unwrap_or_else(|e| panic!("{e}"));
+    let mut r = voxlight::Renderer::new(gpu, g, [W, H]).unwrap();
+    r.frame().unwrap();
+    let hdr = r
+        .read_hdr()
+        .unwrap()
+        .chunks_exact(4)
+        .map(|p| [p[0], p[1], p[2]])
+        .collect();
+    (hdr, r.into_gpu())
+}
+
+/// The fog pass is what makes the frame match a foggy reference: on the `fog` scene,
+/// turning it off (`fog.foginess=0`) must at least double the RMSE and raise FLIP
+/// by a third. (Measured at 160x90: RMSE 0.047 against 0.129, FLIP 0.155 against
+/// 0.230; the FLIP left is mostly the frame's own error away from the fog, e.g. the
+/// pillars' shadows on the floor, which the voxel gather softens.)
+#[test]
+fn fog_pass_brings_a_foggy_frame_to_the_reference() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let scene = Scene::builtin("fog").unwrap();
+    assert!(scene.fog_density > 0.0);
+    let truth =
+        reference::render(&scene, &Settings::new(W, H), None).unwrap_or_else(|e| panic!("{e}"));
+    let (with, gpu) = gpu_hdr(gpu, &scene, &[]);
+    let (without, _) = gpu_hdr(gpu, &scene, &["fog.foginess=0".to_string()]);
+    let m = metrics::compare(&truth, &with, 1.0).unwrap();
+    let m0 = metrics::compare(&truth, &without, 1.0).unwrap();
+    println!(
+        "fog scene: with the fog pass FLIP {:.4}, RMSE {:.4}; without FLIP {:.4}, RMSE {:.4}",
+        m.flip_mean, m.rmse, m0.flip_mean, m0.rmse
+    );
+    assert!(
+        m.rmse * 2.0 <= m0.rmse && m.flip_mean * 4.0 / 3.0 <= m0.flip_mean,
+        "the fog pass should halve the RMSE and cut FLIP by a quarter against the reference"
+    );
 }
 
 #[test]
@@ -34,15 +76,8 @@ fn default_settings_stay_within_recorded_error() {
             ..Terms::ALL
         };
         let truth = reference::render(&scene, &settings, None).unwrap_or_else(|e| panic!("{e}"));
-        let g = voxlight::standard_graph(&scene, W, H).unwrap();
-        let mut r = voxlight::Renderer::new(gpu.take().unwrap(), g, [W, H]).unwrap();
-        r.frame().unwrap();
-        let hdr: Vec<[f32; 3]> = r
-            .read_hdr()
-            .unwrap()
-            .chunks_exact(4)
-            .map(|p| [p[0], p[1], p[2]])
-            .collect();
+        let (hdr, back) = gpu_hdr(gpu.take().unwrap(), &scene, &[]);
+        gpu = Some(back);
         let m = metrics::compare(&truth, &hdr, 1.0).unwrap();
         println!(
             "{name}: FLIP mean {:.4} (limit {:.4}), RMSE {:.4} (limit {:.4}), SSIM {:.4}, PSNR {:.2} dB",
@@ -56,7 +91,6 @@ fn default_settings_stay_within_recorded_error() {
         if m.flip_mean > limit(flip_measured) || m.rmse > limit(rmse_measured) {
             failures.push(name);
         }
-        gpu = Some(r.into_gpu());
     }
     assert!(failures.is_empty(), "accuracy got worse on {failures:?}");
 }

@@ -301,9 +301,7 @@ impl Node for FogNode {
         let u = self.uniform();
         let active = self.active();
         let Some(p) = &self.prepared else {
-            return Err(GraphError::NotPrepared {
-                node: "fog".into(),
-            });
+            return Err(GraphError::NotPrepared { node: "fog".into() });
         };
         ctx.queue
             .write_buffer(&p.uniform, 0, bytemuck::cast_slice(&u));

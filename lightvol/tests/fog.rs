@@ -87,7 +87,12 @@ fn run(gpu: &Gpu, scene: &Scene, foginess: &str) -> Run {
 
 /// Where the eye ray of pixel (x, y) enters the volume box and where it meets the
 /// wall (its distances from the eye).
-fn ray_interval(scene: &Scene, placement: &voxlight_voxel::Placement, x: u32, y: u32) -> (f32, f32) {
+fn ray_interval(
+    scene: &Scene,
+    placement: &voxlight_voxel::Placement,
+    x: u32,
+    y: u32,
+) -> (f32, f32) {
     let f = frame(scene, W as f32 / H as f32, 1);
     let inv = Mat4::from_cols_array_2d(&f.inv_view_proj);
     let ndc = [
@@ -121,9 +126,12 @@ fn sunlit_fog_matches_the_closed_form_and_no_fog_is_a_copy() {
     for y in (8..H - 8).step_by(5) {
         for x in (8..W - 8).step_by(7) {
             let (a, b) = ray_interval(&s, p, x, y);
-            assert!(b > a + 1.0, "pixel ({x}, {y}): the ray should cross the volume");
-            let scattered = c / (4.0 * std::f32::consts::PI)
-                * ((-SIGMA * a).exp() - (-SIGMA * b).exp());
+            assert!(
+                b > a + 1.0,
+                "pixel ({x}, {y}): the ray should cross the volume"
+            );
+            let scattered =
+                c / (4.0 * std::f32::consts::PI) * ((-SIGMA * a).exp() - (-SIGMA * b).exp());
             let i = ((y * W + x) * 4) as usize;
             let surface = Vec3::from_slice(&fog.hdr[i..i + 3]);
             let want = surface * (-SIGMA * b).exp() + scattered;

@@ -84,6 +84,7 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ("cornell", include_str!("../scenes/cornell.ron")),
     ("single_box", include_str!("../scenes/single_box.ron")),
     ("slab", include_str!("../scenes/slab.ron")),
+    ("fog", include_str!("../scenes/fog.ron")),
 ];
 
 /// Name of the default built-in scene.
