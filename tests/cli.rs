@@ -52,7 +52,8 @@ fn graph_dot_shows_the_frame() {
         "\"voxelize\" -> \"pyramid\"",
         "\"pyramid\" -> \"shadow\"",
         "\"shadow\" -> \"forward\"",
-        "\"forward\" -> \"tonemap\"",
+        "\"forward\" -> \"fog\"",
+        "\"fog\" -> \"tonemap\"",
         "\"tonemap\" -> \"output: ldr\"",
     ] {
         assert!(out.contains(edge), "missing {edge} in\n{out}");
@@ -187,7 +188,7 @@ fn bench_writes_json_with_per_node_times() {
         .collect();
     assert_eq!(
         labels,
-        ["scene", "voxelize", "pyramid", "shadow", "forward", "tonemap"]
+        ["scene", "voxelize", "pyramid", "shadow", "forward", "fog", "tonemap"]
     );
     for n in v["nodes"].as_array().unwrap() {
         if v["gpu_timestamps"] == true {
