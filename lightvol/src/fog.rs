@@ -102,6 +102,8 @@ struct Prepared {
 /// unchanged. Light outside the volume does not scatter.
 pub struct FogNode {
     size: [u32; 2],
+    /// The scene's `fog_density`. The shader reads it from the `frame` uniform
+    /// (`sky.w`); the node keeps it only to skip the march when there is no fog.
     density: f32,
     params: FogParams,
     prepared: Option<Prepared>,

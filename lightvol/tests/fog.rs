@@ -3,11 +3,14 @@
 //! the single-scattered light along an eye ray that enters the volume at `a` and
 //! meets a wall at `b` is `c / 4π (exp(-σ a) - exp(-σ b))` and the wall is seen
 //! through `exp(-σ b)`. With no fog the node copies the shaded frame unchanged.
+//! Under a point light the march itself (its jittered samples of the volume and the
+//! exact step weights) is checked against the same sums on the CPU over the SH0/SH1
+//! volumes read back from the GPU.
 
 use glam::{Mat4, Vec3, Vec4};
 use voxlight_graph::{texel::decode_f16, Gpu, Graph};
-use voxlight_lightvol::{FogNode, ForwardNode, SplatNode, FOGGED, HDR, SCATTER};
-use voxlight_scene::{Object, Scene, Shape, Sun, Transform};
+use voxlight_lightvol::{FogNode, ForwardNode, SplatNode, FOGGED, HDR, SCATTER, SH0, SH1};
+use voxlight_scene::{Object, PointLight, Scene, Shape, Sun, Transform};
 use voxlight_voxel::{gpu::frame, SceneNode, VoxelizeNode};
 
 const W: u32 = 192;
@@ -49,13 +52,21 @@ fn scene(fog_density: f32) -> Scene {
 struct Run {
     hdr: Vec<f32>,
     fogged: Vec<f32>,
+    scatter: Vec<f32>,
+    sh0: Vec<f32>,
+    sh1: Vec<f32>,
     scatter_size: [u32; 3],
+    volume_size: [u32; 3],
     placement: voxlight_voxel::Placement,
 }
 
 /// scene -> voxelize -> unshadowed splat -> forward -> fog, with the march at 54 rows
-/// (half the output's).
+/// (half the output's) and `extra` fog parameters.
 fn run(gpu: &Gpu, scene: &Scene, foginess: &str) -> Run {
+    run_with(gpu, scene, foginess, &[])
+}
+
+fn run_with(gpu: &Gpu, scene: &Scene, foginess: &str, extra: &[(&str, &str)]) -> Run {
     let mut g = Graph::new();
     g.add(SceneNode::new(scene, W as f32 / H as f32).unwrap())
         .unwrap();
@@ -68,21 +79,44 @@ fn run(gpu: &Gpu, scene: &Scene, foginess: &str) -> Run {
         ("voxelize.height", "36"),
         ("fog.height", "54"),
         ("fog.foginess", foginess),
-    ] {
+    ]
+    .iter()
+    .chain(extra)
+    {
         g.set_param(k, v).unwrap_or_else(|e| panic!("{e}"));
     }
     let params = serde_json::from_value(g.params()["voxelize"].clone()).unwrap();
     let placement = VoxelizeNode::new(scene).with_params(params).placement();
     let outputs = [FOGGED.name(), HDR.name()];
-    let scatter_size = g.plan(&outputs).unwrap().sizes[SCATTER.name()];
+    let plan = g.plan(&outputs).unwrap();
+    let (scatter_size, volume_size) = (plan.sizes[SCATTER.name()], plan.sizes[SH0.name()]);
     let mut cg = g.compile(gpu, &outputs).unwrap_or_else(|e| panic!("{e}"));
     cg.run(gpu).unwrap();
+    let read = |slot| decode_f16(&cg.read_texture(gpu, slot, 0).unwrap());
     Run {
-        hdr: decode_f16(&cg.read_texture(gpu, HDR, 0).unwrap()),
-        fogged: decode_f16(&cg.read_texture(gpu, FOGGED, 0).unwrap()),
+        hdr: read(HDR),
+        fogged: read(FOGGED),
+        scatter: read(SCATTER),
+        sh0: read(SH0),
+        sh1: read(SH1),
         scatter_size,
+        volume_size,
         placement,
     }
+}
+
+/// The eye and the unit direction of the eye ray through the centre of output pixel
+/// (x, y).
+fn eye_ray(scene: &Scene, x: u32, y: u32) -> (Vec3, Vec3) {
+    let f = frame(scene, W as f32 / H as f32, 1);
+    let inv = Mat4::from_cols_array_2d(&f.inv_view_proj);
+    let ndc = [
+        (x as f32 + 0.5) / W as f32 * 2.0 - 1.0,
+        1.0 - (y as f32 + 0.5) / H as f32 * 2.0,
+    ];
+    let p = inv * Vec4::new(ndc[0], ndc[1], 1.0, 1.0);
+    let eye = Vec3::from(scene.camera.position);
+    (eye, (p.truncate() / p.w - eye).normalize())
 }
 
 /// Where the eye ray of pixel (x, y) enters the volume box and where it meets the
@@ -93,15 +127,7 @@ fn ray_interval(
     x: u32,
     y: u32,
 ) -> (f32, f32) {
-    let f = frame(scene, W as f32 / H as f32, 1);
-    let inv = Mat4::from_cols_array_2d(&f.inv_view_proj);
-    let ndc = [
-        (x as f32 + 0.5) / W as f32 * 2.0 - 1.0,
-        1.0 - (y as f32 + 0.5) / H as f32 * 2.0,
-    ];
-    let p = inv * Vec4::new(ndc[0], ndc[1], 1.0, 1.0);
-    let eye = Vec3::from(scene.camera.position);
-    let d = (p.truncate() / p.w - eye).normalize();
+    let (eye, d) = eye_ray(scene, x, y);
     let lo = (placement.origin - eye) / d;
     let hi = (placement.origin + placement.extent - eye) / d;
     let t_in = lo.min(hi).max_element().max(0.0);
@@ -154,4 +180,91 @@ fn sunlit_fog_matches_the_closed_form_and_no_fog_is_a_copy() {
     ] {
         assert_eq!(r.fogged, r.hdr, "{name}: the fog node must copy its input");
     }
+}
+
+/// Trilinear filtering of channel `ch` of an RGBA volume of `size` at `uvw`, texel
+/// centres at `(i + 0.5) / n`, clamped to the edge (the sampler the node uses).
+fn trilinear(data: &[f32], size: [u32; 3], uvw: Vec3, ch: usize) -> f32 {
+    let n = [size[0] as usize, size[1] as usize, size[2] as usize];
+    let mut lo = [0usize; 3];
+    let mut hi = [0usize; 3];
+    let mut t = [0f32; 3];
+    for a in 0..3 {
+        let x = (uvw[a] * n[a] as f32 - 0.5).clamp(0.0, (n[a] - 1) as f32);
+        lo[a] = (x.floor() as usize).min(n[a] - 1);
+        hi[a] = (lo[a] + 1).min(n[a] - 1);
+        t[a] = x - lo[a] as f32;
+    }
+    let at = |i: usize, j: usize, k: usize| data[((k * n[1] + j) * n[0] + i) * 4 + ch];
+    let mut v = 0.0;
+    for (k, wz) in [(lo[2], 1.0 - t[2]), (hi[2], t[2])] {
+        for (j, wy) in [(lo[1], 1.0 - t[1]), (hi[1], t[1])] {
+            for (i, wx) in [(lo[0], 1.0 - t[0]), (hi[0], t[0])] {
+                v += wx * wy * wz * at(i, j, k);
+            }
+        }
+    }
+    v
+}
+
+#[test]
+fn point_light_march_matches_the_same_sums_on_the_cpu() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let mut s = scene(SIGMA);
+    s.sun = None;
+    s.lights = vec![PointLight {
+        position: [1.0, 0.5, 2.0],
+        colour: [1.0, 0.6, 0.3],
+        intensity: 3.0,
+        radius: 6.0,
+    }];
+    // no blur, so the march target holds each pixel's own jittered sum
+    let r = run_with(
+        &gpu,
+        &s,
+        "1",
+        &[("fog.blur_sigma", "0"), ("fog.steps", "12")],
+    );
+    let [mw, mh, _] = r.scatter_size;
+    let (mut worst, mut checked, mut lit) = (0.0f32, 0, 0);
+    for y in (3..mh - 3).step_by(4) {
+        for x in (3..mw - 3).step_by(5) {
+            // the output pixel under this march pixel's centre
+            let px = ((x as f32 + 0.5) / mw as f32 * W as f32) as u32;
+            let py = ((y as f32 + 0.5) / mh as f32 * H as f32) as u32;
+            let (a, b) = ray_interval(&s, &r.placement, px, py);
+            let (eye, d) = eye_ray(&s, px, py);
+            let jitter = ((x & 1) + 2 * (y & 1)) as f32 * 0.25 + 0.125;
+            let step = (b - a) / 12.0;
+            let mut want = Vec3::ZERO;
+            for k in 0..12 {
+                let s0 = a + k as f32 * step;
+                let w = (-SIGMA * s0).exp() - (-SIGMA * (s0 + step)).exp();
+                let p = eye + d * (s0 + jitter * step);
+                let uvw = (p - r.placement.origin) / r.placement.extent;
+                let light = Vec3::new(
+                    trilinear(&r.sh0, r.volume_size, uvw, 0),
+                    trilinear(&r.sh0, r.volume_size, uvw, 1),
+                    trilinear(&r.sh0, r.volume_size, uvw, 2),
+                );
+                want += w * light * trilinear(&r.sh1, r.volume_size, uvw, 3);
+            }
+            want /= 4.0 * std::f32::consts::PI;
+            let i = ((y * mw + x) * 4) as usize;
+            let got = Vec3::from_slice(&r.scatter[i..i + 3]);
+            let err = ((got - want).abs() / (want.abs() + Vec3::splat(2e-3))).max_element();
+            worst = worst.max(err);
+            checked += 1;
+            lit += usize::from(want.x > 0.01);
+            assert!(
+                err <= 0.02,
+                "march pixel ({x}, {y}): GPU {got} != CPU {want} (a {a}, b {b})"
+            );
+        }
+    }
+    assert!(
+        lit * 4 > checked,
+        "too few pixels see the light: {lit} of {checked}"
+    );
+    println!("fog march: {checked} pixels ({lit} lit) within {worst:.2e} of the CPU sums");
 }
