@@ -13,6 +13,7 @@ use voxlight_scene::Scene;
 use voxlight_voxel::slots::{FRAME, PLACEMENT};
 
 use crate::forward::{DEPTH, HDR};
+use crate::fullscreen::{pass, pipeline};
 use crate::splat::{SH0, SH1};
 
 /// The shaded frame seen through the fog: linear HDR, RGBA16F, the size of [`HDR`].
@@ -140,38 +141,6 @@ impl FogNode {
     }
 }
 
-fn pipeline(
-    device: &wgpu::Device,
-    module: &wgpu::ShaderModule,
-    entry: &str,
-) -> wgpu::RenderPipeline {
-    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-        label: Some(entry),
-        layout: None,
-        vertex: wgpu::VertexState {
-            module,
-            entry_point: Some("vs_main"),
-            compilation_options: Default::default(),
-            buffers: &[],
-        },
-        primitive: Default::default(),
-        depth_stencil: None,
-        multisample: Default::default(),
-        fragment: Some(wgpu::FragmentState {
-            module,
-            entry_point: Some(entry),
-            compilation_options: Default::default(),
-            targets: &[Some(wgpu::ColorTargetState {
-                format: wgpu::TextureFormat::Rgba16Float,
-                blend: None,
-                write_mask: wgpu::ColorWrites::ALL,
-            })],
-        }),
-        multiview_mask: None,
-        cache: None,
-    })
-}
-
 fn bind_group(
     device: &wgpu::Device,
     label: &str,
@@ -230,10 +199,11 @@ impl Node for FogNode {
         let device = ctx.device;
         let src = voxlight_voxel::with_common(crate::FOG_WGSL);
         let module = create_shader(device, "fog", "fog.wgsl", &src)?;
-        let march = pipeline(device, &module, "fs_march");
-        let blur_x = pipeline(device, &module, "fs_blur_x");
-        let blur_y = pipeline(device, &module, "fs_blur_y");
-        let composite = pipeline(device, &module, "fs_composite");
+        let hdr = wgpu::TextureFormat::Rgba16Float;
+        let march = pipeline(device, &module, "fs_march", hdr);
+        let blur_x = pipeline(device, &module, "fs_blur_x", hdr);
+        let blur_y = pipeline(device, &module, "fs_blur_y", hdr);
+        let composite = pipeline(device, &module, "fs_composite", hdr);
         let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("fog params"),
             contents: bytemuck::cast_slice(&self.uniform()),
@@ -307,39 +277,12 @@ impl Node for FogNode {
         };
         ctx.queue
             .write_buffer(&p.uniform, 0, bytemuck::cast_slice(&u));
-        let pass = |ctx: &mut RecordCtx,
-                    target: TextureSlot,
-                    pipeline: &wgpu::RenderPipeline,
-                    bg: &wgpu::BindGroup|
-         -> Result<(), GraphError> {
-            let ts = ctx.render_timestamps();
-            let mut pass = ctx.encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("fog"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: ctx.res.view(target)?,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
-                        store: wgpu::StoreOp::Store,
-                    },
-                })],
-                depth_stencil_attachment: None,
-                timestamp_writes: ts,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            pass.set_pipeline(pipeline);
-            pass.set_bind_group(0, bg, &[]);
-            pass.draw(0..3, 0..1);
-            Ok(())
-        };
         if active {
-            pass(ctx, SCATTER, &p.march, &p.march_bg)?;
-            pass(ctx, SCATTER_BLUR, &p.blur_x, &p.blur_x_bg)?;
-            pass(ctx, SCATTER, &p.blur_y, &p.blur_y_bg)?;
+            pass(ctx, "fog march", SCATTER, &p.march, &p.march_bg)?;
+            pass(ctx, "fog blur x", SCATTER_BLUR, &p.blur_x, &p.blur_x_bg)?;
+            pass(ctx, "fog blur y", SCATTER, &p.blur_y, &p.blur_y_bg)?;
         }
-        pass(ctx, FOGGED, &p.composite, &p.composite_bg)
+        pass(ctx, "fog composite", FOGGED, &p.composite, &p.composite_bg)
     }
     fn params(&self) -> serde_json::Value {
         params::to_value(&self.params)

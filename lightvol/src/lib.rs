@@ -21,6 +21,7 @@
 
 mod fog;
 mod forward;
+mod fullscreen;
 mod splat;
 mod tonemap;
 

@@ -9,6 +9,7 @@ use voxlight_graph::{
 };
 
 use crate::forward::HDR;
+use crate::fullscreen::{pass, pipeline};
 
 /// The tonemapped frame, RGBA8 sRGB.
 pub const LDR: TextureSlot = Slot::new("ldr");
@@ -106,31 +107,12 @@ impl Node for TonemapNode {
     fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
         let device = ctx.device;
         let module = create_shader(device, "tonemap", "tonemap.wgsl", crate::TONEMAP_WGSL)?;
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("tonemap"),
-            layout: None,
-            vertex: wgpu::VertexState {
-                module: &module,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            primitive: Default::default(),
-            depth_stencil: None,
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &module,
-                entry_point: Some("fs_main"),
-                compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState {
-                    format: wgpu::TextureFormat::Rgba8UnormSrgb,
-                    blend: None,
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        let pipeline = pipeline(
+            device,
+            &module,
+            "fs_main",
+            wgpu::TextureFormat::Rgba8UnormSrgb,
+        );
         let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("tonemap params"),
             contents: bytemuck::cast_slice(&[self.params.exposure, 0.0, 0.0, 0.0]),
@@ -158,27 +140,7 @@ impl Node for TonemapNode {
             0,
             bytemuck::cast_slice(&[self.params.exposure, 0.0, 0.0, 0.0]),
         );
-        let ts = ctx.render_timestamps();
-        let mut pass = ctx.encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("tonemap"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: ctx.res.view(LDR)?,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            depth_stencil_attachment: None,
-            timestamp_writes: ts,
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
-        pass.set_pipeline(pipeline);
-        pass.set_bind_group(0, bg, &[]);
-        pass.draw(0..3, 0..1);
-        Ok(())
+        pass(ctx, "tonemap", LDR, pipeline, bg)
     }
     fn params(&self) -> serde_json::Value {
         params::to_value(&self.params)

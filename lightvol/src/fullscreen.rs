@@ -1,0 +1,73 @@
+//! Full-screen passes: one triangle covering the target, shaded by a fragment entry
+//! point (the tonemap and fog nodes). The vertex entry point is `vs_main` of the same
+//! module, which emits the triangle from `vertex_index` alone.
+
+use voxlight_graph::wgpu;
+use voxlight_graph::{GraphError, RecordCtx, TextureSlot};
+
+/// A full-screen pipeline for fragment entry point `entry` of `module`, writing one
+/// target of `format`, with the layout derived from the shader.
+pub(crate) fn pipeline(
+    device: &wgpu::Device,
+    module: &wgpu::ShaderModule,
+    entry: &str,
+    format: wgpu::TextureFormat,
+) -> wgpu::RenderPipeline {
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(entry),
+        layout: None,
+        vertex: wgpu::VertexState {
+            module,
+            entry_point: Some("vs_main"),
+            compilation_options: Default::default(),
+            buffers: &[],
+        },
+        primitive: Default::default(),
+        depth_stencil: None,
+        multisample: Default::default(),
+        fragment: Some(wgpu::FragmentState {
+            module,
+            entry_point: Some(entry),
+            compilation_options: Default::default(),
+            targets: &[Some(wgpu::ColorTargetState {
+                format,
+                blend: None,
+                write_mask: wgpu::ColorWrites::ALL,
+            })],
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
+/// Records one timed full-screen pass of `pipeline` with bind group 0 `bg` into the
+/// texture in slot `target`.
+pub(crate) fn pass(
+    ctx: &mut RecordCtx,
+    label: &str,
+    target: TextureSlot,
+    pipeline: &wgpu::RenderPipeline,
+    bg: &wgpu::BindGroup,
+) -> Result<(), GraphError> {
+    let ts = ctx.render_timestamps();
+    let mut pass = ctx.encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+        label: Some(label),
+        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+            view: ctx.res.view(target)?,
+            depth_slice: None,
+            resolve_target: None,
+            ops: wgpu::Operations {
+                load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                store: wgpu::StoreOp::Store,
+            },
+        })],
+        depth_stencil_attachment: None,
+        timestamp_writes: ts,
+        occlusion_query_set: None,
+        multiview_mask: None,
+    });
+    pass.set_pipeline(pipeline);
+    pass.set_bind_group(0, bg, &[]);
+    pass.draw(0..3, 0..1);
+    Ok(())
+}
