@@ -38,6 +38,32 @@ fn gpu_hdr(gpu: Gpu, scene: &Scene, settings: &[String]) -> (Vec<[f32; 3]>, Gpu)
     (hdr, r.into_gpu())
 }
 
+/// The talk's world-space AO brings a sky-lit frame closer to the reference's exact
+/// sky visibility: `diorama` with its point lights removed and the sky at intensity 1,
+/// `forward.ao_strength` 2 against 0 (off, the default). Measured at 160x90: FLIP 0.196
+/// -> 0.182, RMSE 0.086 -> 0.076; asserted: both at least 3% lower.
+#[test]
+fn ao_brings_a_sky_lit_frame_closer_to_the_reference() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let mut scene = Scene::builtin("diorama").unwrap();
+    scene.lights.clear();
+    scene.sky.intensity = 1.0;
+    let truth =
+        reference::render(&scene, &Settings::new(W, H), None).unwrap_or_else(|e| panic!("{e}"));
+    let (flat, gpu) = gpu_hdr(gpu, &scene, &[]);
+    let (ao, _) = gpu_hdr(gpu, &scene, &["forward.ao_strength=2".to_string()]);
+    let m0 = metrics::compare(&truth, &flat, 1.0).unwrap();
+    let m = metrics::compare(&truth, &ao, 1.0).unwrap();
+    println!(
+        "sky-lit diorama: with AO FLIP {:.4}, RMSE {:.4}; without FLIP {:.4}, RMSE {:.4}",
+        m.flip_mean, m.rmse, m0.flip_mean, m0.rmse
+    );
+    assert!(
+        m.flip_mean <= 0.97 * m0.flip_mean && m.rmse <= 0.97 * m0.rmse,
+        "AO should lower FLIP and RMSE against the reference by at least 3%"
+    );
+}
+
 /// The fog pass is what makes the frame match a foggy reference: on the `fog` scene,
 /// turning it off (`fog.foginess=0`) must at least double the RMSE and raise FLIP
 /// by a third. (Measured at 160x90: RMSE 0.047 against 0.129, FLIP 0.155 against

@@ -1,4 +1,5 @@
-//! The forward node: rasterize the scene, sample SH0/SH1 once per pixel.
+//! The forward node: rasterize the scene, sample SH0/SH1 once per pixel, and darken
+//! the sky ambient by the talk's world-space AO from the coverage pyramid.
 
 use serde::{Deserialize, Serialize};
 use voxlight_graph::params::{self, Params};
@@ -11,6 +12,7 @@ use voxlight_voxel::gpu::{draw_scene, vertex_layout};
 use voxlight_voxel::slots::{DRAW, FRAME, INDICES, OBJECTS, PLACEMENT, VERTICES};
 
 use crate::splat::{SH0, SH1};
+use voxlight_pyramid::PYRAMID;
 
 /// Linear HDR colour, RGBA16F.
 pub const HDR: TextureSlot = Slot::new("hdr");
@@ -30,8 +32,16 @@ pub struct ForwardParams {
     /// 0.34); larger offsets light surfaces from lights just in front of them from the
     /// wrong side.
     pub normal_offset: f32,
-    /// Scale of the flat sky ambient term.
+    /// Scale of the sky ambient term.
     pub ambient: f32,
+    /// World-space AO of the sky ambient (the talk's `DynamicAO`): the coverage summed
+    /// over four pyramid samples off the surface, times this, is taken from 1. 0 (the
+    /// default, see [`AO_STRENGTH`]) turns AO off, and the forward pass then does not
+    /// read the pyramid; 2 measured best on a sky-lit scene.
+    pub ao_strength: f32,
+    /// How far the AO samples' direction is bent towards the sky (+y), added to the
+    /// normal (talk: `aoNormal.y += 0.75`).
+    pub ao_bend: f32,
 }
 
 impl Default for ForwardParams {
@@ -40,6 +50,8 @@ impl Default for ForwardParams {
             specular_power: 22.0,
             normal_offset: 0.25,
             ambient: 1.0,
+            ao_strength: AO_STRENGTH,
+            ao_bend: 0.75,
         }
     }
 }
@@ -55,13 +67,38 @@ impl Params for ForwardParams {
         if !(self.ambient >= 0.0 && self.ambient.is_finite()) {
             return Err("ambient must be >= 0".into());
         }
+        if !(self.ao_strength >= 0.0 && self.ao_strength <= 4.0) {
+            return Err("ao_strength must be in [0, 4]".into());
+        }
+        if !(self.ao_bend >= 0.0 && self.ao_bend <= 4.0) {
+            return Err("ao_bend must be in [0, 4]".into());
+        }
         Ok(())
     }
+}
+
+/// Default [`ForwardParams::ao_strength`]: off. On the built-in scenes, whose sky is
+/// dim, AO at 2 raised the error against the reference slightly (diorama FLIP 0.1699
+/// -> 0.1709, cornell 0.0713 -> 0.0754 at 160x90); on a sky-lit diorama (no point
+/// lights, sky intensity 1) it lowered FLIP from 0.196 to 0.182 and RMSE from 0.086
+/// to 0.076 (README, "World-space AO").
+pub const AO_STRENGTH: f32 = 0.0;
+
+/// The forward shader as the node compiles it: the common WGSL, the forward body and
+/// the AO term (`ao`: the pyramid-sampling one, else a constant 1).
+pub fn forward_source(ao: bool) -> String {
+    let term = if ao {
+        crate::AO_WGSL
+    } else {
+        crate::AO_OFF_WGSL
+    };
+    voxlight_voxel::with_common(&format!("{}\n{term}", crate::FORWARD_WGSL))
 }
 
 struct Prepared {
     pipeline: wgpu::RenderPipeline,
     bind_group: wgpu::BindGroup,
+    ao_group: Option<wgpu::BindGroup>,
     uniform: wgpu::Buffer,
     depth_view: wgpu::TextureView,
 }
@@ -83,11 +120,19 @@ impl ForwardNode {
             prepared: None,
         }
     }
-    fn uniform(&self) -> [f32; 4] {
+    fn ao(&self) -> bool {
+        self.params.ao_strength > 0.0
+    }
+    fn uniform(&self) -> [f32; 8] {
+        let p = &self.params;
         [
-            self.params.specular_power,
-            self.params.normal_offset,
-            self.params.ambient,
+            p.specular_power,
+            p.normal_offset,
+            p.ambient,
+            0.0,
+            p.ao_strength,
+            p.ao_bend,
+            0.0,
             0.0,
         ]
     }
@@ -110,6 +155,9 @@ impl Node for ForwardNode {
             .read(PLACEMENT, B::UNIFORM)
             .read(SH0, T::TEXTURE_BINDING)
             .read(SH1, T::TEXTURE_BINDING);
+        if self.ao() {
+            d.read(PYRAMID, T::TEXTURE_BINDING);
+        }
         let [w, h] = self.size;
         d.write(
             HDR,
@@ -132,7 +180,7 @@ impl Node for ForwardNode {
     }
     fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
         let device = ctx.device;
-        let src = voxlight_voxel::with_common(crate::FORWARD_WGSL);
+        let src = forward_source(self.ao());
         let module = create_shader(device, "forward", "forward.wgsl", &src)?;
         let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("forward"),
@@ -193,10 +241,23 @@ impl Node for ForwardNode {
                 uniform.as_entire_binding(),
             ]),
         });
+        let ao_group = if self.ao() {
+            Some(device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("forward ao"),
+                layout: &pipeline.get_bind_group_layout(1),
+                entries: &voxlight_graph::layout::entries([
+                    wgpu::BindingResource::TextureView(ctx.res.view(PYRAMID)?),
+                    wgpu::BindingResource::Sampler(&sampler),
+                ]),
+            }))
+        } else {
+            None
+        };
         let depth_view = ctx.res.view(DEPTH)?.clone();
         self.prepared = Some(Prepared {
             pipeline,
             bind_group,
+            ao_group,
             uniform,
             depth_view,
         });
@@ -238,6 +299,9 @@ impl Node for ForwardNode {
         });
         pass.set_pipeline(&p.pipeline);
         pass.set_bind_group(0, &p.bind_group, &[]);
+        if let Some(g) = &p.ao_group {
+            pass.set_bind_group(1, g, &[]);
+        }
         draw_scene(&mut pass, &ctx.res)
     }
     fn params(&self) -> serde_json::Value {

@@ -26,7 +26,7 @@ mod splat;
 mod tonemap;
 
 pub use fog::{FogNode, FogParams, FOGGED, SCATTER, SCATTER_BLUR};
-pub use forward::{ForwardNode, ForwardParams, DEPTH, HDR};
+pub use forward::{forward_source, ForwardNode, ForwardParams, AO_STRENGTH, DEPTH, HDR};
 pub use splat::{
     splat_cpu, splat_source, voxel_centre, SplatNode, SplatParams, Unshadowed, Visibility, SH0, SH1,
 };
@@ -34,8 +34,12 @@ pub use tonemap::{tonemap_cpu, TonemapNode, TonemapParams, LDR};
 
 /// Splat shader body (needs a visibility term appended).
 pub const SPLAT_WGSL: &str = include_str!("shaders/splat.wgsl");
-/// Forward shading shader body.
+/// Forward shading shader body (needs the common WGSL before it and an AO term after).
 pub const FORWARD_WGSL: &str = include_str!("shaders/forward.wgsl");
+/// The forward pass's world-space AO term (`sky_visibility`), sampling the pyramid.
+pub const AO_WGSL: &str = include_str!("shaders/ao.wgsl");
+/// The forward pass's AO term when AO is off.
+pub const AO_OFF_WGSL: &str = include_str!("shaders/ao_off.wgsl");
 /// Single-scattering shader body (needs the common WGSL prepended).
 pub const FOG_WGSL: &str = include_str!("shaders/fog.wgsl");
 /// Tonemap shader.

@@ -1,6 +1,6 @@
 //! Every WGSL file of this crate, assembled as at runtime, validated by naga on the CPU.
 
-use voxlight_lightvol::{splat_source, Unshadowed, FOG_WGSL, FORWARD_WGSL, TONEMAP_WGSL};
+use voxlight_lightvol::{forward_source, splat_source, Unshadowed, FOG_WGSL, TONEMAP_WGSL};
 use voxlight_voxel::with_common;
 
 #[test]
@@ -9,7 +9,8 @@ fn lightvol_shaders_validate() {
     let splat = splat_source(&Unshadowed);
     for (name, src) in [
         ("splat.wgsl", splat),
-        ("forward.wgsl", with_common(FORWARD_WGSL)),
+        ("forward.wgsl + ao.wgsl", forward_source(true)),
+        ("forward.wgsl + ao_off.wgsl", forward_source(false)),
         ("fog.wgsl", with_common(FOG_WGSL)),
         ("tonemap.wgsl", TONEMAP_WGSL.to_string()),
     ] {

@@ -6,8 +6,11 @@
 @group(0) @binding(3) var sh0_tex: texture_3d<f32>;
 @group(0) @binding(4) var sh1_tex: texture_3d<f32>;
 @group(0) @binding(5) var lin: sampler;
-// x: specular power, y: normal offset (light-volume voxels), z: ambient scale
-@group(0) @binding(6) var<uniform> fwd: vec4<f32>;
+// [0] x: specular power, y: normal offset (light-volume voxels), z: ambient scale;
+// [1] x: AO strength, y: AO bend towards the sky (read by `sky_visibility`)
+@group(0) @binding(6) var<uniform> fwd: array<vec4<f32>, 2>;
+// `fn sky_visibility(world, n) -> f32`, the fraction of the sky ambient that reaches
+// the surface, is appended: the talk's world-space AO, or 1.
 
 struct VsOut {
     @builtin(position) clip: vec4<f32>,
@@ -37,7 +40,7 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
     // sample a little off the surface, so the voxel holding the surface itself does
     // not shadow it
     let voxel = volume.extent.xyz / vec3<f32>(textureDimensions(sh0_tex));
-    let uvw = world_to_uvw(volume, in.world + n * voxel * fwd.y);
+    let uvw = world_to_uvw(volume, in.world + n * voxel * fwd[0].y);
     let inside = f32(all(uvw >= vec3<f32>(0.0)) && all(uvw <= vec3<f32>(1.0)));
     let sh0 = textureSampleLevel(sh0_tex, lin, uvw, 0.0).rgb * inside;
     let sh1 = textureSampleLevel(sh1_tex, lin, uvw, 0.0);
@@ -48,9 +51,9 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
         let l = sh1.xyz / len;
         let h = normalize(l + v);
         // sh1.w: the lights' mean falloff, so one light gives sh0 * falloff * lobe
-        specular = sh0 * sh1.w * pow(max(dot(n, h), 0.0), fwd.x) * f32(dot(n, l) > 0.0);
+        specular = sh0 * sh1.w * pow(max(dot(n, h), 0.0), fwd[0].x) * f32(dot(n, l) > 0.0);
     }
     let albedo = o.albedo_alpha.rgb;
-    let colour = albedo * (diffuse + frame.sky.rgb * fwd.z) + o.emissive_specular.w * specular + o.emissive_specular.rgb;
+    let colour = albedo * (diffuse + frame.sky.rgb * fwd[0].z * sky_visibility(in.world, n)) + o.emissive_specular.w * specular + o.emissive_specular.rgb;
     return vec4<f32>(colour, 1.0);
 }

@@ -1,0 +1,27 @@
+// World-space AO and skylight (talk: "sample the pyramid at increasing distance from
+// the surface ... summing at all levels of the hierarchy. instant AO!", and its
+// `DynamicAO`). Four samples of the coverage pyramid along the normal bent towards the
+// sky (+y): the first step is one level-0 voxel (in texture space, per axis), each
+// further step twice the one before, so the samples lie 1, 3, 7 and 15 steps out;
+// they read levels 0, 0, 1, 2 (the talk's `tex`, then `tex_lo` with the mip level
+// in w rising by one per step). The snippet doubles `iNormal` but adds `aoNormal`;
+// the evident intent, doubling the step, is what runs here.
+
+@group(1) @binding(0) var ao_tex: texture_3d<f32>;
+@group(1) @binding(1) var ao_sampler: sampler;
+
+fn sky_visibility(world: vec3<f32>, n: vec3<f32>) -> f32 {
+    let strength = fwd[1].x;
+    let bend = fwd[1].y;
+    let dims = vec3<f32>(textureDimensions(ao_tex, 0));
+    let last = f32(textureNumLevels(ao_tex) - 1u);
+    var step = (n + vec3<f32>(0.0, bend, 0.0)) / dims;
+    var uvw = world_to_uvw(volume, world) + step;
+    var ao = 0.0;
+    for (var i = 0; i < 4; i++) {
+        ao += textureSampleLevel(ao_tex, ao_sampler, uvw, min(f32(max(i - 1, 0)), last)).r;
+        step *= 2.0;
+        uvw += step;
+    }
+    return saturate(1.0 - ao * strength);
+}

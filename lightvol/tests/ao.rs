@@ -1,0 +1,201 @@
+//! GPU test of the forward pass's world-space AO against the same sums on the CPU.
+//!
+//! No light but the sky: every pixel of a wall facing +z is `albedo * sky * AO`. The
+//! CPU walks the talk's `DynamicAO` (four samples 1, 3, 7 and 15 steps out along the
+//! normal bent towards +y, levels 0, 0, 1, 2) through the pyramid read back from the
+//! GPU, and the two must agree; a shelf standing out of the wall must darken the wall
+//! under it, and with AO off every wall pixel gets the whole sky.
+
+use glam::{Mat4, Vec3, Vec4};
+use voxlight_graph::{texel::decode_f16, Gpu, Graph};
+use voxlight_lightvol::{ForwardNode, SplatNode, HDR};
+use voxlight_pyramid::{PyramidNode, PYRAMID};
+use voxlight_scene::{Object, Scene, Shape, Transform};
+use voxlight_voxel::{gpu::frame, Placement, SceneNode, VoxelizeNode};
+
+const W: u32 = 160;
+const H: u32 = 90;
+const ALBEDO: f32 = 0.8;
+const SKY: f32 = 1.0;
+const BEND: f32 = 0.75;
+const STRENGTH: f32 = 2.0;
+
+fn boxed(size: [f32; 3], at: [f32; 3]) -> Object {
+    let mut o = Object::new(Shape::Box { size });
+    o.transform = Transform {
+        translation: at,
+        ..Default::default()
+    };
+    o.material.albedo = [ALBEDO; 3];
+    o.material.specular = 0.0;
+    o
+}
+
+/// A wall (front face z = 0) filling the view, with a shelf standing 3 out of it
+/// (x from -4 to 0, y from 1 to 1.5).
+fn scene() -> Scene {
+    let mut s = Scene {
+        objects: vec![
+            boxed([24.0, 14.0, 1.0], [0.0, 0.0, -0.5]),
+            boxed([4.0, 0.5, 3.0], [-2.0, 1.25, 1.5]),
+        ],
+        lights: vec![],
+        ..Default::default()
+    };
+    s.sky.colour = [1.0; 3];
+    s.sky.intensity = SKY;
+    s.camera.position = [0.0, 0.0, 12.0];
+    s.camera.target = [0.0, 0.0, 0.0];
+    s.validate().unwrap_or_else(|e| panic!("{e}"));
+    s
+}
+
+/// scene -> voxelize -> pyramid; unshadowed splat -> forward, at a 160x90 coverage.
+fn run(gpu: &Gpu, s: &Scene, strength: f32) -> (Vec<f32>, Vec<(Vec<f32>, [u32; 3])>, Placement) {
+    let mut g = Graph::new();
+    g.add(SceneNode::new(s, W as f32 / H as f32).unwrap())
+        .unwrap();
+    g.add(VoxelizeNode::new(s)).unwrap();
+    g.add(PyramidNode::new()).unwrap();
+    g.add(SplatNode::unshadowed()).unwrap();
+    g.add(ForwardNode::new(W, H)).unwrap();
+    let strength = strength.to_string();
+    for (k, v) in [
+        ("voxelize.width", "160"),
+        ("voxelize.height", "88"),
+        ("forward.ao_strength", strength.as_str()),
+        ("forward.ao_bend", "0.75"),
+    ] {
+        g.set_param(k, v).unwrap_or_else(|e| panic!("{e}"));
+    }
+    let params = serde_json::from_value(g.params()["voxelize"].clone()).unwrap();
+    let placement = VoxelizeNode::new(s).with_params(params).placement();
+    let outputs = [HDR.name(), PYRAMID.name()];
+    let base = g.plan(&outputs).unwrap().sizes[PYRAMID.name()];
+    let mut cg = g.compile(gpu, &outputs).unwrap_or_else(|e| panic!("{e}"));
+    cg.run(gpu).unwrap();
+    let hdr = decode_f16(&cg.read_texture(gpu, HDR, 0).unwrap());
+    let levels = (0..3)
+        .map(|m| {
+            let raw = cg.read_texture(gpu, PYRAMID, m).unwrap();
+            let size = [
+                (base[0] >> m).max(1),
+                (base[1] >> m).max(1),
+                (base[2] >> m).max(1),
+            ];
+            let texels = (size[0] * size[1] * size[2]) as usize;
+            // R32Float, or RGBA16F where R32F cannot be filtered: take channel 0
+            let v: Vec<f32> = if raw.len() == texels * 4 {
+                bytemuck::cast_slice::<u8, f32>(&raw).to_vec()
+            } else {
+                decode_f16(&raw).chunks_exact(4).map(|c| c[0]).collect()
+            };
+            (v, size)
+        })
+        .collect();
+    (hdr, levels, placement)
+}
+
+/// Trilinear, clamped, texel centres at (i + 0.5) / n: the sampler the node uses.
+fn trilinear(data: &[f32], n: [u32; 3], uvw: Vec3) -> f32 {
+    let n = n.map(|v| v as usize);
+    let mut lo = [0usize; 3];
+    let mut hi = [0usize; 3];
+    let mut t = [0f32; 3];
+    for a in 0..3 {
+        let x = (uvw[a] * n[a] as f32 - 0.5).clamp(0.0, (n[a] - 1) as f32);
+        lo[a] = (x.floor() as usize).min(n[a] - 1);
+        hi[a] = (lo[a] + 1).min(n[a] - 1);
+        t[a] = x - lo[a] as f32;
+    }
+    let at = |i: usize, j: usize, k: usize| data[(k * n[1] + j) * n[0] + i];
+    let mut v = 0.0;
+    for (k, wz) in [(lo[2], 1.0 - t[2]), (hi[2], t[2])] {
+        for (j, wy) in [(lo[1], 1.0 - t[1]), (hi[1], t[1])] {
+            for (i, wx) in [(lo[0], 1.0 - t[0]), (hi[0], t[0])] {
+                v += wx * wy * wz * at(i, j, k);
+            }
+        }
+    }
+    v
+}
+
+/// The AO the forward pass should compute at wall point `p` (normal +z).
+fn ao_cpu(levels: &[(Vec<f32>, [u32; 3])], placement: &Placement, p: Vec3) -> f32 {
+    let dims = Vec3::new(
+        levels[0].1[0] as f32,
+        levels[0].1[1] as f32,
+        levels[0].1[2] as f32,
+    );
+    let mut step = Vec3::new(0.0, BEND, 1.0) / dims;
+    let mut uvw = (p - placement.origin) / placement.extent + step;
+    let mut ao = 0.0;
+    for lod in [0usize, 0, 1, 2] {
+        ao += trilinear(&levels[lod].0, levels[lod].1, uvw);
+        step *= 2.0;
+        uvw += step;
+    }
+    (1.0 - ao * STRENGTH).clamp(0.0, 1.0)
+}
+
+/// Where the eye ray of pixel (x, y) meets the wall's plane z = 0.
+fn wall_point(s: &Scene, x: u32, y: u32) -> Vec3 {
+    let f = frame(s, W as f32 / H as f32, 0);
+    let inv = Mat4::from_cols_array_2d(&f.inv_view_proj);
+    let ndc = [
+        (x as f32 + 0.5) / W as f32 * 2.0 - 1.0,
+        1.0 - (y as f32 + 0.5) / H as f32 * 2.0,
+    ];
+    let far = inv * Vec4::new(ndc[0], ndc[1], 1.0, 1.0);
+    let eye = Vec3::from(s.camera.position);
+    let d = (far.truncate() / far.w - eye).normalize();
+    eye + d * (-eye.z / d.z)
+}
+
+#[test]
+fn ao_matches_the_same_sums_on_the_cpu_and_darkens_under_a_shelf() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let s = scene();
+    let (hdr, levels, placement) = run(&gpu, &s, STRENGTH);
+    let (flat, _, _) = run(&gpu, &s, 0.0);
+    let (mut worst, mut checked) = (0.0f32, 0);
+    // the least-darkened pixel under the shelf, the most-darkened one far from it
+    let (mut near, mut far) = (0.0f32, f32::MAX);
+    for y in (4..H - 4).step_by(3) {
+        for x in (4..W - 4).step_by(3) {
+            let p = wall_point(&s, x, y);
+            // wall pixels only: not on the shelf or behind its silhouette
+            if p.x > -5.5 && p.x < 0.2 && p.y > 0.95 && p.y < 2.1 {
+                continue;
+            }
+            let i = ((y * W + x) * 4) as usize;
+            let gpu_ao = hdr[i] / (ALBEDO * SKY);
+            let want = ao_cpu(&levels, &placement, p);
+            let err = (gpu_ao - want).abs();
+            worst = worst.max(err);
+            checked += 1;
+            assert!(
+                err <= 0.01,
+                "pixel ({x}, {y}) at {p}: GPU AO {gpu_ao} != CPU {want}"
+            );
+            // with AO off, the wall gets the whole sky
+            assert!(
+                (flat[i] / (ALBEDO * SKY) - 1.0).abs() < 2e-3,
+                "flat {}",
+                flat[i]
+            );
+            if p.x > -3.5 && p.x < -0.5 && p.y > 0.2 && p.y < 0.8 {
+                near = near.max(gpu_ao);
+            } else if (p.x + 2.0).abs() > 6.0 || p.y < -2.0 {
+                far = far.min(gpu_ao);
+            }
+        }
+    }
+    println!(
+        "AO: {checked} wall pixels within {worst:.2e} of the CPU sums; under the shelf at most {near:.3}, away from it at least {far:.3}"
+    );
+    assert!(
+        near < far - 0.1,
+        "the shelf should darken the wall under it: {near} vs {far}"
+    );
+}
