@@ -50,8 +50,12 @@ fn scene() -> Scene {
     s
 }
 
-/// scene -> voxelize -> pyramid; unshadowed splat -> forward, at a 160x90 coverage.
-fn run(gpu: &Gpu, s: &Scene, strength: f32) -> (Vec<f32>, Vec<(Vec<f32>, [u32; 3])>, Placement) {
+/// One pyramid level read back: texels (x fastest) and size.
+type Level = (Vec<f32>, [u32; 3]);
+
+/// scene -> voxelize -> pyramid; unshadowed splat -> forward, at a 160x88 coverage.
+/// Returns the HDR image, the pyramid's levels and the volume placement.
+fn run(gpu: &Gpu, s: &Scene, strength: f32) -> (Vec<f32>, Vec<Level>, Placement) {
     let mut g = Graph::new();
     g.add(SceneNode::new(s, W as f32 / H as f32).unwrap())
         .unwrap();
@@ -121,7 +125,7 @@ fn trilinear(data: &[f32], n: [u32; 3], uvw: Vec3) -> f32 {
 }
 
 /// The AO the forward pass should compute at wall point `p` (normal +z).
-fn ao_cpu(levels: &[(Vec<f32>, [u32; 3])], placement: &Placement, p: Vec3) -> f32 {
+fn ao_cpu(levels: &[Level], placement: &Placement, p: Vec3) -> f32 {
     let dims = Vec3::new(
         levels[0].1[0] as f32,
         levels[0].1[1] as f32,
