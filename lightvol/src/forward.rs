@@ -81,7 +81,7 @@ impl Params for ForwardParams {
 /// dim, AO at 2 raised the error against the reference slightly (diorama FLIP 0.1699
 /// -> 0.1709, cornell 0.0713 -> 0.0754 at 160x90); on a sky-lit diorama (no point
 /// lights, sky intensity 1) it lowered FLIP from 0.196 to 0.182 and RMSE from 0.086
-/// to 0.076 (README, "World-space AO").
+/// to 0.076 (README, "The frame": "The AO snippet's step").
 pub const AO_STRENGTH: f32 = 0.0;
 
 /// The forward shader as the node compiles it: the common WGSL, the forward body and

@@ -10,7 +10,8 @@
 //!   for other propagation techniques.
 //! * [`ForwardNode`] rasterizes the scene and samples the volumes once per pixel:
 //!   `SH0.rgb * dot(SH1, N)` diffuse (so `(1 - d)^2` overall), a specular lobe of
-//!   power 22, albedo and emissive, into an HDR target.
+//!   power 22, albedo and emissive, into an HDR target; with `ao_strength > 0` the
+//!   sky ambient is darkened by the talk's world-space AO from the coverage pyramid.
 //! * [`FogNode`] adds the talk's single scattering: eye rays marched through SH0 at
 //!   160p with 2x2 stratified jitter, a separable gaussian blur, and the composite
 //!   `hdr * exp(-sigma t) + scattered` into [`FOGGED`].
