@@ -1,4 +1,4 @@
-//! Golden images: `diorama` and `cornell` at 320x180 against committed references,
+//! Golden images: `diorama`, `cornell` and `fog` at 320x180 against committed references,
 //! compared with NVIDIA's FLIP (the metric wgpu's own image tests use).
 //!
 //! Every run writes `tests/reference/NAME-actual.png` and `NAME-difference.png` (the
@@ -69,4 +69,10 @@ fn diorama_matches_reference() {
 #[test]
 fn cornell_matches_reference() {
     golden("cornell");
+}
+
+/// The fog node's output, through the whole frame.
+#[test]
+fn fog_matches_reference() {
+    golden("fog");
 }
