@@ -260,7 +260,11 @@ pub fn compare(
         adapter = r.gpu.describe();
         let report = bench(&mut r, &cfg.scene_name, cfg.warmup, cfg.frames)?;
         let full = rgb_of(&r.read_hdr()?);
+        // the direct-light reference has neither the sky nor the fog
         r.graph.set_param("forward.ambient", "0")?;
+        if r.graph.params().get("fog").is_some() {
+            r.graph.set_param("fog.foginess", "0")?;
+        }
         r.frame()?;
         let direct = rgb_of(&r.read_hdr()?);
         let errors = RunErrors {

@@ -187,16 +187,13 @@ impl Renderer {
         self.gpu
     }
 
-    /// Reads the linear HDR image the output was tonemapped from (RGBA f32 per
-    /// pixel): the fog node's [`lightvol::FOGGED`] where the graph has one, else
-    /// the forward pass's [`lightvol::HDR`].
+    /// Reads the linear HDR image (RGBA f32 per pixel): the fog node's
+    /// [`lightvol::FOGGED`] where a node labelled `fog` runs (the standard frame),
+    /// else the forward pass's [`lightvol::HDR`].
     pub fn read_hdr(&self) -> Result<Vec<f32>, Error> {
-        let slot = if self
-            .graph
-            .plan()
-            .sizes
-            .contains_key(lightvol::FOGGED.name())
-        {
+        let plan = self.graph.plan();
+        let fog_runs = plan.order.iter().any(|&i| plan.labels[i] == "fog");
+        let slot = if fog_runs {
             lightvol::FOGGED
         } else {
             lightvol::HDR

@@ -41,7 +41,7 @@ fn gpu_hdr(gpu: Gpu, scene: &Scene, settings: &[String]) -> (Vec<[f32; 3]>, Gpu)
 /// The talk's world-space AO brings a sky-lit frame closer to the reference's exact
 /// sky visibility: `diorama` with its point lights removed and the sky at intensity 1,
 /// `forward.ao_strength` 2 against 0 (off, the default). Measured at 160x90: FLIP 0.196
-/// -> 0.182, RMSE 0.086 -> 0.076; asserted: both at least 3% lower.
+/// -> 0.177, RMSE 0.086 -> 0.073; asserted: both at least 3% lower.
 #[test]
 fn ao_brings_a_sky_lit_frame_closer_to_the_reference() {
     let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));

@@ -72,9 +72,10 @@ impl Params for FogParams {
 impl FogParams {
     /// The march resolution for an output of `size`.
     pub fn march_size(&self, size: [u32; 2]) -> [u32; 2] {
-        let h = self.height.min(size[1]).max(1);
-        let w = ((size[0] as u64 * h as u64 + size[1] as u64 / 2) / size[1] as u64) as u32;
-        [w.clamp(1, size[0]), h]
+        let [w, h] = size.map(|v| v.max(1));
+        let lo = self.height.min(h).max(1);
+        let lw = ((w as u64 * lo as u64 + h as u64 / 2) / h as u64) as u32;
+        [lw.clamp(1, w), lo]
     }
 }
 
@@ -94,8 +95,8 @@ struct Prepared {
 ///
 /// The medium is homogeneous, of extinction `fog_density * foginess`, albedo 1 and
 /// isotropic phase `1 / 4π`, and the light reaching a point of it is
-/// `SH0.rgb * SH1.w` (for one light exactly `colour * falloff² * visibility`, what
-/// the forward pass shades with). Four passes: the march at `height` rows, each
+/// `SH0.rgb * SH1.w` (for one light `colour * falloff² * visibility` at the voxel
+/// centres, what the forward pass shades with). Four passes: the march at `height` rows, each
 /// pixel of a 2x2 block offsetting its samples by a different quarter step; a
 /// horizontal and a vertical gaussian blur; and, at the output resolution,
 /// `hdr * exp(-sigma t) + scattered` with `t` from the z buffer. With no fog
@@ -135,8 +136,8 @@ impl FogNode {
             0.0,
             lo[0] as f32,
             lo[1] as f32,
-            self.size[0] as f32,
-            self.size[1] as f32,
+            0.0,
+            0.0,
         ]
     }
 }

@@ -40,7 +40,9 @@ pub struct ForwardParams {
     /// read the pyramid; 2 measured best on a sky-lit scene.
     pub ao_strength: f32,
     /// How far the AO samples' direction is bent towards the sky (+y), added to the
-    /// normal (talk: `aoNormal.y += 0.75`).
+    /// normal. The talk adds 0.75 (`aoNormal.y += 0.75`) for a sky from above; the
+    /// reference's sky comes from every direction, and against it 0 measured better
+    /// (see [`AO_STRENGTH`]), so 0 is the default.
     pub ao_bend: f32,
 }
 
@@ -51,7 +53,7 @@ impl Default for ForwardParams {
             normal_offset: 0.25,
             ambient: 1.0,
             ao_strength: AO_STRENGTH,
-            ao_bend: 0.75,
+            ao_bend: 0.0,
         }
     }
 }
@@ -79,9 +81,10 @@ impl Params for ForwardParams {
 
 /// Default [`ForwardParams::ao_strength`]: off. On the built-in scenes, whose sky is
 /// dim, AO at 2 raised the error against the reference slightly (diorama FLIP 0.1699
-/// -> 0.1709, cornell 0.0713 -> 0.0754 at 160x90); on a sky-lit diorama (no point
-/// lights, sky intensity 1) it lowered FLIP from 0.196 to 0.182 and RMSE from 0.086
-/// to 0.076 (README, "The frame": "The AO snippet's step").
+/// -> 0.1702, cornell 0.0713 -> 0.0728 at 160x90); on a sky-lit diorama (no point
+/// lights, sky intensity 1) it lowered FLIP from 0.196 to 0.177 and RMSE from 0.086
+/// to 0.073 with `ao_bend` 0 (0.181 and 0.076 with the talk's 0.75) (README, "The
+/// frame": "The AO snippet's step").
 pub const AO_STRENGTH: f32 = 0.0;
 
 /// The forward shader as the node compiles it: the common WGSL, the forward body and

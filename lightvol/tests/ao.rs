@@ -2,7 +2,8 @@
 //!
 //! No light but the sky: every pixel of a wall facing +z is `albedo * sky * AO`. The
 //! CPU walks the talk's `DynamicAO` (four samples 1, 3, 7 and 15 steps out along the
-//! normal bent towards +y, levels 0, 0, 1, 2) through the pyramid read back from the
+//! normal bent towards +y, levels 0, 0, 1, 2, nothing outside the volume) through the
+//! pyramid read back from the
 //! GPU, and the two must agree; a shelf standing out of the wall must darken the wall
 //! under it, and with AO off every wall pixel gets the whole sky.
 
@@ -64,6 +65,13 @@ fn run(gpu: &Gpu, s: &Scene, strength: f32) -> (Vec<f32>, Vec<Level>, Placement)
     g.add(SplatNode::unshadowed()).unwrap();
     g.add(ForwardNode::new(W, H)).unwrap();
     let strength = strength.to_string();
+    // R32F coverage needs FLOAT32_FILTERABLE; the renderer's fallback otherwise
+    if !gpu
+        .features
+        .contains(voxlight_graph::wgpu::Features::FLOAT32_FILTERABLE)
+    {
+        g.set_param("pyramid.format", "rgba16float").unwrap();
+    }
     for (k, v) in [
         ("voxelize.width", "160"),
         ("voxelize.height", "88"),
@@ -135,7 +143,9 @@ fn ao_cpu(levels: &[Level], placement: &Placement, p: Vec3) -> f32 {
     let mut uvw = (p - placement.origin) / placement.extent + step;
     let mut ao = 0.0;
     for lod in [0usize, 0, 1, 2] {
-        ao += trilinear(&levels[lod].0, levels[lod].1, uvw);
+        if uvw.cmpge(Vec3::ZERO).all() && uvw.cmple(Vec3::ONE).all() {
+            ao += trilinear(&levels[lod].0, levels[lod].1, uvw);
+        }
         step *= 2.0;
         uvw += step;
     }

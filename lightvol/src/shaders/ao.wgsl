@@ -4,7 +4,8 @@
 // sky (+y): the first step is one level-0 voxel (in texture space, per axis), each
 // further step twice the one before, so the samples lie 1, 3, 7 and 15 steps out;
 // they read levels 0, 0, 1, 2 (the talk's `tex`, then `tex_lo` with the mip level
-// in w rising by one per step). The snippet doubles `iNormal` but adds `aoNormal`;
+// in w rising by one per step). Samples outside the volume count as empty. The
+// snippet doubles `iNormal` but adds `aoNormal`;
 // the evident intent, doubling the step, is what runs here.
 
 @group(1) @binding(0) var ao_tex: texture_3d<f32>;
@@ -19,7 +20,9 @@ fn sky_visibility(world: vec3<f32>, n: vec3<f32>) -> f32 {
     var uvw = world_to_uvw(volume, world) + step;
     var ao = 0.0;
     for (var i = 0; i < 4; i++) {
-        ao += textureSampleLevel(ao_tex, ao_sampler, uvw, min(f32(max(i - 1, 0)), last)).r;
+        // outside the volume nothing occludes (the sampler would repeat its border)
+        let inside = f32(all(uvw >= vec3<f32>(0.0)) && all(uvw <= vec3<f32>(1.0)));
+        ao += inside * textureSampleLevel(ao_tex, ao_sampler, uvw, min(f32(max(i - 1, 0)), last)).r;
         step *= 2.0;
         uvw += step;
     }

@@ -6,7 +6,8 @@
 // A homogeneous medium of extinction sigma = fog density * foginess, albedo 1 and an
 // isotropic phase 1 / 4pi. The light reaching a point is SH0.rgb * SH1.w, the
 // volume's estimate of sum(colour * falloff^2 * visibility) that the forward pass
-// also shades with (one light: exactly that). Four passes, all full-screen triangles:
+// also shades with (one light: exactly that at voxel centres; between them the
+// product of the two trilinear samples). Four passes, all full-screen triangles:
 // fs_march (low resolution), fs_blur_x, fs_blur_y, fs_composite (output resolution).
 
 @group(0) @binding(0) var<uniform> frame: Frame;
@@ -24,7 +25,7 @@ struct FogParams {
     // x: foginess (scales the scene's fog density), y: march steps, z: blur sigma
     // (low-resolution pixels), w: unused
     knobs: vec4<f32>,
-    // xy: march resolution, zw: output resolution
+    // xy: march resolution, zw: unused (the output resolution is the z buffer's)
     sizes: vec4<f32>,
 };
 
@@ -42,9 +43,14 @@ fn sigma() -> f32 {
     return frame.sky.w * fog.knobs.x;
 }
 
+// The output resolution: the z buffer's.
+fn full_size() -> vec2<f32> {
+    return vec2<f32>(textureDimensions(depth_tex));
+}
+
 // World position of output pixel `px` at depth-buffer value `d`.
 fn unproject(px: vec2<i32>, d: f32) -> vec3<f32> {
-    let full = fog.sizes.zw;
+    let full = full_size();
     let ndc = vec2<f32>(
         (f32(px.x) + 0.5) / full.x * 2.0 - 1.0,
         1.0 - (f32(px.y) + 0.5) / full.y * 2.0,
@@ -69,7 +75,7 @@ fn fs_march(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
         return vec4<f32>(0.0, 0.0, 0.0, 1.0);
     }
     // the output pixel under this march pixel's centre
-    let full = fog.sizes.zw;
+    let full = full_size();
     let px = vec2<i32>(min(floor(pos.xy / fog.sizes.xy * full), full - 1.0));
     let eye = frame.camera_pos.xyz;
     let dir = normalize(unproject(px, 1.0) - eye);
@@ -147,6 +153,6 @@ fn fs_composite(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     }
     let t = surface_distance(p);
     let transmittance = select(exp(-s * t), 0.0, t >= FAR);
-    let scattered = textureSampleLevel(fog_tex, lin, pos.xy / fog.sizes.zw, 0.0).rgb;
+    let scattered = textureSampleLevel(fog_tex, lin, pos.xy / full_size(), 0.0).rgb;
     return vec4<f32>(c.rgb * transmittance + scattered, c.a);
 }
