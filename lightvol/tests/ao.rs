@@ -7,11 +7,14 @@
 //! GPU, and the two must agree; a shelf standing out of the wall must darken the wall
 //! under it, and with AO off every wall pixel gets the whole sky.
 
+mod common;
+
+use common::trilinear;
 use glam::{Mat4, Vec3, Vec4};
 use voxlight_graph::{texel::decode_f16, Gpu, Graph};
 use voxlight_lightvol::{ForwardNode, SplatNode, HDR};
 use voxlight_pyramid::{PyramidNode, PYRAMID};
-use voxlight_scene::{Object, Scene, Shape, Transform};
+use voxlight_scene::{Object, Scene};
 use voxlight_voxel::{gpu::frame, Placement, SceneNode, VoxelizeNode};
 
 const W: u32 = 160;
@@ -21,12 +24,9 @@ const SKY: f32 = 1.0;
 const BEND: f32 = 0.75;
 const STRENGTH: f32 = 2.0;
 
+/// A box of the wall's material: grey, no specular.
 fn boxed(size: [f32; 3], at: [f32; 3]) -> Object {
-    let mut o = Object::new(Shape::Box { size });
-    o.transform = Transform {
-        translation: at,
-        ..Default::default()
-    };
+    let mut o = common::boxed(size, at);
     o.material.albedo = [ALBEDO; 3];
     o.material.specular = 0.0;
     o
@@ -108,30 +108,6 @@ fn run(gpu: &Gpu, s: &Scene, strength: f32) -> (Vec<f32>, Vec<Level>, Placement)
     (hdr, levels, placement)
 }
 
-/// Trilinear, clamped, texel centres at (i + 0.5) / n: the sampler the node uses.
-fn trilinear(data: &[f32], n: [u32; 3], uvw: Vec3) -> f32 {
-    let n = n.map(|v| v as usize);
-    let mut lo = [0usize; 3];
-    let mut hi = [0usize; 3];
-    let mut t = [0f32; 3];
-    for a in 0..3 {
-        let x = (uvw[a] * n[a] as f32 - 0.5).clamp(0.0, (n[a] - 1) as f32);
-        lo[a] = (x.floor() as usize).min(n[a] - 1);
-        hi[a] = (lo[a] + 1).min(n[a] - 1);
-        t[a] = x - lo[a] as f32;
-    }
-    let at = |i: usize, j: usize, k: usize| data[(k * n[1] + j) * n[0] + i];
-    let mut v = 0.0;
-    for (k, wz) in [(lo[2], 1.0 - t[2]), (hi[2], t[2])] {
-        for (j, wy) in [(lo[1], 1.0 - t[1]), (hi[1], t[1])] {
-            for (i, wx) in [(lo[0], 1.0 - t[0]), (hi[0], t[0])] {
-                v += wx * wy * wz * at(i, j, k);
-            }
-        }
-    }
-    v
-}
-
 /// The AO the forward pass should compute at wall point `p` (normal +z).
 fn ao_cpu(levels: &[Level], placement: &Placement, p: Vec3) -> f32 {
     let dims = Vec3::new(
@@ -144,7 +120,7 @@ fn ao_cpu(levels: &[Level], placement: &Placement, p: Vec3) -> f32 {
     let mut ao = 0.0;
     for lod in [0usize, 0, 1, 2] {
         if uvw.cmpge(Vec3::ZERO).all() && uvw.cmple(Vec3::ONE).all() {
-            ao += trilinear(&levels[lod].0, levels[lod].1, uvw);
+            ao += trilinear(&levels[lod].0, levels[lod].1, 1, 0, uvw);
         }
         step *= 2.0;
         uvw += step;

@@ -7,24 +7,18 @@
 //! exact step weights) is checked against the same sums on the CPU over the SH0/SH1
 //! volumes read back from the GPU.
 
+mod common;
+
+use common::{boxed, trilinear};
 use glam::{Mat4, Vec3, Vec4};
 use voxlight_graph::{texel::decode_f16, Gpu, Graph};
 use voxlight_lightvol::{FogNode, ForwardNode, SplatNode, FOGGED, HDR, SCATTER, SH0, SH1};
-use voxlight_scene::{Object, PointLight, Scene, Shape, Sun, Transform};
+use voxlight_scene::{PointLight, Scene, Sun};
 use voxlight_voxel::{gpu::frame, SceneNode, VoxelizeNode};
 
 const W: u32 = 192;
 const H: u32 = 108;
 const SIGMA: f32 = 0.1;
-
-fn boxed(size: [f32; 3], at: [f32; 3]) -> Object {
-    let mut o = Object::new(Shape::Box { size });
-    o.transform = Transform {
-        translation: at,
-        ..Default::default()
-    };
-    o
-}
 
 /// A wall filling the view at z = -0.9 (front face), and a small box outside the
 /// view near the camera so that the light volume reaches towards the eye.
@@ -182,31 +176,6 @@ fn sunlit_fog_matches_the_closed_form_and_no_fog_is_a_copy() {
     }
 }
 
-/// Trilinear filtering of channel `ch` of an RGBA volume of `size` at `uvw`, texel
-/// centres at `(i + 0.5) / n`, clamped to the edge (the sampler the node uses).
-fn trilinear(data: &[f32], size: [u32; 3], uvw: Vec3, ch: usize) -> f32 {
-    let n = [size[0] as usize, size[1] as usize, size[2] as usize];
-    let mut lo = [0usize; 3];
-    let mut hi = [0usize; 3];
-    let mut t = [0f32; 3];
-    for a in 0..3 {
-        let x = (uvw[a] * n[a] as f32 - 0.5).clamp(0.0, (n[a] - 1) as f32);
-        lo[a] = (x.floor() as usize).min(n[a] - 1);
-        hi[a] = (lo[a] + 1).min(n[a] - 1);
-        t[a] = x - lo[a] as f32;
-    }
-    let at = |i: usize, j: usize, k: usize| data[((k * n[1] + j) * n[0] + i) * 4 + ch];
-    let mut v = 0.0;
-    for (k, wz) in [(lo[2], 1.0 - t[2]), (hi[2], t[2])] {
-        for (j, wy) in [(lo[1], 1.0 - t[1]), (hi[1], t[1])] {
-            for (i, wx) in [(lo[0], 1.0 - t[0]), (hi[0], t[0])] {
-                v += wx * wy * wz * at(i, j, k);
-            }
-        }
-    }
-    v
-}
-
 #[test]
 fn point_light_march_matches_the_same_sums_on_the_cpu() {
     let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
@@ -243,11 +212,11 @@ fn point_light_march_matches_the_same_sums_on_the_cpu() {
                 let p = eye + d * (s0 + jitter * step);
                 let uvw = (p - r.placement.origin) / r.placement.extent;
                 let light = Vec3::new(
-                    trilinear(&r.sh0, r.volume_size, uvw, 0),
-                    trilinear(&r.sh0, r.volume_size, uvw, 1),
-                    trilinear(&r.sh0, r.volume_size, uvw, 2),
+                    trilinear(&r.sh0, r.volume_size, 4, 0, uvw),
+                    trilinear(&r.sh0, r.volume_size, 4, 1, uvw),
+                    trilinear(&r.sh0, r.volume_size, 4, 2, uvw),
                 );
-                want += w * light * trilinear(&r.sh1, r.volume_size, uvw, 3);
+                want += w * light * trilinear(&r.sh1, r.volume_size, 4, 3, uvw);
             }
             want /= 4.0 * std::f32::consts::PI;
             let i = ((y * mw + x) * 4) as usize;
