@@ -9,13 +9,13 @@
 
 mod common;
 
-use common::trilinear;
-use glam::{Mat4, Vec3, Vec4};
+use common::{eye_ray, trilinear};
+use glam::Vec3;
 use voxlight_graph::{texel::decode_f16, Gpu, Graph};
 use voxlight_lightvol::{ForwardNode, SplatNode, HDR};
 use voxlight_pyramid::{PyramidNode, PYRAMID};
 use voxlight_scene::{Object, Scene};
-use voxlight_voxel::{gpu::frame, Placement, SceneNode, VoxelizeNode};
+use voxlight_voxel::{Placement, SceneNode, VoxelizeNode};
 
 const W: u32 = 160;
 const H: u32 = 90;
@@ -130,15 +130,7 @@ fn ao_cpu(levels: &[Level], placement: &Placement, p: Vec3) -> f32 {
 
 /// Where the eye ray of pixel (x, y) meets the wall's plane z = 0.
 fn wall_point(s: &Scene, x: u32, y: u32) -> Vec3 {
-    let f = frame(s, W as f32 / H as f32, 0);
-    let inv = Mat4::from_cols_array_2d(&f.inv_view_proj);
-    let ndc = [
-        (x as f32 + 0.5) / W as f32 * 2.0 - 1.0,
-        1.0 - (y as f32 + 0.5) / H as f32 * 2.0,
-    ];
-    let far = inv * Vec4::new(ndc[0], ndc[1], 1.0, 1.0);
-    let eye = Vec3::from(s.camera.position);
-    let d = (far.truncate() / far.w - eye).normalize();
+    let (eye, d) = eye_ray(s, [W, H], x, y);
     eye + d * (-eye.z / d.z)
 }
 

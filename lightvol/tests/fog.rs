@@ -9,12 +9,12 @@
 
 mod common;
 
-use common::{boxed, trilinear};
-use glam::{Mat4, Vec3, Vec4};
+use common::{boxed, eye_ray, trilinear};
+use glam::Vec3;
 use voxlight_graph::{texel::decode_f16, Gpu, Graph};
 use voxlight_lightvol::{FogNode, ForwardNode, SplatNode, FOGGED, HDR, SCATTER, SH0, SH1};
 use voxlight_scene::{PointLight, Scene, Sun};
-use voxlight_voxel::{gpu::frame, SceneNode, VoxelizeNode};
+use voxlight_voxel::{SceneNode, VoxelizeNode};
 
 const W: u32 = 192;
 const H: u32 = 108;
@@ -99,20 +99,6 @@ fn run_with(gpu: &Gpu, scene: &Scene, foginess: &str, extra: &[(&str, &str)]) ->
     }
 }
 
-/// The eye and the unit direction of the eye ray through the centre of output pixel
-/// (x, y).
-fn eye_ray(scene: &Scene, x: u32, y: u32) -> (Vec3, Vec3) {
-    let f = frame(scene, W as f32 / H as f32, 1);
-    let inv = Mat4::from_cols_array_2d(&f.inv_view_proj);
-    let ndc = [
-        (x as f32 + 0.5) / W as f32 * 2.0 - 1.0,
-        1.0 - (y as f32 + 0.5) / H as f32 * 2.0,
-    ];
-    let p = inv * Vec4::new(ndc[0], ndc[1], 1.0, 1.0);
-    let eye = Vec3::from(scene.camera.position);
-    (eye, (p.truncate() / p.w - eye).normalize())
-}
-
 /// Where the eye ray of pixel (x, y) enters the volume box and where it meets the
 /// wall (its distances from the eye).
 fn ray_interval(
@@ -121,7 +107,7 @@ fn ray_interval(
     x: u32,
     y: u32,
 ) -> (f32, f32) {
-    let (eye, d) = eye_ray(scene, x, y);
+    let (eye, d) = eye_ray(scene, [W, H], x, y);
     let lo = (placement.origin - eye) / d;
     let hi = (placement.origin + placement.extent - eye) / d;
     let t_in = lo.min(hi).max_element().max(0.0);
@@ -202,7 +188,7 @@ fn point_light_march_matches_the_same_sums_on_the_cpu() {
             let px = ((x as f32 + 0.5) / mw as f32 * W as f32) as u32;
             let py = ((y as f32 + 0.5) / mh as f32 * H as f32) as u32;
             let (a, b) = ray_interval(&s, &r.placement, px, py);
-            let (eye, d) = eye_ray(&s, px, py);
+            let (eye, d) = eye_ray(&s, [W, H], px, py);
             let jitter = ((x & 1) + 2 * (y & 1)) as f32 * 0.25 + 0.125;
             let step = (b - a) / 12.0;
             let mut want = Vec3::ZERO;

@@ -1,7 +1,23 @@
 //! Helpers shared by the lightvol GPU tests.
 
-use glam::Vec3;
-use voxlight_scene::{Object, Shape, Transform};
+use glam::{Mat4, Vec3, Vec4};
+use voxlight_scene::{Object, Scene, Shape, Transform};
+use voxlight_voxel::gpu::frame;
+
+/// The eye and the unit direction of the eye ray through the centre of pixel (x, y)
+/// of a `size` image of `scene` (the camera the frame uniform holds).
+pub fn eye_ray(scene: &Scene, size: [u32; 2], x: u32, y: u32) -> (Vec3, Vec3) {
+    let [w, h] = size.map(|v| v as f32);
+    let f = frame(scene, w / h, 0);
+    let inv = Mat4::from_cols_array_2d(&f.inv_view_proj);
+    let ndc = [
+        (x as f32 + 0.5) / w * 2.0 - 1.0,
+        1.0 - (y as f32 + 0.5) / h * 2.0,
+    ];
+    let p = inv * Vec4::new(ndc[0], ndc[1], 1.0, 1.0);
+    let eye = Vec3::from(scene.camera.position);
+    (eye, (p.truncate() / p.w - eye).normalize())
+}
 
 /// A box of `size` centred at `at`, default material.
 pub fn boxed(size: [f32; 3], at: [f32; 3]) -> Object {
