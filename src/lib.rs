@@ -85,11 +85,12 @@ pub fn standard_graph(scene: &Scene, width: u32, height: u32) -> Result<Graph, E
 
 /// The swappable nodes of the standard frame and the techniques each can be:
 /// `--set shadow.technique=unshadowed` replaces the node before other settings apply.
-pub const TECHNIQUES: &[(&str, &[&str])] = &[("shadow", &["gather", "unshadowed"])];
+pub const TECHNIQUES: &[(&str, &[&str])] = &[("shadow", &["gather", "smear", "unshadowed"])];
 
 fn technique_node(label: &str, name: &str) -> Option<Box<dyn graph::Node>> {
     match (label, name) {
         ("shadow", "gather") => Some(Box::new(shadow::gather_node(Default::default()))),
+        ("shadow", "smear") => Some(Box::new(shadow::smear_node(Default::default()))),
         ("shadow", "unshadowed") => Some(Box::new(lightvol::SplatNode::unshadowed())),
         _ => None,
     }

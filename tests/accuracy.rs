@@ -1,7 +1,8 @@
 //! Accuracy regression limits: every built-in scene, default settings, against the CPU
-//! reference. The limits are the values measured when they were set plus a margin
-//! (15% + 0.002), so accuracy cannot silently get worse; an improvement is recorded by
-//! lowering them (the test prints the current values).
+//! reference, with each shadow technique (the gather and the smear). The limits are the
+//! values measured when they were set plus a margin (15% + 0.002), so accuracy cannot
+//! silently get worse; an improvement is recorded by lowering them (the test prints
+//! the current values).
 
 use voxlight::graph::Gpu;
 use voxlight::reference::{self, metrics, Settings, Terms};
@@ -10,13 +11,14 @@ use voxlight::scene::Scene;
 const W: u32 = 160;
 const H: u32 = 90;
 
-/// (scene, measured FLIP mean, measured RMSE) at 160x90, default settings.
-const MEASURED: &[(&str, f32, f32)] = &[
-    ("diorama", 0.1699, 0.0572),
-    ("cornell", 0.0713, 0.0546),
-    ("single_box", 0.0104, 0.0055),
-    ("slab", 0.0169, 0.0102),
-    ("fog", 0.1553, 0.0471),
+/// (scene, measured FLIP mean and RMSE with the gather, the default, then with
+/// `shadow.technique=smear`) at 160x90, default settings otherwise.
+const MEASURED: &[(&str, [f32; 2], [f32; 2])] = &[
+    ("diorama", [0.1699, 0.0572], [0.1640, 0.0569]),
+    ("cornell", [0.0713, 0.0546], [0.0730, 0.0515]),
+    ("single_box", [0.0104, 0.0055], [0.0155, 0.0094]),
+    ("slab", [0.0169, 0.0102], [0.0058, 0.0068]),
+    ("fog", [0.1553, 0.0471], [0.1412, 0.0359]),
 ];
 
 fn limit(measured: f32) -> f32 {
@@ -94,7 +96,7 @@ fn fog_pass_brings_a_foggy_frame_to_the_reference() {
 fn default_settings_stay_within_recorded_error() {
     let mut gpu = Some(Gpu::new().unwrap_or_else(|e| panic!("{e}")));
     let mut failures = Vec::new();
-    for &(name, flip_measured, rmse_measured) in MEASURED {
+    for &(name, gather, smear) in MEASURED {
         let scene = Scene::builtin(name).unwrap();
         let mut settings = Settings::new(W, H);
         settings.terms = Terms {
@@ -102,20 +104,23 @@ fn default_settings_stay_within_recorded_error() {
             ..Terms::ALL
         };
         let truth = reference::render(&scene, &settings, None).unwrap_or_else(|e| panic!("{e}"));
-        let (hdr, back) = gpu_hdr(gpu.take().unwrap(), &scene, &[]);
-        gpu = Some(back);
-        let m = metrics::compare(&truth, &hdr, 1.0).unwrap();
-        println!(
-            "{name}: FLIP mean {:.4} (limit {:.4}), RMSE {:.4} (limit {:.4}), SSIM {:.4}, PSNR {:.2} dB",
-            m.flip_mean,
-            limit(flip_measured),
-            m.rmse,
-            limit(rmse_measured),
-            m.ssim,
-            m.psnr
-        );
-        if m.flip_mean > limit(flip_measured) || m.rmse > limit(rmse_measured) {
-            failures.push(name);
+        for (technique, [flip_measured, rmse_measured]) in [("gather", gather), ("smear", smear)] {
+            let set = [format!("shadow.technique={technique}")];
+            let (hdr, back) = gpu_hdr(gpu.take().unwrap(), &scene, &set);
+            gpu = Some(back);
+            let m = metrics::compare(&truth, &hdr, 1.0).unwrap();
+            println!(
+                "{name} ({technique}): FLIP mean {:.4} (limit {:.4}), RMSE {:.4} (limit {:.4}), SSIM {:.4}, PSNR {:.2} dB",
+                m.flip_mean,
+                limit(flip_measured),
+                m.rmse,
+                limit(rmse_measured),
+                m.ssim,
+                m.psnr
+            );
+            if m.flip_mean > limit(flip_measured) || m.rmse > limit(rmse_measured) {
+                failures.push(format!("{name} ({technique})"));
+            }
         }
     }
     assert!(failures.is_empty(), "accuracy got worse on {failures:?}");

@@ -69,7 +69,47 @@ fn technique_swap_culls_what_no_longer_feeds_the_output() {
         "{out}"
     );
     let (ok, _, err) = voxlight(&["graph", "--set", "shadow.technique=smoke"]);
-    assert!(!ok && err.contains("gather, unshadowed"), "{err}");
+    assert!(!ok && err.contains("gather, smear, unshadowed"), "{err}");
+}
+
+#[test]
+fn smear_swaps_in_with_its_own_parameters() {
+    let (ok, out, err) = voxlight(&[
+        "graph",
+        "--set",
+        "shadow.technique=smear",
+        "--set",
+        "shadow.passes=6",
+    ]);
+    assert!(ok, "{err}");
+    // the smear reads the pyramid, so nothing is culled
+    assert!(
+        out.contains("splat + smear propagation") && !out.contains("culled"),
+        "{out}"
+    );
+    // the gather's parameter is gone with the gather, and the error says so
+    let (ok, _, err) = voxlight(&[
+        "graph",
+        "--set",
+        "shadow.technique=smear",
+        "--set",
+        "shadow.samples=16",
+    ]);
+    assert!(
+        !ok && err.contains("shadow.samples") && err.contains("shadow.passes"),
+        "{err}"
+    );
+    let (ok, _, err) = voxlight(&[
+        "graph",
+        "--set",
+        "shadow.technique=smear",
+        "--set",
+        "shadow.passes=11",
+    ]);
+    assert!(
+        !ok && err.contains("shadow.passes") && err.contains("1..=10"),
+        "{err}"
+    );
 }
 
 #[test]

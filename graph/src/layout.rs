@@ -45,6 +45,20 @@ pub fn texture(binding: u32, visibility: ShaderStages, dim: wgpu::TextureViewDim
     }
 }
 
+/// A read-write storage buffer.
+pub fn storage_rw(binding: u32, visibility: ShaderStages) -> Entry {
+    Entry {
+        binding,
+        visibility,
+        ty: BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only: false },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
+        count: None,
+    }
+}
+
 /// A write-only storage texture.
 pub fn storage_texture(
     binding: u32,

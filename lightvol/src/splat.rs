@@ -25,11 +25,19 @@ pub fn splat_source(visibility: &dyn Visibility) -> String {
 
 /// How much of a light reaches a voxel: the pluggable part of the splat.
 ///
-/// `wgsl()` must define `fn visibility(pos: vec3<f32>, to_light: vec3<f32>) -> f32`
-/// (both in the volume's [0, 1] texture space), may read the `vis_params` uniform
-/// ([`Visibility::uniform`]) and, when [`Visibility::reads`] names a texture slot, may
-/// sample it as `@group(1) @binding(0) var coverage_tex: texture_3d<f32>` with
+/// `wgsl()` must define
+/// `fn visibility(pos: vec3<f32>, to_light: vec3<f32>, light: u32) -> f32` (`pos` and
+/// `to_light` in the volume's [0, 1] texture space, `light` the index into the light
+/// buffer) and may read the `vis_params` uniform ([`Visibility::uniform`]). What it
+/// binds at `@group(1)` comes from [`Visibility::prepare`]: by default the texture of
+/// the slot [`Visibility::reads`] names, as
+/// `@group(1) @binding(0) var coverage_tex: texture_3d<f32>` with
 /// `@group(1) @binding(1) var coverage_sampler: sampler` (trilinear, clamped).
+///
+/// A term that needs passes of its own before the splat (a propagation) builds them,
+/// and its own group, in [`Visibility::prepare`] and records them in
+/// [`Visibility::record`]; the splat node runs those dispatches in its compute pass,
+/// before its own.
 pub trait Visibility: Send {
     /// Name shown in reports, e.g. "raymarched gather".
     fn technique(&self) -> &str;
@@ -43,6 +51,57 @@ pub trait Visibility: Send {
     fn params(&self) -> serde_json::Value;
     /// Sets one parameter; `prefix` is the node label, for messages.
     fn set_param(&mut self, prefix: &str, key: &str, value: &str) -> Result<(), ParamError>;
+    /// Builds the term's `@group(1)` (layout and bind group; `None` for no group)
+    /// and any passes of its own. `ctx` holds the splat node's resources (those it
+    /// declares, including [`Visibility::reads`]); `volume` is the light volume's size.
+    /// By default [`slot_group`] of [`Visibility::reads`].
+    fn prepare(
+        &mut self,
+        ctx: &PrepareCtx,
+        volume: [u32; 3],
+    ) -> Result<Option<(wgpu::BindGroupLayout, wgpu::BindGroup)>, GraphError> {
+        let _ = volume;
+        self.reads().map(|slot| slot_group(ctx, slot)).transpose()
+    }
+    /// Records the term's own dispatches into the splat's compute pass, before the
+    /// splat's. By default nothing.
+    fn record(&mut self, queue: &wgpu::Queue, pass: &mut wgpu::ComputePass) {
+        let _ = (queue, pass);
+    }
+}
+
+/// The default `@group(1)` of a [`Visibility`]: the texture of `slot` at binding 0
+/// and a trilinear, clamped sampler at binding 1.
+pub fn slot_group(
+    ctx: &PrepareCtx,
+    slot: TextureSlot,
+) -> Result<(wgpu::BindGroupLayout, wgpu::BindGroup), GraphError> {
+    use voxlight_graph::layout;
+    use wgpu::{ShaderStages as S, TextureViewDimension as D};
+    let device = ctx.device;
+    let bgl = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("visibility"),
+        entries: &[
+            layout::texture(0, S::COMPUTE, D::D3),
+            layout::sampler(1, S::COMPUTE),
+        ],
+    });
+    let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+        label: Some("coverage trilinear"),
+        mag_filter: wgpu::FilterMode::Linear,
+        min_filter: wgpu::FilterMode::Linear,
+        mipmap_filter: wgpu::MipmapFilterMode::Linear,
+        ..Default::default()
+    });
+    let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("visibility"),
+        layout: &bgl,
+        entries: &layout::entries([
+            wgpu::BindingResource::TextureView(ctx.res.view(slot)?),
+            wgpu::BindingResource::Sampler(&sampler),
+        ]),
+    });
+    Ok((bgl, group))
 }
 
 /// No occlusion at all: every light reaches every voxel in its radius (LBP0's leak).
@@ -54,7 +113,7 @@ impl Visibility for Unshadowed {
         "unshadowed splat"
     }
     fn wgsl(&self) -> String {
-        "fn visibility(pos: vec3<f32>, to_light: vec3<f32>) -> f32 {\n    return 1.0;\n}\n".into()
+        "fn visibility(pos: vec3<f32>, to_light: vec3<f32>, light: u32) -> f32 {\n    return 1.0;\n}\n".into()
     }
     fn uniform(&self) -> [f32; 4] {
         [0.0; 4]
@@ -181,19 +240,14 @@ impl Node for SplatNode {
                 layout::uniform(5, S::COMPUTE),
             ],
         });
-        let l1 = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("visibility"),
-            entries: &[
-                layout::texture(0, S::COMPUTE, D::D3),
-                layout::sampler(1, S::COMPUTE),
-            ],
-        });
-        let reads = self.visibility.reads().is_some();
-        let layouts: Vec<Option<&wgpu::BindGroupLayout>> = if reads {
-            vec![Some(&l0), Some(&l1)]
-        } else {
-            vec![Some(&l0)]
-        };
+        let s = ctx.res.texture(SH0)?.size();
+        let vis_group = self
+            .visibility
+            .prepare(ctx, [s.width, s.height, s.depth_or_array_layers])?;
+        let mut layouts = vec![Some(&l0)];
+        if let Some((l1, _)) = &vis_group {
+            layouts.push(Some(l1));
+        }
         let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("splat"),
             bind_group_layouts: &layouts,
@@ -212,7 +266,6 @@ impl Node for SplatNode {
             contents: bytemuck::cast_slice(&self.visibility.uniform()),
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         });
-        let sh0 = ctx.res.texture(SH0)?;
         let sh0_view = ctx.res.view(SH0)?;
         let sh1_view = ctx.res.view(SH1)?;
         let g0 = device.create_bind_group(&wgpu::BindGroupDescriptor {
@@ -228,24 +281,7 @@ impl Node for SplatNode {
             ]),
         });
         let mut groups = vec![g0];
-        if let Some(slot) = self.visibility.reads() {
-            let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-                label: Some("coverage trilinear"),
-                mag_filter: wgpu::FilterMode::Linear,
-                min_filter: wgpu::FilterMode::Linear,
-                mipmap_filter: wgpu::MipmapFilterMode::Linear,
-                ..Default::default()
-            });
-            groups.push(device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("visibility"),
-                layout: &l1,
-                entries: &voxlight_graph::layout::entries([
-                    wgpu::BindingResource::TextureView(ctx.res.view(slot)?),
-                    wgpu::BindingResource::Sampler(&sampler),
-                ]),
-            }));
-        }
-        let s = sh0.size();
+        groups.extend(vis_group.map(|(_, g)| g));
         self.prepared = Some(Prepared {
             pipeline,
             groups,
@@ -277,6 +313,7 @@ impl Node for SplatNode {
                 label: Some("splat"),
                 timestamp_writes: ts,
             });
+        self.visibility.record(ctx.queue, &mut pass);
         pass.set_pipeline(&p.pipeline);
         for (i, g) in p.groups.iter().enumerate() {
             pass.set_bind_group(i as u32, g, &[]);

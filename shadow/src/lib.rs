@@ -1,19 +1,32 @@
-//! Shadows for the light volume (talk: "in a quick hack we just sampled the voxel
-//! texture 24 times towards the light. It was fast! Real raycast shadows FTW!").
+//! Shadows for the light volume: two swappable `shadow` nodes that splat every light
+//! into `sh0`/`sh1` through a visibility term.
 //!
-//! [`Gather`] is the raymarched visibility used while each light is splatted: from a
-//! voxel, 24 trilinear taps of the coverage pyramid toward the light, at most
-//! `max_length` (0.875) of the volume away; occlusion accumulates wherever coverage
-//! *rises* along the march, and the light is scaled by `saturate(1 - occ * 0.75)`.
-//! [`gather_node`] is the `shadow` node: a splat with this visibility, writing
-//! `sh0`/`sh1`. Another propagation technique replaces that node by writing the same
-//! two slots (`Graph::replace("shadow", ...)`).
+//! * [`Gather`], the talk's ("in a quick hack we just sampled the voxel texture 24
+//!   times towards the light. It was fast! Real raycast shadows FTW!"): from each
+//!   voxel, 24 trilinear taps of the coverage pyramid toward each light, at most
+//!   `max_length` (0.875) of the volume away; occlusion accumulates wherever coverage
+//!   *rises* along the march, and the light is scaled by `saturate(1 - occ * 0.75)`.
+//!   [`gather_node`] builds it.
+//! * [`Smear`], the propagation the talk planned first ("was planning to then 'smear'
+//!   this (propagate light) in multiple steps"): the occlusion toward every light is
+//!   built by doubling passes over the light volume, `2^passes` samples per ray for
+//!   `passes + 1` taps per voxel, then the splat looks it up. [`smear_node`] builds it
+//!   (`--set shadow.technique=smear`).
 //!
-//! [`gather_cpu`] is the same march on the CPU, for tests.
+//! Another technique replaces the node by writing the same two slots
+//! (`Graph::replace("shadow", ...)`). [`gather_cpu`] and [`smear_cpu`] are the same
+//! math on the CPU, for tests.
 
 mod gather;
+mod smear;
 
 pub use gather::{gather_cpu, gather_node, Gather, GatherParams};
+pub use smear::{smear_cpu, smear_node, smear_visibility, toward, Combine, Smear, SmearParams};
 
 /// The gather's WGSL (`fn visibility`), appended to the splat shader.
 pub const GATHER_WGSL: &str = include_str!("shaders/gather.wgsl");
+/// The smear's propagation passes (`base`, `double`; needs the common WGSL before it).
+pub const SMEAR_WGSL: &str = include_str!("shaders/smear.wgsl");
+/// The smear's `fn visibility`, appended to the splat shader: a lookup of the passes'
+/// result.
+pub const SMEAR_VIS_WGSL: &str = include_str!("shaders/smear_vis.wgsl");

@@ -1,6 +1,6 @@
 // Splat: every light into SH0 (rgb intensity x falloff x visibility) and SH1
 // (monochrome direction), one thread per light-volume voxel. The visibility term
-// `fn visibility(pos_uvw, to_light_uvw) -> f32` is appended by the technique.
+// `fn visibility(pos_uvw, to_light_uvw, light_index) -> f32` is appended by the technique.
 
 @group(0) @binding(0) var<uniform> volume: Volume;
 @group(0) @binding(1) var<uniform> frame: Frame;
@@ -44,7 +44,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             to_light_world = d / max(dist, 1e-6);
             to_light_uvw = world_to_uvw(volume, light.position_radius.xyz) - uvw;
         }
-        let a = falloff * visibility(uvw, to_light_uvw);
+        let a = falloff * visibility(uvw, to_light_uvw, i);
         let radiance = light.radiance_kind.rgb;
         sh0 += radiance * a;
         // SH1: luminance-weighted mean of falloff x direction, so one light gives

@@ -4,7 +4,7 @@
 @group(1) @binding(0) var coverage_tex: texture_3d<f32>;
 @group(1) @binding(1) var coverage_sampler: sampler;
 
-fn visibility(pos: vec3<f32>, to_light: vec3<f32>) -> f32 {
+fn visibility(pos: vec3<f32>, to_light: vec3<f32>, light: u32) -> f32 {
     let samples = i32(vis_params.x);
     let max_length = vis_params.y;
     let l = length(to_light);

@@ -1,0 +1,552 @@
+//! Smear propagation: the occlusion toward every light built by doubling passes, in
+//! place of the gather's march (talk: "was planning to then 'smear' this (propagate
+//! light) in multiple steps"; the god rays' smear: "each pass doubles distance of
+//! smear", "smears dark regions with MIN blending").
+//!
+//! Per light-volume voxel `x` and light, the occlusion is the combination of the
+//! coverage at `x + (bias + i) s w`, `i = 1 ..= 2^passes`, `w` the unit texture-space
+//! direction toward the light and `s = max_length / 2^passes`; samples past the light
+//! or outside the volume count as empty. The `base` pass takes sample 1; pass `k`
+//! combines each voxel with the value at `x + 2^(k-1) s w`, which already holds the
+//! next `2^(k-1)` samples of the same ray. `passes` dispatches reach `2^passes`
+//! samples, where the gather needs one tap per sample. The price is the resampling:
+//! pass `k` reads the previous pass trilinearly between voxels whose rays differ, so
+//! shadows blur as they travel.
+//!
+//! Two combinations: [`Combine::Max`] (the smear's MIN blending of light: the densest
+//! occluder decides, `1 - strength * max`) and [`Combine::Absorb`] (coverage as an
+//! absorbing medium: `exp(-strength * sum)` with each sample weighted by its step's
+//! length in light-volume voxels, the reference renderer's transmittance).
+
+use serde::{Deserialize, Serialize};
+use voxlight_graph::layout;
+use voxlight_graph::params::{self, Params};
+use voxlight_graph::wgpu::{self, util::DeviceExt};
+use voxlight_graph::{create_shader, GraphError, ParamError, PrepareCtx, TextureSlot};
+use voxlight_lightvol::{SplatNode, Visibility};
+use voxlight_pyramid::{LEVELS, PYRAMID};
+use voxlight_voxel::gpu::LightGpu;
+use voxlight_voxel::slots::{FRAME, LIGHTS, PLACEMENT};
+use voxlight_voxel::Placement;
+
+/// How the samples of one ray combine.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Combine {
+    /// The largest coverage on the ray: `saturate(1 - strength * max)`.
+    Max,
+    /// Coverage as absorption: `exp(-strength * sum(coverage * step in voxels))`.
+    Absorb,
+}
+
+/// Parameters of the smear (`--set shadow.KEY=VALUE` with `shadow.technique=smear`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SmearParams {
+    /// Doubling passes after the base pass: `2^passes` samples per ray. Default 5
+    /// (32 samples, against the gather's 24 taps).
+    pub passes: u32,
+    /// Longest march, in volume texture space (the gather's `max_length`, .875).
+    pub max_length: f32,
+    /// Steps skipped next to the voxel before the first sample, so a lit surface does
+    /// not shadow itself (the gather also starts one step out). Default 1.
+    pub bias: f32,
+    /// `max` or `absorb`. Default `max`.
+    pub combine: Combine,
+    /// Darkening per unit of occlusion. Default 1.
+    pub strength: f32,
+    /// Pyramid level sampled by the base pass (0 = 180p x 16).
+    pub level: f32,
+}
+
+impl Default for SmearParams {
+    fn default() -> Self {
+        SmearParams {
+            passes: 5,
+            max_length: 0.875,
+            bias: 1.0,
+            combine: Combine::Max,
+            strength: 1.0,
+            level: 0.0,
+        }
+    }
+}
+
+impl Params for SmearParams {
+    fn validate(&self) -> Result<(), String> {
+        if !(1..=MAX_PASSES).contains(&self.passes) {
+            return Err(format!(
+                "passes must be in 1..={MAX_PASSES} (2 to {} samples)",
+                1u32 << MAX_PASSES
+            ));
+        }
+        if !(self.max_length > 0.0 && self.max_length <= 2.0) {
+            return Err("max_length must be in (0, 2]".into());
+        }
+        if !(self.bias >= 0.0 && self.bias <= 64.0) {
+            return Err("bias must be in [0, 64]".into());
+        }
+        if !(self.strength >= 0.0 && self.strength <= 16.0) {
+            return Err("strength must be in [0, 16]".into());
+        }
+        if !(self.level >= 0.0 && self.level <= (LEVELS - 1) as f32) {
+            return Err(format!("level must be in [0, {}]", LEVELS - 1));
+        }
+        Ok(())
+    }
+}
+
+impl SmearParams {
+    /// The step `s`, in texture space.
+    pub fn step(&self) -> f32 {
+        self.max_length / (1u32 << self.passes) as f32
+    }
+
+    fn pass_uniform(&self, offset: f32, size: [u32; 3]) -> [u32; 8] {
+        let f = |v: f32| v.to_bits();
+        [
+            f(self.step()),
+            f(offset),
+            f(self.bias),
+            f(self.level),
+            size[0],
+            size[1],
+            size[2],
+            (self.combine == Combine::Absorb) as u32,
+        ]
+    }
+}
+
+const MAX_PASSES: u32 = 10;
+
+struct Gpu {
+    pipelines: [wgpu::ComputePipeline; 2],
+    /// `groups[passes % 2][p]` for pass p (0 = the base): pass p of a smear of
+    /// `passes` writes `buffers[(passes + p) % 2]`, so the last always writes
+    /// `buffers[0]`, the one the splat binds, whatever the pass count set between frames.
+    groups: [Vec<wgpu::BindGroup>; 2],
+    /// One per pass.
+    uniforms: Vec<wgpu::Buffer>,
+    dispatch: [u32; 3],
+    size: [u32; 3],
+}
+
+/// The smear visibility: propagation passes, then a per-voxel lookup in the splat.
+#[derive(Default)]
+pub struct Smear {
+    /// Its parameters.
+    pub params: SmearParams,
+    gpu: Option<Gpu>,
+}
+
+impl Smear {
+    /// A smear with `params`.
+    pub fn new(params: SmearParams) -> Self {
+        Smear { params, gpu: None }
+    }
+}
+
+impl Visibility for Smear {
+    fn technique(&self) -> &str {
+        "smear propagation"
+    }
+    fn wgsl(&self) -> String {
+        crate::SMEAR_VIS_WGSL.to_string()
+    }
+    fn uniform(&self) -> [f32; 4] {
+        let absorb = (self.params.combine == Combine::Absorb) as u32;
+        [self.params.strength, absorb as f32, 0.0, 0.0]
+    }
+    fn reads(&self) -> Option<TextureSlot> {
+        Some(PYRAMID)
+    }
+    fn params(&self) -> serde_json::Value {
+        params::to_value(&self.params)
+    }
+    fn set_param(&mut self, prefix: &str, key: &str, value: &str) -> Result<(), ParamError> {
+        params::set(&mut self.params, prefix, key, value)
+    }
+    fn prepare(
+        &mut self,
+        ctx: &PrepareCtx,
+        volume: [u32; 3],
+    ) -> Result<Option<(wgpu::BindGroupLayout, wgpu::BindGroup)>, GraphError> {
+        let device = ctx.device;
+        let light_size = std::mem::size_of::<LightGpu>() as u64;
+        let lights = (ctx.res.buffer(LIGHTS)?.size() / light_size).max(1);
+        let voxels: u64 = volume.iter().map(|&v| v as u64).product();
+        let bytes = voxels * lights * 4;
+        let limit = device.limits().max_storage_buffer_binding_size;
+        if bytes > limit {
+            return Err(GraphError::Allocation {
+                message: format!(
+                    "node `shadow`: the smear needs {bytes} bytes of occlusion ({lights} lights x {volume:?} voxels), \
+                     over the adapter's storage buffer limit of {limit}; lower \
+                     shadow.resolution_scale or use shadow.technique=gather"
+                ),
+            });
+        }
+        let make = |label| {
+            device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: bytes,
+                usage: wgpu::BufferUsages::STORAGE,
+                mapped_at_creation: false,
+            })
+        };
+        let buffers = [make("smear occlusion"), make("smear scratch")];
+        let src = voxlight_voxel::with_common(crate::SMEAR_WGSL);
+        let module = create_shader(device, "shadow", "smear.wgsl", &src)?;
+        use wgpu::{ShaderStages as S, TextureViewDimension as D};
+        let bgl = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("smear"),
+            entries: &[
+                layout::uniform(0, S::COMPUTE),
+                layout::uniform(1, S::COMPUTE),
+                layout::storage_read(2, S::COMPUTE),
+                layout::uniform(3, S::COMPUTE),
+                layout::storage_read(4, S::COMPUTE),
+                layout::storage_rw(5, S::COMPUTE),
+                layout::texture(6, S::COMPUTE, D::D3),
+                layout::sampler(7, S::COMPUTE),
+            ],
+        });
+        let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("smear"),
+            bind_group_layouts: &[Some(&bgl)],
+            immediate_size: 0,
+        });
+        let pipeline = |entry| {
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(entry),
+                layout: Some(&pl),
+                module: &module,
+                entry_point: Some(entry),
+                compilation_options: Default::default(),
+                cache: None,
+            })
+        };
+        let pipelines = [pipeline("base"), pipeline("double")];
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("smear trilinear"),
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            mipmap_filter: wgpu::MipmapFilterMode::Linear,
+            ..Default::default()
+        });
+        let uniforms: Vec<wgpu::Buffer> = (0..=MAX_PASSES)
+            .map(|p| {
+                device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("smear pass"),
+                    contents: bytemuck::cast_slice(
+                        &self.params.pass_uniform(pass_offset(p), volume),
+                    ),
+                    usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+                })
+            })
+            .collect();
+        let group = |p: usize, dst: usize| -> Result<wgpu::BindGroup, GraphError> {
+            Ok(device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("smear pass"),
+                layout: &bgl,
+                entries: &layout::entries([
+                    ctx.res.buffer(PLACEMENT)?.as_entire_binding(),
+                    ctx.res.buffer(FRAME)?.as_entire_binding(),
+                    ctx.res.buffer(LIGHTS)?.as_entire_binding(),
+                    uniforms[p].as_entire_binding(),
+                    buffers[1 - dst].as_entire_binding(),
+                    buffers[dst].as_entire_binding(),
+                    wgpu::BindingResource::TextureView(ctx.res.view(PYRAMID)?),
+                    wgpu::BindingResource::Sampler(&sampler),
+                ]),
+            }))
+        };
+        let mut groups = [Vec::new(), Vec::new()];
+        for (parity, list) in groups.iter_mut().enumerate() {
+            for p in 0..=MAX_PASSES as usize {
+                list.push(group(p, (parity + p) % 2)?);
+            }
+        }
+        // the splat's group: the last pass's result
+        let splat_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("smear visibility"),
+            entries: &[layout::storage_read(0, S::COMPUTE)],
+        });
+        let splat_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("smear visibility"),
+            layout: &splat_layout,
+            entries: &layout::entries([buffers[0].as_entire_binding()]),
+        });
+        self.gpu = Some(Gpu {
+            pipelines,
+            groups,
+            uniforms,
+            dispatch: volume.map(|v| v.div_ceil(4)),
+            size: volume,
+        });
+        Ok(Some((splat_layout, splat_group)))
+    }
+    fn record(&mut self, queue: &wgpu::Queue, pass: &mut wgpu::ComputePass) {
+        let Some(g) = &self.gpu else {
+            return;
+        };
+        let passes = self.params.passes as usize;
+        let groups = &g.groups[passes % 2][..=passes];
+        for (p, (group, u)) in groups.iter().zip(&g.uniforms).enumerate() {
+            // parameters may change between frames (sweeps)
+            let uniform = self.params.pass_uniform(pass_offset(p as u32), g.size);
+            queue.write_buffer(u, 0, bytemuck::cast_slice(&uniform));
+            pass.set_pipeline(&g.pipelines[(p > 0) as usize]);
+            pass.set_bind_group(0, group, &[]);
+            pass.dispatch_workgroups(g.dispatch[0], g.dispatch[1], g.dispatch[2]);
+        }
+    }
+}
+
+/// Pass p's offset in steps: 0 for the base pass, then 1, 2, 4, ...
+fn pass_offset(p: u32) -> f32 {
+    if p == 0 {
+        0.0
+    } else {
+        (1u32 << (p - 1)) as f32
+    }
+}
+
+/// The `shadow` node with the smear as visibility: a drop-in for [`crate::gather_node`].
+pub fn smear_node(params: SmearParams) -> SplatNode {
+    SplatNode::new("shadow", Smear::new(params))
+}
+
+/// The ray toward `light` from texture-space point `uvw`, as the splat and the smear
+/// measure it: the unit texture-space direction, the texture-space distance (huge for
+/// a sun), and whether `uvw` is within a point light's radius.
+pub fn toward(placement: &Placement, light: &LightGpu, uvw: [f32; 3]) -> ([f32; 3], f32, bool) {
+    let p = light.position_radius;
+    let sun = light.radiance_kind[3] > 0.5;
+    let v: [f32; 3] = std::array::from_fn(|a| {
+        if sun {
+            p[a] / placement.extent[a] * 1000.0
+        } else {
+            (p[a] - placement.origin[a]) / placement.extent[a] - uvw[a]
+        }
+    });
+    let len = |v: [f32; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    let d = len(v);
+    let lit = sun || len(std::array::from_fn(|a| v[a] * placement.extent[a])) < p[3];
+    (v.map(|c| c / d.max(1e-12)), d, lit)
+}
+
+/// The smear's passes on the CPU for one light: the occlusion of every voxel of a light
+/// volume of `size` (x fastest; 0 beyond a point light's radius), with `coverage(uvw)`
+/// the base pass's (trilinear) pyramid sample. Intermediate passes are filtered trilinearly as the GPU's sampler
+/// does (texel centres, clamped to the edge); values are not rounded to fp16.
+pub fn smear_cpu(
+    params: &SmearParams,
+    placement: &Placement,
+    light: &LightGpu,
+    size: [u32; 3],
+    coverage: impl Fn([f32; 3]) -> f32,
+) -> Vec<f32> {
+    let [w, h, d] = size.map(|v| v as usize);
+    let n = w * h * d;
+    let centre = |i: usize| -> [f32; 3] {
+        let (x, y, z) = (i % w, (i / w) % h, i / (w * h));
+        [
+            (x as f32 + 0.5) / w as f32,
+            (y as f32 + 0.5) / h as f32,
+            (z as f32 + 0.5) / d as f32,
+        ]
+    };
+    let inside = |q: [f32; 3]| q.iter().all(|c| (0.0..=1.0).contains(c));
+    let step = params.step();
+    let absorb = params.combine == Combine::Absorb;
+    let mut e: Vec<f32> = (0..n)
+        .map(|i| {
+            let uvw = centre(i);
+            let (dir, dist, lit) = toward(placement, light, uvw);
+            let at = (params.bias + 1.0) * step;
+            let q: [f32; 3] = std::array::from_fn(|a| uvw[a] + dir[a] * at);
+            if !(lit && at < dist && inside(q)) {
+                return 0.0;
+            }
+            let mut occ = coverage(q);
+            if absorb {
+                let len: f32 = (0..3)
+                    .map(|a| (dir[a] * step * size[a] as f32).powi(2))
+                    .sum::<f32>()
+                    .sqrt();
+                occ *= len;
+            }
+            occ
+        })
+        .collect();
+    for k in 1..=params.passes {
+        let off = (1u32 << (k - 1)) as f32 * step;
+        let prev = e.clone();
+        for (i, ei) in e.iter_mut().enumerate() {
+            let uvw = centre(i);
+            let (dir, dist, lit) = toward(placement, light, uvw);
+            let q: [f32; 3] = std::array::from_fn(|a| uvw[a] + dir[a] * off);
+            if lit && off < dist && inside(q) {
+                let far = trilinear(&prev, size, q);
+                *ei = if absorb { *ei + far } else { ei.max(far) };
+            }
+        }
+    }
+    e
+}
+
+/// The visibility the splat takes from an occlusion value.
+pub fn smear_visibility(params: &SmearParams, occlusion: f32) -> f32 {
+    match params.combine {
+        Combine::Absorb => (-params.strength * occlusion).exp(),
+        Combine::Max => (1.0 - params.strength * occlusion).clamp(0.0, 1.0),
+    }
+}
+
+/// Trilinear filtering of a scalar volume at `uvw`, texel centres at `(i + 0.5) / n`,
+/// clamped to the edge.
+fn trilinear(data: &[f32], size: [u32; 3], uvw: [f32; 3]) -> f32 {
+    let n = size.map(|v| v as usize);
+    let mut lo = [0usize; 3];
+    let mut hi = [0usize; 3];
+    let mut t = [0f32; 3];
+    for a in 0..3 {
+        let x = (uvw[a] * n[a] as f32 - 0.5).clamp(0.0, (n[a] - 1) as f32);
+        lo[a] = (x.floor() as usize).min(n[a] - 1);
+        hi[a] = (lo[a] + 1).min(n[a] - 1);
+        t[a] = x - lo[a] as f32;
+    }
+    let at = |i: usize, j: usize, k: usize| data[(k * n[1] + j) * n[0] + i];
+    let mut v = 0.0;
+    for (k, wz) in [(lo[2], 1.0 - t[2]), (hi[2], t[2])] {
+        for (j, wy) in [(lo[1], 1.0 - t[1]), (hi[1], t[1])] {
+            for (i, wx) in [(lo[0], 1.0 - t[0]), (hi[0], t[0])] {
+                v += wx * wy * wz * at(i, j, k);
+            }
+        }
+    }
+    v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+
+    fn point(at: [f32; 3], radius: f32) -> LightGpu {
+        LightGpu {
+            position_radius: [at[0], at[1], at[2], radius],
+            radiance_kind: [1.0, 1.0, 1.0, 0.0],
+        }
+    }
+
+    /// A smooth coverage field with a dense blob, so every sample matters.
+    fn coverage(q: [f32; 3]) -> f32 {
+        let d = Vec3::from(q) - Vec3::new(0.6, 0.5, 0.5);
+        (1.0 - 6.0 * d.length()).clamp(0.0, 1.0) + 0.1 * q[1]
+    }
+
+    /// The march the doubling stands for: samples `bias + 1 ..= bias + 2^passes` steps
+    /// out, those before the light and inside the volume.
+    fn march(p: &SmearParams, pl: &Placement, l: &LightGpu, size: [u32; 3], i: usize) -> f32 {
+        let n = size.map(|v| v as usize);
+        let id = [i % n[0], (i / n[0]) % n[1], i / (n[0] * n[1])];
+        let uvw: [f32; 3] = std::array::from_fn(|a| (id[a] as f32 + 0.5) / n[a] as f32);
+        let (dir, dist, lit) = toward(pl, l, uvw);
+        if !lit {
+            return 0.0;
+        }
+        let s = p.step();
+        let len = (0..3)
+            .map(|a| (dir[a] * s * size[a] as f32).powi(2))
+            .sum::<f32>()
+            .sqrt();
+        let mut occ = 0.0f32;
+        for k in 1..=(1u32 << p.passes) {
+            let t = (p.bias + k as f32) * s;
+            let q: [f32; 3] = std::array::from_fn(|a| uvw[a] + dir[a] * t);
+            if t < dist && q.iter().all(|c| (0.0..=1.0).contains(c)) {
+                occ = match p.combine {
+                    Combine::Max => occ.max(coverage(q)),
+                    Combine::Absorb => occ + coverage(q) * len,
+                };
+            }
+        }
+        occ
+    }
+
+    #[test]
+    fn doubling_equals_the_march_along_a_voxel_axis() {
+        // A light on the x axis of the voxel row it lights and steps of 2 voxels: the
+        // doubling's samples fall on voxel centres, where filtering is exact.
+        let pl = Placement {
+            origin: Vec3::ZERO,
+            extent: Vec3::new(64.0, 8.0, 8.0),
+        };
+        let size = [64, 8, 8];
+        let light = point([63.5, 4.5, 4.5], 1000.0);
+        for combine in [Combine::Max, Combine::Absorb] {
+            let p = SmearParams {
+                passes: 4,
+                max_length: 0.5,
+                combine,
+                ..Default::default()
+            };
+            let e = smear_cpu(&p, &pl, &light, size, coverage);
+            // the voxel row through the light: y = z = 4
+            for x in 0..64usize {
+                let i = x + 64 * (4 + 8 * 4);
+                let want = march(&p, &pl, &light, size, i);
+                assert!(
+                    (e[i] - want).abs() <= 1e-4 * (1.0 + want),
+                    "{combine:?} x {x}: {} against {want}",
+                    e[i]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn point_lights_stop_at_the_light_and_their_radius() {
+        let pl = Placement {
+            origin: Vec3::ZERO,
+            extent: Vec3::new(32.0, 32.0, 32.0),
+        };
+        let size = [32, 32, 32];
+        let light = point([16.0, 16.0, 16.0], 8.0);
+        let p = SmearParams::default();
+        let e = smear_cpu(&p, &pl, &light, size, |_| 1.0);
+        for (i, &v) in e.iter().enumerate() {
+            let id = [i % 32, (i / 32) % 32, i / 1024];
+            let c = Vec3::new(id[0] as f32, id[1] as f32, id[2] as f32) + 0.5;
+            let d = (c - Vec3::splat(16.0)).length();
+            if d >= 8.0 {
+                assert_eq!(v, 0.0, "beyond the radius at {c}");
+            } else if d <= (p.bias + 1.0) * p.step() * 32.0 {
+                // the first sample would lie past the light
+                assert_eq!(v, 0.0, "next to the light at {c}");
+            }
+        }
+        assert!(e.contains(&1.0));
+    }
+
+    #[test]
+    fn bad_parameters_name_the_key() {
+        let mut s = Smear::default();
+        for (k, v) in [
+            ("passes", "0"),
+            ("passes", "11"),
+            ("max_length", "0"),
+            ("strength", "-1"),
+            ("combine", "sum"),
+            ("level", "9"),
+        ] {
+            let e = s.set_param("shadow", k, v).unwrap_err().to_string();
+            assert!(e.contains(&format!("shadow.{k}")), "{e}");
+        }
+        assert_eq!(s.params, SmearParams::default());
+        s.set_param("shadow", "combine", "absorb").unwrap();
+        assert_eq!(s.params.combine, Combine::Absorb);
+    }
+}
