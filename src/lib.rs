@@ -90,7 +90,9 @@ pub const TECHNIQUES: &[(&str, &[&str])] = &[("shadow", &["gather", "smear", "un
 fn technique_node(label: &str, name: &str) -> Option<Box<dyn graph::Node>> {
     match (label, name) {
         ("shadow", "gather") => Some(Box::new(shadow::gather_node(Default::default()))),
-        ("shadow", "smear") => Some(Box::new(shadow::smear_node(Default::default()))),
+        ("shadow", "smear") => shadow::smear_node(Default::default())
+            .ok()
+            .map(|n| Box::new(n) as Box<dyn graph::Node>),
         ("shadow", "unshadowed") => Some(Box::new(lightvol::SplatNode::unshadowed())),
         _ => None,
     }

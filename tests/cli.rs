@@ -87,6 +87,17 @@ fn smear_swaps_in_with_its_own_parameters() {
         out.contains("splat + smear propagation") && !out.contains("culled"),
         "{out}"
     );
+    let (ok, out, err) = voxlight(&[
+        "params",
+        "--set",
+        "shadow.technique=smear",
+        "--set",
+        "shadow.passes=6",
+    ]);
+    assert!(
+        ok && out.contains("shadow.passes = 6") && out.contains("shadow.combine = \"max\""),
+        "{out}{err}"
+    );
     // the gather's parameter is gone with the gather, and the error says so
     let (ok, _, err) = voxlight(&[
         "graph",

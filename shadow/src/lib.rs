@@ -21,7 +21,9 @@ mod gather;
 mod smear;
 
 pub use gather::{gather_cpu, gather_node, Gather, GatherParams};
-pub use smear::{smear_cpu, smear_node, smear_visibility, toward, Combine, Smear, SmearParams};
+pub use smear::{
+    smear_cpu, smear_node, smear_visibility, toward, trilinear, Combine, Smear, SmearParams,
+};
 
 /// The gather's WGSL (`fn visibility`), appended to the splat shader.
 pub const GATHER_WGSL: &str = include_str!("shaders/gather.wgsl");

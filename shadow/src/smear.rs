@@ -4,14 +4,16 @@
 //! smear", "smears dark regions with MIN blending").
 //!
 //! Per light-volume voxel `x` and light, the occlusion is the combination of the
-//! coverage at `x + (bias + i) s w`, `i = 1 ..= 2^passes`, `w` the unit texture-space
-//! direction toward the light and `s = max_length / 2^passes`; samples past the light
-//! or outside the volume count as empty. The `base` pass takes sample 1; pass `k`
-//! combines each voxel with the value at `x + 2^(k-1) s w`, which already holds the
-//! next `2^(k-1)` samples of the same ray. `passes` dispatches reach `2^passes`
-//! samples, where the gather needs one tap per sample. The price is the resampling:
-//! pass `k` reads the previous pass trilinearly between voxels whose rays differ, so
-//! shadows blur as they travel.
+//! coverage at `x + (bias + i s) w`, `i = 1 ..= 2^passes`, `w` the unit texture-space
+//! direction toward the light, `s = max_length / 2^passes` and `bias` a texture-space
+//! distance skipped next to the voxel; samples past the light or outside the volume
+//! count as empty. The `base` pass takes sample 1; pass `k` combines each voxel with the
+//! value at `x + 2^(k-1) s w`, which already holds the next `2^(k-1)` samples of the
+//! same ray. `passes` dispatches after the base reach `2^passes` samples, where the
+//! gather takes one tap per sample. (The base pass takes one filtered tap of the
+//! pyramid; each doubling pass reads the voxel's own value and filters the previous
+//! pass by hand, 9 loads.) The price is the resampling: pass `k` reads the previous
+//! pass trilinearly between voxels whose rays differ, so shadows blur as they travel.
 //!
 //! Two combinations: [`Combine::Max`] (the smear's MIN blending of light: the densest
 //! occluder decides, `1 - strength * max`) and [`Combine::Absorb`] (coverage as an
@@ -28,6 +30,9 @@ use voxlight_pyramid::{LEVELS, PYRAMID};
 use voxlight_voxel::gpu::LightGpu;
 use voxlight_voxel::slots::{FRAME, LIGHTS, PLACEMENT};
 use voxlight_voxel::Placement;
+
+/// Most doubling passes (1024 samples per ray).
+const MAX_PASSES: u32 = 10;
 
 /// How the samples of one ray combine.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -46,10 +51,12 @@ pub struct SmearParams {
     /// Doubling passes after the base pass: `2^passes` samples per ray. Default 5
     /// (32 samples, against the gather's 24 taps).
     pub passes: u32,
-    /// Longest march, in volume texture space (the gather's `max_length`, .875).
+    /// Length of the march after `bias`, in volume texture space (the gather's
+    /// `max_length`, .875): the samples lie `bias + max_length * i / 2^passes` out.
     pub max_length: f32,
-    /// Steps skipped next to the voxel before the first sample, so a lit surface does
-    /// not shadow itself (the gather also starts one step out). Default 1.
+    /// Texture-space distance skipped next to the voxel before the samples start, so a
+    /// lit surface does not shadow itself (the gather also skips its first step).
+    /// Default 0.875 / 32, one step of the default march.
     pub bias: f32,
     /// `max` or `absorb`. Default `max`.
     pub combine: Combine,
@@ -64,7 +71,7 @@ impl Default for SmearParams {
         SmearParams {
             passes: 5,
             max_length: 0.875,
-            bias: 1.0,
+            bias: 0.875 / 32.0,
             combine: Combine::Max,
             strength: 1.0,
             level: 0.0,
@@ -83,8 +90,8 @@ impl Params for SmearParams {
         if !(self.max_length > 0.0 && self.max_length <= 2.0) {
             return Err("max_length must be in (0, 2]".into());
         }
-        if !(self.bias >= 0.0 && self.bias <= 64.0) {
-            return Err("bias must be in [0, 64]".into());
+        if !(self.bias >= 0.0 && self.bias <= 1.0) {
+            return Err("bias must be in [0, 1]".into());
         }
         if !(self.strength >= 0.0 && self.strength <= 16.0) {
             return Err("strength must be in [0, 16]".into());
@@ -99,33 +106,58 @@ impl Params for SmearParams {
 impl SmearParams {
     /// The step `s`, in texture space.
     pub fn step(&self) -> f32 {
-        self.max_length / (1u32 << self.passes) as f32
+        self.max_length / (1u32 << self.passes.min(MAX_PASSES)) as f32
     }
 
-    fn pass_uniform(&self, offset: f32, size: [u32; 3]) -> [u32; 8] {
-        let f = |v: f32| v.to_bits();
-        [
-            f(self.step()),
-            f(offset),
-            f(self.bias),
-            f(self.level),
-            size[0],
-            size[1],
-            size[2],
-            (self.combine == Combine::Absorb) as u32,
-        ]
+    fn pass_uniform(&self, pass: u32, size: [u32; 3]) -> PassUniform {
+        PassUniform {
+            step: self.step(),
+            offset: pass_offset(pass),
+            bias: self.bias,
+            level: self.level,
+            size,
+            absorb: (self.combine == Combine::Absorb) as u32,
+        }
     }
 }
 
-const MAX_PASSES: u32 = 10;
+/// One pass's uniform (WGSL `struct Smear`).
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct PassUniform {
+    /// The step `s` (texture space).
+    step: f32,
+    /// This pass's offset in steps: 0 (the base pass), then 1, 2, 4, ...
+    offset: f32,
+    bias: f32,
+    level: f32,
+    /// The light volume's size.
+    size: [u32; 3],
+    /// 1 to sum (absorption), 0 for the max.
+    absorb: u32,
+}
 
-struct Gpu {
-    pipelines: [wgpu::ComputePipeline; 2],
-    /// `groups[passes % 2][p]` for pass p (0 = the base): pass p of a smear of
-    /// `passes` writes `buffers[(passes + p) % 2]`, so the last always writes
-    /// `buffers[0]`, the one the splat binds, whatever the pass count set between frames.
+/// Pass p's offset in steps: 0 for the base pass, then 1, 2, 4, ...
+fn pass_offset(p: u32) -> f32 {
+    if p == 0 {
+        0.0
+    } else {
+        (1u32 << (p - 1)) as f32
+    }
+}
+
+/// What [`Smear::prepare`] builds. Two storage buffers of occlusion, one value per light
+/// and light-volume voxel, ping-pong between the passes; the bind groups hold them.
+struct Passes {
+    /// The base pass's pipeline and the doubling passes'.
+    base: wgpu::ComputePipeline,
+    double: wgpu::ComputePipeline,
+    /// `groups[passes % 2][p]` for pass p (0 = the base): in a smear of `passes`
+    /// passes, pass p writes buffer `(passes + p) % 2` and reads the other, so the last
+    /// pass always writes buffer 0, the one the splat binds, whatever pass count is
+    /// set between frames.
     groups: [Vec<wgpu::BindGroup>; 2],
-    /// One per pass.
+    /// Pass p's uniform, rewritten each frame.
     uniforms: Vec<wgpu::Buffer>,
     dispatch: [u32; 3],
     size: [u32; 3],
@@ -134,15 +166,29 @@ struct Gpu {
 /// The smear visibility: propagation passes, then a per-voxel lookup in the splat.
 #[derive(Default)]
 pub struct Smear {
-    /// Its parameters.
-    pub params: SmearParams,
-    gpu: Option<Gpu>,
+    params: SmearParams,
+    passes: Option<Passes>,
 }
 
 impl Smear {
-    /// A smear with `params`.
-    pub fn new(params: SmearParams) -> Self {
-        Smear { params, gpu: None }
+    /// A smear with `params`, checked as `--set` checks them.
+    pub fn new(params: SmearParams) -> Result<Self, ParamError> {
+        params
+            .validate()
+            .map_err(|reason| ParamError::InvalidValue {
+                key: "smear".into(),
+                value: serde_json::to_string(&params).unwrap_or_default(),
+                reason,
+            })?;
+        Ok(Smear {
+            params,
+            passes: None,
+        })
+    }
+
+    /// Its parameters (change them with `set_param`, which checks them).
+    pub fn params(&self) -> &SmearParams {
+        &self.params
     }
 }
 
@@ -172,6 +218,8 @@ impl Visibility for Smear {
         volume: [u32; 3],
     ) -> Result<Option<(wgpu::BindGroupLayout, wgpu::BindGroup)>, GraphError> {
         let device = ctx.device;
+        // one occlusion volume per light the buffer holds (the scene node pads it to at
+        // least one); the passes loop over the frame's light count
         let light_size = std::mem::size_of::<LightGpu>() as u64;
         let lights = (ctx.res.buffer(LIGHTS)?.size() / light_size).max(1);
         let voxels: u64 = volume.iter().map(|&v| v as u64).product();
@@ -180,9 +228,9 @@ impl Visibility for Smear {
         if bytes > limit {
             return Err(GraphError::Allocation {
                 message: format!(
-                    "node `shadow`: the smear needs {bytes} bytes of occlusion ({lights} lights x {volume:?} voxels), \
-                     over the adapter's storage buffer limit of {limit}; lower \
-                     shadow.resolution_scale or use shadow.technique=gather"
+                    "the smear needs {bytes} bytes of occlusion ({lights} lights x {volume:?} \
+                     voxels), over the adapter's storage buffer limit of {limit}; lower the \
+                     splat's resolution_scale, or use the gather"
                 ),
             });
         }
@@ -196,7 +244,7 @@ impl Visibility for Smear {
         };
         let buffers = [make("smear occlusion"), make("smear scratch")];
         let src = voxlight_voxel::with_common(crate::SMEAR_WGSL);
-        let module = create_shader(device, "shadow", "smear.wgsl", &src)?;
+        let module = create_shader(device, "smear", "smear.wgsl", &src)?;
         use wgpu::{ShaderStages as S, TextureViewDimension as D};
         let bgl = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("smear"),
@@ -226,7 +274,7 @@ impl Visibility for Smear {
                 cache: None,
             })
         };
-        let pipelines = [pipeline("base"), pipeline("double")];
+        let (base, double) = (pipeline("base"), pipeline("double"));
         let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
             label: Some("smear trilinear"),
             mag_filter: wgpu::FilterMode::Linear,
@@ -238,9 +286,7 @@ impl Visibility for Smear {
             .map(|p| {
                 device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                     label: Some("smear pass"),
-                    contents: bytemuck::cast_slice(
-                        &self.params.pass_uniform(pass_offset(p), volume),
-                    ),
+                    contents: bytemuck::bytes_of(&self.params.pass_uniform(p, volume)),
                     usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
                 })
             })
@@ -277,8 +323,9 @@ impl Visibility for Smear {
             layout: &splat_layout,
             entries: &layout::entries([buffers[0].as_entire_binding()]),
         });
-        self.gpu = Some(Gpu {
-            pipelines,
+        self.passes = Some(Passes {
+            base,
+            double,
             groups,
             uniforms,
             dispatch: volume.map(|v| v.div_ceil(4)),
@@ -287,34 +334,27 @@ impl Visibility for Smear {
         Ok(Some((splat_layout, splat_group)))
     }
     fn record(&mut self, queue: &wgpu::Queue, pass: &mut wgpu::ComputePass) {
-        let Some(g) = &self.gpu else {
+        let Some(g) = &self.passes else {
             return;
         };
-        let passes = self.params.passes as usize;
-        let groups = &g.groups[passes % 2][..=passes];
-        for (p, (group, u)) in groups.iter().zip(&g.uniforms).enumerate() {
+        // `new` and `set_param` keep `passes` in 1..=MAX_PASSES
+        let passes = self.params.passes.min(MAX_PASSES);
+        let groups = &g.groups[(passes % 2) as usize];
+        for p in 0..=passes {
             // parameters may change between frames (sweeps)
-            let uniform = self.params.pass_uniform(pass_offset(p as u32), g.size);
-            queue.write_buffer(u, 0, bytemuck::cast_slice(&uniform));
-            pass.set_pipeline(&g.pipelines[(p > 0) as usize]);
-            pass.set_bind_group(0, group, &[]);
+            let uniform = self.params.pass_uniform(p, g.size);
+            queue.write_buffer(&g.uniforms[p as usize], 0, bytemuck::bytes_of(&uniform));
+            pass.set_pipeline(if p == 0 { &g.base } else { &g.double });
+            pass.set_bind_group(0, &groups[p as usize], &[]);
             pass.dispatch_workgroups(g.dispatch[0], g.dispatch[1], g.dispatch[2]);
         }
     }
 }
 
-/// Pass p's offset in steps: 0 for the base pass, then 1, 2, 4, ...
-fn pass_offset(p: u32) -> f32 {
-    if p == 0 {
-        0.0
-    } else {
-        (1u32 << (p - 1)) as f32
-    }
-}
-
 /// The `shadow` node with the smear as visibility: a drop-in for [`crate::gather_node`].
-pub fn smear_node(params: SmearParams) -> SplatNode {
-    SplatNode::new("shadow", Smear::new(params))
+/// Fails if `params` are out of range.
+pub fn smear_node(params: SmearParams) -> Result<SplatNode, ParamError> {
+    Ok(SplatNode::new("shadow", Smear::new(params)?))
 }
 
 /// The ray toward `light` from texture-space point `uvw`, as the splat and the smear
@@ -338,8 +378,8 @@ pub fn toward(placement: &Placement, light: &LightGpu, uvw: [f32; 3]) -> ([f32; 
 
 /// The smear's passes on the CPU for one light: the occlusion of every voxel of a light
 /// volume of `size` (x fastest; 0 beyond a point light's radius), with `coverage(uvw)`
-/// the base pass's (trilinear) pyramid sample. Intermediate passes are filtered trilinearly as the GPU's sampler
-/// does (texel centres, clamped to the edge); values are not rounded to fp16.
+/// the base pass's (trilinear) pyramid sample. Each doubling pass filters the previous
+/// one trilinearly (texel centres, clamped to the edge), in f32, as the shader does.
 pub fn smear_cpu(
     params: &SmearParams,
     placement: &Placement,
@@ -360,11 +400,11 @@ pub fn smear_cpu(
     let inside = |q: [f32; 3]| q.iter().all(|c| (0.0..=1.0).contains(c));
     let step = params.step();
     let absorb = params.combine == Combine::Absorb;
-    let mut e: Vec<f32> = (0..n)
+    let mut occlusion: Vec<f32> = (0..n)
         .map(|i| {
             let uvw = centre(i);
             let (dir, dist, lit) = toward(placement, light, uvw);
-            let at = (params.bias + 1.0) * step;
+            let at = params.bias + step;
             let q: [f32; 3] = std::array::from_fn(|a| uvw[a] + dir[a] * at);
             if !(lit && at < dist && inside(q)) {
                 return 0.0;
@@ -381,9 +421,9 @@ pub fn smear_cpu(
         })
         .collect();
     for k in 1..=params.passes {
-        let off = (1u32 << (k - 1)) as f32 * step;
-        let prev = e.clone();
-        for (i, ei) in e.iter_mut().enumerate() {
+        let off = pass_offset(k) * step;
+        let prev = occlusion.clone();
+        for (i, ei) in occlusion.iter_mut().enumerate() {
             let uvw = centre(i);
             let (dir, dist, lit) = toward(placement, light, uvw);
             let q: [f32; 3] = std::array::from_fn(|a| uvw[a] + dir[a] * off);
@@ -393,7 +433,7 @@ pub fn smear_cpu(
             }
         }
     }
-    e
+    occlusion
 }
 
 /// The visibility the splat takes from an occlusion value.
@@ -404,9 +444,10 @@ pub fn smear_visibility(params: &SmearParams, occlusion: f32) -> f32 {
     }
 }
 
-/// Trilinear filtering of a scalar volume at `uvw`, texel centres at `(i + 0.5) / n`,
-/// clamped to the edge.
-fn trilinear(data: &[f32], size: [u32; 3], uvw: [f32; 3]) -> f32 {
+/// Trilinear filtering of a scalar volume of `size` (x fastest) at `uvw`, texel centres
+/// at `(i + 0.5) / n`, clamped to the edge: the doubling passes' filter, and the
+/// sampler's (up to its fixed-point weights).
+pub fn trilinear(data: &[f32], size: [u32; 3], uvw: [f32; 3]) -> f32 {
     let n = size.map(|v| v as usize);
     let mut lo = [0usize; 3];
     let mut hi = [0usize; 3];
@@ -464,7 +505,7 @@ mod tests {
             .sqrt();
         let mut occ = 0.0f32;
         for k in 1..=(1u32 << p.passes) {
-            let t = (p.bias + k as f32) * s;
+            let t = p.bias + k as f32 * s;
             let q: [f32; 3] = std::array::from_fn(|a| uvw[a] + dir[a] * t);
             if t < dist && q.iter().all(|c| (0.0..=1.0).contains(c)) {
                 occ = match p.combine {
@@ -523,7 +564,7 @@ mod tests {
             let d = (c - Vec3::splat(16.0)).length();
             if d >= 8.0 {
                 assert_eq!(v, 0.0, "beyond the radius at {c}");
-            } else if d <= (p.bias + 1.0) * p.step() * 32.0 {
+            } else if d <= (p.bias + p.step()) * 32.0 {
                 // the first sample would lie past the light
                 assert_eq!(v, 0.0, "next to the light at {c}");
             }
@@ -537,6 +578,7 @@ mod tests {
         for (k, v) in [
             ("passes", "0"),
             ("passes", "11"),
+            ("bias", "2"),
             ("max_length", "0"),
             ("strength", "-1"),
             ("combine", "sum"),
@@ -548,5 +590,11 @@ mod tests {
         assert_eq!(s.params, SmearParams::default());
         s.set_param("shadow", "combine", "absorb").unwrap();
         assert_eq!(s.params.combine, Combine::Absorb);
+        let bad = SmearParams {
+            passes: 32,
+            ..Default::default()
+        };
+        let e = smear_node(bad).err().expect("rejected").to_string();
+        assert!(e.contains("passes must be in 1..=10"), "{e}");
     }
 }

@@ -9,27 +9,35 @@ use voxlight_graph::{texel::decode_f16, wgpu, Gpu, Graph};
 use voxlight_lightvol::{voxel_centre, SH0};
 use voxlight_pyramid::{PyramidNode, PYRAMID};
 use voxlight_scene::{Scene, Sun};
-use voxlight_shadow::{smear_cpu, smear_node, smear_visibility, toward, SmearParams};
+use voxlight_shadow::{smear_cpu, smear_node, smear_visibility, toward, trilinear, SmearParams};
 use voxlight_voxel::gpu::{lights, LightGpu};
 use voxlight_voxel::{Placement, SceneNode, VoxelizeNode};
 
 struct Run {
-    /// Visibility per light-volume voxel (NaN where the light does not reach).
-    vis: Vec<f32>,
+    /// Visibility per light and light-volume voxel (NaN where the light does not
+    /// reach). With several lights, light l must shine in channel l alone.
+    vis: Vec<Vec<f32>>,
     size: [u32; 3],
     /// Pyramid level 0 (channel 0) and its size.
     coverage: (Vec<f32>, [u32; 3]),
     placement: Placement,
-    light: LightGpu,
+    lights: Vec<LightGpu>,
 }
 
-/// scene -> voxelize -> pyramid -> smear at a 320x176 coverage (light volume 160x88x8).
-fn run(gpu: &Gpu, scene: &Scene, settings: &[(&str, &str)]) -> Run {
+/// scene -> voxelize -> pyramid -> smear at a 320x176 coverage (light volume 160x88x8),
+/// compiled with `settings`; runs a frame, then one more after each of `between`
+/// (set on the compiled graph). Returns the last frame's volumes.
+fn run_between(
+    gpu: &Gpu,
+    scene: &Scene,
+    settings: &[(&str, &str)],
+    between: &[(&str, &str)],
+) -> Run {
     let mut g = Graph::new();
     g.add(SceneNode::new(scene, 16.0 / 9.0).unwrap()).unwrap();
     g.add(VoxelizeNode::new(scene)).unwrap();
     g.add(PyramidNode::new()).unwrap();
-    g.add(smear_node(SmearParams::default())).unwrap();
+    g.add(smear_node(SmearParams::default()).unwrap()).unwrap();
     if !gpu.features.contains(wgpu::Features::FLOAT32_FILTERABLE) {
         g.set_param("pyramid.format", "rgba16float").unwrap();
     }
@@ -45,6 +53,10 @@ fn run(gpu: &Gpu, scene: &Scene, settings: &[(&str, &str)]) -> Run {
     let (size, psize) = (plan.sizes[SH0.name()], plan.sizes[PYRAMID.name()]);
     let mut cg = g.compile(gpu, &outputs).unwrap_or_else(|e| panic!("{e}"));
     cg.run(gpu).unwrap();
+    for (k, v) in between {
+        cg.set_param(k, v).unwrap_or_else(|e| panic!("{e}"));
+        cg.run(gpu).unwrap();
+    }
     let sh0 = decode_f16(&cg.read_texture(gpu, SH0, 0).unwrap());
     let raw = cg.read_texture(gpu, PYRAMID, 0).unwrap();
     let texels = psize.iter().product::<u32>() as usize;
@@ -54,27 +66,33 @@ fn run(gpu: &Gpu, scene: &Scene, settings: &[(&str, &str)]) -> Run {
     } else {
         decode_f16(&raw).chunks_exact(4).map(|c| c[0]).collect()
     };
-    let all = lights(scene);
-    assert_eq!(all.len(), 1, "the tests use one light");
-    let light = all[0];
-    let vis = (0..size.iter().product::<u32>())
-        .map(|i| {
-            let id = [
-                i % size[0],
-                (i / size[0]) % size[1],
-                i / (size[0] * size[1]),
-            ];
-            let p = voxel_centre(&placement, size, id);
-            let falloff = if light.radiance_kind[3] > 0.5 {
-                1.0
-            } else {
-                let lp = Vec3::from_slice(&light.position_radius[..3]);
-                1.0 - (lp - p).length() / light.position_radius[3]
-            };
-            if falloff < 0.05 {
-                return f32::NAN;
-            }
-            sh0[i as usize * 4 + 1] / (light.radiance_kind[1] * falloff)
+    let lights = lights(scene);
+    let vis = lights
+        .iter()
+        .enumerate()
+        .map(|(l, light)| {
+            // one light: its green channel; several: light l's own channel
+            let ch = if lights.len() == 1 { 1 } else { l };
+            (0..size.iter().product::<u32>())
+                .map(|i| {
+                    let id = [
+                        i % size[0],
+                        (i / size[0]) % size[1],
+                        i / (size[0] * size[1]),
+                    ];
+                    let p = voxel_centre(&placement, size, id);
+                    let falloff = if light.radiance_kind[3] > 0.5 {
+                        1.0
+                    } else {
+                        let lp = Vec3::from_slice(&light.position_radius[..3]);
+                        1.0 - (lp - p).length() / light.position_radius[3]
+                    };
+                    if falloff < 0.05 {
+                        return f32::NAN;
+                    }
+                    sh0[i as usize * 4 + ch] / (light.radiance_kind[ch] * falloff)
+                })
+                .collect()
         })
         .collect();
     Run {
@@ -82,30 +100,23 @@ fn run(gpu: &Gpu, scene: &Scene, settings: &[(&str, &str)]) -> Run {
         size,
         coverage: (cov, psize),
         placement,
-        light,
+        lights,
     }
 }
 
-/// Trilinear filtering of a scalar volume (texel centres, clamped), as the sampler.
-fn trilinear(data: &[f32], size: [u32; 3], uvw: [f32; 3]) -> f32 {
-    let n = size.map(|v| v as usize);
-    let (mut lo, mut hi, mut t) = ([0usize; 3], [0usize; 3], [0f32; 3]);
-    for a in 0..3 {
-        let x = (uvw[a] * n[a] as f32 - 0.5).clamp(0.0, (n[a] - 1) as f32);
-        lo[a] = (x.floor() as usize).min(n[a] - 1);
-        hi[a] = (lo[a] + 1).min(n[a] - 1);
-        t[a] = x - lo[a] as f32;
-    }
-    let at = |i: usize, j: usize, k: usize| data[(k * n[1] + j) * n[0] + i];
-    let mut v = 0.0;
-    for (k, wz) in [(lo[2], 1.0 - t[2]), (hi[2], t[2])] {
-        for (j, wy) in [(lo[1], 1.0 - t[1]), (hi[1], t[1])] {
-            for (i, wx) in [(lo[0], 1.0 - t[0]), (hi[0], t[0])] {
-                v += wx * wy * wz * at(i, j, k);
-            }
-        }
-    }
-    v
+fn run(gpu: &Gpu, scene: &Scene, settings: &[(&str, &str)]) -> Run {
+    run_between(gpu, scene, settings, &[])
+}
+
+/// The CPU passes' visibility for light `l` of a run.
+fn cpu_vis(r: &Run, p: &SmearParams, l: usize) -> Vec<f32> {
+    let (cov, csize) = &r.coverage;
+    smear_cpu(p, &r.placement, &r.lights[l], r.size, |q| {
+        trilinear(cov, *csize, q)
+    })
+    .iter()
+    .map(|&o| smear_visibility(p, o))
+    .collect()
 }
 
 /// (largest, mean) absolute difference over the voxels the light reaches.
@@ -141,13 +152,8 @@ fn smear_matches_its_passes_on_the_cpu() {
             combine: serde_json::from_value(serde_json::json!(combine)).unwrap(),
             ..Default::default()
         };
-        let (cov, csize) = &r.coverage;
-        let occ = smear_cpu(&p, &r.placement, &r.light, r.size, |q| {
-            trilinear(cov, *csize, q)
-        });
-        let cpu: Vec<f32> = occ.iter().map(|&o| smear_visibility(&p, o)).collect();
-        let (max, mean, n) = compare(&r.vis, &cpu);
-        let shadowed = r.vis.iter().filter(|v| **v < 0.5).count();
+        let (max, mean, n) = compare(&r.vis[0], &cpu_vis(&r, &p, 0));
+        let shadowed = r.vis[0].iter().filter(|v| **v < 0.5).count();
         println!(
             "smear ({combine}) vs its CPU passes: {n} voxels ({shadowed} below 0.5), max |diff| {max:.4}, mean {mean:.5}"
         );
@@ -156,11 +162,50 @@ fn smear_matches_its_passes_on_the_cpu() {
             "{n} voxels, {shadowed} shadowed"
         );
         // fp16 SH0 (~1e-3 relative) and the sampler's fixed-point weights in the base
-        // pass; the doubling itself is exact f32 on both sides
+        // pass; the doubling itself is f32 on both sides
         assert!(
             max <= 0.02 && mean <= 0.002,
             "smear ({combine}): max {max}, mean {mean}"
         );
+    }
+}
+
+#[test]
+fn two_lights_and_a_pass_count_changed_between_frames() {
+    // A red light in front of the slab and a green one behind it: each light has its
+    // own occlusion volume (the second after the first in the buffers). The pass count
+    // changes on the compiled graph, odd to even and back, which moves the first pass
+    // to the other ping-pong buffer.
+    let gpu = gpu();
+    let mut scene = Scene::builtin("slab").unwrap();
+    scene.lights[0].colour = [1.0, 0.0, 0.0];
+    let mut green = scene.lights[0];
+    green.position = [3.0, 2.0, 1.0];
+    green.colour = [0.0, 1.0, 0.0];
+    scene.lights.push(green);
+    for (passes, between) in [("3", "4"), ("4", "3")] {
+        let r = run_between(
+            &gpu,
+            &scene,
+            &[("shadow.passes", passes)],
+            &[("shadow.passes", between)],
+        );
+        let p = SmearParams {
+            passes: between.parse().unwrap(),
+            ..Default::default()
+        };
+        for l in 0..2 {
+            let (max, mean, n) = compare(&r.vis[l], &cpu_vis(&r, &p, l));
+            let dark = r.vis[l].iter().filter(|v| **v < 0.5).count();
+            println!(
+                "light {l}, passes {passes} then {between}: {n} voxels ({dark} below 0.5), max |diff| {max:.4}, mean {mean:.5}"
+            );
+            assert!(n > 1000 && dark > 100, "light {l}: {n} voxels, {dark} dark");
+            assert!(
+                max <= 0.02 && mean <= 0.002,
+                "light {l}: max {max}, mean {mean}"
+            );
+        }
     }
 }
 
@@ -190,15 +235,16 @@ fn axis_aligned_smear_equals_the_direct_march() {
     assert_eq!(r.size[0], 160);
     let (cov, csize) = &r.coverage;
     let step = p.step();
+    let light = &r.lights[0];
     let n = r.size.map(|v| v as usize);
     let direct: Vec<f32> = (0..n[0] * n[1] * n[2])
         .map(|i| {
             let id = [i % n[0], (i / n[0]) % n[1], i / (n[0] * n[1])];
             let uvw: [f32; 3] = std::array::from_fn(|a| (id[a] as f32 + 0.5) / n[a] as f32);
-            let (dir, _, _) = toward(&r.placement, &r.light, uvw);
+            let (dir, _, _) = toward(&r.placement, light, uvw);
             let mut occ = 0.0f32;
             for k in 1..=8 {
-                let t = (p.bias + k as f32) * step;
+                let t = p.bias + k as f32 * step;
                 let q: [f32; 3] = std::array::from_fn(|a| uvw[a] + dir[a] * t);
                 if q.iter().all(|c| (0.0..=1.0).contains(c)) {
                     occ = occ.max(trilinear(cov, *csize, q));
@@ -207,8 +253,8 @@ fn axis_aligned_smear_equals_the_direct_march() {
             smear_visibility(&p, occ)
         })
         .collect();
-    let (max, mean, count) = compare(&r.vis, &direct);
-    let dark = r.vis.iter().filter(|v| **v < 0.1).count();
+    let (max, mean, count) = compare(&r.vis[0], &direct);
+    let dark = r.vis[0].iter().filter(|v| **v < 0.1).count();
     println!(
         "axis-aligned smear vs direct march: {count} voxels ({dark} below 0.1), max |diff| {max:.4}, mean {mean:.5}"
     );
@@ -222,8 +268,9 @@ fn smear_shadows_the_slab_and_lights_beside_it() {
     let scene = Scene::builtin("slab").unwrap();
     let r = run(&gpu, &scene, &[]);
     let lp = Vec3::from(scene.lights[0].position);
+    // "beside": between the light and the slab, where nothing blocks
     let (mut behind, mut beside) = (Vec::new(), Vec::new());
-    for (i, &v) in r.vis.iter().enumerate() {
+    for (i, &v) in r.vis[0].iter().enumerate() {
         if v.is_nan() {
             continue;
         }

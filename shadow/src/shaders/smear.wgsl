@@ -1,22 +1,23 @@
 // Smear propagation: the occlusion toward each light, built by doubling.
 //
 // For light-volume voxel x and light l, with unit direction w (texture space) toward
-// the light, distance d to it and step s, the occlusion is the combination (max, or sum
-// for absorption) of the coverage samples at x + (bias + i) s w for i = 1 .. 2^passes,
-// those closer than the light and inside the volume. The `base` pass takes the first
-// sample; pass k combines each voxel's value with the value at x + 2^(k-1) s w, which
-// holds the next 2^(k-1) samples of the same ray (a point on the ray toward a light has
-// the same ray), so `passes` dispatches reach 2^passes samples.
+// the light, step s and a skipped distance `bias`, the occlusion is the combination
+// (max, or sum for absorption) of the coverage samples at x + (bias + i s) w for
+// i = 1 .. 2^passes, those closer than the light and inside the volume. The `base` pass
+// takes the first sample; pass k combines each voxel's value with the value at
+// x + 2^(k-1) s w, which holds the next 2^(k-1) samples of the same ray (a point on the
+// ray toward a light has the same ray), so `passes` dispatches reach 2^passes samples.
 //
 // The values live in f32 storage buffers, light l's volume after light l - 1's
 // (x fastest), one invocation per voxel looping over the lights. The doubling filters
 // trilinearly by hand (8 loads, clamped to the edge), exact on every adapter. Voxels
-// beyond a point light's radius are skipped (stored 0): the splat gives them no light,
-// and only voxels farther from the light read them.
+// beyond a point light's radius are skipped (stored 0): the splat gives them no light.
+// Voxels just inside the radius may filter a skipped neighbour, which only lightens
+// where the falloff is near 0.
 
 struct Smear {
     // x: step s (texture-space length), y: this pass's offset in steps (2^(k-1)),
-    // z: bias in steps, w: pyramid level of the coverage
+    // z: bias (texture-space length), w: pyramid level of the coverage
     a: vec4<f32>,
     // xyz: light-volume size, w: 1 to sum (absorption) instead of max
     b: vec4<u32>,
@@ -97,7 +98,7 @@ fn base(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let uvw = centre(id);
     let step = smear.a.x;
-    let at = (smear.a.z + 1.0) * step;
+    let at = smear.a.z + step;
     for (var l = 0u; l < frame.counts.x; l++) {
         let r = toward(l, uvw);
         let q = uvw + r.dir * at;
