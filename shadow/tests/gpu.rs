@@ -1,12 +1,13 @@
-//! GPU test: a light behind an opaque slab leaves the voxels in its shadow dark and
-//! those beside it lit.
+//! GPU tests: a light behind an opaque slab leaves the voxels in its shadow dark and
+//! those beside it lit; walls thinner than a light-volume voxel leak light (the talk's
+//! known failure), with both techniques.
 
 use glam::Vec3;
 use voxlight_graph::{texel::decode_f16, Gpu, Graph};
 use voxlight_lightvol::{voxel_centre, SplatNode, SH0};
 use voxlight_pyramid::PyramidNode;
 use voxlight_scene::Scene;
-use voxlight_shadow::gather_node;
+use voxlight_shadow::{gather_node, smear_node};
 use voxlight_voxel::{SceneNode, VoxelizeNode};
 
 fn sh0(
@@ -14,15 +15,25 @@ fn sh0(
     scene: &Scene,
     shadowed: bool,
 ) -> (Vec<f32>, voxlight_voxel::Placement, [u32; 3]) {
+    sh0_with(gpu, scene, if shadowed { "gather" } else { "unshadowed" })
+}
+
+/// The SH0 volume (RGBA, x fastest) of `scene` with the `shadow` node's `technique`.
+fn sh0_with(
+    gpu: &Gpu,
+    scene: &Scene,
+    technique: &str,
+) -> (Vec<f32>, voxlight_voxel::Placement, [u32; 3]) {
+    let shadowed = technique != "unshadowed";
     let mut g = Graph::new();
     g.add(SceneNode::new(scene, 16.0 / 9.0).unwrap()).unwrap();
     g.add(VoxelizeNode::new(scene)).unwrap();
     g.add(PyramidNode::new()).unwrap();
-    if shadowed {
-        g.add(gather_node(Default::default())).unwrap();
-    } else {
-        g.add(SplatNode::unshadowed()).unwrap();
-    }
+    match technique {
+        "gather" => g.add(gather_node(Default::default())).unwrap(),
+        "smear" => g.add(smear_node(Default::default()).unwrap()).unwrap(),
+        _ => g.add(SplatNode::unshadowed()).unwrap(),
+    };
     g.set_param("voxelize.width", "160").unwrap();
     g.set_param("voxelize.height", "90").unwrap();
     let params = serde_json::from_value(g.params()["voxelize"].clone()).unwrap();
@@ -98,4 +109,67 @@ fn slab_casts_a_shadow() {
     );
     let lo = min(&beside_ratio);
     assert!(lo > 0.99, "light side darkened to {lo}");
+}
+
+/// Mean lit/unshadowed ratio (green) of the light-volume voxels behind the slab, on
+/// the light's axis, for a slab `thickness` thick.
+fn leak(gpu: &Gpu, technique: &str, thickness: f32) -> f32 {
+    let mut scene = Scene::builtin("slab").unwrap();
+    let slab = scene
+        .objects
+        .iter_mut()
+        .find(|o| o.name.as_deref() == Some("slab"))
+        .unwrap();
+    slab.shape = voxlight_scene::Shape::Box {
+        size: [thickness, 6.0, 6.0],
+    };
+    let light = Vec3::from(scene.lights[0].position);
+    let (lit, placement, size) = sh0_with(gpu, &scene, technique);
+    let (free, _, _) = sh0_with(gpu, &scene, "unshadowed");
+    let mut ratios = Vec::new();
+    for z in 0..size[2] {
+        for y in 0..size[1] {
+            for x in 0..size[0] {
+                let p = voxel_centre(&placement, size, [x, y, z]);
+                let i = ((z * size[1] + y) * size[0] + x) as usize;
+                let (a, b) = (lit[i * 4 + 1], free[i * 4 + 1]);
+                let behind = p.x > 1.0
+                    && p.x < 2.5
+                    && (p.y - light.y).abs() < 1.0
+                    && (p.z - light.z).abs() < 1.0;
+                if behind && b >= 0.2 {
+                    ratios.push(a / b);
+                }
+            }
+        }
+    }
+    assert!(ratios.len() > 10, "{} voxels behind the slab", ratios.len());
+    ratios.iter().sum::<f32>() / ratios.len() as f32
+}
+
+#[test]
+fn walls_thinner_than_a_voxel_leak_light() {
+    // The reference's exact visibility leaves nothing behind any opaque wall. Here the
+    // coverage is 160 pixels across a 14-unit volume, 0.09 units a pixel: the
+    // voxelization's rasterizer misses walls much thinner than a pixel, so they leak
+    // everything, and a wall one or two pixels thick keeps about half its coverage
+    // after the pyramid's blur. (The gather at 96 samples leaks the same: the march's
+    // step is not the cause.)
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    for technique in ["gather", "smear"] {
+        let thin = leak(&gpu, technique, 0.02);
+        let thick = leak(&gpu, technique, 0.5);
+        let between: Vec<String> = [0.05, 0.1, 0.2]
+            .map(|t| format!("{t}: {:.3}", leak(&gpu, technique, t)))
+            .into();
+        println!(
+            "{technique}: light left behind a wall 0.02 thick {thin:.3}, {}, 0.5: {thick:.3}",
+            between.join(", ")
+        );
+        assert!(thick < 0.3, "{technique}: {thick} behind the thick wall");
+        assert!(
+            thin > thick + 0.3,
+            "{technique}: the thin wall leaks only {thin} (thick: {thick})"
+        );
+    }
 }
