@@ -77,6 +77,8 @@ pub fn standard_graph(scene: &Scene, width: u32, height: u32) -> Result<Graph, E
     g.add(voxel::VoxelizeNode::new(scene))?;
     g.add(pyramid::PyramidNode::new())?;
     g.add(shadow::gather_node(Default::default()))?;
+    // read only with forward.skylight=true, and culled otherwise
+    g.add(shadow::SkyNode::new())?;
     g.add(lightvol::ForwardNode::new(width, height))?;
     g.add(lightvol::FogNode::new(scene, width, height))?;
     g.add(lightvol::TonemapNode::reading(lightvol::FOGGED))?;

@@ -40,12 +40,14 @@ fn gpu_hdr(gpu: Gpu, scene: &Scene, settings: &[String]) -> (Vec<[f32; 3]>, Gpu)
     (hdr, r.into_gpu())
 }
 
-/// The talk's world-space AO brings a sky-lit frame closer to the reference's exact
-/// sky visibility: `diorama` with its point lights removed and the sky at intensity 1,
-/// `forward.ao_strength` 2 against 0 (off, the default). Measured at 160x90: FLIP 0.196
-/// -> 0.177, RMSE 0.086 -> 0.073; asserted: both at least 3% lower.
+/// The talk's world-space AO and its sky sweep bring a sky-lit frame closer to the
+/// reference's exact sky visibility: `diorama` with its point lights removed and the
+/// sky at intensity 1. Measured at 160x90, against a flat sky ambient (FLIP 0.196, RMSE
+/// 0.086): `forward.ao_strength=2` gives 0.177 and 0.073, `forward.skylight=true`
+/// 0.136 and 0.038. Asserted: AO lowers both by at least 3%, the skylight volume by at
+/// least 15%.
 #[test]
-fn ao_brings_a_sky_lit_frame_closer_to_the_reference() {
+fn ao_and_the_sky_sweep_bring_a_sky_lit_frame_closer_to_the_reference() {
     let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
     let mut scene = Scene::builtin("diorama").unwrap();
     scene.lights.clear();
@@ -53,16 +55,22 @@ fn ao_brings_a_sky_lit_frame_closer_to_the_reference() {
     let truth =
         reference::render(&scene, &Settings::new(W, H), None).unwrap_or_else(|e| panic!("{e}"));
     let (flat, gpu) = gpu_hdr(gpu, &scene, &[]);
-    let (ao, _) = gpu_hdr(gpu, &scene, &["forward.ao_strength=2".to_string()]);
+    let (ao, gpu) = gpu_hdr(gpu, &scene, &["forward.ao_strength=2".to_string()]);
+    let (sky, _) = gpu_hdr(gpu, &scene, &["forward.skylight=true".to_string()]);
     let m0 = metrics::compare(&truth, &flat, 1.0).unwrap();
     let m = metrics::compare(&truth, &ao, 1.0).unwrap();
+    let ms = metrics::compare(&truth, &sky, 1.0).unwrap();
     println!(
-        "sky-lit diorama: with AO FLIP {:.4}, RMSE {:.4}; without FLIP {:.4}, RMSE {:.4}",
-        m.flip_mean, m.rmse, m0.flip_mean, m0.rmse
+        "sky-lit diorama: flat FLIP {:.4}, RMSE {:.4}; with AO {:.4}, {:.4}; with the skylight volume {:.4}, {:.4}",
+        m0.flip_mean, m0.rmse, m.flip_mean, m.rmse, ms.flip_mean, ms.rmse
     );
     assert!(
         m.flip_mean <= 0.97 * m0.flip_mean && m.rmse <= 0.97 * m0.rmse,
         "AO should lower FLIP and RMSE against the reference by at least 3%"
+    );
+    assert!(
+        ms.flip_mean <= 0.85 * m0.flip_mean && ms.rmse <= 0.85 * m0.rmse,
+        "the skylight volume should lower FLIP and RMSE against the reference by at least 15%"
     );
 }
 

@@ -82,9 +82,9 @@ fn smear_swaps_in_with_its_own_parameters() {
         "shadow.passes=6",
     ]);
     assert!(ok, "{err}");
-    // the smear reads the pyramid, so nothing is culled
+    // the smear reads the pyramid, so only the unread sky sweep is culled
     assert!(
-        out.contains("splat + smear propagation") && !out.contains("culled"),
+        out.contains("splat + smear propagation") && out.contains("culled: sky\n"),
         "{out}"
     );
     let (ok, out, err) = voxlight(&[
@@ -120,6 +120,18 @@ fn smear_swaps_in_with_its_own_parameters() {
     assert!(
         !ok && err.contains("shadow.passes") && err.contains("1..=10"),
         "{err}"
+    );
+}
+
+#[test]
+fn the_sky_sweep_runs_only_when_the_forward_pass_reads_it() {
+    let (ok, out, err) = voxlight(&["graph"]);
+    assert!(ok && out.contains("culled: sky\n"), "{out}{err}");
+    let (ok, out, err) = voxlight(&["graph", "--set", "forward.skylight=true"]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("sky sweep") && out.contains("writes [skylight]") && !out.contains("culled"),
+        "{out}"
     );
 }
 

@@ -1,5 +1,6 @@
 //! The forward node: rasterize the scene, sample SH0/SH1 once per pixel, and darken
-//! the sky ambient by the talk's world-space AO from the coverage pyramid.
+//! the sky ambient by the talk's world-space AO from the coverage pyramid and, if
+//! asked, by a skylight volume ([`SKYLIGHT`]).
 
 use serde::{Deserialize, Serialize};
 use voxlight_graph::params::{self, Params};
@@ -18,6 +19,10 @@ use voxlight_pyramid::PYRAMID;
 pub const HDR: TextureSlot = Slot::new("hdr");
 /// Depth of the forward pass, Depth32Float.
 pub const DEPTH: TextureSlot = Slot::new("depth");
+/// How much of the sky above reaches each voxel, in channel 0 of a filterable 3D
+/// texture over the light volume's box; read when `forward.skylight` is on (the
+/// `voxlight-shadow` crate's sky sweep writes it).
+pub const SKYLIGHT: TextureSlot = Slot::new("skylight");
 
 /// Parameters of the forward node (`--set forward.KEY=VALUE`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -44,6 +49,13 @@ pub struct ForwardParams {
     /// reference's sky comes from every direction, and against it 0 measured better
     /// (see [`AO_STRENGTH`]), so 0 is the default.
     pub ao_bend: f32,
+    /// Darken the sky ambient by the skylight volume ([`SKYLIGHT`]) as well: the
+    /// volume's value `skylight_offset` of its voxels off the surface, times the
+    /// fraction `(1 + n.y) / 2` of the hemisphere that looks up. Default off.
+    pub skylight: bool,
+    /// Offset of the skylight lookup along the normal, in skylight-volume voxels.
+    /// Default 1.
+    pub skylight_offset: f32,
 }
 
 impl Default for ForwardParams {
@@ -54,6 +66,8 @@ impl Default for ForwardParams {
             ambient: 1.0,
             ao_strength: AO_STRENGTH,
             ao_bend: 0.0,
+            skylight: false,
+            skylight_offset: 1.0,
         }
     }
 }
@@ -72,6 +86,9 @@ impl Params for ForwardParams {
         if !(self.ao_strength >= 0.0 && self.ao_strength <= 4.0) {
             return Err("ao_strength must be in [0, 4]".into());
         }
+        if !(self.skylight_offset >= 0.0 && self.skylight_offset <= 8.0) {
+            return Err("skylight_offset must be in [0, 8]".into());
+        }
         if !(self.ao_bend >= 0.0 && self.ao_bend <= 4.0) {
             return Err("ao_bend must be in [0, 4]".into());
         }
@@ -87,20 +104,28 @@ impl Params for ForwardParams {
 /// frame": "The AO snippet's step").
 pub const AO_STRENGTH: f32 = 0.0;
 
-/// The forward shader as the node compiles it: the common WGSL, the forward body and
-/// the AO term (`ao`: the pyramid-sampling one, else a constant 1).
-pub fn forward_source(ao: bool) -> String {
-    let term = if ao {
+/// The forward shader as the node compiles it: the common WGSL, the forward body, the
+/// AO term (`ao`: the pyramid-sampling one, else a constant 1) and the skylight term
+/// (`skylight`: the volume lookup, else a constant 1).
+pub fn forward_source(ao: bool, skylight: bool) -> String {
+    let ao = if ao {
         crate::AO_WGSL
     } else {
         crate::AO_OFF_WGSL
     };
-    voxlight_voxel::with_common(&format!("{}\n{term}", crate::FORWARD_WGSL))
+    let sky = if skylight {
+        crate::SKYLIGHT_WGSL
+    } else {
+        crate::SKYLIGHT_OFF_WGSL
+    };
+    voxlight_voxel::with_common(&format!("{}\n{ao}\n{sky}", crate::FORWARD_WGSL))
 }
 
 struct Prepared {
     pipeline: wgpu::RenderPipeline,
     bind_group: wgpu::BindGroup,
+    /// Group 1: the AO's pyramid (bindings 0, 1) and the skylight volume (2, 3), as
+    /// far as each is on.
     ao_group: Option<wgpu::BindGroup>,
     uniform: wgpu::Buffer,
     depth_view: wgpu::TextureView,
@@ -135,7 +160,7 @@ impl ForwardNode {
             0.0,
             p.ao_strength,
             p.ao_bend,
-            0.0,
+            p.skylight_offset,
             0.0,
         ]
     }
@@ -161,6 +186,9 @@ impl Node for ForwardNode {
         if self.ao() {
             d.read(PYRAMID, T::TEXTURE_BINDING);
         }
+        if self.params.skylight {
+            d.read(SKYLIGHT, T::TEXTURE_BINDING);
+        }
         let [w, h] = self.size;
         d.write(
             HDR,
@@ -183,7 +211,7 @@ impl Node for ForwardNode {
     }
     fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
         let device = ctx.device;
-        let src = forward_source(self.ao());
+        let src = forward_source(self.ao(), self.params.skylight);
         let module = create_shader(device, "forward", "forward.wgsl", &src)?;
         let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("forward"),
@@ -244,18 +272,31 @@ impl Node for ForwardNode {
                 uniform.as_entire_binding(),
             ]),
         });
-        let ao_group = if self.ao() {
-            Some(device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("forward ao"),
-                layout: &pipeline.get_bind_group_layout(1),
-                entries: &voxlight_graph::layout::entries([
-                    wgpu::BindingResource::TextureView(ctx.res.view(PYRAMID)?),
-                    wgpu::BindingResource::Sampler(&sampler),
-                ]),
-            }))
-        } else {
-            None
+        let mut entries = Vec::new();
+        let mut entry = |binding, resource| {
+            entries.push(wgpu::BindGroupEntry { binding, resource });
         };
+        if self.ao() {
+            entry(
+                0,
+                wgpu::BindingResource::TextureView(ctx.res.view(PYRAMID)?),
+            );
+            entry(1, wgpu::BindingResource::Sampler(&sampler));
+        }
+        if self.params.skylight {
+            entry(
+                2,
+                wgpu::BindingResource::TextureView(ctx.res.view(SKYLIGHT)?),
+            );
+            entry(3, wgpu::BindingResource::Sampler(&sampler));
+        }
+        let ao_group = (!entries.is_empty()).then(|| {
+            device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("forward ao and skylight"),
+                layout: &pipeline.get_bind_group_layout(1),
+                entries: &entries,
+            })
+        });
         let depth_view = ctx.res.view(DEPTH)?.clone();
         self.prepared = Some(Prepared {
             pipeline,

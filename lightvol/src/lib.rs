@@ -27,7 +27,7 @@ mod splat;
 mod tonemap;
 
 pub use fog::{FogNode, FogParams, FOGGED, SCATTER, SCATTER_BLUR};
-pub use forward::{forward_source, ForwardNode, ForwardParams, AO_STRENGTH, DEPTH, HDR};
+pub use forward::{forward_source, ForwardNode, ForwardParams, AO_STRENGTH, DEPTH, HDR, SKYLIGHT};
 pub use splat::{
     slot_group, splat_cpu, splat_source, voxel_centre, SplatNode, SplatParams, Unshadowed,
     Visibility, SH0, SH1,
@@ -42,6 +42,10 @@ pub const FORWARD_WGSL: &str = include_str!("shaders/forward.wgsl");
 pub const AO_WGSL: &str = include_str!("shaders/ao.wgsl");
 /// The forward pass's AO term when AO is off.
 pub const AO_OFF_WGSL: &str = include_str!("shaders/ao_off.wgsl");
+/// The forward pass's skylight term (`skylight_visibility`), sampling [`SKYLIGHT`].
+pub const SKYLIGHT_WGSL: &str = include_str!("shaders/skylight.wgsl");
+/// The forward pass's skylight term when the skylight volume is off.
+pub const SKYLIGHT_OFF_WGSL: &str = include_str!("shaders/skylight_off.wgsl");
 /// Single-scattering shader body (needs the common WGSL prepended).
 pub const FOG_WGSL: &str = include_str!("shaders/fog.wgsl");
 /// Tonemap shader.

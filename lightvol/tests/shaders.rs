@@ -9,8 +9,16 @@ fn lightvol_shaders_validate() {
     let splat = splat_source(&Unshadowed);
     for (name, src) in [
         ("splat.wgsl", splat),
-        ("forward.wgsl + ao.wgsl", forward_source(true)),
-        ("forward.wgsl + ao_off.wgsl", forward_source(false)),
+        ("forward.wgsl + ao.wgsl", forward_source(true, false)),
+        ("forward.wgsl + ao_off.wgsl", forward_source(false, false)),
+        (
+            "forward.wgsl + ao.wgsl + skylight.wgsl",
+            forward_source(true, true),
+        ),
+        (
+            "forward.wgsl + ao_off.wgsl + skylight.wgsl",
+            forward_source(false, true),
+        ),
         ("fog.wgsl", with_common(FOG_WGSL)),
         ("tonemap.wgsl", TONEMAP_WGSL.to_string()),
     ] {

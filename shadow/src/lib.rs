@@ -13,14 +13,20 @@
 //!   `passes + 1` taps per voxel, then the splat looks it up. [`smear_node`] builds it
 //!   (`--set shadow.technique=smear`).
 //!
+//! [`SkyNode`] is the talk's sky sweep (its closing aside): a skylight volume filled one
+//! slice at a time from the top, which the forward pass reads with
+//! `forward.skylight=true` to darken the sky ambient where the sky above is blocked.
+//!
 //! Another technique replaces the node by writing the same two slots
 //! (`Graph::replace("shadow", ...)`). [`gather_cpu`] and [`smear_cpu`] are the same
 //! math on the CPU, for tests.
 
 mod gather;
+mod sky;
 mod smear;
 
 pub use gather::{gather_cpu, gather_node, Gather, GatherParams};
+pub use sky::{sky_cpu, SkyNode, SkyParams};
 pub use smear::{
     smear_cpu, smear_node, smear_visibility, toward, trilinear, Combine, Smear, SmearParams,
 };
@@ -32,3 +38,6 @@ pub const SMEAR_WGSL: &str = include_str!("shaders/smear.wgsl");
 /// The smear's `fn visibility`, appended to the splat shader: a lookup of the passes'
 /// result.
 pub const SMEAR_VIS_WGSL: &str = include_str!("shaders/smear_vis.wgsl");
+/// The sky sweep's passes (`fill`, one slice per dispatch, and `store`; needs the common
+/// WGSL before it).
+pub const SKY_WGSL: &str = include_str!("shaders/sky.wgsl");

@@ -20,3 +20,9 @@ fn smear_shaders_validate() {
     voxlight_graph::validate_wgsl("splat.wgsl + smear_vis.wgsl", &src)
         .unwrap_or_else(|e| panic!("{e}"));
 }
+
+#[test]
+fn sky_sweep_shader_validates() {
+    let src = voxlight_voxel::with_common(voxlight_shadow::SKY_WGSL);
+    voxlight_graph::validate_wgsl("sky.wgsl", &src).unwrap_or_else(|e| panic!("{e}"));
+}

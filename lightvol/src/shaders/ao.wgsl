@@ -11,7 +11,7 @@
 @group(1) @binding(0) var ao_tex: texture_3d<f32>;
 @group(1) @binding(1) var ao_sampler: sampler;
 
-fn sky_visibility(world: vec3<f32>, n: vec3<f32>) -> f32 {
+fn ao_visibility(world: vec3<f32>, n: vec3<f32>) -> f32 {
     let strength = fwd[1].x;
     let bend = fwd[1].y;
     let dims = vec3<f32>(textureDimensions(ao_tex, 0));

@@ -1,5 +1,5 @@
-// No AO: the whole sky ambient reaches every surface.
+// No AO: nothing near the surface darkens the sky ambient.
 
-fn sky_visibility(world: vec3<f32>, n: vec3<f32>) -> f32 {
+fn ao_visibility(world: vec3<f32>, n: vec3<f32>) -> f32 {
     return 1.0;
 }

@@ -7,10 +7,16 @@
 @group(0) @binding(4) var sh1_tex: texture_3d<f32>;
 @group(0) @binding(5) var lin: sampler;
 // [0] x: specular power, y: normal offset (light-volume voxels), z: ambient scale;
-// [1] x: AO strength, y: AO bend towards the sky (read by `sky_visibility`)
+// [1] x: AO strength, y: AO bend towards the sky (read by `ao_visibility`),
+//     z: skylight lookup offset (skylight-volume voxels)
 @group(0) @binding(6) var<uniform> fwd: array<vec4<f32>, 2>;
-// `fn sky_visibility(world, n) -> f32`, the fraction of the sky ambient that reaches
-// the surface, is appended: the talk's world-space AO, or 1.
+// Two terms are appended: `fn ao_visibility(world, n) -> f32` (the talk's world-space
+// AO, or 1) and `fn skylight_visibility(world, n) -> f32` (the skylight volume, or 1).
+
+// The fraction of the sky ambient that reaches the surface.
+fn sky_visibility(world: vec3<f32>, n: vec3<f32>) -> f32 {
+    return ao_visibility(world, n) * skylight_visibility(world, n);
+}
 
 struct VsOut {
     @builtin(position) clip: vec4<f32>,
