@@ -44,7 +44,7 @@ fn gpu_hdr(gpu: Gpu, scene: &Scene, settings: &[String]) -> (Vec<[f32; 3]>, Gpu)
 /// reference's exact sky visibility: `diorama` with its point lights removed and the
 /// sky at intensity 1. Measured at 160x90, against a flat sky ambient (FLIP 0.196, RMSE
 /// 0.086): `forward.ao_strength=2` gives 0.177 and 0.073, `forward.skylight=true`
-/// 0.136 and 0.038. Asserted: AO lowers both by at least 3%, the skylight volume by at
+/// 0.131 and 0.034. Asserted: AO lowers both by at least 3%, the skylight volume by at
 /// least 15%.
 #[test]
 fn ao_and_the_sky_sweep_bring_a_sky_lit_frame_closer_to_the_reference() {

@@ -49,9 +49,9 @@ pub struct ForwardParams {
     /// reference's sky comes from every direction, and against it 0 measured better
     /// (see [`AO_STRENGTH`]), so 0 is the default.
     pub ao_bend: f32,
-    /// Darken the sky ambient by the skylight volume ([`SKYLIGHT`]) as well: the
-    /// volume's value `skylight_offset` of its voxels off the surface, times the
-    /// fraction `(1 + n.y) / 2` of the hemisphere that looks up. Default off.
+    /// Darken the sky ambient by the skylight volume ([`SKYLIGHT`]) as well: its value
+    /// `skylight_offset` of its voxels off the surface along the normal. Default off
+    /// (see the README: it helps a sky-lit scene, not the dimly sky-lit built-ins).
     pub skylight: bool,
     /// Offset of the skylight lookup along the normal, in skylight-volume voxels.
     /// Default 1.

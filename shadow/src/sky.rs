@@ -1,14 +1,18 @@
-//! The sky sweep: a skylight volume filled one slice at a time from the top (the talk's
+//! The sky sweep: a skylight volume filled one layer at a time from the top (the talk's
 //! closing aside: "start at the top (sky) most slice; set it all white. blend in that
 //! slice of your scene's voxelisation, to make occluders in that slice go black ...
 //! now, move down to the next slice by blurring and fading the last slice very
 //! slightly. repeat.").
 //!
-//! [`SkyNode`] (label `sky`) writes [`SKYLIGHT`], which the forward pass reads with
-//! `forward.skylight=true` (and otherwise culls this node). Per voxel, with `c` the
-//! coverage there and `B` a 3x3 blur over x and z of the slice above:
-//! `V = B(V above) * saturate(1 - strength * c) * (1 - fade)`, and `V = 1 - strength * c`
-//! in the top slice. [`sky_cpu`] is the same sweep on the CPU.
+//! A layer is a row of the volume in y (the talk's "slice"; not the coverage's z
+//! slices). [`SkyNode`] (label `sky`) writes [`SKYLIGHT`], which the forward pass reads
+//! with `forward.skylight=true` (and otherwise culls this node). Per voxel, with `c` the
+//! coverage there and `B` a 3x3 blur over x and z of the layer above:
+//! `V = B(V above) * saturate(1 - strength * c) * (1 - fade)`, and
+//! `V = saturate(1 - strength * c) * (1 - fade)` in the top layer. The blur's standard
+//! deviation is `spread` layer heights, in world units, per layer; after `k` layers the
+//! sky has spread by `spread * sqrt(k)` layer heights, so the result depends on the
+//! layer height as well as on `spread`. [`sky_cpu`] is the same sweep on the CPU.
 
 use serde::{Deserialize, Serialize};
 use voxlight_graph::layout;
@@ -25,18 +29,19 @@ use voxlight_voxel::slots::{COVERAGE_MRT, PLACEMENT};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SkyParams {
-    /// Skylight-volume resolution relative to the coverage, as the light volume's.
-    /// Default 0.5 (320x180x8 for the default coverage).
+    /// Skylight-volume resolution relative to the coverage, like the splat's (a
+    /// separate parameter). Default 0.5 (320x180x8 for the default coverage).
     pub resolution_scale: f32,
-    /// How far light spreads sideways per slice, in slice heights (world units): the
-    /// standard deviation of the blur. Default 2 (measured, see the README).
+    /// The blur's standard deviation per layer, as a multiple of the layer height (a
+    /// distance in world units, converted to voxels per axis). Default 2 (measured, see
+    /// the README).
     pub spread: f32,
     /// Darkening per unit of coverage. Default 1.
     pub strength: f32,
-    /// Fraction of the light lost per slice ("fading the last slice very slightly").
+    /// Fraction of the light lost per layer ("fading the last slice very slightly").
     /// Default 0.
     pub fade: f32,
-    /// Pyramid level sampled (0 = the finest).
+    /// Pyramid level sampled (0 = the finest; a fraction blends two levels).
     pub level: f32,
 }
 
@@ -85,12 +90,18 @@ struct SweepUniform {
     _pad: u32,
 }
 
+/// Bytes of one layer's record (WGSL `layer: vec4<u32>`, the index in x).
+const LAYER_RECORD: u64 = 16;
+
 struct Prepared {
+    /// One dispatch per layer, top to bottom.
     fill: wgpu::ComputePipeline,
+    /// Copies the result into the [`SKYLIGHT`] texture.
     store: wgpu::ComputePipeline,
     group: wgpu::BindGroup,
-    /// Group 1: the slice index, one `stride`-byte record per slice (dynamic offset).
-    slices: wgpu::BindGroup,
+    /// Group 1: the layer index, one `stride`-byte record per layer, bound at a dynamic
+    /// offset per dispatch.
+    layers: wgpu::BindGroup,
     stride: u32,
     uniform: wgpu::Buffer,
     size: [u32; 3],
@@ -135,7 +146,7 @@ impl Node for SkyNode {
         "sky"
     }
     fn technique(&self) -> &str {
-        "sky sweep, one slice at a time from the top"
+        "sky sweep, one layer at a time from the top"
     }
     fn declare(&self, d: &mut Declare) {
         use wgpu::{BufferUsages as B, TextureUsages as T};
@@ -145,7 +156,7 @@ impl Node for SkyNode {
         d.write(
             SKYLIGHT,
             TextureDesc {
-                // coverage_mrt has 4 layers of 4 slices: z = 16 * scale
+                // coverage_mrt holds 4 array layers of 4 z slices: z = 16 * scale
                 size: Size::Relative {
                     of: COVERAGE_MRT.name(),
                     scale: [s, s, 4.0 * s],
@@ -176,14 +187,14 @@ impl Node for SkyNode {
             ],
         });
         let l1 = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("sky slice"),
+            label: Some("sky layer"),
             entries: &[wgpu::BindGroupLayoutEntry {
                 binding: 0,
                 visibility: S::COMPUTE,
                 ty: wgpu::BindingType::Buffer {
                     ty: wgpu::BufferBindingType::Uniform,
                     has_dynamic_offset: true,
-                    min_binding_size: wgpu::BufferSize::new(16),
+                    min_binding_size: wgpu::BufferSize::new(LAYER_RECORD),
                 },
                 count: None,
             }],
@@ -209,8 +220,8 @@ impl Node for SkyNode {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         });
         let voxels: u64 = size.iter().map(|&v| v as u64).product();
-        let vis = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("sky visibility"),
+        let skylight = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("skylight"),
             size: voxels * 4,
             usage: wgpu::BufferUsages::STORAGE,
             mapped_at_creation: false,
@@ -228,33 +239,36 @@ impl Node for SkyNode {
             entries: &layout::entries([
                 ctx.res.buffer(PLACEMENT)?.as_entire_binding(),
                 uniform.as_entire_binding(),
-                vis.as_entire_binding(),
+                skylight.as_entire_binding(),
                 wgpu::BindingResource::TextureView(ctx.res.view(PYRAMID)?),
                 wgpu::BindingResource::Sampler(&sampler),
                 wgpu::BindingResource::TextureView(ctx.res.view(SKYLIGHT)?),
             ]),
         });
-        // one 16-byte record per slice, at the device's dynamic-offset alignment
-        let stride = device.limits().min_uniform_buffer_offset_alignment.max(16);
+        // one record per layer, at the device's dynamic-offset alignment
+        let stride = device
+            .limits()
+            .min_uniform_buffer_offset_alignment
+            .max(LAYER_RECORD as u32);
         let mut records = vec![0u8; (stride * size[1]) as usize];
         for y in 0..size[1] {
             let at = (y * stride) as usize;
             records[at..at + 4].copy_from_slice(&y.to_le_bytes());
         }
-        let slice_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("sky slices"),
+        let layer_buf = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("sky layers"),
             contents: &records,
             usage: wgpu::BufferUsages::UNIFORM,
         });
-        let slices = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("sky slices"),
+        let layers = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("sky layers"),
             layout: &l1,
             entries: &[wgpu::BindGroupEntry {
                 binding: 0,
                 resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-                    buffer: &slice_buf,
+                    buffer: &layer_buf,
                     offset: 0,
-                    size: wgpu::BufferSize::new(16),
+                    size: wgpu::BufferSize::new(LAYER_RECORD),
                 }),
             }],
         });
@@ -262,7 +276,7 @@ impl Node for SkyNode {
             fill: pipeline("fill"),
             store: pipeline("store"),
             group,
-            slices,
+            layers,
             stride,
             uniform,
             size,
@@ -285,13 +299,15 @@ impl Node for SkyNode {
         let [w, h, d] = p.size;
         pass.set_pipeline(&p.fill);
         pass.set_bind_group(0, &p.group, &[]);
-        // from the top slice down: each reads the one before
+        // from the top layer down: each reads the layer above, which the dispatch
+        // before wrote (wgpu orders dispatches that share a read-write buffer)
         for y in (0..h).rev() {
-            pass.set_bind_group(1, &p.slices, &[y * p.stride]);
+            pass.set_bind_group(1, &p.layers, &[y * p.stride]);
             pass.dispatch_workgroups(w.div_ceil(8), 1, d.div_ceil(8));
         }
         pass.set_pipeline(&p.store);
-        pass.set_bind_group(1, &p.slices, &[0]);
+        // `store` ignores the layer, but shares the layout that has it
+        pass.set_bind_group(1, &p.layers, &[0]);
         pass.dispatch_workgroups(w.div_ceil(4), h.div_ceil(4), d.div_ceil(4));
         Ok(())
     }
@@ -305,7 +321,7 @@ impl Node for SkyNode {
 
 /// The sweep on the CPU: the skylight value of every voxel of a volume of `size` (x
 /// fastest) with voxels `voxel` world units wide per axis, `coverage(uvw)` the
-/// (trilinear) pyramid sample, in f32 as the shader computes it.
+/// (trilinear) pyramid sample at `params.level`, in f32 as the shader computes it.
 pub fn sky_cpu(
     params: &SkyParams,
     size: [u32; 3],
@@ -313,15 +329,38 @@ pub fn sky_cpu(
     coverage: impl Fn([f32; 3]) -> f32,
 ) -> Vec<f32> {
     let [nx, ny, nz] = size.map(|v| v as usize);
-    let side = |width: f32| {
+    // the side taps' weight and offset in voxels along an axis `width` wide
+    let kernel = |width: f32| {
         let sigma = params.spread * voxel[1] / width;
-        (0.5 * sigma * sigma).min(1.0 / 3.0)
+        let v = sigma * sigma;
+        if v <= 2.0 / 3.0 {
+            (0.5 * v, 1.0)
+        } else {
+            (1.0 / 3.0, sigma * 1.5f32.sqrt())
+        }
     };
-    let (ax, az) = (side(voxel[0]), side(voxel[2]));
-    let wx = [ax, 1.0 - 2.0 * ax, ax];
-    let wz = [az, 1.0 - 2.0 * az, az];
-    let at = |x: usize, y: usize, z: usize| (z * ny + y) * nx + x;
-    let mut vis = vec![0.0f32; nx * ny * nz];
+    let (kx, kz) = (kernel(voxel[0]), kernel(voxel[2]));
+    let wx = [kx.0, 1.0 - 2.0 * kx.0, kx.0];
+    let wz = [kz.0, 1.0 - 2.0 * kz.0, kz.0];
+    let index = |x: usize, y: usize, z: usize| (z * ny + y) * nx + x;
+    let mut sky = vec![0.0f32; nx * ny * nz];
+    // layer y's value at voxel (x, z), open sky beyond the sides
+    let at = |sky: &[f32], x: i64, y: usize, z: i64| {
+        if x < 0 || x >= nx as i64 || z < 0 || z >= nz as i64 {
+            1.0
+        } else {
+            sky[index(x as usize, y, z as usize)]
+        }
+    };
+    let filtered = |sky: &[f32], x: f32, y: usize, z: f32| {
+        let (x0, z0) = (x.floor(), z.floor());
+        let (tx, tz) = (x - x0, z - z0);
+        let (i, k) = (x0 as i64, z0 as i64);
+        let mix = |a: f32, b: f32, t: f32| a * (1.0 - t) + b * t;
+        let a = mix(at(sky, i, y, k), at(sky, i + 1, y, k), tx);
+        let b = mix(at(sky, i, y, k + 1), at(sky, i + 1, y, k + 1), tx);
+        mix(a, b, tz)
+    };
     for y in (0..ny).rev() {
         for z in 0..nz {
             for x in 0..nx {
@@ -330,25 +369,21 @@ pub fn sky_cpu(
                     (y as f32 + 0.5) / ny as f32,
                     (z as f32 + 0.5) / nz as f32,
                 ];
-                let mut sky = 1.0;
+                let mut above = 1.0;
                 if y + 1 < ny {
-                    sky = 0.0;
+                    above = 0.0;
                     for (k, wk) in wz.iter().enumerate() {
                         for (i, wi) in wx.iter().enumerate() {
-                            let (xi, zk) = (x as i64 + i as i64 - 1, z as i64 + k as i64 - 1);
-                            let above = if xi < 0 || xi >= nx as i64 || zk < 0 || zk >= nz as i64 {
-                                1.0
-                            } else {
-                                vis[at(xi as usize, y + 1, zk as usize)]
-                            };
-                            sky += wi * wk * above;
+                            let fx = x as f32 + (i as f32 - 1.0) * kx.1;
+                            let fz = z as f32 + (k as f32 - 1.0) * kz.1;
+                            above += wi * wk * filtered(&sky, fx, y + 1, fz);
                         }
                     }
                 }
                 let block = (1.0 - params.strength * coverage(uvw)).clamp(0.0, 1.0);
-                vis[at(x, y, z)] = sky * block * (1.0 - params.fade);
+                sky[index(x, y, z)] = above * block * (1.0 - params.fade);
             }
         }
     }
-    vis
+    sky
 }

@@ -1,5 +1,6 @@
 //! GPU tests of the sky sweep: the skylight volume against the same sweep on the CPU
-//! over the pyramid read back, and a shelf's shade on the floor under it.
+//! over the pyramid read back, a shelf's shade on the floor under it, and the blur
+//! carrying sky in under the shelf's edge.
 
 use voxlight_graph::{texel::decode_f16, wgpu, Gpu, Graph};
 use voxlight_lightvol::SKYLIGHT;
@@ -80,7 +81,8 @@ fn run(gpu: &Gpu, scene: &Scene, settings: &[(&str, &str)]) -> Run {
 #[test]
 fn sky_sweep_matches_the_sweep_on_the_cpu() {
     let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
-    for (spread, fade) in [("2", "0"), ("0.5", "0.01")] {
+    // no blur; the 3-tap kernel at its narrowest; its widest with taps between voxels
+    for (spread, fade) in [("0", "0"), ("0.5", "0.01"), ("2", "0")] {
         let r = run(
             &gpu,
             &shelf(),
@@ -102,9 +104,10 @@ fn sky_sweep_matches_the_sweep_on_the_cpu() {
             "sky sweep (spread {spread}, fade {fade}) vs CPU: {} voxels ({dark} below 0.5), max |diff| {max:.4}, mean {mean:.5}",
             d.len()
         );
-        assert!(dark > 500, "only {dark} shaded voxels");
-        // fp16 storage and the sampler's fixed-point weights, through 44 slices
-        assert!(max <= 0.02 && mean <= 0.002, "max {max}, mean {mean}");
+        assert!(dark > 5000, "only {dark} shaded voxels");
+        // the sweep runs in f32 on both sides; the texture stores fp16 (~5e-4), and the
+        // sampler's fixed-point weights perturb the coverage taps
+        assert!(max <= 0.003 && mean <= 0.0005, "max {max}, mean {mean}");
     }
 }
 
@@ -138,4 +141,36 @@ fn a_shelf_shades_the_floor_under_it_and_not_beside_it() {
     assert!(under.len() > 10 && open.len() > 10);
     assert!(brightest < 0.3, "under the shelf: {brightest}");
     assert!(darkest > 0.95, "in the open: {darkest}");
+}
+
+#[test]
+fn the_blur_carries_sky_in_under_the_shelf_edge() {
+    // Without the blur each column sees only the sky straight above it; with it, the
+    // floor under the shelf's edge (x = -1) gets some sky from beside the shelf.
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let edge = |spread: &str| {
+        let r = run(&gpu, &shelf(), &[("sky.spread", spread)]);
+        let n = r.size.map(|v| v as usize);
+        let mut v = Vec::new();
+        for (i, &s) in r.sky.iter().enumerate() {
+            let id = [i % n[0], (i / n[0]) % n[1], i / (n[0] * n[1])];
+            let p: [f32; 3] = std::array::from_fn(|a| {
+                r.placement.origin[a] + (id[a] as f32 + 0.5) / n[a] as f32 * r.placement.extent[a]
+            });
+            if p[1] > 0.3 && p[1] < 0.8 && p[2].abs() < 2.0 && p[0] > -1.8 && p[0] < -1.2 {
+                v.push(s);
+            }
+        }
+        assert!(v.len() > 4);
+        v.iter().sum::<f32>() / v.len() as f32
+    };
+    let (none, wide) = (edge("0"), edge("2"));
+    println!(
+        "floor just inside the shelf's edge: sky {none:.3} without the blur, {wide:.3} at spread 2"
+    );
+    assert!(none < 0.1, "without the blur: {none}");
+    assert!(
+        wide > none + 0.1,
+        "the blur brought only {wide} against {none}"
+    );
 }

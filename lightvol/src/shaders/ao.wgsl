@@ -1,4 +1,4 @@
-// World-space AO and skylight (talk: "sample the pyramid at increasing distance from
+// World-space AO (talk: "sample the pyramid at increasing distance from
 // the surface ... summing at all levels of the hierarchy. instant AO!", and its
 // `DynamicAO`). Four samples of the coverage pyramid along the normal bent towards the
 // sky (+y): the first step is one level-0 voxel (in texture space, per axis), each

@@ -2,10 +2,8 @@
 // volume' one slice at a time" from the top, then "render scene using resulting skylight
 // volume ... sample volume a few times, off the surface, as per the AO"). The volume
 // holds how much of the sky above reaches each voxel; it is sampled `fwd[1].z` of its
-// voxels off the surface along the normal (outside the volume the sky is open). The
-// sweep sees only the sky above: of the cosine-weighted hemisphere about `n`, the
-// fraction (1 + n.y) / 2 looks up, and what looks down is taken as blocked by the
-// ground.
+// voxels off the surface along the normal (outside the volume the sky is open), and
+// darkens the sky ambient whatever the normal's direction.
 
 @group(1) @binding(2) var sky_tex: texture_3d<f32>;
 @group(1) @binding(3) var sky_sampler: sampler;

@@ -1,16 +1,17 @@
-// The sky sweep (the talk's closing aside): fill a skylight volume one slice at a time
-// from the top. The top slice is open sky, darkened by its own coverage; each slice
-// below takes the slice above, blurred and faded a little, and darkens it by its own
-// coverage. One dispatch per slice (the row of volume y, over x and z), then one that
-// stores the result into the filterable skylight texture.
+// The sky sweep (the talk's closing aside): fill a skylight volume one layer at a time
+// from the top (a layer is a row of the volume in y; the talk's "slice"). The top layer
+// is open sky darkened by its own coverage; each layer below takes the layer above,
+// blurred and faded a little, and darkens it by its own coverage. One dispatch per
+// layer, then one that stores the result into the filterable skylight texture.
 //
-// The blur is a 3x3 kernel over x and z with weights (a, 1 - 2a, a) per axis, a =
-// spread^2 / 2 in voxels of that axis per slice height (clamped to 1/3), so the light
-// spreads by `spread` slice heights per slice in world units whatever the voxels'
-// shape. Beyond the volume's sides the sky is open (1).
+// The blur is separable over x and z, three taps per axis: weights (a, 1 - 2a, a) at
+// offsets (-d, 0, d) voxels of that axis. For a standard deviation of `sigma` voxels
+// (`spread` layer heights in world units), a = sigma^2 / 2 and d = 1 up to
+// sigma^2 = 2/3, and beyond that a = 1/3 and d = sigma * sqrt(3/2), the taps filtered
+// linearly between voxels. Beyond the volume's sides the sky is open (1).
 
 struct Sweep {
-    // x: spread, y: strength, z: fade per slice, w: pyramid level
+    // x: spread, y: strength, z: fade per layer, w: pyramid level
     a: vec4<f32>,
     // xyz: the volume's size
     b: vec4<u32>,
@@ -18,38 +19,55 @@ struct Sweep {
 
 @group(0) @binding(0) var<uniform> volume: Volume;
 @group(0) @binding(1) var<uniform> sweep: Sweep;
-@group(0) @binding(2) var<storage, read_write> vis: array<f32>;
+@group(0) @binding(2) var<storage, read_write> skylight: array<f32>;
 @group(0) @binding(3) var coverage_tex: texture_3d<f32>;
 @group(0) @binding(4) var linear_clamp: sampler;
 @group(0) @binding(5) var out_tex: texture_storage_3d<rgba16float, write>;
-// x: the slice (volume y) this dispatch fills (a dynamic offset per slice)
-@group(1) @binding(0) var<uniform> slice: vec4<u32>;
+// x: the layer (volume y) this dispatch fills: a dynamic offset per layer, since the
+// layers must run one after another, each in its own dispatch
+@group(1) @binding(0) var<uniform> layer: vec4<u32>;
 
 fn index(x: u32, y: u32, z: u32) -> u32 {
     let n = sweep.b.xyz;
     return (z * n.y + y) * n.x + x;
 }
 
-// The slice above's value at (x, y, z), open sky beyond the sides.
-fn above(x: i32, y: u32, z: i32) -> f32 {
+// Layer y's value at voxel (x, z), open sky beyond the sides.
+fn at(x: i32, y: u32, z: i32) -> f32 {
     let n = vec3<i32>(sweep.b.xyz);
     if (x < 0 || x >= n.x || z < 0 || z >= n.z) {
         return 1.0;
     }
-    return vis[index(u32(x), y, u32(z))];
+    return skylight[index(u32(x), y, u32(z))];
 }
 
-// The blur weight of one side tap along an axis with voxels `size` wide, for slices
-// `height` tall.
-fn side(size: f32, height: f32) -> f32 {
+// Layer y's value at fractional voxel position (x, z), filtered bilinearly.
+fn filtered(x: f32, y: u32, z: f32) -> f32 {
+    let x0 = floor(x);
+    let z0 = floor(z);
+    let t = vec2<f32>(x - x0, z - z0);
+    let i = i32(x0);
+    let k = i32(z0);
+    let a = mix(at(i, y, k), at(i + 1, y, k), t.x);
+    let b = mix(at(i, y, k + 1), at(i + 1, y, k + 1), t.x);
+    return mix(a, b, t.y);
+}
+
+// The blur along an axis with voxels `size` wide, for layers `height` tall: the side
+// taps' weight (x) and offset in voxels (y).
+fn kernel(size: f32, height: f32) -> vec2<f32> {
     let sigma = sweep.a.x * height / size;
-    return min(0.5 * sigma * sigma, 1.0 / 3.0);
+    let v = sigma * sigma;
+    if (v <= 2.0 / 3.0) {
+        return vec2<f32>(0.5 * v, 1.0);
+    }
+    return vec2<f32>(1.0 / 3.0, sigma * sqrt(1.5));
 }
 
 @compute @workgroup_size(8, 1, 8)
 fn fill(@builtin(global_invocation_id) id: vec3<u32>) {
     let n = sweep.b.xyz;
-    let y = slice.x;
+    let y = layer.x;
     if (id.x >= n.x || id.z >= n.z) {
         return;
     }
@@ -58,18 +76,20 @@ fn fill(@builtin(global_invocation_id) id: vec3<u32>) {
     var sky = 1.0;
     if (y + 1u < n.y) {
         let voxel = volume.extent.xyz / vec3<f32>(n);
-        let ax = side(voxel.x, voxel.y);
-        let az = side(voxel.z, voxel.y);
-        let wx = array<f32, 3>(ax, 1.0 - 2.0 * ax, ax);
-        let wz = array<f32, 3>(az, 1.0 - 2.0 * az, az);
+        let kx = kernel(voxel.x, voxel.y);
+        let kz = kernel(voxel.z, voxel.y);
+        let wx = array<f32, 3>(kx.x, 1.0 - 2.0 * kx.x, kx.x);
+        let wz = array<f32, 3>(kz.x, 1.0 - 2.0 * kz.x, kz.x);
         sky = 0.0;
         for (var k = 0; k < 3; k++) {
             for (var i = 0; i < 3; i++) {
-                sky += wx[i] * wz[k] * above(i32(id.x) + i - 1, y + 1u, i32(id.z) + k - 1);
+                let x = f32(id.x) + f32(i - 1) * kx.y;
+                let z = f32(id.z) + f32(k - 1) * kz.y;
+                sky += wx[i] * wz[k] * filtered(x, y + 1u, z);
             }
         }
     }
-    vis[index(id.x, y, id.z)] = sky * saturate(1.0 - sweep.a.y * cov) * (1.0 - sweep.a.z);
+    skylight[index(id.x, y, id.z)] = sky * saturate(1.0 - sweep.a.y * cov) * (1.0 - sweep.a.z);
 }
 
 @compute @workgroup_size(4, 4, 4)
@@ -77,5 +97,5 @@ fn store(@builtin(global_invocation_id) id: vec3<u32>) {
     if (any(id >= sweep.b.xyz)) {
         return;
     }
-    textureStore(out_tex, id, vec4<f32>(vis[index(id.x, id.y, id.z)], 0.0, 0.0, 1.0));
+    textureStore(out_tex, id, vec4<f32>(skylight[index(id.x, id.y, id.z)], 0.0, 0.0, 1.0));
 }
