@@ -1,5 +1,6 @@
 //! Short constructors for bind group layout entries, for nodes that build explicit
-//! layouts (where an unused binding must not be stripped by an automatic layout).
+//! layouts (where an unused binding must not be stripped by an automatic layout), and
+//! for the compute pipelines and samplers such nodes share.
 
 use wgpu::{BindGroupLayoutEntry as Entry, BindingType, ShaderStages};
 
@@ -101,4 +102,35 @@ pub fn entries<'a>(
             resource,
         })
         .collect()
+}
+
+/// A compute pipeline labelled `label` of `module`'s `entry`, with an explicit
+/// `layout` (or the automatic one for `None`).
+pub fn compute_pipeline(
+    device: &wgpu::Device,
+    label: &str,
+    layout: Option<&wgpu::PipelineLayout>,
+    module: &wgpu::ShaderModule,
+    entry: &str,
+) -> wgpu::ComputePipeline {
+    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(label),
+        layout,
+        module,
+        entry_point: Some(entry),
+        compilation_options: Default::default(),
+        cache: None,
+    })
+}
+
+/// A trilinear sampler, filtering between mips too, clamped to the edge: how the
+/// nodes sample the coverage pyramid.
+pub fn trilinear_sampler(device: &wgpu::Device, label: &str) -> wgpu::Sampler {
+    device.create_sampler(&wgpu::SamplerDescriptor {
+        label: Some(label),
+        mag_filter: wgpu::FilterMode::Linear,
+        min_filter: wgpu::FilterMode::Linear,
+        mipmap_filter: wgpu::MipmapFilterMode::Linear,
+        ..Default::default()
+    })
 }

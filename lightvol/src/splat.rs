@@ -86,13 +86,7 @@ pub fn slot_group(
             layout::sampler(1, S::COMPUTE),
         ],
     });
-    let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-        label: Some("coverage trilinear"),
-        mag_filter: wgpu::FilterMode::Linear,
-        min_filter: wgpu::FilterMode::Linear,
-        mipmap_filter: wgpu::MipmapFilterMode::Linear,
-        ..Default::default()
-    });
+    let sampler = layout::trilinear_sampler(device, "coverage trilinear");
     let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some("visibility"),
         layout: &bgl,
@@ -253,14 +247,7 @@ impl Node for SplatNode {
             bind_group_layouts: &layouts,
             immediate_size: 0,
         });
-        let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("splat"),
-            layout: Some(&pl),
-            module: &module,
-            entry_point: Some("main"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
+        let pipeline = layout::compute_pipeline(device, "splat", Some(&pl), &module, "main");
         let vis_uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("vis_params"),
             contents: bytemuck::cast_slice(&self.visibility.uniform()),

@@ -137,16 +137,9 @@ impl Node for PyramidNode {
         let pyramid = ctx.res.texture(PYRAMID)?;
         let pipeline = |name: &str, src: &str| -> Result<wgpu::ComputePipeline, GraphError> {
             let module = create_shader(device, "pyramid", name, src)?;
-            Ok(
-                device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                    label: Some(name),
-                    layout: None,
-                    module: &module,
-                    entry_point: Some("main"),
-                    compilation_options: Default::default(),
-                    cache: None,
-                }),
-            )
+            Ok(voxlight_graph::layout::compute_pipeline(
+                device, name, None, &module, "main",
+            ))
         };
         let bind = |p: &wgpu::ComputePipeline, a: &wgpu::TextureView, b: &wgpu::TextureView| {
             device.create_bind_group(&wgpu::BindGroupDescriptor {

@@ -204,16 +204,7 @@ impl Node for SkyNode {
             bind_group_layouts: &[Some(&l0), Some(&l1)],
             immediate_size: 0,
         });
-        let pipeline = |entry| {
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(entry),
-                layout: Some(&pl),
-                module: &module,
-                entry_point: Some(entry),
-                compilation_options: Default::default(),
-                cache: None,
-            })
-        };
+        let pipeline = |entry| layout::compute_pipeline(device, entry, Some(&pl), &module, entry);
         let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("sky sweep"),
             contents: bytemuck::bytes_of(&self.uniform(size)),
@@ -226,13 +217,7 @@ impl Node for SkyNode {
             usage: wgpu::BufferUsages::STORAGE,
             mapped_at_creation: false,
         });
-        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some("sky coverage"),
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            mipmap_filter: wgpu::MipmapFilterMode::Linear,
-            ..Default::default()
-        });
+        let sampler = layout::trilinear_sampler(device, "sky coverage");
         let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("sky"),
             layout: &l0,

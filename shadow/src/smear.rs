@@ -264,24 +264,9 @@ impl Visibility for Smear {
             bind_group_layouts: &[Some(&bgl)],
             immediate_size: 0,
         });
-        let pipeline = |entry| {
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(entry),
-                layout: Some(&pl),
-                module: &module,
-                entry_point: Some(entry),
-                compilation_options: Default::default(),
-                cache: None,
-            })
-        };
+        let pipeline = |entry| layout::compute_pipeline(device, entry, Some(&pl), &module, entry);
         let (base, double) = (pipeline("base"), pipeline("double"));
-        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some("smear trilinear"),
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            mipmap_filter: wgpu::MipmapFilterMode::Linear,
-            ..Default::default()
-        });
+        let sampler = layout::trilinear_sampler(device, "smear trilinear");
         let uniforms: Vec<wgpu::Buffer> = (0..=MAX_PASSES)
             .map(|p| {
                 device.create_buffer_init(&wgpu::util::BufferInitDescriptor {

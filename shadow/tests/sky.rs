@@ -2,12 +2,14 @@
 //! over the pyramid read back, a shelf's shade on the floor under it, and the blur
 //! carrying sky in under the shelf's edge.
 
-use voxlight_graph::{texel::decode_f16, wgpu, Gpu, Graph};
+mod common;
+
+use voxlight_graph::{texel::decode_f16, Gpu};
 use voxlight_lightvol::SKYLIGHT;
-use voxlight_pyramid::{PyramidNode, PYRAMID};
+use voxlight_pyramid::PYRAMID;
 use voxlight_scene::{Object, Scene, Shape, Transform};
 use voxlight_shadow::{sky_cpu, trilinear, SkyNode, SkyParams};
-use voxlight_voxel::{Placement, SceneNode, VoxelizeNode};
+use voxlight_voxel::Placement;
 
 /// A floor with a shelf above its left half, lit by the sky alone.
 fn shelf() -> Scene {
@@ -39,21 +41,7 @@ struct Run {
 
 /// scene -> voxelize -> pyramid -> sky at a 160x88 coverage (skylight 80x44x8).
 fn run(gpu: &Gpu, scene: &Scene, settings: &[(&str, &str)]) -> Run {
-    let mut g = Graph::new();
-    g.add(SceneNode::new(scene, 16.0 / 9.0).unwrap()).unwrap();
-    g.add(VoxelizeNode::new(scene)).unwrap();
-    g.add(PyramidNode::new()).unwrap();
-    g.add(SkyNode::new()).unwrap();
-    if !gpu.features.contains(wgpu::Features::FLOAT32_FILTERABLE) {
-        g.set_param("pyramid.format", "rgba16float").unwrap();
-    }
-    g.set_param("voxelize.width", "160").unwrap();
-    g.set_param("voxelize.height", "88").unwrap();
-    for (k, v) in settings {
-        g.set_param(k, v).unwrap_or_else(|e| panic!("{e}"));
-    }
-    let params = serde_json::from_value(g.params()["voxelize"].clone()).unwrap();
-    let placement = VoxelizeNode::new(scene).with_params(params).placement();
+    let (g, placement) = common::graph(gpu, scene, SkyNode::new(), [160, 88], settings);
     let outputs = [SKYLIGHT.name(), PYRAMID.name()];
     let plan = g.plan(&outputs).unwrap();
     let (size, psize) = (plan.sizes[SKYLIGHT.name()], plan.sizes[PYRAMID.name()]);
@@ -63,13 +51,7 @@ fn run(gpu: &Gpu, scene: &Scene, settings: &[(&str, &str)]) -> Run {
         .chunks_exact(4)
         .map(|c| c[0])
         .collect();
-    let raw = cg.read_texture(gpu, PYRAMID, 0).unwrap();
-    let texels = psize.iter().product::<u32>() as usize;
-    let cov: Vec<f32> = if raw.len() == texels * 4 {
-        bytemuck::cast_slice::<u8, f32>(&raw).to_vec()
-    } else {
-        decode_f16(&raw).chunks_exact(4).map(|c| c[0]).collect()
-    };
+    let cov = common::coverage(&cg, gpu, psize);
     Run {
         sky,
         size,

@@ -4,14 +4,16 @@
 //! Each reads the light volume back: with one light, `SH0 = radiance * falloff *
 //! visibility`, so the visibility of every voxel the light reaches is recovered.
 
+mod common;
+
 use glam::Vec3;
-use voxlight_graph::{texel::decode_f16, wgpu, Gpu, Graph};
+use voxlight_graph::{texel::decode_f16, Gpu};
 use voxlight_lightvol::{voxel_centre, SH0};
-use voxlight_pyramid::{PyramidNode, PYRAMID};
+use voxlight_pyramid::PYRAMID;
 use voxlight_scene::{Scene, Sun};
 use voxlight_shadow::{smear_cpu, smear_node, smear_visibility, toward, trilinear, SmearParams};
 use voxlight_voxel::gpu::{lights, LightGpu};
-use voxlight_voxel::{Placement, SceneNode, VoxelizeNode};
+use voxlight_voxel::Placement;
 
 struct Run {
     /// Visibility per light and light-volume voxel (NaN where the light does not
@@ -33,21 +35,8 @@ fn run_between(
     settings: &[(&str, &str)],
     between: &[(&str, &str)],
 ) -> Run {
-    let mut g = Graph::new();
-    g.add(SceneNode::new(scene, 16.0 / 9.0).unwrap()).unwrap();
-    g.add(VoxelizeNode::new(scene)).unwrap();
-    g.add(PyramidNode::new()).unwrap();
-    g.add(smear_node(SmearParams::default()).unwrap()).unwrap();
-    if !gpu.features.contains(wgpu::Features::FLOAT32_FILTERABLE) {
-        g.set_param("pyramid.format", "rgba16float").unwrap();
-    }
-    g.set_param("voxelize.width", "320").unwrap();
-    g.set_param("voxelize.height", "176").unwrap();
-    for (k, v) in settings {
-        g.set_param(k, v).unwrap_or_else(|e| panic!("{e}"));
-    }
-    let params = serde_json::from_value(g.params()["voxelize"].clone()).unwrap();
-    let placement = VoxelizeNode::new(scene).with_params(params).placement();
+    let node = smear_node(SmearParams::default()).unwrap();
+    let (g, placement) = common::graph(gpu, scene, node, [320, 176], settings);
     let outputs = [SH0.name(), PYRAMID.name()];
     let plan = g.plan(&outputs).unwrap();
     let (size, psize) = (plan.sizes[SH0.name()], plan.sizes[PYRAMID.name()]);
@@ -58,14 +47,7 @@ fn run_between(
         cg.run(gpu).unwrap();
     }
     let sh0 = decode_f16(&cg.read_texture(gpu, SH0, 0).unwrap());
-    let raw = cg.read_texture(gpu, PYRAMID, 0).unwrap();
-    let texels = psize.iter().product::<u32>() as usize;
-    // R32Float, or RGBA16F where R32F cannot be filtered: take channel 0
-    let cov: Vec<f32> = if raw.len() == texels * 4 {
-        bytemuck::cast_slice::<u8, f32>(&raw).to_vec()
-    } else {
-        decode_f16(&raw).chunks_exact(4).map(|c| c[0]).collect()
-    };
+    let cov = common::coverage(&cg, gpu, psize);
     let lights = lights(scene);
     let vis = lights
         .iter()

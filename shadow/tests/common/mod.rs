@@ -1,0 +1,46 @@
+//! Helpers shared by the shadow crate's GPU tests.
+
+use voxlight_graph::{texel::decode_f16, wgpu, CompiledGraph, Gpu, Graph, Node};
+use voxlight_pyramid::{PyramidNode, PYRAMID};
+use voxlight_scene::Scene;
+use voxlight_voxel::{Placement, SceneNode, VoxelizeNode};
+
+/// scene -> voxelize -> pyramid -> `node`, the coverage `width` x `height` (R32F
+/// coverage where the adapter filters it, else the RGBA16F fallback), with `settings`
+/// set; and the volume's placement.
+pub fn graph(
+    gpu: &Gpu,
+    scene: &Scene,
+    node: impl Node + 'static,
+    [width, height]: [u32; 2],
+    settings: &[(&str, &str)],
+) -> (Graph, Placement) {
+    let mut g = Graph::new();
+    g.add(SceneNode::new(scene, 16.0 / 9.0).unwrap()).unwrap();
+    g.add(VoxelizeNode::new(scene)).unwrap();
+    g.add(PyramidNode::new()).unwrap();
+    g.add(node).unwrap();
+    if !gpu.features.contains(wgpu::Features::FLOAT32_FILTERABLE) {
+        g.set_param("pyramid.format", "rgba16float").unwrap();
+    }
+    g.set_param("voxelize.width", &width.to_string()).unwrap();
+    g.set_param("voxelize.height", &height.to_string()).unwrap();
+    for (k, v) in settings {
+        g.set_param(k, v).unwrap_or_else(|e| panic!("{e}"));
+    }
+    let params = serde_json::from_value(g.params()["voxelize"].clone()).unwrap();
+    let placement = VoxelizeNode::new(scene).with_params(params).placement();
+    (g, placement)
+}
+
+/// Pyramid level 0, channel 0, of a graph that ran, with level 0's `size`.
+pub fn coverage(cg: &CompiledGraph, gpu: &Gpu, size: [u32; 3]) -> Vec<f32> {
+    let raw = cg.read_texture(gpu, PYRAMID, 0).unwrap();
+    let texels = size.iter().product::<u32>() as usize;
+    // R32Float, or RGBA16F where R32F cannot be filtered: take channel 0
+    if raw.len() == texels * 4 {
+        bytemuck::cast_slice::<u8, f32>(&raw).to_vec()
+    } else {
+        decode_f16(&raw).chunks_exact(4).map(|c| c[0]).collect()
+    }
+}
