@@ -29,8 +29,8 @@ mod tonemap;
 pub use fog::{FogNode, FogParams, FOGGED, SCATTER, SCATTER_BLUR};
 pub use forward::{forward_source, ForwardNode, ForwardParams, AO_STRENGTH, DEPTH, HDR, SKYLIGHT};
 pub use splat::{
-    slot_group, splat_cpu, splat_source, voxel_centre, SplatNode, SplatParams, Unshadowed,
-    Visibility, SH0, SH1,
+    slot_group, splat_cpu, splat_source, volume_desc, voxel_centre, SplatNode, SplatParams,
+    Unshadowed, Visibility, SH0, SH1,
 };
 pub use tonemap::{tonemap_cpu, TonemapNode, TonemapParams, LDR};
 

@@ -201,18 +201,7 @@ impl Node for SplatNode {
         if let Some(slot) = self.visibility.reads() {
             d.read(slot, T::TEXTURE_BINDING);
         }
-        let s = self.params.resolution_scale;
-        // coverage_mrt has 4 layers of 4 slices: z = 16 * scale (talk: 180p x 8)
-        let desc = TextureDesc {
-            size: Size::Relative {
-                of: COVERAGE_MRT.name(),
-                scale: [s, s, 4.0 * s],
-            },
-            format: wgpu::TextureFormat::Rgba16Float,
-            dimension: wgpu::TextureDimension::D3,
-            mip_level_count: 1,
-            usage: T::STORAGE_BINDING | T::TEXTURE_BINDING,
-        };
+        let desc = volume_desc(self.params.resolution_scale);
         d.write(SH0, desc.clone()).write(SH1, desc);
     }
     fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
@@ -323,6 +312,23 @@ impl Node for SplatNode {
         } else {
             self.visibility.set_param(&self.label, key, value)
         }
+    }
+}
+
+/// An RGBA16F 3D volume over the placement's box at `scale` of the coverage in x and y
+/// and of its 16 slices in z (the light volume at 0.5: talk's 180p x 8), written as
+/// storage and sampled: the light volume's and the skylight volume's descriptor.
+pub fn volume_desc(scale: f32) -> TextureDesc {
+    TextureDesc {
+        // coverage_mrt holds 4 array layers of 4 z slices: z = 16 * scale
+        size: Size::Relative {
+            of: COVERAGE_MRT.name(),
+            scale: [scale, scale, 4.0 * scale],
+        },
+        format: wgpu::TextureFormat::Rgba16Float,
+        dimension: wgpu::TextureDimension::D3,
+        mip_level_count: 1,
+        usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING,
     }
 }
 

@@ -18,12 +18,10 @@ use serde::{Deserialize, Serialize};
 use voxlight_graph::layout;
 use voxlight_graph::params::{self, Params};
 use voxlight_graph::wgpu::{self, util::DeviceExt};
-use voxlight_graph::{
-    create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Size, TextureDesc,
-};
-use voxlight_lightvol::SKYLIGHT;
+use voxlight_graph::{create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx};
+use voxlight_lightvol::{volume_desc, SKYLIGHT};
 use voxlight_pyramid::{LEVELS, PYRAMID};
-use voxlight_voxel::slots::{COVERAGE_MRT, PLACEMENT};
+use voxlight_voxel::slots::PLACEMENT;
 
 /// Parameters of the sky sweep (`--set sky.KEY=VALUE`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -152,21 +150,7 @@ impl Node for SkyNode {
         use wgpu::{BufferUsages as B, TextureUsages as T};
         d.read(PLACEMENT, B::UNIFORM)
             .read(PYRAMID, T::TEXTURE_BINDING);
-        let s = self.params.resolution_scale;
-        d.write(
-            SKYLIGHT,
-            TextureDesc {
-                // coverage_mrt holds 4 array layers of 4 z slices: z = 16 * scale
-                size: Size::Relative {
-                    of: COVERAGE_MRT.name(),
-                    scale: [s, s, 4.0 * s],
-                },
-                format: wgpu::TextureFormat::Rgba16Float,
-                dimension: wgpu::TextureDimension::D3,
-                mip_level_count: 1,
-                usage: T::STORAGE_BINDING | T::TEXTURE_BINDING,
-            },
-        );
+        d.write(SKYLIGHT, volume_desc(self.params.resolution_scale));
     }
     fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
         let device = ctx.device;

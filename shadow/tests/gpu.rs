@@ -1,5 +1,5 @@
 //! GPU tests: a light behind an opaque slab leaves the voxels in its shadow dark and
-//! those beside it lit; walls thinner than a light-volume voxel leak light (the talk's
+//! those beside it lit; walls thinner than a coverage pixel leak light (the talk's
 //! known failure), with both techniques.
 
 use glam::Vec3;
@@ -9,14 +9,6 @@ use voxlight_pyramid::PyramidNode;
 use voxlight_scene::Scene;
 use voxlight_shadow::{gather_node, smear_node};
 use voxlight_voxel::{SceneNode, VoxelizeNode};
-
-fn sh0(
-    gpu: &Gpu,
-    scene: &Scene,
-    shadowed: bool,
-) -> (Vec<f32>, voxlight_voxel::Placement, [u32; 3]) {
-    sh0_with(gpu, scene, if shadowed { "gather" } else { "unshadowed" })
-}
 
 /// The SH0 volume (RGBA, x fastest) of `scene` with the `shadow` node's `technique`.
 fn sh0_with(
@@ -53,38 +45,47 @@ fn sh0_with(
     )
 }
 
+/// Every light-volume voxel the light reaches (at least 0.2 of its unshadowed green):
+/// its centre and its green with `technique` over its green unshadowed.
+fn ratios(gpu: &Gpu, scene: &Scene, technique: &str) -> Vec<(Vec3, f32)> {
+    let (lit, placement, size) = sh0_with(gpu, scene, technique);
+    let (free, _, _) = sh0_with(gpu, scene, "unshadowed");
+    let mut out = Vec::new();
+    for z in 0..size[2] {
+        for y in 0..size[1] {
+            for x in 0..size[0] {
+                let i = ((z * size[1] + y) * size[0] + x) as usize;
+                let (a, b) = (lit[i * 4 + 1], free[i * 4 + 1]);
+                // too far from the light to measure below 0.2
+                if b >= 0.2 {
+                    out.push((voxel_centre(&placement, size, [x, y, z]), a / b));
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Behind the slab (x in [-0.25, 0.25], y in [0, 6], z in [-3, 3]) from the light at
+/// x = -3, near the light's axis.
+fn behind(p: Vec3, light: Vec3) -> bool {
+    p.x > 1.0 && p.x < 2.5 && (p.y - light.y).abs() < 1.0 && (p.z - light.z).abs() < 1.0
+}
+
 #[test]
 fn slab_casts_a_shadow() {
     let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
     let scene = Scene::builtin("slab").unwrap();
     let light = Vec3::from(scene.lights[0].position);
-    let (lit, placement, size) = sh0(&gpu, &scene, true);
-    let (free, _, _) = sh0(&gpu, &scene, false);
     let (mut shadow_ratio, mut beside_ratio) = (Vec::new(), Vec::new());
-    for z in 0..size[2] {
-        for y in 0..size[1] {
-            for x in 0..size[0] {
-                let p = voxel_centre(&placement, size, [x, y, z]);
-                let i = ((z * size[1] + y) * size[0] + x) as usize;
-                let (a, b) = (lit[i * 4 + 1], free[i * 4 + 1]);
-                if b < 0.2 {
-                    continue; // too far from the light to measure
-                }
-                // slab: x in [-0.25, 0.25], y in [0, 6], z in [-3, 3]; light at x = -3
-                let behind = p.x > 1.0
-                    && p.x < 2.5
-                    && (p.y - light.y).abs() < 1.0
-                    && (p.z - light.z).abs() < 1.0;
-                let beside = p.x < -1.0 && p.x > -2.5 && p.y > 0.8;
-                if behind {
-                    shadow_ratio.push(a / b);
-                } else if beside {
-                    if a / b < 0.9 && std::env::var("VOXLIGHT_DEBUG").is_ok() {
-                        println!("dark beside voxel at {p}: {}", a / b);
-                    }
-                    beside_ratio.push(a / b);
-                }
+    for (p, r) in ratios(&gpu, &scene, "gather") {
+        if behind(p, light) {
+            shadow_ratio.push(r);
+        } else if p.x < -1.0 && p.x > -2.5 && p.y > 0.8 {
+            if r < 0.9 && std::env::var("VOXLIGHT_DEBUG").is_ok() {
+                println!("dark beside voxel at {p}: {r}");
             }
+            beside_ratio.push(r);
         }
     }
     let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len() as f32;
@@ -124,25 +125,11 @@ fn leak(gpu: &Gpu, technique: &str, thickness: f32) -> f32 {
         size: [thickness, 6.0, 6.0],
     };
     let light = Vec3::from(scene.lights[0].position);
-    let (lit, placement, size) = sh0_with(gpu, &scene, technique);
-    let (free, _, _) = sh0_with(gpu, &scene, "unshadowed");
-    let mut ratios = Vec::new();
-    for z in 0..size[2] {
-        for y in 0..size[1] {
-            for x in 0..size[0] {
-                let p = voxel_centre(&placement, size, [x, y, z]);
-                let i = ((z * size[1] + y) * size[0] + x) as usize;
-                let (a, b) = (lit[i * 4 + 1], free[i * 4 + 1]);
-                let behind = p.x > 1.0
-                    && p.x < 2.5
-                    && (p.y - light.y).abs() < 1.0
-                    && (p.z - light.z).abs() < 1.0;
-                if behind && b >= 0.2 {
-                    ratios.push(a / b);
-                }
-            }
-        }
-    }
+    let ratios: Vec<f32> = ratios(gpu, &scene, technique)
+        .into_iter()
+        .filter(|(p, _)| behind(*p, light))
+        .map(|(_, r)| r)
+        .collect();
     assert!(ratios.len() > 10, "{} voxels behind the slab", ratios.len());
     ratios.iter().sum::<f32>() / ratios.len() as f32
 }
