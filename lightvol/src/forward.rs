@@ -1,6 +1,8 @@
 //! The forward node: rasterize the scene, sample SH0/SH1 once per pixel, and darken
 //! the sky ambient by the talk's world-space AO from the coverage pyramid and, if
-//! asked, by a skylight volume ([`SKYLIGHT`]).
+//! asked, by a skylight volume ([`SKYLIGHT`]). Transparent objects (alpha < 1) are
+//! drawn after the opaque ones, back to front, each surface blended over what is
+//! behind it with its alpha: the talk's reason for going "back to forward".
 
 use serde::{Deserialize, Serialize};
 use voxlight_graph::params::{self, Params};
@@ -9,7 +11,7 @@ use voxlight_graph::{
     create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Slot, TextureDesc,
     TextureSlot,
 };
-use voxlight_voxel::gpu::{draw_scene, vertex_layout};
+use voxlight_voxel::gpu::{draw_scene, vertex_layout, SceneDraw};
 use voxlight_voxel::slots::{DRAW, FRAME, INDICES, OBJECTS, PLACEMENT, VERTICES};
 
 use crate::splat::{SH0, SH1};
@@ -56,6 +58,10 @@ pub struct ForwardParams {
     /// Offset of the skylight lookup along the normal, in skylight-volume voxels.
     /// Default 1.
     pub skylight_offset: f32,
+    /// Blend transparent objects (alpha < 1) over what is behind them, back to
+    /// front, after the opaque ones. Default on; off draws every object opaque (for
+    /// A/B comparisons). The voxelization scales coverage by alpha either way.
+    pub blend: bool,
 }
 
 impl Default for ForwardParams {
@@ -68,6 +74,7 @@ impl Default for ForwardParams {
             ao_bend: 0.0,
             skylight: false,
             skylight_offset: 1.0,
+            blend: true,
         }
     }
 }
@@ -121,12 +128,81 @@ pub fn forward_source(ao: bool, skylight: bool) -> String {
     voxlight_voxel::with_common(&format!("{}\n{ao}\n{sky}", crate::FORWARD_WGSL))
 }
 
-struct Prepared {
+/// One of the forward pass's two draws: the opaque surfaces, or the transparent ones.
+struct ForwardPipeline {
     pipeline: wgpu::RenderPipeline,
     bind_group: wgpu::BindGroup,
     /// Group 1: the AO's pyramid (bindings 0, 1) and the skylight volume (2, 3), as
     /// far as each is on.
     ao_group: Option<wgpu::BindGroup>,
+    draw: SceneDraw,
+}
+
+/// The forward pipeline. Opaque: depth test and write, no blending. Transparent
+/// (objects with alpha < 1, drawn back to front after the opaque ones): depth test
+/// against the opaque surfaces without writing depth, and each fragment blended over
+/// the colour behind it, `alpha * colour + (1 - alpha) * behind`.
+fn forward_pipeline(
+    device: &wgpu::Device,
+    module: &wgpu::ShaderModule,
+    transparent: bool,
+) -> wgpu::RenderPipeline {
+    let blend = transparent.then_some(wgpu::BlendState {
+        color: wgpu::BlendComponent {
+            src_factor: wgpu::BlendFactor::SrcAlpha,
+            dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
+            operation: wgpu::BlendOperation::Add,
+        },
+        // the target's alpha stays 1
+        alpha: wgpu::BlendComponent {
+            src_factor: wgpu::BlendFactor::Zero,
+            dst_factor: wgpu::BlendFactor::One,
+            operation: wgpu::BlendOperation::Add,
+        },
+    });
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(if transparent {
+            "forward transparent"
+        } else {
+            "forward"
+        }),
+        layout: None,
+        vertex: wgpu::VertexState {
+            module,
+            entry_point: Some("vs_main"),
+            compilation_options: Default::default(),
+            buffers: &[Some(vertex_layout())],
+        },
+        primitive: wgpu::PrimitiveState {
+            front_face: wgpu::FrontFace::Ccw,
+            cull_mode: None,
+            ..Default::default()
+        },
+        depth_stencil: Some(wgpu::DepthStencilState {
+            format: wgpu::TextureFormat::Depth32Float,
+            depth_write_enabled: Some(!transparent),
+            depth_compare: Some(wgpu::CompareFunction::Less),
+            stencil: Default::default(),
+            bias: Default::default(),
+        }),
+        multisample: Default::default(),
+        fragment: Some(wgpu::FragmentState {
+            module,
+            entry_point: Some("fs_main"),
+            compilation_options: Default::default(),
+            targets: &[Some(wgpu::ColorTargetState {
+                format: wgpu::TextureFormat::Rgba16Float,
+                blend,
+                write_mask: wgpu::ColorWrites::ALL,
+            })],
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
+struct Prepared {
+    passes: Vec<ForwardPipeline>,
     uniform: wgpu::Buffer,
     depth_view: wgpu::TextureView,
 }
@@ -213,41 +289,6 @@ impl Node for ForwardNode {
         let device = ctx.device;
         let src = forward_source(self.ao(), self.params.skylight);
         let module = create_shader(device, "forward", "forward.wgsl", &src)?;
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("forward"),
-            layout: None,
-            vertex: wgpu::VertexState {
-                module: &module,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[Some(vertex_layout())],
-            },
-            primitive: wgpu::PrimitiveState {
-                front_face: wgpu::FrontFace::Ccw,
-                cull_mode: None,
-                ..Default::default()
-            },
-            depth_stencil: Some(wgpu::DepthStencilState {
-                format: wgpu::TextureFormat::Depth32Float,
-                depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Less),
-                stencil: Default::default(),
-                bias: Default::default(),
-            }),
-            multisample: Default::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &module,
-                entry_point: Some("fs_main"),
-                compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState {
-                    format: wgpu::TextureFormat::Rgba16Float,
-                    blend: None,
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
         let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("forward params"),
             contents: bytemuck::cast_slice(&self.uniform()),
@@ -259,49 +300,63 @@ impl Node for ForwardNode {
             min_filter: wgpu::FilterMode::Linear,
             ..Default::default()
         });
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("forward"),
-            layout: &pipeline.get_bind_group_layout(0),
-            entries: &voxlight_graph::layout::entries([
-                ctx.res.buffer(FRAME)?.as_entire_binding(),
-                ctx.res.buffer(PLACEMENT)?.as_entire_binding(),
-                ctx.res.buffer(OBJECTS)?.as_entire_binding(),
-                wgpu::BindingResource::TextureView(ctx.res.view(SH0)?),
-                wgpu::BindingResource::TextureView(ctx.res.view(SH1)?),
-                wgpu::BindingResource::Sampler(&sampler),
-                uniform.as_entire_binding(),
-            ]),
-        });
-        let mut entries = Vec::new();
-        let mut entry = |binding, resource| {
-            entries.push(wgpu::BindGroupEntry { binding, resource });
+        // with blending off, one opaque draw of every object
+        let draws: &[(bool, SceneDraw)] = if self.params.blend {
+            &[(false, SceneDraw::Opaque), (true, SceneDraw::Transparent)]
+        } else {
+            &[(false, SceneDraw::All)]
         };
-        if self.ao() {
-            entry(
-                0,
-                wgpu::BindingResource::TextureView(ctx.res.view(PYRAMID)?),
-            );
-            entry(1, wgpu::BindingResource::Sampler(&sampler));
+        let mut passes = Vec::with_capacity(draws.len());
+        for &(transparent, draw) in draws {
+            let pipeline = forward_pipeline(device, &module, transparent);
+            let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("forward"),
+                layout: &pipeline.get_bind_group_layout(0),
+                entries: &voxlight_graph::layout::entries([
+                    ctx.res.buffer(FRAME)?.as_entire_binding(),
+                    ctx.res.buffer(PLACEMENT)?.as_entire_binding(),
+                    ctx.res.buffer(OBJECTS)?.as_entire_binding(),
+                    wgpu::BindingResource::TextureView(ctx.res.view(SH0)?),
+                    wgpu::BindingResource::TextureView(ctx.res.view(SH1)?),
+                    wgpu::BindingResource::Sampler(&sampler),
+                    uniform.as_entire_binding(),
+                ]),
+            });
+            let mut entries = Vec::new();
+            let mut entry = |binding, resource| {
+                entries.push(wgpu::BindGroupEntry { binding, resource });
+            };
+            if self.ao() {
+                entry(
+                    0,
+                    wgpu::BindingResource::TextureView(ctx.res.view(PYRAMID)?),
+                );
+                entry(1, wgpu::BindingResource::Sampler(&sampler));
+            }
+            if self.params.skylight {
+                entry(
+                    2,
+                    wgpu::BindingResource::TextureView(ctx.res.view(SKYLIGHT)?),
+                );
+                entry(3, wgpu::BindingResource::Sampler(&sampler));
+            }
+            let ao_group = (!entries.is_empty()).then(|| {
+                device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("forward ao and skylight"),
+                    layout: &pipeline.get_bind_group_layout(1),
+                    entries: &entries,
+                })
+            });
+            passes.push(ForwardPipeline {
+                pipeline,
+                bind_group,
+                ao_group,
+                draw,
+            });
         }
-        if self.params.skylight {
-            entry(
-                2,
-                wgpu::BindingResource::TextureView(ctx.res.view(SKYLIGHT)?),
-            );
-            entry(3, wgpu::BindingResource::Sampler(&sampler));
-        }
-        let ao_group = (!entries.is_empty()).then(|| {
-            device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("forward ao and skylight"),
-                layout: &pipeline.get_bind_group_layout(1),
-                entries: &entries,
-            })
-        });
         let depth_view = ctx.res.view(DEPTH)?.clone();
         self.prepared = Some(Prepared {
-            pipeline,
-            bind_group,
-            ao_group,
+            passes,
             uniform,
             depth_view,
         });
@@ -341,12 +396,16 @@ impl Node for ForwardNode {
             occlusion_query_set: None,
             multiview_mask: None,
         });
-        pass.set_pipeline(&p.pipeline);
-        pass.set_bind_group(0, &p.bind_group, &[]);
-        if let Some(g) = &p.ao_group {
-            pass.set_bind_group(1, g, &[]);
+        // the opaque surfaces, then the transparent ones blended over them
+        for f in &p.passes {
+            pass.set_pipeline(&f.pipeline);
+            pass.set_bind_group(0, &f.bind_group, &[]);
+            if let Some(g) = &f.ao_group {
+                pass.set_bind_group(1, g, &[]);
+            }
+            draw_scene(&mut pass, &ctx.res, f.draw)?;
         }
-        draw_scene(&mut pass, &ctx.res)
+        Ok(())
     }
     fn params(&self) -> serde_json::Value {
         params::to_value(&self.params)

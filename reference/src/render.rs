@@ -101,6 +101,11 @@ pub fn camera_ray(camera: &Camera, width: u32, height: u32, px: f32, py: f32) ->
     (Vec3::from(camera.position), dir)
 }
 
+/// Camera rays stop compositing once less than this fraction of them is left.
+const MIN_TRANSMITTANCE: f32 = 1e-4;
+/// The most surfaces one camera ray composites.
+const MAX_LAYERS: usize = 64;
+
 /// Everything the per-pixel code needs, prepared once.
 struct Ctx<'a> {
     bvh: Bvh,
@@ -151,8 +156,8 @@ impl Ctx<'_> {
         self.bvh.transmittance(from, d / len, 0.0, len, &self.alpha)
     }
 
-    fn surface(&self, o: Vec3, d: Vec3) -> Option<Surface> {
-        let hit = self.bvh.closest(o, d, 0.0, f32::INFINITY)?;
+    fn surface(&self, o: Vec3, d: Vec3, tmin: f32) -> Option<Surface> {
+        let hit = self.bvh.closest(o, d, tmin, f32::INFINITY)?;
         let tri = &self.bvh.tris[hit.tri as usize];
         let p = tri.v0 + tri.e1 * hit.u + tri.e2 * hit.v;
         let mut ng = tri.geometric_normal().normalize_or(Vec3::Z);
@@ -243,9 +248,35 @@ impl Ctx<'_> {
         sum * inv * inv
     }
 
+    /// The surfaces the camera ray `o + t d` sees, nearest first, each with its
+    /// weight in the pixel: its alpha times the product of `1 - alpha` over the
+    /// surfaces in front of it. The list ends at the first opaque surface, at a
+    /// miss, or once less than [`MIN_TRANSMITTANCE`] of the ray is left. Also
+    /// returns the fraction of the ray that passes every listed surface (0 after
+    /// an opaque one).
+    fn layers(&self, o: Vec3, d: Vec3) -> (Vec<(Surface, f32)>, f32) {
+        let mut out = Vec::new();
+        let mut through = 1.0f32;
+        let mut tmin = 0.0f32;
+        while let Some(s) = self.surface(o, d, tmin) {
+            let alpha = self.alpha[s.object];
+            // the next surface lies beyond this one by more than the offset of
+            // secondary rays (a ray through a shared edge meets it once)
+            tmin = s.t + offset_eps(s.p);
+            let w = through * alpha;
+            through *= 1.0 - alpha;
+            out.push((s, w));
+            if through < MIN_TRANSMITTANCE || out.len() >= MAX_LAYERS {
+                through = 0.0;
+                break;
+            }
+        }
+        (out, through)
+    }
+
     /// One stratified estimate of the single-scattered radiance along the
-    /// camera ray `o + s d`, `s` in `[0, t_end]` (`t_end` may be infinite).
-    fn fog(&self, o: Vec3, d: Vec3, t_end: f32, rng: &mut Rng) -> Vec3 {
+    /// camera ray `o + s d`, `s` in `[t_start, t_end]` (`t_end` may be infinite).
+    fn fog(&self, o: Vec3, d: Vec3, t_start: f32, t_end: f32, rng: &mut Rng) -> Vec3 {
         let sigma = self.sigma;
         let k = self.settings.fog_strata;
         let phase = 1.0 / (4.0 * PI);
@@ -286,7 +317,7 @@ impl Ctx<'_> {
                 continue;
             }
             let r = disc.sqrt();
-            let (t0, t1) = ((-b - r).max(0.0), (-b + r).min(t_end));
+            let (t0, t1) = ((-b - r).max(t_start), (-b + r).min(t_end));
             march(t0, t1, &mut |x: Vec3| {
                 let f = light.falloff((lp - x).length());
                 if f <= 0.0 {
@@ -299,7 +330,7 @@ impl Ctx<'_> {
             let c = Vec3::from(sun.colour) * sun.intensity;
             if c != Vec3::ZERO {
                 let l = -sun.direction_normalized();
-                march(0.0, t_end, &mut |x: Vec3| {
+                march(t_start, t_end, &mut |x: Vec3| {
                     c * self
                         .bvh
                         .transmittance(x, l, 0.0, f32::INFINITY, &self.alpha)
@@ -318,19 +349,37 @@ impl Ctx<'_> {
             x as f32 + 0.5,
             y as f32 + 0.5,
         );
-        let surface = self.surface(o, d);
-        let (base, sky, t_end) = match &surface {
-            Some(s) => (self.direct(s, -d), self.sky_radiance(s), s.t),
-            None => (Vec3::ZERO, Vec3::ZERO, f32::INFINITY),
+        let (layers, through) = self.layers(o, d);
+        let cam_trans = |t: f32| {
+            if self.fog {
+                (-self.sigma * t).exp()
+            } else {
+                1.0
+            }
         };
+        // per surface: its weight in the pixel times the camera ray's fog
+        // transmittance to it, and its sky radiance
+        let weights: Vec<f32> = layers.iter().map(|(s, w)| w * cam_trans(s.t)).collect();
+        let skies: Vec<Vec3> = layers.iter().map(|(s, _)| self.sky_radiance(s)).collect();
+        let mut base = Vec3::ZERO;
+        for ((s, _), w) in layers.iter().zip(&weights) {
+            base += self.direct(s, -d) * *w;
+        }
+        // fog segments: camera to the first surface, between surfaces, and past
+        // the last one if the ray goes on; each weighted by what the surfaces in
+        // front let through
+        let mut segments = Vec::with_capacity(layers.len() + 1);
+        let (mut t_prev, mut left) = (0.0f32, 1.0f32);
+        for (s, _) in &layers {
+            segments.push((t_prev, s.t, left));
+            t_prev = s.t;
+            left *= 1.0 - self.alpha[s.object];
+        }
+        if through > 0.0 || layers.is_empty() {
+            segments.push((t_prev, f32::INFINITY, through));
+        }
         let fog_light = self.fog && (!self.scene.lights.is_empty() || self.scene.sun.is_some());
-        let cam_trans = if self.fog {
-            (-self.sigma * t_end).exp()
-        } else {
-            1.0
-        };
-        let base = base * cam_trans;
-        let needs_sky = sky != Vec3::ZERO;
+        let needs_sky = skies.iter().any(|&k| k != Vec3::ZERO);
         if !needs_sky && !fog_light {
             return PixelOut {
                 mean: base.to_array(),
@@ -349,11 +398,19 @@ impl Ctx<'_> {
         loop {
             for _ in 0..st.batch {
                 let mut v = base;
-                if let Some(s) = surface.as_ref().filter(|_| needs_sky) {
-                    v += sky * (self.sky_visibility(s, &mut rng) * cam_trans);
+                if needs_sky {
+                    for (((s, _), w), sky) in layers.iter().zip(&weights).zip(&skies) {
+                        if *sky != Vec3::ZERO {
+                            v += *sky * (self.sky_visibility(s, &mut rng) * *w);
+                        }
+                    }
                 }
                 if fog_light {
-                    v += self.fog(o, d, t_end, &mut rng);
+                    for &(a, b, left) in &segments {
+                        if left > 0.0 {
+                            v += self.fog(o, d, a, b, &mut rng) * left;
+                        }
+                    }
                 }
                 n += 1;
                 let vals = [v.x as f64, v.y as f64, v.z as f64, luminance(v)];

@@ -581,3 +581,72 @@ fn sky_under_sphere_and_sheet() {
     println!("under an alpha-0.5 sheet: max |S - 0.5| = {worst:.2e}");
     assert!(worst < 1e-3, "{worst}");
 }
+
+/// (h) Transparency: a camera ray composites every surface it meets, nearest
+/// first, each with weight `alpha * (product of 1 - alpha in front)`. A
+/// quad (one surface) of alpha 0.5 in front of a thin box (two surfaces) of
+/// alpha 0.25 in front of an opaque wall, all emissive only: through both
+/// panes a pixel is `0.5 R + 0.5 (0.25 G + 0.75 (0.25 G + 0.75 B))`, through
+/// the box alone `0.25 G + 0.75 (0.25 G + 0.75 B)`, through the quad alone
+/// `0.5 R + 0.5 B`. The near pane is listed first, so scene order is not
+/// draw order.
+#[test]
+fn transparent_surfaces_composite_front_to_back() {
+    let sc = scene(
+        r#"(
+        camera: (position: (0, 0, 10), target: (0, 0, 0), fov: 40),
+        sky: (intensity: 0),
+        objects: [
+            (shape: Quad(size: (4, 4)), transform: (translation: (-1, 0, 2)),
+             material: (albedo: (0, 0, 0), specular: 0, emissive: (1, 0, 0), alpha: 0.5)),
+            (shape: Box(size: (4, 4, 0.2)), transform: (translation: (1, 0, 1)),
+             material: (albedo: (0, 0, 0), specular: 0, emissive: (0, 1, 0), alpha: 0.25)),
+            (shape: Box(size: (40, 40, 1)), transform: (translation: (0, 0, -0.5)),
+             material: (albedo: (0, 0, 0), specular: 0, emissive: (0, 0, 1))),
+        ],
+    )"#,
+    );
+    let st = settings(32, 18, Terms::ALL);
+    let img = render(&sc, &st, None).unwrap();
+    let (r, g, b) = (Vec3::X, Vec3::Y, Vec3::Z);
+    let behind_box = g * 0.25 + (g * 0.25 + b * 0.75) * 0.75;
+    let (mut counts, mut worst) = ([0usize; 4], 0.0f32);
+    for y in 0..st.height {
+        for x in 0..st.width {
+            let (o, d) = camera_ray(
+                &sc.camera,
+                st.width,
+                st.height,
+                x as f32 + 0.5,
+                y as f32 + 0.5,
+            );
+            // where the ray meets each pane's plane, with a margin at the edges
+            let at = |z: f32| o + d * ((z - o.z) / d.z);
+            let inside =
+                |p: Vec3, cx: f32, m: f32| (p.x - cx).abs() < 2.0 - m && p.y.abs() < 2.0 - m;
+            let (q, bf, bb) = (at(2.0), at(1.1), at(0.9));
+            let on_quad = inside(q, -1.0, 0.1);
+            let on_box = inside(bf, 1.0, 0.1) && inside(bb, 1.0, 0.1);
+            let off_quad = !inside(q, -1.0, -0.1);
+            let off_box = !inside(bf, 1.0, -0.1) && !inside(bb, 1.0, -0.1);
+            let (kind, expect) = match (on_quad, on_box, off_quad, off_box) {
+                (true, true, _, _) => (0, r * 0.5 + behind_box * 0.5),
+                (true, _, _, true) => (1, r * 0.5 + b * 0.5),
+                (_, true, true, _) => (2, behind_box),
+                (_, _, true, true) => (3, b),
+                _ => continue,
+            };
+            let got = Vec3::from(img.pixel(x, y).unwrap());
+            worst = worst.max((got - expect).abs().max_element());
+            counts[kind] += 1;
+        }
+    }
+    println!(
+        "transparent panes: {counts:?} pixels (both, quad, box, wall), worst error {worst:.2e}"
+    );
+    assert!(
+        counts.iter().all(|&n| n > 0),
+        "every case must be seen: {counts:?}"
+    );
+    assert!(worst < 1e-5, "compositing off by {worst:e}");
+}

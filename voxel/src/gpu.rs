@@ -143,11 +143,91 @@ pub fn vertex_layout() -> voxlight_graph::wgpu::VertexBufferLayout<'static> {
     }
 }
 
-/// Draws the whole scene mesh (`vertices`, `indices`, `draw` slots) in `pass`, with
-/// whatever pipeline and bind groups are set.
+/// One of the scene's indexed indirect draws, each at its own offset in the `draw`
+/// slot. The scene node orders the index buffer so that the opaque objects'
+/// triangles come first, in scene order, and the transparent ones (alpha < 1) after
+/// them, sorted back to front ([`draw_order`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SceneDraw {
+    /// Every triangle (the voxelization).
+    All,
+    /// The triangles of objects with alpha 1.
+    Opaque,
+    /// The triangles of objects with alpha < 1, farthest from the camera first.
+    Transparent,
+}
+
+impl SceneDraw {
+    /// Number of draws in the `draw` slot.
+    pub const COUNT: usize = 3;
+
+    /// Index of this draw's arguments in the `draw` slot.
+    pub fn index(self) -> usize {
+        match self {
+            SceneDraw::All => 0,
+            SceneDraw::Opaque => 1,
+            SceneDraw::Transparent => 2,
+        }
+    }
+}
+
+/// The scene's triangles in draw order and the index range of each [`SceneDraw`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct DrawOrder {
+    /// Triangle list, three indices per triangle: opaque triangles in mesh order, then
+    /// transparent ones by decreasing distance of their centroid from the camera
+    /// (ties keep mesh order).
+    pub indices: Vec<u32>,
+    /// `(first_index, index_count)` per draw, indexed by [`SceneDraw::index`].
+    pub ranges: [(u32, u32); SceneDraw::COUNT],
+}
+
+/// Orders `mesh` (the tessellation of `scene`) for drawing from the scene's camera.
+///
+/// Blending the transparent triangles back to front composites each surface over
+/// what lies behind it (one sort per triangle, so the far side of a transparent box
+/// is drawn before its near side). Intersecting transparent triangles can still come
+/// out in the wrong order, as with any sort by centroid.
+pub fn draw_order(scene: &Scene, mesh: &voxlight_scene::Mesh) -> DrawOrder {
+    let eye = glam::Vec3::from(scene.camera.position);
+    let transparent = |tri: &[u32]| {
+        let object = mesh.vertices[tri[0] as usize].object as usize;
+        scene
+            .objects
+            .get(object)
+            .is_some_and(|o| o.material.alpha < 1.0)
+    };
+    let mut opaque = Vec::with_capacity(mesh.indices.len());
+    let mut sorted: Vec<(f32, [u32; 3])> = Vec::new();
+    for tri in mesh.indices.chunks_exact(3) {
+        if transparent(tri) {
+            let c = tri
+                .iter()
+                .map(|&i| glam::Vec3::from(mesh.vertices[i as usize].position))
+                .sum::<glam::Vec3>()
+                / 3.0;
+            sorted.push(((c - eye).length_squared(), [tri[0], tri[1], tri[2]]));
+        } else {
+            opaque.extend_from_slice(tri);
+        }
+    }
+    // stable: equal distances keep mesh order
+    sorted.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let (n_all, n_opaque) = (mesh.indices.len() as u32, opaque.len() as u32);
+    let mut indices = opaque;
+    indices.extend(sorted.iter().flat_map(|t| t.1));
+    DrawOrder {
+        indices,
+        ranges: [(0, n_all), (0, n_opaque), (n_opaque, n_all - n_opaque)],
+    }
+}
+
+/// Draws one part of the scene mesh (`vertices`, `indices`, `draw` slots) in `pass`,
+/// with whatever pipeline and bind groups are set.
 pub fn draw_scene(
     pass: &mut voxlight_graph::wgpu::RenderPass<'_>,
     res: &voxlight_graph::ResourceAccess<'_>,
+    which: SceneDraw,
 ) -> Result<(), voxlight_graph::GraphError> {
     use crate::slots::{DRAW, INDICES, VERTICES};
     pass.set_vertex_buffer(0, res.buffer(VERTICES)?.slice(..));
@@ -155,6 +235,65 @@ pub fn draw_scene(
         res.buffer(INDICES)?.slice(..),
         voxlight_graph::wgpu::IndexFormat::Uint32,
     );
-    pass.draw_indexed_indirect(res.buffer(DRAW)?, 0);
+    let stride = std::mem::size_of::<voxlight_graph::wgpu::util::DrawIndexedIndirectArgs>();
+    pass.draw_indexed_indirect(res.buffer(DRAW)?, (which.index() * stride) as u64);
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use voxlight_scene::{Object, Shape, Transform};
+
+    fn quad_at(z: f32, alpha: f32) -> Object {
+        let mut o = Object::new(Shape::Quad { size: [1.0, 1.0] });
+        o.transform = Transform {
+            translation: [0.0, 0.0, z],
+            ..Default::default()
+        };
+        o.material.alpha = alpha;
+        o
+    }
+
+    #[test]
+    fn draw_order_puts_opaque_first_and_transparent_back_to_front() {
+        // camera on +z: the quad at z = 3 is nearest
+        let mut scene = Scene {
+            objects: vec![
+                quad_at(3.0, 0.5),
+                quad_at(0.0, 1.0),
+                quad_at(-2.0, 0.3),
+                quad_at(1.0, 1.0),
+                quad_at(2.0, 0.9),
+            ],
+            ..Default::default()
+        };
+        scene.camera.position = [0.0, 0.0, 10.0];
+        scene.camera.target = [0.0, 0.0, 0.0];
+        let mesh = scene.mesh().unwrap();
+        let order = draw_order(&scene, &mesh);
+        let objects: Vec<u32> = order
+            .indices
+            .chunks_exact(3)
+            .map(|t| mesh.vertices[t[0] as usize].object)
+            .collect();
+        // two triangles a quad: opaque 1, 3 in scene order, then 2, 4, 0 far to near
+        assert_eq!(objects, [1, 1, 3, 3, 2, 2, 4, 4, 0, 0]);
+        assert_eq!(order.ranges[SceneDraw::All.index()], (0, 30));
+        assert_eq!(order.ranges[SceneDraw::Opaque.index()], (0, 12));
+        assert_eq!(order.ranges[SceneDraw::Transparent.index()], (12, 18));
+        // the same triangles, each once
+        let mut a = order.indices.clone();
+        let mut b = mesh.indices.clone();
+        a.sort_unstable();
+        b.sort_unstable();
+        assert_eq!(a, b);
+        // without transparency the index buffer is the mesh's own
+        for o in &mut scene.objects {
+            o.material.alpha = 1.0;
+        }
+        let order = draw_order(&scene, &mesh);
+        assert_eq!(order.indices, mesh.indices);
+        assert_eq!(order.ranges[SceneDraw::Transparent.index()], (30, 0));
+    }
 }

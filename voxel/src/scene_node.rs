@@ -1,16 +1,19 @@
-//! The `scene` node: uploads the tessellated scene, materials, lights and camera.
+//! The `scene` node: uploads the tessellated scene (opaque triangles first, then the
+//! transparent ones back to front: [`gpu::draw_order`]), materials, lights and camera.
 
 use voxlight_graph::wgpu::{self, util::DrawIndexedIndirectArgs};
 use voxlight_graph::{BufferDesc, Declare, GraphError, Node, PrepareCtx, RecordCtx};
 use voxlight_scene::{Scene, SceneError};
 
-use crate::gpu::{self, FrameGpu, LightGpu, ObjectGpu};
+use crate::gpu::{self, FrameGpu, LightGpu, ObjectGpu, SceneDraw};
 use crate::slots::{DRAW, FRAME, INDICES, LIGHTS, OBJECTS, VERTICES};
 
 /// Writes the scene's GPU buffers once, at prepare time.
 pub struct SceneNode {
     vertices: Vec<u8>,
     indices: Vec<u32>,
+    /// `(first_index, index_count)` of each [`SceneDraw`].
+    ranges: [(u32, u32); SceneDraw::COUNT],
     objects: Vec<ObjectGpu>,
     lights: Vec<LightGpu>,
     frame: FrameGpu,
@@ -21,9 +24,11 @@ impl SceneNode {
     pub fn new(scene: &Scene, aspect: f32) -> Result<Self, SceneError> {
         let mesh = scene.mesh()?;
         let lights = gpu::lights(scene);
+        let order = gpu::draw_order(scene, &mesh);
         Ok(SceneNode {
             vertices: bytemuck::cast_slice(&mesh.vertices).to_vec(),
-            indices: mesh.indices,
+            indices: order.indices,
+            ranges: order.ranges,
             objects: gpu::objects(scene),
             frame: gpu::frame(scene, aspect, lights.len() as u32),
             lights,
@@ -92,7 +97,7 @@ impl Node for SceneNode {
         d.write(
             DRAW,
             BufferDesc {
-                size: std::mem::size_of::<DrawIndexedIndirectArgs>() as u64,
+                size: (SceneDraw::COUNT * std::mem::size_of::<DrawIndexedIndirectArgs>()) as u64,
                 usage: U::INDIRECT | U::COPY_DST,
             },
         );
@@ -116,14 +121,22 @@ impl Node for SceneNode {
             &bytes_of_at_least_one(&self.lights),
         );
         q.write_buffer(ctx.res.buffer(FRAME)?, 0, bytemuck::bytes_of(&self.frame));
-        let args = DrawIndexedIndirectArgs {
-            index_count: self.indices.len() as u32,
-            instance_count: 1,
-            first_index: 0,
-            base_vertex: 0,
-            first_instance: 0,
-        };
-        q.write_buffer(ctx.res.buffer(DRAW)?, 0, args.as_bytes());
+        let args: Vec<u8> = self
+            .ranges
+            .iter()
+            .flat_map(|&(first_index, index_count)| {
+                DrawIndexedIndirectArgs {
+                    index_count,
+                    instance_count: 1,
+                    first_index,
+                    base_vertex: 0,
+                    first_instance: 0,
+                }
+                .as_bytes()
+                .to_vec()
+            })
+            .collect();
+        q.write_buffer(ctx.res.buffer(DRAW)?, 0, &args);
         Ok(())
     }
     fn record(&mut self, _ctx: &mut RecordCtx) -> Result<(), GraphError> {

@@ -10,7 +10,8 @@ pub const INDICES: BufferSlot = Slot::new("indices");
 pub const OBJECTS: BufferSlot = Slot::new("objects");
 /// Point lights and the sun (`gpu::LightGpu`).
 pub const LIGHTS: BufferSlot = Slot::new("lights");
-/// Indexed indirect draw arguments for the whole scene mesh.
+/// Indexed indirect draw arguments: the whole scene mesh, its opaque part and its
+/// transparent part (`gpu::SceneDraw`).
 pub const DRAW: BufferSlot = Slot::new("draw");
 /// Camera and frame constants (`gpu::FrameGpu`, uniform).
 pub const FRAME: BufferSlot = Slot::new("frame");

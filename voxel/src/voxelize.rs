@@ -10,7 +10,7 @@ use voxlight_graph::{
 };
 use voxlight_scene::{Aabb, Scene};
 
-use crate::gpu::{draw_scene, vertex_layout, VolumeGpu};
+use crate::gpu::{draw_scene, vertex_layout, SceneDraw, VolumeGpu};
 use crate::placement::Placement;
 use crate::slots::{COVERAGE_MRT, DRAW, INDICES, OBJECTS, PLACEMENT, VERTICES};
 
@@ -306,7 +306,7 @@ impl Node for VoxelizeNode {
         };
         pass.set_pipeline(pipeline);
         pass.set_bind_group(0, bg, &[]);
-        draw_scene(&mut pass, &ctx.res)
+        draw_scene(&mut pass, &ctx.res, SceneDraw::All)
     }
     fn params(&self) -> serde_json::Value {
         params::to_value(&self.params)

@@ -61,5 +61,6 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
     }
     let albedo = o.albedo_alpha.rgb;
     let colour = albedo * (diffuse + frame.sky.rgb * fwd[0].z * sky_visibility(in.world, n)) + o.emissive_specular.w * specular + o.emissive_specular.rgb;
-    return vec4<f32>(colour, 1.0);
+    // alpha: the blend weight of a transparent surface (the opaque draw ignores it)
+    return vec4<f32>(colour, o.albedo_alpha.a);
 }

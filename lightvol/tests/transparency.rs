@@ -1,0 +1,163 @@
+//! GPU test of the forward pass's transparency against the compositing formula.
+//!
+//! Emission only (no light, no sky): every pixel is the emissive colours of the
+//! surfaces on its eye ray, blended back to front with their alphas. A quad (one
+//! surface, alpha 0.5, red) stands in front of a thin box (two surfaces, alpha 0.25,
+//! green) in front of an opaque blue wall, and the near quad is listed first, so a
+//! draw in scene order would blend it under the box. Three regions have closed forms:
+//! both panes `0.5 R + 0.5 (0.25 G + 0.75 (0.25 G + 0.75 B))`, the box alone
+//! `0.25 G + 0.75 (0.25 G + 0.75 B)`, the quad alone `0.5 R + 0.5 B`.
+
+mod common;
+
+use common::eye_ray;
+use glam::Vec3;
+use voxlight_graph::{texel::decode_f16, Gpu, Graph};
+use voxlight_lightvol::{ForwardNode, SplatNode, HDR};
+use voxlight_scene::{Object, Scene, Shape, Transform};
+use voxlight_voxel::{SceneNode, VoxelizeNode};
+
+const W: u32 = 96;
+const H: u32 = 54;
+
+/// An emissive object of `shape` at `at` with `alpha`, no diffuse or specular.
+fn emitter(shape: Shape, at: [f32; 3], emissive: [f32; 3], alpha: f32) -> Object {
+    let mut o = Object::new(shape);
+    o.transform = Transform {
+        translation: at,
+        ..Default::default()
+    };
+    o.material.albedo = [0.0; 3];
+    o.material.specular = 0.0;
+    o.material.emissive = emissive;
+    o.material.alpha = alpha;
+    o
+}
+
+fn scene() -> Scene {
+    let mut s = Scene {
+        objects: vec![
+            emitter(
+                Shape::Quad { size: [4.0, 4.0] },
+                [-1.0, 0.0, 2.0],
+                [1.0, 0.0, 0.0],
+                0.5,
+            ),
+            emitter(
+                Shape::Box {
+                    size: [4.0, 4.0, 0.2],
+                },
+                [1.0, 0.0, 1.0],
+                [0.0, 1.0, 0.0],
+                0.25,
+            ),
+            emitter(
+                Shape::Box {
+                    size: [40.0, 40.0, 1.0],
+                },
+                [0.0, 0.0, -0.5],
+                [0.0, 0.0, 1.0],
+                1.0,
+            ),
+        ],
+        lights: vec![],
+        ..Default::default()
+    };
+    s.sky.intensity = 0.0;
+    s.camera.position = [0.0, 0.0, 10.0];
+    s.camera.target = [0.0, 0.0, 0.0];
+    s.camera.fov = 40.0;
+    s.validate().unwrap_or_else(|e| panic!("{e}"));
+    s
+}
+
+/// scene -> voxelize -> unshadowed splat -> forward; the HDR image (RGBA).
+fn hdr(gpu: &Gpu, s: &Scene, blend: bool) -> Vec<f32> {
+    let mut g = Graph::new();
+    g.add(SceneNode::new(s, W as f32 / H as f32).unwrap())
+        .unwrap();
+    g.add(VoxelizeNode::new(s)).unwrap();
+    g.add(SplatNode::unshadowed()).unwrap();
+    g.add(ForwardNode::new(W, H)).unwrap();
+    for (k, v) in [
+        ("voxelize.width", "96"),
+        ("voxelize.height", "56"),
+        ("forward.blend", if blend { "true" } else { "false" }),
+    ] {
+        g.set_param(k, v).unwrap_or_else(|e| panic!("{e}"));
+    }
+    let mut cg = g
+        .compile(gpu, &[HDR.name()])
+        .unwrap_or_else(|e| panic!("{e}"));
+    cg.run(gpu).unwrap();
+    decode_f16(&cg.read_texture(gpu, HDR, 0).unwrap())
+}
+
+/// Per pixel clear of every pane edge: which region it is in (0 both panes, 1 the
+/// quad alone, 2 the box alone, 3 the wall alone) and its closed-form colour.
+fn expected(s: &Scene, x: u32, y: u32) -> Option<(usize, Vec3)> {
+    let (o, d) = eye_ray(s, [W, H], x, y);
+    let at = |z: f32| o + d * ((z - o.z) / d.z);
+    let inside = |p: Vec3, cx: f32, m: f32| (p.x - cx).abs() < 2.0 - m && p.y.abs() < 2.0 - m;
+    let (q, bf, bb) = (at(2.0), at(1.1), at(0.9));
+    // a margin of a pixel and a half (0.1 world units at the panes)
+    let on_quad = inside(q, -1.0, 0.1);
+    let on_box = inside(bf, 1.0, 0.1) && inside(bb, 1.0, 0.1);
+    let off_quad = !inside(q, -1.0, -0.1);
+    let off_box = !inside(bf, 1.0, -0.1) && !inside(bb, 1.0, -0.1);
+    let (r, g, b) = (Vec3::X, Vec3::Y, Vec3::Z);
+    let behind_box = g * 0.25 + (g * 0.25 + b * 0.75) * 0.75;
+    match (on_quad, on_box, off_quad, off_box) {
+        (true, true, _, _) => Some((0, r * 0.5 + behind_box * 0.5)),
+        (true, _, _, true) => Some((1, r * 0.5 + b * 0.5)),
+        (_, true, true, _) => Some((2, behind_box)),
+        (_, _, true, true) => Some((3, b)),
+        _ => None,
+    }
+}
+
+#[test]
+fn transparent_surfaces_blend_back_to_front() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let s = scene();
+    let img = hdr(&gpu, &s, true);
+    let opaque = hdr(&gpu, &s, false);
+    let px = |im: &[f32], x: u32, y: u32| {
+        let i = ((y * W + x) * 4) as usize;
+        Vec3::new(im[i], im[i + 1], im[i + 2])
+    };
+    let (mut counts, mut worst) = ([0usize; 4], [0.0f32; 4]);
+    let mut opaque_worst = 0.0f32;
+    for y in 0..H {
+        for x in 0..W {
+            let Some((kind, want)) = expected(&s, x, y) else {
+                continue;
+            };
+            let got = px(&img, x, y);
+            worst[kind] = worst[kind].max((got - want).abs().max_element());
+            counts[kind] += 1;
+            // drawn opaque, the nearest surface hides the rest
+            let nearest = match kind {
+                0 | 1 => Vec3::X,
+                2 => Vec3::Y,
+                _ => Vec3::Z,
+            };
+            opaque_worst = opaque_worst.max((px(&opaque, x, y) - nearest).abs().max_element());
+        }
+    }
+    println!(
+        "transparency: pixels {counts:?} (both panes, quad, box, wall), worst error per region {worst:?}; drawn opaque: worst error {opaque_worst:e} against the nearest surface"
+    );
+    assert!(
+        counts.iter().all(|&n| n >= 20),
+        "every region must be seen: {counts:?}"
+    );
+    // RGBA16F holds these values to 2^-11 relative; the blend adds a rounding per layer
+    for (k, w) in worst.iter().enumerate() {
+        assert!(*w < 2e-3, "region {k}: blended colour off by {w}");
+    }
+    assert!(
+        opaque_worst < 2e-3,
+        "forward.blend=false: off by {opaque_worst}"
+    );
+}
