@@ -74,6 +74,72 @@ fn ao_and_the_sky_sweep_bring_a_sky_lit_frame_closer_to_the_reference() {
     );
 }
 
+/// Transparency: `cornell` with its tall block at alpha 0.4. The reference composites
+/// every surface a camera ray meets (the block's near and far faces, then the wall
+/// behind); the forward pass blends the block's triangles back to front over the
+/// opaque frame. Compared with drawing the block opaque (`forward.blend=false`) over
+/// the pixels where the two frames differ (where the block is seen), blending must
+/// lower the RMSE against the reference by at least a tenth, and it must not raise
+/// the whole image's FLIP or RMSE. Both frames scale the block's coverage, and so its
+/// shadow, by its alpha. (Measured at 160x90: 0.0710 blended against 0.0892 opaque
+/// over 469 pixels; on the same pixels the frame with the block solid is 0.1824 off
+/// its own reference, so what is left is the frame's shading of the block's faces,
+/// which blending lets only 40% through. Whole image: FLIP 0.0585 against 0.0593,
+/// RMSE 0.0383 against 0.0395.)
+#[test]
+fn blending_brings_a_transparent_object_to_the_reference() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let solid = Scene::builtin("cornell").unwrap();
+    let mut scene = solid.clone();
+    let block = scene
+        .objects
+        .iter_mut()
+        .find(|o| o.name.as_deref() == Some("tall_block"))
+        .expect("cornell has a tall block");
+    block.material.alpha = 0.4;
+    let truth =
+        reference::render(&scene, &Settings::new(W, H), None).unwrap_or_else(|e| panic!("{e}"));
+    let (blended, gpu) = gpu_hdr(gpu, &scene, &[]);
+    let (opaque, gpu) = gpu_hdr(gpu, &scene, &["forward.blend=false".to_string()]);
+    // the frame's own error on the same pixels when the block is solid
+    let solid_truth =
+        reference::render(&solid, &Settings::new(W, H), None).unwrap_or_else(|e| panic!("{e}"));
+    let (solid_frame, _) = gpu_hdr(gpu, &solid, &[]);
+    let mb = metrics::compare(&truth, &blended, 1.0).unwrap();
+    let mo = metrics::compare(&truth, &opaque, 1.0).unwrap();
+    // RMSE over the pixels where the block shows (the frames differ by > 0.01)
+    let seen: Vec<usize> = (0..truth.pixels.len())
+        .filter(|&i| (0..3).any(|c| (blended[i][c] - opaque[i][c]).abs() > 0.01))
+        .collect();
+    let rmse = |img: &[[f32; 3]], truth: &reference::Image| {
+        let sum: f64 = seen
+            .iter()
+            .flat_map(|&i| (0..3).map(move |c| (i, c)))
+            .map(|(i, c)| ((img[i][c] - truth.pixels[i][c]) as f64).powi(2))
+            .sum();
+        (sum / (3 * seen.len().max(1)) as f64).sqrt()
+    };
+    let (rb, ro) = (rmse(&blended, &truth), rmse(&opaque, &truth));
+    let rs = rmse(&solid_frame, &solid_truth);
+    println!(
+        "cornell, tall block at alpha 0.4: whole image blended FLIP {:.4}, RMSE {:.4}; drawn opaque {:.4}, {:.4}; over the {} pixels where the block shows, RMSE {rb:.4} blended, {ro:.4} opaque ({rs:.4} there with the block solid, against its own reference)",
+        mb.flip_mean,
+        mb.rmse,
+        mo.flip_mean,
+        mo.rmse,
+        seen.len()
+    );
+    assert!(seen.len() > 200, "the block should cover the frame's middle");
+    assert!(
+        rb <= 0.9 * ro,
+        "blending should lower the block's RMSE by at least a tenth"
+    );
+    assert!(
+        mb.flip_mean <= mo.flip_mean && mb.rmse <= mo.rmse,
+        "blending must not raise the whole image's error"
+    );
+}
+
 /// The fog pass is what makes the frame match a foggy reference: on the `fog` scene,
 /// turning it off (`fog.foginess=0`) must at least double the RMSE and raise FLIP
 /// by a third. (Measured at 160x90: RMSE 0.047 against 0.129, FLIP 0.155 against

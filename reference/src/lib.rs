@@ -6,8 +6,7 @@
 //!
 //! ## What is computed
 //!
-//! For the surface seen through each pixel centre (primary rays see every
-//! surface as opaque, like the pipeline's forward pass), with `N` the
+//! For each surface seen through a pixel centre (see Transparency), with `N` the
 //! interpolated vertex normal flipped to face the viewer, `V` the unit
 //! vector to the camera, and for each point light `c = colour * intensity`,
 //! `f = clamp(1 - d / radius, 0, 1)`, `L` towards the light, `v` its
@@ -32,11 +31,17 @@
 //!
 //! ## Transparency
 //!
-//! Primary rays treat all surfaces as opaque. Shadow, sky and fog-shadow
-//! rays are multiplied by `1 - alpha` for every surface (triangle) they
-//! cross, so a closed object of opacity `alpha` attenuates by
-//! `(1 - alpha)²`; `alpha = 1` blocks. Crossings of one object at the same
-//! distance (a ray through an edge shared by two triangles) count once.
+//! A camera ray composites every surface it meets, nearest first: each
+//! surface's radiance (direct, sky and emissive) is weighted by its `alpha`
+//! times the product of `1 - alpha` over the surfaces in front of it, and the
+//! fog between two surfaces by that product, up to the first opaque surface
+//! (or until less than 1e-4 of the ray is left, at most 64 surfaces), as the
+//! pipeline's forward pass blends transparent triangles back to front.
+//! Shadow, sky and fog-shadow rays are multiplied by `1 - alpha` for every
+//! surface (triangle) they cross, so a closed object of opacity `alpha`
+//! attenuates by `(1 - alpha)²`; `alpha = 1` blocks. Crossings of one object
+//! at the same distance (a ray through an edge shared by two triangles) count
+//! once.
 //!
 //! ## Convergence
 //!

@@ -1,4 +1,6 @@
 //! Helpers shared by the lightvol GPU tests.
+// each test binary uses its own subset of the helpers
+#![allow(dead_code)]
 
 use glam::{Mat4, Vec3, Vec4};
 use voxlight_scene::{Object, Scene, Shape, Transform};
