@@ -19,6 +19,7 @@ const MEASURED: &[(&str, [f32; 2], [f32; 2])] = &[
     ("single_box", [0.0104, 0.0055], [0.0155, 0.0094]),
     ("slab", [0.0169, 0.0102], [0.0058, 0.0068]),
     ("fog", [0.1553, 0.0471], [0.1412, 0.0359]),
+    ("glass", [0.1176, 0.0375], [0.1215, 0.0371]),
 ];
 
 fn limit(measured: f32) -> f32 {
@@ -129,7 +130,10 @@ fn blending_brings_a_transparent_object_to_the_reference() {
         mo.rmse,
         seen.len()
     );
-    assert!(seen.len() > 200, "the block should cover the frame's middle");
+    assert!(
+        seen.len() > 200,
+        "the block should cover the frame's middle"
+    );
     assert!(
         rb <= 0.9 * ro,
         "blending should lower the block's RMSE by at least a tenth"

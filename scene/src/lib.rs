@@ -85,6 +85,7 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ("single_box", include_str!("../scenes/single_box.ron")),
     ("slab", include_str!("../scenes/slab.ron")),
     ("fog", include_str!("../scenes/fog.ron")),
+    ("glass", include_str!("../scenes/glass.ron")),
 ];
 
 /// Name of the default built-in scene.

@@ -6,7 +6,7 @@ use voxlight_scene::{builtin_names, Scene, SceneError, Shape, BUILTIN};
 fn every_builtin_parses_and_validates() {
     assert_eq!(
         builtin_names(),
-        ["diorama", "cornell", "single_box", "slab", "fog"]
+        ["diorama", "cornell", "single_box", "slab", "fog", "glass"]
     );
     for (name, _) in BUILTIN {
         let scene = Scene::builtin(name).unwrap_or_else(|e| panic!("{name}: {e}"));
