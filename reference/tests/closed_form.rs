@@ -650,3 +650,59 @@ fn transparent_surfaces_composite_front_to_back() {
     );
     assert!(worst < 1e-5, "compositing off by {worst:e}");
 }
+
+/// (h') Fog behind a transparent surface: under a sun from straight above,
+/// whose shadow rays run parallel to a pane of alpha 0.4 (so nothing shadows
+/// the fog), the scattered light in front of the pane counts whole and the
+/// light behind it, up to the opaque wall, by `1 - alpha`; the pane's and the
+/// wall's emission are dimmed by the fog to each and weighted 0.4 and 0.6:
+/// `c / 4π ((1 - e^-σt_p) + 0.6 (e^-σt_p - e^-σt_w)) + 0.4 E_p e^-σt_p +
+/// 0.6 E_w e^-σt_w`. A constant integrand makes every fog sample exact.
+#[test]
+fn fog_behind_a_transparent_surface_is_dimmed_by_it() {
+    let sc = scene(
+        r#"(
+        camera: (position: (0, 0, 10), target: (0, 0, 0), fov: 30),
+        sky: (intensity: 0),
+        sun: (direction: (0, -1, 0), colour: (1, 1, 1), intensity: 2),
+        fog_density: 0.15,
+        objects: [
+            (shape: Quad(size: (3, 3)), transform: (translation: (0, 0, 4)),
+             material: (albedo: (0, 0, 0), specular: 0, emissive: (0.5, 0.2, 0), alpha: 0.4)),
+            (shape: Box(size: (60, 60, 1)), transform: (translation: (0, 0, -0.5)),
+             material: (albedo: (0, 0, 0), specular: 0, emissive: (0, 0.1, 0.3))),
+        ],
+    )"#,
+    );
+    let sigma = sc.fog_density;
+    let st = settings(16, 12, Terms::ALL);
+    let img = render(&sc, &st, None).unwrap();
+    let scatter = Vec3::splat(2.0) / (4.0 * std::f32::consts::PI);
+    let (ep, ew) = (Vec3::new(0.5, 0.2, 0.0), Vec3::new(0.0, 0.1, 0.3));
+    let (mut worst, mut n) = (0.0f32, 0);
+    for y in 0..st.height {
+        for x in 0..st.width {
+            let (o, d) = camera_ray(
+                &sc.camera,
+                st.width,
+                st.height,
+                x as f32 + 0.5,
+                y as f32 + 0.5,
+            );
+            let (tp, tw) = ((4.0 - o.z) / d.z, -o.z / d.z);
+            let p = o + d * tp;
+            if p.x.abs() > 1.4 || p.y.abs() > 1.4 {
+                continue;
+            }
+            let (fp, fw) = ((-sigma * tp).exp(), (-sigma * tw).exp());
+            let expect =
+                scatter * ((1.0 - fp) + 0.6 * (fp - fw)) + ep * (0.4 * fp) + ew * (0.6 * fw);
+            let got = Vec3::from(img.pixel(x, y).unwrap());
+            worst = worst.max(((got - expect) / expect.max_element()).abs().max_element());
+            n += 1;
+        }
+    }
+    println!("fog behind a pane: {n} pixels, worst relative error {worst:.2e}");
+    assert!(n > 20, "too few pixels behind the pane: {n}");
+    assert!(worst < 1e-4, "off by {worst:e}");
+}
