@@ -6,7 +6,9 @@
 //! green) in front of an opaque blue wall, and the near quad is listed first, so a
 //! draw in scene order would blend it under the box. Three regions have closed forms:
 //! both panes `0.5 R + 0.5 (0.25 G + 0.75 (0.25 G + 0.75 B))`, the box alone
-//! `0.25 G + 0.75 (0.25 G + 0.75 B)`, the quad alone `0.5 R + 0.5 B`.
+//! `0.25 G + 0.75 (0.25 G + 0.75 B)`, the quad alone `0.5 R + 0.5 B`. An opaque white
+//! block in front of the quad's upper left must hide everything behind it
+//! (the transparent draw is depth-tested against the opaque surfaces).
 
 mod common;
 
@@ -53,6 +55,14 @@ fn scene() -> Scene {
             ),
             emitter(
                 Shape::Box {
+                    size: [0.6, 0.6, 0.6],
+                },
+                [-1.4, 0.85, 4.0],
+                [1.0, 1.0, 1.0],
+                1.0,
+            ),
+            emitter(
+                Shape::Box {
                     size: [40.0, 40.0, 1.0],
                 },
                 [0.0, 0.0, -0.5],
@@ -93,12 +103,24 @@ fn hdr(gpu: &Gpu, s: &Scene, blend: bool) -> Vec<f32> {
     decode_f16(&cg.read_texture(gpu, HDR, 0).unwrap())
 }
 
-/// Per pixel clear of every pane edge: which region it is in (0 both panes, 1 the
-/// quad alone, 2 the box alone, 3 the wall alone) and its closed-form colour.
+/// Per pixel clear of every edge: which region it is in (0 both panes, 1 the quad
+/// alone, 2 the box alone, 3 the wall alone, 4 the opaque block) and its closed-form
+/// colour.
 fn expected(s: &Scene, x: u32, y: u32) -> Option<(usize, Vec3)> {
     let (o, d) = eye_ray(s, [W, H], x, y);
     let at = |z: f32| o + d * ((z - o.z) / d.z);
     let inside = |p: Vec3, cx: f32, m: f32| (p.x - cx).abs() < 2.0 - m && p.y.abs() < 2.0 - m;
+    // the block's front face (z = 4.3, x -1.7..-1.1, y 0.55..1.15), in front of the
+    // quad's upper left
+    let f = at(4.3);
+    let block = |m: f32| (f.x + 1.4).abs() < 0.3 - m && (f.y - 0.85).abs() < 0.3 - m;
+    if block(0.03) {
+        return Some((4, Vec3::ONE));
+    }
+    // near the block's edges and sides: no closed form
+    if block(-0.15) {
+        return None;
+    }
     let (q, bf, bb) = (at(2.0), at(1.1), at(0.9));
     // a margin of a pixel and a half (0.1 world units at the panes)
     let on_quad = inside(q, -1.0, 0.1);
@@ -126,7 +148,7 @@ fn transparent_surfaces_blend_back_to_front() {
         let i = ((y * W + x) * 4) as usize;
         Vec3::new(im[i], im[i + 1], im[i + 2])
     };
-    let (mut counts, mut worst) = ([0usize; 4], [0.0f32; 4]);
+    let (mut counts, mut worst) = ([0usize; 5], [0.0f32; 5]);
     let mut opaque_worst = 0.0f32;
     for y in 0..H {
         for x in 0..W {
@@ -140,13 +162,14 @@ fn transparent_surfaces_blend_back_to_front() {
             let nearest = match kind {
                 0 | 1 => Vec3::X,
                 2 => Vec3::Y,
-                _ => Vec3::Z,
+                3 => Vec3::Z,
+                _ => Vec3::ONE,
             };
             opaque_worst = opaque_worst.max((px(&opaque, x, y) - nearest).abs().max_element());
         }
     }
     println!(
-        "transparency: pixels {counts:?} (both panes, quad, box, wall), worst error per region {worst:?}; drawn opaque: worst error {opaque_worst:e} against the nearest surface"
+        "transparency: pixels {counts:?} (both panes, quad, box, wall, opaque block), worst error per region {worst:?}; drawn opaque: worst error {opaque_worst:e} against the nearest surface"
     );
     assert!(
         counts.iter().all(|&n| n >= 20),

@@ -382,12 +382,29 @@ impl Bvh {
     }
 
     /// The nearest hit along `o + t d` with `t` in `(tmin, tmax)`.
+    #[cfg(test)]
     pub fn closest(&self, o: Vec3, d: Vec3, tmin: f32, tmax: f32) -> Option<Hit> {
+        self.closest_where(o, d, tmin, tmax, |_, _| true)
+    }
+
+    /// The nearest hit along `o + t d` with `t` in `(tmin, tmax)` for which
+    /// `accept(object, t)` holds.
+    pub fn closest_where(
+        &self,
+        o: Vec3,
+        d: Vec3,
+        tmin: f32,
+        tmax: f32,
+        accept: impl Fn(u32, f32) -> bool,
+    ) -> Option<Hit> {
         let mut best: Option<Hit> = None;
         self.traverse(o, d, tmin, tmax, |range, tmax| {
             let mut tmax = tmax;
             for i in range {
-                if let Some((t, u, v)) = self.tris[i].intersect(o, d, tmin, tmax) {
+                if let Some((t, u, v)) = self.tris[i]
+                    .intersect(o, d, tmin, tmax)
+                    .filter(|&(t, _, _)| accept(self.tris[i].object, t))
+                {
                     tmax = t;
                     best = Some(Hit {
                         t,

@@ -156,8 +156,16 @@ impl Ctx<'_> {
         self.bvh.transmittance(from, d / len, 0.0, len, &self.alpha)
     }
 
-    fn surface(&self, o: Vec3, d: Vec3, tmin: f32) -> Option<Surface> {
-        let hit = self.bvh.closest(o, d, tmin, f32::INFINITY)?;
+    /// The nearest surface on `o + t d` with `t > tmin` that `accept(object,
+    /// t)` lets through.
+    fn surface(
+        &self,
+        o: Vec3,
+        d: Vec3,
+        tmin: f32,
+        accept: impl Fn(u32, f32) -> bool,
+    ) -> Option<Surface> {
+        let hit = self.bvh.closest_where(o, d, tmin, f32::INFINITY, accept)?;
         let tri = &self.bvh.tris[hit.tri as usize];
         let p = tri.v0 + tri.e1 * hit.u + tri.e2 * hit.v;
         let mut ng = tri.geometric_normal().normalize_or(Vec3::Z);
@@ -257,16 +265,33 @@ impl Ctx<'_> {
     fn layers(&self, o: Vec3, d: Vec3) -> (Vec<(Surface, f32)>, f32) {
         let mut out = Vec::new();
         let mut through = 1.0f32;
-        let mut tmin = 0.0f32;
-        while let Some(s) = self.surface(o, d, tmin) {
+        // the distance of the last surface and the objects met there: a
+        // surface of another object at the same distance (a face lying on
+        // another) is still met, a second triangle of one already met (a ray
+        // through a shared edge) is not
+        let (mut t_at, mut eps, mut met) = (0.0f32, 0.0f32, Vec::<u32>::new());
+        let mut first = true;
+        loop {
+            let tmin = if first { 0.0 } else { t_at - eps };
+            let s = self.surface(o, d, tmin, |object, t| {
+                first || t > t_at + eps || !met.contains(&object)
+            });
+            let Some(s) = s else { break };
+            if first || s.t > t_at + eps {
+                (t_at, eps) = (s.t, offset_eps(s.p));
+                met.clear();
+            }
+            first = false;
+            met.push(s.object as u32);
             let alpha = self.alpha[s.object];
-            // the next surface lies beyond this one by more than the offset of
-            // secondary rays (a ray through a shared edge meets it once)
-            tmin = s.t + offset_eps(s.p);
+            if alpha <= 0.0 {
+                continue;
+            }
             let w = through * alpha;
             through *= 1.0 - alpha;
             out.push((s, w));
             if through < MIN_TRANSMITTANCE || out.len() >= MAX_LAYERS {
+                // what is left of the ray is dropped
                 through = 0.0;
                 break;
             }

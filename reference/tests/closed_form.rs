@@ -571,7 +571,7 @@ fn sky_under_sphere_and_sheet() {
         ],
     )"#,
     );
-    // Seen from below the sheet (primary rays see it as opaque).
+    // Seen from below the sheet, looking away from it: the camera sees only the floor.
     let img = voxlight_reference::render_sky_visibility(&sheet, &settings(8, 6, Terms::SKY), None)
         .unwrap();
     let worst = img
@@ -657,7 +657,10 @@ fn transparent_surfaces_composite_front_to_back() {
 /// light behind it, up to the opaque wall, by `1 - alpha`; the pane's and the
 /// wall's emission are dimmed by the fog to each and weighted 0.4 and 0.6:
 /// `c / 4π ((1 - e^-σt_p) + 0.6 (e^-σt_p - e^-σt_w)) + 0.4 E_p e^-σt_p +
-/// 0.6 E_w e^-σt_w`. A constant integrand makes every fog sample exact.
+/// 0.6 E_w e^-σt_w`. The wall covers only the left half, so on the right
+/// the fog behind the pane runs to infinity: `c / 4π ((1 - e^-σt_p) + 0.6
+/// e^-σt_p) + 0.4 E_p e^-σt_p`. A constant integrand makes every fog sample
+/// exact.
 #[test]
 fn fog_behind_a_transparent_surface_is_dimmed_by_it() {
     let sc = scene(
@@ -669,7 +672,7 @@ fn fog_behind_a_transparent_surface_is_dimmed_by_it() {
         objects: [
             (shape: Quad(size: (3, 3)), transform: (translation: (0, 0, 4)),
              material: (albedo: (0, 0, 0), specular: 0, emissive: (0.5, 0.2, 0), alpha: 0.4)),
-            (shape: Box(size: (60, 60, 1)), transform: (translation: (0, 0, -0.5)),
+            (shape: Box(size: (30, 60, 1)), transform: (translation: (-15, 0, -0.5)),
              material: (albedo: (0, 0, 0), specular: 0, emissive: (0, 0.1, 0.3))),
         ],
     )"#,
@@ -679,7 +682,7 @@ fn fog_behind_a_transparent_surface_is_dimmed_by_it() {
     let img = render(&sc, &st, None).unwrap();
     let scatter = Vec3::splat(2.0) / (4.0 * std::f32::consts::PI);
     let (ep, ew) = (Vec3::new(0.5, 0.2, 0.0), Vec3::new(0.0, 0.1, 0.3));
-    let (mut worst, mut n) = (0.0f32, 0);
+    let (mut worst, mut n) = (0.0f32, [0usize; 2]);
     for y in 0..st.height {
         for x in 0..st.width {
             let (o, d) = camera_ray(
@@ -690,19 +693,86 @@ fn fog_behind_a_transparent_surface_is_dimmed_by_it() {
                 y as f32 + 0.5,
             );
             let (tp, tw) = ((4.0 - o.z) / d.z, -o.z / d.z);
-            let p = o + d * tp;
-            if p.x.abs() > 1.4 || p.y.abs() > 1.4 {
+            let (p, w) = (o + d * tp, o + d * tw);
+            if p.x.abs() > 1.4 || p.y.abs() > 1.4 || w.x.abs() < 0.1 {
                 continue;
             }
-            let (fp, fw) = ((-sigma * tp).exp(), (-sigma * tw).exp());
+            let fp = (-sigma * tp).exp();
+            // behind the pane: the wall (left), or nothing (right)
+            let fw = if w.x < 0.0 { (-sigma * tw).exp() } else { 0.0 };
             let expect =
                 scatter * ((1.0 - fp) + 0.6 * (fp - fw)) + ep * (0.4 * fp) + ew * (0.6 * fw);
             let got = Vec3::from(img.pixel(x, y).unwrap());
             worst = worst.max(((got - expect) / expect.max_element()).abs().max_element());
+            n[usize::from(w.x > 0.0)] += 1;
+        }
+    }
+    println!(
+        "fog behind a pane: {n:?} pixels (the wall behind, nothing behind), worst relative error {worst:.2e}"
+    );
+    assert!(
+        n.iter().all(|&k| k > 10),
+        "too few pixels behind the pane: {n:?}"
+    );
+    assert!(worst < 1e-4, "off by {worst:e}");
+}
+
+/// (h'') A transparent block standing on an opaque floor: its bottom face and
+/// the floor's top are one plane. Seen from above through the block (top face
+/// alpha 0.5, emissive red, no diffuse), the floor under it must be the lit
+/// floor top, not the floor's shadowed underside: the pixel is
+/// `0.5 R + 0.25 R + 0.25 D` if the ray meets the block's bottom before the
+/// floor, or `0.5 R + 0.5 D` if it meets the floor first (the two orders of
+/// coincident surfaces), with `D = c f² cos · 0.5` the floor's direct light
+/// through the block's top face.
+#[test]
+fn a_transparent_block_on_a_floor_shows_the_lit_floor() {
+    let sc = scene(
+        r#"(
+        camera: (position: (0, 10, 0.001), target: (0, 0, 0), fov: 12),
+        sky: (intensity: 0),
+        lights: [(position: (0, 6, 0), colour: (1, 1, 1), intensity: 3, radius: 12)],
+        objects: [
+            (shape: Box(size: (20, 1, 20)), transform: (translation: (0, -0.5, 0)),
+             material: (albedo: (1, 1, 1), specular: 0)),
+            (shape: Box(size: (2, 2, 2)), transform: (translation: (0, 1, 0)),
+             material: (albedo: (0, 0, 0), specular: 0, emissive: (1, 0, 0), alpha: 0.5)),
+        ],
+    )"#,
+    );
+    let st = settings(12, 12, Terms::ALL);
+    let img = render(&sc, &st, None).unwrap();
+    let light = sc.lights[0];
+    let lp = Vec3::from(light.position);
+    let (mut n, mut worst) = (0, 0.0f32);
+    for y in 0..st.height {
+        for x in 0..st.width {
+            let Some((p, _, _)) = floor_point(&sc, &img, x, y) else {
+                continue;
+            };
+            if p.x.abs() > 0.9 || p.z.abs() > 0.9 {
+                continue;
+            }
+            let to = lp - p;
+            let dist = to.length();
+            let f = light.falloff(dist);
+            let lit = light.intensity * f * f * (to.y / dist) * 0.5;
+            let a = Vec3::new(0.75, 0.0, 0.0) + Vec3::splat(0.25 * lit);
+            let b = Vec3::new(0.5, 0.0, 0.0) + Vec3::splat(0.5 * lit);
+            let got = Vec3::from(img.pixel(x, y).unwrap());
+            let e = (got - a)
+                .abs()
+                .max_element()
+                .min((got - b).abs().max_element());
+            worst = worst.max(e);
             n += 1;
         }
     }
-    println!("fog behind a pane: {n} pixels, worst relative error {worst:.2e}");
-    assert!(n > 20, "too few pixels behind the pane: {n}");
+    println!("transparent block on a floor: {n} pixels, worst error {worst:.2e} (lit floor {:.3} under it)", {
+        let d = 6.0f32;
+        let f = light.falloff(d);
+        light.intensity * f * f * 0.5
+    });
+    assert!(n >= 16, "too few pixels under the block: {n}");
     assert!(worst < 1e-4, "off by {worst:e}");
 }

@@ -35,8 +35,8 @@ fn vs_main(@location(0) position: vec3<f32>, @location(1) normal: vec3<f32>, @lo
     return out;
 }
 
-@fragment
-fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+// The shaded colour (rgb) and the object's alpha.
+fn shade(in: VsOut, front: bool) -> vec4<f32> {
     let o = objects[in.object];
     var n = normalize(in.normal);
     if (!front) {
@@ -61,6 +61,17 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
     }
     let albedo = o.albedo_alpha.rgb;
     let colour = albedo * (diffuse + frame.sky.rgb * fwd[0].z * sky_visibility(in.world, n)) + o.emissive_specular.w * specular + o.emissive_specular.rgb;
-    // alpha: the blend weight of a transparent surface (the opaque draw ignores it)
     return vec4<f32>(colour, o.albedo_alpha.a);
+}
+
+// The opaque draw: the target's alpha is 1.
+@fragment
+fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    return vec4<f32>(shade(in, front).rgb, 1.0);
+}
+
+// The transparent draw: alpha is the blend weight.
+@fragment
+fn fs_transparent(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
+    return shade(in, front);
 }
