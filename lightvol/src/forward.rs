@@ -251,7 +251,11 @@ impl Node for ForwardNode {
         "forward"
     }
     fn technique(&self) -> &str {
-        "forward, one volume sample per pixel"
+        if self.params.blend {
+            "forward, one volume sample per pixel, transparency blended"
+        } else {
+            "forward, one volume sample per pixel, all opaque"
+        }
     }
     fn declare(&self, d: &mut Declare) {
         use wgpu::{BufferUsages as B, TextureUsages as T};
