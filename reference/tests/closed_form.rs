@@ -16,6 +16,24 @@ fn settings(w: u32, h: u32, terms: Terms) -> Settings {
     }
 }
 
+/// The camera ray through the centre of every pixel of `st`, row by row:
+/// `(x, y, origin, direction)`.
+fn pixel_rays(scene: &Scene, st: &Settings) -> Vec<(u32, u32, Vec3, Vec3)> {
+    (0..st.height)
+        .flat_map(|y| (0..st.width).map(move |x| (x, y)))
+        .map(|(x, y)| {
+            let (o, d) = camera_ray(
+                &scene.camera,
+                st.width,
+                st.height,
+                x as f32 + 0.5,
+                y as f32 + 0.5,
+            );
+            (x, y, o, d)
+        })
+        .collect()
+}
+
 /// The floor point `(y = 0)` seen through pixel `(x, y)`, with the ray.
 fn floor_point(scene: &Scene, img: &Image, x: u32, y: u32) -> Option<(Vec3, Vec3, f32)> {
     let (o, d) = camera_ray(
@@ -611,35 +629,25 @@ fn transparent_surfaces_composite_front_to_back() {
     let (r, g, b) = (Vec3::X, Vec3::Y, Vec3::Z);
     let behind_box = g * 0.25 + (g * 0.25 + b * 0.75) * 0.75;
     let (mut counts, mut worst) = ([0usize; 4], 0.0f32);
-    for y in 0..st.height {
-        for x in 0..st.width {
-            let (o, d) = camera_ray(
-                &sc.camera,
-                st.width,
-                st.height,
-                x as f32 + 0.5,
-                y as f32 + 0.5,
-            );
-            // where the ray meets each pane's plane, with a margin at the edges
-            let at = |z: f32| o + d * ((z - o.z) / d.z);
-            let inside =
-                |p: Vec3, cx: f32, m: f32| (p.x - cx).abs() < 2.0 - m && p.y.abs() < 2.0 - m;
-            let (q, bf, bb) = (at(2.0), at(1.1), at(0.9));
-            let on_quad = inside(q, -1.0, 0.1);
-            let on_box = inside(bf, 1.0, 0.1) && inside(bb, 1.0, 0.1);
-            let off_quad = !inside(q, -1.0, -0.1);
-            let off_box = !inside(bf, 1.0, -0.1) && !inside(bb, 1.0, -0.1);
-            let (kind, expect) = match (on_quad, on_box, off_quad, off_box) {
-                (true, true, _, _) => (0, r * 0.5 + behind_box * 0.5),
-                (true, _, _, true) => (1, r * 0.5 + b * 0.5),
-                (_, true, true, _) => (2, behind_box),
-                (_, _, true, true) => (3, b),
-                _ => continue,
-            };
-            let got = Vec3::from(img.pixel(x, y).unwrap());
-            worst = worst.max((got - expect).abs().max_element());
-            counts[kind] += 1;
-        }
+    for (x, y, o, d) in pixel_rays(&sc, &st) {
+        // where the ray meets each pane's plane, with a margin at the edges
+        let at = |z: f32| o + d * ((z - o.z) / d.z);
+        let inside = |p: Vec3, cx: f32, m: f32| (p.x - cx).abs() < 2.0 - m && p.y.abs() < 2.0 - m;
+        let (q, bf, bb) = (at(2.0), at(1.1), at(0.9));
+        let on_quad = inside(q, -1.0, 0.1);
+        let on_box = inside(bf, 1.0, 0.1) && inside(bb, 1.0, 0.1);
+        let off_quad = !inside(q, -1.0, -0.1);
+        let off_box = !inside(bf, 1.0, -0.1) && !inside(bb, 1.0, -0.1);
+        let (kind, expect) = match (on_quad, on_box, off_quad, off_box) {
+            (true, true, _, _) => (0, r * 0.5 + behind_box * 0.5),
+            (true, _, _, true) => (1, r * 0.5 + b * 0.5),
+            (_, true, true, _) => (2, behind_box),
+            (_, _, true, true) => (3, b),
+            _ => continue,
+        };
+        let got = Vec3::from(img.pixel(x, y).unwrap());
+        worst = worst.max((got - expect).abs().max_element());
+        counts[kind] += 1;
     }
     println!(
         "transparent panes: {counts:?} pixels (both, quad, box, wall), worst error {worst:.2e}"
@@ -683,29 +691,19 @@ fn fog_behind_a_transparent_surface_is_dimmed_by_it() {
     let scatter = Vec3::splat(2.0) / (4.0 * std::f32::consts::PI);
     let (ep, ew) = (Vec3::new(0.5, 0.2, 0.0), Vec3::new(0.0, 0.1, 0.3));
     let (mut worst, mut n) = (0.0f32, [0usize; 2]);
-    for y in 0..st.height {
-        for x in 0..st.width {
-            let (o, d) = camera_ray(
-                &sc.camera,
-                st.width,
-                st.height,
-                x as f32 + 0.5,
-                y as f32 + 0.5,
-            );
-            let (tp, tw) = ((4.0 - o.z) / d.z, -o.z / d.z);
-            let (p, w) = (o + d * tp, o + d * tw);
-            if p.x.abs() > 1.4 || p.y.abs() > 1.4 || w.x.abs() < 0.1 {
-                continue;
-            }
-            let fp = (-sigma * tp).exp();
-            // behind the pane: the wall (left), or nothing (right)
-            let fw = if w.x < 0.0 { (-sigma * tw).exp() } else { 0.0 };
-            let expect =
-                scatter * ((1.0 - fp) + 0.6 * (fp - fw)) + ep * (0.4 * fp) + ew * (0.6 * fw);
-            let got = Vec3::from(img.pixel(x, y).unwrap());
-            worst = worst.max(((got - expect) / expect.max_element()).abs().max_element());
-            n[usize::from(w.x > 0.0)] += 1;
+    for (x, y, o, d) in pixel_rays(&sc, &st) {
+        let (tp, tw) = ((4.0 - o.z) / d.z, -o.z / d.z);
+        let (p, w) = (o + d * tp, o + d * tw);
+        if p.x.abs() > 1.4 || p.y.abs() > 1.4 || w.x.abs() < 0.1 {
+            continue;
         }
+        let fp = (-sigma * tp).exp();
+        // behind the pane: the wall (left), or nothing (right)
+        let fw = if w.x < 0.0 { (-sigma * tw).exp() } else { 0.0 };
+        let expect = scatter * ((1.0 - fp) + 0.6 * (fp - fw)) + ep * (0.4 * fp) + ew * (0.6 * fw);
+        let got = Vec3::from(img.pixel(x, y).unwrap());
+        worst = worst.max(((got - expect) / expect.max_element()).abs().max_element());
+        n[usize::from(w.x > 0.0)] += 1;
     }
     println!(
         "fog behind a pane: {n:?} pixels (the wall behind, nothing behind), worst relative error {worst:.2e}"
