@@ -9,6 +9,10 @@
 //! `0.25 G + 0.75 (0.25 G + 0.75 B)`, the quad alone `0.5 R + 0.5 B`. An opaque white
 //! block in front of the quad's upper left must hide everything behind it
 //! (the transparent draw is depth-tested against the opaque surfaces).
+//!
+//! Measured: error 0 in every region (these weights and colours are exact in fp16).
+//! Sorting the transparent triangles front to back instead failed the test by 0.22
+//! (behind both panes), and drawing them without the depth test by 0.5 (at the block).
 
 mod common;
 
@@ -175,7 +179,7 @@ fn transparent_surfaces_blend_back_to_front() {
         counts.iter().all(|&n| n >= 20),
         "every region must be seen: {counts:?}"
     );
-    // RGBA16F holds these values to 2^-11 relative; the blend adds a rounding per layer
+    // the limit allows RGBA16F's rounding (2^-11 relative) at each blended layer
     for (k, w) in worst.iter().enumerate() {
         assert!(*w < 2e-3, "region {k}: blended colour off by {w}");
     }

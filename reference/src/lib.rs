@@ -35,8 +35,12 @@
 //! surface's radiance (direct, sky and emissive) is weighted by its `alpha`
 //! times the product of `1 - alpha` over the surfaces in front of it, and the
 //! fog between two surfaces by that product, up to the first opaque surface
-//! (or until less than 1e-4 of the ray is left, at most 64 surfaces), as the
-//! pipeline's forward pass blends transparent triangles back to front.
+//! (or until less than 1e-4 of the ray is left, at most 64 surfaces). The
+//! pipeline's forward pass blends the surfaces the same way; its fog
+//! composite does not. Alpha-0 surfaces are skipped; a face lying on another
+//! object's face (a block standing on a floor) is still met, in either order;
+//! a second triangle of one object at the same distance (a shared edge) is
+//! not.
 //! Shadow, sky and fog-shadow rays are multiplied by `1 - alpha` for every
 //! surface (triangle) they cross, so a closed object of opacity `alpha`
 //! attenuates by `(1 - alpha)²`; `alpha = 1` blocks. Crossings of one object

@@ -607,7 +607,7 @@ fn sky_under_sphere_and_sheet() {
 /// panes a pixel is `0.5 R + 0.5 (0.25 G + 0.75 (0.25 G + 0.75 B))`, through
 /// the box alone `0.25 G + 0.75 (0.25 G + 0.75 B)`, through the quad alone
 /// `0.5 R + 0.5 B`. The near pane is listed first, so scene order is not
-/// draw order.
+/// draw order. Measured: error 0.
 #[test]
 fn transparent_surfaces_composite_front_to_back() {
     let sc = scene(
@@ -668,7 +668,7 @@ fn transparent_surfaces_composite_front_to_back() {
 /// 0.6 E_w e^-σt_w`. The wall covers only the left half, so on the right
 /// the fog behind the pane runs to infinity: `c / 4π ((1 - e^-σt_p) + 0.6
 /// e^-σt_p) + 0.4 E_p e^-σt_p`. A constant integrand makes every fog sample
-/// exact.
+/// exact. Measured: 8e-8 relative.
 #[test]
 fn fog_behind_a_transparent_surface_is_dimmed_by_it() {
     let sc = scene(
@@ -722,7 +722,9 @@ fn fog_behind_a_transparent_surface_is_dimmed_by_it() {
 /// `0.5 R + 0.25 R + 0.25 D` if the ray meets the block's bottom before the
 /// floor, or `0.5 R + 0.5 D` if it meets the floor first (the two orders of
 /// coincident surfaces), with `D = c f² cos · 0.5` the floor's direct light
-/// through the block's top face.
+/// through the block's top face. Measured: 6e-8. (Skipping every surface
+/// within the secondary-ray offset of the last one, which shades the floor's
+/// shadowed underside instead, failed it by 9.4e-2.)
 #[test]
 fn a_transparent_block_on_a_floor_shows_the_lit_floor() {
     let sc = scene(
