@@ -82,8 +82,8 @@ fn ao_and_the_sky_sweep_bring_a_sky_lit_frame_closer_to_the_reference() {
 /// the pixels where the two frames differ (where the block is seen), blending must
 /// lower the RMSE against the reference by at least a tenth, and it must not raise
 /// the whole image's FLIP or RMSE. Both frames scale the block's coverage, and so its
-/// shadow, by its alpha. (Measured at 160x90: 0.0637 blended against 0.0923 opaque
-/// over 469 pixels; on the same pixels the frame with the block solid is 0.1824 off
+/// shadow, by its alpha. (Measured at 160x90: 0.0637 blended against 0.0925 opaque
+/// over 465 pixels; on the same pixels the frame with the block solid is 0.1812 off
 /// its own reference, so what is left is the frame's shading of the block's faces,
 /// which blending lets only 40% through. Whole image: FLIP 0.0571 against 0.0606,
 /// RMSE 0.0379 against 0.0397.)

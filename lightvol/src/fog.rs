@@ -12,7 +12,7 @@ use voxlight_graph::{
 use voxlight_scene::Scene;
 use voxlight_voxel::slots::{FRAME, PLACEMENT};
 
-use crate::forward::{DEPTH, HDR};
+use crate::forward::{DEPTH, HDR, TRANSPARENT, TRANSPARENT_DISTANCE};
 use crate::fullscreen::{pass, pipeline};
 use crate::splat::{SH0, SH1};
 
@@ -99,9 +99,13 @@ struct Prepared {
 /// centres, what the forward pass shades with). Four passes: the march at `height` rows, each
 /// pixel of a 2x2 block offsetting its samples by a different quarter step; a
 /// horizontal and a vertical gaussian blur; and, at the output resolution,
-/// `hdr * exp(-sigma t) + scattered` with `t` from the z buffer. With no fog
-/// (density or foginess 0) only the composite runs, and it copies [`HDR`]
-/// unchanged. Light outside the volume does not scatter.
+/// `hdr * exp(-sigma t) + scattered` with `t` from the z buffer. The composite then
+/// lays the forward pass's transparent layers ([`TRANSPARENT`],
+/// [`TRANSPARENT_DISTANCE`]) over it, dimmed to their mean distance, with the light
+/// scattered in front of them (the march's, times the fraction of its extinction
+/// integral before that distance). With no fog (density or foginess 0) only the
+/// composite runs: [`HDR`] with the transparent layers over it, and a copy of
+/// [`HDR`] where there are none. Light outside the volume does not scatter.
 pub struct FogNode {
     size: [u32; 2],
     /// The scene's `fog_density`. The shader reads it from the `frame` uniform
@@ -175,6 +179,8 @@ impl Node for FogNode {
             .read(PLACEMENT, wgpu::BufferUsages::UNIFORM)
             .read(HDR, T::TEXTURE_BINDING)
             .read(DEPTH, T::TEXTURE_BINDING)
+            .read(TRANSPARENT, T::TEXTURE_BINDING)
+            .read(TRANSPARENT_DISTANCE, T::TEXTURE_BINDING)
             .read(SH0, T::TEXTURE_BINDING)
             .read(SH1, T::TEXTURE_BINDING);
         let lo = self.params.march_size(self.size);
@@ -253,8 +259,11 @@ impl Node for FogNode {
                 (2, R::TextureView(depth)),
                 (5, R::Sampler(&sampler)),
                 (6, uniform.as_entire_binding()),
+                (1, placement.as_entire_binding()),
                 (8, R::TextureView(r.view(HDR)?)),
                 (9, R::TextureView(scatter)),
+                (10, R::TextureView(r.view(TRANSPARENT)?)),
+                (11, R::TextureView(r.view(TRANSPARENT_DISTANCE)?)),
             ],
         );
         self.prepared = Some(Prepared {

@@ -1,8 +1,10 @@
 //! The forward node: rasterize the scene, sample SH0/SH1 once per pixel, and darken
 //! the sky ambient by the talk's world-space AO from the coverage pyramid and, if
 //! asked, by a skylight volume ([`SKYLIGHT`]). Transparent objects (alpha < 1) are
-//! drawn after the opaque ones, back to front, each surface blended over what is
-//! behind it with its alpha: the talk's reason for going "back to forward".
+//! drawn after the opaque ones, back to front, into layers of their own
+//! ([`TRANSPARENT`], [`TRANSPARENT_DISTANCE`]), each surface laid over the ones behind
+//! it with its alpha; the fog node lays them over the fogged frame. Transparent
+//! surfaces were the talk's reason for going "back to forward".
 
 use serde::{Deserialize, Serialize};
 use voxlight_graph::params::{self, Params};
@@ -21,6 +23,15 @@ use voxlight_pyramid::PYRAMID;
 pub const HDR: TextureSlot = Slot::new("hdr");
 /// Depth of the forward pass, Depth32Float.
 pub const DEPTH: TextureSlot = Slot::new("depth");
+/// The transparent surfaces, composited back to front on their own, RGBA16F: rgb the
+/// premultiplied colour `sum of alpha_i colour_i prod_(j in front) (1 - alpha_j)`, a the
+/// fraction of what is behind them that they let through, `prod (1 - alpha_i)`. The
+/// fog node lays them over the fogged opaque frame.
+pub const TRANSPARENT: TextureSlot = Slot::new("transparent");
+/// The transparent surfaces' distances from the eye, weighted like their colours in
+/// [`TRANSPARENT`] (channel 0); divided by `1 - TRANSPARENT.a` it is their mean
+/// distance, which the fog node dims them to.
+pub const TRANSPARENT_DISTANCE: TextureSlot = Slot::new("transparent_distance");
 /// How much of the sky above reaches each voxel, in channel 0 of a filterable 3D
 /// texture over the light volume's box; read when `forward.skylight` is on (the
 /// `voxlight-shadow` crate's sky sweep writes it).
@@ -138,28 +149,43 @@ struct ForwardPipeline {
     draw: SceneDraw,
 }
 
-/// The forward pipeline. Opaque: depth test and write, no blending. Transparent
-/// (objects with alpha < 1, drawn back to front after the opaque ones): depth test
-/// against the opaque surfaces without writing depth, and each fragment blended over
-/// the colour behind it, `alpha * colour + (1 - alpha) * behind`.
+/// The forward pipeline. Opaque: into [`HDR`], depth test and write, no blending.
+/// Transparent (objects with alpha < 1, drawn back to front after the opaque ones):
+/// into [`TRANSPARENT`] and [`TRANSPARENT_DISTANCE`], depth-tested against the opaque
+/// surfaces without writing depth, each fragment laid over the ones behind it.
 fn forward_pipeline(
     device: &wgpu::Device,
     module: &wgpu::ShaderModule,
     transparent: bool,
 ) -> wgpu::RenderPipeline {
-    let blend = transparent.then_some(wgpu::BlendState {
-        color: wgpu::BlendComponent {
-            src_factor: wgpu::BlendFactor::SrcAlpha,
-            dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
-            operation: wgpu::BlendOperation::Add,
-        },
-        // the target's alpha stays 1
-        alpha: wgpu::BlendComponent {
-            src_factor: wgpu::BlendFactor::Zero,
-            dst_factor: wgpu::BlendFactor::One,
-            operation: wgpu::BlendOperation::Add,
-        },
-    });
+    // transparent: each fragment laid over what is behind it, `alpha * colour + (1 -
+    // alpha) * behind`, and the target's alpha multiplied by `1 - alpha`
+    let over = wgpu::BlendComponent {
+        src_factor: wgpu::BlendFactor::SrcAlpha,
+        dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
+        operation: wgpu::BlendOperation::Add,
+    };
+    let keep_through = wgpu::BlendComponent {
+        src_factor: wgpu::BlendFactor::Zero,
+        dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
+        operation: wgpu::BlendOperation::Add,
+    };
+    let target = |blend| {
+        Some(wgpu::ColorTargetState {
+            format: wgpu::TextureFormat::Rgba16Float,
+            blend,
+            write_mask: wgpu::ColorWrites::ALL,
+        })
+    };
+    let targets = if transparent {
+        let b = wgpu::BlendState {
+            color: over,
+            alpha: keep_through,
+        };
+        vec![target(Some(b)), target(Some(b))]
+    } else {
+        vec![target(None)]
+    };
     device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
         label: Some(if transparent {
             "forward transparent"
@@ -194,11 +220,7 @@ fn forward_pipeline(
                 "fs_main"
             }),
             compilation_options: Default::default(),
-            targets: &[Some(wgpu::ColorTargetState {
-                format: wgpu::TextureFormat::Rgba16Float,
-                blend,
-                write_mask: wgpu::ColorWrites::ALL,
-            })],
+            targets: &targets,
         }),
         multiview_mask: None,
         cache: None,
@@ -292,6 +314,17 @@ impl Node for ForwardNode {
                 T::RENDER_ATTACHMENT,
             ),
         );
+        for slot in [TRANSPARENT, TRANSPARENT_DISTANCE] {
+            d.write(
+                slot,
+                TextureDesc::d2(
+                    w,
+                    h,
+                    wgpu::TextureFormat::Rgba16Float,
+                    T::RENDER_ATTACHMENT | T::TEXTURE_BINDING,
+                ),
+            );
+        }
     }
     fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
         let device = ctx.device;
@@ -379,19 +412,30 @@ impl Node for ForwardNode {
         };
         ctx.queue
             .write_buffer(&p.uniform, 0, bytemuck::cast_slice(&u));
-        let hdr = ctx.res.view(HDR)?;
-        let ts = ctx.render_timestamps();
-        let mut pass = ctx.encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("forward"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: hdr,
+        let colour = |view, clear| {
+            Some(wgpu::RenderPassColorAttachment {
+                view,
                 depth_slice: None,
                 resolve_target: None,
                 ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                    load: wgpu::LoadOp::Clear(clear),
                     store: wgpu::StoreOp::Store,
                 },
-            })],
+            })
+        };
+        let draw = |pass: &mut wgpu::RenderPass<'_>, f: &ForwardPipeline| {
+            pass.set_pipeline(&f.pipeline);
+            pass.set_bind_group(0, &f.bind_group, &[]);
+            if let Some(g) = &f.ao_group {
+                pass.set_bind_group(1, g, &[]);
+            }
+            draw_scene(pass, &ctx.res, f.draw)
+        };
+        // the opaque surfaces (with blending off, every surface)
+        let ts = ctx.render_timestamps();
+        let mut pass = ctx.encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("forward"),
+            color_attachments: &[colour(ctx.res.view(HDR)?, wgpu::Color::BLACK)],
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                 view: &p.depth_view,
                 depth_ops: Some(wgpu::Operations {
@@ -404,14 +448,31 @@ impl Node for ForwardNode {
             occlusion_query_set: None,
             multiview_mask: None,
         });
-        // the opaque surfaces, then the transparent ones blended over them
-        for f in &p.passes {
-            pass.set_pipeline(&f.pipeline);
-            pass.set_bind_group(0, &f.bind_group, &[]);
-            if let Some(g) = &f.ao_group {
-                pass.set_bind_group(1, g, &[]);
-            }
-            draw_scene(&mut pass, &ctx.res, f.draw)?;
+        draw(&mut pass, &p.passes[0])?;
+        drop(pass);
+        // the transparent ones, back to front, on their own (nothing: all let through),
+        // depth-tested against the opaque surfaces
+        let ts = ctx.render_timestamps();
+        let mut pass = ctx.encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("forward transparent"),
+            color_attachments: &[
+                colour(ctx.res.view(TRANSPARENT)?, wgpu::Color::BLACK),
+                colour(
+                    ctx.res.view(TRANSPARENT_DISTANCE)?,
+                    wgpu::Color::TRANSPARENT,
+                ),
+            ],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &p.depth_view,
+                depth_ops: None,
+                stencil_ops: None,
+            }),
+            timestamp_writes: ts,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        if let Some(f) = p.passes.get(1) {
+            draw(&mut pass, f)?;
         }
         Ok(())
     }

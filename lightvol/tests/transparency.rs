@@ -18,8 +18,8 @@ mod common;
 
 use common::eye_ray;
 use glam::Vec3;
-use voxlight_graph::{texel::decode_f16, Gpu, Graph};
-use voxlight_lightvol::{ForwardNode, SplatNode, HDR};
+use voxlight_graph::{texel::decode_f16, Gpu, Graph, Node};
+use voxlight_lightvol::{FogNode, ForwardNode, SplatNode, FOGGED};
 use voxlight_scene::{Object, Scene, Shape, Transform};
 use voxlight_voxel::{SceneNode, VoxelizeNode};
 
@@ -85,7 +85,8 @@ fn scene() -> Scene {
     s
 }
 
-/// scene -> voxelize -> unshadowed splat -> forward; the HDR image (RGBA).
+/// scene -> voxelize -> unshadowed splat -> forward -> fog (no fog here: the
+/// composite lays the transparent surfaces over the opaque frame); the image (RGBA).
 fn hdr(gpu: &Gpu, s: &Scene, blend: bool) -> Vec<f32> {
     let mut g = Graph::new();
     g.add(SceneNode::new(s, W as f32 / H as f32).unwrap())
@@ -93,6 +94,7 @@ fn hdr(gpu: &Gpu, s: &Scene, blend: bool) -> Vec<f32> {
     g.add(VoxelizeNode::new(s)).unwrap();
     g.add(SplatNode::unshadowed()).unwrap();
     g.add(ForwardNode::new(W, H)).unwrap();
+    g.add(FogNode::new(s, W, H)).unwrap();
     for (k, v) in [
         ("voxelize.width", "96"),
         ("voxelize.height", "56"),
@@ -101,10 +103,10 @@ fn hdr(gpu: &Gpu, s: &Scene, blend: bool) -> Vec<f32> {
         g.set_param(k, v).unwrap_or_else(|e| panic!("{e}"));
     }
     let mut cg = g
-        .compile(gpu, &[HDR.name()])
+        .compile(gpu, &[FOGGED.name()])
         .unwrap_or_else(|e| panic!("{e}"));
     cg.run(gpu).unwrap();
-    decode_f16(&cg.read_texture(gpu, HDR, 0).unwrap())
+    decode_f16(&cg.read_texture(gpu, FOGGED, 0).unwrap())
 }
 
 /// Per pixel clear of every edge: which region it is in (0 both panes, 1 the quad
@@ -187,4 +189,93 @@ fn transparent_surfaces_blend_back_to_front() {
         opaque_worst < 2e-3,
         "forward.blend=false: off by {opaque_worst}"
     );
+}
+
+/// Fog and transparency together, against the closed form: under a sun from straight
+/// above (a uniform light volume, whose shadow rays run parallel to the pane), a pane
+/// of alpha 0.4 and emission `E_p` at z = 4 in fog of extinction `σ`, before a wall of
+/// emission `E_w` on the left half and nothing on the right. With `[a, b]` the eye
+/// ray's part inside the light volume (where the frame marches), `t_p` the pane's
+/// distance and `b_p = clamp(t_p, a, b)`, a pixel through the pane is
+/// `c/4π ((e^-σa - e^-σb_p) + 0.6 (e^-σb_p - e^-σb)) + 0.4 E_p e^-σt_p + 0.6 E_w
+/// e^-σt_w` (no wall term on the right). The fog node lays the transparent surfaces
+/// over the fogged opaque frame: dimmed to their own distance, the fog behind them
+/// dimmed by them.
+#[test]
+fn fog_dims_transparent_surfaces_to_their_own_distance() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let mut s = Scene {
+        objects: vec![
+            emitter(
+                Shape::Quad { size: [3.0, 3.0] },
+                [0.0, 0.0, 4.0],
+                [0.5, 0.2, 0.0],
+                0.4,
+            ),
+            emitter(
+                Shape::Box {
+                    size: [30.0, 60.0, 1.0],
+                },
+                [-15.0, 0.0, -0.5],
+                [0.0, 0.1, 0.3],
+                1.0,
+            ),
+        ],
+        lights: vec![],
+        ..Default::default()
+    };
+    s.sky.intensity = 0.0;
+    s.fog_density = 0.15;
+    s.sun = Some(voxlight_scene::Sun {
+        direction: [0.0, -1.0, 0.0],
+        colour: [1.0; 3],
+        intensity: 2.0,
+    });
+    s.camera.position = [0.0, 0.0, 10.0];
+    s.camera.target = [0.0, 0.0, 0.0];
+    s.camera.fov = 30.0;
+    s.validate().unwrap_or_else(|e| panic!("{e}"));
+    let img = hdr(&gpu, &s, true);
+    // the volume the frame placed: the scene's settings at the test's coverage size
+    let mut params: voxlight_voxel::VoxelParams =
+        serde_json::from_value(VoxelizeNode::new(&s).params()).unwrap();
+    (params.width, params.height) = (96, 56);
+    let placement = VoxelizeNode::new(&s).with_params(params).placement();
+    let sigma = s.fog_density;
+    let scatter = Vec3::splat(2.0) / (4.0 * std::f32::consts::PI);
+    let (ep, ew) = (Vec3::new(0.5, 0.2, 0.0), Vec3::new(0.0, 0.1, 0.3));
+    let (lo, hi) = (placement.origin, placement.origin + placement.extent);
+    let (mut worst, mut n) = (0.0f32, [0usize; 2]);
+    for y in 0..H {
+        for x in 0..W {
+            let (o, d) = eye_ray(&s, [W, H], x, y);
+            let (tp, tw) = ((4.0 - o.z) / d.z, -o.z / d.z);
+            let (p, w) = (o + d * tp, o + d * tw);
+            // clear of the pane's edges and of the wall's edge
+            if p.x.abs() > 1.3 || p.y.abs() > 1.3 || w.x.abs() < 0.3 {
+                continue;
+            }
+            let wall = w.x < 0.0;
+            // the ray inside the light volume, up to the wall
+            let (ta, tb) = ((lo - o) / d, (hi - o) / d);
+            let a = ta.min(tb).max_element().max(0.0);
+            let exit = ta.max(tb).min_element();
+            let b = if wall { exit.min(tw) } else { exit };
+            let e = |t: f32| (-sigma * t).exp();
+            let bp = tp.clamp(a, b);
+            let mut expect = scatter * ((e(a) - e(bp)) + 0.6 * (e(bp) - e(b))) + ep * (0.4 * e(tp));
+            if wall {
+                expect += ew * (0.6 * e(tw));
+            }
+            let i = ((y * W + x) * 4) as usize;
+            let got = Vec3::new(img[i], img[i + 1], img[i + 2]);
+            worst = worst.max(((got - expect) / expect.max_element()).abs().max_element());
+            n[usize::from(!wall)] += 1;
+        }
+    }
+    println!(
+        "fog over a transparent pane: {n:?} pixels (wall behind, nothing behind), worst relative error {worst:.4}"
+    );
+    assert!(n.iter().all(|&k| k >= 20), "too few pixels: {n:?}");
+    assert!(worst < 0.03, "off by {worst}");
 }

@@ -36,8 +36,9 @@
 //! times the product of `1 - alpha` over the surfaces in front of it, and the
 //! fog between two surfaces by that product, up to the first opaque surface
 //! (or until less than 1e-4 of the ray is left, at most 64 surfaces). The
-//! pipeline's forward pass blends the surfaces the same way; its fog
-//! composite does not. Alpha-0 surfaces are skipped; a face lying on another
+//! pipeline's forward pass blends the surfaces the same way (and its fog
+//! node dims all of a pixel's transparent layers to their mean distance).
+//! Alpha-0 surfaces are skipped; a face lying on another
 //! object's face (a block standing on a floor) is still met, in either order;
 //! a second triangle of one object at the same distance (a shared edge) is
 //! not.

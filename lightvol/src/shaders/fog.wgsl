@@ -20,6 +20,8 @@
 @group(0) @binding(7) var blur_src: texture_2d<f32>;
 @group(0) @binding(8) var hdr_tex: texture_2d<f32>;
 @group(0) @binding(9) var fog_tex: texture_2d<f32>;
+@group(0) @binding(10) var transparent_tex: texture_2d<f32>;
+@group(0) @binding(11) var transparent_distance_tex: texture_2d<f32>;
 
 struct FogParams {
     // x: foginess (scales the scene's fog density), y: march steps, z: blur sigma
@@ -68,6 +70,20 @@ fn surface_distance(px: vec2<i32>) -> f32 {
     return distance(unproject(px, d), frame.camera_pos.xyz);
 }
 
+// The part `[a, b]` of output pixel `px`'s eye ray that the march covers: inside the
+// light volume, before the surface.
+fn march_interval(px: vec2<i32>) -> vec2<f32> {
+    let eye = frame.camera_pos.xyz;
+    let dir = normalize(unproject(px, 1.0) - eye);
+    let t_end = surface_distance(px);
+    let inv = 1.0 / select(dir, vec3<f32>(1e-20), abs(dir) < vec3<f32>(1e-20));
+    let ta = (volume.origin.xyz - eye) * inv;
+    let tb = (volume.origin.xyz + volume.extent.xyz - eye) * inv;
+    let t_in = max(max(min(ta.x, tb.x), min(ta.y, tb.y)), min(ta.z, tb.z));
+    let t_out = min(min(max(ta.x, tb.x), max(ta.y, tb.y)), max(ta.z, tb.z));
+    return vec2<f32>(max(t_in, 0.0), min(t_out, t_end));
+}
+
 @fragment
 fn fs_march(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     let s = sigma();
@@ -79,15 +95,9 @@ fn fs_march(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     let px = vec2<i32>(min(floor(pos.xy / fog.sizes.xy * full), full - 1.0));
     let eye = frame.camera_pos.xyz;
     let dir = normalize(unproject(px, 1.0) - eye);
-    let t_end = surface_distance(px);
-    // the part of the ray inside the light volume, before the surface
-    let inv = 1.0 / select(dir, vec3<f32>(1e-20), abs(dir) < vec3<f32>(1e-20));
-    let ta = (volume.origin.xyz - eye) * inv;
-    let tb = (volume.origin.xyz + volume.extent.xyz - eye) * inv;
-    let t_in = max(max(min(ta.x, tb.x), min(ta.y, tb.y)), min(ta.z, tb.z));
-    let t_out = min(min(max(ta.x, tb.x), max(ta.y, tb.y)), max(ta.z, tb.z));
-    let a = max(t_in, 0.0);
-    let b = min(t_out, t_end);
+    let ab = march_interval(px);
+    let a = ab.x;
+    let b = ab.y;
     if (b <= a) {
         return vec4<f32>(0.0, 0.0, 0.0, 1.0);
     }
@@ -142,17 +152,33 @@ fn fs_blur_y(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
 }
 
 // The surface seen through the fog, plus the in-scattered light (bilinear from the
-// blurred low-resolution result).
+// blurred low-resolution result); then the transparent surfaces laid over it, dimmed
+// by the fog to their mean distance `t`, with the light scattered in front of them,
+// which is the march's times the fraction of its extinction integral before `t`
+// (exact where the scattered light is uniform along the ray).
 @fragment
 fn fs_composite(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     let p = vec2<i32>(pos.xy);
     let c = textureLoad(hdr_tex, p, 0);
+    let tr = textureLoad(transparent_tex, p, 0);
     let s = sigma();
     if (s <= 0.0) {
-        return c;
+        return vec4<f32>(c.rgb * tr.a + tr.rgb, c.a);
     }
-    let t = surface_distance(p);
-    let transmittance = select(exp(-s * t), 0.0, t >= FAR);
+    let t_surface = surface_distance(p);
+    let transmittance = select(exp(-s * t_surface), 0.0, t_surface >= FAR);
     let scattered = textureSampleLevel(fog_tex, lin, pos.xy / full_size(), 0.0).rgb;
-    return vec4<f32>(c.rgb * transmittance + scattered, c.a);
+    let opaque = c.rgb * transmittance + scattered;
+    let cover = 1.0 - tr.a;
+    if (cover <= 0.0) {
+        return vec4<f32>(opaque, c.a);
+    }
+    let t = textureLoad(transparent_distance_tex, p, 0).r / cover;
+    let ab = march_interval(p);
+    let ea = exp(-s * ab.x);
+    let eb = exp(-s * ab.y);
+    let et = exp(-s * clamp(t, ab.x, max(ab.y, ab.x)));
+    let before = select(0.0, (ea - et) / (ea - eb), ea - eb > 1e-6);
+    let front = tr.rgb * exp(-s * t) + cover * scattered * before;
+    return vec4<f32>(opaque * tr.a + front, c.a);
 }

@@ -70,8 +70,19 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f
     return vec4<f32>(shade(in, front).rgb, 1.0);
 }
 
+struct TransparentOut {
+    // the colour, laid over the layers behind with weight alpha
+    @location(0) colour: vec4<f32>,
+    // the distance from the eye, weighted the same way
+    @location(1) distance: vec4<f32>,
+};
+
 // The transparent draw: alpha is the blend weight.
 @fragment
-fn fs_transparent(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
-    return shade(in, front);
+fn fs_transparent(in: VsOut, @builtin(front_facing) front: bool) -> TransparentOut {
+    let c = shade(in, front);
+    var out: TransparentOut;
+    out.colour = c;
+    out.distance = vec4<f32>(distance(in.world, frame.camera_pos.xyz), 0.0, 0.0, c.a);
+    return out;
 }
