@@ -40,6 +40,11 @@ fn emitter(shape: Shape, at: [f32; 3], emissive: [f32; 3], alpha: f32) -> Object
     o
 }
 
+/// An emissive box of `size` at `at` (see [`emitter`]).
+fn boxed_emitter(size: [f32; 3], at: [f32; 3], emissive: [f32; 3], alpha: f32) -> Object {
+    emitter(Shape::Box { size }, at, emissive, alpha)
+}
+
 fn scene() -> Scene {
     let mut s = Scene {
         objects: vec![
@@ -49,30 +54,9 @@ fn scene() -> Scene {
                 [1.0, 0.0, 0.0],
                 0.5,
             ),
-            emitter(
-                Shape::Box {
-                    size: [4.0, 4.0, 0.2],
-                },
-                [1.0, 0.0, 1.0],
-                [0.0, 1.0, 0.0],
-                0.25,
-            ),
-            emitter(
-                Shape::Box {
-                    size: [0.6, 0.6, 0.6],
-                },
-                [-1.4, 0.85, 4.0],
-                [1.0, 1.0, 1.0],
-                1.0,
-            ),
-            emitter(
-                Shape::Box {
-                    size: [40.0, 40.0, 1.0],
-                },
-                [0.0, 0.0, -0.5],
-                [0.0, 0.0, 1.0],
-                1.0,
-            ),
+            boxed_emitter([4.0, 4.0, 0.2], [1.0, 0.0, 1.0], [0.0, 1.0, 0.0], 0.25),
+            boxed_emitter([0.6, 0.6, 0.6], [-1.4, 0.85, 4.0], [1.0, 1.0, 1.0], 1.0),
+            boxed_emitter([40.0, 40.0, 1.0], [0.0, 0.0, -0.5], [0.0, 0.0, 1.0], 1.0),
         ],
         lights: vec![],
         ..Default::default()
@@ -212,14 +196,7 @@ fn fog_dims_transparent_surfaces_to_their_own_distance() {
                 [0.5, 0.2, 0.0],
                 0.4,
             ),
-            emitter(
-                Shape::Box {
-                    size: [30.0, 60.0, 1.0],
-                },
-                [-15.0, 0.0, -0.5],
-                [0.0, 0.1, 0.3],
-                1.0,
-            ),
+            boxed_emitter([30.0, 60.0, 1.0], [-15.0, 0.0, -0.5], [0.0, 0.1, 0.3], 1.0),
         ],
         lights: vec![],
         ..Default::default()
