@@ -3,9 +3,10 @@
 
 use rayon::prelude::*;
 
-use crate::grid::{cell_index, ffloor, CellType, GridFrame, MacGrid};
+use crate::grid::{cell_index, ffloor, CellType, GridFrame, MacGrid, Stencil, StencilShape};
 use crate::particles::Particles;
 use crate::sort::KeyRule;
+use crate::transfer::STREAM_CHUNK;
 
 /// Distance (cells) kept between particles and solid faces.
 const MARGIN: f32 = 1e-3;
@@ -16,6 +17,9 @@ const MAX_PIECES: u32 = 64;
 
 struct Collider<'a> {
     dims: [usize; 3],
+    /// `dims` as `f32`, for the range test.
+    dims_f: [f32; 3],
+    shape: StencilShape,
     cells: &'a [CellType],
     closed: bool,
 }
@@ -25,10 +29,10 @@ impl Collider<'_> {
     fn solid_at(&self, q: [f32; 3]) -> bool {
         let mut c = [0usize; 3];
         for a in 0..3 {
-            if !(q[a] >= 0.0 && q[a] < self.dims[a] as f32) {
+            if !(q[a] >= 0.0 && q[a] < self.dims_f[a]) {
                 return self.closed;
             }
-            c[a] = (q[a] as i32 as usize).min(self.dims[a] - 1);
+            c[a] = (q[a] as i32).min(self.dims[a] as i32 - 1) as usize;
         }
         self.cells[cell_index(self.dims, c[0], c[1], c[2])] == CellType::Solid
     }
@@ -46,23 +50,42 @@ impl Collider<'_> {
 
     /// Resolves a move `prev -> next`; returns the corrected position and,
     /// per axis, the direction of a wall that stopped it (-1, 0, +1).
-    fn resolve(&self, prev: [f32; 3], mut next: [f32; 3]) -> ([f32; 3], [i8; 3]) {
+    #[inline(always)]
+    fn resolve(&self, prev: [f32; 3], next: [f32; 3]) -> ([f32; 3], [i8; 3]) {
+        let (next, hit) = if self.solid_at(next) {
+            self.slide(prev, next)
+        } else {
+            (next, [0; 3])
+        };
+        self.keep_margin(next, hit)
+    }
+
+    /// A move that ends in a solid: clamps it back into the previous cell
+    /// axis by axis (sliding along the wall) until it ends outside solids,
+    /// or cancels it.
+    #[cold]
+    #[inline(never)]
+    fn slide(&self, prev: [f32; 3], mut next: [f32; 3]) -> ([f32; 3], [i8; 3]) {
         let mut hit = [0i8; 3];
-        if self.solid_at(next) {
-            for a in 0..3 {
-                let pc = ffloor(prev[a]);
-                if ffloor(next[a]) != pc {
-                    hit[a] = if next[a] > prev[a] { 1 } else { -1 };
-                    next[a] = next[a].clamp(pc + MARGIN, pc + 1.0 - MARGIN);
-                    if !self.solid_at(next) {
-                        break;
-                    }
+        for a in 0..3 {
+            let pc = ffloor(prev[a]);
+            if ffloor(next[a]) != pc {
+                hit[a] = if next[a] > prev[a] { 1 } else { -1 };
+                next[a] = next[a].clamp(pc + MARGIN, pc + 1.0 - MARGIN);
+                if !self.solid_at(next) {
+                    break;
                 }
             }
-            if self.solid_at(next) {
-                next = prev;
-            }
         }
+        if self.solid_at(next) {
+            next = prev;
+        }
+        (next, hit)
+    }
+
+    /// Keeps `next` a margin away from the solid faces of its cell.
+    #[inline(always)]
+    fn keep_margin(&self, mut next: [f32; 3], mut hit: [i8; 3]) -> ([f32; 3], [i8; 3]) {
         // keep a margin from solid faces of the containing cell
         let c = [ffloor(next[0]), ffloor(next[1]), ffloor(next[2])];
         let ci = [c[0] as isize, c[1] as isize, c[2] as isize];
@@ -106,41 +129,71 @@ pub(crate) fn advect(
     let h = frame.cell_size;
     let col = Collider {
         dims: frame.dims,
+        dims_f: frame.dims.map(|n| n as f32),
+        shape: StencilShape::new(frame.dims),
         cells,
         closed,
     };
     let dt = dt as f32;
-    let (age, lifetime) = (&p.age, &p.lifetime);
-    let mut keys = vec![0u32; p.len()];
-    (
-        p.px.par_iter_mut(),
-        p.py.par_iter_mut(),
-        p.pz.par_iter_mut(),
-        p.vx.par_iter_mut(),
-        p.vy.par_iter_mut(),
-        p.vz.par_iter_mut(),
-        keys.par_iter_mut(),
-    )
-        .into_par_iter()
+    let n = p.len();
+    let mut keys = vec![0u32; n];
+    let (age, lifetime) = (&p.age[..], &p.lifetime[..]);
+    let (cx, cy, cz) = (chunks(&mut p.px), chunks(&mut p.py), chunks(&mut p.pz));
+    let (cvx, cvy, cvz) = (chunks(&mut p.vx), chunks(&mut p.vy), chunks(&mut p.vz));
+    let ckeys: Vec<&mut [u32]> = keys.chunks_mut(STREAM_CHUNK).collect();
+    let tasks: Vec<_> = cx
+        .into_iter()
+        .zip(cy)
+        .zip(cz)
+        .zip(cvx)
+        .zip(cvy)
+        .zip(cvz)
+        .zip(ckeys)
         .enumerate()
-        .for_each(|(idx, (px, py, pz, vx, vy, vz, key))| {
-            let v0 = v_start[idx];
-            let s0 = crate::util::len3(v0) * dt;
-            if s0 != 0.0 {
-                let q0 = [local[0][idx], local[1][idx], local[2][idx]];
-                let (q, hits) = col.path(grid, q0, v0, s0, dt);
-                *px += (q[0] - q0[0]) * h;
-                *py += (q[1] - q0[1]) * h;
-                *pz += (q[2] - q0[2]) * h;
-                for (a, pva) in [&mut *vx, &mut *vy, &mut *vz].into_iter().enumerate() {
-                    if (hits[a] > 0 && *pva > 0.0) || (hits[a] < 0 && *pva < 0.0) {
-                        *pva = 0.0;
+        .collect();
+    tasks
+        .into_par_iter()
+        .for_each(|(t, ((((((px, py), pz), vx), vy), vz), key))| {
+            let at = t * STREAM_CHUNK;
+            let m = key.len();
+            let r = at..at + m;
+            let (lx, ly, lz) = (
+                &local[0][r.clone()],
+                &local[1][r.clone()],
+                &local[2][r.clone()],
+            );
+            let (v_start, age, lifetime) = (&v_start[r.clone()], &age[r.clone()], &lifetime[r]);
+            let (px, py, pz) = (&mut px[..m], &mut py[..m], &mut pz[..m]);
+            let (vx, vy, vz) = (&mut vx[..m], &mut vy[..m], &mut vz[..m]);
+            for i in 0..m {
+                let v0 = v_start[i];
+                let s0 = crate::util::len3(v0) * dt;
+                if s0 != 0.0 {
+                    let q0 = [lx[i], ly[i], lz[i]];
+                    let (q, hits) = col.path(grid, q0, v0, s0, dt);
+                    px[i] += (q[0] - q0[0]) * h;
+                    py[i] += (q[1] - q0[1]) * h;
+                    pz[i] += (q[2] - q0[2]) * h;
+                    for (a, pva) in [&mut vx[i], &mut vy[i], &mut vz[i]].into_iter().enumerate() {
+                        if (hits[a] > 0 && *pva > 0.0) || (hits[a] < 0 && *pva < 0.0) {
+                            *pva = 0.0;
+                        }
                     }
                 }
+                key[i] = rule.key(
+                    [px[i], py[i], pz[i]],
+                    [vx[i], vy[i], vz[i]],
+                    age[i],
+                    lifetime[i],
+                );
             }
-            *key = rule.key([*px, *py, *pz], [*vx, *vy, *vz], age[idx], lifetime[idx]);
         });
     keys
+}
+
+/// `v` cut into the fixed chunks of the streaming stages.
+fn chunks(v: &mut [f32]) -> Vec<&mut [f32]> {
+    v.chunks_mut(STREAM_CHUNK).collect()
 }
 
 impl Collider<'_> {
@@ -157,15 +210,38 @@ impl Collider<'_> {
         dt: f32,
     ) -> ([f32; 3], [i8; 3]) {
         let vel = |q: [f32; 3]| -> [f32; 3] {
-            let v = grid.velocity(q);
+            let v = Stencil::new(&self.shape, q).velocity(grid);
             [v[0] as f32, v[1] as f32, v[2] as f32]
         };
-        // most moves are one piece: skip the (libm) ceil for them
-        let pieces = if s0 <= MAX_MOVE {
-            1
-        } else {
-            ((s0 / MAX_MOVE).ceil() as u32).clamp(1, MAX_PIECES)
+        if s0 <= MAX_MOVE {
+            // most moves are one piece
+            let vm = vel([
+                q0[0] + 0.5 * dt * v0[0],
+                q0[1] + 0.5 * dt * v0[1],
+                q0[2] + 0.5 * dt * v0[2],
+            ]);
+            let d = vm.map(|v| (dt * v).clamp(-0.99, 0.99));
+            return self.resolve(q0, [q0[0] + d[0], q0[1] + d[1], q0[2] + d[2]]);
+        }
+        self.path_in_pieces(grid, q0, v0, s0, dt)
+    }
+
+    /// [`Collider::path`] for moves longer than one piece.
+    #[cold]
+    #[inline(never)]
+    fn path_in_pieces(
+        &self,
+        grid: &MacGrid,
+        q0: [f32; 3],
+        v0: [f32; 3],
+        s0: f32,
+        dt: f32,
+    ) -> ([f32; 3], [i8; 3]) {
+        let vel = |q: [f32; 3]| -> [f32; 3] {
+            let v = Stencil::new(&self.shape, q).velocity(grid);
+            [v[0] as f32, v[1] as f32, v[2] as f32]
         };
+        let pieces = ((s0 / MAX_MOVE).ceil() as u32).clamp(1, MAX_PIECES);
         let sub = dt / pieces as f32;
         let mut q = q0;
         let mut v = v0;
@@ -180,10 +256,7 @@ impl Collider<'_> {
                 q[2] + 0.5 * sub * v[2],
             ];
             let vm = vel(mid);
-            let mut d = [sub * vm[0], sub * vm[1], sub * vm[2]];
-            for dv in d.iter_mut() {
-                *dv = dv.clamp(-0.99, 0.99);
-            }
+            let d = vm.map(|v| (sub * v).clamp(-0.99, 0.99));
             let next = [q[0] + d[0], q[1] + d[1], q[2] + d[2]];
             let (next, hit) = self.resolve(q, next);
             for a in 0..3 {

@@ -151,7 +151,7 @@ impl MacGrid {
     /// Trilinear sample of the full velocity at `p` (cells).
     #[inline]
     pub fn velocity(&self, p: [f32; 3]) -> [f64; 3] {
-        Stencil::new(self.dims, p).velocity(self)
+        Stencil::new(&StencilShape::new(self.dims), p).velocity(self)
     }
 
     /// Max |component| over all faces.
@@ -190,13 +190,54 @@ pub(crate) fn ffloor(x: f32) -> f32 {
     }
 }
 
-/// Index and fraction of a sample coordinate on an axis with `n` samples at
-/// integer positions (clamped to the end samples).
+/// What [`Stencil::new`] needs of a grid shape, computed once per pass:
+/// per axis the clamp limits of face and centre coordinates (as `f32` and
+/// as the last lower sample index) and per component the face-array
+/// strides.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct StencilShape {
+    /// Face coordinates clamp to `[0, dims]`, centre coordinates (shifted
+    /// by -0.5) to `[0, dims - 1]`.
+    face_max: [f32; 3],
+    cent_max: [f32; 3],
+    /// Last lower sample: `dims - 1` for faces, `dims - 2` for centres.
+    face_last: [i32; 3],
+    cent_last: [i32; 3],
+    /// Row and layer strides of each component's face array.
+    sy: [usize; 3],
+    sz: [usize; 3],
+}
+
+impl StencilShape {
+    /// The shape of a grid of `dims` cells (at least 2 per axis).
+    pub(crate) fn new(dims: [usize; 3]) -> Self {
+        let d = dims.map(|n| n as i32);
+        let mut sy = [0; 3];
+        let mut sz = [0; 3];
+        for c in 0..3 {
+            let fd = face_dims(dims, c);
+            sy[c] = fd[0];
+            sz[c] = fd[0] * fd[1];
+        }
+        Self {
+            face_max: d.map(|n| n as f32),
+            cent_max: d.map(|n| (n - 1) as f32),
+            face_last: d.map(|n| n - 1),
+            cent_last: d.map(|n| n - 2),
+            sy,
+            sz,
+        }
+    }
+}
+
+/// Index and fraction of coordinate `x` on an axis of samples at integer
+/// positions `0..=last + 1` (clamped to the end samples; `max` is
+/// `last + 1`).
 #[inline(always)]
-fn axis_weights(x: f32, n: usize) -> (usize, f64) {
-    let xf = x.clamp(0.0, (n - 1) as f32);
-    let i0 = (xf as i32 as usize).min(n - 2);
-    (i0, (xf - i0 as f32) as f64)
+fn axis_weights(x: f32, max: f32, last: i32) -> (usize, f64) {
+    let xf = x.clamp(0.0, max);
+    let i0 = (xf as i32).min(last);
+    (i0 as usize, (xf - i0 as f32) as f64)
 }
 
 /// Precomputed trilinear stencils of the three components at one point,
@@ -210,32 +251,28 @@ pub(crate) struct Stencil {
 }
 
 impl Stencil {
-    /// Stencils at grid position `p` (cells) for a grid of `dims`.
+    /// Stencils at grid position `p` (cells) for a grid of `shape`.
     #[inline(always)]
-    pub(crate) fn new(dims: [usize; 3], p: [f32; 3]) -> Self {
+    pub(crate) fn new(shape: &StencilShape, p: [f32; 3]) -> Self {
         // per axis: (index, frac) at face offset 0 and at centre offset 0.5
         let mut face = [(0usize, 0f64); 3];
         let mut cent = [(0usize, 0f64); 3];
         for a in 0..3 {
-            face[a] = axis_weights(p[a], dims[a] + 1);
-            cent[a] = axis_weights(p[a] - 0.5, dims[a]);
+            face[a] = axis_weights(p[a], shape.face_max[a], shape.face_last[a]);
+            cent[a] = axis_weights(p[a] - 0.5, shape.cent_max[a], shape.cent_last[a]);
         }
         let mut st = Stencil {
             base: [0; 3],
-            sy: [0; 3],
-            sz: [0; 3],
+            sy: shape.sy,
+            sz: shape.sz,
             t: [[0.0; 3]; 3],
         };
         for c in 0..3 {
-            let mut fd = dims;
-            fd[c] += 1;
             let pick = |a: usize| if a == c { face[a] } else { cent[a] };
             let (i, tx) = pick(0);
             let (j, ty) = pick(1);
             let (k, tz) = pick(2);
-            st.sy[c] = fd[0];
-            st.sz[c] = fd[0] * fd[1];
-            st.base[c] = i + fd[0] * j + fd[0] * fd[1] * k;
+            st.base[c] = i + shape.sy[c] * j + shape.sz[c] * k;
             st.t[c] = [tx, ty, tz];
         }
         st
@@ -292,7 +329,7 @@ impl Stencil {
 
 #[inline]
 pub(crate) fn sample_component(a: &[f64], dims: [usize; 3], c: usize, p: [f32; 3]) -> f64 {
-    Stencil::new(dims, p).apply(c, a)
+    Stencil::new(&StencilShape::new(dims), p).apply(c, a)
 }
 
 /// A box of cells (`lo` inclusive, `hi` exclusive) outside which the

@@ -127,11 +127,13 @@ impl Particles {
     }
 
     /// Gathers every stream through a permutation: `new[i] = old[perm[i]]`
-    /// (one parallel pass over fixed chunks of the output, all streams).
+    /// (one parallel pass, a task per stream; each output is collected
+    /// straight from the gather, with no zero fill).
     pub(crate) fn permute(&mut self, perm: &[u32]) {
         use rayon::prelude::*;
-        const CHUNK: usize = 4096;
-        let m = perm.len();
+        fn gather<T: Copy + Send + Sync>(s: &[T], perm: &[u32]) -> Vec<T> {
+            perm.iter().map(|&i| s[i as usize]).collect()
+        }
         let f32s: [&Vec<f32>; 10] = [
             &self.px,
             &self.py,
@@ -144,33 +146,16 @@ impl Particles {
             &self.temperature,
             &self.density,
         ];
-        let mut out: [Vec<f32>; 10] = std::array::from_fn(|_| vec![0.0f32; m]);
-        let mut colour = vec![0u32; m];
-        let mut pieces: Vec<(Vec<&mut [f32]>, &mut [u32])> = colour
-            .chunks_mut(CHUNK)
-            .map(|c| (Vec::with_capacity(10), c))
-            .collect();
-        for v in out.iter_mut() {
-            for (k, c) in v.chunks_mut(CHUNK).enumerate() {
-                pieces[k].0.push(c);
-            }
-        }
-        let col = &self.colour;
-        pieces
-            .into_par_iter()
-            .enumerate()
-            .for_each(|(k, (mut dst, cdst))| {
-                let idx = &perm[k * CHUNK..k * CHUNK + cdst.len()];
-                for (d, s) in dst.iter_mut().zip(f32s.iter()) {
-                    for (y, &i) in d.iter_mut().zip(idx) {
-                        *y = s[i as usize];
-                    }
-                }
-                for (y, &i) in cdst.iter_mut().zip(idx) {
-                    *y = col[i as usize];
-                }
-            });
-        let [px, py, pz, vx, vy, vz, age, lifetime, temperature, density] = out;
+        let (out, colour) = rayon::join(
+            || {
+                f32s.par_iter()
+                    .map(|s| gather(s, perm))
+                    .collect::<Vec<Vec<f32>>>()
+            },
+            || gather(&self.colour, perm),
+        );
+        let [px, py, pz, vx, vy, vz, age, lifetime, temperature, density]: [Vec<f32>; 10] =
+            out.try_into().expect("ten streams");
         *self = Particles {
             px,
             py,

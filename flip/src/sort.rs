@@ -49,6 +49,8 @@ pub(crate) struct KeyRule<'a> {
     origin: [f32; 3],
     inv_h: f32,
     dims: [usize; 3],
+    /// `dims` as `f32`, for the range test.
+    dims_f: [f32; 3],
     max_speed2: f32,
     solid: &'a [bool],
 }
@@ -59,6 +61,7 @@ impl<'a> KeyRule<'a> {
             origin: frame.origin(),
             inv_h: 1.0 / frame.cell_size,
             dims: frame.dims,
+            dims_f: frame.dims.map(|n| n as f32),
             max_speed2: max_speed * max_speed,
             solid,
         }
@@ -78,7 +81,7 @@ impl<'a> KeyRule<'a> {
         let mut c = [0usize; 3];
         for a in 0..3 {
             let g = (pos[a] - self.origin[a]) * self.inv_h;
-            if !(g >= 0.0 && g < d[a] as f32) {
+            if !(g >= 0.0 && g < self.dims_f[a]) {
                 return DEAD_OUTSIDE;
             }
             c[a] = (g as i32 as usize).min(d[a] - 1);

@@ -5,7 +5,7 @@
 
 use rayon::prelude::*;
 
-use crate::grid::{face_dims, ffloor, GridFrame, MacGrid, Stencil};
+use crate::grid::{face_dims, ffloor, GridFrame, MacGrid, Stencil, StencilShape};
 use crate::particles::Particles;
 
 /// Grid-local particle coordinates (cells) and velocities (cells/s), in the
@@ -209,17 +209,18 @@ fn crop(buf: &mut [f64], px_n: usize, py_n: usize, nx: usize, ny: usize, clamp: 
 /// clamped cell-centred weight sums of [`accumulate_centres`] (up to
 /// rounding) in the same pass.
 ///
-/// Two passes, neither with atomics:
-/// 1. one task per particle layer `k` (the sorted, contiguous particles of
-///    cell layer `k`) visits each of its particles once and adds its
-///    trilinear weights into the layer's own [`Partial`] buffers;
-/// 2. one task per output z-layer sums the partials of the particle layers
-///    that reach it, in increasing `k`, then normalises (and, for the
-///    density, folds the weight that fell outside the grid back onto the
-///    wall samples).
-///
-/// The partition into layers depends on the grid only, so the sums are
-/// bit-identical for any thread count.
+/// The particles of cell layer `k` (sorted, so contiguous) reach the u, v
+/// and density samples at centre heights `k - 1`, `k`, `k + 1` and the w
+/// samples at face heights `k`, `k + 1`. So layers three apart never touch
+/// the same sample, and the scatter runs in three phases: phase `r` has one
+/// task per layer `k = r, r + 3, ...`, which visits each of its particles
+/// once and adds its trilinear weights straight into the padded output
+/// sums (a window of three centre layers and two face layers that no other
+/// task of the phase touches). A second pass normalises each output layer
+/// (and, for the density, folds the weight that fell outside the grid back
+/// onto the wall samples). No atomics: every sample receives its terms in
+/// the same order (by phase, then by particle) for any thread count, so
+/// the sums are bit-identical.
 ///
 /// Precondition (what `barify` of particles keyed by `KeyRule` gives):
 /// every particle of cell layer `k` lies inside the grid with
@@ -232,30 +233,71 @@ pub(crate) fn accumulate(
 ) -> (MacGrid, Option<Vec<f64>>) {
     let shape = Padded::new(dims);
     let [nx, ny, nz] = dims;
-    let partials: Vec<Partial> = (0..nz)
-        .into_par_iter()
-        .map(|k| {
-            let s = cell_start[k * nx * ny] as usize;
-            let e = cell_start[(k + 1) * nx * ny] as usize;
-            Partial::of_layer(&shape, k, local, s..e, density)
-        })
-        .collect();
+    let plen = shape.len();
+    // padded z: centre heights m = -1..=nz at layer m + 1, face heights
+    // m = 0..=nz at layer m
+    let mut u = vec![[0.0f64; 2]; (nz + 2) * plen];
+    let mut v = vec![[0.0f64; 2]; (nz + 2) * plen];
+    let mut rho = vec![0.0f64; if density { (nz + 2) * plen } else { 0 }];
+    let mut w = vec![[0.0f64; 2]; (nz + 1) * plen];
+    for phase in 0..3 {
+        let ks: Vec<usize> = (phase..nz).step_by(3).collect();
+        let us = windows_mut(&mut u, plen, &ks, 3);
+        let vs = windows_mut(&mut v, plen, &ks, 3);
+        let rs = if density {
+            windows_mut(&mut rho, plen, &ks, 3)
+        } else {
+            ks.iter().map(|_| <&mut [f64]>::default()).collect()
+        };
+        let ws = windows_mut(&mut w, plen, &ks, 2);
+        ks.into_par_iter()
+            .zip(us)
+            .zip(vs)
+            .zip(rs)
+            .zip(ws)
+            .for_each(|((((k, u), v), rho), w)| {
+                let s = cell_start[k * nx * ny] as usize;
+                let e = cell_start[(k + 1) * nx * ny] as usize;
+                let mut win = Window { u, v, rho, w };
+                win.scatter(&shape, k, local, s..e);
+            });
+    }
     let layers: Vec<OutputLayer> = (0..=nz)
         .into_par_iter()
-        .map(|m| OutputLayer::sum(&shape, &partials, m, density))
+        .map(|m| OutputLayer::normalise(&shape, m, &u, &v, &rho, &w))
         .collect();
     let mut grid = MacGrid {
         dims,
         u: std::array::from_fn(|c| Vec::with_capacity(face_dims(dims, c).iter().product())),
     };
-    let mut rho = Vec::with_capacity(if density { nx * ny * nz } else { 0 });
+    let mut rho_out = Vec::with_capacity(if density { nx * ny * nz } else { 0 });
     for l in layers {
         grid.u[0].extend_from_slice(&l.u);
         grid.u[1].extend_from_slice(&l.v);
         grid.u[2].extend_from_slice(&l.w);
-        rho.extend_from_slice(&l.rho);
+        rho_out.extend_from_slice(&l.rho);
     }
-    (grid, density.then_some(rho))
+    (grid, density.then_some(rho_out))
+}
+
+/// Disjoint windows of `depth` layers (`plen` samples each) of `buf`,
+/// starting at layers `starts` (increasing, at least `depth` apart).
+fn windows_mut<'a, T>(
+    mut buf: &'a mut [T],
+    plen: usize,
+    starts: &[usize],
+    depth: usize,
+) -> Vec<&'a mut [T]> {
+    let mut out = Vec::with_capacity(starts.len());
+    let mut at = 0;
+    for &k in starts {
+        let (_, rest) = std::mem::take(&mut buf).split_at_mut(k * plen - at);
+        let (win, rest) = rest.split_at_mut(depth * plen);
+        out.push(win);
+        buf = rest;
+        at = (k + depth) * plen;
+    }
+    out
 }
 
 /// The padded z-layer shape every component shares in [`accumulate`]:
@@ -283,35 +325,24 @@ impl Padded {
     }
 }
 
-/// One particle layer's partial sums: `[weighted value, weight]` of u and
-/// v and the density weight on three z-layers of samples at cell-centre
-/// heights, and `[weighted value, weight]` of w on two z-layers of face
-/// samples.
-///
-/// Buffer layer `l` of particle layer `k` holds output layer `k - 1 + l`
-/// (u, v, density; `l` in 0..3) or `k + l` (w; `l` in 0..2). The buffers
-/// cover only the padded rows `row0..row0 + rows` that the layer's
-/// particles reach.
-struct Partial {
-    row0: usize,
-    rows: usize,
-    u: Vec<[f64; 2]>,
-    v: Vec<[f64; 2]>,
-    rho: Vec<f64>,
-    w: Vec<[f64; 2]>,
+/// The output sums one task of [`accumulate`] owns for particle layer `k`:
+/// `[weighted value, weight]` of u and v and the density weight at centre
+/// heights `k - 1 + l` (`l` in 0..3), and `[weighted value, weight]` of w
+/// at face heights `k + l` (`l` in 0..2), each a padded layer.
+struct Window<'a> {
+    u: &'a mut [[f64; 2]],
+    v: &'a mut [[f64; 2]],
+    /// Empty without the density.
+    rho: &'a mut [f64],
+    w: &'a mut [[f64; 2]],
 }
 
-impl Partial {
-    /// Sums the particles `range` of cell layer `k`.
-    fn of_layer(
-        shape: &Padded,
-        k: usize,
-        local: &Local,
-        range: std::ops::Range<usize>,
-        density: bool,
-    ) -> Self {
+impl Window<'_> {
+    /// Adds the particles `range` of cell layer `k`.
+    fn scatter(&mut self, shape: &Padded, k: usize, local: &Local, range: std::ops::Range<usize>) {
         let [nx, ny, _] = shape.dims;
-        let px_n = shape.px_n;
+        let (px_n, plen) = (shape.px_n, shape.len());
+        let density = !self.rho.is_empty();
         let (xs, ys, zs) = (
             &local.x[0][range.clone()],
             &local.x[1][range.clone()],
@@ -327,75 +358,37 @@ impl Partial {
             zs.iter().all(|&z| z >= kf && z < kf + 1.0),
             "a particle of cell layer {k} lies outside it"
         );
-        // padded rows reached: from the lower centre sample of the lowest
-        // particle to the upper face sample of the highest one
-        let (ymin, ymax) = ys
-            .iter()
-            .fold((f32::MAX, f32::MIN), |(a, b), &y| (a.min(y), b.max(y)));
-        let (row0, rows) = if ys.is_empty() {
-            (0, 0)
-        } else {
-            let lo = AxisSamples::at(ymin, ny).centre.0;
-            let hi = AxisSamples::at(ymax, ny).face.0 + 1;
-            (lo, hi + 1 - lo)
-        };
-        let plen = rows * px_n;
-        let mut b = Partial {
-            row0,
-            rows,
-            u: vec![[0.0; 2]; 3 * plen],
-            v: vec![[0.0; 2]; 3 * plen],
-            rho: vec![0.0; if density { 3 * plen } else { 0 }],
-            w: vec![[0.0; 2]; 2 * plen],
-        };
         for p in 0..xs.len() {
             let x = AxisSamples::at(xs[p], nx);
             let y = AxisSamples::at(ys[p], ny);
             // z: the particle sits in layer k; the centre-height samples of
-            // buffer layers 0..3 lie at k - 0.5, k + 0.5, k + 1.5, the face
-            // samples of buffer layers 0..2 at k, k + 1
+            // window layers 0..3 lie at k - 0.5, k + 0.5, k + 1.5, the face
+            // samples of window layers 0..2 at k, k + 1
             let zc = zs[p] - kf + 0.5;
             let lc = (zc as i32 as usize).min(1);
             let tz_c = (zc - lc as f32) as f64;
             let tz_f = (zs[p] - kf) as f64;
             let zw_c = [(lc * plen, 1.0 - tz_c), ((lc + 1) * plen, tz_c)];
             let zw_f = [(0, 1.0 - tz_f), (plen, tz_f)];
-            let row = |j: usize| (j - row0) * px_n;
             // u: face in x; v: face in y; w and density: centres in x and y
-            let o_u = row(y.centre.0) + x.face.0;
-            let o_v = row(y.face.0) + x.centre.0;
-            let o_c = row(y.centre.0) + x.centre.0;
+            let o_u = y.centre.0 * px_n + x.face.0;
+            let o_v = y.face.0 * px_n + x.centre.0;
+            let o_c = y.centre.0 * px_n + x.centre.0;
             let xy_u = bilinear(x.face.1, y.centre.1);
             let xy_v = bilinear(x.centre.1, y.face.1);
             let xy_c = bilinear(x.centre.1, y.centre.1);
             let (u, v, w) = (us[p] as f64, vs[p] as f64, ws[p] as f64);
             for (lz, wz) in zw_c {
-                add_pairs(&mut b.u[lz + o_u..], px_n, xy_u, wz, u);
-                add_pairs(&mut b.v[lz + o_v..], px_n, xy_v, wz, v);
+                add_pairs(&mut self.u[lz + o_u..], px_n, xy_u, wz, u);
+                add_pairs(&mut self.v[lz + o_v..], px_n, xy_v, wz, v);
                 if density {
-                    add_weights(&mut b.rho[lz + o_c..], px_n, xy_c, wz);
+                    add_weights(&mut self.rho[lz + o_c..], px_n, xy_c, wz);
                 }
             }
             for (lz, wz) in zw_f {
-                add_pairs(&mut b.w[lz + o_c..], px_n, xy_c, wz, w);
+                add_pairs(&mut self.w[lz + o_c..], px_n, xy_c, wz, w);
             }
         }
-        b
-    }
-
-    /// Adds buffer layer `l` of the buffer `pick` selects into a full
-    /// padded layer.
-    fn add_to<T: Sample>(
-        &self,
-        pick: impl Fn(&Self) -> &[T],
-        l: usize,
-        px_n: usize,
-        acc: &mut [T],
-    ) {
-        let plen = self.rows * px_n;
-        let src = &pick(self)[l * plen..(l + 1) * plen];
-        let dst = &mut acc[self.row0 * px_n..self.row0 * px_n + plen];
-        dst.iter_mut().zip(src).for_each(|(a, s)| a.add(s));
     }
 }
 
@@ -409,50 +402,42 @@ struct OutputLayer {
 }
 
 impl OutputLayer {
-    /// Sums, in increasing `k`, the partials that reach output layer `m`.
-    fn sum(shape: &Padded, partials: &[Partial], m: usize, density: bool) -> Self {
+    /// Normalises output layer `m` of the padded sums.
+    fn normalise(
+        shape: &Padded,
+        m: usize,
+        u: &[[f64; 2]],
+        v: &[[f64; 2]],
+        rho: &[f64],
+        w: &[[f64; 2]],
+    ) -> Self {
         let [nx, ny, nz] = shape.dims;
         let (px_n, len) = (shape.px_n, shape.len());
-        // (particle layer, buffer layer) pairs reaching this layer
-        let centre_reach: Vec<(usize, usize)> = (m.saturating_sub(1)..(m + 2).min(nz))
-            .map(|k| (k, m + 1 - k))
-            .collect();
-        let face_reach: Vec<(usize, usize)> = (m.saturating_sub(1)..(m + 1).min(nz))
-            .map(|k| (k, m - k))
-            .collect();
-        let pairs = |pick: fn(&Partial) -> &[[f64; 2]], reach: &[(usize, usize)]| {
-            let mut acc = vec![[0.0; 2]; len];
-            for &(k, l) in reach {
-                partials[k].add_to(pick, l, px_n, &mut acc);
-            }
-            acc
-        };
         let (u, v, rho) = if m < nz {
-            let u = pairs(|b| &b.u, &centre_reach);
-            let v = pairs(|b| &b.v, &centre_reach);
-            let rho = if density {
-                let mut acc = vec![0.0; len];
-                // the weight below the floor and above the top (buffer
-                // layers holding output layers -1 and nz) folds onto the
-                // first and last layers
-                let ghost_lo = (m == 0).then_some((0, 0));
-                let ghost_hi = (m + 1 == nz).then_some((nz - 1, 2));
-                for (k, l) in ghost_lo.into_iter().chain(centre_reach).chain(ghost_hi) {
-                    partials[k].add_to(|b| &b.rho, l, px_n, &mut acc);
+            let rho = if rho.is_empty() {
+                Vec::new()
+            } else {
+                // the weight below the floor and above the top (centre
+                // heights -1 and nz) folds onto the first and last layers
+                let mut acc = rho[(m + 1) * len..(m + 2) * len].to_vec();
+                for ghost in [(m == 0).then_some(0), (m + 1 == nz).then_some(nz + 1)]
+                    .into_iter()
+                    .flatten()
+                {
+                    let g = &rho[ghost * len..(ghost + 1) * len];
+                    acc.iter_mut().zip(g).for_each(|(a, b)| *a += b);
                 }
                 crop(&mut acc, px_n, shape.py_n, nx, ny, true)
-            } else {
-                Vec::new()
             };
             (
-                normalise_pairs(&u, px_n, nx + 1, ny),
-                normalise_pairs(&v, px_n, nx, ny + 1),
+                normalise_pairs(&u[(m + 1) * len..(m + 2) * len], px_n, nx + 1, ny),
+                normalise_pairs(&v[(m + 1) * len..(m + 2) * len], px_n, nx, ny + 1),
                 rho,
             )
         } else {
             (Vec::new(), Vec::new(), Vec::new())
         };
-        let w = normalise_pairs(&pairs(|b| &b.w, &face_reach), px_n, nx, ny);
+        let w = normalise_pairs(&w[m * len..(m + 1) * len], px_n, nx, ny);
         Self { u, v, w, rho }
     }
 }
@@ -513,26 +498,6 @@ fn add_weights(buf: &mut [f64], px_n: usize, xy: [f64; 4], wz: f64) {
     let c = &mut buf[..px_n + 2];
     for (o, w) in [(0, xy[0]), (1, xy[1]), (px_n, xy[2]), (px_n + 1, xy[3])] {
         c[o] += w * wz;
-    }
-}
-
-/// A value summed sample by sample when partial layers are combined.
-trait Sample {
-    fn add(&mut self, other: &Self);
-}
-
-impl Sample for f64 {
-    #[inline(always)]
-    fn add(&mut self, other: &Self) {
-        *self += other;
-    }
-}
-
-impl Sample for [f64; 2] {
-    #[inline(always)]
-    fn add(&mut self, other: &Self) {
-        self[0] += other[0];
-        self[1] += other[1];
     }
 }
 
@@ -597,15 +562,20 @@ pub(crate) fn accumulate_centres(
 }
 
 /// `get_velocity_update`: per face the pair `[new, new - old]`,
-/// interleaved so that `trilerp_velocities` reads both through one stencil.
+/// interleaved so that `trilerp_velocities` reads both through one stencil
+/// (one parallel region, a task per component).
 pub(crate) fn velocity_update(new: &MacGrid, old: &MacGrid) -> [Vec<[f64; 2]>; 3] {
-    std::array::from_fn(|c| {
-        new.u[c]
-            .par_iter()
-            .zip(old.u[c].par_iter())
-            .map(|(&a, &b)| [a, a - b])
-            .collect()
-    })
+    let pairs: Vec<Vec<[f64; 2]>> = (0..3)
+        .into_par_iter()
+        .map(|c| {
+            new.u[c]
+                .iter()
+                .zip(&old.u[c])
+                .map(|(&a, &b)| [a, a - b])
+                .collect()
+        })
+        .collect();
+    pairs.try_into().expect("three components")
 }
 
 /// `update_from_grid`: FLIP/PIC blend of the particle velocities with
@@ -623,29 +593,41 @@ pub(crate) fn update_from_grid(
 ) -> Vec<[f32; 3]> {
     let h = cell_size as f64;
     let b = blend as f64;
-    let (lx, ly, lz) = (&local.x[0], &local.x[1], &local.x[2]);
+    let shape = StencilShape::new(dims);
     let mut gv = vec![[0f32; 3]; p.len()];
-    p.vx.par_iter_mut()
-        .zip(p.vy.par_iter_mut())
-        .zip(p.vz.par_iter_mut())
-        .zip(gv.par_iter_mut())
-        .enumerate()
-        .for_each(|(i, (((vx, vy), vz), g))| {
-            let st = Stencil::new(dims, [lx[i], ly[i], lz[i]]);
+    let tasks: Vec<_> =
+        p.vx.chunks_mut(STREAM_CHUNK)
+            .zip(p.vy.chunks_mut(STREAM_CHUNK))
+            .zip(p.vz.chunks_mut(STREAM_CHUNK))
+            .zip(gv.chunks_mut(STREAM_CHUNK))
+            .enumerate()
+            .collect();
+    tasks.into_par_iter().for_each(|(t, (((vx, vy), vz), g))| {
+        let m = g.len();
+        let r = t * STREAM_CHUNK..t * STREAM_CHUNK + m;
+        let (lx, ly, lz) = (
+            &local.x[0][r.clone()],
+            &local.x[1][r.clone()],
+            &local.x[2][r],
+        );
+        let (vx, vy, vz) = (&mut vx[..m], &mut vy[..m], &mut vz[..m]);
+        for i in 0..m {
+            let st = Stencil::new(&shape, [lx[i], ly[i], lz[i]]);
             let [u0, d0] = st.apply_pair(0, &pairs[0]);
             let [u1, d1] = st.apply_pair(1, &pairs[1]);
             let [u2, d2] = st.apply_pair(2, &pairs[2]);
             let (un, du) = ([u0, u1, u2], [d0, d1, d2]);
-            let old = [*vx as f64, *vy as f64, *vz as f64];
+            let old = [vx[i] as f64, vy[i] as f64, vz[i] as f64];
             let mut out = [0f32; 3];
             for a in 0..3 {
                 out[a] = (b * (old[a] + du[a] * h) + (1.0 - b) * un[a] * h) as f32;
             }
-            *vx = out[0];
-            *vy = out[1];
-            *vz = out[2];
-            *g = [un[0] as f32, un[1] as f32, un[2] as f32];
-        });
+            vx[i] = out[0];
+            vy[i] = out[1];
+            vz[i] = out[2];
+            g[i] = [un[0] as f32, un[1] as f32, un[2] as f32];
+        }
+    });
     gv
 }
 
