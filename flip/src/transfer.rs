@@ -211,16 +211,18 @@ fn crop(buf: &mut [f64], px_n: usize, py_n: usize, nx: usize, ny: usize, clamp: 
 ///
 /// The particles of cell layer `k` (sorted, so contiguous) reach the u, v
 /// and density samples at centre heights `k - 1`, `k`, `k + 1` and the w
-/// samples at face heights `k`, `k + 1`. So layers three apart never touch
-/// the same sample, and the scatter runs in three phases: phase `r` has one
-/// task per layer `k = r, r + 3, ...`, which visits each of its particles
-/// once and adds its trilinear weights straight into the padded output
-/// sums (a window of three centre layers and two face layers that no other
-/// task of the phase touches). A second pass normalises each output layer
-/// (and, for the density, folds the weight that fell outside the grid back
-/// onto the wall samples). No atomics: every sample receives its terms in
-/// the same order (by phase, then by particle) for any thread count, so
-/// the sums are bit-identical.
+/// samples at face heights `k`, `k + 1`. So a block of two layers
+/// `(2b, 2b + 1)` reaches centre heights `2b - 1 ..= 2b + 2`, and blocks
+/// two apart never touch the same sample. The scatter runs in two phases,
+/// even blocks then odd blocks: each task of a phase owns one block,
+/// visits each of its particles once and adds its trilinear weights
+/// straight into the padded output sums (a window of four centre layers
+/// and three face layers that no other task of the phase touches). A
+/// second pass normalises each output layer (and, for the density, folds
+/// the weight that fell outside the grid back onto the wall samples). No
+/// atomics: every sample receives its terms in the same order (by phase,
+/// then by layer, then by particle) for any thread count, so the sums are
+/// bit-identical. On the talk's 8 layers each phase is two equal tasks.
 ///
 /// Precondition (what `barify` of particles keyed by `KeyRule` gives):
 /// every particle of cell layer `k` lies inside the grid with
@@ -240,26 +242,36 @@ pub(crate) fn accumulate(
     let mut v = vec![[0.0f64; 2]; (nz + 2) * plen];
     let mut rho = vec![0.0f64; if density { (nz + 2) * plen } else { 0 }];
     let mut w = vec![[0.0f64; 2]; (nz + 1) * plen];
-    for phase in 0..3 {
-        let ks: Vec<usize> = (phase..nz).step_by(3).collect();
-        let us = windows_mut(&mut u, plen, &ks, 3);
-        let vs = windows_mut(&mut v, plen, &ks, 3);
+    for phase in 0..2 {
+        // the blocks of this phase: layers (2b, 2b + 1) for b = phase,
+        // phase + 2, ...
+        let blocks: Vec<(usize, usize)> = (2 * phase..nz)
+            .step_by(4)
+            .map(|k0| (k0, (k0 + 2).min(nz)))
+            .collect();
+        let centre: Vec<(usize, usize)> = blocks.iter().map(|&(a, b)| (a, b - a + 2)).collect();
+        let face: Vec<(usize, usize)> = blocks.iter().map(|&(a, b)| (a, b - a + 1)).collect();
+        let us = windows_mut(&mut u, plen, &centre);
+        let vs = windows_mut(&mut v, plen, &centre);
         let rs = if density {
-            windows_mut(&mut rho, plen, &ks, 3)
+            windows_mut(&mut rho, plen, &centre)
         } else {
-            ks.iter().map(|_| <&mut [f64]>::default()).collect()
+            blocks.iter().map(|_| <&mut [f64]>::default()).collect()
         };
-        let ws = windows_mut(&mut w, plen, &ks, 2);
-        ks.into_par_iter()
+        let ws = windows_mut(&mut w, plen, &face);
+        blocks
+            .into_par_iter()
             .zip(us)
             .zip(vs)
             .zip(rs)
             .zip(ws)
-            .for_each(|((((k, u), v), rho), w)| {
-                let s = cell_start[k * nx * ny] as usize;
-                let e = cell_start[(k + 1) * nx * ny] as usize;
+            .for_each(|(((((k0, k1), u), v), rho), w)| {
                 let mut win = Window { u, v, rho, w };
-                win.scatter(&shape, k, local, s..e);
+                for k in k0..k1 {
+                    let s = cell_start[k * nx * ny] as usize;
+                    let e = cell_start[(k + 1) * nx * ny] as usize;
+                    win.scatter(&shape, k, (k - k0) * plen, local, s..e);
+                }
             });
     }
     let layers: Vec<OutputLayer> = (0..=nz)
@@ -280,17 +292,16 @@ pub(crate) fn accumulate(
     (grid, density.then_some(rho_out))
 }
 
-/// Disjoint windows of `depth` layers (`plen` samples each) of `buf`,
-/// starting at layers `starts` (increasing, at least `depth` apart).
+/// Disjoint windows of `buf`, in layers of `plen` samples: one per
+/// `(first layer, depth)` of `windows` (increasing, not overlapping).
 fn windows_mut<'a, T>(
     mut buf: &'a mut [T],
     plen: usize,
-    starts: &[usize],
-    depth: usize,
+    windows: &[(usize, usize)],
 ) -> Vec<&'a mut [T]> {
-    let mut out = Vec::with_capacity(starts.len());
+    let mut out = Vec::with_capacity(windows.len());
     let mut at = 0;
-    for &k in starts {
+    for &(k, depth) in windows {
         let (_, rest) = std::mem::take(&mut buf).split_at_mut(k * plen - at);
         let (win, rest) = rest.split_at_mut(depth * plen);
         out.push(win);
@@ -325,10 +336,11 @@ impl Padded {
     }
 }
 
-/// The output sums one task of [`accumulate`] owns for particle layer `k`:
-/// `[weighted value, weight]` of u and v and the density weight at centre
-/// heights `k - 1 + l` (`l` in 0..3), and `[weighted value, weight]` of w
-/// at face heights `k + l` (`l` in 0..2), each a padded layer.
+/// The output sums one task of [`accumulate`] owns for the block of
+/// particle layers `k0..k1`: `[weighted value, weight]` of u and v and the
+/// density weight at centre heights `k0 - 1 + l` (`l` in
+/// `0..k1 - k0 + 2`), and `[weighted value, weight]` of w at face heights
+/// `k0 + l` (`l` in `0..k1 - k0 + 1`), each a padded layer.
 struct Window<'a> {
     u: &'a mut [[f64; 2]],
     v: &'a mut [[f64; 2]],
@@ -338,8 +350,16 @@ struct Window<'a> {
 }
 
 impl Window<'_> {
-    /// Adds the particles `range` of cell layer `k`.
-    fn scatter(&mut self, shape: &Padded, k: usize, local: &Local, range: std::ops::Range<usize>) {
+    /// Adds the particles `range` of cell layer `k`, whose lowest sample
+    /// layer starts `base` samples into the window.
+    fn scatter(
+        &mut self,
+        shape: &Padded,
+        k: usize,
+        base: usize,
+        local: &Local,
+        range: std::ops::Range<usize>,
+    ) {
         let [nx, ny, _] = shape.dims;
         let (px_n, plen) = (shape.px_n, shape.len());
         let density = !self.rho.is_empty();
@@ -361,15 +381,18 @@ impl Window<'_> {
         for p in 0..xs.len() {
             let x = AxisSamples::at(xs[p], nx);
             let y = AxisSamples::at(ys[p], ny);
-            // z: the particle sits in layer k; the centre-height samples of
-            // window layers 0..3 lie at k - 0.5, k + 0.5, k + 1.5, the face
-            // samples of window layers 0..2 at k, k + 1
+            // z: the particle sits in layer k; from `base`, the centre-height
+            // samples of the next three window layers lie at k - 0.5,
+            // k + 0.5, k + 1.5, the face samples of the next two at k, k + 1
             let zc = zs[p] - kf + 0.5;
             let lc = (zc as i32 as usize).min(1);
             let tz_c = (zc - lc as f32) as f64;
             let tz_f = (zs[p] - kf) as f64;
-            let zw_c = [(lc * plen, 1.0 - tz_c), ((lc + 1) * plen, tz_c)];
-            let zw_f = [(0, 1.0 - tz_f), (plen, tz_f)];
+            let zw_c = [
+                (base + lc * plen, 1.0 - tz_c),
+                (base + (lc + 1) * plen, tz_c),
+            ];
+            let zw_f = [(base, 1.0 - tz_f), (base + plen, tz_f)];
             // u: face in x; v: face in y; w and density: centres in x and y
             let o_u = y.centre.0 * px_n + x.face.0;
             let o_v = y.face.0 * px_n + x.centre.0;
@@ -785,6 +808,11 @@ mod tests {
         let dims = [6, 9, 4];
         let (local, start) = sorted_particles(dims, 200, 8, (4.2, 5.6), &[0, 2]);
         check_accumulate("thin band, empty layers", dims, &local, &start);
+        // seven layers: two blocks in each phase, the last one a single
+        // layer
+        let dims = [5, 4, 7];
+        let (local, start) = sorted_particles(dims, 350, 10, (0.0, 4.0), &[0, 1, 2, 3, 4, 5, 6]);
+        check_accumulate("seven layers", dims, &local, &start);
         // a single layer: both density folds land on it
         let dims = [5, 4, 1];
         let (local, start) = sorted_particles(dims, 150, 9, (0.0, 4.0), &[0]);
