@@ -6,7 +6,7 @@ use rayon::prelude::*;
 use crate::grid::{cell_index, ffloor, CellType, GridFrame, MacGrid, Stencil, StencilShape};
 use crate::particles::Particles;
 use crate::sort::KeyRule;
-use crate::transfer::STREAM_CHUNK;
+use crate::transfer::PARTICLE_CHUNK;
 
 /// Distance (cells) kept between particles and solid faces.
 const MARGIN: f32 = 1e-3;
@@ -140,7 +140,7 @@ pub(crate) fn advect(
     let (age, lifetime) = (&p.age[..], &p.lifetime[..]);
     let (cx, cy, cz) = (chunks(&mut p.px), chunks(&mut p.py), chunks(&mut p.pz));
     let (cvx, cvy, cvz) = (chunks(&mut p.vx), chunks(&mut p.vy), chunks(&mut p.vz));
-    let ckeys: Vec<&mut [u32]> = keys.chunks_mut(STREAM_CHUNK).collect();
+    let ckeys: Vec<&mut [u32]> = keys.chunks_mut(PARTICLE_CHUNK).collect();
     let tasks: Vec<_> = cx
         .into_iter()
         .zip(cy)
@@ -154,7 +154,7 @@ pub(crate) fn advect(
     tasks
         .into_par_iter()
         .for_each(|(t, ((((((px, py), pz), vx), vy), vz), key))| {
-            let at = t * STREAM_CHUNK;
+            let at = t * PARTICLE_CHUNK;
             let m = key.len();
             let r = at..at + m;
             let (lx, ly, lz) = (
@@ -193,7 +193,7 @@ pub(crate) fn advect(
 
 /// `v` cut into the fixed chunks of the streaming stages.
 fn chunks(v: &mut [f32]) -> Vec<&mut [f32]> {
-    v.chunks_mut(STREAM_CHUNK).collect()
+    v.chunks_mut(PARTICLE_CHUNK).collect()
 }
 
 impl Collider<'_> {

@@ -20,6 +20,11 @@ pub(crate) struct Local {
 /// at once (one parallel region for all of them).
 pub(crate) const STREAM_CHUNK: usize = 4096;
 
+/// Particles per task of the per-particle stencil stages (G2P, advection):
+/// small enough that a worker that wakes late still finds a fair share
+/// (16 tasks for the talk's 16384 particles).
+pub(crate) const PARTICLE_CHUNK: usize = 1024;
+
 /// `barify`: world to grid-local coordinates and grid-unit velocities (one
 /// parallel pass over fixed chunks writing all six streams).
 pub(crate) fn barify(p: &Particles, frame: &GridFrame) -> Local {
@@ -585,20 +590,15 @@ pub(crate) fn accumulate_centres(
 }
 
 /// `get_velocity_update`: per face the pair `[new, new - old]`,
-/// interleaved so that `trilerp_velocities` reads both through one stencil
-/// (one parallel region, a task per component).
+/// interleaved so that `trilerp_velocities` reads both through one stencil.
 pub(crate) fn velocity_update(new: &MacGrid, old: &MacGrid) -> [Vec<[f64; 2]>; 3] {
-    let pairs: Vec<Vec<[f64; 2]>> = (0..3)
-        .into_par_iter()
-        .map(|c| {
-            new.u[c]
-                .iter()
-                .zip(&old.u[c])
-                .map(|(&a, &b)| [a, a - b])
-                .collect()
-        })
-        .collect();
-    pairs.try_into().expect("three components")
+    std::array::from_fn(|c| {
+        new.u[c]
+            .par_iter()
+            .zip(old.u[c].par_iter())
+            .map(|(&a, &b)| [a, a - b])
+            .collect()
+    })
 }
 
 /// `update_from_grid`: FLIP/PIC blend of the particle velocities with
@@ -619,15 +619,15 @@ pub(crate) fn update_from_grid(
     let shape = StencilShape::new(dims);
     let mut gv = vec![[0f32; 3]; p.len()];
     let tasks: Vec<_> =
-        p.vx.chunks_mut(STREAM_CHUNK)
-            .zip(p.vy.chunks_mut(STREAM_CHUNK))
-            .zip(p.vz.chunks_mut(STREAM_CHUNK))
-            .zip(gv.chunks_mut(STREAM_CHUNK))
+        p.vx.chunks_mut(PARTICLE_CHUNK)
+            .zip(p.vy.chunks_mut(PARTICLE_CHUNK))
+            .zip(p.vz.chunks_mut(PARTICLE_CHUNK))
+            .zip(gv.chunks_mut(PARTICLE_CHUNK))
             .enumerate()
             .collect();
     tasks.into_par_iter().for_each(|(t, (((vx, vy), vz), g))| {
         let m = g.len();
-        let r = t * STREAM_CHUNK..t * STREAM_CHUNK + m;
+        let r = t * PARTICLE_CHUNK..t * PARTICLE_CHUNK + m;
         let (lx, ly, lz) = (
             &local.x[0][r.clone()],
             &local.x[1][r.clone()],
