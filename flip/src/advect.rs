@@ -209,21 +209,34 @@ impl Collider<'_> {
         s0: f32,
         dt: f32,
     ) -> ([f32; 3], [i8; 3]) {
-        let vel = |q: [f32; 3]| -> [f32; 3] {
-            let v = Stencil::new(&self.shape, q).velocity(grid);
-            [v[0] as f32, v[1] as f32, v[2] as f32]
-        };
         if s0 <= MAX_MOVE {
             // most moves are one piece
-            let vm = vel([
-                q0[0] + 0.5 * dt * v0[0],
-                q0[1] + 0.5 * dt * v0[1],
-                q0[2] + 0.5 * dt * v0[2],
-            ]);
-            let d = vm.map(|v| (dt * v).clamp(-0.99, 0.99));
-            return self.resolve(q0, [q0[0] + d[0], q0[1] + d[1], q0[2] + d[2]]);
+            return self.piece(grid, q0, v0, dt);
         }
         self.path_in_pieces(grid, q0, v0, s0, dt)
+    }
+
+    /// The grid velocity at `q` (cells/s).
+    #[inline(always)]
+    fn velocity(&self, grid: &MacGrid, q: [f32; 3]) -> [f32; 3] {
+        let v = Stencil::new(&self.shape, q).velocity(grid);
+        [v[0] as f32, v[1] as f32, v[2] as f32]
+    }
+
+    /// One RK2 (midpoint) piece of length `dt` from `q` with start
+    /// velocity `v`, resolved against solids.
+    #[inline(always)]
+    fn piece(&self, grid: &MacGrid, q: [f32; 3], v: [f32; 3], dt: f32) -> ([f32; 3], [i8; 3]) {
+        let vm = self.velocity(
+            grid,
+            [
+                q[0] + 0.5 * dt * v[0],
+                q[1] + 0.5 * dt * v[1],
+                q[2] + 0.5 * dt * v[2],
+            ],
+        );
+        let d = vm.map(|v| (dt * v).clamp(-0.99, 0.99));
+        self.resolve(q, [q[0] + d[0], q[1] + d[1], q[2] + d[2]])
     }
 
     /// [`Collider::path`] for moves longer than one piece.
@@ -237,10 +250,6 @@ impl Collider<'_> {
         s0: f32,
         dt: f32,
     ) -> ([f32; 3], [i8; 3]) {
-        let vel = |q: [f32; 3]| -> [f32; 3] {
-            let v = Stencil::new(&self.shape, q).velocity(grid);
-            [v[0] as f32, v[1] as f32, v[2] as f32]
-        };
         let pieces = ((s0 / MAX_MOVE).ceil() as u32).clamp(1, MAX_PIECES);
         let sub = dt / pieces as f32;
         let mut q = q0;
@@ -248,17 +257,9 @@ impl Collider<'_> {
         let mut hits = [0i8; 3];
         for piece in 0..pieces {
             if piece > 0 {
-                v = vel(q);
+                v = self.velocity(grid, q);
             }
-            let mid = [
-                q[0] + 0.5 * sub * v[0],
-                q[1] + 0.5 * sub * v[1],
-                q[2] + 0.5 * sub * v[2],
-            ];
-            let vm = vel(mid);
-            let d = vm.map(|v| (sub * v).clamp(-0.99, 0.99));
-            let next = [q[0] + d[0], q[1] + d[1], q[2] + d[2]];
-            let (next, hit) = self.resolve(q, next);
+            let (next, hit) = self.piece(grid, q, v, sub);
             for a in 0..3 {
                 if hit[a] != 0 {
                     hits[a] = hit[a];
