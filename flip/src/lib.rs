@@ -21,11 +21,11 @@
 //!
 //! Design points:
 //! * The particle-to-grid transfer has no atomics: particles are sorted by
-//!   cell, each cell layer's particles (a contiguous run) add their
-//!   trilinear weights into that layer's own partial buffers, and each
-//!   output z-layer of faces gathers the partials of the layers that reach
-//!   it in a fixed order. Every reduction uses a fixed partition, so
-//!   results are bit-identical for any thread count.
+//!   cell, so each cell layer's particles are a contiguous run, and blocks
+//!   of two layers add their trilinear weights straight into the output
+//!   sums in two phases (even blocks, then odd), because blocks two apart
+//!   reach disjoint sample layers. Every reduction uses a fixed partition,
+//!   so results are bit-identical for any thread count.
 //! * The grid works in grid units (cells, cells/s); particles live in world
 //!   space. World forces are divided by the cell size each step, which is
 //!   what keeps gravity constant when the camera-tracking grid zooms.

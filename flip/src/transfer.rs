@@ -803,7 +803,7 @@ mod tests {
         let dims = [6, 5, 4];
         let (local, start) = sorted_particles(dims, 400, 7, (0.0, 5.0), &[0, 1, 2, 3]);
         check_accumulate("filled box", dims, &local, &start);
-        // a thin band of rows (the partial buffers start above row 0) and
+        // a thin band of rows (most rows of each layer get nothing) and
         // empty layers 1 and 3
         let dims = [6, 9, 4];
         let (local, start) = sorted_particles(dims, 200, 8, (4.2, 5.6), &[0, 2]);
