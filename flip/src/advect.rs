@@ -17,8 +17,6 @@ const MAX_PIECES: u32 = 64;
 
 struct Collider<'a> {
     dims: [usize; 3],
-    /// `dims` as `f32`, for the range test.
-    dims_f: [f32; 3],
     shape: StencilShape,
     cells: &'a [CellType],
     closed: bool,
@@ -29,10 +27,10 @@ impl Collider<'_> {
     fn solid_at(&self, q: [f32; 3]) -> bool {
         let mut c = [0usize; 3];
         for a in 0..3 {
-            if !(q[a] >= 0.0 && q[a] < self.dims_f[a]) {
+            if !(q[a] >= 0.0 && q[a] < self.shape.face_max[a]) {
                 return self.closed;
             }
-            c[a] = (q[a] as i32).min(self.dims[a] as i32 - 1) as usize;
+            c[a] = (q[a] as i32).min(self.shape.face_last[a]) as usize;
         }
         self.cells[cell_index(self.dims, c[0], c[1], c[2])] == CellType::Solid
     }
@@ -129,7 +127,6 @@ pub(crate) fn advect(
     let h = frame.cell_size;
     let col = Collider {
         dims: frame.dims,
-        dims_f: frame.dims.map(|n| n as f32),
         shape: StencilShape::new(frame.dims),
         cells,
         closed,
@@ -138,23 +135,20 @@ pub(crate) fn advect(
     let n = p.len();
     let mut keys = vec![0u32; n];
     let (age, lifetime) = (&p.age[..], &p.lifetime[..]);
-    let (cx, cy, cz) = (chunks(&mut p.px), chunks(&mut p.py), chunks(&mut p.pz));
-    let (cvx, cvy, cvz) = (chunks(&mut p.vx), chunks(&mut p.vy), chunks(&mut p.vz));
-    let ckeys: Vec<&mut [u32]> = keys.chunks_mut(PARTICLE_CHUNK).collect();
-    let tasks: Vec<_> = cx
-        .into_iter()
-        .zip(cy)
-        .zip(cz)
-        .zip(cvx)
-        .zip(cvy)
-        .zip(cvz)
-        .zip(ckeys)
-        .enumerate()
-        .collect();
-    tasks
+    const C: usize = PARTICLE_CHUNK;
+    (
+        p.px.par_chunks_mut(C),
+        p.py.par_chunks_mut(C),
+        p.pz.par_chunks_mut(C),
+        p.vx.par_chunks_mut(C),
+        p.vy.par_chunks_mut(C),
+        p.vz.par_chunks_mut(C),
+        keys.par_chunks_mut(C),
+    )
         .into_par_iter()
-        .for_each(|(t, ((((((px, py), pz), vx), vy), vz), key))| {
-            let at = t * PARTICLE_CHUNK;
+        .enumerate()
+        .for_each(|(t, (px, py, pz, vx, vy, vz, key))| {
+            let at = t * C;
             let m = key.len();
             let r = at..at + m;
             let (lx, ly, lz) = (
@@ -189,11 +183,6 @@ pub(crate) fn advect(
             }
         });
     keys
-}
-
-/// `v` cut into the fixed chunks of the streaming stages.
-fn chunks(v: &mut [f32]) -> Vec<&mut [f32]> {
-    v.chunks_mut(PARTICLE_CHUNK).collect()
 }
 
 impl Collider<'_> {

@@ -196,12 +196,13 @@ pub(crate) fn ffloor(x: f32) -> f32 {
 /// strides.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct StencilShape {
-    /// Face coordinates clamp to `[0, dims]`, centre coordinates (shifted
-    /// by -0.5) to `[0, dims - 1]`.
-    face_max: [f32; 3],
+    /// Face coordinates clamp to `[0, dims]` (so this is `dims` as `f32`),
+    /// centre coordinates (shifted by -0.5) to `[0, dims - 1]`.
+    pub(crate) face_max: [f32; 3],
     cent_max: [f32; 3],
-    /// Last lower sample: `dims - 1` for faces, `dims - 2` for centres.
-    face_last: [i32; 3],
+    /// Last lower sample: `dims - 1` for faces (the last cell), `dims - 2`
+    /// for centres.
+    pub(crate) face_last: [i32; 3],
     cent_last: [i32; 3],
     /// Row and layer strides of each component's face array.
     sy: [usize; 3],
@@ -243,17 +244,16 @@ fn axis_weights(x: f32, max: f32, last: i32) -> (usize, f64) {
 /// Precomputed trilinear stencils of the three components at one point,
 /// reusable for several face arrays of the same grid shape.
 #[derive(Clone, Copy)]
-pub(crate) struct Stencil {
+pub(crate) struct Stencil<'a> {
+    shape: &'a StencilShape,
     base: [usize; 3],
-    sy: [usize; 3],
-    sz: [usize; 3],
     t: [[f64; 3]; 3],
 }
 
-impl Stencil {
+impl<'a> Stencil<'a> {
     /// Stencils at grid position `p` (cells) for a grid of `shape`.
     #[inline(always)]
-    pub(crate) fn new(shape: &StencilShape, p: [f32; 3]) -> Self {
+    pub(crate) fn new(shape: &'a StencilShape, p: [f32; 3]) -> Self {
         // per axis: (index, frac) at face offset 0 and at centre offset 0.5
         let mut face = [(0usize, 0f64); 3];
         let mut cent = [(0usize, 0f64); 3];
@@ -262,9 +262,8 @@ impl Stencil {
             cent[a] = axis_weights(p[a] - 0.5, shape.cent_max[a], shape.cent_last[a]);
         }
         let mut st = Stencil {
+            shape,
             base: [0; 3],
-            sy: shape.sy,
-            sz: shape.sz,
             t: [[0.0; 3]; 3],
         };
         for c in 0..3 {
@@ -282,7 +281,7 @@ impl Stencil {
     #[inline(always)]
     pub(crate) fn apply(&self, c: usize, a: &[f64]) -> f64 {
         let b = self.base[c];
-        let (sy, sz) = (self.sy[c], self.sz[c]);
+        let (sy, sz) = (self.shape.sy[c], self.shape.sz[c]);
         let [tx, ty, tz] = self.t[c];
         let pair = |o: usize| -> f64 {
             let r = &a[b + o..b + o + 2];
@@ -302,7 +301,7 @@ impl Stencil {
     #[inline(always)]
     pub(crate) fn apply_pair(&self, c: usize, a: &[[f64; 2]]) -> [f64; 2] {
         let b = self.base[c];
-        let (sy, sz) = (self.sy[c], self.sz[c]);
+        let (sy, sz) = (self.shape.sy[c], self.shape.sz[c]);
         let [tx, ty, tz] = self.t[c];
         let w = &a[b..b + sz + sy + 2];
         let lerp =

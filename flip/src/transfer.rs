@@ -618,39 +618,41 @@ pub(crate) fn update_from_grid(
     let b = blend as f64;
     let shape = StencilShape::new(dims);
     let mut gv = vec![[0f32; 3]; p.len()];
-    let tasks: Vec<_> =
-        p.vx.chunks_mut(PARTICLE_CHUNK)
-            .zip(p.vy.chunks_mut(PARTICLE_CHUNK))
-            .zip(p.vz.chunks_mut(PARTICLE_CHUNK))
-            .zip(gv.chunks_mut(PARTICLE_CHUNK))
-            .enumerate()
-            .collect();
-    tasks.into_par_iter().for_each(|(t, (((vx, vy), vz), g))| {
-        let m = g.len();
-        let r = t * PARTICLE_CHUNK..t * PARTICLE_CHUNK + m;
-        let (lx, ly, lz) = (
-            &local.x[0][r.clone()],
-            &local.x[1][r.clone()],
-            &local.x[2][r],
-        );
-        let (vx, vy, vz) = (&mut vx[..m], &mut vy[..m], &mut vz[..m]);
-        for i in 0..m {
-            let st = Stencil::new(&shape, [lx[i], ly[i], lz[i]]);
-            let [u0, d0] = st.apply_pair(0, &pairs[0]);
-            let [u1, d1] = st.apply_pair(1, &pairs[1]);
-            let [u2, d2] = st.apply_pair(2, &pairs[2]);
-            let (un, du) = ([u0, u1, u2], [d0, d1, d2]);
-            let old = [vx[i] as f64, vy[i] as f64, vz[i] as f64];
-            let mut out = [0f32; 3];
-            for a in 0..3 {
-                out[a] = (b * (old[a] + du[a] * h) + (1.0 - b) * un[a] * h) as f32;
+    const C: usize = PARTICLE_CHUNK;
+    (
+        p.vx.par_chunks_mut(C),
+        p.vy.par_chunks_mut(C),
+        p.vz.par_chunks_mut(C),
+        gv.par_chunks_mut(C),
+    )
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(t, (vx, vy, vz, g))| {
+            let m = g.len();
+            let r = t * C..t * C + m;
+            let (lx, ly, lz) = (
+                &local.x[0][r.clone()],
+                &local.x[1][r.clone()],
+                &local.x[2][r],
+            );
+            let (vx, vy, vz) = (&mut vx[..m], &mut vy[..m], &mut vz[..m]);
+            for i in 0..m {
+                let st = Stencil::new(&shape, [lx[i], ly[i], lz[i]]);
+                let [u0, d0] = st.apply_pair(0, &pairs[0]);
+                let [u1, d1] = st.apply_pair(1, &pairs[1]);
+                let [u2, d2] = st.apply_pair(2, &pairs[2]);
+                let (un, du) = ([u0, u1, u2], [d0, d1, d2]);
+                let old = [vx[i] as f64, vy[i] as f64, vz[i] as f64];
+                let mut out = [0f32; 3];
+                for a in 0..3 {
+                    out[a] = (b * (old[a] + du[a] * h) + (1.0 - b) * un[a] * h) as f32;
+                }
+                vx[i] = out[0];
+                vy[i] = out[1];
+                vz[i] = out[2];
+                g[i] = [un[0] as f32, un[1] as f32, un[2] as f32];
             }
-            vx[i] = out[0];
-            vy[i] = out[1];
-            vz[i] = out[2];
-            g[i] = [un[0] as f32, un[1] as f32, un[2] as f32];
-        }
-    });
+        });
     gv
 }
 
