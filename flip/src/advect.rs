@@ -5,6 +5,7 @@ use rayon::prelude::*;
 
 use crate::grid::{cell_index, ffloor, CellType, GridFrame, MacGrid, Stencil, StencilShape};
 use crate::particles::Particles;
+use crate::simd::{Velocity4, LANES};
 use crate::sort::KeyRule;
 use crate::transfer::PARTICLE_CHUNK;
 
@@ -111,7 +112,9 @@ impl Collider<'_> {
 /// its move into pieces of at most 0.9 cell (and never 1 cell or more per
 /// axis), so it can never skip over a one-cell wall; a move into a solid
 /// is clamped back into the previous cell (sliding along the wall) and the
-/// particle's velocity component into the wall is removed.
+/// particle's velocity component into the wall is removed. With `simd`,
+/// the midpoint samples of one-piece moves come from the AVX2 kernel where
+/// the CPU has it (bit-identical, see `simd`).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn advect(
     p: &mut Particles,
@@ -123,6 +126,7 @@ pub(crate) fn advect(
     closed: bool,
     dt: f64,
     rule: &KeyRule,
+    simd: bool,
 ) -> Vec<u32> {
     let h = frame.cell_size;
     let col = Collider {
@@ -130,6 +134,11 @@ pub(crate) fn advect(
         shape: StencilShape::new(frame.dims),
         cells,
         closed,
+    };
+    let k4 = if simd {
+        Velocity4::new(&col.shape, grid)
+    } else {
+        None
     };
     let dt = dt as f32;
     let n = p.len();
@@ -159,12 +168,17 @@ pub(crate) fn advect(
             let (v_start, age, lifetime) = (&v_start[r.clone()], &age[r.clone()], &lifetime[r]);
             let (px, py, pz) = (&mut px[..m], &mut py[..m], &mut pz[..m]);
             let (vx, vy, vz) = (&mut vx[..m], &mut vy[..m], &mut vz[..m]);
-            for i in 0..m {
+            // one particle; `vm` is the grid velocity at its one-piece RK2
+            // midpoint when the AVX2 kernel already sampled it
+            let mut one = |i: usize, vm: Option<[f32; 3]>| {
                 let v0 = v_start[i];
                 let s0 = crate::util::len3(v0) * dt;
                 if s0 != 0.0 {
                     let q0 = [lx[i], ly[i], lz[i]];
-                    let (q, hits) = col.path(grid, q0, v0, s0, dt);
+                    let (q, hits) = match vm {
+                        Some(vm) if s0 <= MAX_MOVE => col.finish_piece(q0, vm, dt),
+                        _ => col.path(grid, q0, v0, s0, dt),
+                    };
                     px[i] += (q[0] - q0[0]) * h;
                     py[i] += (q[1] - q0[1]) * h;
                     pz[i] += (q[2] - q0[2]) * h;
@@ -180,9 +194,42 @@ pub(crate) fn advect(
                     age[i],
                     lifetime[i],
                 );
+            };
+            let mut i = 0;
+            if let Some(k4) = &k4 {
+                // four midpoints per kernel call (a lane whose move needs
+                // several pieces, or none, ignores its sample)
+                while i + LANES <= m {
+                    let mut mid = [[0f32; LANES]; 3];
+                    for l in 0..LANES {
+                        let q = midpoint([lx[i + l], ly[i + l], lz[i + l]], v_start[i + l], dt);
+                        for a in 0..3 {
+                            mid[a][l] = q[a];
+                        }
+                    }
+                    let vm = k4.at(mid);
+                    for l in 0..LANES {
+                        one(i + l, Some([vm[0][l], vm[1][l], vm[2][l]]));
+                    }
+                    i += LANES;
+                }
+            }
+            for i in i..m {
+                one(i, None);
             }
         });
     keys
+}
+
+/// The RK2 midpoint of a piece of length `dt` from `q` with start
+/// velocity `v`.
+#[inline(always)]
+fn midpoint(q: [f32; 3], v: [f32; 3], dt: f32) -> [f32; 3] {
+    [
+        q[0] + 0.5 * dt * v[0],
+        q[1] + 0.5 * dt * v[1],
+        q[2] + 0.5 * dt * v[2],
+    ]
 }
 
 impl Collider<'_> {
@@ -216,14 +263,13 @@ impl Collider<'_> {
     /// velocity `v`, resolved against solids.
     #[inline(always)]
     fn piece(&self, grid: &MacGrid, q: [f32; 3], v: [f32; 3], dt: f32) -> ([f32; 3], [i8; 3]) {
-        let vm = self.velocity(
-            grid,
-            [
-                q[0] + 0.5 * dt * v[0],
-                q[1] + 0.5 * dt * v[1],
-                q[2] + 0.5 * dt * v[2],
-            ],
-        );
+        let vm = self.velocity(grid, midpoint(q, v, dt));
+        self.finish_piece(q, vm, dt)
+    }
+
+    /// The rest of [`Collider::piece`] given the midpoint velocity `vm`.
+    #[inline(always)]
+    fn finish_piece(&self, q: [f32; 3], vm: [f32; 3], dt: f32) -> ([f32; 3], [i8; 3]) {
         let d = vm.map(|v| (dt * v).clamp(-0.99, 0.99));
         self.resolve(q, [q[0] + d[0], q[1] + d[1], q[2] + d[2]])
     }

@@ -199,14 +199,14 @@ pub(crate) struct StencilShape {
     /// Face coordinates clamp to `[0, dims]` (so this is `dims` as `f32`),
     /// centre coordinates (shifted by -0.5) to `[0, dims - 1]`.
     pub(crate) face_max: [f32; 3],
-    cent_max: [f32; 3],
+    pub(crate) cent_max: [f32; 3],
     /// Last lower sample: `dims - 1` for faces (the last cell), `dims - 2`
     /// for centres.
     pub(crate) face_last: [i32; 3],
-    cent_last: [i32; 3],
+    pub(crate) cent_last: [i32; 3],
     /// Row and layer strides of each component's face array.
-    sy: [usize; 3],
-    sz: [usize; 3],
+    pub(crate) sy: [usize; 3],
+    pub(crate) sz: [usize; 3],
 }
 
 impl StencilShape {

@@ -55,6 +55,7 @@ pub mod plot;
 pub mod pressure;
 pub mod scenes;
 mod sim;
+mod simd;
 pub mod solid;
 mod sort;
 mod transfer;

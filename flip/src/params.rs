@@ -214,6 +214,11 @@ pub struct SimParams {
     /// stay exactly still but a settled dam break keeps only ~96% of its
     /// volume instead of ~99%).
     pub volume_correction_threshold: f32,
+    /// Run the AVX2 kernels of the grid-to-particle update and of the
+    /// advection's midpoint sample where the CPU has AVX2 (detected at run
+    /// time). Default true. They give bit-identical results to the scalar
+    /// code, so this only changes speed (false: scalar, for A/B timing).
+    pub simd: bool,
     /// Pressure solve settings.
     pub pressure: PressureParams,
     /// Water-type forces (used when `kind` is water).
@@ -246,6 +251,7 @@ impl SimParams {
             extrapolation_layers: 2,
             volume_correction: 1.0,
             volume_correction_threshold: 1.15,
+            simd: true,
             pressure: PressureParams::default(),
             water: WaterParams::default(),
             gas: GasParams::default(),

@@ -529,6 +529,7 @@ impl Sim {
             dims,
             self.params.flip_blend,
             h,
+            self.params.simd,
         );
         tm.g2p = ms(t);
 
@@ -545,6 +546,7 @@ impl Sim {
             closed,
             dt,
             &rule,
+            self.params.simd,
         );
         tm.advect = ms(t);
 

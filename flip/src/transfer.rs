@@ -605,7 +605,8 @@ pub(crate) fn velocity_update(new: &MacGrid, old: &MacGrid) -> [Vec<[f64; 2]>; 3
 /// `trilerp_velocities` of the new grid and of its change (`pairs`, from
 /// [`velocity_update`]). Returns the new
 /// grid velocity at each particle (cells/s), the first RK2 sample of the
-/// advection.
+/// advection. With `simd`, runs the AVX2 kernel where the CPU has it
+/// (bit-identical, see `simd`).
 pub(crate) fn update_from_grid(
     p: &mut Particles,
     local: &Local,
@@ -613,6 +614,7 @@ pub(crate) fn update_from_grid(
     dims: [usize; 3],
     blend: f32,
     cell_size: f32,
+    simd: bool,
 ) -> Vec<[f32; 3]> {
     let h = cell_size as f64;
     let b = blend as f64;
@@ -636,7 +638,21 @@ pub(crate) fn update_from_grid(
                 &local.x[2][r],
             );
             let (vx, vy, vz) = (&mut vx[..m], &mut vy[..m], &mut vz[..m]);
-            for i in 0..m {
+            let done = if simd {
+                crate::simd::update_from_grid(
+                    &shape,
+                    dims,
+                    pairs,
+                    [lx, ly, lz],
+                    [&mut *vx, &mut *vy, &mut *vz],
+                    g,
+                    b,
+                    h,
+                )
+            } else {
+                0
+            };
+            for i in done..m {
                 let st = Stencil::new(&shape, [lx[i], ly[i], lz[i]]);
                 let [u0, d0] = st.apply_pair(0, &pairs[0]);
                 let [u1, d1] = st.apply_pair(1, &pairs[1]);

@@ -270,36 +270,44 @@ fn pic_kinetic_energy_decays_monotonically_in_closed_box() {
 }
 
 #[test]
-fn one_and_two_threads_give_bit_identical_particles() {
-    let run = |threads: usize| {
+fn one_and_two_threads_and_the_scalar_kernels_give_bit_identical_particles() {
+    let run = |threads: usize, simd: bool| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .unwrap();
         pool.install(|| {
-            let mut sim = DamBreak::lbp2().build().unwrap();
+            let mut sc = DamBreak::lbp2();
+            sc.params.simd = simd;
+            let mut sim = sc.build().unwrap();
             for _ in 0..100 {
                 sim.step(1.0 / 240.0).unwrap();
             }
             sim.particles().clone()
         })
     };
-    let a = run(1);
-    let b = run(2);
-    assert_eq!(a.len(), b.len());
+    let a = run(1, true);
     let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-    for (x, y) in [
-        (&a.px, &b.px),
-        (&a.py, &b.py),
-        (&a.pz, &b.pz),
-        (&a.vx, &b.vx),
-        (&a.vy, &b.vy),
-        (&a.vz, &b.vz),
+    // two threads; then two threads with the scalar stencil kernels in
+    // place of the AVX2 ones (the same code where the CPU has no AVX2)
+    for (what, b) in [
+        ("2 threads", run(2, true)),
+        ("scalar kernels", run(2, false)),
     ] {
-        assert_eq!(bits(x), bits(y));
+        assert_eq!(a.len(), b.len(), "{what}");
+        for (x, y) in [
+            (&a.px, &b.px),
+            (&a.py, &b.py),
+            (&a.pz, &b.pz),
+            (&a.vx, &b.vx),
+            (&a.vy, &b.vy),
+            (&a.vz, &b.vz),
+        ] {
+            assert_eq!(bits(x), bits(y), "{what}");
+        }
     }
     println!(
-        "determinism: {} particles bit-identical after 100 steps with 1 and 2 threads",
+        "determinism: {} particles bit-identical after 100 steps with 1 and 2 threads and with the scalar kernels",
         a.len()
     );
 }

@@ -1,0 +1,434 @@
+//! AVX2 versions of the two per-particle stencil kernels: the
+//! grid-to-particle update (`trilerp_velocities` + `update_from_grid`) and
+//! the grid velocity at the advection's RK2 midpoints, four particles at a
+//! time, one `f64` lane each.
+//!
+//! They do the same IEEE operations in the same order as the scalar
+//! [`Stencil`](crate::grid::Stencil) code (no fused multiply-add, and Rust
+//! never contracts the scalar code into one), so their results are bit
+//! for bit those of the scalar code: the tests below check that on random
+//! particles, clamped ones outside the grid included. They run where the
+//! CPU has AVX2 (detected at run time) and
+//! [`SimParams::simd`](crate::SimParams::simd) is on; elsewhere the
+//! scalar code runs.
+//!
+//! Memory safety of the gathers does not depend on the particle values:
+//! every lane's sample index is clamped as an integer to the grid's last
+//! stencil position, and the face arrays' lengths are checked against the
+//! grid shape before a kernel starts.
+
+use crate::grid::{face_dims, MacGrid, StencilShape};
+
+/// Particles per kernel call.
+pub(crate) const LANES: usize = 4;
+
+/// Whether this CPU runs the AVX2 kernels (the check is cached by std).
+pub(crate) fn avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Panics unless each face array of component `c` has the length the
+/// shape `dims` gives it (what makes the clamped gathers in bounds).
+fn check_lengths(dims: [usize; 3], lens: [usize; 3]) {
+    for c in 0..3 {
+        let want: usize = face_dims(dims, c).iter().product();
+        assert_eq!(
+            lens[c], want,
+            "face array {c} has {} samples, the grid shape needs {want}",
+            lens[c]
+        );
+    }
+}
+
+/// The grid-to-particle update of the first `LANES * k` particles of a
+/// chunk (the largest such count), with the AVX2 kernel; returns how many
+/// it did, 0 without AVX2. Same contract as the scalar loop of
+/// `transfer::update_from_grid`: `x` are the grid positions, `v` the
+/// particle velocities (updated in place), `g` receives the new grid
+/// velocity at each particle.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn update_from_grid(
+    shape: &StencilShape,
+    dims: [usize; 3],
+    pairs: &[Vec<[f64; 2]>; 3],
+    x: [&[f32]; 3],
+    v: [&mut [f32]; 3],
+    g: &mut [[f32; 3]],
+    blend: f64,
+    h: f64,
+) -> usize {
+    let m = g.len();
+    assert!(x.iter().all(|s| s.len() == m) && v.iter().all(|s| s.len() == m));
+    if !avx2() {
+        return 0;
+    }
+    check_lengths(dims, [pairs[0].len(), pairs[1].len(), pairs[2].len()]);
+    #[cfg(target_arch = "x86_64")]
+    {
+        // SAFETY: AVX2 is present (checked above); the pair arrays match
+        // the shape (checked above) and every slice has `m` elements.
+        unsafe { x86::update_from_grid(shape, pairs, x, v, g, blend, h) }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = (shape, v, blend, h);
+        0
+    }
+}
+
+/// Grid velocities (cells/s, as `f32`) of `grid` at `LANES` points, with
+/// the AVX2 kernel: `out[a][l]` is component `a` at point `l`, exactly
+/// `Stencil::new(shape, q).velocity(grid)` rounded to `f32`.
+pub(crate) struct Velocity4<'a> {
+    shape: &'a StencilShape,
+    grid: &'a MacGrid,
+}
+
+impl<'a> Velocity4<'a> {
+    /// The kernel for `grid`, or `None` without AVX2.
+    pub(crate) fn new(shape: &'a StencilShape, grid: &'a MacGrid) -> Option<Self> {
+        if !avx2() {
+            return None;
+        }
+        check_lengths(
+            grid.dims,
+            [grid.u[0].len(), grid.u[1].len(), grid.u[2].len()],
+        );
+        Some(Self { shape, grid })
+    }
+
+    /// The velocity at the points `q[a][l]` (axis `a`, lane `l`, cells).
+    #[inline]
+    pub(crate) fn at(&self, q: [[f32; LANES]; 3]) -> [[f32; LANES]; 3] {
+        #[cfg(target_arch = "x86_64")]
+        {
+            // SAFETY: `new` checked AVX2 and the face array lengths.
+            unsafe { x86::velocity(self.shape, self.grid, q) }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let _ = q;
+            unreachable!("Velocity4 is only built where AVX2 exists")
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use std::arch::x86_64::*;
+
+    use super::LANES;
+    use crate::grid::{MacGrid, StencilShape};
+
+    /// Four lanes' trilinear stencils of the three components: base sample
+    /// index and the three fractions (as in `Stencil`).
+    struct Stencil4 {
+        base: [__m128i; 3],
+        t: [[__m256d; 3]; 3],
+    }
+
+    /// Index and fraction per lane on one axis (the scalar
+    /// `axis_weights`): clamp to `[0, max]`, truncate, cap at `last`.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn axis(x: __m128, max: f32, last: i32) -> (__m128i, __m256d) {
+        // max(0, x) keeps -0.0 as `f32::clamp` does (and maps NaN to max,
+        // where the scalar cast gives 0; NaN never reaches the kernels, the
+        // keys stage removes such particles)
+        let xf = _mm_min_ps(_mm_max_ps(_mm_setzero_ps(), x), _mm_set1_ps(max));
+        let i = _mm_cvttps_epi32(xf);
+        // the integer clamp is what keeps every gather in bounds
+        let i = _mm_max_epi32(_mm_min_epi32(i, _mm_set1_epi32(last)), _mm_setzero_si128());
+        let frac = _mm_sub_ps(xf, _mm_cvtepi32_ps(i));
+        (i, _mm256_cvtps_pd(frac))
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn stencil(s: &StencilShape, q: [__m128; 3]) -> Stencil4 {
+        let mut face = [(_mm_setzero_si128(), _mm256_setzero_pd()); 3];
+        let mut cent = face;
+        for a in 0..3 {
+            face[a] = axis(q[a], s.face_max[a], s.face_last[a]);
+            cent[a] = axis(
+                _mm_sub_ps(q[a], _mm_set1_ps(0.5)),
+                s.cent_max[a],
+                s.cent_last[a],
+            );
+        }
+        let mut st = Stencil4 {
+            base: [_mm_setzero_si128(); 3],
+            t: [[_mm256_setzero_pd(); 3]; 3],
+        };
+        for c in 0..3 {
+            let pick = |a: usize| if a == c { face[a] } else { cent[a] };
+            let ((i, tx), (j, ty), (k, tz)) = (pick(0), pick(1), pick(2));
+            let sy = _mm_set1_epi32(s.sy[c] as i32);
+            let sz = _mm_set1_epi32(s.sz[c] as i32);
+            st.base[c] = _mm_add_epi32(
+                _mm_add_epi32(i, _mm_mullo_epi32(sy, j)),
+                _mm_mullo_epi32(sz, k),
+            );
+            st.t[c] = [tx, ty, tz];
+        }
+        st
+    }
+
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn lerp(p: __m256d, q: __m256d, t: __m256d) -> __m256d {
+        // p + (q - p) * t, as the scalar code
+        _mm256_add_pd(p, _mm256_mul_pd(_mm256_sub_pd(q, p), t))
+    }
+
+    /// `a[idx + o]` per lane, with `idx` in units of `scale` f64 values
+    /// plus `extra` (the half of a pair).
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn gather(a: *const f64, idx: __m128i) -> __m256d {
+        _mm256_i32gather_pd::<8>(a, idx)
+    }
+
+    /// Trilinear interpolation of a plain face array (`Stencil::apply`).
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn apply(a: &[f64], base: __m128i, sy: i32, sz: i32, t: [__m256d; 3]) -> __m256d {
+        let p = a.as_ptr();
+        let at = |o: i32| _mm_add_epi32(base, _mm_set1_epi32(o));
+        let row = |o: i32| {
+            let r0 = gather(p, at(o));
+            let r1 = gather(p, at(o + 1));
+            lerp(r0, r1, t[0])
+        };
+        let c00 = row(0);
+        let c10 = row(sy);
+        let c01 = row(sz);
+        let c11 = row(sz + sy);
+        let c0 = lerp(c00, c10, t[1]);
+        let c1 = lerp(c01, c11, t[1]);
+        lerp(c0, c1, t[2])
+    }
+
+    /// Both halves of an interleaved pair array (`Stencil::apply_pair`).
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn apply_pair(
+        a: &[[f64; 2]],
+        base: __m128i,
+        sy: i32,
+        sz: i32,
+        t: [__m256d; 3],
+    ) -> [__m256d; 2] {
+        let p = a.as_ptr() as *const f64;
+        // f64 index of the first half of pair `base + o`
+        let at = |o: i32| _mm_slli_epi32::<1>(_mm_add_epi32(base, _mm_set1_epi32(o)));
+        let one = _mm_set1_epi32(1);
+        let row = |o: i32| {
+            let i0 = at(o);
+            let i1 = at(o + 1);
+            [
+                lerp(gather(p, i0), gather(p, i1), t[0]),
+                lerp(
+                    gather(p, _mm_add_epi32(i0, one)),
+                    gather(p, _mm_add_epi32(i1, one)),
+                    t[0],
+                ),
+            ]
+        };
+        let c00 = row(0);
+        let c10 = row(sy);
+        let c01 = row(sz);
+        let c11 = row(sz + sy);
+        let mut out = [_mm256_setzero_pd(); 2];
+        for h in 0..2 {
+            let c0 = lerp(c00[h], c10[h], t[1]);
+            let c1 = lerp(c01[h], c11[h], t[1]);
+            out[h] = lerp(c0, c1, t[2]);
+        }
+        out
+    }
+
+    /// Lanes `l` of four `f64` values as `f32`.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn to_f32(v: __m256d) -> [f32; LANES] {
+        let mut o = [0f32; LANES];
+        _mm_storeu_ps(o.as_mut_ptr(), _mm256_cvtpd_ps(v));
+        o
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn update_from_grid(
+        shape: &StencilShape,
+        pairs: &[Vec<[f64; 2]>; 3],
+        x: [&[f32]; 3],
+        v: [&mut [f32]; 3],
+        g: &mut [[f32; 3]],
+        blend: f64,
+        h: f64,
+    ) -> usize {
+        let m = g.len() / LANES * LANES;
+        let [vx, vy, vz] = v;
+        let vel = [vx, vy, vz];
+        let (b, hv) = (_mm256_set1_pd(blend), _mm256_set1_pd(h));
+        let pic = _mm256_set1_pd(1.0 - blend);
+        for i in (0..m).step_by(LANES) {
+            let q = [0, 1, 2].map(|a| _mm_loadu_ps(x[a][i..i + LANES].as_ptr()));
+            let st = stencil(shape, q);
+            for c in 0..3 {
+                let (sy, sz) = (shape.sy[c] as i32, shape.sz[c] as i32);
+                let [un, du] = apply_pair(&pairs[c], st.base[c], sy, sz, st.t[c]);
+                let old = _mm256_cvtps_pd(_mm_loadu_ps(vel[c][i..i + LANES].as_ptr()));
+                // b * (old + du * h) + (1 - b) * un * h
+                let flip = _mm256_mul_pd(b, _mm256_add_pd(old, _mm256_mul_pd(du, hv)));
+                let new = _mm256_add_pd(flip, _mm256_mul_pd(_mm256_mul_pd(pic, un), hv));
+                _mm_storeu_ps(vel[c][i..i + LANES].as_mut_ptr(), _mm256_cvtpd_ps(new));
+                let gc = to_f32(un);
+                for l in 0..LANES {
+                    g[i + l][c] = gc[l];
+                }
+            }
+        }
+        m
+    }
+
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn velocity(
+        shape: &StencilShape,
+        grid: &MacGrid,
+        q: [[f32; LANES]; 3],
+    ) -> [[f32; LANES]; 3] {
+        let q = q.map(|a| _mm_loadu_ps(a.as_ptr()));
+        let st = stencil(shape, q);
+        let mut out = [[0f32; LANES]; 3];
+        for c in 0..3 {
+            let (sy, sz) = (shape.sy[c] as i32, shape.sz[c] as i32);
+            out[c] = to_f32(apply(&grid.u[c], st.base[c], sy, sz, st.t[c]));
+        }
+        out
+    }
+}
+
+#[cfg(all(test, target_arch = "x86_64"))]
+mod tests {
+    use super::*;
+    use crate::grid::Stencil;
+    use crate::util::Rng;
+
+    fn grid(dims: [usize; 3], rng: &mut Rng) -> MacGrid {
+        let mut g = MacGrid::new(dims);
+        for c in 0..3 {
+            for (n, x) in g.u[c].iter_mut().enumerate() {
+                // a few exact zeros of both signs among random values
+                *x = match n % 17 {
+                    0 => 0.0,
+                    1 => -0.0,
+                    _ => rng.range(-40.0, 40.0) as f64 * 1.000_000_1,
+                };
+            }
+        }
+        g
+    }
+
+    /// Random points inside and around a grid, with some on faces, on the
+    /// clamp limits and at -0.0.
+    fn points(dims: [usize; 3], n: usize, rng: &mut Rng) -> [Vec<f32>; 3] {
+        std::array::from_fn(|a| {
+            (0..n)
+                .map(|i| match i % 11 {
+                    0 => (i % (dims[a] + 1)) as f32,
+                    1 => -0.0,
+                    2 => dims[a] as f32 - 0.5,
+                    3 => rng.range(-2.0, 0.0),
+                    4 => dims[a] as f32 + rng.range(0.0, 2.0),
+                    _ => rng.range(0.0, dims[a] as f32),
+                })
+                .collect()
+        })
+    }
+
+    #[test]
+    fn velocity_kernel_is_bit_identical_to_the_scalar_stencil() {
+        assert!(
+            avx2(),
+            "this x86-64 CPU has no AVX2, so the AVX2 kernels cannot be checked here"
+        );
+        let mut rng = Rng::new(3);
+        for dims in [[64, 32, 8], [5, 4, 2], [2, 2, 2]] {
+            let g = grid(dims, &mut rng);
+            let shape = StencilShape::new(dims);
+            let k = Velocity4::new(&shape, &g).expect("AVX2 present");
+            let p = points(dims, 4000, &mut rng);
+            for i in (0..4000).step_by(LANES) {
+                let q = [0, 1, 2].map(|a| std::array::from_fn(|l| p[a][i + l]));
+                let got = k.at(q);
+                for l in 0..LANES {
+                    let want = Stencil::new(&shape, [q[0][l], q[1][l], q[2][l]]).velocity(&g);
+                    for a in 0..3 {
+                        assert_eq!(
+                            got[a][l].to_bits(),
+                            (want[a] as f32).to_bits(),
+                            "{dims:?}: component {a} at {:?}",
+                            [q[0][l], q[1][l], q[2][l]]
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn grid_to_particle_kernel_is_bit_identical_to_the_scalar_stencil() {
+        assert!(
+            avx2(),
+            "this x86-64 CPU has no AVX2, so the AVX2 kernels cannot be checked here"
+        );
+        let mut rng = Rng::new(4);
+        for dims in [[64, 32, 8], [5, 4, 2]] {
+            let new = grid(dims, &mut rng);
+            let old = grid(dims, &mut rng);
+            let pairs = crate::transfer::velocity_update(&new, &old);
+            let shape = StencilShape::new(dims);
+            // 4001: the last particle is left for the scalar loop
+            let n = 4001;
+            let p = points(dims, n, &mut rng);
+            let v0: [Vec<f32>; 3] =
+                std::array::from_fn(|_| (0..n).map(|_| rng.range(-5.0, 5.0)).collect());
+            let (blend, h) = (0.95f64, 0.005f64);
+            let mut v = v0.clone();
+            let mut g = vec![[0f32; 3]; n];
+            let [vx, vy, vz] = &mut v;
+            let done = update_from_grid(
+                &shape,
+                dims,
+                &pairs,
+                [&p[0], &p[1], &p[2]],
+                [vx, vy, vz],
+                &mut g,
+                blend,
+                h,
+            );
+            assert_eq!(done, n / LANES * LANES);
+            for i in 0..done {
+                let st = Stencil::new(&shape, [p[0][i], p[1][i], p[2][i]]);
+                for c in 0..3 {
+                    let [un, du] = st.apply_pair(c, &pairs[c]);
+                    let want = (blend * (v0[c][i] as f64 + du * h) + (1.0 - blend) * un * h) as f32;
+                    assert_eq!(v[c][i].to_bits(), want.to_bits(), "{dims:?}: particle {i}");
+                    assert_eq!(g[i][c].to_bits(), (un as f32).to_bits());
+                }
+            }
+            for c in 0..3 {
+                assert_eq!(v[c][n - 1], v0[c][n - 1], "the tail is the caller's");
+            }
+        }
+    }
+}
