@@ -436,7 +436,7 @@ impl Sim {
             },
             || {
                 let local = barify(&self.particles, &self.frame);
-                let acc = accumulate(dims, &self.cell_start, &local, correct);
+                let acc = accumulate(dims, &self.cell_start, &local, correct, self.params.simd);
                 (local, acc)
             },
         );

@@ -18,6 +18,7 @@
 //! grid shape before a kernel starts.
 
 use crate::grid::{face_dims, MacGrid, StencilShape};
+use crate::transfer::{Local, Padded, Window};
 
 /// Particles per kernel call.
 pub(crate) const LANES: usize = 4;
@@ -120,12 +121,152 @@ impl<'a> Velocity4<'a> {
     }
 }
 
+/// The particle-to-grid scatter of one cell layer (`Window::scatter`,
+/// same contract) with 256-bit adds of two neighbouring samples at once;
+/// returns false without AVX2 (then nothing was added). Each sample gets
+/// the same terms in the same order as in the scalar scatter.
+pub(crate) fn scatter(
+    win: &mut Window,
+    shape: &Padded,
+    k: usize,
+    base: usize,
+    local: &Local,
+    range: std::ops::Range<usize>,
+) -> bool {
+    if !avx2() {
+        return false;
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        // SAFETY: AVX2 is present (checked above); every memory access of
+        // the kernel is through bounds-checked slices.
+        unsafe { x86::scatter(win, shape, k, base, local, range) };
+        true
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = (win, shape, k, base, local, range);
+        false
+    }
+}
+
 #[cfg(target_arch = "x86_64")]
 mod x86 {
     use std::arch::x86_64::*;
 
     use super::LANES;
     use crate::grid::{MacGrid, StencilShape};
+    use crate::transfer::{AxisSamples, Local, Padded, Window};
+
+    /// The bilinear weights of `transfer::bilinear` for fractions `tx`,
+    /// `ty`, each doubled: `[w00, w00, w10, w10]` (row 0) and
+    /// `[w01, w01, w11, w11]` (row 1), to scale `[value, 1]` pairs.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn pair_rows(tx: f64, ty: f64) -> [__m256d; 2] {
+        // lanes (low first) 1 - tx, 1 - tx, tx, tx
+        let a = _mm256_set_pd(tx, tx, 1.0 - tx, 1.0 - tx);
+        [
+            _mm256_mul_pd(a, _mm256_set1_pd(1.0 - ty)),
+            _mm256_mul_pd(a, _mm256_set1_pd(ty)),
+        ]
+    }
+
+    /// `[w00, w10]` and `[w01, w11]`, for plain weight sums.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn weight_rows(tx: f64, ty: f64) -> [__m128d; 2] {
+        let a = _mm_set_pd(tx, 1.0 - tx);
+        [
+            _mm_mul_pd(a, _mm_set1_pd(1.0 - ty)),
+            _mm_mul_pd(a, _mm_set1_pd(ty)),
+        ]
+    }
+
+    /// `transfer::add_pairs`: adds `[w * value, w]` with `w = row * wz` to
+    /// the samples 0, 1 (row 0) and `px_n`, `px_n + 1` (row 1) of `c`;
+    /// `val` is `[value, 1, value, 1]`.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn add_pairs(
+        c: &mut [[f64; 2]],
+        px_n: usize,
+        rows: &[__m256d; 2],
+        wz: __m256d,
+        val: __m256d,
+    ) {
+        for (r, at) in [(rows[0], 0), (rows[1], px_n)] {
+            let q = c[at..at + 2].as_mut_ptr() as *mut f64;
+            let w = _mm256_mul_pd(r, wz);
+            _mm256_storeu_pd(q, _mm256_add_pd(_mm256_loadu_pd(q), _mm256_mul_pd(w, val)));
+        }
+    }
+
+    /// `transfer::add_weights`: adds `row * wz` to the samples 0, 1 and
+    /// `px_n`, `px_n + 1` of `c`.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn add_weights(c: &mut [f64], px_n: usize, rows: &[__m128d; 2], wz: __m128d) {
+        for (r, at) in [(rows[0], 0), (rows[1], px_n)] {
+            let q = c[at..at + 2].as_mut_ptr();
+            _mm_storeu_pd(q, _mm_add_pd(_mm_loadu_pd(q), _mm_mul_pd(r, wz)));
+        }
+    }
+
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn scatter(
+        win: &mut Window,
+        shape: &Padded,
+        k: usize,
+        base: usize,
+        local: &Local,
+        range: std::ops::Range<usize>,
+    ) {
+        let [nx, ny, _] = shape.dims;
+        let (px_n, plen) = (shape.px_n, shape.len());
+        let density = !win.rho.is_empty();
+        let xs = &local.x[0][range.clone()];
+        let ys = &local.x[1][range.clone()];
+        let zs = &local.x[2][range.clone()];
+        let us = &local.v[0][range.clone()];
+        let vs = &local.v[1][range.clone()];
+        let ws = &local.v[2][range];
+        let kf = k as f32;
+        for p in 0..xs.len() {
+            // indices and fractions exactly as the scalar scatter
+            let x = AxisSamples::at(xs[p], nx);
+            let y = AxisSamples::at(ys[p], ny);
+            let zc = zs[p] - kf + 0.5;
+            let lc = (zc as i32 as usize).min(1);
+            let tz_c = (zc - lc as f32) as f64;
+            let tz_f = (zs[p] - kf) as f64;
+            let zw_c = [
+                (base + lc * plen, 1.0 - tz_c),
+                (base + (lc + 1) * plen, tz_c),
+            ];
+            let zw_f = [(base, 1.0 - tz_f), (base + plen, tz_f)];
+            let o_u = y.centre.0 * px_n + x.face.0;
+            let o_v = y.face.0 * px_n + x.centre.0;
+            let o_c = y.centre.0 * px_n + x.centre.0;
+            let xy_u = pair_rows(x.face.1, y.centre.1);
+            let xy_v = pair_rows(x.centre.1, y.face.1);
+            let xy_c = pair_rows(x.centre.1, y.centre.1);
+            let xy_r = weight_rows(x.centre.1, y.centre.1);
+            let val = |v: f32| _mm256_set_pd(1.0, v as f64, 1.0, v as f64);
+            let (u, v, w) = (val(us[p]), val(vs[p]), val(ws[p]));
+            for (lz, wz) in zw_c {
+                let wz4 = _mm256_set1_pd(wz);
+                add_pairs(&mut win.u[lz + o_u..], px_n, &xy_u, wz4, u);
+                add_pairs(&mut win.v[lz + o_v..], px_n, &xy_v, wz4, v);
+                if density {
+                    add_weights(&mut win.rho[lz + o_c..], px_n, &xy_r, _mm_set1_pd(wz));
+                }
+            }
+            for (lz, wz) in zw_f {
+                add_pairs(&mut win.w[lz + o_c..], px_n, &xy_c, _mm256_set1_pd(wz), w);
+            }
+        }
+    }
 
     /// Four lanes' trilinear stencils of the three components: base sample
     /// index and the three fractions (as in `Stencil`).

@@ -237,6 +237,7 @@ pub(crate) fn accumulate(
     cell_start: &[u32],
     local: &Local,
     density: bool,
+    simd: bool,
 ) -> (MacGrid, Option<Vec<f64>>) {
     let shape = Padded::new(dims);
     let [nx, ny, nz] = dims;
@@ -275,7 +276,7 @@ pub(crate) fn accumulate(
                 for k in k0..k1 {
                     let s = cell_start[k * nx * ny] as usize;
                     let e = cell_start[(k + 1) * nx * ny] as usize;
-                    win.scatter(&shape, k, (k - k0) * plen, local, s..e);
+                    win.scatter(&shape, k, (k - k0) * plen, local, s..e, simd);
                 }
             });
     }
@@ -319,12 +320,12 @@ fn windows_mut<'a, T>(
 /// The padded z-layer shape every component shares in [`accumulate`]:
 /// sample `(i, j)` at `(i + 1, j + 1)`, with room for the `nx + 1` / `ny + 1`
 /// face samples and a ghost ring for the cell-centred stencils.
-struct Padded {
-    dims: [usize; 3],
+pub(crate) struct Padded {
+    pub(crate) dims: [usize; 3],
     /// Row length.
-    px_n: usize,
+    pub(crate) px_n: usize,
     /// Rows.
-    py_n: usize,
+    pub(crate) py_n: usize,
 }
 
 impl Padded {
@@ -336,7 +337,7 @@ impl Padded {
         }
     }
 
-    fn len(&self) -> usize {
+    pub(crate) fn len(&self) -> usize {
         self.px_n * self.py_n
     }
 }
@@ -346,17 +347,18 @@ impl Padded {
 /// density weight at centre heights `k0 - 1 + l` (`l` in
 /// `0..k1 - k0 + 2`), and `[weighted value, weight]` of w at face heights
 /// `k0 + l` (`l` in `0..k1 - k0 + 1`), each a padded layer.
-struct Window<'a> {
-    u: &'a mut [[f64; 2]],
-    v: &'a mut [[f64; 2]],
+pub(crate) struct Window<'a> {
+    pub(crate) u: &'a mut [[f64; 2]],
+    pub(crate) v: &'a mut [[f64; 2]],
     /// Empty without the density.
-    rho: &'a mut [f64],
-    w: &'a mut [[f64; 2]],
+    pub(crate) rho: &'a mut [f64],
+    pub(crate) w: &'a mut [[f64; 2]],
 }
 
 impl Window<'_> {
     /// Adds the particles `range` of cell layer `k`, whose lowest sample
-    /// layer starts `base` samples into the window.
+    /// layer starts `base` samples into the window. With `simd`, the AVX2
+    /// version (`simd::scatter`, bit-identical) runs where the CPU has it.
     fn scatter(
         &mut self,
         shape: &Padded,
@@ -364,7 +366,11 @@ impl Window<'_> {
         base: usize,
         local: &Local,
         range: std::ops::Range<usize>,
+        simd: bool,
     ) {
+        if simd && crate::simd::scatter(self, shape, k, base, local, range.clone()) {
+            return;
+        }
         let [nx, ny, _] = shape.dims;
         let (px_n, plen) = (shape.px_n, shape.len());
         let density = !self.rho.is_empty();
@@ -472,19 +478,19 @@ impl OutputLayer {
 
 /// Sample indices and fractions of grid coordinate `x` on an axis of `n`
 /// cells, in padded coordinates (sample `i` at `i + 1`).
-struct AxisSamples {
+pub(crate) struct AxisSamples {
     /// Lower face sample (faces at integer positions) and the fraction
     /// towards the next.
-    face: (usize, f64),
+    pub(crate) face: (usize, f64),
     /// Lower cell-centred sample (centres at +0.5) and the fraction.
-    centre: (usize, f64),
+    pub(crate) centre: (usize, f64),
 }
 
 impl AxisSamples {
     /// Particles are inside the grid, so the padded coordinates are
     /// positive and truncation is floor.
     #[inline(always)]
-    fn at(x: f32, n: usize) -> Self {
+    pub(crate) fn at(x: f32, n: usize) -> Self {
         let xf = x + 1.0;
         let xc = (x - 0.5) + 1.0;
         let i_f = (xf as i32 as usize).min(n + 1);
@@ -729,7 +735,7 @@ mod tests {
         let n = local.x[0].len();
         let pos = |p: usize| [0, 1, 2].map(|a| local.x[a][p] as f64);
         // faces: weighted average of the particle velocity component
-        let (grid, rho) = accumulate(dims, start, local, true);
+        let (grid, rho) = accumulate(dims, start, local, true, true);
         let mut worst = 0.0f64;
         for c in 0..3 {
             let fd = face_dims(dims, c);
@@ -794,20 +800,34 @@ mod tests {
             (total - n as f64).abs() < 1e-9,
             "{name}: density does not conserve mass"
         );
-        // the same sums, bit for bit, on one and on two threads, and the
-        // same velocities without the density
-        let run = |threads: usize, density: bool| {
+        // the same sums, bit for bit, on one and on two threads, with the
+        // scalar scatter in place of the AVX2 one, and the same velocities
+        // without the density
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let run = |threads: usize, density: bool, simd: bool| {
             rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
                 .build()
                 .unwrap()
-                .install(|| accumulate(dims, start, local, density))
+                .install(|| accumulate(dims, start, local, density, simd))
         };
-        let (g1, r1) = run(1, true);
-        let (g2, r2) = run(2, true);
-        let (g0, r0) = run(2, false);
+        let (g1, r1) = run(1, true, true);
+        let (g2, r2) = run(2, true, true);
+        let (gs, rs) = run(2, true, false);
+        let (g0, r0) = run(2, false, true);
         assert!(r0.is_none());
-        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(
+            bits(rs.as_ref().unwrap()),
+            bits(r1.as_ref().unwrap()),
+            "{name}: scalar density"
+        );
+        for c in 0..3 {
+            assert_eq!(
+                bits(&gs.u[c]),
+                bits(&grid.u[c]),
+                "{name}: scalar component {c}"
+            );
+        }
         for c in 0..3 {
             assert_eq!(bits(&g1.u[c]), bits(&g2.u[c]), "{name}: component {c}");
             assert_eq!(bits(&g1.u[c]), bits(&grid.u[c]), "{name}: component {c}");
