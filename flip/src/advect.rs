@@ -51,12 +51,63 @@ impl Collider<'_> {
     /// per axis, the direction of a wall that stopped it (-1, 0, +1).
     #[inline(always)]
     fn resolve(&self, prev: [f32; 3], next: [f32; 3]) -> ([f32; 3], [i8; 3]) {
+        let s = &self.shape;
+        if (0..3).all(|a| next[a] >= 0.0 && next[a] < s.face_max[a]) {
+            // the common case, a move ending inside the grid: the same
+            // result as the general path below with the cell computed once
+            // (truncation is floor here, and below `dims`)
+            let c = next.map(|x| x as i32);
+            let at = c[0] as usize + self.dims[0] * (c[1] as usize + self.dims[1] * c[2] as usize);
+            if self.cells[at] != CellType::Solid {
+                return self.keep_margin_inside(next, c, at);
+            }
+        }
         let (next, hit) = if self.solid_at(next) {
             self.slide(prev, next)
         } else {
             (next, [0; 3])
         };
         self.keep_margin(next, hit)
+    }
+
+    /// [`Collider::keep_margin`] of a move without hits that ends in cell
+    /// `c` (linear index `at`) inside the grid.
+    #[inline(always)]
+    fn keep_margin_inside(
+        &self,
+        mut next: [f32; 3],
+        c: [i32; 3],
+        at: usize,
+    ) -> ([f32; 3], [i8; 3]) {
+        let mut hit = [0i8; 3];
+        let d = self.dims;
+        let stride = [1, d[0], d[0] * d[1]];
+        for a in 0..3 {
+            let ca = c[a] as f32;
+            let f = next[a] - ca;
+            if f < MARGIN {
+                let solid = if c[a] == 0 {
+                    self.closed
+                } else {
+                    self.cells[at - stride[a]] == CellType::Solid
+                };
+                if solid {
+                    next[a] = ca + MARGIN;
+                    hit[a] = -1;
+                }
+            } else if f > 1.0 - MARGIN {
+                let solid = if c[a] as usize + 1 >= d[a] {
+                    self.closed
+                } else {
+                    self.cells[at + stride[a]] == CellType::Solid
+                };
+                if solid {
+                    next[a] = ca + 1.0 - MARGIN;
+                    hit[a] = 1;
+                }
+            }
+        }
+        (next, hit)
     }
 
     /// A move that ends in a solid: clamps it back into the previous cell
@@ -195,27 +246,30 @@ pub(crate) fn advect(
                     lifetime[i],
                 );
             };
-            let mut i = 0;
-            if let Some(k4) = &k4 {
-                // four midpoints per kernel call (a lane whose move needs
-                // several pieces, or none, ignores its sample)
-                while i + LANES <= m {
-                    let mut mid = [[0f32; LANES]; 3];
-                    for l in 0..LANES {
-                        let q = midpoint([lx[i + l], ly[i + l], lz[i + l]], v_start[i + l], dt);
-                        for a in 0..3 {
-                            mid[a][l] = q[a];
+            // four midpoints per AVX2 kernel call (a lane whose move needs
+            // several pieces, or none, ignores its sample); the particles
+            // of a last partial group sample their own
+            let mut vm4 = [[0f32; LANES]; 3];
+            for i in 0..m {
+                let l = i % LANES;
+                let sampled = match &k4 {
+                    Some(k4) if i - l + LANES <= m => {
+                        if l == 0 {
+                            let mut mid = [[0f32; LANES]; 3];
+                            for l in 0..LANES {
+                                let q =
+                                    midpoint([lx[i + l], ly[i + l], lz[i + l]], v_start[i + l], dt);
+                                for a in 0..3 {
+                                    mid[a][l] = q[a];
+                                }
+                            }
+                            vm4 = k4.at(mid);
                         }
+                        true
                     }
-                    let vm = k4.at(mid);
-                    for l in 0..LANES {
-                        one(i + l, Some([vm[0][l], vm[1][l], vm[2][l]]));
-                    }
-                    i += LANES;
-                }
-            }
-            for i in i..m {
-                one(i, None);
+                    _ => false,
+                };
+                one(i, sampled.then(|| [vm4[0][l], vm4[1][l], vm4[2][l]]));
             }
         });
     keys

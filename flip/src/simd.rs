@@ -183,33 +183,55 @@ mod x86 {
         ]
     }
 
-    /// `transfer::add_pairs`: adds `[w * value, w]` with `w = row * wz` to
-    /// the samples 0, 1 (row 0) and `px_n`, `px_n + 1` (row 1) of `c`;
-    /// `val` is `[value, 1, value, 1]`.
+    /// `transfer::add_pairs` on two z-layers at once: adds `[w * value, w]`
+    /// with `w = row * wz[layer]` to the samples 0, 1 (row 0) and `px_n`,
+    /// `px_n + 1` (row 1) of each layer, the second layer `plen` samples
+    /// after the first; `val` is `[value, 1, value, 1]`. One bounds check
+    /// for all eight samples.
     #[inline]
     #[target_feature(enable = "avx2")]
     unsafe fn add_pairs(
         c: &mut [[f64; 2]],
         px_n: usize,
+        plen: usize,
         rows: &[__m256d; 2],
-        wz: __m256d,
+        wz: [f64; 2],
         val: __m256d,
     ) {
-        for (r, at) in [(rows[0], 0), (rows[1], px_n)] {
-            let q = c[at..at + 2].as_mut_ptr() as *mut f64;
-            let w = _mm256_mul_pd(r, wz);
-            _mm256_storeu_pd(q, _mm256_add_pd(_mm256_loadu_pd(q), _mm256_mul_pd(w, val)));
+        assert!(px_n + 2 <= plen && c.len() >= plen + px_n + 2);
+        let p = c.as_mut_ptr() as *mut f64;
+        for (layer, &wz) in wz.iter().enumerate() {
+            let wz = _mm256_set1_pd(wz);
+            for (r, row) in rows.iter().enumerate() {
+                // SAFETY: sample layer * plen + r * px_n plus 2 is at most
+                // plen + px_n + 2 <= c.len() (asserted above)
+                let q = p.add(2 * (layer * plen + r * px_n));
+                let w = _mm256_mul_pd(*row, wz);
+                _mm256_storeu_pd(q, _mm256_add_pd(_mm256_loadu_pd(q), _mm256_mul_pd(w, val)));
+            }
         }
     }
 
-    /// `transfer::add_weights`: adds `row * wz` to the samples 0, 1 and
-    /// `px_n`, `px_n + 1` of `c`.
+    /// `transfer::add_weights` on two z-layers: adds `row * wz[layer]` to
+    /// the samples 0, 1 and `px_n`, `px_n + 1` of each layer.
     #[inline]
     #[target_feature(enable = "avx2")]
-    unsafe fn add_weights(c: &mut [f64], px_n: usize, rows: &[__m128d; 2], wz: __m128d) {
-        for (r, at) in [(rows[0], 0), (rows[1], px_n)] {
-            let q = c[at..at + 2].as_mut_ptr();
-            _mm_storeu_pd(q, _mm_add_pd(_mm_loadu_pd(q), _mm_mul_pd(r, wz)));
+    unsafe fn add_weights(
+        c: &mut [f64],
+        px_n: usize,
+        plen: usize,
+        rows: &[__m128d; 2],
+        wz: [f64; 2],
+    ) {
+        assert!(px_n + 2 <= plen && c.len() >= plen + px_n + 2);
+        let p = c.as_mut_ptr();
+        for (layer, &wz) in wz.iter().enumerate() {
+            let wz = _mm_set1_pd(wz);
+            for (r, row) in rows.iter().enumerate() {
+                // SAFETY: as in `add_pairs`
+                let q = p.add(layer * plen + r * px_n);
+                _mm_storeu_pd(q, _mm_add_pd(_mm_loadu_pd(q), _mm_mul_pd(*row, wz)));
+            }
         }
     }
 
@@ -240,31 +262,47 @@ mod x86 {
             let lc = (zc as i32 as usize).min(1);
             let tz_c = (zc - lc as f32) as f64;
             let tz_f = (zs[p] - kf) as f64;
-            let zw_c = [
-                (base + lc * plen, 1.0 - tz_c),
-                (base + (lc + 1) * plen, tz_c),
-            ];
-            let zw_f = [(base, 1.0 - tz_f), (base + plen, tz_f)];
+            // the two centre-height layers from `lo`, the two face-height
+            // layers from `base` (both `plen` apart)
+            let lo = base + lc * plen;
+            let wz_c = [1.0 - tz_c, tz_c];
+            let wz_f = [1.0 - tz_f, tz_f];
             let o_u = y.centre.0 * px_n + x.face.0;
             let o_v = y.face.0 * px_n + x.centre.0;
             let o_c = y.centre.0 * px_n + x.centre.0;
             let xy_u = pair_rows(x.face.1, y.centre.1);
             let xy_v = pair_rows(x.centre.1, y.face.1);
             let xy_c = pair_rows(x.centre.1, y.centre.1);
-            let xy_r = weight_rows(x.centre.1, y.centre.1);
             let val = |v: f32| _mm256_set_pd(1.0, v as f64, 1.0, v as f64);
-            let (u, v, w) = (val(us[p]), val(vs[p]), val(ws[p]));
-            for (lz, wz) in zw_c {
-                let wz4 = _mm256_set1_pd(wz);
-                add_pairs(&mut win.u[lz + o_u..], px_n, &xy_u, wz4, u);
-                add_pairs(&mut win.v[lz + o_v..], px_n, &xy_v, wz4, v);
-                if density {
-                    add_weights(&mut win.rho[lz + o_c..], px_n, &xy_r, _mm_set1_pd(wz));
-                }
+            let reach = plen + px_n + 2;
+            add_pairs(
+                &mut win.u[lo + o_u..][..reach],
+                px_n,
+                plen,
+                &xy_u,
+                wz_c,
+                val(us[p]),
+            );
+            add_pairs(
+                &mut win.v[lo + o_v..][..reach],
+                px_n,
+                plen,
+                &xy_v,
+                wz_c,
+                val(vs[p]),
+            );
+            if density {
+                let xy_r = weight_rows(x.centre.1, y.centre.1);
+                add_weights(&mut win.rho[lo + o_c..][..reach], px_n, plen, &xy_r, wz_c);
             }
-            for (lz, wz) in zw_f {
-                add_pairs(&mut win.w[lz + o_c..], px_n, &xy_c, _mm256_set1_pd(wz), w);
-            }
+            add_pairs(
+                &mut win.w[base + o_c..][..reach],
+                px_n,
+                plen,
+                &xy_c,
+                wz_f,
+                val(ws[p]),
+            );
         }
     }
 
