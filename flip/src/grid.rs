@@ -385,6 +385,19 @@ pub(crate) const FACE_FREE: u8 = 0; // neither side fluid: extrapolated
 pub(crate) const FACE_FLUID: u8 = 1; // a fluid side, no solid side: solved
 pub(crate) const FACE_WALL: u8 = 2; // exactly one solid side: zero normal velocity
 
+/// Face class from the markers of the cells below (`lo`) and above (`hi`)
+/// the face: exactly one solid side is a wall, no solid side and a fluid
+/// side is solved, anything else (air/air, solid/solid) is free. As
+/// arithmetic on the marker values (air 0, fluid 1, solid 2) so that rows
+/// of faces compile to vector code; `face_class_matches_the_rule` checks
+/// it against the rule for all nine pairs.
+#[inline(always)]
+fn face_class(lo: u8, hi: u8) -> u8 {
+    let any = lo | hi;
+    // bit 1: one solid side; bit 0: fluid side and no solid side
+    ((lo ^ hi) & 2) | (any & !(any >> 1) & 1)
+}
+
 /// Builds the face mask of component `c` from cell markers
 /// (`apply_boundary_markers`) inside `region` (faces outside it stay
 /// [`FACE_FREE`]). Outside the grid counts as solid for a closed boundary
@@ -400,48 +413,52 @@ pub(crate) fn face_mask(
         CellType::Solid
     } else {
         CellType::Air
-    };
-    // face class by (lower cell, upper cell) marker: one solid side is a
-    // wall, a fluid side without solid is solved, anything else is free
-    const CLASS: [[u8; 3]; 3] = {
-        let (a, f, s) = (
-            CellType::Air as usize,
-            CellType::Fluid as usize,
-            CellType::Solid as usize,
-        );
-        let mut t = [[FACE_FREE; 3]; 3];
-        t[a][f] = FACE_FLUID;
-        t[f][a] = FACE_FLUID;
-        t[f][f] = FACE_FLUID;
-        t[a][s] = FACE_WALL;
-        t[s][a] = FACE_WALL;
-        t[f][s] = FACE_WALL;
-        t[s][f] = FACE_WALL;
-        t
-    };
+    } as u8;
     let fd = face_dims(dims, c);
     let mut m = vec![FACE_FREE; fd.iter().product()];
-    let stride = [1usize, dims[0], dims[0] * dims[1]][c];
     let (ri, rj, rk) = (region.faces(c, 0), region.faces(c, 1), region.faces(c, 2));
+    if ri.is_empty() || rj.is_empty() || rk.is_empty() {
+        return m;
+    }
+    let nx = dims[0];
+    // marker rows as bytes: `lo` and `hi` for y and z faces, `lo` padded
+    // with the outside at both ends for x faces
+    let mut lo = vec![outside; nx + 2];
+    let mut hi = vec![outside; nx];
+    let copy_row = |dst: &mut [u8], j: usize, k: usize| {
+        let at = nx * (j + dims[1] * k);
+        for (d, &t) in dst.iter_mut().zip(&cells[at..at + nx]) {
+            *d = t as u8;
+        }
+    };
     for k in rk {
         for j in rj.clone() {
             let frow = fd[0] * (j + fd[1] * k);
-            let crow = dims[0] * (j + dims[1] * k);
-            for i in ri.clone() {
-                let pos = [i, j, k][c];
-                // the cell above the face has the face's own index; the one
-                // below is a stride lower along c
-                let hi = if pos < dims[c] {
-                    cells[crow + i]
+            let out = &mut m[frow + ri.start..frow + ri.end];
+            let (l, h): (&[u8], &[u8]) = if c == 0 {
+                // face i lies between cells i - 1 and i: padded bytes i, i + 1
+                copy_row(&mut lo[1..=nx], j, k);
+                (&lo[ri.start..ri.end], &lo[ri.start + 1..ri.end + 1])
+            } else {
+                // faces between the rows below and above along y or z
+                let pos = if c == 1 { j } else { k };
+                let at = |p: usize| if c == 1 { (p, k) } else { (j, p) };
+                if pos > 0 {
+                    let (a, b) = at(pos - 1);
+                    copy_row(&mut lo[..nx], a, b);
                 } else {
-                    outside
-                };
-                let lo = if pos > 0 {
-                    cells[crow + i - stride]
+                    lo[..nx].fill(outside);
+                }
+                if pos < dims[c] {
+                    let (a, b) = at(pos);
+                    copy_row(&mut hi, a, b);
                 } else {
-                    outside
-                };
-                m[frow + i] = CLASS[lo as usize][hi as usize];
+                    hi.fill(outside);
+                }
+                (&lo[ri.clone()], &hi[ri.clone()])
+            };
+            for ((o, &a), &b) in out.iter_mut().zip(l).zip(h) {
+                *o = face_class(a, b);
             }
         }
     }
@@ -653,6 +670,83 @@ impl ExtrapolationPlan {
                     .collect();
                 for ((f, _, _), x) in layer.iter().zip(v) {
                     vals[*f as usize] = x;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn face_class_matches_the_rule() {
+        use CellType::{Air, Fluid, Solid};
+        for lo in [Air, Fluid, Solid] {
+            for hi in [Air, Fluid, Solid] {
+                let solids = (lo == Solid) as u8 + (hi == Solid) as u8;
+                let want = if solids == 1 {
+                    FACE_WALL
+                } else if solids == 0 && (lo == Fluid || hi == Fluid) {
+                    FACE_FLUID
+                } else {
+                    FACE_FREE
+                };
+                assert_eq!(face_class(lo as u8, hi as u8), want, "{lo:?} | {hi:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn face_masks_follow_the_markers_inside_the_region_only() {
+        // random markers; every face of the region classified from its two
+        // cells (outside the grid: solid when closed, air when open), every
+        // face outside the region free
+        let dims = [6, 5, 4];
+        let mut rng = crate::util::Rng::new(5);
+        let cells: Vec<CellType> = (0..dims.iter().product::<usize>())
+            .map(|_| match (rng.next_f32() * 3.0) as u32 {
+                0 => CellType::Air,
+                1 => CellType::Fluid,
+                _ => CellType::Solid,
+            })
+            .collect();
+        let region = Region {
+            lo: [1, 0, 1],
+            hi: [5, 5, 3],
+        };
+        for closed in [true, false] {
+            let outside = if closed {
+                CellType::Solid
+            } else {
+                CellType::Air
+            };
+            for c in 0..3 {
+                let m = face_mask(dims, &cells, closed, &region, c);
+                let fd = face_dims(dims, c);
+                for k in 0..fd[2] {
+                    for j in 0..fd[1] {
+                        for i in 0..fd[0] {
+                            let q = [i, j, k];
+                            let inside = (0..3).all(|a| region.faces(c, a).contains(&q[a]));
+                            let cell = |p: [usize; 3]| {
+                                if p[c] == usize::MAX || p[c] >= dims[c] {
+                                    outside
+                                } else {
+                                    cells[cell_index(dims, p[0], p[1], p[2])]
+                                }
+                            };
+                            let mut below = q;
+                            below[c] = q[c].wrapping_sub(1);
+                            let want = if inside {
+                                face_class(cell(below) as u8, cell(q) as u8)
+                            } else {
+                                FACE_FREE
+                            };
+                            assert_eq!(m[i + fd[0] * (j + fd[1] * k)], want, "c {c} at {q:?}");
+                        }
+                    }
                 }
             }
         }

@@ -71,7 +71,7 @@ pub use params::{
 };
 pub use particles::{fade_alpha, Particle, Particles};
 pub use plot::plot_particles;
-pub use pressure::{PoissonSystem, SolveStats};
+pub use pressure::{PcgSetup, PoissonSystem, SolveStats};
 pub use sim::{front_position, front_position_quantile, Sim, StageTimings, StepStats};
 pub use solid::{
     downsample_coverage, AaBox, SolidGrid, SolidScene, SolidShape, Sphere, ThickSurface,

@@ -242,8 +242,74 @@ pub struct SolveStats {
 /// Systems up to [`PAR_MIN`] unknowns (the talk's grids) take a fused,
 /// branch-free single-thread path; larger ones parallelise the vector
 /// kernels. Both are deterministic; which runs depends on the size only.
+/// Forms the preconditioner first ([`PcgSetup`]); [`pcg_with`] takes one
+/// formed beforehand.
 pub fn pcg(sys: &PoissonSystem, b: &[f64], x: &mut [f64], params: &PressureParams) -> SolveStats {
+    pcg_with(sys, &PcgSetup::new(sys, params), b, x, params)
+}
+
+/// What PCG needs of a system besides the right-hand side: the MIC(0)
+/// factors of `params.preconditioner` (`form_preconditioner`) and, for
+/// the single-thread path, the padded neighbour lists. It depends on the
+/// cell markers only, so the solver forms it while the particle-to-grid
+/// transfer runs.
+pub struct PcgSetup {
+    /// Unknowns of the system it was formed for.
+    unknowns: usize,
+    /// Padded neighbours (single-thread path only).
+    nb: Vec<[u32; 6]>,
+    /// Chained MIC(0) sweeps (single-thread path).
+    mic: Option<ChainMic>,
+    /// MIC(0) inverse pivots (parallel path).
+    precon: Option<Vec<f64>>,
+}
+
+impl PcgSetup {
+    /// Forms the setup of `sys` for `params.preconditioner`.
+    pub fn new(sys: &PoissonSystem, params: &PressureParams) -> Self {
+        let n = sys.len();
+        let pivots = match params.preconditioner {
+            Preconditioner::Mic0 { tau, sigma } if n > 0 => {
+                Some(form_preconditioner(sys, tau, sigma))
+            }
+            _ => None,
+        };
+        if n <= PAR_MIN {
+            Self {
+                unknowns: n,
+                nb: padded_neighbours(sys),
+                mic: pivots.map(|p| ChainMic::new(sys, &p)),
+                precon: None,
+            }
+        } else {
+            Self {
+                unknowns: n,
+                nb: Vec::new(),
+                mic: None,
+                precon: pivots,
+            }
+        }
+    }
+}
+
+/// [`pcg`] with a [`PcgSetup`] formed beforehand for `sys` (its
+/// preconditioner is used, whatever `params.preconditioner` says).
+///
+/// # Panics
+/// If `setup` was formed for a system of another size.
+pub fn pcg_with(
+    sys: &PoissonSystem,
+    setup: &PcgSetup,
+    b: &[f64],
+    x: &mut [f64],
+    params: &PressureParams,
+) -> SolveStats {
     let n = sys.len();
+    assert_eq!(
+        setup.unknowns, n,
+        "PcgSetup formed for {} unknowns, the system has {n}",
+        setup.unknowns
+    );
     let bnorm = max_abs(b);
     let mut stats = SolveStats {
         unknowns: n,
@@ -255,9 +321,9 @@ pub fn pcg(sys: &PoissonSystem, b: &[f64], x: &mut [f64], params: &PressureParam
         return stats;
     }
     if n <= PAR_MIN {
-        pcg_small(sys, b, x, params, stats)
+        pcg_small(sys, setup, b, x, params, stats)
     } else {
-        pcg_large(sys, b, x, params, stats)
+        pcg_large(sys, setup, b, x, params, stats)
     }
 }
 
@@ -280,6 +346,7 @@ fn settled(stats: &mut SolveStats, x: &mut [f64], rn: f64, target: f64) -> bool 
 /// that always holds 0, so the kernels have no branches.
 fn pcg_small(
     sys: &PoissonSystem,
+    setup: &PcgSetup,
     b: &[f64],
     x: &mut [f64],
     params: &PressureParams,
@@ -287,7 +354,7 @@ fn pcg_small(
 ) -> SolveStats {
     let n = sys.len();
     let bnorm = stats.initial_residual;
-    let nb = padded_neighbours(sys);
+    let nb = &setup.nb;
     let diag = &sys.diag;
     // A v for a padded vector v (v[n] == 0)
     let apply = |v: &[f64], out: &mut [f64]| -> f64 {
@@ -317,16 +384,10 @@ fn pcg_small(
     if settled(&mut stats, x, rn, target) {
         return stats;
     }
-    let precon = match params.preconditioner {
-        Preconditioner::Mic0 { tau, sigma } => {
-            Some(ChainMic::new(sys, &form_preconditioner(sys, tau, sigma)))
-        }
-        Preconditioner::None => None,
-    };
     // z = M^-1 r, returns z . r
     let precond = |r: &[f64], z: &mut [f64]| -> f64 {
-        match &precon {
-            Some(mic) => mic.apply(&nb, r, z),
+        match &setup.mic {
+            Some(mic) => mic.apply(nb, r, z),
             None => {
                 let mut d = 0.0;
                 for i in 0..n {
@@ -448,6 +509,7 @@ impl ChainMic {
 
 fn pcg_large(
     sys: &PoissonSystem,
+    setup: &PcgSetup,
     b: &[f64],
     x: &mut [f64],
     params: &PressureParams,
@@ -463,12 +525,8 @@ fn pcg_large(
     if settled(&mut stats, x, rn, target) {
         return stats;
     }
-    let precon = match params.preconditioner {
-        Preconditioner::Mic0 { tau, sigma } => Some(form_preconditioner(sys, tau, sigma)),
-        Preconditioner::None => None,
-    };
     let mut z = vec![0.0; n];
-    let precond = |r: &[f64], z: &mut [f64]| match &precon {
+    let precond = |r: &[f64], z: &mut [f64]| match &setup.precon {
         Some(p) => apply_preconditioner(sys, p, r, z),
         None => z.copy_from_slice(r),
     };

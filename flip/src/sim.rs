@@ -15,7 +15,7 @@ use crate::forces::{
 use crate::grid::{CellType, ExtrapolationPlan, GridFrame, MacGrid, Region};
 use crate::params::{Boundary, SimKind, SimParams};
 use crate::particles::{Particle, Particles};
-use crate::pressure::{add_gradient, pcg, PoissonSystem, SolveStats};
+use crate::pressure::{add_gradient, pcg_with, PcgSetup, PoissonSystem, SolveStats};
 use crate::solid::{SolidGrid, SolidScene};
 use crate::sort::{keys, sort_particles, KeyRule, Removed};
 use crate::transfer::{accumulate, accumulate_centres, barify, update_from_grid, velocity_update};
@@ -416,7 +416,7 @@ impl Sim {
         let t = Instant::now();
         let kappa = self.params.volume_correction as f64;
         let correct = self.params.kind == SimKind::Water && kappa > 0.0;
-        let ((region, masks, plan), (local, (mut grid, density))) = rayon::join(
+        let ((region, masks, plan, (sys, setup)), (local, (mut grid, density))) = rayon::join(
             || {
                 // face work is limited to the fluid's bounding box plus the
                 // extrapolation rings and one cell of stencil reach
@@ -432,7 +432,11 @@ impl Sim {
                     self.params.extrapolation_layers,
                     &region,
                 );
-                (region, masks, plan)
+                // the Poisson matrix and its preconditioner need only the
+                // markers too
+                let sys = PoissonSystem::new(dims, &self.cells, closed);
+                let setup = PcgSetup::new(&sys, &self.params.pressure);
+                (region, masks, plan, (sys, setup))
             },
             || {
                 let local = barify(&self.particles, &self.frame);
@@ -487,7 +491,6 @@ impl Sim {
 
         // pressure
         let t = Instant::now();
-        let sys = PoissonSystem::new(dims, &self.cells, closed);
         let mut b = sys.rhs(&grid);
         if let Some(m) = density {
             let ppc = self.params.particles_per_cell as f64;
@@ -507,7 +510,7 @@ impl Sim {
         } else {
             vec![0.0; sys.len()]
         };
-        let solve = pcg(&sys, &b, &mut x, &self.params.pressure);
+        let solve = pcg_with(&sys, &setup, &b, &mut x, &self.params.pressure);
         add_gradient(&mut grid, &sys, &x, &masks);
         self.warm.iter_mut().for_each(|w| *w = 0.0);
         for (r, &c) in sys.cells.iter().enumerate() {
