@@ -260,6 +260,9 @@ pub struct PcgSetup {
     nb: Vec<[u32; 6]>,
     /// Chained MIC(0) sweeps (single-thread path).
     mic: Option<ChainMic>,
+    /// The AVX2 matrix-vector product (single-thread path, where the CPU
+    /// has AVX2; bit-identical to the scalar one).
+    product: Option<crate::simd::PoissonProduct>,
     /// MIC(0) inverse pivots (parallel path).
     precon: Option<Vec<f64>>,
 }
@@ -275,9 +278,11 @@ impl PcgSetup {
             _ => None,
         };
         if n <= PAR_MIN {
+            let nb = padded_neighbours(sys);
             Self {
                 unknowns: n,
-                nb: padded_neighbours(sys),
+                product: crate::simd::PoissonProduct::new(&nb),
+                nb,
                 mic: pivots.map(|p| ChainMic::new(sys, &p)),
                 precon: None,
             }
@@ -286,9 +291,19 @@ impl PcgSetup {
                 unknowns: n,
                 nb: Vec::new(),
                 mic: None,
+                product: None,
                 precon: pivots,
             }
         }
+    }
+
+    /// With `false`, the scalar matrix-vector product runs even where the
+    /// CPU has AVX2 (the results are the same; for A/B timing).
+    pub fn with_simd(mut self, simd: bool) -> Self {
+        if !simd {
+            self.product = None;
+        }
+        self
     }
 }
 
@@ -359,6 +374,9 @@ fn pcg_small(
     // A v for a padded vector v (v[n] == 0)
     let apply = |v: &[f64], out: &mut [f64]| -> f64 {
         // returns v . (A v)
+        if let Some(p) = &setup.product {
+            return p.apply(diag, v, out);
+        }
         let mut d = 0.0;
         for r in 0..n {
             let m = &nb[r];

@@ -435,7 +435,7 @@ impl Sim {
                 // the Poisson matrix and its preconditioner need only the
                 // markers too
                 let sys = PoissonSystem::new(dims, &self.cells, closed);
-                let setup = PcgSetup::new(&sys, &self.params.pressure);
+                let setup = PcgSetup::new(&sys, &self.params.pressure).with_simd(self.params.simd);
                 (region, masks, plan, (sys, setup))
             },
             || {

@@ -150,6 +150,56 @@ pub(crate) fn scatter(
     }
 }
 
+/// The neighbour lists of a padded Poisson system, one array per slot
+/// (-x, +x, -y, +y, -z, +z), every entry checked to be at most `n` (the
+/// padding entry), which is what keeps the gathers of
+/// [`PoissonProduct::apply`] in bounds.
+pub(crate) struct PoissonProduct {
+    n: usize,
+    slots: [Vec<i32>; 6],
+}
+
+impl PoissonProduct {
+    /// The product for `n` unknowns with padded neighbours `nb` (entries
+    /// `<= n`), or `None` without AVX2.
+    pub(crate) fn new(nb: &[[u32; 6]]) -> Option<Self> {
+        if !avx2() {
+            return None;
+        }
+        let n = nb.len();
+        assert!(n < i32::MAX as usize);
+        let slots = std::array::from_fn(|s| {
+            nb.iter()
+                .map(|m| {
+                    assert!(m[s] as usize <= n, "neighbour {} of {n} unknowns", m[s]);
+                    m[s] as i32
+                })
+                .collect()
+        });
+        Some(Self { n, slots })
+    }
+
+    /// `out[r] = diag[r] v[r] - (v[-x] + v[+x]) - (v[-y] + v[+y]) -
+    /// (v[-z] + v[+z])` for every unknown, as the scalar product computes
+    /// it, and the dot product `v . out`, summed in unknown order.
+    pub(crate) fn apply(&self, diag: &[f64], v: &[f64], out: &mut [f64]) -> f64 {
+        let n = self.n;
+        assert!(diag.len() == n && v.len() > n && out.len() >= n);
+        #[cfg(target_arch = "x86_64")]
+        {
+            // SAFETY: built only where AVX2 exists; every neighbour index
+            // is <= n < v.len() (checked in `new`), every row index < n
+            // <= the lengths of diag, v and out (asserted above).
+            unsafe { x86::poisson(&self.slots, diag, v, &mut out[..n]) }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let _ = (diag, v, out);
+            unreachable!("PoissonProduct is only built where AVX2 exists")
+        }
+    }
+}
+
 #[cfg(target_arch = "x86_64")]
 mod x86 {
     use std::arch::x86_64::*;
@@ -477,6 +527,43 @@ mod x86 {
             }
         }
         m
+    }
+
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn poisson(
+        slots: &[Vec<i32>; 6],
+        diag: &[f64],
+        v: &[f64],
+        out: &mut [f64],
+    ) -> f64 {
+        let n = out.len();
+        let m = n / LANES * LANES;
+        let p = v.as_ptr();
+        let mut d = 0.0f64;
+        let at = |s: usize, r: usize| {
+            let idx = _mm_loadu_si128(slots[s][r..r + LANES].as_ptr() as *const __m128i);
+            gather(p, idx)
+        };
+        for r in (0..m).step_by(LANES) {
+            let vr = _mm256_loadu_pd(v[r..r + LANES].as_ptr());
+            let mut s = _mm256_mul_pd(_mm256_loadu_pd(diag[r..r + LANES].as_ptr()), vr);
+            for a in 0..3 {
+                s = _mm256_sub_pd(s, _mm256_add_pd(at(2 * a, r), at(2 * a + 1, r)));
+            }
+            _mm256_storeu_pd(out[r..r + LANES].as_mut_ptr(), s);
+            let mut prod = [0f64; LANES];
+            _mm256_storeu_pd(prod.as_mut_ptr(), _mm256_mul_pd(vr, s));
+            for q in prod {
+                d += q;
+            }
+        }
+        for r in m..n {
+            let nb = |s: usize| v[slots[s][r] as usize];
+            let s = diag[r] * v[r] - (nb(0) + nb(1)) - (nb(2) + nb(3)) - (nb(4) + nb(5));
+            out[r] = s;
+            d += v[r] * s;
+        }
+        d
     }
 
     #[target_feature(enable = "avx2")]

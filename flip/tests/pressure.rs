@@ -1,7 +1,7 @@
 //! Pressure projection validation: PCG with MIC(0) against a dense direct
 //! solve, against plain CG, and the divergence left after projection.
 
-use voxlight_flip::pressure::{pcg, PoissonSystem};
+use voxlight_flip::pressure::{pcg, pcg_with, PcgSetup, PoissonSystem};
 use voxlight_flip::scenes::DamBreak;
 use voxlight_flip::util::Rng;
 use voxlight_flip::{CellType, Preconditioner, PressureParams};
@@ -132,6 +132,42 @@ fn mic0_needs_at_least_half_the_iterations_of_plain_cg() {
         "MIC(0) {} vs CG {}",
         mic.iterations,
         cg.iterations
+    );
+}
+
+#[test]
+fn the_avx2_and_the_scalar_poisson_product_give_the_same_solve() {
+    // the dam-break system above, with and without the AVX2 product (the
+    // same code where the CPU has no AVX2): bit-identical iterates
+    let mut sim = DamBreak::lbp2().build().unwrap();
+    for _ in 0..30 {
+        sim.step(1.0 / 240.0).unwrap();
+    }
+    let sys = PoissonSystem::new(sim.frame().dims, sim.cells(), true);
+    let n = sys.len();
+    let mut rng = Rng::new(10);
+    let b: Vec<f64> = (0..n).map(|_| rng.range(-1.0, 1.0) as f64).collect();
+    let p = PressureParams::default();
+    let solve = |simd: bool| {
+        let mut x = vec![0.0; n];
+        let st = pcg_with(
+            &sys,
+            &PcgSetup::new(&sys, &p).with_simd(simd),
+            &b,
+            &mut x,
+            &p,
+        );
+        (x, st)
+    };
+    let (xa, sa) = solve(true);
+    let (xb, sb) = solve(false);
+    assert!(sa.converged, "{sa:?}");
+    assert_eq!(sa, sb);
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&xa), bits(&xb));
+    println!(
+        "{n} unknowns: {} iterations, identical with the scalar product",
+        sa.iterations
     );
 }
 
