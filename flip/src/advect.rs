@@ -186,11 +186,7 @@ pub(crate) fn advect(
         cells,
         closed,
     };
-    let k4 = if simd {
-        Velocity4::new(&col.shape, grid)
-    } else {
-        None
-    };
+    let k4 = if simd { Velocity4::new(grid) } else { None };
     let dt = dt as f32;
     let n = p.len();
     let mut keys = vec![0u32; n];

@@ -235,7 +235,7 @@ impl StencilShape {
 /// positions `0..=last + 1` (clamped to the end samples; `max` is
 /// `last + 1`).
 #[inline(always)]
-fn axis_weights(x: f32, max: f32, last: i32) -> (usize, f64) {
+pub(crate) fn axis_weights(x: f32, max: f32, last: i32) -> (usize, f64) {
     let xf = x.clamp(0.0, max);
     let i0 = (xf as i32).min(last);
     (i0 as usize, (xf - i0 as f32) as f64)
@@ -712,11 +712,36 @@ mod tests {
                 _ => CellType::Solid,
             })
             .collect();
-        let region = Region {
-            lo: [1, 0, 1],
-            hi: [5, 5, 3],
-        };
-        for closed in [true, false] {
+        for (region, closed) in [
+            (
+                Region {
+                    lo: [1, 0, 1],
+                    hi: [5, 5, 3],
+                },
+                true,
+            ),
+            (
+                Region {
+                    lo: [1, 0, 1],
+                    hi: [5, 5, 3],
+                },
+                false,
+            ),
+            (
+                Region {
+                    lo: [0; 3],
+                    hi: dims,
+                },
+                true,
+            ),
+            (
+                Region {
+                    lo: [0; 3],
+                    hi: dims,
+                },
+                false,
+            ),
+        ] {
             let outside = if closed {
                 CellType::Solid
             } else {

@@ -31,7 +31,14 @@
 //!   what keeps gravity constant when the camera-tracking grid zooms.
 //! * Pressure: matrix-free PCG with MIC(0) (tau 0.97, sigma 0.25), warm
 //!   started, over a compact list of fluid cells, free surface at zero
-//!   pressure.
+//!   pressure. The matrix and its MIC(0) factors ([`PcgSetup`]) depend on
+//!   the cell markers only and are formed alongside the transfer.
+//! * The per-particle stencil work (the particle-to-grid scatter, the
+//!   grid-to-particle update and the advection's midpoint sample) and the
+//!   Poisson matrix-vector product have AVX2 versions (`simd`), chosen at
+//!   run time where the CPU has AVX2. They do the same IEEE operations in
+//!   the same order as the scalar code, so results are bit-identical
+//!   either way; [`SimParams::simd`] turns them off for A/B timing.
 //! * Collision comes from a solid occupancy grid: downsampled from a finer
 //!   coverage grid ([`downsample_coverage`]) or rasterised from boxes and
 //!   spheres ([`SolidScene`]).

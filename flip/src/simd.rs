@@ -1,21 +1,26 @@
-//! AVX2 versions of the two per-particle stencil kernels: the
-//! grid-to-particle update (`trilerp_velocities` + `update_from_grid`) and
-//! the grid velocity at the advection's RK2 midpoints, four particles at a
-//! time, one `f64` lane each.
+//! AVX2 versions of four kernels: the grid-to-particle update
+//! (`trilerp_velocities` + `update_from_grid`) and the grid velocity at the
+//! advection's RK2 midpoints, four particles at a time with one `f64` lane
+//! each; the particle-to-grid scatter, two neighbouring samples per
+//! 256-bit add; and the Poisson matrix-vector product of the PCG, four
+//! rows at a time.
 //!
-//! They do the same IEEE operations in the same order as the scalar
-//! [`Stencil`](crate::grid::Stencil) code (no fused multiply-add, and Rust
-//! never contracts the scalar code into one), so their results are bit
-//! for bit those of the scalar code: the tests below check that on random
-//! particles, clamped ones outside the grid included. They run where the
-//! CPU has AVX2 (detected at run time) and
-//! [`SimParams::simd`](crate::SimParams::simd) is on; elsewhere the
-//! scalar code runs.
+//! They do the same IEEE operations in the same order as the scalar code
+//! (no fused multiply-add, and Rust never contracts the scalar code into
+//! one), so their results are bit for bit those of the scalar code: the
+//! tests below, `transfer`'s `accumulate` test and `tests/pressure.rs`
+//! check that. They run where the CPU has AVX2 (detected at run time) and
+//! [`SimParams::simd`](crate::SimParams::simd) is on; elsewhere the scalar
+//! code runs.
 //!
-//! Memory safety of the gathers does not depend on the particle values:
-//! every lane's sample index is clamped as an integer to the grid's last
-//! stencil position, and the face arrays' lengths are checked against the
-//! grid shape before a kernel starts.
+//! Memory safety does not depend on the values: every lane's sample index
+//! is clamped as an integer to the grid's last stencil position; the
+//! kernels build the stencil shape from the grid's own dimensions and
+//! check, before they start, that every axis has at least two cells, that
+//! the face arrays have the lengths those dimensions give and that every
+//! index fits an `i32`; the Poisson neighbour indices are checked once per
+//! setup; the scatter's raw stores stay inside slices whose lengths are
+//! asserted.
 
 use crate::grid::{face_dims, MacGrid, StencilShape};
 use crate::transfer::{Local, Padded, Window};
@@ -35,10 +40,20 @@ pub(crate) fn avx2() -> bool {
     }
 }
 
-/// Panics unless each face array of component `c` has the length the
-/// shape `dims` gives it (what makes the clamped gathers in bounds).
+/// Panics unless every axis of `dims` has at least two cells (so the last
+/// stencil position has a sample after it) and each face array of
+/// component `c` has the length `dims` gives it, with room to double its
+/// indices in an `i32`: what makes the clamped gathers in bounds.
 fn check_lengths(dims: [usize; 3], lens: [usize; 3]) {
+    assert!(
+        dims.iter().all(|&d| d >= 2),
+        "grid {dims:?}: every axis needs >= 2 cells"
+    );
     for c in 0..3 {
+        assert!(
+            2 * lens[c] <= i32::MAX as usize,
+            "face array {c} too long for i32 indices"
+        );
         let want: usize = face_dims(dims, c).iter().product();
         assert_eq!(
             lens[c], want,
@@ -56,7 +71,6 @@ fn check_lengths(dims: [usize; 3], lens: [usize; 3]) {
 /// velocity at each particle.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn update_from_grid(
-    shape: &StencilShape,
     dims: [usize; 3],
     pairs: &[Vec<[f64; 2]>; 3],
     x: [&[f32]; 3],
@@ -71,11 +85,13 @@ pub(crate) fn update_from_grid(
         return 0;
     }
     check_lengths(dims, [pairs[0].len(), pairs[1].len(), pairs[2].len()]);
+    let shape = StencilShape::new(dims);
     #[cfg(target_arch = "x86_64")]
     {
-        // SAFETY: AVX2 is present (checked above); the pair arrays match
-        // the shape (checked above) and every slice has `m` elements.
-        unsafe { x86::update_from_grid(shape, pairs, x, v, g, blend, h) }
+        // SAFETY: AVX2 is present (checked above); the pair arrays have
+        // the lengths of `dims`, the shape is built from `dims` (checked
+        // above) and every slice has `m` elements.
+        unsafe { x86::update_from_grid(&shape, pairs, x, v, g, blend, h) }
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
@@ -86,15 +102,16 @@ pub(crate) fn update_from_grid(
 
 /// Grid velocities (cells/s, as `f32`) of `grid` at `LANES` points, with
 /// the AVX2 kernel: `out[a][l]` is component `a` at point `l`, exactly
-/// `Stencil::new(shape, q).velocity(grid)` rounded to `f32`.
+/// `Stencil::new(shape, q).velocity(grid)` rounded to `f32` (for points
+/// that are not NaN).
 pub(crate) struct Velocity4<'a> {
-    shape: &'a StencilShape,
+    shape: StencilShape,
     grid: &'a MacGrid,
 }
 
 impl<'a> Velocity4<'a> {
     /// The kernel for `grid`, or `None` without AVX2.
-    pub(crate) fn new(shape: &'a StencilShape, grid: &'a MacGrid) -> Option<Self> {
+    pub(crate) fn new(grid: &'a MacGrid) -> Option<Self> {
         if !avx2() {
             return None;
         }
@@ -102,7 +119,10 @@ impl<'a> Velocity4<'a> {
             grid.dims,
             [grid.u[0].len(), grid.u[1].len(), grid.u[2].len()],
         );
-        Some(Self { shape, grid })
+        Some(Self {
+            shape: StencilShape::new(grid.dims),
+            grid,
+        })
     }
 
     /// The velocity at the points `q[a][l]` (axis `a`, lane `l`, cells).
@@ -110,8 +130,9 @@ impl<'a> Velocity4<'a> {
     pub(crate) fn at(&self, q: [[f32; LANES]; 3]) -> [[f32; LANES]; 3] {
         #[cfg(target_arch = "x86_64")]
         {
-            // SAFETY: `new` checked AVX2 and the face array lengths.
-            unsafe { x86::velocity(self.shape, self.grid, q) }
+            // SAFETY: `new` checked AVX2, the grid's dimensions and face
+            // array lengths, and built the shape from them.
+            unsafe { x86::velocity(&self.shape, self.grid, q) }
         }
         #[cfg(not(target_arch = "x86_64"))]
         {
@@ -138,8 +159,9 @@ pub(crate) fn scatter(
     }
     #[cfg(target_arch = "x86_64")]
     {
-        // SAFETY: AVX2 is present (checked above); every memory access of
-        // the kernel is through bounds-checked slices.
+        // SAFETY: AVX2 is present (checked above); the kernel's loads and
+        // stores are raw-pointer accesses inside slices whose lengths
+        // `add_pairs` and `add_weights` assert.
         unsafe { x86::scatter(win, shape, k, base, local, range) };
         true
     }
@@ -248,7 +270,7 @@ mod x86 {
         wz: [f64; 2],
         val: __m256d,
     ) {
-        assert!(px_n + 2 <= plen && c.len() >= plen + px_n + 2);
+        assert!(c.len() >= plen + px_n + 2);
         let p = c.as_mut_ptr() as *mut f64;
         for (layer, &wz) in wz.iter().enumerate() {
             let wz = _mm256_set1_pd(wz);
@@ -273,7 +295,7 @@ mod x86 {
         rows: &[__m128d; 2],
         wz: [f64; 2],
     ) {
-        assert!(px_n + 2 <= plen && c.len() >= plen + px_n + 2);
+        assert!(c.len() >= plen + px_n + 2);
         let p = c.as_mut_ptr();
         for (layer, &wz) in wz.iter().enumerate() {
             let wz = _mm_set1_pd(wz);
@@ -379,6 +401,21 @@ mod x86 {
         (i, _mm256_cvtps_pd(frac))
     }
 
+    /// [`axis`] on four plain lanes (for the tests).
+    #[cfg(test)]
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn axis_lanes(
+        x: [f32; LANES],
+        max: f32,
+        last: i32,
+    ) -> ([i32; LANES], [f64; LANES]) {
+        let (i, f) = axis(_mm_loadu_ps(x.as_ptr()), max, last);
+        let (mut io, mut fo) = ([0i32; LANES], [0f64; LANES]);
+        _mm_storeu_si128(io.as_mut_ptr() as *mut __m128i, i);
+        _mm256_storeu_pd(fo.as_mut_ptr(), f);
+        (io, fo)
+    }
+
     #[inline]
     #[target_feature(enable = "avx2")]
     unsafe fn stencil(s: &StencilShape, q: [__m128; 3]) -> Stencil4 {
@@ -417,8 +454,7 @@ mod x86 {
         _mm256_add_pd(p, _mm256_mul_pd(_mm256_sub_pd(q, p), t))
     }
 
-    /// `a[idx + o]` per lane, with `idx` in units of `scale` f64 values
-    /// plus `extra` (the half of a pair).
+    /// `a[idx[l]]` per lane `l`, `idx` counted in `f64` elements.
     #[inline]
     #[target_feature(enable = "avx2")]
     unsafe fn gather(a: *const f64, idx: __m128i) -> __m256d {
@@ -484,7 +520,7 @@ mod x86 {
         out
     }
 
-    /// Lanes `l` of four `f64` values as `f32`.
+    /// Four `f64` lanes rounded to `f32`, lane 0 first.
     #[inline]
     #[target_feature(enable = "avx2")]
     unsafe fn to_f32(v: __m256d) -> [f32; LANES] {
@@ -631,7 +667,7 @@ mod tests {
         for dims in [[64, 32, 8], [5, 4, 2], [2, 2, 2]] {
             let g = grid(dims, &mut rng);
             let shape = StencilShape::new(dims);
-            let k = Velocity4::new(&shape, &g).expect("AVX2 present");
+            let k = Velocity4::new(&g).expect("AVX2 present");
             let p = points(dims, 4000, &mut rng);
             for i in (0..4000).step_by(LANES) {
                 let q = [0, 1, 2].map(|a| std::array::from_fn(|l| p[a][i + l]));
@@ -652,7 +688,7 @@ mod tests {
     }
 
     #[test]
-    fn grid_to_particle_kernel_is_bit_identical_to_the_scalar_stencil() {
+    fn grid_to_particle_kernel_is_bit_identical_to_the_scalar_loop() {
         assert!(
             avx2(),
             "this x86-64 CPU has no AVX2, so the AVX2 kernels cannot be checked here"
@@ -662,39 +698,115 @@ mod tests {
             let new = grid(dims, &mut rng);
             let old = grid(dims, &mut rng);
             let pairs = crate::transfer::velocity_update(&new, &old);
-            let shape = StencilShape::new(dims);
-            // 4001: the last particle is left for the scalar loop
+            // 4001 particles: chunks of 1024 and a last one of 929, so
+            // every chunk ends with a particle for the scalar tail
             let n = 4001;
-            let p = points(dims, n, &mut rng);
-            let v0: [Vec<f32>; 3] =
-                std::array::from_fn(|_| (0..n).map(|_| rng.range(-5.0, 5.0)).collect());
-            let (blend, h) = (0.95f64, 0.005f64);
-            let mut v = v0.clone();
-            let mut g = vec![[0f32; 3]; n];
-            let [vx, vy, vz] = &mut v;
-            let done = update_from_grid(
-                &shape,
-                dims,
-                &pairs,
-                [&p[0], &p[1], &p[2]],
-                [vx, vy, vz],
-                &mut g,
-                blend,
-                h,
-            );
-            assert_eq!(done, n / LANES * LANES);
-            for i in 0..done {
-                let st = Stencil::new(&shape, [p[0][i], p[1][i], p[2][i]]);
-                for c in 0..3 {
-                    let [un, du] = st.apply_pair(c, &pairs[c]);
-                    let want = (blend * (v0[c][i] as f64 + du * h) + (1.0 - blend) * un * h) as f32;
-                    assert_eq!(v[c][i].to_bits(), want.to_bits(), "{dims:?}: particle {i}");
-                    assert_eq!(g[i][c].to_bits(), (un as f32).to_bits());
-                }
+            let local = crate::transfer::Local {
+                x: points(dims, n, &mut rng),
+                v: Default::default(),
+            };
+            let mut parts = crate::Particles::default();
+            for _ in 0..n {
+                parts.push(crate::Particle {
+                    velocity: [0, 1, 2].map(|_| rng.range(-5.0, 5.0)),
+                    ..Default::default()
+                });
             }
-            for c in 0..3 {
-                assert_eq!(v[c][n - 1], v0[c][n - 1], "the tail is the caller's");
+            let run = |simd: bool| {
+                let mut p = parts.clone();
+                let g = crate::transfer::update_from_grid(
+                    &mut p, &local, &pairs, dims, 0.95, 0.005, simd,
+                );
+                (p, g)
+            };
+            let ((pa, ga), (pb, gb)) = (run(true), run(false));
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            for (a, b) in [(&pa.vx, &pb.vx), (&pa.vy, &pb.vy), (&pa.vz, &pb.vz)] {
+                assert_eq!(bits(a), bits(b), "{dims:?}: particle velocities");
             }
+            let flat = |g: &[[f32; 3]]| g.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(flat(&ga), flat(&gb), "{dims:?}: grid velocities");
+            assert_ne!(bits(&pa.vx), bits(&parts.vx), "the update changed nothing");
+        }
+    }
+
+    #[test]
+    fn axis_weights_match_the_scalar_clamp_at_the_edges() {
+        // the scalar `axis_weights` against the kernel's, bit for bit, on
+        // signed zeros, the clamp limits, one ulp either side, negative,
+        // huge and infinite coordinates
+        assert!(
+            avx2(),
+            "this x86-64 CPU has no AVX2, so the AVX2 kernels cannot be checked here"
+        );
+        let (max, last) = (8.0f32, 7);
+        let up = |x: f32| f32::from_bits(x.to_bits() + 1);
+        let down = |x: f32| f32::from_bits(x.to_bits() - 1);
+        let xs = [
+            0.0,
+            -0.0,
+            max,
+            up(max),
+            down(max),
+            up(0.0),
+            -up(0.0),
+            0.5,
+            3.999_999_8,
+            7.5,
+            -3.0,
+            1e30,
+            -1e30,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+        ];
+        for q in xs.chunks(LANES) {
+            let mut l = [0f32; LANES];
+            l[..q.len()].copy_from_slice(q);
+            // SAFETY: AVX2 is present (asserted above)
+            let (i, f) = unsafe { x86::axis_lanes(l, max, last) };
+            for (k, &x) in q.iter().enumerate() {
+                let (wi, wf) = crate::grid::axis_weights(x, max, last);
+                assert_eq!(
+                    (i[k] as usize, f[k].to_bits()),
+                    (wi, wf.to_bits()),
+                    "x = {x:e}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn poisson_product_is_bit_identical_to_the_scalar_product() {
+        // random padded systems of 0 to 9 unknowns (every tail length) and
+        // of 103, against the scalar row formula of `pcg_small`
+        assert!(
+            avx2(),
+            "this x86-64 CPU has no AVX2, so the AVX2 kernels cannot be checked here"
+        );
+        let mut rng = Rng::new(6);
+        for n in (0..10).chain([103]) {
+            let nb: Vec<[u32; 6]> = (0..n)
+                .map(|_| {
+                    std::array::from_fn(|_| {
+                        (rng.next_f32() * (n + 1) as f32) as u32 % (n as u32 + 1)
+                    })
+                })
+                .collect();
+            let diag: Vec<f64> = (0..n).map(|_| rng.range(0.0, 6.0) as f64).collect();
+            let mut v: Vec<f64> = (0..n).map(|_| rng.range(-1.0, 1.0) as f64 * 1.1).collect();
+            v.push(0.0);
+            let k = PoissonProduct::new(&nb).expect("AVX2 present");
+            let mut out = vec![0.0; n + 1];
+            let d = k.apply(&diag, &v, &mut out);
+            let mut want_d = 0.0f64;
+            for r in 0..n {
+                let m = nb[r].map(|q| v[q as usize]);
+                let s = diag[r] * v[r] - (m[0] + m[1]) - (m[2] + m[3]) - (m[4] + m[5]);
+                assert_eq!(out[r].to_bits(), s.to_bits(), "n {n}, row {r}");
+                want_d += v[r] * s;
+            }
+            assert_eq!(d.to_bits(), want_d.to_bits(), "n {n}: dot product");
+            assert_eq!(out[n], 0.0, "n {n}: padding written");
         }
     }
 }

@@ -368,6 +368,12 @@ impl Window<'_> {
         range: std::ops::Range<usize>,
         simd: bool,
     ) {
+        debug_assert!(
+            local.x[2][range.clone()]
+                .iter()
+                .all(|&z| z >= k as f32 && z < k as f32 + 1.0),
+            "a particle of cell layer {k} lies outside it"
+        );
         if simd && crate::simd::scatter(self, shape, k, base, local, range.clone()) {
             return;
         }
@@ -385,10 +391,6 @@ impl Window<'_> {
             &local.v[2][range],
         );
         let kf = k as f32;
-        debug_assert!(
-            zs.iter().all(|&z| z >= kf && z < kf + 1.0),
-            "a particle of cell layer {k} lies outside it"
-        );
         for p in 0..xs.len() {
             let x = AxisSamples::at(xs[p], nx);
             let y = AxisSamples::at(ys[p], ny);
@@ -646,7 +648,6 @@ pub(crate) fn update_from_grid(
             let (vx, vy, vz) = (&mut vx[..m], &mut vy[..m], &mut vz[..m]);
             let done = if simd {
                 crate::simd::update_from_grid(
-                    &shape,
                     dims,
                     pairs,
                     [lx, ly, lz],
@@ -838,6 +839,12 @@ mod tests {
 
     #[test]
     fn accumulate_matches_a_direct_trilinear_sum_for_any_thread_count() {
+        // the AVX2 scatter against the scalar one needs AVX2 to mean anything
+        #[cfg(target_arch = "x86_64")]
+        assert!(
+            crate::simd::avx2(),
+            "this x86-64 CPU has no AVX2, so the AVX2 scatter cannot be checked here"
+        );
         let dims = [6, 5, 4];
         let (local, start) = sorted_particles(dims, 400, 7, (0.0, 5.0), &[0, 1, 2, 3]);
         check_accumulate("filled box", dims, &local, &start);

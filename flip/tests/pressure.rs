@@ -137,6 +137,11 @@ fn mic0_needs_at_least_half_the_iterations_of_plain_cg() {
 
 #[test]
 fn the_avx2_and_the_scalar_poisson_product_give_the_same_solve() {
+    #[cfg(target_arch = "x86_64")]
+    assert!(
+        std::arch::is_x86_feature_detected!("avx2"),
+        "this x86-64 CPU has no AVX2, so the AVX2 kernels cannot be checked against the scalar ones here"
+    );
     // the dam-break system above, with and without the AVX2 product (the
     // same code where the CPU has no AVX2): bit-identical iterates
     let mut sim = DamBreak::lbp2().build().unwrap();

@@ -271,6 +271,11 @@ fn pic_kinetic_energy_decays_monotonically_in_closed_box() {
 
 #[test]
 fn one_and_two_threads_and_the_scalar_kernels_give_bit_identical_particles() {
+    #[cfg(target_arch = "x86_64")]
+    assert!(
+        std::arch::is_x86_feature_detected!("avx2"),
+        "this x86-64 CPU has no AVX2, so the AVX2 kernels cannot be checked against the scalar ones here"
+    );
     let run = |threads: usize, simd: bool| {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
