@@ -5,7 +5,7 @@
 
 use rayon::prelude::*;
 
-use crate::grid::{face_dims, ffloor, GridFrame, MacGrid, Stencil, StencilShape};
+use crate::grid::{ffloor, GridFrame, MacGrid, Stencil, StencilShape};
 use crate::particles::Particles;
 
 /// Grid-local particle coordinates (cells) and velocities (cells/s), in the
@@ -191,6 +191,21 @@ fn add_corners(buf: &mut [f64], o: usize, px_n: usize, w: [f64; 4], value: Optio
 /// Folds (with `clamp`) or drops the ghost ring of a padded `px_n`-wide
 /// layer buffer and returns the `nx * ny` samples inside.
 fn crop(buf: &mut [f64], px_n: usize, py_n: usize, nx: usize, ny: usize, clamp: bool) -> Vec<f64> {
+    let mut out = vec![0.0; nx * ny];
+    crop_into(buf, px_n, py_n, nx, ny, clamp, &mut out);
+    out
+}
+
+/// [`crop`] into `out` (`nx * ny` samples).
+fn crop_into(
+    buf: &mut [f64],
+    px_n: usize,
+    py_n: usize,
+    nx: usize,
+    ny: usize,
+    clamp: bool,
+    out: &mut [f64],
+) {
     if clamp {
         for j in 0..py_n {
             let r = j * px_n;
@@ -202,11 +217,9 @@ fn crop(buf: &mut [f64], px_n: usize, py_n: usize, nx: usize, ny: usize, clamp: 
             buf[ny * px_n + i] += buf[(ny + 1) * px_n + i];
         }
     }
-    let mut out = Vec::with_capacity(nx * ny);
-    for j in 1..=ny {
-        out.extend_from_slice(&buf[j * px_n + 1..j * px_n + 1 + nx]);
+    for (j, o) in (1..=ny).zip(out.chunks_exact_mut(nx)) {
+        o.copy_from_slice(&buf[j * px_n + 1..j * px_n + 1 + nx]);
     }
-    out
 }
 
 /// `accumulate`: particle velocities to the MAC grid (normalised weighted
@@ -280,22 +293,28 @@ pub(crate) fn accumulate(
                 }
             });
     }
-    let layers: Vec<OutputLayer> = (0..=nz)
-        .into_par_iter()
-        .map(|m| OutputLayer::normalise(&shape, m, &u, &v, &rho, &w))
-        .collect();
-    let mut grid = MacGrid {
-        dims,
-        u: std::array::from_fn(|c| Vec::with_capacity(face_dims(dims, c).iter().product())),
-    };
-    let mut rho_out = Vec::with_capacity(if density { nx * ny * nz } else { 0 });
-    for l in layers {
-        grid.u[0].extend_from_slice(&l.u);
-        grid.u[1].extend_from_slice(&l.v);
-        grid.u[2].extend_from_slice(&l.w);
-        rho_out.extend_from_slice(&l.rho);
-    }
+    // normalise each output layer straight into the grid's arrays
+    let mut grid = MacGrid::new(dims);
+    let mut rho_out = vec![0.0; if density { nx * ny * nz } else { 0 }];
+    let [gu, gv, gw] = &mut grid.u;
+    let outs = layered(gu, (nx + 1) * ny, nz + 1)
+        .into_iter()
+        .zip(layered(gv, nx * (ny + 1), nz + 1))
+        .zip(layered(&mut rho_out, nx * ny, nz + 1))
+        .zip(gw.chunks_mut(nx * ny))
+        .map(|(((u, v), r), w)| OutputLayer { u, v, rho: r, w })
+        .collect::<Vec<_>>();
+    outs.into_par_iter()
+        .enumerate()
+        .for_each(|(m, mut out)| out.normalise(&shape, m, &u, &v, &rho, &w));
     (grid, density.then_some(rho_out))
+}
+
+/// `count` layers of `len` samples of `a`: the layers `a` has, then `None`.
+fn layered(a: &mut [f64], len: usize, count: usize) -> Vec<Option<&mut [f64]>> {
+    let mut l: Vec<_> = a.chunks_mut(len).map(Some).collect();
+    l.resize_with(count, || None);
+    l
 }
 
 /// Disjoint windows of `buf`, in layers of `plen` samples: one per
@@ -428,53 +447,49 @@ impl Window<'_> {
     }
 }
 
-/// One output z-layer of [`accumulate`]: u, v and density at cell-centre
-/// height `m + 0.5` (empty for the top layer `m == nz`), w at face height `m`.
-struct OutputLayer {
-    u: Vec<f64>,
-    v: Vec<f64>,
-    w: Vec<f64>,
-    rho: Vec<f64>,
+/// One output z-layer of [`accumulate`], slices of the grid's arrays: u, v
+/// and density at cell-centre height `m + 0.5` (`None` for the top layer
+/// `m == nz`, and the density also without it), w at face height `m`.
+struct OutputLayer<'a> {
+    u: Option<&'a mut [f64]>,
+    v: Option<&'a mut [f64]>,
+    rho: Option<&'a mut [f64]>,
+    w: &'a mut [f64],
 }
 
-impl OutputLayer {
-    /// Normalises output layer `m` of the padded sums.
+impl OutputLayer<'_> {
+    /// Normalises output layer `m` of the padded sums into the layer.
     fn normalise(
+        &mut self,
         shape: &Padded,
         m: usize,
         u: &[[f64; 2]],
         v: &[[f64; 2]],
         rho: &[f64],
         w: &[[f64; 2]],
-    ) -> Self {
+    ) {
         let [nx, ny, nz] = shape.dims;
         let (px_n, len) = (shape.px_n, shape.len());
-        let (u, v, rho) = if m < nz {
-            let rho = if rho.is_empty() {
-                Vec::new()
-            } else {
-                // the weight below the floor and above the top (centre
-                // heights -1 and nz) folds onto the first and last layers
-                let mut acc = rho[(m + 1) * len..(m + 2) * len].to_vec();
-                for ghost in [(m == 0).then_some(0), (m + 1 == nz).then_some(nz + 1)]
-                    .into_iter()
-                    .flatten()
-                {
-                    let g = &rho[ghost * len..(ghost + 1) * len];
-                    acc.iter_mut().zip(g).for_each(|(a, b)| *a += b);
-                }
-                crop(&mut acc, px_n, shape.py_n, nx, ny, true)
-            };
-            (
-                normalise_pairs(&u[(m + 1) * len..(m + 2) * len], px_n, nx + 1, ny),
-                normalise_pairs(&v[(m + 1) * len..(m + 2) * len], px_n, nx, ny + 1),
-                rho,
-            )
-        } else {
-            (Vec::new(), Vec::new(), Vec::new())
-        };
-        let w = normalise_pairs(&w[m * len..(m + 1) * len], px_n, nx, ny);
-        Self { u, v, w, rho }
+        if let Some(out) = self.rho.as_deref_mut() {
+            // the weight below the floor and above the top (centre
+            // heights -1 and nz) folds onto the first and last layers
+            let mut acc = rho[(m + 1) * len..(m + 2) * len].to_vec();
+            for ghost in [(m == 0).then_some(0), (m + 1 == nz).then_some(nz + 1)]
+                .into_iter()
+                .flatten()
+            {
+                let g = &rho[ghost * len..(ghost + 1) * len];
+                acc.iter_mut().zip(g).for_each(|(a, b)| *a += b);
+            }
+            crop_into(&mut acc, px_n, shape.py_n, nx, ny, true, out);
+        }
+        if let Some(out) = self.u.as_deref_mut() {
+            normalise_pairs(&u[(m + 1) * len..(m + 2) * len], px_n, nx + 1, ny, out);
+        }
+        if let Some(out) = self.v.as_deref_mut() {
+            normalise_pairs(&v[(m + 1) * len..(m + 2) * len], px_n, nx, ny + 1, out);
+        }
+        normalise_pairs(&w[m * len..(m + 1) * len], px_n, nx, ny, self.w);
     }
 }
 
@@ -538,19 +553,13 @@ fn add_weights(buf: &mut [f64], px_n: usize, xy: [f64; 4], wz: f64) {
 }
 
 /// Weighted averages of the `mx * my` samples inside a padded pair layer
-/// (`sum / weight`, 0 where no weight reaches).
-fn normalise_pairs(buf: &[[f64; 2]], px_n: usize, mx: usize, my: usize) -> Vec<f64> {
-    let mut out = Vec::with_capacity(mx * my);
-    for j in 1..=my {
-        out.extend(buf[j * px_n + 1..j * px_n + 1 + mx].iter().map(|&[s, w]| {
-            if w > 1e-9 {
-                s / w
-            } else {
-                0.0
-            }
-        }));
+/// (`sum / weight`, 0 where no weight reaches), into `out`.
+fn normalise_pairs(buf: &[[f64; 2]], px_n: usize, mx: usize, my: usize, out: &mut [f64]) {
+    for (j, o) in (1..=my).zip(out.chunks_exact_mut(mx)) {
+        for (x, &[s, w]) in o.iter_mut().zip(&buf[j * px_n + 1..j * px_n + 1 + mx]) {
+            *x = if w > 1e-9 { s / w } else { 0.0 };
+        }
     }
-    out
 }
 
 /// Weight sums per cell and, for gas, (temperature, density) per cell.
@@ -682,6 +691,7 @@ pub(crate) fn update_from_grid(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::grid::face_dims;
     use crate::util::Rng;
 
     fn tent(d: f64) -> f64 {
