@@ -228,7 +228,7 @@ mod x86 {
 
     use super::LANES;
     use crate::grid::{MacGrid, StencilShape};
-    use crate::transfer::{AxisSamples, Local, Padded, Window};
+    use crate::transfer::{Local, Padded, Taps, Window};
 
     /// The bilinear weights of `transfer::bilinear` for fractions `tx`,
     /// `ty`, each doubled: `[w00, w00, w10, w10]` (row 0) and
@@ -316,7 +316,6 @@ mod x86 {
         local: &Local,
         range: std::ops::Range<usize>,
     ) {
-        let [nx, ny, _] = shape.dims;
         let (px_n, plen) = (shape.px_n, shape.len());
         let density = !win.rho.is_empty();
         let xs = &local.x[0][range.clone()];
@@ -325,23 +324,22 @@ mod x86 {
         let us = &local.v[0][range.clone()];
         let vs = &local.v[1][range.clone()];
         let ws = &local.v[2][range];
-        let kf = k as f32;
         for p in 0..xs.len() {
-            // indices and fractions exactly as the scalar scatter
-            let x = AxisSamples::at(xs[p], nx);
-            let y = AxisSamples::at(ys[p], ny);
-            let zc = zs[p] - kf + 0.5;
-            let lc = (zc as i32 as usize).min(1);
-            let tz_c = (zc - lc as f32) as f64;
-            let tz_f = (zs[p] - kf) as f64;
-            // the two centre-height layers from `lo`, the two face-height
-            // layers from `base` (both `plen` apart)
-            let lo = base + lc * plen;
+            // samples and fractions exactly as the scalar scatter; the two
+            // centre-height layers from `lo`, the two face-height layers
+            // from `base` (both `plen` apart)
+            let Taps {
+                x,
+                y,
+                lo,
+                tz_c,
+                tz_f,
+                o_u,
+                o_v,
+                o_c,
+            } = Taps::at([xs[p], ys[p], zs[p]], k, base, shape);
             let wz_c = [1.0 - tz_c, tz_c];
             let wz_f = [1.0 - tz_f, tz_f];
-            let o_u = y.centre.0 * px_n + x.face.0;
-            let o_v = y.face.0 * px_n + x.centre.0;
-            let o_c = y.centre.0 * px_n + x.centre.0;
             let xy_u = pair_rows(x.face.1, y.centre.1);
             let xy_v = pair_rows(x.centre.1, y.face.1);
             let xy_c = pair_rows(x.centre.1, y.centre.1);

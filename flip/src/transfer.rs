@@ -396,7 +396,6 @@ impl Window<'_> {
         if simd && crate::simd::scatter(self, shape, k, base, local, range.clone()) {
             return;
         }
-        let [nx, ny, _] = shape.dims;
         let (px_n, plen) = (shape.px_n, shape.len());
         let density = !self.rho.is_empty();
         let (xs, ys, zs) = (
@@ -409,26 +408,19 @@ impl Window<'_> {
             &local.v[1][range.clone()],
             &local.v[2][range],
         );
-        let kf = k as f32;
         for p in 0..xs.len() {
-            let x = AxisSamples::at(xs[p], nx);
-            let y = AxisSamples::at(ys[p], ny);
-            // z: the particle sits in layer k; from `base`, the centre-height
-            // samples of the next three window layers lie at k - 0.5,
-            // k + 0.5, k + 1.5, the face samples of the next two at k, k + 1
-            let zc = zs[p] - kf + 0.5;
-            let lc = (zc as i32 as usize).min(1);
-            let tz_c = (zc - lc as f32) as f64;
-            let tz_f = (zs[p] - kf) as f64;
-            let zw_c = [
-                (base + lc * plen, 1.0 - tz_c),
-                (base + (lc + 1) * plen, tz_c),
-            ];
+            let Taps {
+                x,
+                y,
+                lo,
+                tz_c,
+                tz_f,
+                o_u,
+                o_v,
+                o_c,
+            } = Taps::at([xs[p], ys[p], zs[p]], k, base, shape);
+            let zw_c = [(lo, 1.0 - tz_c), (lo + plen, tz_c)];
             let zw_f = [(base, 1.0 - tz_f), (base + plen, tz_f)];
-            // u: face in x; v: face in y; w and density: centres in x and y
-            let o_u = y.centre.0 * px_n + x.face.0;
-            let o_v = y.face.0 * px_n + x.centre.0;
-            let o_c = y.centre.0 * px_n + x.centre.0;
             let xy_u = bilinear(x.face.1, y.centre.1);
             let xy_v = bilinear(x.centre.1, y.face.1);
             let xy_c = bilinear(x.centre.1, y.centre.1);
@@ -515,6 +507,53 @@ impl AxisSamples {
         Self {
             face: (i_f, (xf - i_f as f32) as f64),
             centre: (i_c, (xc - i_c as f32) as f64),
+        }
+    }
+}
+
+/// Where one particle of cell layer `k` lands in a [`Window`] whose
+/// lowest sample layer starts at `base` (shared by the scalar and the AVX2
+/// scatter, so both find the same samples and fractions).
+pub(crate) struct Taps {
+    /// Samples and fractions along x and y.
+    pub(crate) x: AxisSamples,
+    pub(crate) y: AxisSamples,
+    /// Window index of the lower of the two centre-height layers the
+    /// particle reaches (the upper one is a layer, `plen` samples, later).
+    pub(crate) lo: usize,
+    /// Fractions towards the upper centre-height and face-height layers.
+    pub(crate) tz_c: f64,
+    pub(crate) tz_f: f64,
+    /// In-layer offsets of the u (face in x), v (face in y) and
+    /// cell-centred (w, density) stencils.
+    pub(crate) o_u: usize,
+    pub(crate) o_v: usize,
+    pub(crate) o_c: usize,
+}
+
+impl Taps {
+    /// The taps of a particle at grid position `p` in cell layer `k`.
+    #[inline(always)]
+    pub(crate) fn at(p: [f32; 3], k: usize, base: usize, shape: &Padded) -> Self {
+        let [nx, ny, _] = shape.dims;
+        let (px_n, plen) = (shape.px_n, shape.len());
+        let x = AxisSamples::at(p[0], nx);
+        let y = AxisSamples::at(p[1], ny);
+        // z: the particle sits in layer k; from `base`, the centre-height
+        // samples of the next three window layers lie at k - 0.5, k + 0.5,
+        // k + 1.5, the face samples of the next two at k, k + 1
+        let kf = k as f32;
+        let zc = p[2] - kf + 0.5;
+        let lc = (zc as i32 as usize).min(1);
+        Self {
+            lo: base + lc * plen,
+            tz_c: (zc - lc as f32) as f64,
+            tz_f: (p[2] - kf) as f64,
+            o_u: y.centre.0 * px_n + x.face.0,
+            o_v: y.face.0 * px_n + x.centre.0,
+            o_c: y.centre.0 * px_n + x.centre.0,
+            x,
+            y,
         }
     }
 }
