@@ -318,12 +318,7 @@ mod x86 {
     ) {
         let (px_n, plen) = (shape.px_n, shape.len());
         let density = !win.rho.is_empty();
-        let xs = &local.x[0][range.clone()];
-        let ys = &local.x[1][range.clone()];
-        let zs = &local.x[2][range.clone()];
-        let us = &local.v[0][range.clone()];
-        let vs = &local.v[1][range.clone()];
-        let ws = &local.v[2][range];
+        let ([xs, ys, zs], [us, vs, ws]) = local.run(range);
         for p in 0..xs.len() {
             // samples and fractions exactly as the scalar scatter; the two
             // centre-height layers from `lo`, the two face-height layers

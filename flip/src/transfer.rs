@@ -16,6 +16,17 @@ pub(crate) struct Local {
     pub v: [Vec<f32>; 3],
 }
 
+impl Local {
+    /// The positions and velocities of the particles `range`, per axis.
+    pub(crate) fn run(&self, range: std::ops::Range<usize>) -> ([&[f32]; 3], [&[f32]; 3]) {
+        let (x, v) = (&self.x, &self.v);
+        (
+            [0, 1, 2].map(|c| &x[c][range.clone()]),
+            [0, 1, 2].map(|c| &v[c][range.clone()]),
+        )
+    }
+}
+
 /// Particles per task of the streaming stages that touch many arrays
 /// at once (one parallel region for all of them).
 pub(crate) const STREAM_CHUNK: usize = 4096;
@@ -398,16 +409,7 @@ impl Window<'_> {
         }
         let (px_n, plen) = (shape.px_n, shape.len());
         let density = !self.rho.is_empty();
-        let (xs, ys, zs) = (
-            &local.x[0][range.clone()],
-            &local.x[1][range.clone()],
-            &local.x[2][range.clone()],
-        );
-        let (us, vs, ws) = (
-            &local.v[0][range.clone()],
-            &local.v[1][range.clone()],
-            &local.v[2][range],
-        );
+        let ([xs, ys, zs], [us, vs, ws]) = local.run(range);
         for p in 0..xs.len() {
             let Taps {
                 x,
@@ -499,7 +501,7 @@ impl AxisSamples {
     /// Particles are inside the grid, so the padded coordinates are
     /// positive and truncation is floor.
     #[inline(always)]
-    pub(crate) fn at(x: f32, n: usize) -> Self {
+    fn at(x: f32, n: usize) -> Self {
         let xf = x + 1.0;
         let xc = (x - 0.5) + 1.0;
         let i_f = (xf as i32 as usize).min(n + 1);
