@@ -14,7 +14,7 @@ use serde::Serialize;
 
 use crate::grid::{face_dims, CellType, MacGrid, FACE_FLUID};
 use crate::params::{Preconditioner, PressureParams};
-use crate::util::{dot, max_abs, zip_apply, PAR_MIN};
+use crate::util::{dot, max_abs, max_abs_seq, zip_apply, PAR_MIN};
 
 /// Sentinel for "no fluid neighbour".
 pub const NONE: u32 = u32::MAX;
@@ -427,12 +427,11 @@ fn pcg_small(
             break;
         }
         let alpha = sigma / st;
-        rn = 0.0;
         for i in 0..n {
             xp[i] += alpha * s[i];
             r[i] -= alpha * t[i];
-            rn = rn.max(r[i].abs());
         }
+        rn = max_abs_seq(&r[..n]);
         if rn <= target {
             stats.converged = true;
             break;

@@ -172,33 +172,50 @@ pub(crate) fn scatter(
     }
 }
 
-/// The neighbour lists of a padded Poisson system, one array per slot
-/// (-x, +x, -y, +y, -z, +z), every entry checked to be at most `n` (the
-/// padding entry), which is what keeps the gathers of
-/// [`PoissonProduct::apply`] in bounds.
+/// The neighbour lists of a padded Poisson system for the AVX2 product:
+/// masks of the x neighbours, which in x-fastest order are the adjacent
+/// unknowns (so four rows read them with two plain loads), and one array
+/// per y and z slot (-y, +y, -z, +z, gathered), every entry checked to be
+/// at most `n` (the padding entry), which keeps the loads in bounds.
 pub(crate) struct PoissonProduct {
     n: usize,
-    slots: [Vec<i32>; 6],
+    /// All ones where row `r` has a fluid -x (+x) neighbour, which is then
+    /// unknown `r - 1` (`r + 1`); 0 where the slot is the padding entry.
+    x_mask: [Vec<u64>; 2],
+    yz: [Vec<i32>; 4],
 }
 
 impl PoissonProduct {
     /// The product for `n` unknowns with padded neighbours `nb` (entries
-    /// `<= n`), or `None` without AVX2.
+    /// `<= n`), or `None` without AVX2 or when an x neighbour is not the
+    /// adjacent unknown (never for a [`PoissonSystem`](crate::pressure::PoissonSystem)).
     pub(crate) fn new(nb: &[[u32; 6]]) -> Option<Self> {
         if !avx2() {
             return None;
         }
         let n = nb.len();
         assert!(n < i32::MAX as usize);
-        let slots = std::array::from_fn(|s| {
+        let pad = n as u32;
+        let mut x_mask = [vec![0u64; n], vec![0u64; n]];
+        for (r, m) in nb.iter().enumerate() {
+            for (side, want) in [(0, r.wrapping_sub(1)), (1, r + 1)] {
+                if m[side] != pad {
+                    if m[side] as usize != want {
+                        return None;
+                    }
+                    x_mask[side][r] = u64::MAX;
+                }
+            }
+        }
+        let yz = std::array::from_fn(|s| {
             nb.iter()
                 .map(|m| {
-                    assert!(m[s] as usize <= n, "neighbour {} of {n} unknowns", m[s]);
-                    m[s] as i32
+                    assert!(m[s + 2] <= pad, "neighbour {} of {n} unknowns", m[s + 2]);
+                    m[s + 2] as i32
                 })
                 .collect()
         });
-        Some(Self { n, slots })
+        Some(Self { n, x_mask, yz })
     }
 
     /// `out[r] = diag[r] v[r] - (v[-x] + v[+x]) - (v[-y] + v[+y]) -
@@ -206,13 +223,15 @@ impl PoissonProduct {
     /// it, and the dot product `v . out`, summed in unknown order.
     pub(crate) fn apply(&self, diag: &[f64], v: &[f64], out: &mut [f64]) -> f64 {
         let n = self.n;
-        assert!(diag.len() == n && v.len() > n && out.len() >= n);
+        assert!(diag.len() == n && v.len() > n && out.len() >= n && v[n] == 0.0);
         #[cfg(target_arch = "x86_64")]
         {
-            // SAFETY: built only where AVX2 exists; every neighbour index
-            // is <= n < v.len() (checked in `new`), every row index < n
-            // <= the lengths of diag, v and out (asserted above).
-            unsafe { x86::poisson(&self.slots, diag, v, &mut out[..n]) }
+            // SAFETY: built only where AVX2 exists; every y/z neighbour
+            // index is <= n < v.len() (checked in `new`), every row index
+            // < n <= the lengths of diag, v and out (asserted above), and
+            // the kernel reads x neighbours `r - 1 >= 0` and `r + 1 <= n`
+            // only for rows whose group lies inside `1..n`.
+            unsafe { x86::poisson(&self.x_mask, &self.yz, diag, v, &mut out[..n]) }
         }
         #[cfg(not(target_arch = "x86_64"))]
         {
@@ -454,16 +473,33 @@ mod x86 {
         _mm256_i32gather_pd::<8>(a, idx)
     }
 
+    /// The four lanes of `idx`, lane 0 first.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn lanes(idx: __m128i) -> [i32; LANES] {
+        let mut o = [0i32; LANES];
+        _mm_storeu_si128(o.as_mut_ptr() as *mut __m128i, idx);
+        o
+    }
+
     /// Trilinear interpolation of a plain face array (`Stencil::apply`).
+    /// Each lane's two x-neighbours are adjacent, so every stencil row is
+    /// four 128-bit loads regrouped into the lanes' lower and upper
+    /// samples (no gathers: the same elements, in the same lanes).
     #[inline]
     #[target_feature(enable = "avx2")]
     unsafe fn apply(a: &[f64], base: __m128i, sy: i32, sz: i32, t: [__m256d; 3]) -> __m256d {
         let p = a.as_ptr();
-        let at = |o: i32| _mm_add_epi32(base, _mm_set1_epi32(o));
+        let b = lanes(base);
         let row = |o: i32| {
-            let r0 = gather(p, at(o));
-            let r1 = gather(p, at(o + 1));
-            lerp(r0, r1, t[0])
+            // SAFETY: the samples `b[l] + o` and `b[l] + o + 1`, in bounds
+            // because the stencil's base index is clamped to the last
+            // stencil position of the checked grid shape
+            let l = |k: usize| _mm_loadu_pd(p.add((b[k] + o) as usize));
+            // [lo0, hi0 | lo2, hi2] and [lo1, hi1 | lo3, hi3]
+            let y0 = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(l(0)), l(2));
+            let y1 = _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(l(1)), l(3));
+            lerp(_mm256_unpacklo_pd(y0, y1), _mm256_unpackhi_pd(y0, y1), t[0])
         };
         let c00 = row(0);
         let c10 = row(sy);
@@ -475,6 +511,8 @@ mod x86 {
     }
 
     /// Both halves of an interleaved pair array (`Stencil::apply_pair`).
+    /// A lane's two x-neighbour pairs are one 256-bit load; four of them,
+    /// transposed, give the lanes' lower and upper values and changes.
     #[inline]
     #[target_feature(enable = "avx2")]
     unsafe fn apply_pair(
@@ -485,17 +523,26 @@ mod x86 {
         t: [__m256d; 3],
     ) -> [__m256d; 2] {
         let p = a.as_ptr() as *const f64;
-        // f64 index of the first half of pair `base + o`
-        let at = |o: i32| _mm_slli_epi32::<1>(_mm_add_epi32(base, _mm_set1_epi32(o)));
-        let one = _mm_set1_epi32(1);
+        let b = lanes(base);
         let row = |o: i32| {
-            let i0 = at(o);
-            let i1 = at(o + 1);
+            // SAFETY: the pairs `b[l] + o` and `b[l] + o + 1`, in bounds
+            // as in `apply`
+            let r = |k: usize| _mm256_loadu_pd(p.add(2 * (b[k] + o) as usize));
+            // lane k holds [value0, change0, value1, change1] of lane k
+            let (r0, r1, r2, r3) = (r(0), r(1), r(2), r(3));
+            let t0 = _mm256_unpacklo_pd(r0, r1);
+            let t1 = _mm256_unpackhi_pd(r0, r1);
+            let t2 = _mm256_unpacklo_pd(r2, r3);
+            let t3 = _mm256_unpackhi_pd(r2, r3);
             [
-                lerp(gather(p, i0), gather(p, i1), t[0]),
                 lerp(
-                    gather(p, _mm_add_epi32(i0, one)),
-                    gather(p, _mm_add_epi32(i1, one)),
+                    _mm256_permute2f128_pd::<0x20>(t0, t2),
+                    _mm256_permute2f128_pd::<0x31>(t0, t2),
+                    t[0],
+                ),
+                lerp(
+                    _mm256_permute2f128_pd::<0x20>(t1, t3),
+                    _mm256_permute2f128_pd::<0x31>(t1, t3),
                     t[0],
                 ),
             ]
@@ -560,23 +607,50 @@ mod x86 {
 
     #[target_feature(enable = "avx2")]
     pub(super) unsafe fn poisson(
-        slots: &[Vec<i32>; 6],
+        x_mask: &[Vec<u64>; 2],
+        yz: &[Vec<i32>; 4],
         diag: &[f64],
         v: &[f64],
         out: &mut [f64],
     ) -> f64 {
         let n = out.len();
-        let m = n / LANES * LANES;
         let p = v.as_ptr();
         let mut d = 0.0f64;
         let at = |s: usize, r: usize| {
-            let idx = _mm_loadu_si128(slots[s][r..r + LANES].as_ptr() as *const __m128i);
+            let idx = _mm_loadu_si128(yz[s][r..r + LANES].as_ptr() as *const __m128i);
             gather(p, idx)
         };
-        for r in (0..m).step_by(LANES) {
+        let mask = |side: usize, r: usize| {
+            _mm256_castsi256_pd(_mm256_loadu_si256(
+                x_mask[side][r..r + LANES].as_ptr() as *const __m256i
+            ))
+        };
+        // the scalar formula for one row (the slots hold the padding
+        // index `n`, where v is 0, for missing neighbours)
+        let scalar = |r: usize, d: &mut f64, out: &mut [f64]| {
+            let nb = |s: usize| v[yz[s][r] as usize];
+            let xm = if x_mask[0][r] != 0 { v[r - 1] } else { v[n] };
+            let xp = if x_mask[1][r] != 0 { v[r + 1] } else { v[n] };
+            let s = diag[r] * v[r] - (xm + xp) - (nb(0) + nb(1)) - (nb(2) + nb(3));
+            out[r] = s;
+            *d += v[r] * s;
+        };
+        // rows 0..LANES by the scalar formula (row 0 has no r - 1), then
+        // groups of four while r + LANES <= n (so r + 1 .. r + LANES + 1
+        // stays within v, whose entry n is the padding)
+        let head = n.min(LANES);
+        for r in 0..head {
+            scalar(r, &mut d, out);
+        }
+        let m = head + (n - head) / LANES * LANES;
+        for r in (head..m).step_by(LANES) {
             let vr = _mm256_loadu_pd(v[r..r + LANES].as_ptr());
+            // SAFETY: r >= LANES >= 1 and r + LANES + 1 <= n + 1 = v.len()
+            let lo = _mm256_and_pd(_mm256_loadu_pd(p.add(r - 1)), mask(0, r));
+            let hi = _mm256_and_pd(_mm256_loadu_pd(p.add(r + 1)), mask(1, r));
             let mut s = _mm256_mul_pd(_mm256_loadu_pd(diag[r..r + LANES].as_ptr()), vr);
-            for a in 0..3 {
+            s = _mm256_sub_pd(s, _mm256_add_pd(lo, hi));
+            for a in 0..2 {
                 s = _mm256_sub_pd(s, _mm256_add_pd(at(2 * a, r), at(2 * a + 1, r)));
             }
             _mm256_storeu_pd(out[r..r + LANES].as_mut_ptr(), s);
@@ -587,10 +661,7 @@ mod x86 {
             }
         }
         for r in m..n {
-            let nb = |s: usize| v[slots[s][r] as usize];
-            let s = diag[r] * v[r] - (nb(0) + nb(1)) - (nb(2) + nb(3)) - (nb(4) + nb(5));
-            out[r] = s;
-            d += v[r] * s;
+            scalar(r, &mut d, out);
         }
         d
     }
@@ -778,11 +849,26 @@ mod tests {
         );
         let mut rng = Rng::new(6);
         for n in (0..10).chain([103]) {
+            // x neighbours: the adjacent unknown or the padding, at
+            // random; y and z neighbours: any unknown or the padding
+            let pad = n as u32;
             let nb: Vec<[u32; 6]> = (0..n)
-                .map(|_| {
-                    std::array::from_fn(|_| {
-                        (rng.next_f32() * (n + 1) as f32) as u32 % (n as u32 + 1)
-                    })
+                .map(|r| {
+                    let mut m: [u32; 6] = std::array::from_fn(|_| {
+                        (rng.next_f32() * (n + 1) as f32) as u32 % (pad + 1)
+                    });
+                    let coin = |rng: &mut Rng| rng.next_f32() < 0.7;
+                    m[0] = if r > 0 && coin(&mut rng) {
+                        r as u32 - 1
+                    } else {
+                        pad
+                    };
+                    m[1] = if r + 1 < n && coin(&mut rng) {
+                        r as u32 + 1
+                    } else {
+                        pad
+                    };
+                    m
                 })
                 .collect();
             let diag: Vec<f64> = (0..n).map(|_| rng.range(0.0, 6.0) as f64).collect();
@@ -801,5 +887,9 @@ mod tests {
             assert_eq!(d.to_bits(), want_d.to_bits(), "n {n}: dot product");
             assert_eq!(out[n], 0.0, "n {n}: padding written");
         }
+        // an x neighbour that is not the adjacent unknown has no AVX2
+        // product (the scalar one runs)
+        let nb = vec![[2, 4, 4, 4, 4, 4], [0, 2, 4, 4, 4, 4], [4; 6], [4; 6]];
+        assert!(PoissonProduct::new(&nb).is_none());
     }
 }

@@ -76,11 +76,35 @@ pub(crate) fn zip_apply(y: &mut [f64], x: &[f64], f: impl Fn(f64, f64) -> f64 + 
 /// Max-norm (order independent, so plain parallel max is deterministic).
 pub(crate) fn max_abs(a: &[f64]) -> f64 {
     if a.len() <= PAR_MIN {
-        return a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        return max_abs_seq(a);
     }
     a.par_chunks(SUM_CHUNK)
-        .map(|c| c.iter().fold(0.0f64, |m, x| m.max(x.abs())))
+        .map(max_abs_seq)
         .reduce(|| 0.0, f64::max)
+}
+
+/// Sequential max-norm in four independent lanes, which the compiler
+/// turns into vector max instructions. A maximum does not depend on the
+/// order, and NaN entries are skipped as `f64::max` skips them, so the
+/// result is that of `fold(0.0, |m, x| m.max(x.abs()))`.
+pub(crate) fn max_abs_seq(a: &[f64]) -> f64 {
+    let mut m = [0.0f64; 4];
+    let mut it = a.chunks_exact(4);
+    for c in &mut it {
+        for l in 0..4 {
+            let x = c[l].abs();
+            if x > m[l] {
+                m[l] = x;
+            }
+        }
+    }
+    for (l, &x) in it.remainder().iter().enumerate() {
+        let x = x.abs();
+        if x > m[l] {
+            m[l] = x;
+        }
+    }
+    m.into_iter().fold(0.0, |a, b| if b > a { b } else { a })
 }
 
 #[inline]
@@ -100,4 +124,28 @@ pub(crate) fn cross(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
 #[inline]
 pub(crate) fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lane_max_norm_equals_the_sequential_fold() {
+        let mut rng = Rng::new(3);
+        for n in 0..40 {
+            let mut a: Vec<f64> = (0..n).map(|_| rng.range(-5.0, 5.0) as f64).collect();
+            if n > 3 {
+                a[n / 2] = f64::NAN;
+                a[1] = -0.0;
+            }
+            let want = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            assert_eq!(max_abs_seq(&a).to_bits(), want.to_bits(), "n {n}");
+        }
+        assert_eq!(max_abs_seq(&[f64::NAN; 7]), 0.0);
+        assert_eq!(
+            max_abs_seq(&[-0.0, 3.0, -7.5, f64::NEG_INFINITY]),
+            f64::INFINITY
+        );
+    }
 }
