@@ -1,6 +1,7 @@
 //! Runs the 16384-particle dam break for a fixed number of steps in one
 //! rayon pool, for profilers: `cargo run --release -p voxlight-flip
-//! --example profile_dam -- [steps] [threads]`.
+//! --example profile_dam -- [steps] [threads] [scalar]` (`scalar`: the
+//! scalar kernels, `SimParams::simd = false`).
 
 use voxlight_flip::scenes::DamBreak;
 
@@ -8,12 +9,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let steps: usize = args.next().map(|s| s.parse()).transpose()?.unwrap_or(500);
     let threads: usize = args.next().map(|s| s.parse()).transpose()?.unwrap_or(1);
+    let simd = match args.next().as_deref() {
+        None => true,
+        Some("scalar") => false,
+        Some(other) => {
+            return Err(format!("third argument: expected `scalar`, got `{other}`").into())
+        }
+    };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;
     pool.install(|| -> voxlight_flip::Result<()> {
         let mut sc = DamBreak::lbp2();
         sc.params.max_substeps = 1;
+        sc.params.simd = simd;
         let mut sim = sc.build()?;
         for _ in 0..40 {
             sim.step(0.002)?;

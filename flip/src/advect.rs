@@ -170,7 +170,7 @@ impl Collider<'_> {
 pub(crate) fn advect(
     p: &mut Particles,
     local: &[Vec<f32>; 3],
-    v_start: &[[f32; 3]],
+    v_start: &[Vec<f32>; 3],
     frame: &GridFrame,
     grid: &MacGrid,
     cells: &[CellType],
@@ -212,13 +212,18 @@ pub(crate) fn advect(
                 &local[1][r.clone()],
                 &local[2][r.clone()],
             );
-            let (v_start, age, lifetime) = (&v_start[r.clone()], &age[r.clone()], &lifetime[r]);
+            let (g0, g1, g2) = (
+                &v_start[0][r.clone()],
+                &v_start[1][r.clone()],
+                &v_start[2][r.clone()],
+            );
+            let (age, lifetime) = (&age[r.clone()], &lifetime[r]);
             let (px, py, pz) = (&mut px[..m], &mut py[..m], &mut pz[..m]);
             let (vx, vy, vz) = (&mut vx[..m], &mut vy[..m], &mut vz[..m]);
             // one particle; `vm` is the grid velocity at its one-piece RK2
             // midpoint when the AVX2 kernel already sampled it
             let mut one = |i: usize, vm: Option<[f32; 3]>| {
-                let v0 = v_start[i];
+                let v0 = [g0[i], g1[i], g2[i]];
                 let s0 = crate::util::len3(v0) * dt;
                 if s0 != 0.0 {
                     let q0 = [lx[i], ly[i], lz[i]];
@@ -253,8 +258,11 @@ pub(crate) fn advect(
                         if l == 0 {
                             let mut mid = [[0f32; LANES]; 3];
                             for l in 0..LANES {
-                                let q =
-                                    midpoint([lx[i + l], ly[i + l], lz[i + l]], v_start[i + l], dt);
+                                let q = midpoint(
+                                    [lx[i + l], ly[i + l], lz[i + l]],
+                                    [g0[i + l], g1[i + l], g2[i + l]],
+                                    dt,
+                                );
                                 for a in 0..3 {
                                     mid[a][l] = q[a];
                                 }

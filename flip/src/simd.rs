@@ -68,19 +68,23 @@ fn check_lengths(dims: [usize; 3], lens: [usize; 3]) {
 /// it did, 0 without AVX2. Same contract as the scalar loop of
 /// `transfer::update_from_grid`: `x` are the grid positions, `v` the
 /// particle velocities (updated in place), `g` receives the new grid
-/// velocity at each particle.
+/// velocity at each particle, per axis.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn update_from_grid(
     dims: [usize; 3],
     pairs: &[Vec<[f64; 2]>; 3],
     x: [&[f32]; 3],
     v: [&mut [f32]; 3],
-    g: &mut [[f32; 3]],
+    g: [&mut [f32]; 3],
     blend: f64,
     h: f64,
 ) -> usize {
-    let m = g.len();
-    assert!(x.iter().all(|s| s.len() == m) && v.iter().all(|s| s.len() == m));
+    let m = x[0].len();
+    assert!(
+        x.iter().all(|s| s.len() == m)
+            && v.iter().all(|s| s.len() == m)
+            && g.iter().all(|s| s.len() == m)
+    );
     if !avx2() {
         return 0;
     }
@@ -576,11 +580,13 @@ mod x86 {
         pairs: &[Vec<[f64; 2]>; 3],
         x: [&[f32]; 3],
         v: [&mut [f32]; 3],
-        g: &mut [[f32; 3]],
+        g: [&mut [f32]; 3],
         blend: f64,
         h: f64,
     ) -> usize {
-        let m = g.len() / LANES * LANES;
+        let m = x[0].len() / LANES * LANES;
+        let [g0, g1, g2] = g;
+        let gs = [g0, g1, g2];
         let [vx, vy, vz] = v;
         let vel = [vx, vy, vz];
         let (b, hv) = (_mm256_set1_pd(blend), _mm256_set1_pd(h));
@@ -596,10 +602,7 @@ mod x86 {
                 let flip = _mm256_mul_pd(b, _mm256_add_pd(old, _mm256_mul_pd(du, hv)));
                 let new = _mm256_add_pd(flip, _mm256_mul_pd(_mm256_mul_pd(pic, un), hv));
                 _mm_storeu_ps(vel[c][i..i + LANES].as_mut_ptr(), _mm256_cvtpd_ps(new));
-                let gc = to_f32(un);
-                for l in 0..LANES {
-                    g[i + l][c] = gc[l];
-                }
+                _mm_storeu_ps(gs[c][i..i + LANES].as_mut_ptr(), _mm256_cvtpd_ps(un));
             }
         }
         m
@@ -788,8 +791,9 @@ mod tests {
             for (a, b) in [(&pa.vx, &pb.vx), (&pa.vy, &pb.vy), (&pa.vz, &pb.vz)] {
                 assert_eq!(bits(a), bits(b), "{dims:?}: particle velocities");
             }
-            let flat = |g: &[[f32; 3]]| g.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
-            assert_eq!(flat(&ga), flat(&gb), "{dims:?}: grid velocities");
+            for c in 0..3 {
+                assert_eq!(bits(&ga[c]), bits(&gb[c]), "{dims:?}: grid velocity {c}");
+            }
             assert_ne!(bits(&pa.vx), bits(&parts.vx), "the update changed nothing");
         }
     }

@@ -662,8 +662,8 @@ pub(crate) fn velocity_update(new: &MacGrid, old: &MacGrid) -> [Vec<[f64; 2]>; 3
 /// `update_from_grid`: FLIP/PIC blend of the particle velocities with
 /// `trilerp_velocities` of the new grid and of its change (`pairs`, from
 /// [`velocity_update`]). Returns the new
-/// grid velocity at each particle (cells/s), the first RK2 sample of the
-/// advection. With `simd`, runs the AVX2 kernel where the CPU has it
+/// grid velocity at each particle (cells/s, per axis), the first RK2
+/// sample of the advection. With `simd`, runs the AVX2 kernel where the CPU has it
 /// (bit-identical, see `simd`).
 pub(crate) fn update_from_grid(
     p: &mut Particles,
@@ -673,22 +673,25 @@ pub(crate) fn update_from_grid(
     blend: f32,
     cell_size: f32,
     simd: bool,
-) -> Vec<[f32; 3]> {
+) -> [Vec<f32>; 3] {
     let h = cell_size as f64;
     let b = blend as f64;
     let shape = StencilShape::new(dims);
-    let mut gv = vec![[0f32; 3]; p.len()];
+    let mut gv: [Vec<f32>; 3] = std::array::from_fn(|_| vec![0f32; p.len()]);
     const C: usize = PARTICLE_CHUNK;
+    let [g0, g1, g2] = &mut gv;
     (
         p.vx.par_chunks_mut(C),
         p.vy.par_chunks_mut(C),
         p.vz.par_chunks_mut(C),
-        gv.par_chunks_mut(C),
+        g0.par_chunks_mut(C),
+        g1.par_chunks_mut(C),
+        g2.par_chunks_mut(C),
     )
         .into_par_iter()
         .enumerate()
-        .for_each(|(t, (vx, vy, vz, g))| {
-            let m = g.len();
+        .for_each(|(t, (vx, vy, vz, g0, g1, g2))| {
+            let m = g0.len();
             let r = t * C..t * C + m;
             let (lx, ly, lz) = (
                 &local.x[0][r.clone()],
@@ -702,7 +705,7 @@ pub(crate) fn update_from_grid(
                     pairs,
                     [lx, ly, lz],
                     [&mut *vx, &mut *vy, &mut *vz],
-                    g,
+                    [&mut *g0, &mut *g1, &mut *g2],
                     b,
                     h,
                 )
@@ -723,7 +726,9 @@ pub(crate) fn update_from_grid(
                 vx[i] = out[0];
                 vy[i] = out[1];
                 vz[i] = out[2];
-                g[i] = [un[0] as f32, un[1] as f32, un[2] as f32];
+                g0[i] = un[0] as f32;
+                g1[i] = un[1] as f32;
+                g2[i] = un[2] as f32;
             }
         });
     gv
