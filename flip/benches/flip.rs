@@ -1,8 +1,10 @@
-//! `cargo bench -p voxlight-flip`: divan timings of whole steps, then the
-//! per-stage median table from [`voxlight_flip::bench_report`].
+//! `cargo bench -p voxlight-flip`: divan timings of whole steps and of
+//! the pressure solve (AVX2 and scalar kernels), then the per-stage
+//! median table from [`voxlight_flip::bench_report`].
 
+use voxlight_flip::pressure::{pcg_with, PcgSetup, PoissonSystem};
 use voxlight_flip::scenes::DamBreak;
-use voxlight_flip::{bench_report, BenchConfig};
+use voxlight_flip::{bench_report, BenchConfig, PressureParams};
 
 fn main() {
     divan::main();
@@ -46,4 +48,34 @@ fn dam16k_step(bencher: divan::Bencher, threads: usize) {
 #[divan::bench(args = [1, 2], sample_count = 20, sample_size = 1)]
 fn dam131k_step(bencher: divan::Bencher, threads: usize) {
     bench_scene(bencher, DamBreak::large(), 0.001, threads);
+}
+
+/// One PCG + MIC(0) solve, from zero, on the cells of the 16384-particle
+/// dam break after 40 steps, with a fixed pseudo-random right-hand side,
+/// on one thread; `simd`: the AVX2 product (else the scalar one).
+#[divan::bench(args = [true, false], sample_count = 200, sample_size = 1)]
+fn dam16k_pressure_solve(bencher: divan::Bencher, simd: bool) {
+    let mut sc = DamBreak::lbp2();
+    sc.params.max_substeps = 1;
+    let mut sim = sc.build().expect("scene");
+    for _ in 0..40 {
+        sim.step(0.002).expect("step");
+    }
+    let sys = PoissonSystem::new(sim.frame().dims, sim.cells(), true);
+    let params = PressureParams::default();
+    let setup = PcgSetup::new(&sys, &params).with_simd(simd);
+    // a fixed xorshift sequence in [-1, 1)
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let b: Vec<f64> = (0..sys.len())
+        .map(|_| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        })
+        .collect();
+    bencher.bench_local(|| {
+        let mut x = vec![0.0; sys.len()];
+        pcg_with(&sys, &setup, &b, &mut x, &params)
+    });
 }

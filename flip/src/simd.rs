@@ -187,6 +187,11 @@ pub(crate) struct PoissonProduct {
     /// unknown `r - 1` (`r + 1`); 0 where the slot is the padding entry.
     x_mask: [Vec<u64>; 2],
     yz: [Vec<i32>; 4],
+    /// Per group of four rows of the kernel (rows `LANES * (g + 1) ..`),
+    /// bit `s` set where the four neighbours of y/z slot `s` are
+    /// consecutive unknowns, which one plain load reads instead of a
+    /// gather (inside runs of fluid rows, most groups).
+    runs: Vec<u8>,
 }
 
 impl PoissonProduct {
@@ -211,7 +216,7 @@ impl PoissonProduct {
                 }
             }
         }
-        let yz = std::array::from_fn(|s| {
+        let yz: [Vec<i32>; 4] = std::array::from_fn(|s| {
             nb.iter()
                 .map(|m| {
                     assert!(m[s + 2] <= pad, "neighbour {} of {n} unknowns", m[s + 2]);
@@ -219,7 +224,22 @@ impl PoissonProduct {
                 })
                 .collect()
         });
-        Some(Self { n, x_mask, yz })
+        let runs = (1..n / LANES)
+            .map(|g| {
+                let r = g * LANES;
+                (0..4).fold(0u8, |bits, s: usize| {
+                    let a = &yz[s][r..r + LANES];
+                    let run = (1..LANES).all(|l| a[l] == a[0] + l as i32);
+                    bits | ((run as u8) << s)
+                })
+            })
+            .collect();
+        Some(Self {
+            n,
+            x_mask,
+            yz,
+            runs,
+        })
     }
 
     /// `out[r] = diag[r] v[r] - (v[-x] + v[+x]) - (v[-y] + v[+y]) -
@@ -231,11 +251,12 @@ impl PoissonProduct {
         #[cfg(target_arch = "x86_64")]
         {
             // SAFETY: built only where AVX2 exists; every y/z neighbour
-            // index is <= n < v.len() (checked in `new`), every row index
+            // index is <= n < v.len() (checked in `new`), so is the last of
+            // a run of four consecutive ones (`runs`), every row index
             // < n <= the lengths of diag, v and out (asserted above), and
             // the kernel reads x neighbours `r - 1 >= 0` and `r + 1 <= n`
             // only for rows whose group lies inside `1..n`.
-            unsafe { x86::poisson(&self.x_mask, &self.yz, diag, v, &mut out[..n]) }
+            unsafe { x86::poisson(&self.x_mask, &self.yz, &self.runs, diag, v, &mut out[..n]) }
         }
         #[cfg(not(target_arch = "x86_64"))]
         {
@@ -612,6 +633,7 @@ mod x86 {
     pub(super) unsafe fn poisson(
         x_mask: &[Vec<u64>; 2],
         yz: &[Vec<i32>; 4],
+        runs: &[u8],
         diag: &[f64],
         v: &[f64],
         out: &mut [f64],
@@ -619,9 +641,16 @@ mod x86 {
         let n = out.len();
         let p = v.as_ptr();
         let mut d = 0.0f64;
-        let at = |s: usize, r: usize| {
-            let idx = _mm_loadu_si128(yz[s][r..r + LANES].as_ptr() as *const __m128i);
-            gather(p, idx)
+        // the four rows' neighbours of slot `s`: one load for a run of
+        // consecutive unknowns (`bits` of the group), else a gather
+        let at = |s: usize, r: usize, bits: u8| {
+            if bits & (1 << s) != 0 {
+                // SAFETY: yz[s][r] + 3 = yz[s][r + 3] <= n < v.len()
+                _mm256_loadu_pd(p.add(yz[s][r] as usize))
+            } else {
+                let idx = _mm_loadu_si128(yz[s][r..r + LANES].as_ptr() as *const __m128i);
+                gather(p, idx)
+            }
         };
         let mask = |side: usize, r: usize| {
             _mm256_castsi256_pd(_mm256_loadu_si256(
@@ -647,6 +676,7 @@ mod x86 {
         }
         let m = head + (n - head) / LANES * LANES;
         for r in (head..m).step_by(LANES) {
+            let bits = runs[r / LANES - 1];
             let vr = _mm256_loadu_pd(v[r..r + LANES].as_ptr());
             // SAFETY: r >= LANES >= 1 and r + LANES + 1 <= n + 1 = v.len()
             let lo = _mm256_and_pd(_mm256_loadu_pd(p.add(r - 1)), mask(0, r));
@@ -654,7 +684,7 @@ mod x86 {
             let mut s = _mm256_mul_pd(_mm256_loadu_pd(diag[r..r + LANES].as_ptr()), vr);
             s = _mm256_sub_pd(s, _mm256_add_pd(lo, hi));
             for a in 0..2 {
-                s = _mm256_sub_pd(s, _mm256_add_pd(at(2 * a, r), at(2 * a + 1, r)));
+                s = _mm256_sub_pd(s, _mm256_add_pd(at(2 * a, r, bits), at(2 * a + 1, r, bits)));
             }
             _mm256_storeu_pd(out[r..r + LANES].as_mut_ptr(), s);
             let mut prod = [0f64; LANES];
@@ -852,14 +882,32 @@ mod tests {
             "this x86-64 CPU has no AVX2, so the AVX2 kernels cannot be checked here"
         );
         let mut rng = Rng::new(6);
-        for n in (0..10).chain([103]) {
+        let sizes = (0..10).chain([103]);
+        for (n, structured) in sizes
+            .clone()
+            .map(|n: usize| (n, false))
+            .chain(sizes.map(|n| (n, true)))
+        {
             // x neighbours: the adjacent unknown or the padding, at
-            // random; y and z neighbours: any unknown or the padding
+            // random; y and z neighbours: any unknown or the padding, or
+            // (`structured`) mostly runs of consecutive unknowns, as in a
+            // grid, so that the kernel's plain loads run too
             let pad = n as u32;
             let nb: Vec<[u32; 6]> = (0..n)
                 .map(|r| {
-                    let mut m: [u32; 6] = std::array::from_fn(|_| {
-                        (rng.next_f32() * (n + 1) as f32) as u32 % (pad + 1)
+                    let mut m: [u32; 6] = std::array::from_fn(|s| {
+                        let any = (rng.next_f32() * (n + 1) as f32) as u32 % (pad + 1);
+                        let step = [0, 0, 5, 5, 11, 11][s];
+                        let q = if s % 2 == 0 {
+                            r.checked_sub(step)
+                        } else {
+                            Some(r + step)
+                        };
+                        match q {
+                            Some(q) if structured && q < n && rng.next_f32() < 0.9 => q as u32,
+                            _ if structured => pad,
+                            _ => any,
+                        }
                     });
                     let coin = |rng: &mut Rng| rng.next_f32() < 0.7;
                     m[0] = if r > 0 && coin(&mut rng) {
@@ -879,6 +927,12 @@ mod tests {
             let mut v: Vec<f64> = (0..n).map(|_| rng.range(-1.0, 1.0) as f64 * 1.1).collect();
             v.push(0.0);
             let k = PoissonProduct::new(&nb).expect("AVX2 present");
+            if structured && n == 103 {
+                assert!(
+                    k.runs.iter().any(|&b| b != 0),
+                    "no run of consecutive neighbours"
+                );
+            }
             let mut out = vec![0.0; n + 1];
             let d = k.apply(&diag, &v, &mut out);
             let mut want_d = 0.0f64;
