@@ -533,8 +533,11 @@ impl ExtrapolationPlan {
         layers: u8,
         r: [std::ops::Range<usize>; 3],
     ) -> (Vec<Layer>, Vec<u32>, Vec<u32>) {
-        let mut walls = Vec::new();
-        let mut free = Vec::new();
+        // reserved for every face of the region (untouched capacity costs
+        // nothing), so the pushes below never reallocate
+        let faces = r[0].len() * r[1].len() * r[2].len();
+        let mut walls = Vec::with_capacity(faces);
+        let mut free = Vec::with_capacity(faces);
         for k in r[2].clone() {
             for j in r[1].clone() {
                 let row = fd[0] * (j + fd[1] * k);
@@ -556,7 +559,6 @@ impl ExtrapolationPlan {
         // beyond the fluid, so the front never gets there), which makes every
         // neighbour offset constant
         const NEVER: u8 = 253;
-        const QUEUED: u8 = 254;
         const UNKNOWN: u8 = 255;
         let bd = [r[0].len() + 2, r[1].len() + 2, r[2].len() + 2];
         let (by, bz) = (bd[0], bd[0] * bd[1]);
@@ -590,63 +592,60 @@ impl ExtrapolationPlan {
             }
         }
         let at = |b: usize, n: usize| (b as isize + boff[n]) as usize;
-        // layer-1 candidates: free faces with a valid neighbour, as (box
-        // index, grid face index), in face order
-        let mut cand: Vec<(u32, u32)> = Vec::new();
-        for (bk, k) in r[2].clone().enumerate() {
-            for (bj, j) in r[1].clone().enumerate() {
-                let brow = 1 + by * (bj + 1) + bz * (bk + 1);
-                let grow = r[0].start + gy * j + gz * k;
-                for bi in 0..r[0].len() {
-                    let b = brow + bi;
-                    if dist[b] == UNKNOWN && (0..6).any(|n| dist[at(b, n)] == 0) {
-                        cand.push((b as u32, (grow + bi) as u32));
+        // layer L: the unknown faces with a neighbour of distance < L, in
+        // face order (Jacobi: distances are set after the whole layer), one
+        // scan of the box per layer; a row's test is branch-free over
+        // shifted slices, so it runs as vector byte minima
+        let (rx, ry, rz) = (r[0].len(), r[1].len(), r[2].len());
+        let mut hit = vec![0u8; rx];
+        let mut out = Vec::new();
+        let mut found_box = Vec::new();
+        for layer in 1..=layers {
+            let mut found: Layer = Vec::new();
+            found_box.clear();
+            for bk in 1..=rz {
+                for bj in 1..=ry {
+                    let b0 = 1 + by * bj + bz * bk;
+                    let row = |o: isize| {
+                        let s = (b0 as isize + o) as usize;
+                        &dist[s..s + rx]
+                    };
+                    let (c, xm, xp) = (row(0), row(boff[0]), row(boff[1]));
+                    let (ym, yp, zm, zp) = (row(boff[2]), row(boff[3]), row(boff[4]), row(boff[5]));
+                    let mut any = 0u8;
+                    let nbs = xm.iter().zip(xp).zip(ym).zip(yp).zip(zm).zip(zp);
+                    for ((h, &c), (((((&a, &b), &d), &e), &f), &g)) in
+                        hit.iter_mut().zip(c).zip(nbs)
+                    {
+                        let m = a.min(b).min(d).min(e).min(f).min(g);
+                        *h = ((c == UNKNOWN) & (m < layer)) as u8;
+                        any |= *h;
+                    }
+                    if any == 0 {
+                        continue;
+                    }
+                    let g0 = r[0].start + gy * r[1].start + gz * r[2].start;
+                    let grow = g0 + gy * (bj - 1) + gz * (bk - 1);
+                    for (i, _) in hit.iter().enumerate().filter(|(_, &h)| h != 0) {
+                        let (b, g) = (b0 + i, grow + i);
+                        found.push((g as u32, [0u32; 6], 0u8));
+                        let e = found.last_mut().expect("just pushed");
+                        for n in 0..6 {
+                            if dist[at(b, n)] < layer {
+                                e.1[e.2 as usize] = (g as isize + goff[n]) as u32;
+                                e.2 += 1;
+                            }
+                        }
+                        found_box.push(b as u32);
                     }
                 }
             }
-        }
-        let mut out = Vec::new();
-        for layer in 1..=layers {
-            if cand.is_empty() {
+            if found.is_empty() {
                 break;
             }
-            let mut found: Layer = Vec::with_capacity(cand.len());
-            let mut found_box = Vec::with_capacity(cand.len());
-            for &(b, g) in &cand {
-                let b = b as usize;
-                let mut e = (g, [0u32; 6], 0u8);
-                for n in 0..6 {
-                    if dist[at(b, n)] < layer {
-                        e.1[e.2 as usize] = (g as isize + goff[n]) as u32;
-                        e.2 += 1;
-                    }
-                }
-                if e.2 > 0 {
-                    found.push(e);
-                    found_box.push(b);
-                }
-            }
             for &b in &found_box {
-                dist[b] = layer;
+                dist[b as usize] = layer;
             }
-            let mut next = Vec::new();
-            if layer < layers {
-                for (e, &b) in found.iter().zip(&found_box) {
-                    for n in 0..6 {
-                        let q = at(b, n);
-                        if dist[q] == UNKNOWN {
-                            dist[q] = QUEUED;
-                            let g = (e.0 as isize + goff[n]) as u32;
-                            next.push((q as u32, g));
-                        }
-                    }
-                }
-                next.sort_unstable_by_key(|e| e.0);
-                for &(q, _) in &next {
-                    dist[q as usize] = UNKNOWN;
-                }
-            }
-            cand = next;
             out.push(found);
         }
         (out, walls, free)
@@ -679,6 +678,106 @@ impl ExtrapolationPlan {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn extrapolation_layers_match_a_breadth_first_reference() {
+        // random face masks and regions: the plan's walls, free faces and
+        // layers against a direct per-face breadth-first search (Jacobi
+        // order: a layer's distances are set after the whole layer; faces
+        // outside the region are never valid and never filled)
+        let mut rng = crate::util::Rng::new(11);
+        for trial in 0..40 {
+            let fd = [3 + trial % 7, 2 + trial % 5, 2 + trial % 4];
+            let n: usize = fd.iter().product();
+            let mask: Vec<u8> = (0..n)
+                .map(|_| match (rng.next_f32() * 10.0) as u32 {
+                    0..=5 => FACE_FREE,
+                    6..=8 => FACE_FLUID,
+                    _ => FACE_WALL,
+                })
+                .collect();
+            let r: [std::ops::Range<usize>; 3] = std::array::from_fn(|a| {
+                let lo = (rng.next_f32() * 2.0) as usize % fd[a];
+                let hi = (lo + 1 + (rng.next_f32() * fd[a] as f32) as usize).min(fd[a]);
+                lo..hi
+            });
+            let layers = 1 + (trial % 3) as u8;
+            let (got, walls, free) = ExtrapolationPlan::component(fd, &mask, layers, r.clone());
+
+            let index = |i: usize, j: usize, k: usize| i + fd[0] * (j + fd[1] * k);
+            let inside = |q: [isize; 3]| {
+                (0..3).all(|a| q[a] >= r[a].start as isize && q[a] < r[a].end as isize)
+            };
+            let mut order = Vec::new();
+            for k in r[2].clone() {
+                for j in r[1].clone() {
+                    for i in r[0].clone() {
+                        order.push([i, j, k]);
+                    }
+                }
+            }
+            let want_walls: Vec<u32> = order
+                .iter()
+                .map(|&[i, j, k]| index(i, j, k))
+                .filter(|&f| mask[f] == FACE_WALL)
+                .map(|f| f as u32)
+                .collect();
+            let want_free: Vec<u32> = order
+                .iter()
+                .map(|&[i, j, k]| index(i, j, k))
+                .filter(|&f| mask[f] == FACE_FREE)
+                .map(|f| f as u32)
+                .collect();
+            assert_eq!(walls, want_walls, "trial {trial}: walls");
+            assert_eq!(free, want_free, "trial {trial}: free faces");
+
+            // distance per face: 0 valid, u32::MAX unknown or outside
+            let mut dist: Vec<u32> = (0..n)
+                .map(|f| if mask[f] == FACE_FREE { u32::MAX } else { 0 })
+                .collect();
+            let mut want = Vec::new();
+            for layer in 1..=layers as u32 {
+                let mut found = Vec::new();
+                for &[i, j, k] in &order {
+                    let f = index(i, j, k);
+                    if dist[f] != u32::MAX {
+                        continue;
+                    }
+                    let p = [i as isize, j as isize, k as isize];
+                    let mut nb = Vec::new();
+                    for (a, d) in [(0, -1), (0, 1), (1, -1), (1, 1), (2, -1), (2, 1)] {
+                        let mut q = p;
+                        q[a] += d;
+                        if inside(q) {
+                            let g = index(q[0] as usize, q[1] as usize, q[2] as usize);
+                            if dist[g] < layer {
+                                nb.push(g as u32);
+                            }
+                        }
+                    }
+                    if !nb.is_empty() {
+                        found.push((f, nb));
+                    }
+                }
+                if found.is_empty() {
+                    break;
+                }
+                for (f, _) in &found {
+                    dist[*f] = layer;
+                }
+                want.push(found);
+            }
+            let got: Vec<Vec<(usize, Vec<u32>)>> = got
+                .iter()
+                .map(|l| {
+                    l.iter()
+                        .map(|(f, nb, c)| (*f as usize, nb[..*c as usize].to_vec()))
+                        .collect()
+                })
+                .collect();
+            assert_eq!(got, want, "trial {trial}: layers");
+        }
+    }
 
     #[test]
     fn face_class_matches_the_rule() {
