@@ -652,26 +652,24 @@ impl ExtrapolationPlan {
     }
 
     /// Zeroes every free face, then fills the planned layers with the mean
-    /// of their already-known neighbours.
+    /// of their already-known neighbours (one task per component).
     pub(crate) fn apply(&self, grid: &mut MacGrid) {
-        for c in 0..3 {
-            let vals = &mut grid.u[c];
+        grid.u.par_iter_mut().enumerate().for_each(|(c, vals)| {
             for &f in &self.free[c] {
                 vals[f as usize] = 0.0;
             }
+            let mut v = Vec::new();
             for layer in &self.layers[c] {
-                let v: Vec<f64> = layer
-                    .iter()
-                    .map(|(_, nb, cnt)| {
-                        let s: f64 = nb[..*cnt as usize].iter().map(|&q| vals[q as usize]).sum();
-                        s / *cnt as f64
-                    })
-                    .collect();
-                for ((f, _, _), x) in layer.iter().zip(v) {
+                v.clear();
+                v.extend(layer.iter().map(|(_, nb, cnt)| {
+                    let s: f64 = nb[..*cnt as usize].iter().map(|&q| vals[q as usize]).sum();
+                    s / *cnt as f64
+                }));
+                for ((f, _, _), &x) in layer.iter().zip(&v) {
                     vals[*f as usize] = x;
                 }
             }
-        }
+        });
     }
 }
 
