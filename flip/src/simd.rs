@@ -5,6 +5,15 @@
 //! 256-bit add; and the Poisson matrix-vector product of the PCG, four
 //! rows at a time.
 //!
+//! The stencils use no gather instructions: a particle's two x-neighbour
+//! samples are adjacent in memory, so each stencil row is one plain load
+//! per particle, and four such loads are transposed into lanes. The
+//! product loads its x neighbours (always the adjacent unknowns) and any
+//! run of four consecutive y or z neighbours, and gathers only the rest.
+//! On the 2-core AMD EPYC (Zen 3) VM of the benchmark table this made
+//! G2P about twice as fast as the gathering version, which was no faster
+//! there than the scalar code (flip/README.md).
+//!
 //! They do the same IEEE operations in the same order as the scalar code
 //! (no fused multiply-add, and Rust never contracts the scalar code into
 //! one), so their results are bit for bit those of the scalar code: the
@@ -43,7 +52,7 @@ pub(crate) fn avx2() -> bool {
 /// Panics unless every axis of `dims` has at least two cells (so the last
 /// stencil position has a sample after it) and each face array of
 /// component `c` has the length `dims` gives it, with room to double its
-/// indices in an `i32`: what makes the clamped gathers in bounds.
+/// indices in an `i32`: what keeps the clamped stencil loads in bounds.
 fn check_lengths(dims: [usize; 3], lens: [usize; 3]) {
     assert!(
         dims.iter().all(|&d| d >= 2),
@@ -432,7 +441,7 @@ mod x86 {
         // keys stage removes such particles)
         let xf = _mm_min_ps(_mm_max_ps(_mm_setzero_ps(), x), _mm_set1_ps(max));
         let i = _mm_cvttps_epi32(xf);
-        // the integer clamp is what keeps every gather in bounds
+        // the integer clamp is what keeps every stencil load in bounds
         let i = _mm_max_epi32(_mm_min_epi32(i, _mm_set1_epi32(last)), _mm_setzero_si128());
         let frac = _mm_sub_ps(xf, _mm_cvtepi32_ps(i));
         (i, _mm256_cvtps_pd(frac))
