@@ -357,7 +357,7 @@ fn settled(stats: &mut SolveStats, x: &mut [f64], rn: f64, target: f64) -> bool 
     true
 }
 
-/// Fused sequential PCG. Neighbour slots point at a padding entry `n`
+/// Sequential PCG (one thread). Neighbour slots point at a padding entry `n`
 /// that always holds 0, so the kernels have no branches.
 fn pcg_small(
     sys: &PoissonSystem,

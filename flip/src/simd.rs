@@ -51,8 +51,8 @@ pub(crate) fn avx2() -> bool {
 
 /// Panics unless every axis of `dims` has at least two cells (so the last
 /// stencil position has a sample after it) and each face array of
-/// component `c` has the length `dims` gives it, with room to double its
-/// indices in an `i32`: what keeps the clamped stencil loads in bounds.
+/// component `c` has the length `dims` gives it, with indices that fit an
+/// `i32`: what keeps the clamped stencil loads in bounds.
 fn check_lengths(dims: [usize; 3], lens: [usize; 3]) {
     assert!(
         dims.iter().all(|&d| d >= 2),
@@ -60,7 +60,7 @@ fn check_lengths(dims: [usize; 3], lens: [usize; 3]) {
     );
     for c in 0..3 {
         assert!(
-            2 * lens[c] <= i32::MAX as usize,
+            lens[c] <= i32::MAX as usize,
             "face array {c} too long for i32 indices"
         );
         let want: usize = face_dims(dims, c).iter().product();
@@ -188,8 +188,9 @@ pub(crate) fn scatter(
 /// The neighbour lists of a padded Poisson system for the AVX2 product:
 /// masks of the x neighbours, which in x-fastest order are the adjacent
 /// unknowns (so four rows read them with two plain loads), and one array
-/// per y and z slot (-y, +y, -z, +z, gathered), every entry checked to be
-/// at most `n` (the padding entry), which keeps the loads in bounds.
+/// per y and z slot (-y, +y, -z, +z; a run of four consecutive ones is
+/// loaded, the rest gathered), every entry checked to be at most `n` (the
+/// padding entry), which keeps the loads in bounds.
 pub(crate) struct PoissonProduct {
     n: usize,
     /// All ones where row `r` has a fluid -x (+x) neighbour, which is then
@@ -253,10 +254,13 @@ impl PoissonProduct {
 
     /// `out[r] = diag[r] v[r] - (v[-x] + v[+x]) - (v[-y] + v[+y]) -
     /// (v[-z] + v[+z])` for every unknown, as the scalar product computes
-    /// it, and the dot product `v . out`, summed in unknown order.
+    /// it, and the dot product `v . out`, summed in unknown order. The
+    /// padding entry `v[n]` must be +0.0 (the masked x neighbours are +0.0,
+    /// so a -0.0 padding could change the sign of a zero row).
     pub(crate) fn apply(&self, diag: &[f64], v: &[f64], out: &mut [f64]) -> f64 {
         let n = self.n;
-        assert!(diag.len() == n && v.len() > n && out.len() >= n && v[n] == 0.0);
+        assert!(diag.len() == n && v.len() > n && out.len() >= n);
+        assert_eq!(v[n].to_bits(), 0, "the padding entry must be +0.0");
         #[cfg(target_arch = "x86_64")]
         {
             // SAFETY: built only where AVX2 exists; every y/z neighbour
@@ -562,7 +566,7 @@ mod x86 {
             // SAFETY: the pairs `b[l] + o` and `b[l] + o + 1`, in bounds
             // as in `apply`
             let r = |k: usize| _mm256_loadu_pd(p.add(2 * (b[k] + o) as usize));
-            // lane k holds [value0, change0, value1, change1] of lane k
+            // r(k) holds [value0, change0, value1, change1] of lane k
             let (r0, r1, r2, r3) = (r(0), r(1), r(2), r(3));
             let t0 = _mm256_unpacklo_pd(r0, r1);
             let t1 = _mm256_unpackhi_pd(r0, r1);
@@ -687,7 +691,8 @@ mod x86 {
         for r in (head..m).step_by(LANES) {
             let bits = runs[r / LANES - 1];
             let vr = _mm256_loadu_pd(v[r..r + LANES].as_ptr());
-            // SAFETY: r >= LANES >= 1 and r + LANES + 1 <= n + 1 = v.len()
+            // SAFETY: r >= LANES >= 1, and r + LANES <= n, so the loads end
+            // at r + LANES <= n < v.len()
             let lo = _mm256_and_pd(_mm256_loadu_pd(p.add(r - 1)), mask(0, r));
             let hi = _mm256_and_pd(_mm256_loadu_pd(p.add(r + 1)), mask(1, r));
             let mut s = _mm256_mul_pd(_mm256_loadu_pd(diag[r..r + LANES].as_ptr()), vr);
@@ -891,7 +896,8 @@ mod tests {
             "this x86-64 CPU has no AVX2, so the AVX2 kernels cannot be checked here"
         );
         let mut rng = Rng::new(6);
-        let sizes = (0..10).chain([103]);
+        // 100 and 104: groups whose run of neighbours ends at the padding
+        let sizes = (0..10).chain([100, 103, 104]);
         for (n, structured) in sizes
             .clone()
             .map(|n: usize| (n, false))
@@ -936,11 +942,19 @@ mod tests {
             let mut v: Vec<f64> = (0..n).map(|_| rng.range(-1.0, 1.0) as f64 * 1.1).collect();
             v.push(0.0);
             let k = PoissonProduct::new(&nb).expect("AVX2 present");
-            if structured && n == 103 {
+            if structured && n >= 100 {
                 assert!(
                     k.runs.iter().any(|&b| b != 0),
                     "no run of consecutive neighbours"
                 );
+            }
+            if structured && n == 104 {
+                let ends_at_pad = (1..n / LANES).any(|g| {
+                    (0..4).any(|s| {
+                        k.runs[g - 1] & (1 << s) != 0 && k.yz[s][g * LANES + 3] == pad as i32
+                    })
+                });
+                assert!(ends_at_pad, "no run ending at the padding entry");
             }
             let mut out = vec![0.0; n + 1];
             let d = k.apply(&diag, &v, &mut out);
