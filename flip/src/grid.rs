@@ -714,20 +714,17 @@ mod tests {
                     }
                 }
             }
-            let want_walls: Vec<u32> = order
-                .iter()
-                .map(|&[i, j, k]| index(i, j, k))
-                .filter(|&f| mask[f] == FACE_WALL)
-                .map(|f| f as u32)
-                .collect();
-            let want_free: Vec<u32> = order
-                .iter()
-                .map(|&[i, j, k]| index(i, j, k))
-                .filter(|&f| mask[f] == FACE_FREE)
-                .map(|f| f as u32)
-                .collect();
-            assert_eq!(walls, want_walls, "trial {trial}: walls");
-            assert_eq!(free, want_free, "trial {trial}: free faces");
+            // the region's faces of one class, in face order
+            let of_class = |class: u8| -> Vec<u32> {
+                order
+                    .iter()
+                    .map(|&[i, j, k]| index(i, j, k))
+                    .filter(|&f| mask[f] == class)
+                    .map(|f| f as u32)
+                    .collect()
+            };
+            assert_eq!(walls, of_class(FACE_WALL), "trial {trial}: walls");
+            assert_eq!(free, of_class(FACE_FREE), "trial {trial}: free faces");
 
             // distance per face: 0 valid, u32::MAX unknown or outside
             let mut dist: Vec<u32> = (0..n)

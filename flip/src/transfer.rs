@@ -661,10 +661,10 @@ pub(crate) fn velocity_update(new: &MacGrid, old: &MacGrid) -> [Vec<[f64; 2]>; 3
 
 /// `update_from_grid`: FLIP/PIC blend of the particle velocities with
 /// `trilerp_velocities` of the new grid and of its change (`pairs`, from
-/// [`velocity_update`]). Returns the new
-/// grid velocity at each particle (cells/s, per axis), the first RK2
-/// sample of the advection. With `simd`, runs the AVX2 kernel where the CPU has it
-/// (bit-identical, see `simd`).
+/// [`velocity_update`]). Returns the new grid velocity at each particle
+/// (cells/s, one stream per axis), the first RK2 sample of the advection.
+/// With `simd`, runs the AVX2 kernel where the CPU has it (bit-identical,
+/// see `simd`).
 pub(crate) fn update_from_grid(
     p: &mut Particles,
     local: &Local,
