@@ -9,7 +9,7 @@
 
 mod common;
 
-use common::{boxed, eye_ray, trilinear};
+use common::{boxed, eye_ray_at, trilinear};
 use glam::Vec3;
 use voxlight_graph::{texel::decode_f16, Gpu, Graph};
 use voxlight_lightvol::{FogNode, ForwardNode, SplatNode, FOGGED, HDR, SCATTER, SH0, SH1};
@@ -107,7 +107,16 @@ fn ray_interval(
     x: u32,
     y: u32,
 ) -> (f32, f32) {
-    let (eye, d) = eye_ray(scene, [W, H], x, y);
+    ray_interval_at(scene, placement, [x as f32 + 0.5, y as f32 + 0.5])
+}
+
+/// [`ray_interval`] for the eye ray through `at` (output pixels).
+fn ray_interval_at(
+    scene: &Scene,
+    placement: &voxlight_voxel::Placement,
+    at: [f32; 2],
+) -> (f32, f32) {
+    let (eye, d) = eye_ray_at(scene, [W, H], at);
     let lo = (placement.origin - eye) / d;
     let hi = (placement.origin + placement.extent - eye) / d;
     let t_in = lo.min(hi).max_element().max(0.0);
@@ -184,11 +193,15 @@ fn point_light_march_matches_the_same_sums_on_the_cpu() {
     let (mut worst, mut checked, mut lit) = (0.0f32, 0, 0);
     for y in (3..mh - 3).step_by(4) {
         for x in (3..mw - 3).step_by(5) {
-            // the output pixel under this march pixel's centre
-            let px = ((x as f32 + 0.5) / mw as f32 * W as f32) as u32;
-            let py = ((y as f32 + 0.5) / mh as f32 * H as f32) as u32;
-            let (a, b) = ray_interval(&s, &r.placement, px, py);
-            let (eye, d) = eye_ray(&s, [W, H], px, py);
+            // the eye ray through this march pixel's centre, where the composite's
+            // upsampling reads the march back (not through the centre of the output
+            // pixel under it, up to half an output pixel away)
+            let at = [
+                (x as f32 + 0.5) / mw as f32 * W as f32,
+                (y as f32 + 0.5) / mh as f32 * H as f32,
+            ];
+            let (a, b) = ray_interval_at(&s, &r.placement, at);
+            let (eye, d) = eye_ray_at(&s, [W, H], at);
             let jitter = ((x & 1) + 2 * (y & 1)) as f32 * 0.25 + 0.125;
             let step = (b - a) / 12.0;
             let mut want = Vec3::ZERO;

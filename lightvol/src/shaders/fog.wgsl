@@ -50,32 +50,41 @@ fn full_size() -> vec2<f32> {
     return vec2<f32>(textureDimensions(depth_tex));
 }
 
-// World position of output pixel `px` at depth-buffer value `d`.
-fn unproject(px: vec2<i32>, d: f32) -> vec3<f32> {
+// World position at depth-buffer value `d` of the point `at` of the output image, in
+// output pixels (a pixel's centre at its index + 0.5).
+fn unproject_at(at: vec2<f32>, d: f32) -> vec3<f32> {
     let full = full_size();
-    let ndc = vec2<f32>(
-        (f32(px.x) + 0.5) / full.x * 2.0 - 1.0,
-        1.0 - (f32(px.y) + 0.5) / full.y * 2.0,
-    );
+    let ndc = vec2<f32>(at.x / full.x * 2.0 - 1.0, 1.0 - at.y / full.y * 2.0);
     let p = frame.inv_view_proj * vec4<f32>(ndc, d, 1.0);
     return p.xyz / p.w;
 }
 
-// Distance from the eye to the surface seen through output pixel `px` (FAR if none).
-fn surface_distance(px: vec2<i32>) -> f32 {
+// World position of output pixel `px`'s centre at depth-buffer value `d`.
+fn unproject(px: vec2<i32>, d: f32) -> vec3<f32> {
+    return unproject_at(vec2<f32>(px) + 0.5, d);
+}
+
+// Distance from the eye along the ray through `at` (output pixels) to the depth that
+// output pixel `px` holds (FAR if none).
+fn surface_distance_at(at: vec2<f32>, px: vec2<i32>) -> f32 {
     let d = textureLoad(depth_tex, px, 0);
     if (d >= 1.0) {
         return FAR;
     }
-    return distance(unproject(px, d), frame.camera_pos.xyz);
+    return distance(unproject_at(at, d), frame.camera_pos.xyz);
 }
 
-// The part `[a, b]` of output pixel `px`'s eye ray that the march covers: inside the
-// light volume, before the surface.
-fn march_interval(px: vec2<i32>) -> vec2<f32> {
+// Distance from the eye to the surface seen through output pixel `px` (FAR if none).
+fn surface_distance(px: vec2<i32>) -> f32 {
+    return surface_distance_at(vec2<f32>(px) + 0.5, px);
+}
+
+// The part `[a, b]` of the eye ray through `at` (output pixels) that the march covers:
+// inside the light volume, before the depth output pixel `px` holds.
+fn march_interval_at(at: vec2<f32>, px: vec2<i32>) -> vec2<f32> {
     let eye = frame.camera_pos.xyz;
-    let dir = normalize(unproject(px, 1.0) - eye);
-    let t_end = surface_distance(px);
+    let dir = normalize(unproject_at(at, 1.0) - eye);
+    let t_end = surface_distance_at(at, px);
     let inv = 1.0 / select(dir, vec3<f32>(1e-20), abs(dir) < vec3<f32>(1e-20));
     let ta = (volume.origin.xyz - eye) * inv;
     let tb = (volume.origin.xyz + volume.extent.xyz - eye) * inv;
@@ -84,18 +93,26 @@ fn march_interval(px: vec2<i32>) -> vec2<f32> {
     return vec2<f32>(max(t_in, 0.0), min(t_out, t_end));
 }
 
+// `march_interval_at` for output pixel `px`'s own centre.
+fn march_interval(px: vec2<i32>) -> vec2<f32> {
+    return march_interval_at(vec2<f32>(px) + 0.5, px);
+}
+
 @fragment
 fn fs_march(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     let s = sigma();
     if (s <= 0.0) {
         return vec4<f32>(0.0, 0.0, 0.0, 1.0);
     }
-    // the output pixel under this march pixel's centre
+    // the ray through this march pixel's centre (in output pixels), where the
+    // composite's bilinear upsampling reads it back; it ends at the depth of the
+    // output pixel under that point
     let full = full_size();
-    let px = vec2<i32>(min(floor(pos.xy / fog.sizes.xy * full), full - 1.0));
+    let at = pos.xy / fog.sizes.xy * full;
+    let px = vec2<i32>(min(floor(at), full - 1.0));
     let eye = frame.camera_pos.xyz;
-    let dir = normalize(unproject(px, 1.0) - eye);
-    let ab = march_interval(px);
+    let dir = normalize(unproject_at(at, 1.0) - eye);
+    let ab = march_interval_at(at, px);
     let a = ab.x;
     let b = ab.y;
     if (b <= a) {

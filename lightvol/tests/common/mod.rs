@@ -9,13 +9,16 @@ use voxlight_voxel::gpu::frame;
 /// The eye and the unit direction of the eye ray through the centre of pixel (x, y)
 /// of a `size` image of `scene` (the camera the frame uniform holds).
 pub fn eye_ray(scene: &Scene, size: [u32; 2], x: u32, y: u32) -> (Vec3, Vec3) {
+    eye_ray_at(scene, size, [x as f32 + 0.5, y as f32 + 0.5])
+}
+
+/// Like [`eye_ray`], through the point `at` of the image, in pixels (pixel `i`'s
+/// centre at `i + 0.5`).
+pub fn eye_ray_at(scene: &Scene, size: [u32; 2], at: [f32; 2]) -> (Vec3, Vec3) {
     let [w, h] = size.map(|v| v as f32);
     let f = frame(scene, w / h, 0);
     let inv = Mat4::from_cols_array_2d(&f.inv_view_proj);
-    let ndc = [
-        (x as f32 + 0.5) / w * 2.0 - 1.0,
-        1.0 - (y as f32 + 0.5) / h * 2.0,
-    ];
+    let ndc = [at[0] / w * 2.0 - 1.0, 1.0 - at[1] / h * 2.0];
     let p = inv * Vec4::new(ndc[0], ndc[1], 1.0, 1.0);
     let eye = Vec3::from(scene.camera.position);
     (eye, (p.truncate() / p.w - eye).normalize())
