@@ -154,40 +154,69 @@ fn rgb_of(hdr_rgba: &[f32]) -> Vec<[f32; 3]> {
         .collect()
 }
 
-/// The graph of one run: the base settings, then the run's. A setting of a node whose
+/// The graph of one run: the base settings and the run's, the run's winning where both
+/// set a key. Every `LABEL.technique` is applied first (the base's, then the run's), so
+/// base parameters reach the node the run swapped in. A parameter of a node whose
 /// technique this run swapped, which the new technique does not have (the gather's
-/// `samples` for the unshadowed splat), is left out; the applied settings come back.
+/// `samples` for the unshadowed splat), is left out; the applied settings come back,
+/// the run's own first.
 fn build(
     scene: &Scene,
     cfg: &CompareConfig,
     run: &[(String, String)],
 ) -> Result<(crate::graph::Graph, Vec<(String, String)>), Error> {
     let mut g = standard_graph(scene, cfg.width, cfg.height)?;
-    apply_settings(&mut g, &cfg.base)?;
-    let (tech, rest): (Vec<_>, Vec<_>) = run
+    let base = cfg
+        .base
         .iter()
+        .map(|s| {
+            crate::graph::params::split_assignment(s).map(|(k, v)| (k.to_string(), v.to_string()))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let is_tech = |k: &str| k.ends_with(".technique");
+    let in_run = |k: &str| run.iter().any(|(r, _)| r == k);
+    // the base's settings the run does not override, then the run's
+    let merged: Vec<(String, String)> = base
+        .iter()
+        .filter(|(k, _)| !in_run(k))
+        .chain(run.iter())
         .cloned()
-        .partition(|(k, _)| k.ends_with(".technique"));
-    apply_settings(
-        &mut g,
-        &tech
+        .collect();
+    let tech: Vec<String> = merged
+        .iter()
+        .filter(|(k, _)| is_tech(k))
+        .map(|(k, v)| format!("{k}={v}"))
+        .collect();
+    apply_settings(&mut g, &tech)?;
+    // a key the node this run swapped in lacks, but another technique of that node has
+    let other_technique_has = |key: &str| {
+        let Some((label, param)) = key.split_once('.') else {
+            return false;
+        };
+        let swapped = run
             .iter()
-            .map(|(k, v)| format!("{k}={v}"))
-            .collect::<Vec<_>>(),
-    )?;
-    let mut applied = tech.clone();
-    for (k, v) in rest {
-        let label = k.split('.').next().unwrap_or("");
-        let swapped = tech
-            .iter()
-            .any(|(t, _)| t.trim_end_matches(".technique") == label);
+            .any(|(t, _)| is_tech(t) && t.trim_end_matches(".technique") == label);
+        swapped
+            && crate::TECHNIQUES
+                .iter()
+                .filter(|(l, _)| *l == label)
+                .flat_map(|(_, names)| names.iter())
+                .filter_map(|name| crate::technique_node(label, name))
+                .any(|n| n.params().get(param).is_some())
+    };
+    let mut applied: Vec<(String, String)> = Vec::new();
+    for (k, v) in merged.iter().filter(|(k, _)| !is_tech(k)) {
         match apply_settings(&mut g, &[format!("{k}={v}")]) {
-            Ok(()) => applied.push((k, v)),
-            Err(Error::Param(crate::graph::ParamError::UnknownKey { .. })) if swapped => {}
+            Ok(()) => applied.push((k.clone(), v.clone())),
+            Err(Error::Param(crate::graph::ParamError::UnknownKey { .. }))
+                if other_technique_has(k) => {}
             Err(e) => return Err(e),
         }
     }
-    Ok((g, applied))
+    // the run's settings first (its techniques, then its parameters), as it listed them
+    let mut out: Vec<(String, String)> = run.iter().filter(|(k, _)| is_tech(k)).cloned().collect();
+    out.extend(applied.iter().filter(|(k, _)| in_run(k)).cloned());
+    Ok((g, out))
 }
 
 /// Runs the sweep. `on_run` sees each record as soon as it is measured.
@@ -455,4 +484,94 @@ document.querySelectorAll('#runs th').forEach((th, col) => th.addEventListener('
         rows = rows,
         figures = figures
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn config(base: &[&str]) -> CompareConfig {
+        CompareConfig {
+            scene_name: "single_box".into(),
+            width: 64,
+            height: 36,
+            frames: 1,
+            warmup: 0,
+            base: base.iter().map(|s| s.to_string()).collect(),
+            vary: Vec::new(),
+            out: PathBuf::from("unused"),
+            cache: PathBuf::from("unused"),
+            reference: reference::Settings::default(),
+            force: false,
+        }
+    }
+
+    fn run(pairs: &[(&str, &str)]) -> Vec<(String, String)> {
+        pairs
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect()
+    }
+
+    fn error(scene: &Scene, cfg: &CompareConfig, r: &[(&str, &str)]) -> Error {
+        match build(scene, cfg, &run(r)) {
+            Ok(_) => panic!("{r:?} should not build"),
+            Err(e) => e,
+        }
+    }
+
+    fn param(g: &crate::graph::Graph, node: &str, key: &str) -> serde_json::Value {
+        g.params()[node][key].clone()
+    }
+
+    #[test]
+    fn base_settings_reach_the_node_a_run_swaps_in() {
+        let scene = Scene::builtin("single_box").unwrap();
+        // a base parameter of the gather, with the technique varied
+        let cfg = config(&["shadow.samples=8", "fog.steps=5"]);
+        let (g, applied) = build(&scene, &cfg, &run(&[("shadow.technique", "gather")])).unwrap();
+        assert_eq!(param(&g, "shadow", "samples"), 8.0);
+        assert_eq!(param(&g, "fog", "steps"), 5);
+        assert_eq!(applied, run(&[("shadow.technique", "gather")]));
+        // the smear has no `samples`: left out, the other base setting kept
+        let (g, _) = build(&scene, &cfg, &run(&[("shadow.technique", "smear")])).unwrap();
+        assert_eq!(technique_name(&g, "shadow").unwrap(), "smear");
+        assert_eq!(param(&g, "fog", "steps"), 5);
+        // a base parameter only the smear has
+        let cfg = config(&["shadow.passes=3"]);
+        let (g, _) = build(&scene, &cfg, &run(&[("shadow.technique", "smear")])).unwrap();
+        assert_eq!(param(&g, "shadow", "passes"), 3);
+    }
+
+    #[test]
+    fn a_run_overrides_the_base_and_bad_base_keys_are_errors() {
+        let scene = Scene::builtin("single_box").unwrap();
+        let cfg = config(&["shadow.samples=8", "shadow.technique=smear"]);
+        let (g, applied) = build(
+            &scene,
+            &cfg,
+            &run(&[("shadow.technique", "gather"), ("shadow.samples", "12")]),
+        )
+        .unwrap();
+        assert_eq!(technique_name(&g, "shadow").unwrap(), "gather");
+        assert_eq!(param(&g, "shadow", "samples"), 12.0);
+        assert_eq!(
+            applied,
+            run(&[("shadow.technique", "gather"), ("shadow.samples", "12")])
+        );
+        // a key no technique of the node has is an error, even in a run that swaps it
+        for (base, r) in [
+            ("shadow.nonsense=1", ("shadow.technique", "smear")),
+            ("shadow.nonsense=1", ("fog.steps", "4")),
+        ] {
+            let e = error(&scene, &config(&[base]), &[r]);
+            assert!(e.to_string().contains("shadow.nonsense"), "{e}");
+        }
+        let e = error(
+            &scene,
+            &config(&[]),
+            &[("shadow.technique", "smear"), ("shadow.bogus", "2")],
+        );
+        assert!(e.to_string().contains("shadow.bogus"), "{e}");
+    }
 }

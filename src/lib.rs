@@ -89,7 +89,9 @@ pub fn standard_graph(scene: &Scene, width: u32, height: u32) -> Result<Graph, E
 /// `--set shadow.technique=unshadowed` replaces the node before other settings apply.
 pub const TECHNIQUES: &[(&str, &[&str])] = &[("shadow", &["gather", "smear", "unshadowed"])];
 
-fn technique_node(label: &str, name: &str) -> Option<Box<dyn graph::Node>> {
+/// A default node of technique `name` for the swappable node `label` (see
+/// [`TECHNIQUES`]); `None` for an unknown pair.
+pub fn technique_node(label: &str, name: &str) -> Option<Box<dyn graph::Node>> {
     match (label, name) {
         ("shadow", "gather") => Some(Box::new(shadow::gather_node(Default::default()))),
         ("shadow", "smear") => shadow::smear_node(Default::default())
