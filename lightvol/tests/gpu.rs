@@ -1,5 +1,6 @@
-//! GPU tests of the splat: one unoccluded light against the analytic SH0/SH1, and 1024
-//! lights in one frame against the CPU splat.
+//! GPU tests of the splat: one unoccluded light against the analytic SH0/SH1, 1024
+//! lights in one frame against the CPU splat, and a light exactly on a voxel centre
+//! (where normalising the zero vector toward it gave NaN).
 
 use glam::Vec3;
 use voxlight_graph::{texel::decode_f16, Gpu, Graph};
@@ -151,4 +152,44 @@ fn a_thousand_lights_in_one_frame() {
     }
     println!("1024 lights: max relative SH0 error vs CPU {max_rel:e}");
     assert!(max_rel < 5e-3, "{max_rel}");
+}
+
+#[test]
+fn a_light_on_a_voxel_centre_splats_finite_values() {
+    let device = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    // the placement depends only on the bounds, not on the lights
+    let probe = scene_with(Vec::new());
+    let (_, _, placement, size) = splat(&device, &probe);
+    let at = [10, 9, 4];
+    let centre = voxel_centre(&placement, size, at);
+    let scene = scene_with(vec![PointLight {
+        position: centre.to_array(),
+        colour: [1.0, 0.8, 0.6],
+        intensity: 1.0,
+        radius: 2.0,
+    }]);
+    let (sh0, sh1, placement2, _) = splat(&device, &scene);
+    assert_eq!(placement, placement2);
+    let gpu_lights = gpu::lights(&scene);
+    let i = ((at[2] * size[1] + at[1]) * size[0] + at[0]) as usize;
+    let (w0, w1) = splat_cpu(&gpu_lights, centre, |_| 1.0);
+    println!(
+        "light on voxel {at:?}: GPU sh0 {:?} sh1 {:?}, CPU {w0:?} {w1:?}",
+        &sh0[i * 4..i * 4 + 3],
+        &sh1[i * 4..i * 4 + 4]
+    );
+    assert!(
+        sh0.iter().chain(&sh1).all(|v| v.is_finite()),
+        "non-finite values in the light volume"
+    );
+    for c in 0..3 {
+        assert!(
+            close(sh0[i * 4 + c], w0[c]),
+            "sh0 {:?} vs {w0:?}",
+            &sh0[i * 4..i * 4 + 3]
+        );
+    }
+    // the direction is zero there (or, where the centre is off by rounding, any unit
+    // vector times a falloff of 1); the falloff itself is 1
+    assert!(close(sh1[i * 4 + 3], 1.0), "sh1.w {}", sh1[i * 4 + 3]);
 }

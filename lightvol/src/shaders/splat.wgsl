@@ -50,7 +50,9 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         // SH1: luminance-weighted mean of falloff x direction, so one light gives
         // exactly falloff * L and SH0 * dot(SH1, N) = radiance * falloff^2 * cos
         let w = dot(radiance, LUMA) * a;
-        dir += w * falloff * normalize(to_light_world);
+        // to_light_world is already unit (or zero for a light on the voxel centre,
+        // where normalize would give NaN)
+        dir += w * falloff * to_light_world;
         wsum += w;
         fsum += w * falloff;
     }
