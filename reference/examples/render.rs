@@ -1,5 +1,5 @@
 //! Renders a reference image and writes `<out>.exr`, `<out>.png` and the
-//! sky visibility `<out>_sky.png`; it stops, before rendering, if any of
+//! sky visibility `<out>_sky.png` (S linearly, 1 as 255); it stops, before rendering, if any of
 //! them exists.
 //!
 //! `cargo run --release -p voxlight-reference --example render -- [scene] [width] [height] [out] [target]`
@@ -8,7 +8,9 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use voxlight_reference::{render, render_sky_visibility, write_exr, write_png, Settings};
+use voxlight_reference::{
+    render, render_sky_visibility, write_exr, write_png, write_rgb8, Settings,
+};
 use voxlight_scene::Scene;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -54,6 +56,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         t.elapsed().as_secs_f64(),
         sky.report
     );
-    write_png(&sky_path, &sky, 1.0)?;
+    // S itself, linearly (0 -> 0, 1 -> 255), not through the display tonemap
+    let s8: Vec<[u8; 3]> = sky
+        .pixels
+        .iter()
+        .map(|p| p.map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8))
+        .collect();
+    write_rgb8(&sky_path, sky.width, sky.height, &s8)?;
     Ok(())
 }

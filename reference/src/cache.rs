@@ -14,8 +14,9 @@ use voxlight_scene::Scene;
 use crate::{render, Image, RefError, Report, Settings};
 
 const MAGIC: &[u8; 8] = b"VXREF\x01\0\0";
-/// Bump when the renderer's output changes for a reason outside this crate's
-/// renderer sources (the scene crate's light model, say), so old cache files miss.
+/// Bump when the renderer's output changes for a reason neither this crate's
+/// renderer sources nor the evaluated scene model (see [`cache_key`]) capture,
+/// so old cache files miss.
 const RENDERER_VERSION: &str = "voxlight-reference render v2";
 
 /// A hash of the sources that decide what a reference image holds, taken at
@@ -50,9 +51,18 @@ const fn fnv1a(bytes: &[u8], basis: u64) -> u64 {
 }
 
 /// The cache key text: renderer version and source hash, settings JSON, scene
-/// RON, and a hash of the tessellated mesh (so edited OBJ files miss too).
+/// RON, a hash of the tessellated mesh (so edited OBJ files miss too) and a hash
+/// of what the scene crate's light and camera model gives for this scene (so a
+/// change to the falloff curve or the view matrix, code outside this crate's
+/// sources, misses too).
 pub fn cache_key(scene: &Scene, settings: &Settings) -> Result<String, RefError> {
-    let json = serde_json::to_string(settings)
+    // the linear pixels do not depend on the exposure: renders that differ only in
+    // it share one file
+    let keyed = Settings {
+        exposure: 1.0,
+        ..settings.clone()
+    };
+    let json = serde_json::to_string(&keyed)
         .map_err(|e| RefError::setting("settings", format!("cannot serialise: {e}")))?;
     let mesh = scene.mesh()?;
     let mut h = 0xCBF2_9CE4_8422_2325u64;
@@ -66,9 +76,42 @@ pub fn cache_key(scene: &Scene, settings: &Settings) -> Result<String, RefError>
         h = fnv1a(&i.to_le_bytes(), h);
     }
     Ok(format!(
-        "{RENDERER_VERSION} (sources {SOURCE_HASH:016x})\nsettings: {json}\nmesh: {h:016x}\nscene:\n{}",
+        "{RENDERER_VERSION} (sources {SOURCE_HASH:016x})\nsettings: {json}\nmesh: {h:016x}\nmodel: {:016x}\nscene:\n{}",
+        model_hash(scene),
         scene.to_ron()
     ))
+}
+
+/// A hash of the scene crate's model evaluated for `scene`: every light's
+/// falloff at eight distances, the sun's direction, and the camera's view and
+/// projection matrices and its rays through the image corners.
+fn model_hash(scene: &Scene) -> u64 {
+    let mut h = 0x6C62_272E_07BB_0142u64;
+    let mut put = |values: &[f32]| {
+        for v in values {
+            h = fnv1a(&v.to_le_bytes(), h);
+        }
+    };
+    for light in &scene.lights {
+        let d: Vec<f32> = (0..8)
+            .map(|i| light.falloff(light.radius * i as f32 / 7.0))
+            .collect();
+        put(&d);
+    }
+    if let Some(sun) = &scene.sun {
+        put(&sun.direction_normalized().to_array());
+    }
+    let camera = &scene.camera;
+    put(&camera.view_matrix().to_cols_array());
+    put(&camera
+        .projection_matrix(16.0 / 9.0, 0.1, 100.0)
+        .to_cols_array());
+    for (x, y) in [(0.0, 0.0), (16.0, 0.0), (0.0, 9.0), (16.0, 9.0), (8.0, 4.5)] {
+        let (o, d) = render::camera_ray(camera, 16, 9, x, y);
+        put(&o.to_array());
+        put(&d.to_array());
+    }
+    h
 }
 
 /// The cache file of this scene and settings inside `cache_dir`: a 128-bit
@@ -118,13 +161,27 @@ pub fn render_cached_with_progress(
         }
     }
     let image = render(scene, settings, progress)?;
-    std::fs::create_dir_all(cache_dir).map_err(|e| RefError::io(cache_dir, e))?;
-    // Write to a temporary name, then rename, so readers never see a
-    // partial file.
-    let tmp = cache_dir.join(format!(".{}.tmp{}", key_file(&key), std::process::id()));
-    write_file(&tmp, &key, &image)?;
-    std::fs::rename(&tmp, &path).map_err(|e| RefError::io(&path, e))?;
+    // a render that cannot be stored is still returned: the cache only saves time
+    if let Err(e) = store(cache_dir, &path, &key, &image) {
+        eprintln!("voxlight-reference: warning: could not cache the render: {e}");
+    }
     Ok(image)
+}
+
+/// Writes to a temporary name unique to this process and call, then renames, so
+/// readers never see a partial file and concurrent writers of one key do not
+/// share a temporary file.
+fn store(cache_dir: &Path, path: &Path, key: &str, image: &Image) -> Result<(), RefError> {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    std::fs::create_dir_all(cache_dir).map_err(|e| RefError::io(cache_dir, e))?;
+    let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let tmp = cache_dir.join(format!(".{}.tmp{}-{n}", key_file(key), std::process::id()));
+    let written = write_file(&tmp, key, image)
+        .and_then(|()| std::fs::rename(&tmp, path).map_err(|e| RefError::io(path, e)));
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written
 }
 
 /// Writes `image` in the cache's binary format (with an empty key).
@@ -231,7 +288,7 @@ fn read_file(path: &Path) -> Result<(String, Image), RefError> {
         triangles: r.u32()?,
     };
     let n = width as usize * height as usize;
-    if r.data.len() != n * 28 {
+    if n.checked_mul(28) != Some(r.data.len()) {
         return Err(corrupt("pixel data does not match the image size"));
     }
     let rgb = |r: &mut Reader| -> Result<Vec<[f32; 3]>, RefError> {

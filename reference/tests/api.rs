@@ -146,6 +146,45 @@ fn cache_hit_is_identical_and_writers_work() {
         ..settings.clone()
     };
     assert_ne!(cache_path(&scene, &other, &dir).unwrap(), path);
+    // An edited scene misses: a light's radius, the camera.
+    let mut edited = scene.clone();
+    edited.lights[0].radius *= 1.5;
+    assert_ne!(cache_path(&edited, &settings, &dir).unwrap(), path);
+    let mut edited = scene.clone();
+    edited.camera.fov += 1.0;
+    assert_ne!(cache_path(&edited, &settings, &dir).unwrap(), path);
+    // The exposure does not change the linear pixels: the same file.
+    let brighter = Settings {
+        exposure: 2.0,
+        ..settings.clone()
+    };
+    assert_eq!(cache_path(&scene, &brighter, &dir).unwrap(), path);
+    assert_eq!(render_cached(&scene, &brighter, &dir).unwrap(), first);
+    // The key holds the scene model's evaluation, not only the scene's text.
+    let key = voxlight_reference::cache_key(&scene, &settings).unwrap();
+    assert!(key.contains("\nmodel: "), "{key}");
+    // A cache that cannot be written still gives the render.
+    let blocked = dir.join("not-a-dir");
+    std::fs::write(&blocked, b"a file where the cache directory should be").unwrap();
+    assert_eq!(render_cached(&scene, &settings, &blocked).unwrap(), first);
+    // Two writers of one key at once (threads of one process) both succeed.
+    let shared = dir.join("shared");
+    let tiny = Settings {
+        target_rel_error: 0.05,
+        ..Settings::new(8, 4)
+    };
+    let both: Vec<_> = std::thread::scope(|s| {
+        let a = s.spawn(|| render_cached(&scene, &tiny, &shared));
+        let b = s.spawn(|| render_cached(&scene, &tiny, &shared));
+        vec![a.join().unwrap(), b.join().unwrap()]
+    });
+    assert!(both.iter().all(|r| r.is_ok()), "{both:?}");
+    let leftovers: Vec<_> = std::fs::read_dir(&shared)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .filter(|n| n.to_string_lossy().contains(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
     // A corrupt file is replaced, not trusted.
     std::fs::write(&path, b"garbage").unwrap();
     assert!(read_image(&path).is_err());

@@ -158,6 +158,19 @@ fn check_transform(prefix: &str, t: &Transform) -> Result {
     Ok(())
 }
 
+/// `colour * intensity` stays finite (each is checked on its own first): an
+/// infinite radiance would turn into NaN in any renderer.
+fn radiance(field: &str, c: &[f32; 3], intensity: f32) -> Result {
+    if c.iter().all(|v| (v * intensity).is_finite()) {
+        Ok(())
+    } else {
+        Err(SceneError::invalid(
+            field,
+            format!("colour {c:?} times intensity {intensity:e} overflows f32"),
+        ))
+    }
+}
+
 fn check_material(prefix: &str, m: &Material) -> Result {
     colour(&format!("{prefix}.albedo"), &m.albedo)?;
     unit_interval(&format!("{prefix}.specular"), m.specular)?;
@@ -206,15 +219,18 @@ impl Scene {
         check_camera(&self.camera)?;
         colour("sky.colour", &self.sky.colour)?;
         non_negative("sky.intensity", self.sky.intensity)?;
+        radiance("sky.intensity", &self.sky.colour, self.sky.intensity)?;
         if let Some(sun) = &self.sun {
             nonzero_vector("sun.direction", &sun.direction)?;
             colour("sun.colour", &sun.colour)?;
             non_negative("sun.intensity", sun.intensity)?;
+            radiance("sun.intensity", &sun.colour, sun.intensity)?;
         }
         for (i, l) in self.lights.iter().enumerate() {
             finite_n(&format!("lights[{i}].position"), &l.position)?;
             colour(&format!("lights[{i}].colour"), &l.colour)?;
             non_negative(&format!("lights[{i}].intensity"), l.intensity)?;
+            radiance(&format!("lights[{i}].intensity"), &l.colour, l.intensity)?;
             positive(&format!("lights[{i}].radius"), l.radius)?;
         }
         non_negative("fog_density", self.fog_density)?;

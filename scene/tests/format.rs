@@ -93,12 +93,30 @@ fn garbage_input_never_panics() {
         "\u{feff}(camera: (position: (0, 0, 1), target: (0, 0, 0)), objects: [])",
         "(camera: (position: (0, 0, 1), target: (0, 0, 0)), objects: [(shape: Box(size: (1, 1, 1)), transform: (rotation: (1e30, 0, 0)))])",
     ];
-    for src in inputs {
+    // what each must name: a field, or (for the last, a valid if odd rotation) nothing
+    let expect = [
+        Some("Expected opening `(`"),
+        Some("Unexpected end of RON"),
+        Some("Expected opening `(`"),
+        Some("Expected opening `(`"),
+        Some("camera"),
+        Some("camera.position"),
+        Some("objects[0].shape.path"),
+        Some("objects[0].shape.size"),
+        Some("objects"),
+        None,
+    ];
+    for (src, want) in inputs.iter().zip(expect) {
         let r = std::panic::catch_unwind(|| {
             Scene::from_ron(src, None).map(|s| s.mesh().map(|m| m.triangle_count()))
         });
         let r = r.unwrap_or_else(|_| panic!("panicked on {src:?}"));
         println!("{src:?} -> {r:?}");
+        match (r, want) {
+            (Err(e), Some(w)) => assert!(format!("{e:?} {e}").contains(w), "{src:?}: {e}"),
+            (Ok(Ok(n)), None) => assert_eq!(n, 12, "{src:?}"),
+            (r, w) => panic!("{src:?}: got {r:?}, wanted an error naming {w:?}"),
+        }
     }
 }
 
