@@ -4,7 +4,7 @@ use std::collections::HashMap;
 
 use crate::declare::AnyDesc;
 use crate::error::{GraphError, ParamError};
-use crate::gpu::Gpu;
+use crate::gpu::{Gpu, Scopes};
 use crate::graph::{declare, usage_union, Plan};
 use crate::node::{Access, Node, PassTimer, PrepareCtx, RecordCtx};
 use crate::slot::{kind, Slot};
@@ -113,6 +113,10 @@ impl CompiledGraph {
                 map.insert(w.slot, res);
             }
         }
+        // the timestamp queries and their buffers, inside the same scopes
+        let timer = gpu
+            .timestamps
+            .then(|| Timer::new(&gpu.device, &gpu.queue, nodes.len()));
         if let Some(e) = alloc_scope.pop() {
             return Err(GraphError::Allocation {
                 message: e.to_string(),
@@ -121,9 +125,7 @@ impl CompiledGraph {
         let resources = Resources { map };
 
         let mut g = CompiledGraph {
-            timer: gpu
-                .timestamps
-                .then(|| Timer::new(&gpu.device, &gpu.queue, nodes.len())),
+            timer,
             plan,
             nodes,
             resources,
@@ -283,39 +285,5 @@ impl CompiledGraph {
     /// The graph in Graphviz DOT.
     pub fn dot(&self) -> String {
         crate::dot::to_dot(&self.plan)
-    }
-}
-
-/// Error scopes for all three of wgpu's filters (validation, out of memory,
-/// internal), so that no error of a compile phase or a frame reaches wgpu's
-/// uncaptured-error handler, which panics. Scopes pop in reverse order of
-/// their pushes, also when dropped on an early return.
-struct Scopes(Vec<wgpu::ErrorScopeGuard>);
-
-impl Scopes {
-    fn push(device: &wgpu::Device) -> Self {
-        Self(vec![
-            device.push_error_scope(wgpu::ErrorFilter::Internal),
-            device.push_error_scope(wgpu::ErrorFilter::OutOfMemory),
-            device.push_error_scope(wgpu::ErrorFilter::Validation),
-        ])
-    }
-
-    /// Pops every scope; returns the error one caught (validation first).
-    fn pop(mut self) -> Option<wgpu::Error> {
-        let mut first = None;
-        while let Some(g) = self.0.pop() {
-            let e = pollster::block_on(g.pop());
-            first = first.or(e);
-        }
-        first
-    }
-}
-
-impl Drop for Scopes {
-    fn drop(&mut self) {
-        while let Some(g) = self.0.pop() {
-            drop(g);
-        }
     }
 }

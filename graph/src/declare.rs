@@ -47,6 +47,67 @@ pub struct Access {
     pub slot: &'static str,
     /// What the reader needs.
     pub usage: AnyUsage,
+    /// What the reader requires of a texture's format and dimension (checked
+    /// against the writer's descriptor when the graph is planned).
+    pub needs: TextureNeeds,
+}
+
+/// What a reader requires of the texture in a slot beyond its usage, so that a
+/// writer swapped in with another format or dimension is a typed error naming
+/// the slot, the reader and the writer, not a bind-group failure deep in
+/// `prepare` (or, for a format that binds the same way, no error at all).
+/// `None` accepts anything.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct TextureNeeds {
+    /// The exact texel format.
+    pub format: Option<wgpu::TextureFormat>,
+    /// 2D or 3D.
+    pub dimension: Option<wgpu::TextureDimension>,
+}
+
+impl std::fmt::Display for TextureNeeds {
+    /// E.g. "a D3 Rgba16Float texture", "a D3 texture of any format", "any texture".
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match (self.dimension, self.format) {
+            (Some(d), Some(t)) => write!(f, "a {d:?} {t:?} texture"),
+            (Some(d), None) => write!(f, "a {d:?} texture of any format"),
+            (None, Some(t)) => write!(f, "a {t:?} texture"),
+            (None, None) => f.write_str("any texture"),
+        }
+    }
+}
+
+impl TextureNeeds {
+    /// Any texture.
+    pub const ANY: Self = Self {
+        format: None,
+        dimension: None,
+    };
+    /// A 2D texture of `format`.
+    pub const fn d2(format: wgpu::TextureFormat) -> Self {
+        Self {
+            format: Some(format),
+            dimension: Some(wgpu::TextureDimension::D2),
+        }
+    }
+    /// A 3D texture of `format`.
+    pub const fn d3(format: wgpu::TextureFormat) -> Self {
+        Self {
+            format: Some(format),
+            dimension: Some(wgpu::TextureDimension::D3),
+        }
+    }
+    /// Whether a texture of `format` and `dimension` meets these needs.
+    pub fn accepts(&self, format: wgpu::TextureFormat, dimension: wgpu::TextureDimension) -> bool {
+        self.format.is_none_or(|f| f == format) && self.dimension.is_none_or(|d| d == dimension)
+    }
+    /// A texture of `dimension`, any format.
+    pub const fn dimension(dimension: wgpu::TextureDimension) -> Self {
+        Self {
+            format: None,
+            dimension: Some(dimension),
+        }
+    }
 }
 
 /// One write, with the descriptor of the resource it creates.
@@ -86,6 +147,23 @@ impl Declare {
         self.decl.reads.push(Access {
             slot: slot.name(),
             usage: K::wrap_usage(usage),
+            needs: TextureNeeds::ANY,
+        });
+        self
+    }
+    /// The node reads texture `slot`, needing `usage` of it and a texture as
+    /// `needs` describes ([`GraphError::DescMismatch`](crate::GraphError::DescMismatch)
+    /// otherwise).
+    pub fn read_texture(
+        &mut self,
+        slot: Slot<crate::slot::kind::Texture>,
+        usage: wgpu::TextureUsages,
+        needs: TextureNeeds,
+    ) -> &mut Self {
+        self.decl.reads.push(Access {
+            slot: slot.name(),
+            usage: AnyUsage::Texture(usage),
+            needs,
         });
         self
     }

@@ -3,16 +3,32 @@
 use crate::graph::Plan;
 use std::fmt::Write;
 
-/// DOT text of a plan.
+/// `text` inside a DOT double-quoted string: `"` and `\` escaped, newlines as `\n`.
+fn esc(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            '\n' => out.push_str("\\n"),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// DOT text of a plan. Labels, techniques and slot names are escaped, so any
+/// text a custom node reports gives valid DOT.
 pub fn to_dot(plan: &Plan) -> String {
     let mut s = String::from(
         "digraph voxlight {\n  rankdir=LR;\n  node [shape=box, fontname=\"monospace\"];\n",
     );
-    for (i, label) in plan.labels.iter().enumerate() {
+    for (i, raw) in plan.labels.iter().enumerate() {
         let culled = !plan.order.contains(&i);
         let tech = &plan.techniques[i];
-        let text = if tech != label {
-            format!("{label}\\n({tech})")
+        let label = esc(raw);
+        let text = if tech != raw {
+            format!("{label}\\n({})", esc(tech))
         } else {
             label.clone()
         };
@@ -35,9 +51,9 @@ pub fn to_dot(plan: &Plan) -> String {
         let _ = writeln!(
             s,
             "  \"{}\" -> \"{}\" [label=\"{}\"];",
-            plan.labels[from],
-            plan.labels[to],
-            slots.join(", ")
+            esc(&plan.labels[from]),
+            esc(&plan.labels[to]),
+            esc(&slots.join(", "))
         );
     }
     for o in &plan.outputs {
@@ -46,11 +62,12 @@ pub fn to_dot(plan: &Plan) -> String {
             .iter()
             .position(|d| d.writes.iter().any(|x| x.slot == *o))
         {
+            let o = esc(o);
             let _ = writeln!(s, "  \"output: {o}\" [shape=ellipse];");
             let _ = writeln!(
                 s,
                 "  \"{}\" -> \"output: {o}\" [label=\"{o}\"];",
-                plan.labels[w]
+                esc(&plan.labels[w])
             );
         }
     }

@@ -74,6 +74,41 @@ pub enum GraphError {
         /// Kind used.
         found: &'static str,
     },
+    /// One node declares the same slot twice among its writes.
+    #[error("node `{node}` declares slot `{slot}` twice among its writes")]
+    WrittenTwice {
+        /// Slot.
+        slot: String,
+        /// The node.
+        node: String,
+    },
+    /// A texture's declared size is empty or its relative scale is not a positive
+    /// finite number.
+    #[error("slot `{slot}` (written by `{node}`) has a bad size: {why}")]
+    BadSize {
+        /// Slot.
+        slot: String,
+        /// Writer.
+        node: String,
+        /// What is wrong with it.
+        why: String,
+    },
+    /// A reader requires another format or dimension than the writer declares.
+    #[error("node `{reader}` reads slot `{slot}` as {needs}, but `{writer}` writes a {dimension:?} {format:?} texture")]
+    DescMismatch {
+        /// Slot.
+        slot: String,
+        /// The reader.
+        reader: String,
+        /// The writer.
+        writer: String,
+        /// What the reader requires.
+        needs: crate::TextureNeeds,
+        /// The format the writer declares.
+        format: wgpu::TextureFormat,
+        /// The dimension the writer declares.
+        dimension: wgpu::TextureDimension,
+    },
     /// A relative texture size refers to an unknown, non-texture or circular slot.
     #[error("slot `{slot}` (written by `{node}`) sizes itself relative to `{of}`, which {why}")]
     BadRelativeSize {

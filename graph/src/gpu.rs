@@ -164,7 +164,13 @@ impl Gpu {
 
     /// Reads a whole buffer (it must have `COPY_SRC`).
     pub fn read_buffer(&self, buffer: &wgpu::Buffer) -> Result<Vec<u8>, GpuError> {
+        if !buffer.usage().contains(wgpu::BufferUsages::COPY_SRC) {
+            return Err(GpuError::Readback(
+                "the buffer was not created with COPY_SRC".into(),
+            ));
+        }
         let size = buffer.size();
+        let scopes = Scopes::push(&self.device);
         let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("readback"),
             size,
@@ -174,6 +180,9 @@ impl Gpu {
         let mut enc = self.device.create_command_encoder(&Default::default());
         enc.copy_buffer_to_buffer(buffer, 0, &staging, 0, size);
         self.queue.submit([enc.finish()]);
+        if let Some(e) = scopes.pop() {
+            return Err(GpuError::Readback(e.to_string()));
+        }
         self.map(&staging, size)
     }
 
@@ -198,9 +207,21 @@ impl Gpu {
     /// Reads one mip level of a texture (it must have `COPY_SRC`), all depth slices or
     /// layers, rows tightly packed.
     pub fn read_texture(&self, texture: &wgpu::Texture, mip: u32) -> Result<Vec<u8>, GpuError> {
+        if mip >= texture.mip_level_count() {
+            return Err(GpuError::Readback(format!(
+                "mip {mip} of a texture with {} mip levels",
+                texture.mip_level_count()
+            )));
+        }
+        if !texture.usage().contains(wgpu::TextureUsages::COPY_SRC) {
+            return Err(GpuError::Readback(
+                "the texture was not created with COPY_SRC".into(),
+            ));
+        }
         let texel = texture.format().block_copy_size(None).ok_or_else(|| {
             GpuError::Readback(format!("format {:?} cannot be copied", texture.format()))
         })?;
+        let scopes = Scopes::push(&self.device);
         let size = texture.size().mip_level_size(mip, texture.dimension());
         let depth = match texture.dimension() {
             wgpu::TextureDimension::D3 => size.depth_or_array_layers,
@@ -239,11 +260,48 @@ impl Gpu {
             },
         );
         self.queue.submit([enc.finish()]);
+        if let Some(e) = scopes.pop() {
+            return Err(GpuError::Readback(e.to_string()));
+        }
         let raw = self.map(&staging, total)?;
         let mut out = Vec::with_capacity((row * size.height * depth) as usize);
         for chunk in raw.chunks(padded as usize) {
             out.extend_from_slice(&chunk[..row as usize]);
         }
         Ok(out)
+    }
+}
+
+/// Error scopes for all three of wgpu's filters (validation, out of memory,
+/// internal), so that no error of a compile phase, a frame or a readback reaches wgpu's
+/// uncaptured-error handler, which panics. Scopes pop in reverse order of
+/// their pushes, also when dropped on an early return.
+pub(crate) struct Scopes(Vec<wgpu::ErrorScopeGuard>);
+
+impl Scopes {
+    pub(crate) fn push(device: &wgpu::Device) -> Self {
+        Self(vec![
+            device.push_error_scope(wgpu::ErrorFilter::Internal),
+            device.push_error_scope(wgpu::ErrorFilter::OutOfMemory),
+            device.push_error_scope(wgpu::ErrorFilter::Validation),
+        ])
+    }
+
+    /// Pops every scope; returns the error one caught (validation first).
+    pub(crate) fn pop(mut self) -> Option<wgpu::Error> {
+        let mut first = None;
+        while let Some(g) = self.0.pop() {
+            let e = pollster::block_on(g.pop());
+            first = first.or(e);
+        }
+        first
+    }
+}
+
+impl Drop for Scopes {
+    fn drop(&mut self) {
+        while let Some(g) = self.0.pop() {
+            drop(g);
+        }
     }
 }

@@ -169,6 +169,12 @@ impl Graph {
         for (i, d) in decls.iter().enumerate() {
             for w in &d.writes {
                 if let Some(&first) = writer.get(w.slot) {
+                    if first == i {
+                        return Err(GraphError::WrittenTwice {
+                            slot: w.slot.to_string(),
+                            node: labels[i].clone(),
+                        });
+                    }
                     return Err(GraphError::DuplicateWriter {
                         slot: w.slot.to_string(),
                         first: labels[first].clone(),
@@ -204,6 +210,18 @@ impl Graph {
                         expected: desc.kind_name(),
                         found: r.usage.kind_name(),
                     });
+                }
+                if let AnyDesc::Texture(t) = desc {
+                    if !r.needs.accepts(t.format, t.dimension) {
+                        return Err(GraphError::DescMismatch {
+                            slot: r.slot.to_string(),
+                            reader: labels[i].clone(),
+                            writer: labels[w].clone(),
+                            needs: r.needs,
+                            format: t.format,
+                            dimension: t.dimension,
+                        });
+                    }
                 }
                 if w != i {
                     edges.push(Edge {
@@ -336,8 +354,18 @@ fn resolve_size(
         AnyDesc::Texture(d) => d.clone(),
         AnyDesc::Buffer(_) => unreachable!("only texture slots are sized"),
     };
+    let d2 = desc.dimension == wgpu::TextureDimension::D2;
     match desc.size {
-        Size::Absolute(s) => Ok(s.map(|v| v.max(1))),
+        Size::Absolute(s) => {
+            if let Some(axis) = (0..3).find(|&k| s[k] == 0) {
+                return Err(GraphError::BadSize {
+                    slot: slot.to_string(),
+                    node: node.to_string(),
+                    why: format!("its {} is 0", ["width", "height", "depth"][axis]),
+                });
+            }
+            Ok(s)
+        }
         Size::Relative { of, scale } => {
             let bad = |why| GraphError::BadRelativeSize {
                 slot: slot.to_string(),
@@ -345,6 +373,17 @@ fn resolve_size(
                 of: of.to_string(),
                 why,
             };
+            if let Some(k) = (0..3).find(|&k| !(scale[k].is_finite() && scale[k] > 0.0)) {
+                return Err(GraphError::BadSize {
+                    slot: slot.to_string(),
+                    node: node.to_string(),
+                    why: format!(
+                        "its {} scale relative to `{of}` is {} (it must be finite and > 0)",
+                        ["width", "height", "depth"][k],
+                        scale[k]
+                    ),
+                });
+            }
             let Some(&ow) = writer.get(of) else {
                 return Err(bad("no node writes"));
             };
@@ -362,7 +401,16 @@ fn resolve_size(
                 return Err(bad("leads back to itself"));
             }
             let base = resolve_size(of, decls, writer, labels, visiting)?;
-            Ok([0, 1, 2].map(|k| ((base[k] as f32 * scale[k]).round() as u32).max(1)))
+            let mut s = [0, 1, 2].map(|k| {
+                // f32 -> u32 saturates, so a huge scale lands at u32::MAX, which
+                // the allocation then refuses as a typed error
+                ((base[k] as f64 * scale[k] as f64).round() as u32).max(1)
+            });
+            // a 2D texture sized from a 3D one is one layer, not an array
+            if d2 {
+                s[2] = 1;
+            }
+            Ok(s)
         }
     }
 }

@@ -34,7 +34,7 @@ pub mod texel;
 mod timing;
 
 pub use compiled::{CompiledGraph, Resources};
-pub use declare::{Access, AnyDesc, AnyUsage, Declaration, Declare, Write};
+pub use declare::{Access, AnyDesc, AnyUsage, Declaration, Declare, TextureNeeds, Write};
 pub use error::{GraphError, ParamError};
 pub use gpu::{Gpu, GpuError};
 pub use graph::{Edge, Graph, Plan};

@@ -95,7 +95,8 @@ pub type BufferSlot = Slot<kind::Buffer>;
 pub enum Size {
     /// Exactly this width, height, depth (or array layers).
     Absolute([u32; 3]),
-    /// `round(size(of) * scale)` per axis, at least 1.
+    /// `round(size(of) * scale)` per axis, at least 1; every scale must be finite
+    /// and > 0. A 2D texture takes only width and height (one layer).
     Relative {
         /// The texture slot whose size this follows.
         of: &'static str,

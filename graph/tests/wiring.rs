@@ -2,7 +2,7 @@
 
 use voxlight_graph::{
     kind, wgpu, BufferDesc, BufferSlot, Declare, Graph, GraphError, Node, ParamError, PrepareCtx,
-    RecordCtx, Size, Slot, TextureDesc, TextureSlot,
+    RecordCtx, Size, Slot, TextureDesc, TextureNeeds, TextureSlot,
 };
 
 /// A node that only declares: reads `reads`, writes `writes` (textures, 8x8).
@@ -263,11 +263,291 @@ fn dot_shows_edges_slots_outputs_and_culled_nodes() {
     );
 }
 
+/// A node with two parameters.
+struct WithParams {
+    samples: u32,
+    strength: f32,
+}
+
+impl Node for WithParams {
+    fn label(&self) -> &str {
+        "gather"
+    }
+    fn declare(&self, d: &mut Declare) {
+        d.write(
+            TextureSlot::new("vis"),
+            volume(wgpu::TextureFormat::Rgba16Float),
+        );
+    }
+    fn prepare(&mut self, _: &PrepareCtx) -> Result<(), GraphError> {
+        Ok(())
+    }
+    fn record(&mut self, _: &mut RecordCtx) -> Result<(), GraphError> {
+        Ok(())
+    }
+    fn params(&self) -> serde_json::Value {
+        serde_json::json!({ "samples": self.samples, "strength": self.strength })
+    }
+    fn set_param(&mut self, key: &str, value: &str) -> Result<(), ParamError> {
+        let bad = |reason: &str| ParamError::InvalidValue {
+            key: format!("gather.{key}"),
+            value: value.to_string(),
+            reason: reason.to_string(),
+        };
+        match key {
+            "samples" => self.samples = value.parse().map_err(|_| bad("an integer"))?,
+            "strength" => self.strength = value.parse().map_err(|_| bad("a number"))?,
+            _ => {
+                return Err(ParamError::UnknownKey {
+                    key: key.to_string(),
+                    valid: Vec::new(),
+                })
+            }
+        }
+        Ok(())
+    }
+}
+
 #[test]
 fn unknown_parameter_lists_valid_keys() {
     let mut g = chain();
-    let e = g.set_param("a.samples", "3").unwrap_err();
-    assert!(matches!(e, ParamError::UnknownKey { .. }));
-    let e = g.set_param("nodot", "3").unwrap_err();
-    assert!(matches!(e, ParamError::UnknownKey { .. }));
+    g.add(WithParams {
+        samples: 24,
+        strength: 0.75,
+    })
+    .unwrap();
+    g.set_param("gather.samples", "8").unwrap();
+    assert_eq!(g.params()["gather"]["samples"], 8);
+    for key in ["a.samples", "nodot", "gather.sample", "nosuch.samples"] {
+        match g.set_param(key, "3").unwrap_err() {
+            ParamError::UnknownKey { key: k, valid } => {
+                assert_eq!(k, key);
+                assert_eq!(valid, ["gather.samples", "gather.strength"], "{key}");
+            }
+            e => panic!("{key}: {e}"),
+        }
+    }
+    assert!(matches!(
+        g.set_param("gather.samples", "many"),
+        Err(ParamError::InvalidValue { .. })
+    ));
+    assert_eq!(g.params()["gather"]["samples"], 8);
+}
+
+/// A node that declares textures of chosen descriptors and reads with chosen needs.
+struct Custom {
+    label: &'static str,
+    reads: Vec<(&'static str, TextureNeeds)>,
+    writes: Vec<(&'static str, TextureDesc)>,
+}
+
+impl Node for Custom {
+    fn label(&self) -> &str {
+        self.label
+    }
+    fn technique(&self) -> &str {
+        "my \"fast\" path\\n"
+    }
+    fn declare(&self, d: &mut Declare) {
+        for (slot, needs) in &self.reads {
+            d.read_texture(
+                TextureSlot::new(slot),
+                wgpu::TextureUsages::TEXTURE_BINDING,
+                *needs,
+            );
+        }
+        for (slot, desc) in &self.writes {
+            d.write(TextureSlot::new(slot), desc.clone());
+        }
+    }
+    fn prepare(&mut self, _: &PrepareCtx) -> Result<(), GraphError> {
+        Ok(())
+    }
+    fn record(&mut self, _: &mut RecordCtx) -> Result<(), GraphError> {
+        Ok(())
+    }
+}
+
+fn volume(format: wgpu::TextureFormat) -> TextureDesc {
+    TextureDesc::d3([8, 8, 4], format, wgpu::TextureUsages::STORAGE_BINDING)
+}
+
+#[test]
+fn a_reader_gets_the_format_and_dimension_it_needs_or_a_typed_error() {
+    use wgpu::TextureFormat::{Rgba16Float, Rgba8Unorm};
+    let reader = |needs| Custom {
+        label: "forward",
+        reads: vec![("sh0", needs)],
+        writes: vec![(
+            "hdr",
+            TextureDesc::d2(4, 4, Rgba16Float, wgpu::TextureUsages::RENDER_ATTACHMENT),
+        )],
+    };
+    let writer = |desc| Custom {
+        label: "my_shadow",
+        reads: vec![],
+        writes: vec![("sh0", desc)],
+    };
+    let plan = |needs, desc| {
+        let mut g = Graph::new();
+        g.add(writer(desc)).unwrap();
+        g.add(reader(needs)).unwrap();
+        g.plan(&["hdr"])
+            .map(|p| p.order.len())
+            .map_err(|e| e.to_string())
+    };
+    assert_eq!(
+        plan(TextureNeeds::d3(Rgba16Float), volume(Rgba16Float)),
+        Ok(2)
+    );
+    assert_eq!(plan(TextureNeeds::ANY, volume(Rgba8Unorm)), Ok(2));
+    let mut g = Graph::new();
+    g.add(writer(volume(Rgba8Unorm))).unwrap();
+    g.add(reader(TextureNeeds::d3(Rgba16Float))).unwrap();
+    let e = g.plan(&["hdr"]).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "node `forward` reads slot `sh0` as a D3 Rgba16Float texture, but `my_shadow` writes a D3 Rgba8Unorm texture"
+    );
+    assert!(
+        matches!(&e, GraphError::DescMismatch { slot, reader, writer, format: Rgba8Unorm, .. } if slot == "sh0" && reader == "forward" && writer == "my_shadow"),
+        "{e}"
+    );
+    let flat = TextureDesc::d2(8, 8, Rgba16Float, wgpu::TextureUsages::STORAGE_BINDING);
+    let e = plan(TextureNeeds::d3(Rgba16Float), flat.clone()).unwrap_err();
+    assert!(
+        e.ends_with("as a D3 Rgba16Float texture, but `my_shadow` writes a D2 Rgba16Float texture"),
+        "{e}"
+    );
+    // a dimension alone accepts any format
+    let needs = TextureNeeds::dimension(wgpu::TextureDimension::D3);
+    assert_eq!(plan(needs, volume(Rgba8Unorm)), Ok(2));
+    let e = plan(needs, flat).unwrap_err();
+    assert!(e.contains("as a D3 texture of any format"), "{e}");
+}
+
+#[test]
+fn bad_sizes_and_writing_a_slot_twice_are_typed_errors() {
+    use wgpu::TextureFormat::Rgba16Float;
+    let plan_of = |writes: Vec<(&'static str, TextureDesc)>, out: &'static str| {
+        let mut g = Graph::new();
+        g.add(Custom {
+            label: "w",
+            reads: vec![],
+            writes,
+        })
+        .unwrap();
+        g.plan(&[out])
+    };
+    let e = plan_of(
+        vec![(
+            "t",
+            TextureDesc::d2(0, 8, Rgba16Float, wgpu::TextureUsages::RENDER_ATTACHMENT),
+        )],
+        "t",
+    )
+    .unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "slot `t` (written by `w`) has a bad size: its width is 0"
+    );
+    let relative = |scale: [f32; 3], dimension| TextureDesc {
+        size: Size::Relative { of: "base", scale },
+        dimension,
+        ..volume(Rgba16Float)
+    };
+    for bad in [f32::NAN, -1.0, 0.0, f32::INFINITY] {
+        let e = plan_of(
+            vec![
+                ("base", volume(Rgba16Float)),
+                ("t", relative([bad, 1.0, 1.0], wgpu::TextureDimension::D3)),
+            ],
+            "t",
+        )
+        .unwrap_err();
+        assert!(
+            matches!(&e, GraphError::BadSize { slot, node, why } if slot == "t" && node == "w" && why.contains("width scale")),
+            "{bad}: {e}"
+        );
+    }
+    // a 2D texture sized from a 3D one has one layer
+    let p = plan_of(
+        vec![
+            ("base", volume(Rgba16Float)),
+            ("t", relative([0.5, 0.5, 1.0], wgpu::TextureDimension::D2)),
+        ],
+        "t",
+    )
+    .unwrap();
+    assert_eq!(p.sizes["t"], [4, 4, 1]);
+    assert_eq!(p.sizes["base"], [8, 8, 4]);
+    // a relative size that leads back to itself
+    let e = plan_of(
+        vec![
+            (
+                "x",
+                TextureDesc {
+                    size: Size::Relative {
+                        of: "y",
+                        scale: [1.0; 3],
+                    },
+                    ..volume(Rgba16Float)
+                },
+            ),
+            (
+                "y",
+                TextureDesc {
+                    size: Size::Relative {
+                        of: "x",
+                        scale: [1.0; 3],
+                    },
+                    ..volume(Rgba16Float)
+                },
+            ),
+        ],
+        "x",
+    )
+    .unwrap_err();
+    assert!(
+        matches!(
+            &e,
+            GraphError::BadRelativeSize {
+                why: "leads back to itself",
+                ..
+            }
+        ),
+        "{e}"
+    );
+    // one node declaring a slot twice
+    let e = plan_of(
+        vec![("t", volume(Rgba16Float)), ("t", volume(Rgba16Float))],
+        "t",
+    )
+    .unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "node `w` declares slot `t` twice among its writes"
+    );
+}
+
+#[test]
+fn dot_escapes_what_custom_nodes_report() {
+    let mut g = Graph::new();
+    g.add(Custom {
+        label: "quo\"te",
+        reads: vec![],
+        writes: vec![("t", volume(wgpu::TextureFormat::Rgba16Float))],
+    })
+    .unwrap();
+    let dot = g.plan(&["t"]).unwrap().dot();
+    assert!(
+        dot.contains(r#""quo\"te" [label="quo\"te\n(my \"fast\" path\\n)"];"#),
+        "{dot}"
+    );
+    assert!(dot.contains(r#""quo\"te" -> "output: t""#), "{dot}");
+    // every quote is escaped or delimits a string: the unescaped ones pair up
+    for line in dot.lines() {
+        let unescaped = line.replace("\\\\", "").replace("\\\"", "");
+        assert_eq!(unescaped.matches('"').count() % 2, 0, "{line}");
+    }
 }

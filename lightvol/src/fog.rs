@@ -7,7 +7,7 @@ use voxlight_graph::params::{self, Params};
 use voxlight_graph::wgpu::{self, util::DeviceExt};
 use voxlight_graph::{
     create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Size, Slot,
-    TextureDesc, TextureSlot,
+    TextureDesc, TextureNeeds, TextureSlot,
 };
 use voxlight_scene::Scene;
 use voxlight_voxel::slots::{FRAME, PLACEMENT};
@@ -15,6 +15,7 @@ use voxlight_voxel::slots::{FRAME, PLACEMENT};
 use crate::forward::{DEPTH, HDR, TRANSPARENT, TRANSPARENT_DISTANCE};
 use crate::fullscreen::{pass, pipeline};
 use crate::splat::{SH0, SH1};
+use crate::{HDR_TARGET, LIGHT_VOLUME};
 
 /// The shaded frame seen through the fog: linear HDR, RGBA16F, the size of [`HDR`].
 pub const FOGGED: TextureSlot = Slot::new("hdr_fog");
@@ -177,12 +178,16 @@ impl Node for FogNode {
         use wgpu::TextureUsages as T;
         d.read(FRAME, wgpu::BufferUsages::UNIFORM)
             .read(PLACEMENT, wgpu::BufferUsages::UNIFORM)
-            .read(HDR, T::TEXTURE_BINDING)
-            .read(DEPTH, T::TEXTURE_BINDING)
-            .read(TRANSPARENT, T::TEXTURE_BINDING)
-            .read(TRANSPARENT_DISTANCE, T::TEXTURE_BINDING)
-            .read(SH0, T::TEXTURE_BINDING)
-            .read(SH1, T::TEXTURE_BINDING);
+            .read_texture(HDR, T::TEXTURE_BINDING, HDR_TARGET)
+            .read_texture(
+                DEPTH,
+                T::TEXTURE_BINDING,
+                TextureNeeds::d2(wgpu::TextureFormat::Depth32Float),
+            )
+            .read_texture(TRANSPARENT, T::TEXTURE_BINDING, HDR_TARGET)
+            .read_texture(TRANSPARENT_DISTANCE, T::TEXTURE_BINDING, HDR_TARGET)
+            .read_texture(SH0, T::TEXTURE_BINDING, LIGHT_VOLUME)
+            .read_texture(SH1, T::TEXTURE_BINDING, LIGHT_VOLUME);
         let lo = self.params.march_size(self.size);
         let low = T::RENDER_ATTACHMENT | T::TEXTURE_BINDING;
         let f = wgpu::TextureFormat::Rgba16Float;

@@ -11,8 +11,11 @@ use voxlight_graph::params::{self, Params};
 use voxlight_graph::wgpu::{self, util::DeviceExt};
 use voxlight_graph::{
     create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Slot, TextureDesc,
-    TextureSlot,
+    TextureNeeds, TextureSlot,
 };
+use wgpu::TextureDimension::D3;
+
+use crate::LIGHT_VOLUME;
 use voxlight_voxel::gpu::{draw_scene, vertex_layout, SceneDraw};
 use voxlight_voxel::slots::{DRAW, FRAME, INDICES, OBJECTS, PLACEMENT, VERTICES};
 
@@ -287,13 +290,14 @@ impl Node for ForwardNode {
             .read(OBJECTS, B::STORAGE)
             .read(FRAME, B::UNIFORM)
             .read(PLACEMENT, B::UNIFORM)
-            .read(SH0, T::TEXTURE_BINDING)
-            .read(SH1, T::TEXTURE_BINDING);
+            .read_texture(SH0, T::TEXTURE_BINDING, LIGHT_VOLUME)
+            .read_texture(SH1, T::TEXTURE_BINDING, LIGHT_VOLUME);
         if self.ao() {
-            d.read(PYRAMID, T::TEXTURE_BINDING);
+            // R32F, or RGBA16F where R32F cannot be filtered
+            d.read_texture(PYRAMID, T::TEXTURE_BINDING, TextureNeeds::dimension(D3));
         }
         if self.params.skylight {
-            d.read(SKYLIGHT, T::TEXTURE_BINDING);
+            d.read_texture(SKYLIGHT, T::TEXTURE_BINDING, LIGHT_VOLUME);
         }
         let [w, h] = self.size;
         d.write(

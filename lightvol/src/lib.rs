@@ -37,6 +37,14 @@ pub use splat::{
 };
 pub use tonemap::{tonemap_cpu, TonemapNode, TonemapParams, LDR};
 
+/// What readers of SH0, SH1 and the skylight volume require: 3D RGBA16F (a
+/// replacement shadow or sky node must write them so).
+pub const LIGHT_VOLUME: voxlight_graph::TextureNeeds =
+    voxlight_graph::TextureNeeds::d3(voxlight_graph::wgpu::TextureFormat::Rgba16Float);
+/// What readers of the HDR frame and the transparent layers require: 2D RGBA16F.
+pub const HDR_TARGET: voxlight_graph::TextureNeeds =
+    voxlight_graph::TextureNeeds::d2(voxlight_graph::wgpu::TextureFormat::Rgba16Float);
+
 /// Splat shader body (needs a visibility term appended).
 pub const SPLAT_WGSL: &str = include_str!("shaders/splat.wgsl");
 /// Forward shading shader body (needs the common WGSL before it and an AO term after).

@@ -6,7 +6,7 @@ use voxlight_graph::params::{self, Params};
 use voxlight_graph::wgpu::{self, util::DeviceExt};
 use voxlight_graph::{
     create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Size, Slot,
-    TextureDesc, TextureSlot,
+    TextureDesc, TextureNeeds, TextureSlot,
 };
 use voxlight_voxel::gpu::LightGpu;
 use voxlight_voxel::slots::{COVERAGE_MRT, FRAME, LIGHTS, PLACEMENT};
@@ -199,7 +199,12 @@ impl Node for SplatNode {
             .read(FRAME, B::UNIFORM)
             .read(LIGHTS, B::STORAGE);
         if let Some(slot) = self.visibility.reads() {
-            d.read(slot, T::TEXTURE_BINDING);
+            // the coverage pyramid: R32F, or RGBA16F where R32F cannot be filtered
+            d.read_texture(
+                slot,
+                T::TEXTURE_BINDING,
+                TextureNeeds::dimension(wgpu::TextureDimension::D3),
+            );
         }
         let desc = volume_desc(self.params.resolution_scale);
         d.write(SH0, desc.clone()).write(SH1, desc);

@@ -89,7 +89,7 @@ impl Node for TonemapNode {
     }
     fn declare(&self, d: &mut Declare) {
         use wgpu::TextureUsages as T;
-        d.read(self.input, T::TEXTURE_BINDING);
+        d.read_texture(self.input, T::TEXTURE_BINDING, crate::HDR_TARGET);
         d.write(
             LDR,
             TextureDesc {

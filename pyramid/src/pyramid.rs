@@ -5,7 +5,7 @@ use voxlight_graph::params::{self, Params};
 use voxlight_graph::wgpu;
 use voxlight_graph::{
     create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Size, Slot,
-    TextureDesc, TextureSlot,
+    TextureDesc, TextureNeeds, TextureSlot,
 };
 use voxlight_voxel::slots::COVERAGE_MRT;
 
@@ -100,7 +100,12 @@ impl Node for PyramidNode {
     }
     fn declare(&self, d: &mut Declare) {
         use wgpu::TextureUsages as T;
-        d.read(COVERAGE_MRT, T::TEXTURE_BINDING);
+        // the voxelization's 4 render targets: 4 layers of one RGBA16F 2D texture
+        d.read_texture(
+            COVERAGE_MRT,
+            T::TEXTURE_BINDING,
+            TextureNeeds::d2(wgpu::TextureFormat::Rgba16Float),
+        );
         let vol = |size, mips| TextureDesc {
             size,
             format: self.params.format.format(),

@@ -18,7 +18,9 @@ use serde::{Deserialize, Serialize};
 use voxlight_graph::layout;
 use voxlight_graph::params::{self, Params};
 use voxlight_graph::wgpu::{self, util::DeviceExt};
-use voxlight_graph::{create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx};
+use voxlight_graph::{
+    create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, TextureNeeds,
+};
 use voxlight_lightvol::{volume_desc, SKYLIGHT};
 use voxlight_pyramid::{LEVELS, PYRAMID};
 use voxlight_voxel::slots::PLACEMENT;
@@ -148,8 +150,11 @@ impl Node for SkyNode {
     }
     fn declare(&self, d: &mut Declare) {
         use wgpu::{BufferUsages as B, TextureUsages as T};
-        d.read(PLACEMENT, B::UNIFORM)
-            .read(PYRAMID, T::TEXTURE_BINDING);
+        d.read(PLACEMENT, B::UNIFORM).read_texture(
+            PYRAMID,
+            T::TEXTURE_BINDING,
+            TextureNeeds::dimension(wgpu::TextureDimension::D3),
+        );
         d.write(SKYLIGHT, volume_desc(self.params.resolution_scale));
     }
     fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {

@@ -1,0 +1,142 @@
+//! The graph on a GPU: wgpu errors in `prepare`, in a frame and in readback come back
+//! as typed errors (never through wgpu's default handler, which panics), and a node
+//! touching a slot it did not declare is refused.
+
+use voxlight_graph::{
+    wgpu, Declare, Gpu, Graph, GraphError, Node, PrepareCtx, RecordCtx, TextureDesc, TextureSlot,
+};
+
+const VOL: TextureSlot = TextureSlot::new("vol");
+
+#[derive(Clone, Copy, PartialEq)]
+enum Fault {
+    None,
+    /// `prepare` creates an invalid texture (zero width).
+    Prepare,
+    /// `prepare` asks for a slot it never declared.
+    Undeclared,
+    /// `record` copies from a mip level that does not exist.
+    Record,
+}
+
+struct Volume(Fault);
+
+impl Node for Volume {
+    fn label(&self) -> &str {
+        "volume"
+    }
+    fn declare(&self, d: &mut Declare) {
+        let mut desc = TextureDesc::d3(
+            [8, 8, 4],
+            wgpu::TextureFormat::Rgba16Float,
+            wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        );
+        desc.mip_level_count = 3;
+        d.write(VOL, desc);
+    }
+    fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
+        match self.0 {
+            Fault::Prepare => {
+                let _ = ctx.device.create_texture(&wgpu::TextureDescriptor {
+                    label: Some("zero-sized"),
+                    size: wgpu::Extent3d {
+                        width: 0,
+                        height: 4,
+                        depth_or_array_layers: 1,
+                    },
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format: wgpu::TextureFormat::Rgba8Unorm,
+                    usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                    view_formats: &[],
+                });
+            }
+            Fault::Undeclared => {
+                ctx.res.texture(TextureSlot::new("elsewhere"))?;
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+    fn record(&mut self, ctx: &mut RecordCtx) -> Result<(), GraphError> {
+        if self.0 == Fault::Record {
+            let t = ctx.res.texture(VOL)?;
+            ctx.encoder.copy_texture_to_texture(
+                wgpu::TexelCopyTextureInfo {
+                    texture: t,
+                    mip_level: 7,
+                    origin: wgpu::Origin3d::ZERO,
+                    aspect: wgpu::TextureAspect::All,
+                },
+                wgpu::TexelCopyTextureInfo {
+                    texture: t,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d::ZERO,
+                    aspect: wgpu::TextureAspect::All,
+                },
+                wgpu::Extent3d {
+                    width: 1,
+                    height: 1,
+                    depth_or_array_layers: 1,
+                },
+            );
+        }
+        Ok(())
+    }
+}
+
+fn compile(gpu: &Gpu, fault: Fault) -> Result<voxlight_graph::CompiledGraph, GraphError> {
+    let mut g = Graph::new();
+    g.add(Volume(fault)).unwrap();
+    g.compile(gpu, &[VOL.name()])
+}
+
+#[test]
+fn readback_checks_the_mip_and_returns_every_level_it_has() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let mut cg = compile(&gpu, Fault::None).unwrap_or_else(|e| panic!("{e}"));
+    cg.run(&gpu).unwrap_or_else(|e| panic!("{e}"));
+    // 8 bytes per RGBA16F texel: 8x8x4, 4x4x2, 2x2x1
+    for (mip, texels) in [(0, 256), (1, 32), (2, 4)] {
+        let bytes = cg.read_texture(&gpu, VOL, mip).unwrap();
+        assert_eq!(bytes.len(), texels * 8, "mip {mip}");
+    }
+    for mip in [3, 40] {
+        let e = cg.read_texture(&gpu, VOL, mip).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains(&format!("mip {mip} of a texture with 3 mip levels")),
+            "{e}"
+        );
+    }
+}
+
+#[test]
+fn wgpu_errors_in_prepare_and_in_a_frame_are_typed() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    match compile(&gpu, Fault::Prepare) {
+        Err(GraphError::Pipeline { node, message }) => {
+            assert_eq!(node, "volume");
+            println!("prepare: {message}");
+        }
+        Err(e) => panic!("{e}"),
+        Ok(_) => panic!("an invalid texture in prepare compiled"),
+    }
+    match compile(&gpu, Fault::Undeclared) {
+        Err(GraphError::UndeclaredAccess { node, slot }) => {
+            assert_eq!((node.as_str(), slot.as_str()), ("volume", "elsewhere"));
+        }
+        Err(e) => panic!("{e}"),
+        Ok(_) => panic!("an undeclared slot was handed out"),
+    }
+    let mut cg = compile(&gpu, Fault::Record).unwrap_or_else(|e| panic!("{e}"));
+    match cg.run(&gpu) {
+        Err(GraphError::Frame { message }) => println!("frame: {message}"),
+        Err(e) => panic!("{e}"),
+        Ok(_) => panic!("a copy from a missing mip ran"),
+    }
+    // the device is still usable afterwards
+    let mut ok = compile(&gpu, Fault::None).unwrap_or_else(|e| panic!("{e}"));
+    ok.run(&gpu).unwrap_or_else(|e| panic!("{e}"));
+}
