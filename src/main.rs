@@ -219,15 +219,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             output,
             force,
         } => {
-            if output.is_dir() {
-                return Err(Error::Arg {
-                    name: "--output",
-                    reason: format!("{} is a directory; name a .png file", output.display()),
-                });
-            }
-            if output.exists() && !force {
-                return Err(Error::Exists(output));
-            }
+            check_output("--output", &output, Some("png"), force)?;
             let mut r = frame.renderer()?;
             let t = r.frame()?;
             let px = r.read_output()?;
@@ -311,11 +303,10 @@ fn run(cli: Cli) -> Result<(), Error> {
             json,
             force,
         } => {
-            at_least_one("--frames", frames)?;
+            count("--frames", frames, 1)?;
+            count("--warmup", warmup, 0)?;
             if let Some(path) = &json {
-                if path.exists() && !force {
-                    return Err(Error::Exists(path.clone()));
-                }
+                check_output("--json", path, None, force)?;
             }
             let mut r = frame.renderer()?;
             let report = bench::bench(&mut r, &frame.scene, warmup, frames)?;
@@ -365,11 +356,8 @@ fn run(cli: Cli) -> Result<(), Error> {
                 });
             }
             let png = output.with_extension("png");
-            for p in [&output, &png] {
-                if p.exists() && !force {
-                    return Err(Error::Exists(p.clone()));
-                }
-            }
+            check_output("--output", &output, Some("exr"), force)?;
+            check_output("--output", &png, Some("png"), force)?;
             let s = Scene::open(&scene)?;
             let mut settings = voxlight::reference::Settings::new(width, height);
             settings.terms = parse_terms(&terms)?;
@@ -418,7 +406,14 @@ fn run(cli: Cli) -> Result<(), Error> {
             cache,
             force,
         } => {
-            at_least_one("--frames", frames)?;
+            count("--frames", frames, 1)?;
+            count("--warmup", warmup, 0)?;
+            if out.exists() && !out.is_dir() {
+                return Err(Error::Arg {
+                    name: "--out",
+                    reason: format!("{} exists and is not a directory", out.display()),
+                });
+            }
             let scene = Scene::open(&frame.scene)?;
             let mut reference = voxlight::reference::Settings::new(frame.width, frame.height);
             reference.target_rel_error = target;
@@ -471,6 +466,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             out,
             force,
         } => {
+            count("--frames", frames, 1)?;
             let kind = match sim {
                 SimArg::Water => voxlight::fluid::SimChoice::Water,
                 SimArg::Gas => voxlight::fluid::SimChoice::Gas,
@@ -493,11 +489,9 @@ fn run(cli: Cli) -> Result<(), Error> {
             json,
             force,
         } => {
-            at_least_one("--steps", steps)?;
+            count("--steps", steps, 1)?;
             if let Some(path) = &json {
-                if path.exists() && !force {
-                    return Err(Error::Exists(path.clone()));
-                }
+                check_output("--json", path, None, force)?;
             }
             let config = voxlight::flip::BenchConfig {
                 steps,
@@ -587,12 +581,58 @@ fn main() -> ExitCode {
 }
 
 /// A count flag that must be at least 1, checked before any GPU work.
-fn at_least_one(name: &'static str, n: usize) -> Result<(), Error> {
-    if n == 0 {
+/// The most frames (or steps) a command runs: more would only be a typo, and the
+/// timings of each are kept in memory.
+const MAX_COUNT: usize = 1_000_000;
+
+/// `n` must lie in `min..=MAX_COUNT`.
+fn count(name: &'static str, n: usize, min: usize) -> Result<(), Error> {
+    if n < min {
         return Err(Error::Arg {
             name,
-            reason: "must be at least 1".into(),
+            reason: format!("must be at least {min}"),
         });
+    }
+    if n > MAX_COUNT {
+        return Err(Error::Arg {
+            name,
+            reason: format!("{n} is more than {MAX_COUNT}"),
+        });
+    }
+    Ok(())
+}
+
+/// An output file the command will write: not a directory, with the extension
+/// its format needs (when `ext` names one), and not already there unless `force`.
+fn check_output(
+    name: &'static str,
+    path: &std::path::Path,
+    ext: Option<&str>,
+    force: bool,
+) -> Result<(), Error> {
+    if path.is_dir() {
+        return Err(Error::Arg {
+            name,
+            reason: format!("{} is a directory; name a file", path.display()),
+        });
+    }
+    if let Some(ext) = ext {
+        if !path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case(ext))
+        {
+            return Err(Error::Arg {
+                name,
+                reason: format!(
+                    "{} does not end in .{ext}; voxlight writes {} there",
+                    path.display(),
+                    ext.to_uppercase()
+                ),
+            });
+        }
+    }
+    if path.exists() && !force {
+        return Err(Error::Exists(path.to_path_buf()));
     }
     Ok(())
 }

@@ -399,12 +399,14 @@ fn out_of_range_values_name_their_flag_and_create_nothing() {
     let d = dir.to_str().unwrap();
     let exr = dir.join("r.exr");
     let exr = exr.to_str().unwrap();
+    let png = dir.join("frame.png");
+    let png = png.to_str().unwrap();
     for (args, flag) in [
         (vec!["fluid", "--width", "0", "--out", d], "--width"),
         (vec!["fluid", "--height", "9000", "--out", d], "--height"),
         (vec!["flip-bench", "--steps", "0"], "--steps"),
         (vec!["reference", "--target", "0", "-o", exr], "--target"),
-        (vec!["render", "--width", "0", "-o", d], "--width"),
+        (vec!["render", "--width", "0", "-o", png], "--width"),
     ] {
         let (ok, _, err) = voxlight(&args);
         assert!(!ok, "{args:?} was accepted");
@@ -417,4 +419,57 @@ fn out_of_range_values_name_their_flag_and_create_nothing() {
     std::fs::create_dir_all(&existing).unwrap();
     let (ok, _, err) = voxlight(&["render", "-o", existing.to_str().unwrap(), "--force"]);
     assert!(!ok && err.contains("is a directory"), "{err}");
+    let e = existing.to_str().unwrap();
+    let jpg = tmp("frame.jpg");
+    let file = tmp("a-file");
+    std::fs::write(&file, b"keep me").unwrap();
+    let f = file.to_str().unwrap();
+    for (args, flag, why) in [
+        (
+            vec!["render", "-o", jpg.to_str().unwrap()],
+            "--output",
+            "does not end in .png",
+        ),
+        (
+            vec!["bench", "--json", e, "--force"],
+            "--json",
+            "is a directory",
+        ),
+        (
+            vec!["flip-bench", "--json", e, "--force"],
+            "--json",
+            "is a directory",
+        ),
+        (
+            vec!["bench", "--frames", "99999999999"],
+            "--frames",
+            "more than 1000000",
+        ),
+        (
+            vec!["bench", "--warmup", "99999999999"],
+            "--warmup",
+            "more than 1000000",
+        ),
+        (
+            vec!["flip-bench", "--steps", "99999999999"],
+            "--steps",
+            "more than 1000000",
+        ),
+        (
+            vec!["fluid", "--frames", "99999999999", "--out", d],
+            "--frames",
+            "more than",
+        ),
+        (
+            vec!["compare", "--vary", "fog.steps=4", "--out", f],
+            "--out",
+            "not a directory",
+        ),
+    ] {
+        let (ok, _, err) = voxlight(&args);
+        assert!(!ok, "{args:?} was accepted");
+        assert!(err.contains(flag) && err.contains(why), "{args:?}: {err}");
+    }
+    assert!(!jpg.exists() && !dir.exists());
+    assert_eq!(std::fs::read(&file).unwrap(), b"keep me");
 }
