@@ -61,6 +61,9 @@ pub struct CompiledGraph {
     nodes: Vec<Box<dyn Node>>,
     resources: Resources,
     timer: Option<Timer>,
+    /// Nodes whose parameters changed since they were prepared (by index into
+    /// `nodes`): prepared again before the next frame.
+    stale: Vec<bool>,
 }
 
 impl CompiledGraph {
@@ -125,31 +128,40 @@ impl CompiledGraph {
         let resources = Resources { map };
 
         let mut g = CompiledGraph {
+            stale: vec![false; nodes.len()],
             timer,
             plan,
             nodes,
             resources,
         };
         // Phase: prepare nodes, catching wgpu errors as typed errors.
-        for (k, node) in g.nodes.iter_mut().enumerate() {
-            let decl = &g.plan.decls[g.plan.order[k]];
-            let label = node.label().to_string();
-            let guard = Scopes::push(&gpu.device);
-            let res = node.prepare(&PrepareCtx {
-                device: &gpu.device,
-                queue: &gpu.queue,
-                res: Access::new(&label, decl, &g.resources),
-            });
-            let scope = guard.pop();
-            res?;
-            if let Some(e) = scope {
-                return Err(GraphError::Pipeline {
-                    node: label,
-                    message: e.to_string(),
-                });
-            }
+        for k in 0..g.nodes.len() {
+            g.prepare(gpu, k)?;
         }
         Ok(g)
+    }
+
+    /// Prepares node `k` (again), catching wgpu errors as typed errors.
+    fn prepare(&mut self, gpu: &Gpu, k: usize) -> Result<(), GraphError> {
+        let decl = &self.plan.decls[self.plan.order[k]];
+        let node = &mut self.nodes[k];
+        let label = node.label().to_string();
+        let guard = Scopes::push(&gpu.device);
+        let res = node.prepare(&PrepareCtx {
+            device: &gpu.device,
+            queue: &gpu.queue,
+            res: Access::new(&label, decl, &self.resources),
+        });
+        let scope = guard.pop();
+        res?;
+        if let Some(e) = scope {
+            return Err(GraphError::Pipeline {
+                node: label,
+                message: e.to_string(),
+            });
+        }
+        self.stale[k] = false;
+        Ok(())
     }
 
     /// The plan this graph was compiled from.
@@ -162,8 +174,14 @@ impl CompiledGraph {
         self.nodes.iter().map(|n| n.label().to_string()).collect()
     }
 
-    /// Records, submits and waits for one frame; returns its timings.
+    /// Records, submits and waits for one frame; returns its timings. Nodes whose
+    /// parameters changed since the last frame are prepared again first.
     pub fn run(&mut self, gpu: &Gpu) -> Result<FrameTimings, GraphError> {
+        for k in 0..self.nodes.len() {
+            if self.stale[k] {
+                self.prepare(gpu, k)?;
+            }
+        }
         let mut encoder = gpu
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -246,7 +264,9 @@ impl CompiledGraph {
 
     /// Sets a parameter between frames. A parameter that would change the node's
     /// resources (a size, say) is refused, and the node keeps its old value: set it
-    /// before compiling.
+    /// before compiling. A node whose parameters changed is prepared again before
+    /// the next frame, so a parameter its pipelines or draw lists were built from
+    /// takes effect too.
     pub fn set_param(&mut self, dotted: &str, value: &str) -> Result<(), ParamError> {
         let (label, key) = dotted.split_once('.').unwrap_or((dotted, ""));
         let find = |nodes: &[Box<dyn Node>]| nodes.iter().position(|n| n.label() == label);
@@ -257,10 +277,10 @@ impl CompiledGraph {
                 serde_json::Value::String(s) => s.clone(),
                 other => other.to_string(),
             });
-            (declare(n), old)
+            (declare(n), old, n.params())
         });
         crate::graph::set_param(&mut self.nodes, dotted, value)?;
-        let (Some(i), Some((decl, old))) = (find(&self.nodes), before) else {
+        let (Some(i), Some((decl, old, params))) = (find(&self.nodes), before) else {
             return Ok(());
         };
         if decl != declare(self.nodes[i].as_ref()) {
@@ -273,6 +293,9 @@ impl CompiledGraph {
                 value: value.to_string(),
                 reason: "changes the node's resources; set it before the graph is compiled".into(),
             });
+        }
+        if self.nodes[i].params() != params {
+            self.stale[i] = true;
         }
         Ok(())
     }

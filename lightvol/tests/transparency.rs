@@ -72,6 +72,12 @@ fn scene() -> Scene {
 /// scene -> voxelize -> unshadowed splat -> forward -> fog (no fog here: the
 /// composite lays the transparent surfaces over the opaque frame); the image (RGBA).
 fn hdr(gpu: &Gpu, s: &Scene, blend: bool) -> Vec<f32> {
+    let mut cg = compiled(gpu, s, blend);
+    cg.run(gpu).unwrap();
+    decode_f16(&cg.read_texture(gpu, FOGGED, 0).unwrap())
+}
+
+fn compiled(gpu: &Gpu, s: &Scene, blend: bool) -> voxlight_graph::CompiledGraph {
     let mut g = Graph::new();
     g.add(SceneNode::new(s, W as f32 / H as f32).unwrap())
         .unwrap();
@@ -86,11 +92,8 @@ fn hdr(gpu: &Gpu, s: &Scene, blend: bool) -> Vec<f32> {
     ] {
         g.set_param(k, v).unwrap_or_else(|e| panic!("{e}"));
     }
-    let mut cg = g
-        .compile(gpu, &[FOGGED.name()])
-        .unwrap_or_else(|e| panic!("{e}"));
-    cg.run(gpu).unwrap();
-    decode_f16(&cg.read_texture(gpu, FOGGED, 0).unwrap())
+    g.compile(gpu, &[FOGGED.name()])
+        .unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// Per pixel clear of every edge: which region it is in (0 both panes, 1 the quad
@@ -173,6 +176,30 @@ fn transparent_surfaces_blend_back_to_front() {
         opaque_worst < 2e-3,
         "forward.blend=false: off by {opaque_worst}"
     );
+}
+
+#[test]
+fn blend_set_between_frames_takes_effect() {
+    // `forward.blend` decides the forward node's draw lists, built in `prepare`: a
+    // change on the compiled graph must give the frame a graph compiled with it gives
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let s = scene();
+    let (blended, opaque) = (hdr(&gpu, &s, true), hdr(&gpu, &s, false));
+    assert_ne!(blended, opaque);
+    let mut cg = compiled(&gpu, &s, true);
+    let frame = |cg: &mut voxlight_graph::CompiledGraph| {
+        cg.run(&gpu).unwrap_or_else(|e| panic!("{e}"));
+        decode_f16(&cg.read_texture(&gpu, FOGGED, 0).unwrap())
+    };
+    assert_eq!(frame(&mut cg), blended);
+    cg.set_param("forward.blend", "false").unwrap();
+    assert_eq!(
+        frame(&mut cg),
+        opaque,
+        "forward.blend=false on the compiled graph"
+    );
+    cg.set_param("forward.blend", "true").unwrap();
+    assert_eq!(frame(&mut cg), blended, "and back");
 }
 
 /// Fog and transparency together, against the closed form: under a sun from straight
