@@ -2,13 +2,13 @@
 //! those beside it lit; walls thinner than a coverage pixel leak light (the talk's
 //! known failure), with both techniques.
 
+mod common;
+
 use glam::Vec3;
-use voxlight_graph::{texel::decode_f16, Gpu, Graph};
+use voxlight_graph::{texel::decode_f16, Gpu};
 use voxlight_lightvol::{voxel_centre, SplatNode, SH0};
-use voxlight_pyramid::PyramidNode;
 use voxlight_scene::Scene;
 use voxlight_shadow::{gather_node, smear_node};
-use voxlight_voxel::{SceneNode, VoxelizeNode};
 
 /// The SH0 volume (RGBA, x fastest) of `scene` with the `shadow` node's `technique`.
 fn sh0_with(
@@ -17,19 +17,18 @@ fn sh0_with(
     technique: &str,
 ) -> (Vec<f32>, voxlight_voxel::Placement, [u32; 3]) {
     let shadowed = technique != "unshadowed";
-    let mut g = Graph::new();
-    g.add(SceneNode::new(scene, 16.0 / 9.0).unwrap()).unwrap();
-    g.add(VoxelizeNode::new(scene)).unwrap();
-    g.add(PyramidNode::new()).unwrap();
-    match technique {
-        "gather" => g.add(gather_node(Default::default())).unwrap(),
-        "smear" => g.add(smear_node(Default::default()).unwrap()).unwrap(),
-        _ => g.add(SplatNode::unshadowed()).unwrap(),
+    // with the renderer's fallback where R32F coverage cannot be filtered
+    let (g, placement) = match technique {
+        "gather" => common::graph(gpu, scene, gather_node(Default::default()), [160, 90], &[]),
+        "smear" => common::graph(
+            gpu,
+            scene,
+            smear_node(Default::default()).unwrap(),
+            [160, 90],
+            &[],
+        ),
+        _ => common::graph(gpu, scene, SplatNode::unshadowed(), [160, 90], &[]),
     };
-    g.set_param("voxelize.width", "160").unwrap();
-    g.set_param("voxelize.height", "90").unwrap();
-    let params = serde_json::from_value(g.params()["voxelize"].clone()).unwrap();
-    let placement = VoxelizeNode::new(scene).with_params(params).placement();
     let plan = g.plan(&[SH0.name()]).unwrap();
     // the unshadowed splat reads no coverage: the pyramid is culled
     assert_eq!(plan.culled.contains(&"pyramid".to_string()), !shadowed);

@@ -1,4 +1,6 @@
 //! Helpers shared by the shadow crate's GPU tests.
+// each test binary uses its own subset of the helpers
+#![allow(dead_code)]
 
 use voxlight_graph::{texel::decode_f16, wgpu, CompiledGraph, Gpu, Graph, Node};
 use voxlight_pyramid::{PyramidNode, PYRAMID};
@@ -35,12 +37,26 @@ pub fn graph(
 
 /// Pyramid level 0, channel 0, of a graph that ran, with level 0's `size`.
 pub fn coverage(cg: &CompiledGraph, gpu: &Gpu, size: [u32; 3]) -> Vec<f32> {
-    let raw = cg.read_texture(gpu, PYRAMID, 0).unwrap();
-    let texels = size.iter().product::<u32>() as usize;
+    pyramid_level(cg, gpu, size, 0).0
+}
+
+/// Channel 0 of pyramid mip `mip` of a graph that ran, with level 0's `size`; and
+/// the mip's size.
+pub fn pyramid_level(
+    cg: &CompiledGraph,
+    gpu: &Gpu,
+    size: [u32; 3],
+    mip: u32,
+) -> (Vec<f32>, [u32; 3]) {
+    let s = size.map(|v| (v >> mip).max(1));
+    let raw = cg.read_texture(gpu, PYRAMID, mip).unwrap();
+    let texels = s.iter().product::<u32>() as usize;
     // R32Float, or RGBA16F where R32F cannot be filtered: take channel 0
-    if raw.len() == texels * 4 {
+    let v = if raw.len() == texels * 4 {
         bytemuck::cast_slice::<u8, f32>(&raw).to_vec()
     } else {
         decode_f16(&raw).chunks_exact(4).map(|c| c[0]).collect()
-    }
+    };
+    assert_eq!(v.len(), texels, "mip {mip}");
+    (v, s)
 }
