@@ -54,6 +54,78 @@ impl Resources {
     }
 }
 
+/// A texture's extent against the device's limits, as a typed error naming the
+/// slot, its writer, the limit and its value (wgpu would only say the descriptor
+/// is invalid).
+fn check_limits(
+    limits: &wgpu::Limits,
+    slot: &str,
+    node: &str,
+    dimension: wgpu::TextureDimension,
+    size: [u32; 3],
+) -> Result<(), GraphError> {
+    let checks: [(&str, u32, &str, u32); 3] = match dimension {
+        wgpu::TextureDimension::D3 => [
+            (
+                "width",
+                size[0],
+                "max_texture_dimension_3d",
+                limits.max_texture_dimension_3d,
+            ),
+            (
+                "height",
+                size[1],
+                "max_texture_dimension_3d",
+                limits.max_texture_dimension_3d,
+            ),
+            (
+                "depth",
+                size[2],
+                "max_texture_dimension_3d",
+                limits.max_texture_dimension_3d,
+            ),
+        ],
+        wgpu::TextureDimension::D2 => [
+            (
+                "width",
+                size[0],
+                "max_texture_dimension_2d",
+                limits.max_texture_dimension_2d,
+            ),
+            (
+                "height",
+                size[1],
+                "max_texture_dimension_2d",
+                limits.max_texture_dimension_2d,
+            ),
+            (
+                "layer count",
+                size[2],
+                "max_texture_array_layers",
+                limits.max_texture_array_layers,
+            ),
+        ],
+        wgpu::TextureDimension::D1 => [
+            (
+                "width",
+                size[0],
+                "max_texture_dimension_1d",
+                limits.max_texture_dimension_1d,
+            ),
+            ("height", size[1], "max_texture_dimension_1d", 1),
+            ("depth", size[2], "max_texture_dimension_1d", 1),
+        ],
+    };
+    match checks.iter().find(|c| c.1 > c.3) {
+        Some((what, v, limit, max)) => Err(GraphError::BadSize {
+            slot: slot.to_string(),
+            node: node.to_string(),
+            why: format!("its {what} {v} is more than this device's {limit} ({max})"),
+        }),
+        None => Ok(()),
+    }
+}
+
 /// A graph ready to run: nodes in order, resources allocated, pipelines built.
 pub struct CompiledGraph {
     plan: Plan,
@@ -79,6 +151,7 @@ impl CompiledGraph {
         // Phase: allocate one resource per slot the kept nodes write, catching
         // limits violations (a texture or buffer too large) and running out
         // of memory as typed errors.
+        let limits = gpu.device.limits();
         let alloc_scope = Scopes::push(&gpu.device);
         let mut map = HashMap::new();
         for &i in &plan.order {
@@ -87,6 +160,7 @@ impl CompiledGraph {
                 let res = match &w.desc {
                     AnyDesc::Texture(d) => {
                         let s = plan.sizes[w.slot];
+                        check_limits(&limits, w.slot, &plan.labels[i], d.dimension, s)?;
                         let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
                             label: Some(w.slot),
                             size: wgpu::Extent3d {

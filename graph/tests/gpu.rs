@@ -140,3 +140,47 @@ fn wgpu_errors_in_prepare_and_in_a_frame_are_typed() {
     let mut ok = compile(&gpu, Fault::None).unwrap_or_else(|e| panic!("{e}"));
     ok.run(&gpu).unwrap_or_else(|e| panic!("{e}"));
 }
+
+/// Writes a 3D texture of `0`'s extent.
+struct Big([u32; 3]);
+
+impl Node for Big {
+    fn label(&self) -> &str {
+        "big"
+    }
+    fn declare(&self, d: &mut Declare) {
+        d.write(
+            VOL,
+            TextureDesc::d3(
+                self.0,
+                wgpu::TextureFormat::R8Unorm,
+                wgpu::TextureUsages::TEXTURE_BINDING,
+            ),
+        );
+    }
+    fn prepare(&mut self, _: &PrepareCtx) -> Result<(), GraphError> {
+        Ok(())
+    }
+    fn record(&mut self, _: &mut RecordCtx) -> Result<(), GraphError> {
+        Ok(())
+    }
+}
+
+#[test]
+fn a_texture_past_the_device_limits_names_slot_writer_and_limit() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let max = gpu.device.limits().max_texture_dimension_3d;
+    let mut g = Graph::new();
+    g.add(Big([4, max + 1, 4])).unwrap();
+    match g.compile(&gpu, &[VOL.name()]) {
+        Err(e @ GraphError::BadSize { .. }) => assert_eq!(
+            e.to_string(),
+            format!(
+                "slot `vol` (written by `big`) has a bad size: its height {} is more than this device's max_texture_dimension_3d ({max})",
+                max + 1
+            )
+        ),
+        Err(e) => panic!("{e}"),
+        Ok(_) => panic!("a texture past the limit was allocated"),
+    }
+}
