@@ -185,7 +185,11 @@ impl Node for FogNode {
                 TextureNeeds::d2(wgpu::TextureFormat::Depth32Float),
             )
             .read_texture(TRANSPARENT, T::TEXTURE_BINDING, HDR_TARGET)
-            .read_texture(TRANSPARENT_DISTANCE, T::TEXTURE_BINDING, HDR_TARGET)
+            .read_texture(
+                TRANSPARENT_DISTANCE,
+                T::TEXTURE_BINDING,
+                TextureNeeds::d2(crate::forward::DISTANCE_FORMAT),
+            )
             .read_texture(SH0, T::TEXTURE_BINDING, LIGHT_VOLUME)
             .read_texture(SH1, T::TEXTURE_BINDING, LIGHT_VOLUME);
         let lo = self.params.march_size(self.size);

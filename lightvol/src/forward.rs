@@ -35,6 +35,9 @@ pub const TRANSPARENT: TextureSlot = Slot::new("transparent");
 /// [`TRANSPARENT`] (channel 0); divided by `1 - TRANSPARENT.a` it is their mean
 /// distance, which the fog node dims them to.
 pub const TRANSPARENT_DISTANCE: TextureSlot = Slot::new("transparent_distance");
+/// The format of [`TRANSPARENT_DISTANCE`]: one channel (the blend still takes its
+/// weights from the fragment's alpha).
+pub const DISTANCE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R16Float;
 /// How much of the sky above reaches each voxel, in channel 0 of a filterable 3D
 /// texture over the light volume's box; read when `forward.skylight` is on (the
 /// `voxlight-shadow` crate's sky sweep writes it).
@@ -173,9 +176,9 @@ fn forward_pipeline(
         dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
         operation: wgpu::BlendOperation::Add,
     };
-    let target = |blend| {
+    let target = |format, blend| {
         Some(wgpu::ColorTargetState {
-            format: wgpu::TextureFormat::Rgba16Float,
+            format,
             blend,
             write_mask: wgpu::ColorWrites::ALL,
         })
@@ -185,9 +188,12 @@ fn forward_pipeline(
             color: over,
             alpha: keep_through,
         };
-        vec![target(Some(b)), target(Some(b))]
+        vec![
+            target(wgpu::TextureFormat::Rgba16Float, Some(b)),
+            target(DISTANCE_FORMAT, Some(b)),
+        ]
     } else {
-        vec![target(None)]
+        vec![target(wgpu::TextureFormat::Rgba16Float, None)]
     };
     device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
         label: Some(if transparent {
@@ -318,15 +324,13 @@ impl Node for ForwardNode {
                 T::RENDER_ATTACHMENT,
             ),
         );
-        for slot in [TRANSPARENT, TRANSPARENT_DISTANCE] {
+        for (slot, format) in [
+            (TRANSPARENT, wgpu::TextureFormat::Rgba16Float),
+            (TRANSPARENT_DISTANCE, DISTANCE_FORMAT),
+        ] {
             d.write(
                 slot,
-                TextureDesc::d2(
-                    w,
-                    h,
-                    wgpu::TextureFormat::Rgba16Float,
-                    T::RENDER_ATTACHMENT | T::TEXTURE_BINDING,
-                ),
+                TextureDesc::d2(w, h, format, T::RENDER_ATTACHMENT | T::TEXTURE_BINDING),
             );
         }
     }

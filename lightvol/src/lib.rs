@@ -28,8 +28,8 @@ mod tonemap;
 
 pub use fog::{FogNode, FogParams, FOGGED, SCATTER, SCATTER_BLUR};
 pub use forward::{
-    forward_source, ForwardNode, ForwardParams, AO_STRENGTH, DEPTH, HDR, SKYLIGHT, TRANSPARENT,
-    TRANSPARENT_DISTANCE,
+    forward_source, ForwardNode, ForwardParams, AO_STRENGTH, DEPTH, DISTANCE_FORMAT, HDR, SKYLIGHT,
+    TRANSPARENT, TRANSPARENT_DISTANCE,
 };
 pub use splat::{
     slot_group, splat_cpu, splat_source, volume_desc, voxel_centre, SplatNode, SplatParams,
