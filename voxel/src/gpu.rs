@@ -51,7 +51,8 @@ pub struct ObjectGpu {
     pub albedo_alpha: [f32; 4],
     /// Emissive, specular.
     pub emissive_specular: [f32; 4],
-    /// Voxel thickness (x).
+    /// Voxel thickness (x); 1 in y for an open, single-sided surface (a `Quad`),
+    /// which the voxelizer fills behind from either side.
     pub thickness: [f32; 4],
 }
 
@@ -94,7 +95,7 @@ pub fn objects(scene: &Scene) -> Vec<ObjectGpu> {
                 // resolves OBJ paths against the scene file's directory
                 thickness: [
                     scene.object_thickness(i).unwrap_or_else(|| o.thickness()),
-                    0.0,
+                    f32::from(matches!(o.shape, voxlight_scene::Shape::Quad { .. })),
                     0.0,
                     0.0,
                 ],

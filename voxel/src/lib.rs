@@ -19,7 +19,7 @@ mod voxelize;
 
 pub use placement::{Placement, SNAP_CELLS};
 pub use scene_node::SceneNode;
-pub use voxelize::{coverage_cpu, VoxelParams, VoxelizeNode, SLICES};
+pub use voxelize::{coverage_cpu, coverage_cpu_facing, VoxelParams, VoxelizeNode, SLICES};
 
 /// WGSL structs and helpers shared by every node (include-only: no entry points).
 pub const COMMON_WGSL: &str = include_str!("shaders/common.wgsl");

@@ -125,10 +125,27 @@ impl VoxelizeNode {
 /// surface at world depth `front_z` with `thickness` and `alpha`. Each slice gets the
 /// length of `[front - thickness, front]` inside it, in slice units, times `alpha`.
 pub fn coverage_cpu(front_z: f32, thickness: f32, alpha: f32, placement: &Placement) -> [f32; 16] {
+    coverage_cpu_facing(front_z, thickness, alpha, placement, true)
+}
+
+/// [`coverage_cpu`] for either side: a surface at world depth `z` whose side facing
+/// the voxelizing camera is its front (`facing`, the interval `[z - thickness, z]`)
+/// or its back (an open surface turned away: `[z, z + thickness]`).
+pub fn coverage_cpu_facing(
+    z: f32,
+    thickness: f32,
+    alpha: f32,
+    placement: &Placement,
+    facing: bool,
+) -> [f32; 16] {
     let scale = SLICES as f32 / placement.extent.z;
-    let front = (front_z - placement.origin.z) * scale - 0.5;
+    let surface = (z - placement.origin.z) * scale - 0.5;
     let half = 0.5 * thickness * scale;
-    let zcen = front - half;
+    let zcen = if facing {
+        surface - half
+    } else {
+        surface + half
+    };
     std::array::from_fn(|k| {
         (half + 0.5 - (k as f32 - zcen).abs())
             .clamp(0.0, 1.0)
@@ -232,8 +249,10 @@ impl Node for VoxelizeNode {
                 primitive: wgpu::PrimitiveState {
                     // the y flip of the voxelizing matrix mirrors the winding
                     front_face: wgpu::FrontFace::Cw,
-                    // Only surfaces facing the voxelizing camera: each covers `thickness` behind it.
-                    cull_mode: Some(wgpu::Face::Back),
+                    // Both sides: a front face covers `thickness` behind it; the fragment
+                    // shader drops the back faces of closed surfaces and fills behind an
+                    // open surface (a quad) turned away from the voxelizing camera.
+                    cull_mode: None,
                     ..Default::default()
                 },
                 depth_stencil: None,

@@ -4,7 +4,9 @@
 
 use voxlight_graph::{texel::decode_f16, Gpu, Graph};
 use voxlight_scene::Scene;
-use voxlight_voxel::{coverage_cpu, slots::COVERAGE_MRT, Placement, SceneNode, VoxelizeNode};
+use voxlight_voxel::{
+    coverage_cpu, coverage_cpu_facing, slots::COVERAGE_MRT, Placement, SceneNode, VoxelizeNode,
+};
 
 #[test]
 fn single_box_coverage_matches_cpu_formula() {
@@ -182,4 +184,57 @@ fn a_refused_size_change_after_compiling_keeps_the_old_size() {
         .unwrap();
     assert_eq!(cg.params()["voxelize"]["anchor_shift"][0], 0.5);
     cg.run(&gpu).unwrap();
+}
+
+#[test]
+fn a_quad_turned_away_still_fills_its_thickness_behind_it() {
+    // A quad is single-sided and open: facing the voxelizing camera (+z) it fills
+    // [z - t, z]; turned half a turn about y (facing -z) it must fill [z, z + t]
+    // rather than vanish, or a wall turned away casts no shadow. A box behind it
+    // and one in front set the volume's depth.
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let (w, h) = (64u32, 36u32);
+    let mut worst = 0.0f32;
+    for turned in [false, true] {
+        let mut scene = Scene::builtin("single_box").expect("built-in");
+        let mut quad =
+            voxlight_scene::Object::new(voxlight_scene::Shape::Quad { size: [1.2, 1.2] });
+        quad.transform.translation = [0.0, 0.0, 0.3];
+        if turned {
+            quad.transform.rotation = [0.0, 180.0, 0.0];
+        }
+        // the box far off to the side keeps the volume's extent
+        scene.objects[0].transform.translation = [3.0, 0.0, 0.0];
+        let mut front = scene.objects[0].clone();
+        front.transform.translation = [3.0, 0.0, 1.5];
+        scene.objects.push(front);
+        scene.objects.push(quad);
+        let t = scene.object_thickness(2).unwrap();
+        let (mrt, placement) = voxelize(&gpu, &scene, w, h);
+        let want = coverage_cpu_facing(0.3, t, 1.0, &placement, !turned);
+        assert!(want.iter().sum::<f32>() > 0.5, "{want:?}");
+        let px = placement.extent.x / w as f32;
+        let py = placement.extent.y / h as f32;
+        let mut checked = 0;
+        for y in 0..h {
+            for x in 0..w {
+                let wx = placement.origin.x + (x as f32 + 0.5) * px;
+                let wy = placement.origin.y + (y as f32 + 0.5) * py;
+                if wx.abs() > 0.6 - px || wy.abs() > 0.6 - py {
+                    continue;
+                }
+                for (k, want) in want.iter().enumerate() {
+                    let got = slice(&mrt, w, h, x, y, k);
+                    worst = worst.max((got - want).abs());
+                    assert!(
+                        (got - want).abs() < 2e-3,
+                        "turned {turned}, pixel ({x}, {y}) slice {k}: {got} vs {want}"
+                    );
+                }
+                checked += 1;
+            }
+        }
+        assert!(checked > 20, "{checked} pixels");
+    }
+    println!("quad, either side towards the voxelizing camera: worst slice error {worst:.2e}");
 }

@@ -32,7 +32,8 @@ struct Light {
 struct ObjectData {
     albedo_alpha: vec4<f32>,
     emissive_specular: vec4<f32>,
-    // x: voxel thickness in world units
+    // x: voxel thickness in world units; y: 1 for an open, single-sided surface (a
+    // quad), whose thickness lies behind whichever side faces the voxelizing camera
     thickness: vec4<f32>,
 };
 

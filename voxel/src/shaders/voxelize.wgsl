@@ -1,6 +1,8 @@
 // Voxelize: one orthographic pass into 4 RGBA targets = 16 coverage slices.
 // Each front-facing fragment covers [front - thickness, front] in z (the back is a
-// fixed per-object thickness behind the front, the talk's "good enough"), box-filtered
+// fixed per-object thickness behind the front, the talk's "good enough"). A closed
+// surface's back faces add nothing; an open one's (a quad turned away from the
+// voxelizing camera) cover [z, z + thickness], its thickness behind it. Box-filtered
 // per slice: saturate(zthick - abs(slice - zcen)) * alpha, additively blended, with
 // zthick = half the thickness + half a slice, and no slice given more than the
 // thickness itself (the exact overlap of the interval with each slice).
@@ -35,13 +37,18 @@ struct FsOut {
 };
 
 @fragment
-fn fs_main(in: VsOut) -> FsOut {
+fn fs_main(in: VsOut, @builtin(front_facing) facing: bool) -> FsOut {
     let o = objects[in.object];
+    let open = o.thickness.y > 0.5;
+    if (!facing && !open) {
+        discard;
+    }
     // slice units: slice k's centre sits at k
     let scale = f32(volume.coverage_size.z) / volume.extent.z;
-    let front = (in.world_z - volume.origin.z) * scale - 0.5;
+    let surface = (in.world_z - volume.origin.z) * scale - 0.5;
     let half_thick = 0.5 * o.thickness.x * scale;
-    let zcen = front - half_thick;
+    // the interval lies behind the side the voxelizing camera sees
+    let zcen = select(surface + half_thick, surface - half_thick, facing);
     // +0.5: the box filter of a unit-wide slice turns the interval into a trapezoid;
     // an interval thinner than a slice covers at most its own thickness of any one
     let zthick = vec4<f32>(half_thick + 0.5);
