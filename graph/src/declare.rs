@@ -142,7 +142,11 @@ pub struct Declare {
 }
 
 impl Declare {
-    /// The node reads `slot`, needing `usage` of it.
+    /// The node reads `slot`, needing `usage` of it. A read never writes: a
+    /// reader that needs `STORAGE` (`STORAGE_BINDING`) binds the slot read-only
+    /// (`var<storage, read>`, `texture_storage_*<_, read>`). The graph orders
+    /// readers only after the writer, not among themselves, and cannot see a
+    /// binding's access mode, so a reader that wrote would race the others.
     pub fn read<K: SlotKind>(&mut self, slot: Slot<K>, usage: K::Usage) -> &mut Self {
         self.decl.reads.push(Access {
             slot: slot.name(),
