@@ -113,8 +113,11 @@ fn snapping_stops_crawling() {
     let snapped = crawl(&gpu, true);
     let unsnapped = crawl(&gpu, false);
     println!("max relative change of lighting at fixed world points over 10 sub-voxel steps: snapped {snapped:.2e}, unsnapped {unsnapped:.2e}");
-    // fp16 storage rounding is ~5e-4; a lattice shift changes the trilinear weights
-    assert!(snapped < 2e-3, "snapped volume crawls: {snapped}");
+    // a snapped lattice stays put, so the same world points read the same texels
+    // with the same weights: only f32 rounding of the shifted coordinates is left
+    // (measured 2e-7); a lattice shift of a fraction of a voxel changes the weights
+    // by far more than 1e-5
+    assert!(snapped < 1e-5, "snapped volume crawls: {snapped}");
     assert!(
         unsnapped > 1e-2,
         "unsnapped volume should visibly crawl: {unsnapped}"

@@ -76,3 +76,53 @@ fn cornell_matches_reference() {
 fn fog_matches_reference() {
     golden("fog");
 }
+
+/// The limit can fail: the same frame with the shadows taken out
+/// (`shadow.technique=unshadowed`, the leaking splat) is far from the golden
+/// `diorama`, as is one with the lights' falloff range changed.
+#[test]
+fn a_lighting_change_fails_the_limit() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/reference");
+    let reference = image::open(dir.join("diorama.png"))
+        .unwrap_or_else(|e| panic!("missing reference diorama.png ({e})"))
+        .to_rgb8();
+    let (w, h) = (320u32, 180u32);
+    let mut gpu = Some(voxlight::graph::Gpu::new().unwrap_or_else(|e| panic!("{e}")));
+    for (what, settings, scene_edit) in [
+        (
+            "no shadows",
+            vec!["shadow.technique=unshadowed".to_string()],
+            1.0f32,
+        ),
+        ("lights reaching 20% further", vec![], 1.2),
+    ] {
+        let mut scene = voxlight::scene::Scene::builtin("diorama").unwrap();
+        for l in &mut scene.lights {
+            l.radius *= scene_edit;
+        }
+        let mut g = voxlight::standard_graph(&scene, w, h).unwrap();
+        voxlight::apply_settings(&mut g, &settings).unwrap_or_else(|e| panic!("{e}"));
+        let mut r = voxlight::Renderer::new(gpu.take().unwrap(), g, [w, h])
+            .unwrap_or_else(|e| panic!("{e}"));
+        r.frame().unwrap();
+        let rgba = r.read_output().unwrap();
+        gpu = Some(r.into_gpu());
+        let rgb: Vec<u8> = rgba
+            .chunks_exact(4)
+            .flat_map(|p| [p[0], p[1], p[2]])
+            .collect();
+        let err = nv_flip::flip(
+            nv_flip::FlipImageRgb8::with_data(w, h, reference.as_raw()),
+            nv_flip::FlipImageRgb8::with_data(w, h, &rgb),
+            nv_flip::DEFAULT_PIXELS_PER_DEGREE,
+        );
+        let mean = nv_flip::FlipPool::from_image(&err).mean();
+        println!(
+            "diorama, {what}: FLIP mean {mean:.4} against the golden image (limit {MEAN_FLIP_MAX})"
+        );
+        assert!(
+            mean > MEAN_FLIP_MAX,
+            "{what}: FLIP {mean} within the limit {MEAN_FLIP_MAX}: the limit cannot see it"
+        );
+    }
+}

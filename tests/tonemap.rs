@@ -2,6 +2,32 @@
 //! GPU's sRGB output equals the CPU tonemap of the GPU's own HDR within one 8-bit step.
 
 #[test]
+fn the_curve_is_narkowiczs_aces_fit() {
+    // f(x) = x (2.51 x + 0.03) / (x (2.43 x + 0.59) + 0.14), evaluated by hand, and
+    // the 8-bit sRGB codes the reference writes for it
+    for (x, f, code) in [
+        (0.18f32, 0.266_899, 141u8),
+        (0.5, 0.616_307, 206),
+        (1.0, 0.803_797, 232),
+        (2.0, 0.914_855, 245),
+        (4.0, 0.973_417, 252),
+    ] {
+        let cpu = voxlight::lightvol::tonemap_cpu([x; 3], 1.0)[0];
+        assert!((cpu - f).abs() < 1e-5, "{x}: {cpu} vs {f}");
+        // exposure scales the input
+        let half = voxlight::lightvol::tonemap_cpu([2.0 * x; 3], 0.5)[0];
+        assert!(
+            (half - f).abs() < 1e-5,
+            "{x} at exposure 0.5: {half} vs {f}"
+        );
+        assert_eq!(voxlight::reference::tonemap([x; 3], 1.0), [code; 3], "{x}");
+    }
+    assert_eq!(voxlight::reference::tonemap([0.0; 3], 1.0), [0; 3]);
+    // the fit tends to 2.51 / 2.43 > 1: clamped to white
+    assert_eq!(voxlight::reference::tonemap([1e6; 3], 1.0), [255; 3]);
+}
+
+#[test]
 fn gpu_tonemap_matches_the_reference_tonemap() {
     for i in 0..=200 {
         let x = i as f32 * 0.05;

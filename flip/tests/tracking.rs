@@ -53,9 +53,11 @@ fn scrolled_dam_break_matches_unscrolled_run() {
         "scroll by (2,1,0) cells at T = {:.2}: mean particle offset {mean:.3e} cells (max {maxd:.3e}), max front difference {front_diff:.3e} (Z units)",
         fa[45].0
     );
-    // tolerance: mean offset below 0.05 cell, front within 0.02 a
-    assert!(mean < 0.05, "mean particle offset {mean} cells");
-    assert!(front_diff < 0.02, "front difference {front_diff}");
+    // tolerance: mean offset below 1e-4 cell, front within 1e-4 a (measured 3.3e-6
+    // and 5e-7: the scrolled grid differs only by f32 rounding of positions); a
+    // face velocity shifted by a fraction of a cell on the scroll would exceed both
+    assert!(mean < 1e-4, "mean particle offset {mean} cells");
+    assert!(front_diff < 1e-4, "front difference {front_diff}");
 }
 
 #[test]

@@ -20,17 +20,27 @@ fn experiment() -> Vec<(String, f64, f64)> {
         "/tests/data/dam_break_collapse.csv"
     ))
     .expect("dam break data");
-    text.lines()
-        .filter(|l| !l.starts_with('#') && !l.starts_with("series"))
-        .filter_map(|l| {
+    let rows: Vec<(String, f64, f64)> = text
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with("series") && !l.trim().is_empty())
+        .map(|l| {
             let f: Vec<&str> = l.split(',').collect();
-            Some((
-                f.first()?.to_string(),
-                f.get(1)?.parse().ok()?,
-                f.get(2)?.parse().ok()?,
-            ))
+            let num = |k: usize| -> f64 {
+                f.get(k)
+                    .and_then(|v| v.trim().parse().ok())
+                    .unwrap_or_else(|| panic!("dam break data: bad row `{l}`"))
+            };
+            (f[0].to_string(), num(1), num(2))
         })
-        .collect()
+        .collect();
+    // every series the file holds: Martin & Moyce's two column sizes, Koshizuka & Oka
+    let count = |p: &str| rows.iter().filter(|r| r.0.starts_with(p)).count();
+    assert_eq!(
+        (count("mm_1125"), count("mm_2250"), count("ko_1996")),
+        (10, 15, 9),
+        "rows per series"
+    );
+    rows
 }
 
 fn interp(series: &[(f64, f64)], t: f64) -> f64 {
@@ -88,6 +98,13 @@ fn hydrostatic_rest_stays_still_and_keeps_volume() {
         "mean speed {m:e} >= 1e-3 sqrt(gH) = {:e}",
         1e-3 * scale
     );
+    // the limit above; and, as a guard against slow spurious currents it
+    // would let through, the worst mean speed over the whole run (measured 8e-9)
+    assert!(
+        worst < 1e-6 * scale,
+        "mean speed reached {worst:e} = {:e} sqrt(gH) during the run",
+        worst / scale
+    );
     assert!((vol - 1.0).abs() <= 0.02, "volume ratio {vol}");
     assert_eq!(sim.particles().len(), n0);
 }
@@ -106,6 +123,7 @@ fn dam_break_front_within_15_percent_of_martin_moyce_for_t_up_to_3() {
     }
     // The assertion is against the Martin & Moyce (1952) experiment; the
     // Koshizuka & Oka (1996) series is printed and reported alongside.
+    let (mut n_mm, mut n_ko) = (0, 0);
     let mut worst_mm: (f64, f64) = (0.0, 0.0);
     let mut worst_ko: (f64, f64) = (0.0, 0.0);
     println!(
@@ -120,8 +138,10 @@ fn dam_break_front_within_15_percent_of_martin_moyce_for_t_up_to_3() {
             (zq - z).abs() / z
         );
         let w = if name.starts_with("mm") {
+            n_mm += 1;
             &mut worst_mm
         } else {
+            n_ko += 1;
             &mut worst_ko
         };
         if e > w.0 {
@@ -132,6 +152,8 @@ fn dam_break_front_within_15_percent_of_martin_moyce_for_t_up_to_3() {
         "dam break: worst relative front error vs Martin & Moyce {:.3} (T = {:.3}); vs Koshizuka & Oka {:.3} (T = {:.3})",
         worst_mm.0, worst_mm.1, worst_ko.0, worst_ko.1
     );
+    // T <= 3: 5 + 4 Martin & Moyce points, 8 of Koshizuka & Oka's
+    assert_eq!((n_mm, n_ko), (9, 8), "points compared");
     assert!(
         worst_mm.0 <= 0.15,
         "front error vs Martin & Moyce {:.3} > 0.15",

@@ -143,6 +143,7 @@ fn ao_matches_the_same_sums_on_the_cpu_and_darkens_under_a_shelf() {
     let (mut worst, mut checked) = (0.0f32, 0);
     // the least-darkened pixel under the shelf, the most-darkened one far from it
     let (mut near, mut far) = (0.0f32, f32::MAX);
+    let (mut n_near, mut n_far) = (0usize, 0usize);
     for y in (4..H - 4).step_by(3) {
         for x in (4..W - 4).step_by(3) {
             let p = wall_point(&s, x, y);
@@ -168,13 +169,20 @@ fn ao_matches_the_same_sums_on_the_cpu_and_darkens_under_a_shelf() {
             );
             if p.x > -3.5 && p.x < -0.5 && p.y > 0.2 && p.y < 0.8 {
                 near = near.max(gpu_ao);
+                n_near += 1;
             } else if (p.x + 2.0).abs() > 6.0 || p.y < -2.0 {
                 far = far.min(gpu_ao);
+                n_far += 1;
             }
         }
     }
     println!(
-        "AO: {checked} wall pixels within {worst:.2e} of the CPU sums; under the shelf at most {near:.3}, away from it at least {far:.3}"
+        "AO: {checked} wall pixels within {worst:.2e} of the CPU sums; under the shelf at most {near:.3} ({n_near} pixels), away from it at least {far:.3} ({n_far} pixels)"
+    );
+    assert!(checked > 200, "{checked} wall pixels");
+    assert!(
+        n_near >= 20 && n_far >= 20,
+        "too few pixels under the shelf ({n_near}) or away from it ({n_far})"
     );
     // under the shelf the four samples find it and AO saturates to black; far from
     // it they find nothing (measured 0.000 and 0.993)

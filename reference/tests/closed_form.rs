@@ -385,7 +385,7 @@ fn fog_single_scattering() {
         None,
     )
     .unwrap();
-    let mut worst = 0.0f32;
+    let (mut worst, mut compared) = (0.0f32, 0usize);
     for y in 0..st.height {
         for x in 0..st.width {
             let (_, _, t) = match floor_point(&sc, &img, x, y) {
@@ -396,10 +396,15 @@ fn fog_single_scattering() {
             let expect = direct.pixels[i][0] * (-sc.fog_density * t).exp() + img.pixels[i][0];
             if expect > 1e-2 {
                 worst = worst.max(((all.pixels[i][0] - expect) / expect).abs());
+                compared += 1;
             }
         }
     }
-    println!("fog composition: worst relative deviation {worst:.2e}");
+    println!("fog composition: {compared} floor pixels, worst relative deviation {worst:.2e}");
+    assert!(
+        compared > 40,
+        "{compared} floor pixels compared (53 at this size)"
+    );
     assert!(worst < 0.01);
 }
 
