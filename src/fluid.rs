@@ -156,7 +156,7 @@ pub fn run(
     for frame in 0..frames {
         let rec = demo.step_frame(dt)?;
         writeln!(csv, "{}", rec.csv_row()).map_err(|e| write_err(&csv_path, e))?;
-        let rgba = voxlight_flip::plot_particles(demo.sim(), size[0], size[1]);
+        let rgba = voxlight_flip::plot_particles(demo.sim(), size[0], size[1])?;
         let path = out.join(format!("frame_{frame:04}.png"));
         crate::write_png(&path, &rgba, size[0] as u32, size[1] as u32, true)?;
     }

@@ -88,7 +88,15 @@ fn diorama_solids_cover_its_boxes_and_nothing_far_from_its_objects() {
     assert_eq!(&direct, solid);
 }
 
+/// The sort at the end of every substep removes a particle found in a solid cell,
+/// so the removal count, not the particles left, tells whether one got in.
 fn assert_outside_solids(sim: &Sim) {
+    let s = sim.last_step();
+    assert_eq!(
+        s.removed.in_solid, 0,
+        "{} particles ended a substep in a solid (and were removed)",
+        s.removed.in_solid
+    );
     if let Some((i, g)) = sim.misplaced_particle() {
         panic!("particle {i} at grid position {g:?} is outside the grid or in a solid");
     }
@@ -98,11 +106,9 @@ fn assert_outside_solids(sim: &Sim) {
 fn water_poured_on_the_diorama_stays_out_of_its_solids() {
     let scene = Scene::builtin("diorama").unwrap();
     let mut sim = scene_pour(&scene).unwrap();
-    for frame in 0..90 {
+    for _ in 0..90 {
         sim.step(1.0 / 60.0).unwrap();
-        if frame % 15 == 14 {
-            assert_outside_solids(&sim);
-        }
+        assert_outside_solids(&sim);
     }
     let p = sim.particles();
     let lowest = p.py.iter().fold(f32::INFINITY, |m, &y| m.min(y));

@@ -65,6 +65,33 @@ pub struct Emitter {
 }
 
 impl Emitter {
+    /// An upper bound of the speed of the particles it spawns: the rigid-body
+    /// velocity, plus the angular velocity times the farthest the shape reaches
+    /// from the pivot, plus the explosiveness.
+    pub fn max_speed(&self) -> f32 {
+        let reach = |p: [f32; 3]| crate::util::len3(std::array::from_fn(|a| p[a] - self.pivot[a]));
+        let far = match &self.shape {
+            EmitterShape::Box { min, max } => (0..8)
+                .map(|c| {
+                    reach(std::array::from_fn(|a| {
+                        if c >> a & 1 == 1 {
+                            max[a]
+                        } else {
+                            min[a]
+                        }
+                    }))
+                })
+                .fold(0.0, f32::max),
+            EmitterShape::Sphere { centre, radius } => reach(*centre) + radius,
+            EmitterShape::Mesh { positions, .. } => {
+                positions.iter().map(|&p| reach(p)).fold(0.0, f32::max)
+            }
+        };
+        crate::util::len3(self.velocity)
+            + crate::util::len3(self.angular_velocity) * far
+            + self.explosiveness.abs()
+    }
+
     /// An emitter of `shape` with zero velocity, infinite lifetime, rate 0.
     pub fn new(shape: EmitterShape) -> Self {
         Self {
@@ -283,6 +310,17 @@ pub fn fill_box_lattice(
         return Err(FlipError::InvalidParameter {
             name: "fill_box_lattice",
             reason: format!("need max > min and counts > 0, got {min:?} {max:?} {counts:?}"),
+        });
+    }
+    // no more than a simulation can hold (`SimParams::max_particles` <= 2^31)
+    if counts
+        .iter()
+        .try_fold(1usize, |n, &c| n.checked_mul(c))
+        .is_none_or(|n| n > 1 << 31)
+    {
+        return Err(FlipError::InvalidParameter {
+            name: "fill_box_lattice",
+            reason: format!("{counts:?} is more than 2^31 particles"),
         });
     }
     let mut rng = Rng::new(seed);

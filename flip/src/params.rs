@@ -301,6 +301,13 @@ impl SimParams {
             });
         }
         check_positive("max_speed", self.max_speed)?;
+        // particle indices are 32-bit (cell starts, the sort's keys)
+        if self.max_particles > 1 << 31 {
+            return Err(FlipError::InvalidParameter {
+                name: "max_particles",
+                reason: format!("{} is more than 2^31", self.max_particles),
+            });
+        }
         check_positive("particles_per_cell", self.particles_per_cell)?;
         if self.extrapolation_layers > 16 {
             return Err(FlipError::InvalidParameter {

@@ -1,5 +1,6 @@
 //! A tiny orthographic particle plot (RGBA8) for the CLI's per-frame PNGs.
 
+use crate::error::{FlipError, Result};
 use crate::grid::CellType;
 use crate::particles::fade_alpha;
 use crate::sim::Sim;
@@ -8,12 +9,19 @@ use crate::sim::Sim;
 /// extent (x right, y up) into a `width x height` RGBA8 buffer (row major,
 /// top row first): dark background, solid cells grey, particles blended in
 /// their colour (gas alpha fades over the lifetime). Returns an empty
-/// buffer for a zero size.
-pub fn plot_particles(sim: &Sim, width: usize, height: usize) -> Vec<u8> {
+/// buffer for a zero size; more than 2^28 pixels is an error.
+pub fn plot_particles(sim: &Sim, width: usize, height: usize) -> Result<Vec<u8>> {
     if width == 0 || height == 0 {
-        return Vec::new();
+        return Ok(Vec::new());
     }
-    let mut img = vec![0u8; width * height * 4];
+    let pixels = width
+        .checked_mul(height)
+        .filter(|&n| n <= 1 << 28)
+        .ok_or_else(|| FlipError::InvalidParameter {
+            name: "width, height",
+            reason: format!("{width} x {height} is more than 2^28 pixels"),
+        })?;
+    let mut img = vec![0u8; pixels * 4];
     for px in img.chunks_exact_mut(4) {
         px.copy_from_slice(&[16, 18, 24, 255]);
     }
@@ -53,5 +61,5 @@ pub fn plot_particles(sim: &Sim, width: usize, height: usize) -> Vec<u8> {
             img[o + ch] = (dst + (c[ch] as f32 - dst) * a).round().clamp(0.0, 255.0) as u8;
         }
     }
-    img
+    Ok(img)
 }

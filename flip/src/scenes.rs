@@ -333,7 +333,7 @@ impl FrameRecord {
 /// println!("{}", FrameRecord::CSV_HEADER);
 /// for _ in 0..120 {
 ///     let rec = demo.step_frame(1.0 / 60.0)?;
-///     let rgba = plot_particles(demo.sim(), 512, 256); // write as PNG
+///     let rgba = plot_particles(demo.sim(), 512, 256)?; // write as PNG
 ///     println!("{}", rec.csv_row());
 /// #   let _ = rgba;
 /// }

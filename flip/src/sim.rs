@@ -125,6 +125,17 @@ impl Sim {
     pub fn new(params: SimParams) -> Result<Self> {
         params.validate()?;
         let frame = GridFrame::centred(params.dims, params.cell_size, params.centre);
+        // the limit `scroll`, `track` and `set_cell_size` keep (a tiny cell size
+        // puts even a modest centre past it)
+        if !frame.origin_cell.into_iter().all(within_limit) {
+            return Err(FlipError::InvalidParameter {
+                name: "centre",
+                reason: format!(
+                    "{:?} at cell size {:e} puts the grid more than 2^40 cells from the world origin",
+                    params.centre, params.cell_size
+                ),
+            });
+        }
         let n = frame.cell_count();
         Ok(Self {
             params,
@@ -162,6 +173,9 @@ impl Sim {
         params.cell_size = self.params.cell_size;
         params.centre = self.params.centre;
         self.params = params;
+        // the cell markers follow the sim type (air cells are water's) and the
+        // removal rules the speed cap: refresh both now, not at the next spawn
+        self.resort();
         Ok(())
     }
 
@@ -278,7 +292,8 @@ impl Sim {
     /// Adds particles; returns how many were kept: those with finite
     /// position, velocity, age, temperature and density and a lifetime that
     /// is not NaN (infinite is never expiring), inside the grid and outside
-    /// solids, up to `max_particles`. Streams of different lengths are a
+    /// solids, below the speed cap and not yet expired, up to
+    /// `max_particles`. Streams of different lengths are a
     /// [`FlipError::LengthMismatch`].
     pub fn add_particles(&mut self, p: &Particles) -> Result<usize> {
         p.check_lengths()?;
@@ -289,7 +304,10 @@ impl Sim {
     fn push_filtered(&mut self, it: impl Iterator<Item = Particle>) -> usize {
         let kept = self.push_valid(it);
         if kept > 0 {
-            self.resort();
+            // the re-sort applies the removal rules (speed cap, lifetime): what it
+            // removes again was not kept
+            let r = self.resort();
+            return kept.saturating_sub(r.total());
         }
         kept
     }
@@ -395,6 +413,14 @@ impl Sim {
                 (p.speed(i), b)
             })
             .reduce(|| (0.0f32, 0.0f32), |a, b| (a.0.max(b.0), a.1.max(b.1)));
+        // particles a continuous emitter spawns during the step move from their
+        // first substep on: their speed counts too
+        let vmax = self
+            .emitters
+            .iter()
+            .filter(|e| e.emitter.rate > 0.0)
+            .map(|e| e.emitter.max_speed())
+            .fold(vmax, f32::max);
         let g = match self.params.kind {
             SimKind::Water => crate::util::len3(self.params.water.gravity),
             SimKind::Gas => buoyancy,

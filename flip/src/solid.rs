@@ -309,6 +309,22 @@ impl SolidScene {
     pub fn rasterize(&self, frame: &GridFrame) -> Result<SolidGrid> {
         self.validate()?;
         let s = self.samples_per_axis;
+        // the fine coverage grid: at most 2^28 samples (1 GiB of f32)
+        let fine = frame
+            .dims
+            .iter()
+            .try_fold(1usize, |n, &d| n.checked_mul(d))
+            .and_then(|n| n.checked_mul(s * s * s))
+            .filter(|&n| n <= 1 << 28);
+        if fine.is_none() {
+            return Err(FlipError::InvalidParameter {
+                name: "samples_per_axis",
+                reason: format!(
+                    "{s} samples per axis over {:?} cells is more than 2^28 samples; use fewer",
+                    frame.dims
+                ),
+            });
+        }
         let fd = [frame.dims[0] * s, frame.dims[1] * s, frame.dims[2] * s];
         let o = frame.origin();
         let fh = frame.cell_size / s as f32;

@@ -81,6 +81,40 @@ fn bad_parameters_are_typed_errors() {
     // a cell so small that the grid's centre lies past 2^40 cells
     assert!(sim.set_cell_size(1e-30).is_err());
     assert!(sim.scroll([3, -2, 1]).is_ok());
+    // ... refused when the sim is built that way too
+    let e = Sim::new(SimParams {
+        cell_size: 1e-30,
+        ..SimParams::water()
+    })
+    .err()
+    .expect("a grid past 2^40 cells was built");
+    assert!(e.to_string().contains("2^40"), "{e}");
+    // sizes past what 32-bit particle indices, memory or a plot can hold
+    assert!(bad(SimParams {
+        max_particles: (1 << 31) + 1,
+        ..SimParams::water()
+    }));
+    assert!(voxlight_flip::fill_box_lattice(
+        [0.0; 3],
+        [1.0; 3],
+        [1 << 11, 1 << 11, 1 << 10],
+        0.0,
+        1,
+        Particle::default()
+    )
+    .is_err());
+    let big = GridFrame::centred([4096, 4096, 4], 1.0, [0.0; 3]);
+    let fine = SolidScene {
+        samples_per_axis: 16,
+        ..SolidScene::new().with_sphere([0.0; 3], 1.0)
+    };
+    assert!(matches!(
+        fine.rasterize(&big),
+        Err(FlipError::InvalidParameter {
+            name: "samples_per_axis",
+            ..
+        })
+    ));
 }
 
 #[test]
@@ -103,6 +137,12 @@ fn added_particles_are_checked() {
     ps.push(at(|p| p.age = f32::NAN));
     ps.push(at(|p| p.velocity[2] = f32::NAN));
     ps.push(at(|p| p.lifetime = 2.0));
+    // kept by the attribute checks but removed by the re-sort's rules: not counted
+    ps.push(at(|p| p.velocity[0] = 1e9));
+    ps.push(at(|p| {
+        p.age = 3.0;
+        p.lifetime = 2.0
+    }));
     assert_eq!(sim.add_particles(&ps), Ok(2));
     // streams of different lengths
     ps.temperature.pop();
@@ -110,8 +150,8 @@ fn added_particles_are_checked() {
         sim.add_particles(&ps),
         Err(FlipError::LengthMismatch {
             name: "particles.temperature",
-            expected: 7,
-            actual: 6
+            expected: 9,
+            actual: 8
         })
     );
     assert_eq!(sim.particles().len(), 2);
@@ -204,15 +244,19 @@ fn particles_avoid_a_solid_sphere() {
     let h = sc.cell_size;
     sim.set_solid_scene(SolidScene::new().with_sphere([25.0 * h, 4.0 * h, 4.0 * h], 4.0 * h))
         .unwrap();
+    let n0 = sim.particles().len();
     for _ in 0..60 {
-        sim.step(1.0 / 120.0).unwrap();
-        let p = sim.particles();
-        let f = sim.frame();
-        for i in 0..p.len() {
-            let g = f.to_grid([p.px[i], p.py[i], p.pz[i]]);
-            assert!(!sim.solid().get(g[0] as usize, g[1] as usize, g[2] as usize));
-        }
+        // the sort removes a particle found in a solid cell, so the removal count,
+        // not the particles left, tells whether one got in
+        let s = sim.step(1.0 / 120.0).unwrap();
+        assert_eq!(s.removed.in_solid, 0, "particles entered the sphere");
+        assert_eq!(sim.misplaced_particle(), None);
     }
+    // none lost at all, and the water did reach the sphere (the column's front is
+    // past its near side at x = 21 cells)
+    assert_eq!(sim.particles().len(), n0);
+    let front = sim.particles().px.iter().fold(0.0f32, |m, &x| m.max(x)) / h;
+    assert!(front > 21.0, "the front stopped at {front} cells");
 }
 
 #[test]
@@ -220,17 +264,19 @@ fn plot_has_particles_and_solids() {
     let mut sim = DamBreak::lbp2().build().unwrap();
     sim.set_solid_scene(SolidScene::new().with_box([0.25, 0.0, 0.0], [0.27, 0.05, 1.0]))
         .unwrap();
-    let img = plot_particles(&sim, 128, 64);
+    let img = plot_particles(&sim, 128, 64).unwrap();
     assert_eq!(img.len(), 128 * 64 * 4);
     let bg = [16u8, 18, 24, 255];
     let lit = img.chunks_exact(4).filter(|p| *p != bg).count();
     assert!(lit > 500, "{lit} non-background pixels");
-    assert!(plot_particles(&sim, 0, 10).is_empty());
+    assert!(plot_particles(&sim, 0, 10).unwrap().is_empty());
+    assert!(plot_particles(&sim, usize::MAX, 2).is_err());
+    assert!(plot_particles(&sim, 1 << 15, 1 << 14).is_err());
     let mut gas = GasPlume::default().build().unwrap();
     for _ in 0..10 {
         gas.step(1.0 / 60.0).unwrap();
     }
-    assert_eq!(plot_particles(&gas, 64, 32).len(), 64 * 32 * 4);
+    assert_eq!(plot_particles(&gas, 64, 32).unwrap().len(), 64 * 32 * 4);
 }
 
 #[test]
@@ -280,6 +326,66 @@ fn demo_frames_produce_csv_rows() {
             FrameRecord::CSV_HEADER.split(',').count()
         );
         assert!(rec.particles > 0);
-        assert_eq!(plot_particles(demo.sim(), 32, 16).len(), 32 * 16 * 4);
+        assert_eq!(
+            plot_particles(demo.sim(), 32, 16).unwrap().len(),
+            32 * 16 * 4
+        );
     }
+}
+
+#[test]
+fn the_first_step_of_an_emitter_counts_its_particles_speed() {
+    // an empty sim with an emitter throwing particles at 6 m/s: the step that spawns
+    // them must already take substeps for their speed, not for the (zero) speed of
+    // the particles that were there before it
+    let params = SimParams {
+        max_substeps: 64,
+        ..SimParams::water()
+    };
+    let h = params.cell_size;
+    let mut sim = Sim::new(params).unwrap();
+    let mut e = Emitter::new(EmitterShape::Box {
+        min: sim.frame().to_world([4.0, 10.0, 0.0]),
+        max: sim.frame().to_world([8.0, 20.0, 8.0]),
+    });
+    e.rate = 4000.0;
+    e.velocity = [6.0, 2.0, 0.0];
+    assert!((e.max_speed() - 40f32.sqrt()).abs() < 1e-4);
+    sim.add_emitter(e).unwrap();
+    let dt = 1.0 / 60.0;
+    let s = *sim.step(dt).unwrap();
+    assert!(s.spawned > 0);
+    let moved = 40f32.sqrt() * s.substep_dt as f32 / h;
+    println!(
+        "first emitting step: {} substeps, {moved:.2} cells per substep at the emitter's speed",
+        s.substeps
+    );
+    assert!(
+        moved <= sim.params().cfl * 1.01,
+        "{moved} cells per substep at CFL {}",
+        sim.params().cfl
+    );
+    // a spinning emitter: the rim speed counts
+    let mut spin = Emitter::new(EmitterShape::Sphere {
+        centre: [1.0, 0.0, 0.0],
+        radius: 0.5,
+    });
+    spin.angular_velocity = [0.0, 0.0, 2.0];
+    spin.explosiveness = -0.25;
+    assert!((spin.max_speed() - (2.0 * 1.5 + 0.25)).abs() < 1e-5);
+}
+
+#[test]
+fn switching_a_sim_to_gas_remarks_its_cells() {
+    // water marks cells without particles as air; gas has no air. The markers must
+    // follow a change of kind at once, not at the next spawn
+    let mut sim = DamBreak::lbp2().build().unwrap();
+    assert!(sim.cells().contains(&voxlight_flip::CellType::Air));
+    let mut p = *sim.params();
+    p.kind = voxlight_flip::SimKind::Gas;
+    sim.set_params(p).unwrap();
+    assert!(
+        !sim.cells().contains(&voxlight_flip::CellType::Air),
+        "air cells left in a gas sim"
+    );
 }

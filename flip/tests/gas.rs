@@ -63,11 +63,8 @@ fn vorticity_confinement_raises_enstrophy() {
 
 #[test]
 fn mesh_emitter_explodes_along_normals_and_particles_expire() {
-    let mut sim = Sim::new(SimParams {
-        water: voxlight_flip::WaterParams { gravity: [0.0; 3] },
-        ..SimParams::gas()
-    })
-    .unwrap();
+    // a gas sim: no gravity acts on it (water's is ignored)
+    let mut sim = Sim::new(SimParams::gas()).unwrap();
     // a single upward-facing quad at y = 0.4, in the middle of the box
     let positions = vec![
         [0.8, 0.4, 0.05],

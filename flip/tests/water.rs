@@ -12,6 +12,7 @@
 use voxlight_flip::scenes::{DamBreak, HydrostaticTank};
 use voxlight_flip::{
     fill_box_lattice, CellType, Emitter, EmitterShape, Particle, Sim, SimParams, SolidScene,
+    StepStats,
 };
 
 fn experiment() -> Vec<(String, f64, f64)> {
@@ -56,10 +57,21 @@ fn interp(series: &[(f64, f64)], t: f64) -> f64 {
     series[series.len() - 1].1
 }
 
-fn assert_inside_and_not_solid(sim: &Sim) {
+/// One step that must leave no particle in a solid. The sort at the end of every
+/// substep removes a particle found in a solid cell (or outside the grid), so the
+/// particles left are always clear of them: the removal count is what tells
+/// whether any got in.
+fn step_clear_of_solids(sim: &mut Sim, dt: f32) -> StepStats {
+    let s = *sim.step(dt).unwrap();
+    assert_eq!(
+        s.removed.in_solid, 0,
+        "{} particles ended a substep inside a solid cell (and were removed)",
+        s.removed.in_solid
+    );
     if let Some((i, g)) = sim.misplaced_particle() {
         panic!("particle {i} at grid position {g:?} is outside the grid, not finite or in a solid");
     }
+    s
 }
 
 #[test]
@@ -168,7 +180,7 @@ fn dam_break_keeps_volume_after_settling_10s() {
     let v0 = sim.fluid_volume();
     let n0 = sim.particles().len();
     for frame in 0..600 {
-        sim.step(1.0 / 60.0).unwrap();
+        step_clear_of_solids(&mut sim, 1.0 / 60.0);
         if frame % 120 == 119 {
             println!(
                 "t = {:.1} s: volume ratio {:.4}, mean speed {:.3} m/s",
@@ -182,7 +194,6 @@ fn dam_break_keeps_volume_after_settling_10s() {
     let n = sim.particles().len();
     println!("dam break after 10 s: volume ratio {vol:.4}, particles {n0} -> {n}");
     assert!((vol - 1.0).abs() <= 0.05, "volume ratio {vol}");
-    assert_inside_and_not_solid(&sim);
 }
 
 #[test]
@@ -213,7 +224,7 @@ fn high_cfl_substepping_stays_finite_and_bounded() {
     let mut vmax = 0.0f64;
     let mut worst_ratio = 0.0f64;
     for _ in 0..120 {
-        let s = *sim.step(1.0 / 60.0).unwrap();
+        let s = step_clear_of_solids(&mut sim, 1.0 / 60.0);
         assert_eq!(s.removed.too_fast, 0, "particles hit the speed cap");
         let p = sim.particles();
         let v = (0..p.len()).map(|i| p.speed(i) as f64).fold(0.0, f64::max);
@@ -229,7 +240,6 @@ fn high_cfl_substepping_stays_finite_and_bounded() {
         if released > 1e-3 * pe0 {
             worst_ratio = worst_ratio.max(ke / released);
         }
-        assert_inside_and_not_solid(&sim);
     }
     assert_eq!(sim.particles().len(), n0);
     println!(
@@ -260,8 +270,11 @@ fn thin_wall_is_never_crossed() {
     sim.add_emitter(e).unwrap();
     let mut crossed = 0usize;
     let mut max_x = 0.0f32;
+    let mut left = 0usize;
     for _ in 0..600 {
-        sim.step(1.0 / 60.0).unwrap();
+        // a particle that got into the wall is removed there: counted, not seen
+        let s = step_clear_of_solids(&mut sim, 1.0 / 60.0);
+        left += s.removed.outside;
         let p = sim.particles();
         for &x in &p.px {
             max_x = max_x.max(x);
@@ -269,7 +282,6 @@ fn thin_wall_is_never_crossed() {
                 crossed += 1;
             }
         }
-        assert_inside_and_not_solid(&sim);
     }
     println!(
         "thin wall: {} particles alive after 10 s, max x {:.4} cells before wall face {:.1}, crossings {crossed}",
@@ -278,7 +290,10 @@ fn thin_wall_is_never_crossed() {
         wall_x / h
     );
     assert_eq!(crossed, 0);
-    assert!(sim.particles().len() > 10000);
+    // the tank is closed: nothing leaves it either, so every particle emitted is
+    // still there (the cap stops the emitter)
+    assert_eq!(left, 0, "{left} particles left the grid");
+    assert_eq!(sim.particles().len(), sim.params().max_particles);
 }
 
 #[test]
