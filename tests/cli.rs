@@ -473,3 +473,127 @@ fn out_of_range_values_name_their_flag_and_create_nothing() {
     assert!(!jpg.exists() && !dir.exists());
     assert_eq!(std::fs::read(&file).unwrap(), b"keep me");
 }
+
+/// Runs the binary in `dir` with extra environment variables.
+fn voxlight_in(dir: &std::path::Path, env: &[(&str, &str)], args: &[&str]) -> (bool, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_voxlight"))
+        .current_dir(dir)
+        .envs(env.iter().copied())
+        .args(args)
+        .output()
+        .expect("runs");
+    (
+        out.status.success(),
+        format!(
+            "{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        ),
+    )
+}
+
+#[test]
+fn adapter_choices_that_find_nothing_say_what_to_do() {
+    let dir = tmp("adapters");
+    std::fs::create_dir_all(&dir).unwrap();
+    let (ok, out) = voxlight_in(&dir, &[("WGPU_ADAPTER_NAME", "no-such-gpu")], &["render"]);
+    assert!(!ok, "{out}");
+    assert!(
+        out.contains("WGPU_ADAPTER_NAME=no-such-gpu matches no adapter; available:"),
+        "{out}"
+    );
+    // a backend this machine lacks (DX12 off Windows, Metal off Apple): the error
+    // names the package that gives a software Vulkan device
+    let absent = if cfg!(windows) { "metal" } else { "dx12" };
+    let (ok, out) = voxlight_in(&dir, &[("WGPU_BACKEND", absent)], &["render"]);
+    assert!(!ok, "{out}");
+    assert!(
+        out.contains("no GPU adapter found") && out.contains("mesa-vulkan-drivers"),
+        "{out}"
+    );
+    // neither wrote anything
+    assert!(!dir.join("voxlight.png").exists());
+}
+
+#[test]
+fn render_with_no_arguments_writes_voxlight_png_and_keeps_it() {
+    let dir = tmp("bare-render");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let (ok, out) = voxlight_in(&dir, &[], &[]);
+    assert!(ok, "{out}");
+    assert!(
+        out.contains("wrote voxlight.png (640x360, diorama"),
+        "{out}"
+    );
+    let png = image::open(dir.join("voxlight.png")).unwrap().to_rgb8();
+    assert_eq!(png.dimensions(), (640, 360));
+    let before = std::fs::read(dir.join("voxlight.png")).unwrap();
+    let (ok, out) = voxlight_in(&dir, &[], &[]);
+    assert!(!ok && out.contains("already exists; pass --force"), "{out}");
+    assert_eq!(std::fs::read(dir.join("voxlight.png")).unwrap(), before);
+}
+
+#[test]
+fn ao_keeps_the_pyramid_when_the_shadow_node_no_longer_reads_it() {
+    let (ok, out, err) = voxlight(&[
+        "graph",
+        "--set",
+        "shadow.technique=unshadowed",
+        "--set",
+        "forward.ao_strength=2",
+    ]);
+    assert!(ok, "{err}");
+    assert!(out.contains("culled: sky\n"), "{out}");
+    assert!(out.contains("pyramid "), "{out}");
+}
+
+#[test]
+fn reference_writes_its_exr_and_png_preview_and_caches_the_render() {
+    let dir = tmp("reference-run");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let args = [
+        "reference",
+        "cornell",
+        "--width",
+        "16",
+        "--height",
+        "9",
+        "--terms",
+        "direct,emissive",
+        "--target",
+        "0.05",
+        "--cache",
+        "cache",
+        "-o",
+        "truth.exr",
+    ];
+    let (ok, out) = voxlight_in(&dir, &[], &args);
+    assert!(ok, "{out}");
+    assert!(
+        out.contains("wrote truth.exr and truth.png (16x9)"),
+        "{out}"
+    );
+    let exr = image::open(dir.join("truth.exr")).unwrap().into_rgb32f();
+    assert_eq!(exr.dimensions(), (16, 9));
+    assert!(
+        exr.pixels().any(|p| p.0.iter().any(|&c| c > 0.0)),
+        "a black render"
+    );
+    assert_eq!(
+        image::open(dir.join("truth.png")).unwrap().to_rgb8().dimensions(),
+        (16, 9)
+    );
+    let cached: Vec<_> = std::fs::read_dir(dir.join("cache")).unwrap().collect();
+    assert_eq!(cached.len(), 1, "one cache file");
+    // again: refused without --force, and with it the cached render, bit for bit
+    let before = std::fs::read(dir.join("truth.exr")).unwrap();
+    let (ok, out) = voxlight_in(&dir, &[], &args);
+    assert!(!ok && out.contains("already exists"), "{out}");
+    let mut forced = args.to_vec();
+    forced.push("--force");
+    let (ok, out) = voxlight_in(&dir, &[], &forced);
+    assert!(ok, "{out}");
+    assert_eq!(std::fs::read(dir.join("truth.exr")).unwrap(), before);
+}
