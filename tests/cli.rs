@@ -582,7 +582,10 @@ fn reference_writes_its_exr_and_png_preview_and_caches_the_render() {
         "a black render"
     );
     assert_eq!(
-        image::open(dir.join("truth.png")).unwrap().to_rgb8().dimensions(),
+        image::open(dir.join("truth.png"))
+            .unwrap()
+            .to_rgb8()
+            .dimensions(),
         (16, 9)
     );
     let cached: Vec<_> = std::fs::read_dir(dir.join("cache")).unwrap().collect();
