@@ -185,6 +185,8 @@ fn store(cache_dir: &Path, path: &Path, key: &str, image: &Image) -> Result<(), 
 }
 
 /// Writes `image` in the cache's binary format (with an empty key).
+/// Replaces an existing file, as `std::fs::write` does: callers that must not
+/// (the CLI, the example) check first.
 pub fn write_image(path: &Path, image: &Image) -> Result<(), RefError> {
     write_file(path, "", image)
 }

@@ -260,6 +260,8 @@ pub fn heatmap(
 }
 
 /// Writes a [`heatmap`] PNG of per-pixel errors.
+/// Replaces an existing file, as `std::fs::write` does: callers that must not
+/// (the CLI, the example) check first.
 pub fn write_heatmap(
     path: &Path,
     errors: &[f32],

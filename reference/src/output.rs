@@ -48,6 +48,8 @@ fn check_len(image: &Image) -> Result<(), RefError> {
 }
 
 /// Writes the linear HDR pixels as an OpenEXR file (RGB, 32-bit float).
+/// Replaces an existing file, as `std::fs::write` does: callers that must not
+/// (the CLI, the example) check first.
 pub fn write_exr(path: &Path, image: &Image) -> Result<(), RefError> {
     check_len(image)?;
     let data: Vec<f32> = image.pixels.iter().flatten().copied().collect();
@@ -63,6 +65,8 @@ pub fn write_exr(path: &Path, image: &Image) -> Result<(), RefError> {
 
 /// Writes the tonemapped image ([`tonemap`] at `exposure`) as an 8-bit
 /// sRGB PNG.
+/// Replaces an existing file, as `std::fs::write` does: callers that must not
+/// (the CLI, the example) check first.
 pub fn write_png(path: &Path, image: &Image, exposure: f32) -> Result<(), RefError> {
     check_len(image)?;
     if !(exposure.is_finite() && exposure > 0.0) {
@@ -75,6 +79,8 @@ pub fn write_png(path: &Path, image: &Image, exposure: f32) -> Result<(), RefErr
 }
 
 /// Writes 8-bit RGB pixels (row-major, row 0 at the top) as a PNG.
+/// Replaces an existing file, as `std::fs::write` does: callers that must not
+/// (the CLI, the example) check first.
 pub fn write_rgb8(path: &Path, width: u32, height: u32, rgb: &[[u8; 3]]) -> Result<(), RefError> {
     if rgb.len() != width as usize * height as usize {
         return Err(RefError::SizeMismatch(format!(
