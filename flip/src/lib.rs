@@ -8,7 +8,7 @@
 //! and each step is a fixed sequence of data-parallel stage functions
 //! (rayon), named after the talk's kernels:
 //!
-//! | stage | module | seed kernels |
+//! | stage | module | the talk's kernels |
 //! |---|---|---|
 //! | spawn, age, cool | [`emit`], `sim` | `flip_spawn`, `flip_generate(_vel)`, `flip_alive` |
 //! | keys, removal, counting sort | `sort` | `flip_keys`, `flip_sort`, `flip_order` |

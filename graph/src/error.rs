@@ -82,8 +82,8 @@ pub enum GraphError {
         /// The node.
         node: String,
     },
-    /// A texture's declared size is empty or its relative scale is not a positive
-    /// finite number.
+    /// A texture's declared size is empty, its relative scale is not a positive
+    /// finite number, or its extent is past the device's texture limits.
     #[error("slot `{slot}` (written by `{node}`) has a bad size: {why}")]
     BadSize {
         /// Slot.

@@ -18,7 +18,69 @@
 //! Phases 1-5 are [`Graph::plan`] (pure, no GPU); [`Graph::compile`] adds 6 and 7.
 //!
 //! The result, [`CompiledGraph`], runs a frame and returns per-node GPU timestamps.
-//! Nothing in this crate knows about lighting.
+//! Nothing in this crate knows about lighting. [`Graph::replace`] swaps a node for
+//! another that writes the slots others read; [`Gpu`] opens a headless device;
+//! every failure is a [`GraphError`] naming the node and slot.
+//!
+//! A node of one's own: it declares what it writes, builds nothing in `prepare`,
+//! and clears its texture each frame. Each pass hands the graph its timestamp writes
+//! (`ctx.render_timestamps()` or `ctx.compute_timestamps()`), or the node's time is
+//! charged to the next node that passes them.
+//!
+//! ```
+//! use voxlight_graph::{
+//!     wgpu, Declare, Gpu, Graph, GraphError, Node, PrepareCtx, RecordCtx, Slot, TextureDesc,
+//!     TextureSlot,
+//! };
+//!
+//! const MASK: TextureSlot = Slot::new("mask");
+//!
+//! struct Clear;
+//!
+//! impl Node for Clear {
+//!     fn label(&self) -> &str {
+//!         "clear"
+//!     }
+//!     fn declare(&self, d: &mut Declare) {
+//!         use wgpu::TextureUsages as T;
+//!         d.write(MASK, TextureDesc::d2(64, 64, wgpu::TextureFormat::Rgba8Unorm, T::RENDER_ATTACHMENT));
+//!     }
+//!     fn prepare(&mut self, _: &PrepareCtx) -> Result<(), GraphError> {
+//!         Ok(())
+//!     }
+//!     fn record(&mut self, ctx: &mut RecordCtx) -> Result<(), GraphError> {
+//!         let view = ctx.res.view(MASK)?;
+//!         let timestamp_writes = ctx.render_timestamps();
+//!         ctx.encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+//!             label: Some("clear"),
+//!             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+//!                 view,
+//!                 depth_slice: None,
+//!                 resolve_target: None,
+//!                 ops: wgpu::Operations {
+//!                     load: wgpu::LoadOp::Clear(wgpu::Color::WHITE),
+//!                     store: wgpu::StoreOp::Store,
+//!                 },
+//!             })],
+//!             depth_stencil_attachment: None,
+//!             timestamp_writes,
+//!             occlusion_query_set: None,
+//!             multiview_mask: None,
+//!         });
+//!         Ok(())
+//!     }
+//! }
+//!
+//! let gpu = Gpu::new()?;
+//! let mut g = Graph::new();
+//! g.add(Clear)?;
+//! let mut frame = g.compile(&gpu, &[MASK.name()])?;
+//! let timings = frame.run(&gpu)?;
+//! let pixels = frame.read_texture(&gpu, MASK, 0)?;
+//! assert_eq!(pixels, vec![255u8; 64 * 64 * 4]);
+//! println!("clear took {:?} ms", timings.nodes[0].gpu_ms);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 mod compiled;
 mod declare;

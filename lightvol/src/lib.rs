@@ -2,21 +2,26 @@
 //! volume in same space (fp16, 180p)", "forward renderer now just samples the light
 //! volumes once per pixel").
 //!
-//! * [`SplatNode`] gathers every light into two fp16 volumes at 180p x 8: [`SH0`] =
-//!   RGB intensity with the `(1 - d)` falloff baked in, [`SH1`] = monochrome direction.
+//! * [`SplatNode`] splats every light into two fp16 volumes at 180p x 8: [`SH0`] =
+//!   RGB intensity with the `1 - d/r` falloff (`d` the distance, `r` the light's
+//!   radius) baked in, [`SH1`] = the luminance-weighted mean direction (xyz) and
+//!   mean falloff (w).
 //!   How much of each light reaches a voxel is a pluggable [`Visibility`] term: none
 //!   here ([`Unshadowed`], LBP0's leaking volumes); the `voxlight-shadow` crate supplies
 //!   the talk's raymarched gather. The node that writes `sh0`/`sh1` is the swap point
 //!   for other propagation techniques.
 //! * [`ForwardNode`] rasterizes the scene and samples the volumes once per pixel:
-//!   `SH0.rgb * dot(SH1, N)` diffuse (so `(1 - d)^2` overall), a specular lobe of
+//!   `SH0.rgb * dot(SH1, N)` diffuse (so `(1 - d/r)^2` overall), a specular lobe of
 //!   power 22, albedo and emissive, into an HDR target; with `ao_strength > 0` the
-//!   sky ambient is darkened by the talk's world-space AO from the coverage pyramid.
+//!   sky ambient is darkened by the talk's world-space AO from the coverage pyramid,
+//!   and with `skylight = true` by the sky sweep's [`SKYLIGHT`] volume. Transparent
+//!   objects are drawn after the opaque ones, back to front, into [`TRANSPARENT`] and
+//!   [`TRANSPARENT_DISTANCE`], which the fog node lays over the frame.
 //! * [`FogNode`] adds the talk's single scattering: eye rays marched through SH0 at
 //!   160p with 2x2 stratified jitter, a separable gaussian blur, and the composite
 //!   `hdr * exp(-sigma t) + scattered` into [`FOGGED`].
-//! * [`TonemapNode`] maps HDR (by default [`FOGGED`] in the standard frame) to the sRGB
-//!   output.
+//! * [`TonemapNode`] maps HDR to the sRGB output: [`HDR`] by default,
+//!   [`FOGGED`] in the standard frame ([`TonemapNode::reading`]).
 //!
 //! The light math on the CPU ([`splat_cpu`]) is what the GPU tests compare against.
 

@@ -49,7 +49,7 @@ pub enum Combine {
 #[serde(deny_unknown_fields)]
 pub struct SmearParams {
     /// Doubling passes after the base pass: `2^passes` samples per ray. Default 5
-    /// (32 samples, against the gather's 24 taps).
+    /// (32 samples, against the gather's 24 samples, 23 taps).
     pub passes: u32,
     /// Length of the march after `bias`, in volume texture space (the gather's
     /// `max_length`, .875): the samples lie `bias + max_length * i / 2^passes` out.
