@@ -6,6 +6,8 @@
 //! Every node lives in its own crate and is re-exported here; [`Renderer`] compiles
 //! the graph for a GPU and turns frames into images, and [`bench`](mod@bench) times them.
 
+#![warn(missing_docs)]
+
 use std::path::{Path, PathBuf};
 
 pub use voxlight_flip as flip;

@@ -25,6 +25,8 @@
 //!
 //! The light math on the CPU ([`splat_cpu`]) is what the GPU tests compare against.
 
+#![warn(missing_docs)]
+
 mod fog;
 mod forward;
 mod fullscreen;

@@ -12,6 +12,8 @@
 //! [`unswizzle_cpu`] and [`downsample_cpu`] are the same math on the CPU, for tests, and
 //! [`trilinear_cpu`] is how the shaders' linear samplers filter a volume.
 
+#![warn(missing_docs)]
+
 mod pyramid;
 
 /// Trilinear filtering of channel `channel` of a volume of `size` with `channels`

@@ -24,6 +24,8 @@
 //! (`Graph::replace("shadow", ...)`). [`gather_cpu`] and [`smear_cpu`] are the same
 //! math on the CPU, for tests.
 
+#![warn(missing_docs)]
+
 mod gather;
 mod sky;
 mod smear;

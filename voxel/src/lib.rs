@@ -11,6 +11,8 @@
 //! The GPU layouts every later node shares ([`gpu`], `shaders/common.wgsl`) live here
 //! because this is where they are produced.
 
+#![warn(missing_docs)]
+
 pub mod gpu;
 mod placement;
 mod scene_node;
