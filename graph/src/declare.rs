@@ -42,7 +42,7 @@ impl AnyUsage {
 
 /// One read access.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Access {
+pub struct ReadAccess {
     /// Slot name.
     pub slot: &'static str,
     /// What the reader needs.
@@ -123,7 +123,7 @@ pub struct Write {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Declaration {
     /// Slots read.
-    pub reads: Vec<Access>,
+    pub reads: Vec<ReadAccess>,
     /// Slots written.
     pub writes: Vec<Write>,
 }
@@ -148,7 +148,7 @@ impl Declare {
     /// readers only after the writer, not among themselves, and cannot see a
     /// binding's access mode, so a reader that wrote would race the others.
     pub fn read<K: SlotKind>(&mut self, slot: Slot<K>, usage: K::Usage) -> &mut Self {
-        self.decl.reads.push(Access {
+        self.decl.reads.push(ReadAccess {
             slot: slot.name(),
             usage: K::wrap_usage(usage),
             needs: TextureNeeds::ANY,
@@ -164,7 +164,7 @@ impl Declare {
         usage: wgpu::TextureUsages,
         needs: TextureNeeds,
     ) -> &mut Self {
-        self.decl.reads.push(Access {
+        self.decl.reads.push(ReadAccess {
             slot: slot.name(),
             usage: AnyUsage::Texture(usage),
             needs,

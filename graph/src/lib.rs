@@ -98,7 +98,7 @@ pub mod texel;
 mod timing;
 
 pub use compiled::{CompiledGraph, Resources};
-pub use declare::{Access, AnyDesc, AnyUsage, Declaration, Declare, TextureNeeds, Write};
+pub use declare::{AnyDesc, AnyUsage, Declaration, Declare, ReadAccess, TextureNeeds, Write};
 pub use error::{GraphError, ParamError};
 pub use gpu::{Gpu, GpuError};
 pub use graph::{Edge, Graph, Plan};
