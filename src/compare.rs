@@ -384,18 +384,19 @@ pub fn chart(results: &Results) -> Chart {
 fn write_outputs(results: &Results, out: &Path) -> Result<(), Error> {
     let json = serde_json::to_string_pretty(results).map_err(|e| io(out, e))?;
     let p = out.join("results.json");
-    std::fs::write(&p, json).map_err(|e| io(&p, e))?;
+    crate::write_bytes(&p, json.as_bytes())?;
     let c = chart(results);
     let p = out.join("chart.svg");
-    std::fs::write(&p, c.svg()).map_err(|e| io(&p, e))?;
+    crate::write_bytes(&p, c.svg().as_bytes())?;
     let (px, w, h) = c.png_pixels();
     let p = out.join("chart.png");
-    image::RgbImage::from_raw(w, h, px)
-        .ok_or_else(|| io(&p, "bad chart size"))?
-        .save(&p)
-        .map_err(|e| io(&p, e))?;
+    let rgba: Vec<u8> = px
+        .chunks_exact(3)
+        .flat_map(|c| [c[0], c[1], c[2], 255])
+        .collect();
+    crate::write_png(&p, &rgba, w, h, true)?;
     let p = out.join("index.html");
-    std::fs::write(&p, html(results)).map_err(|e| io(&p, e))?;
+    crate::write_bytes(&p, html(results).as_bytes())?;
     Ok(())
 }
 

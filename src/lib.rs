@@ -249,14 +249,23 @@ pub fn write_png(
     if path.exists() && !force {
         return Err(Error::Exists(path.to_path_buf()));
     }
-    let w = |message: String| Error::Write {
+    let png = reference::encode_rgba8_png(width, height, rgba).map_err(|e| Error::Write {
         path: path.to_path_buf(),
-        message,
-    };
-    let img = image::RgbaImage::from_raw(width, height, rgba.to_vec())
-        .ok_or_else(|| w("pixel buffer has the wrong size".into()))?;
-    img.save_with_format(path, image::ImageFormat::Png)
-        .map_err(|e| w(e.to_string()))
+        message: e.to_string(),
+    })?;
+    write_bytes(path, &png)
+}
+
+/// Writes `bytes` to `path`, reporting every error (a full disk included) and
+/// leaving no truncated file behind ([`reference::write_file`]).
+pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<(), Error> {
+    reference::write_file(path, bytes).map_err(|e| Error::Write {
+        path: path.to_path_buf(),
+        message: match e {
+            reference::RefError::Io { source, .. } => source.to_string(),
+            e => e.to_string(),
+        },
+    })
 }
 
 pub mod bench;

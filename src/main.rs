@@ -541,7 +541,7 @@ fn write_json(
         message: e.to_string(),
     };
     let text = serde_json::to_string_pretty(value).map_err(|e| fail(&e))?;
-    std::fs::write(path, text).map_err(|e| fail(&e))?;
+    voxlight::write_bytes(path, text.as_bytes())?;
     println!("wrote {}", path.display());
     Ok(())
 }

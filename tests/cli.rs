@@ -600,3 +600,33 @@ fn reference_writes_its_exr_and_png_preview_and_caches_the_render() {
     assert!(ok, "{out}");
     assert_eq!(std::fs::read(dir.join("truth.exr")).unwrap(), before);
 }
+
+#[cfg(target_os = "linux")]
+#[test]
+fn a_full_disk_is_an_error_not_a_truncated_file() {
+    // `/dev/full` fails every write with ENOSPC, as a full disk does
+    let dir = tmp("full-disk");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::os::unix::fs::symlink("/dev/full", dir.join("full.png")).unwrap();
+    std::os::unix::fs::symlink("/dev/full", dir.join("full.json")).unwrap();
+    let mut render = vec!["render", "-o", "full.png", "--force"];
+    render.extend_from_slice(SMALL);
+    let mut bench = vec![
+        "bench",
+        "--frames",
+        "1",
+        "--warmup",
+        "0",
+        "--json",
+        "full.json",
+        "--force",
+    ];
+    bench.extend_from_slice(SMALL);
+    for args in [render, bench] {
+        let (ok, out) = voxlight_in(&dir, &[], &args);
+        assert!(!ok, "{args:?} reported success: {out}");
+        assert!(out.contains("No space left on device"), "{args:?}: {out}");
+        assert!(!out.contains("wrote full"), "{args:?}: {out}");
+    }
+}

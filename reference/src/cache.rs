@@ -6,7 +6,6 @@
 //! (u64) and UTF-8 text; width and height (u32); the [`Report`] fields; then
 //! `pixels`, `std_error` (3 f32 each per pixel) and `samples` (u32).
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use voxlight_scene::Scene;
@@ -229,9 +228,7 @@ fn write_file(path: &Path, key: &str, image: &Image) -> Result<(), RefError> {
     for s in &image.samples {
         buf.extend_from_slice(&s.to_le_bytes());
     }
-    let mut f = std::fs::File::create(path).map_err(|e| RefError::io(path, e))?;
-    f.write_all(&buf).map_err(|e| RefError::io(path, e))?;
-    Ok(())
+    crate::output::write_file(path, &buf)
 }
 
 struct Reader<'a> {

@@ -105,6 +105,8 @@ pub use cache::{
     cache_key, cache_path, read_image, render_cached, render_cached_with_progress, write_image,
 };
 pub use error::RefError;
-pub use output::{filmic, srgb_encode, tonemap, write_exr, write_png, write_rgb8};
+pub use output::{
+    encode_rgba8_png, filmic, srgb_encode, tonemap, write_exr, write_file, write_png, write_rgb8,
+};
 pub use render::{camera_ray, render, render_sky_visibility, Image, Report, SPECULAR_POWER};
 pub use settings::{Settings, Terms};

@@ -47,6 +47,35 @@ fn check_len(image: &Image) -> Result<(), RefError> {
     Ok(())
 }
 
+/// Writes `bytes` to `path`, reporting every error (a full disk, a file-size
+/// limit); on an error a partly written regular file is removed, so nothing
+/// truncated is left behind. `path` may also be a device such as `/dev/stdout`.
+pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), RefError> {
+    std::fs::write(path, bytes).map_err(|e| {
+        if std::fs::symlink_metadata(path).is_ok_and(|m| m.is_file()) {
+            let _ = std::fs::remove_file(path);
+        }
+        RefError::io(path, e)
+    })
+}
+
+/// Encodes `image` as `format` in memory, then [`write_file`]s it: an encoder
+/// writing straight to the file can drop the error of its last flush.
+fn write_encoded(
+    path: &Path,
+    image: &image::DynamicImage,
+    format: image::ImageFormat,
+) -> Result<(), RefError> {
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    image
+        .write_to(&mut bytes, format)
+        .map_err(|source| RefError::Image {
+            path: path.to_path_buf(),
+            source,
+        })?;
+    write_file(path, bytes.get_ref())
+}
+
 /// Writes the linear HDR pixels as an OpenEXR file (RGB, 32-bit float).
 /// Replaces an existing file, as `std::fs::write` does: callers that must not
 /// (the CLI, the example) check first.
@@ -55,12 +84,11 @@ pub fn write_exr(path: &Path, image: &Image) -> Result<(), RefError> {
     let data: Vec<f32> = image.pixels.iter().flatten().copied().collect();
     let buf = image::Rgb32FImage::from_raw(image.width, image.height, data)
         .ok_or_else(|| RefError::SizeMismatch("EXR buffer".into()))?;
-    image::DynamicImage::ImageRgb32F(buf)
-        .save_with_format(path, image::ImageFormat::OpenExr)
-        .map_err(|source| RefError::Image {
-            path: path.to_path_buf(),
-            source,
-        })
+    write_encoded(
+        path,
+        &image::DynamicImage::ImageRgb32F(buf),
+        image::ImageFormat::OpenExr,
+    )
 }
 
 /// Writes the tonemapped image ([`tonemap`] at `exposure`) as an 8-bit
@@ -91,11 +119,29 @@ pub fn write_rgb8(path: &Path, width: u32, height: u32, rgb: &[[u8; 3]]) -> Resu
     let data: Vec<u8> = rgb.iter().flatten().copied().collect();
     let buf = image::RgbImage::from_raw(width, height, data)
         .ok_or_else(|| RefError::SizeMismatch("PNG buffer".into()))?;
-    buf.save_with_format(path, image::ImageFormat::Png)
+    write_encoded(
+        path,
+        &image::DynamicImage::ImageRgb8(buf),
+        image::ImageFormat::Png,
+    )
+}
+
+/// Encodes 8-bit RGBA pixels (row-major, row 0 at the top) as PNG bytes.
+pub fn encode_rgba8_png(width: u32, height: u32, rgba: &[u8]) -> Result<Vec<u8>, RefError> {
+    let buf = image::RgbaImage::from_raw(width, height, rgba.to_vec()).ok_or_else(|| {
+        RefError::SizeMismatch(format!(
+            "{} bytes for a {width}x{height} RGBA PNG",
+            rgba.len()
+        ))
+    })?;
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    image::DynamicImage::ImageRgba8(buf)
+        .write_to(&mut bytes, image::ImageFormat::Png)
         .map_err(|source| RefError::Image {
-            path: path.to_path_buf(),
+            path: Default::default(),
             source,
-        })
+        })?;
+    Ok(bytes.into_inner())
 }
 
 #[cfg(test)]
