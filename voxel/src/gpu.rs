@@ -122,13 +122,16 @@ pub fn frame(scene: &Scene, aspect: f32, light_count: u32) -> FrameGpu {
 /// Near and far planes that enclose the scene as seen from the camera.
 pub fn clip_planes(scene: &Scene) -> (f32, f32) {
     let b = scene.bounds();
-    let cam = glam::Vec3::from(scene.camera.position);
+    let cam = glam::DVec3::from(scene.camera.position.map(f64::from));
+    // in f64: an object 1e20 away squares past f32's range, which made `far`
+    // infinite and clipped the whole frame away
     let far = if b.is_empty() {
         100.0
     } else {
-        (b.center() - cam).length() + b.extent().length()
+        let (lo, hi) = (b.min.as_dvec3(), b.max.as_dvec3());
+        ((lo + hi) * 0.5 - cam).length() + (hi - lo).length()
     };
-    (0.05, far.max(1.0) * 1.5)
+    (0.05, (far.max(1.0) * 1.5).min(f32::MAX as f64 / 4.0) as f32)
 }
 
 /// Vertex attributes of `voxlight_scene::Vertex`: position, normal, object index.
@@ -254,6 +257,28 @@ mod tests {
         };
         o.material.alpha = alpha;
         o
+    }
+
+    #[test]
+    fn clip_planes_stay_finite_for_an_object_far_away() {
+        // the squared distance of an object 1e20 away is past f32's range
+        let mut scene = Scene {
+            objects: vec![quad_at(0.0, 1.0), quad_at(0.0, 1.0)],
+            ..Default::default()
+        };
+        scene.objects[1].transform.translation = [1e20, 0.0, -50.0];
+        scene.camera.position = [0.0, 2.0, 10.0];
+        let (near, far) = clip_planes(&scene);
+        assert!(far.is_finite() && far > 1e20, "far {far}");
+        let f = frame(&scene, 16.0 / 9.0, 0);
+        let vp = glam::Mat4::from_cols_array_2d(&f.view_proj);
+        // the near quad's centre lands inside the clip volume
+        let c = vp * glam::Vec4::new(0.0, 0.0, 0.0, 1.0);
+        let ndc = c.truncate() / c.w;
+        assert!(
+            ndc.abs().max_element() < 1.0 && ndc.z > 0.0,
+            "near {near}, far {far}: the quad at the origin is at {ndc} in clip space"
+        );
     }
 
     #[test]
