@@ -125,7 +125,7 @@ impl Scene {
     /// Reads, parses and validates a scene file; OBJ paths are relative to
     /// the file's directory.
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
-        let src = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
+        let src = read_text(path, MAX_SCENE_BYTES).map_err(|source| SceneError::Io {
             path: path.to_path_buf(),
             source,
         })?;
@@ -184,4 +184,27 @@ impl Scene {
         self.base_dir = base_dir.map(Path::to_path_buf);
         self
     }
+}
+
+/// The largest scene file read (64 MiB): a path such as `/dev/zero` would
+/// otherwise be read until memory runs out.
+pub const MAX_SCENE_BYTES: u64 = 64 << 20;
+/// The largest OBJ file read (1 GiB).
+pub const MAX_OBJ_BYTES: u64 = 1 << 30;
+
+/// Reads a UTF-8 text file of at most `limit` bytes; a longer one (or an endless
+/// device) is an `InvalidData` error saying so.
+pub(crate) fn read_text(path: &Path, limit: u64) -> std::io::Result<String> {
+    use std::io::Read;
+    let mut text = String::new();
+    std::fs::File::open(path)?
+        .take(limit + 1)
+        .read_to_string(&mut text)?;
+    if text.len() as u64 > limit {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("larger than {} MiB", limit >> 20),
+        ));
+    }
+    Ok(text)
 }

@@ -224,7 +224,8 @@ pub(crate) fn load_obj(field: &str, path: &Path) -> Result<obj::ObjMesh, SceneEr
         path: path.to_path_buf(),
         message,
     };
-    let src = std::fs::read_to_string(path).map_err(|e| err(format!("cannot read file: {e}")))?;
+    let src = crate::read_text(path, crate::MAX_OBJ_BYTES)
+        .map_err(|e| err(format!("cannot read file: {e}")))?;
     obj::parse(&src).map_err(err)
 }
 

@@ -130,3 +130,10 @@ fn to_ron_is_readable() {
         "implicit_some keeps optional values plain"
     );
 }
+
+#[cfg(unix)]
+#[test]
+fn an_endless_file_is_refused_not_read_until_memory_runs_out() {
+    let e = Scene::load(std::path::Path::new("/dev/zero")).unwrap_err();
+    assert!(e.to_string().contains("larger than 64 MiB"), "{e}");
+}
