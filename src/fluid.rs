@@ -55,10 +55,11 @@ pub fn solid_scene(scene: &Scene) -> Result<SolidScene, Error> {
 }
 
 /// Water poured onto a scene: the talk's 64x32x8 grid fitted to the
-/// scene's width and height (centred on its bounds; the 8 cells of depth
-/// cover the middle of the scene), collision from [`solid_scene`], and a
-/// box emitter near the top centre pouring 8192 particles per second
-/// downwards, up to 16384.
+/// scene's width and height with a small margin at the sides and half the
+/// scene's height of open air above (the 8 cells of depth cover the middle
+/// of the scene), collision from [`solid_scene`], and a box emitter in that
+/// air above the centre pouring 8192 particles per second downwards, up to
+/// 16384.
 pub fn scene_pour(scene: &Scene) -> Result<Sim, Error> {
     let b = scene.bounds();
     if b.is_empty() {
@@ -68,7 +69,13 @@ pub fn scene_pour(scene: &Scene) -> Result<Sim, Error> {
         });
     }
     let mut params = SimParams::water();
+    // the grid spans the scene's bounds with a margin of a twentieth at the sides
+    // and half the scene's height of open air above, where the water starts: a grid
+    // fitted to the bounds alone would start it inside whatever reaches the top
+    // (all of `single_box`)
     let (ext, c) = (b.extent(), b.center());
+    let ext = ext * glam::Vec3::new(1.1, 1.55, 1.1);
+    let c = c + glam::Vec3::new(0.0, 0.25 * b.extent().y, 0.0);
     params.cell_size = (ext.x / params.dims[0] as f32).max(ext.y / params.dims[1] as f32) * 1.02;
     params.centre = c.to_array();
     let usable = params.cell_size.is_finite()

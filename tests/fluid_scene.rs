@@ -78,11 +78,35 @@ fn diorama_solids_cover_its_boxes_and_nothing_far_from_its_objects() {
         "{} cells: {solid_cells} solid, {inside} inside a box (all solid), {far} away from every object (all empty)",
         d.iter().product::<usize>()
     );
-    assert!(
-        inside >= d[0] * d[2],
-        "the floor alone fills a row: {inside}"
-    );
+    // enough cells lie wholly inside the boxes for the check to mean something
+    // (measured 80: the crates and the wall; the floor is thinner than a cell)
+    assert!(inside >= 50, "only {inside} cells lie inside a box");
     assert!(far > 1000, "{far}");
+    // the floor, thinner than a cell, is still solid under the whole scene: every
+    // column at the floor's height holds a solid cell
+    let floor_row = f.to_grid([0.0, -0.5 * f.cell_size, 0.0])[1] as usize;
+    let over_floor: Vec<(usize, usize)> = (0..d[0])
+        .flat_map(|i| (0..d[2]).map(move |k| (i, k)))
+        .filter(|&(i, k)| {
+            let (lo, hi) = cell_box(&f, i, floor_row, k);
+            regions.first().is_some_and(|(a, b)| {
+                (lo[0] >= a[0] && hi[0] <= b[0]) && (lo[2] >= a[2] && hi[2] <= b[2])
+            })
+        })
+        .collect();
+    assert!(
+        over_floor.len() >= d[0] * d[2] / 2,
+        "{} floor columns",
+        over_floor.len()
+    );
+    let open: Vec<&(usize, usize)> = over_floor
+        .iter()
+        .filter(|&&(i, k)| !(floor_row.saturating_sub(1)..=floor_row).any(|j| solid.get(i, j, k)))
+        .collect();
+    assert!(
+        open.is_empty(),
+        "floor columns with no solid cell: {open:?}"
+    );
     // the same scene rasterised directly agrees with what the sim uses
     let direct = solid_scene(&scene).unwrap().rasterize(&f).unwrap();
     assert_eq!(&direct, solid);
@@ -125,4 +149,22 @@ fn water_poured_on_the_diorama_stays_out_of_its_solids() {
         lowest >= -h,
         "a particle fell through the floor to y = {lowest}"
     );
+}
+
+#[test]
+fn water_pours_onto_every_built_in_scene() {
+    // the water starts in open air above each scene: none of it is refused for
+    // starting inside a solid (a grid fitted to `single_box` alone was all box)
+    for name in voxlight::scene::builtin_names() {
+        let scene = Scene::builtin(name).unwrap();
+        let mut sim = scene_pour(&scene).unwrap();
+        for _ in 0..10 {
+            sim.step(1.0 / 60.0).unwrap();
+            assert_outside_solids(&sim);
+        }
+        let n = sim.particles().len();
+        println!("{name}: {n} particles after 10 frames");
+        // 8192 per second for 1/6 s, less what the cap or the grid's edge takes
+        assert!(n > 1000, "{name}: only {n} particles poured");
+    }
 }
