@@ -109,18 +109,52 @@ pub struct Results {
 /// Parses `KEY=V1,V2,...`.
 pub fn parse_vary(s: &str) -> Result<(String, Vec<String>), Error> {
     let (k, v) = crate::graph::params::split_assignment(s)?;
-    let values: Vec<String> = v
-        .split(',')
-        .map(|x| x.trim().to_string())
-        .filter(|x| !x.is_empty())
-        .collect();
-    if values.is_empty() {
-        return Err(Error::Arg {
-            name: "--vary",
-            reason: format!("`{s}` lists no values"),
-        });
+    let bad = |reason: String| Error::Arg {
+        name: "--vary",
+        reason,
+    };
+    // split on the commas outside brackets, so a list value (`[1,0,0]`) stays whole
+    let (mut values, mut depth, mut start) = (Vec::new(), 0i32, 0);
+    for (i, c) in v.char_indices() {
+        match c {
+            '[' | '(' => depth += 1,
+            ']' | ')' => depth -= 1,
+            ',' if depth == 0 => {
+                values.push(v[start..i].trim().to_string());
+                start = i + 1;
+            }
+            _ => {}
+        }
+    }
+    values.push(v[start..].trim().to_string());
+    if depth != 0 {
+        return Err(bad(format!("`{s}`: unbalanced brackets")));
+    }
+    if values.iter().any(|x| x.is_empty()) {
+        return Err(bad(format!("`{s}` has an empty value")));
+    }
+    if let Some(d) = values
+        .iter()
+        .enumerate()
+        .find(|(i, x)| values[..*i].contains(x))
+        .map(|(_, x)| x)
+    {
+        return Err(bad(format!("`{s}` lists `{d}` twice")));
     }
     Ok((k.to_string(), values))
+}
+
+/// Checks that no key is varied twice (the second list would replace the first).
+pub fn check_vary(vary: &[(String, Vec<String>)]) -> Result<(), Error> {
+    for (i, (k, _)) in vary.iter().enumerate() {
+        if vary[..i].iter().any(|(j, _)| j == k) {
+            return Err(Error::Arg {
+                name: "--vary",
+                reason: format!("`{k}` is varied twice; list all its values in one --vary"),
+            });
+        }
+    }
+    Ok(())
 }
 
 fn product(vary: &[(String, Vec<String>)]) -> Vec<Vec<(String, String)>> {
@@ -204,14 +238,21 @@ fn build(
                 .filter_map(|name| crate::technique_node(label, name))
                 .any(|n| n.params().get(param).is_some())
     };
+    // whether the node now in the key's label has the key
+    let has = |g: &crate::graph::Graph, key: &str| {
+        key.split_once('.').is_some_and(|(label, param)| {
+            g.params()
+                .get(label)
+                .is_some_and(|p| p.get(param).is_some())
+        })
+    };
     let mut applied: Vec<(String, String)> = Vec::new();
     for (k, v) in merged.iter().filter(|(k, _)| !is_tech(k)) {
-        match apply_settings(&mut g, &[format!("{k}={v}")]) {
-            Ok(()) => applied.push((k.clone(), v.clone())),
-            Err(Error::Param(crate::graph::ParamError::UnknownKey { .. }))
-                if other_technique_has(k) => {}
-            Err(e) => return Err(e),
+        if !has(&g, k) && other_technique_has(k) {
+            continue;
         }
+        apply_settings(&mut g, &[format!("{k}={v}")])?;
+        applied.push((k.clone(), v.clone()));
     }
     // the run's settings first (its techniques, then its parameters), as it listed them
     let mut out: Vec<(String, String)> = run.iter().filter(|(k, _)| is_tech(k)).cloned().collect();
@@ -232,6 +273,7 @@ pub fn compare(
             reason: "must be at least 1".into(),
         });
     }
+    check_vary(&cfg.vary)?;
     let out = &cfg.out;
     if out.exists()
         && !cfg.force
@@ -523,6 +565,29 @@ mod tests {
 
     fn param(g: &crate::graph::Graph, node: &str, key: &str) -> serde_json::Value {
         g.params()[node][key].clone()
+    }
+
+    #[test]
+    fn vary_lists_split_outside_brackets_and_refuse_empty_or_repeated_values() {
+        let (k, v) = parse_vary("voxelize.anchor_shift=[0,0,0], [1, 0,0]").unwrap();
+        assert_eq!(k, "voxelize.anchor_shift");
+        assert_eq!(v, ["[0,0,0]", "[1, 0,0]"]);
+        assert_eq!(parse_vary("shadow.samples=8,16").unwrap().1, ["8", "16"]);
+        for (bad, why) in [
+            ("shadow.samples=8,,16", "empty value"),
+            ("shadow.samples=", "empty value"),
+            ("shadow.samples=8,8", "lists `8` twice"),
+            ("voxelize.anchor_shift=[0,0", "unbalanced"),
+        ] {
+            let e = parse_vary(bad).unwrap_err().to_string();
+            assert!(e.contains("--vary") && e.contains(why), "{bad}: {e}");
+        }
+        let twice = vec![
+            ("shadow.samples".to_string(), vec!["8".to_string()]),
+            ("shadow.samples".to_string(), vec!["4".to_string()]),
+        ];
+        let e = check_vary(&twice).unwrap_err().to_string();
+        assert!(e.contains("varied twice"), "{e}");
     }
 
     #[test]

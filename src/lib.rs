@@ -135,9 +135,32 @@ pub fn apply_settings(g: &mut Graph, settings: &[String]) -> Result<(), Error> {
         g.replace_boxed(label, node)?;
     }
     for (k, v) in pairs.iter().filter(|(k, _)| !k.ends_with(".technique")) {
-        g.set_param(k, v).map_err(with_techniques)?;
+        g.set_param(k, v).map_err(|e| match other_technique_with(g, k) {
+            // `shadow.passes` with the gather in place: say which technique has it
+            Some(technique) => ParamError::InvalidValue {
+                key: k.to_string(),
+                value: v.to_string(),
+                reason: format!(
+                    "a parameter of the {technique} technique, not of {}; set {}.technique={technique} too",
+                    technique_name(g, k.split('.').next().unwrap_or("")).unwrap_or_default(),
+                    k.split('.').next().unwrap_or("")
+                ),
+            },
+            None => with_techniques(e),
+        })?;
     }
     Ok(())
+}
+
+/// For `LABEL.key` unknown to the node now in `LABEL`: the first other technique
+/// of that swappable node that has `key`.
+fn other_technique_with(g: &Graph, dotted: &str) -> Option<&'static str> {
+    let (label, key) = dotted.split_once('.')?;
+    let now = technique_name(g, label).ok()?;
+    let (_, names) = TECHNIQUES.iter().find(|(l, _)| *l == label)?;
+    names.iter().copied().find(|&name| {
+        name != now && technique_node(label, name).is_some_and(|n| n.params().get(key).is_some())
+    })
 }
 
 /// The technique name (as `--set LABEL.technique` takes it) of the node now in `label`.

@@ -286,12 +286,33 @@ fn run(cli: Cli) -> Result<(), Error> {
                     names.join(", ")
                 );
             }
-            if let serde_json::Value::Object(nodes) = g.params() {
+            let params = g.params();
+            if let serde_json::Value::Object(nodes) = &params {
                 for (label, p) in nodes {
                     if let serde_json::Value::Object(m) = p {
                         for (k, v) in m {
                             println!("{label}.{k} = {v}");
                         }
+                    }
+                }
+            }
+            // what the other techniques of each swappable node would add
+            for (label, names) in voxlight::TECHNIQUES {
+                let current = voxlight::technique_name(&g, label)?;
+                for name in names.iter().filter(|n| **n != current) {
+                    let Some(node) = voxlight::technique_node(label, name) else {
+                        continue;
+                    };
+                    let extra: Vec<String> = match node.params() {
+                        serde_json::Value::Object(m) => m
+                            .into_iter()
+                            .filter(|(k, _)| params[*label].get(k).is_none())
+                            .map(|(k, v)| format!("{label}.{k} = {v}"))
+                            .collect(),
+                        _ => Vec::new(),
+                    };
+                    if !extra.is_empty() {
+                        println!("with {label}.technique={name}, also: {}", extra.join(", "));
                     }
                 }
             }

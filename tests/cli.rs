@@ -630,3 +630,32 @@ fn a_full_disk_is_an_error_not_a_truncated_file() {
         assert!(!out.contains("wrote full"), "{args:?}: {out}");
     }
 }
+
+#[test]
+fn another_techniques_parameter_names_the_technique() {
+    let (ok, _, err) = voxlight(&["graph", "--set", "shadow.passes=3"]);
+    assert!(!ok);
+    assert!(
+        err.contains("a parameter of the smear technique, not of gather")
+            && err.contains("shadow.technique=smear"),
+        "{err}"
+    );
+    let (ok, _, err) = voxlight(&[
+        "graph",
+        "--set",
+        "shadow.technique=smear",
+        "--set",
+        "shadow.samples=4",
+    ]);
+    assert!(
+        !ok && err.contains("a parameter of the gather technique"),
+        "{err}"
+    );
+    let (ok, out, err) = voxlight(&["params"]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("with shadow.technique=smear, also: shadow.bias")
+            && out.contains("shadow.passes = 5"),
+        "{out}"
+    );
+}
