@@ -62,3 +62,41 @@ fn gpu_tonemap_matches_the_reference_tonemap() {
     println!("largest 8-bit difference between GPU and CPU tonemap: {worst}");
     assert!(worst <= 1, "{worst}");
 }
+
+#[test]
+fn the_largest_exposure_saturates_instead_of_overflowing() {
+    // at exposure 1e6 every lit pixel is past the curve's knee: white, not the
+    // black or noise that inf / inf gave
+    let gpu = voxlight::graph::Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let scene = voxlight::scene::Scene::builtin("cornell").unwrap();
+    let (w, h) = (64, 36);
+    let mut g = voxlight::standard_graph(&scene, w, h).unwrap();
+    voxlight::apply_settings(
+        &mut g,
+        &[
+            "voxelize.width=64".into(),
+            "voxelize.height=36".into(),
+            "tonemap.exposure=1e6".into(),
+        ],
+    )
+    .unwrap();
+    assert!(
+        voxlight::apply_settings(&mut g, &["tonemap.exposure=2e6".into()]).is_err(),
+        "past the limit"
+    );
+    let mut r = voxlight::Renderer::new(gpu, g, [w, h]).unwrap();
+    r.frame().unwrap();
+    let ldr = r.read_output().unwrap();
+    let hdr = r.read_hdr().unwrap();
+    let (mut lit, mut white) = (0, 0);
+    for (p, q) in hdr.chunks_exact(4).zip(ldr.chunks_exact(4)) {
+        for c in 0..3 {
+            if p[c] > 1e-4 {
+                lit += 1;
+                white += usize::from(q[c] == 255);
+            }
+        }
+    }
+    println!("exposure 1e6: {white} of {lit} lit channels white");
+    assert!(lit > 1000 && white == lit, "{white} of {lit}");
+}

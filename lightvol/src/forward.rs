@@ -104,8 +104,8 @@ impl Params for ForwardParams {
         if !(self.normal_offset >= 0.0 && self.normal_offset <= 8.0) {
             return Err("normal_offset must be in [0, 8]".into());
         }
-        if !(self.ambient >= 0.0 && self.ambient.is_finite()) {
-            return Err("ambient must be >= 0".into());
+        if !(self.ambient >= 0.0 && self.ambient <= 1e3) {
+            return Err("ambient must be in [0, 1000]".into());
         }
         if !(self.ao_strength >= 0.0 && self.ao_strength <= 4.0) {
             return Err("ao_strength must be in [0, 4]".into());

@@ -30,8 +30,8 @@ impl Default for TonemapParams {
 
 impl Params for TonemapParams {
     fn validate(&self) -> Result<(), String> {
-        if !(self.exposure > 0.0 && self.exposure.is_finite()) {
-            return Err("exposure must be positive".into());
+        if !(self.exposure > 0.0 && self.exposure <= 1e6) {
+            return Err("exposure must be in (0, 1e6]".into());
         }
         Ok(())
     }
@@ -40,7 +40,8 @@ impl Params for TonemapParams {
 /// The same curve on the CPU (linear in, display-referred linear out, before sRGB encoding).
 pub fn tonemap_cpu(c: [f32; 3], exposure: f32) -> [f32; 3] {
     c.map(|x| {
-        let x = (x * exposure).max(0.0);
+        // clamped far above where the curve reaches 1 (x = 7.24): no inf / inf
+        let x = (x * exposure).clamp(0.0, 1e4);
         ((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14)).clamp(0.0, 1.0)
     })
 }

@@ -8,9 +8,11 @@ use crate::{Image, RefError};
 /// exposure: display-referred linear in `[0, 1]`.
 pub fn filmic(x: f32, exposure: f32) -> f32 {
     let x = (x * exposure).max(0.0);
-    if !x.is_finite() {
-        return if x > 0.0 { 1.0 } else { 0.0 };
+    if x.is_nan() {
+        return 0.0;
     }
+    // clamped far above where the curve reaches 1 (x = 7.24): no inf / inf
+    let x = x.min(1e4);
     ((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14)).clamp(0.0, 1.0)
 }
 

@@ -60,8 +60,17 @@ impl Params for VoxelParams {
         if !(self.padding.is_finite() && self.padding >= 0.0) {
             return Err("padding must be finite and >= 0".into());
         }
-        if self.anchor_shift.iter().any(|e| !e.is_finite()) {
-            return Err("anchor_shift must be finite".into());
+        // the anchor moves the volume around the camera target: farther than the
+        // largest extent it covers would leave the scene out altogether
+        let reach = self.max_extent.iter().cloned().fold(0.0f32, f32::max);
+        if self
+            .anchor_shift
+            .iter()
+            .any(|e| !(e.is_finite() && e.abs() <= reach))
+        {
+            return Err(format!(
+                "anchor_shift components must be finite and within max_extent ({reach})"
+            ));
         }
         Ok(())
     }

@@ -11,7 +11,10 @@ fn vs_main(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
     return vec4<f32>(uv * 2.0 - 1.0, 0.0, 1.0);
 }
 
-fn filmic(x: vec3<f32>) -> vec3<f32> {
+// The curve reaches 1 at x = 7.24; x is clamped far above that (1e4) so that x * x
+// cannot overflow into inf / inf for a huge exposure or pixel.
+fn filmic(c: vec3<f32>) -> vec3<f32> {
+    let x = min(c, vec3<f32>(1e4));
     return saturate((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14));
 }
 
