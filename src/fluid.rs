@@ -89,7 +89,14 @@ pub fn scene_pour(scene: &Scene) -> Result<Sim, Error> {
             ),
         });
     }
-    let mut sim = Sim::new(params)?;
+    let mut sim = Sim::new(params).map_err(|e| Error::Arg {
+        name: "--scene",
+        reason: format!(
+            "the scene's bounds (size {:?}, centre {:?}) give no usable fluid grid: {e}",
+            b.extent(),
+            b.center()
+        ),
+    })?;
     sim.set_solid_scene(solid_scene(scene)?)?;
     let h = params.cell_size;
     let top = sim.frame().max_corner()[1];

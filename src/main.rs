@@ -221,6 +221,7 @@ fn run(cli: Cli) -> Result<(), Error> {
         } => {
             check_output("--output", &output, Some("png"), force)?;
             let mut r = frame.renderer()?;
+            probe_writable(&output)?;
             let t = r.frame()?;
             let px = r.read_output()?;
             write_png(&output, &px, frame.width, frame.height, force)?;
@@ -327,9 +328,12 @@ fn run(cli: Cli) -> Result<(), Error> {
             count("--frames", frames, 1)?;
             count("--warmup", warmup, 0)?;
             if let Some(path) = &json {
-                check_output("--json", path, None, force)?;
+                check_output("--json", path, Some("json"), force)?;
             }
             let mut r = frame.renderer()?;
+            if let Some(path) = &json {
+                probe_writable(path)?;
+            }
             let report = bench::bench(&mut r, &frame.scene, warmup, frames)?;
             let unit = if report.gpu_timestamps { "GPU" } else { "wall" };
             println!(
@@ -385,6 +389,8 @@ fn run(cli: Cli) -> Result<(), Error> {
             settings.target_rel_error = target;
             settings.seed = seed;
             settings.validate().map_err(cli_setting)?;
+            probe_writable(&output)?;
+            probe_writable(&png)?;
             let bar = indicatif::ProgressBar::new(1000);
             bar.set_style(
                 indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {percent}% {elapsed}")
@@ -512,7 +518,8 @@ fn run(cli: Cli) -> Result<(), Error> {
         } => {
             count("--steps", steps, 1)?;
             if let Some(path) = &json {
-                check_output("--json", path, None, force)?;
+                check_output("--json", path, Some("json"), force)?;
+                probe_writable(path)?;
             }
             let config = voxlight::flip::BenchConfig {
                 steps,
@@ -638,6 +645,15 @@ fn check_output(
         });
     }
     if let Some(ext) = ext {
+        let bare = path
+            .file_name()
+            .is_some_and(|n| n.to_string_lossy().eq_ignore_ascii_case(&format!(".{ext}")));
+        if bare {
+            return Err(Error::Arg {
+                name,
+                reason: format!("{} has no file name before .{ext}", path.display()),
+            });
+        }
         if !path
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case(ext))
@@ -654,6 +670,24 @@ fn check_output(
     }
     if path.exists() && !force {
         return Err(Error::Exists(path.to_path_buf()));
+    }
+    Ok(())
+}
+
+/// Finds out before the work, not after minutes of it, that `path` cannot be
+/// written: opens it without truncating (a file it had to create is removed again).
+fn probe_writable(path: &std::path::Path) -> Result<(), Error> {
+    let fresh = !path.exists();
+    std::fs::OpenOptions::new()
+        .append(true)
+        .create(true)
+        .open(path)
+        .map_err(|e| Error::Write {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })?;
+    if fresh {
+        let _ = std::fs::remove_file(path);
     }
     Ok(())
 }

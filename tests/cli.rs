@@ -107,7 +107,8 @@ fn smear_swaps_in_with_its_own_parameters() {
         "shadow.samples=16",
     ]);
     assert!(
-        !ok && err.contains("shadow.samples") && err.contains("shadow.passes"),
+        !ok && err.contains("shadow.samples")
+            && err.contains("of the gather technique, not of smear"),
         "{err}"
     );
     let (ok, _, err) = voxlight(&[
@@ -464,6 +465,21 @@ fn out_of_range_values_name_their_flag_and_create_nothing() {
             vec!["compare", "--vary", "fog.steps=4", "--out", f],
             "--out",
             "not a directory",
+        ),
+        (
+            vec!["bench", "--json", "b.txt"],
+            "--json",
+            "does not end in .json",
+        ),
+        (
+            vec!["render", "-o", ".png"],
+            "--output",
+            "no file name before .png",
+        ),
+        (
+            vec!["bench", "--json", "/no-such-dir/b.json"],
+            "/no-such-dir/b.json",
+            "No such file",
         ),
     ] {
         let (ok, _, err) = voxlight(&args);

@@ -29,6 +29,12 @@ pub enum GpuError {
         /// The driver's message.
         message: String,
     },
+    /// `WGPU_BACKEND` names no backend wgpu knows.
+    #[error(
+        "WGPU_BACKEND={0:?} names no backend; use vulkan, metal, dx12 or gl (a comma-separated \
+         list), or unset it"
+    )]
+    BadBackend(String),
     /// Reading a resource back failed.
     #[error("GPU readback failed: {0}")]
     Readback(String),
@@ -94,6 +100,12 @@ impl Gpu {
         // DX12). wgpu's GL backend is not used unless asked for: on Mesa's llvmpipe
         // it runs every node but the splat's 3D storage writes land in the wrong voxels.
         let forced = wgpu::Backends::from_env();
+        if let (Some(b), Ok(text)) = (forced, std::env::var("WGPU_BACKEND")) {
+            // wgpu reads an unknown name as no backend at all
+            if b.is_empty() {
+                return Err(GpuError::BadBackend(text));
+            }
+        }
         let tries = match forced {
             Some(b) => vec![b],
             None => vec![wgpu::Backends::PRIMARY],

@@ -8,6 +8,9 @@ use crate::{Camera, Material, Object, Scene, SceneError, Shape, Transform};
 type Result<T = ()> = std::result::Result<T, SceneError>;
 
 const AXES: [&str; 3] = ["x", "y", "z"];
+/// The farthest a camera position or target may lie from the origin along an
+/// axis: its distance is squared in f32 (3.4e38) when the view matrix is built.
+pub const MAX_CAMERA_COORDINATE: f32 = 1e15;
 
 fn finite(field: &str, v: f32) -> Result {
     if v.is_finite() {
@@ -110,6 +113,21 @@ fn check_camera(c: &Camera) -> Result {
     finite_n("camera.target", &c.target)?;
     finite("camera.fov", c.fov)?;
     finite_n("camera.up", &c.up)?;
+    // the view matrix squares these distances in f32
+    for (field, p) in [
+        ("camera.position", &c.position),
+        ("camera.target", &c.target),
+    ] {
+        if let Some(i) = (0..3).find(|&i| p[i].abs() > MAX_CAMERA_COORDINATE) {
+            return Err(SceneError::invalid(
+                field,
+                format!(
+                    "component {} is {:e}, farther than {MAX_CAMERA_COORDINATE:e} from the origin (the view math squares it in f32)",
+                    AXES[i], p[i]
+                ),
+            ));
+        }
+    }
     let dir = Vec3::from(c.target) - Vec3::from(c.position);
     if dir.length() < 1e-6 {
         return Err(SceneError::invalid(
@@ -151,7 +169,10 @@ fn check_transform(prefix: &str, t: &Transform) -> Result {
         if s.abs() < 1e-12 {
             return Err(SceneError::invalid(
                 field,
-                format!("components must be non-zero (component {} is 0)", AXES[i]),
+                format!(
+                    "components must be non-zero, at least 1e-12 in size (component {} is {s:e})",
+                    AXES[i]
+                ),
             ));
         }
     }
