@@ -264,7 +264,7 @@ fn build(
 pub fn compare(
     scene: &Scene,
     cfg: &CompareConfig,
-    mut gpu: Gpu,
+    gpu: Gpu,
     mut on_run: impl FnMut(&RunRecord),
 ) -> Result<Results, Error> {
     if cfg.frames == 0 {
@@ -323,13 +323,79 @@ pub fn compare(
     ref_images.insert("full_exr".into(), "reference.exr".into());
     ref_images.insert("direct".into(), "reference-direct.png".into());
 
-    let mut records = Vec::new();
-    let mut adapter = gpu.describe();
+    let mut results = Results {
+        scene: cfg.scene_name.clone(),
+        adapter: gpu.describe(),
+        width: cfg.width,
+        height: cfg.height,
+        frames: cfg.frames,
+        reference: ReferenceRecord {
+            settings: rs,
+            report: full_ref.report.clone(),
+            direct_report: direct_ref.report.clone(),
+            images: ref_images,
+        },
+        runs: Vec::new(),
+    };
+    let mut gpu = Some(gpu);
     for (id, run) in runs.iter().enumerate() {
+        // the report is rewritten after every run, so a run that fails (a resource
+        // past the device's limits, say) leaves the finished ones readable
+        let rec = measure_run(
+            scene,
+            cfg,
+            id,
+            run,
+            &mut gpu,
+            &full_ref,
+            &direct_ref,
+            exposure,
+        )
+        .map_err(|e| Error::Run {
+            id,
+            settings: run
+                .iter()
+                .map(|(k, v)| format!("{k}={v}"))
+                .collect::<Vec<_>>()
+                .join(" "),
+            out: out.clone(),
+            source: Box::new(e),
+        })?;
+        on_run(&rec);
+        results.runs.push(rec);
+        write_outputs(&results, out)?;
+    }
+    if let Some(g) = &gpu {
+        results.adapter = g.describe();
+    }
+    write_outputs(&results, out)?;
+    Ok(results)
+}
+
+/// One run of the sweep: its graph on the GPU (handed back in `gpu` when it
+/// succeeds), its timings, its errors against both references and its images.
+#[allow(clippy::too_many_arguments)]
+fn measure_run(
+    scene: &Scene,
+    cfg: &CompareConfig,
+    id: usize,
+    run: &[(String, String)],
+    gpu: &mut Option<Gpu>,
+    full_ref: &reference::Image,
+    direct_ref: &reference::Image,
+    exposure: f32,
+) -> Result<RunRecord, Error> {
+    let out = &cfg.out;
+    {
         let (g, _) = build(scene, cfg, run)?;
         let technique = technique_name(&g, "shadow")?;
-        let mut r = Renderer::new(gpu, g, [cfg.width, cfg.height])?;
-        adapter = r.gpu.describe();
+        let Some(device) = gpu.take() else {
+            return Err(Error::Arg {
+                name: "--vary",
+                reason: "the GPU was lost in an earlier run".into(),
+            });
+        };
+        let mut r = Renderer::new(device, g, [cfg.width, cfg.height])?;
         let report = bench(&mut r, &cfg.scene_name, cfg.warmup, cfg.frames)?;
         let full = rgb_of(&r.read_hdr()?);
         // the direct-light reference has neither the sky nor the fog
@@ -340,8 +406,8 @@ pub fn compare(
         r.frame()?;
         let direct = rgb_of(&r.read_hdr()?);
         let errors = RunErrors {
-            full: reference::metrics::compare(&full_ref, &full, exposure)?,
-            direct: reference::metrics::compare(&direct_ref, &direct, exposure)?,
+            full: reference::metrics::compare(full_ref, &full, exposure)?,
+            direct: reference::metrics::compare(direct_ref, &direct, exposure)?,
         };
         let mut images = BTreeMap::new();
         let render_name = format!("run{id:03}.png");
@@ -374,26 +440,9 @@ pub fn compare(
             images,
             params: report.params,
         };
-        on_run(&rec);
-        records.push(rec);
-        gpu = r.into_gpu();
+        *gpu = Some(r.into_gpu());
+        Ok(rec)
     }
-    let results = Results {
-        scene: cfg.scene_name.clone(),
-        adapter,
-        width: cfg.width,
-        height: cfg.height,
-        frames: cfg.frames,
-        reference: ReferenceRecord {
-            settings: rs,
-            report: full_ref.report.clone(),
-            direct_report: direct_ref.report.clone(),
-            images: ref_images,
-        },
-        runs: records,
-    };
-    write_outputs(&results, out)?;
-    Ok(results)
 }
 
 /// The chart of a result set: frame time against mean FLIP, one series per technique.

@@ -48,6 +48,19 @@ pub enum Error {
     /// The fluid solver rejected its setup.
     #[error(transparent)]
     Flip(#[from] voxlight_flip::FlipError),
+    /// One run of a `compare` sweep failed; the report written so far holds the
+    /// runs before it.
+    #[error("run {id} ({settings}) failed: {source}; {out} holds the {id} run(s) before it")]
+    Run {
+        /// The run's index.
+        id: usize,
+        /// Its settings, `key=value` separated by spaces.
+        settings: String,
+        /// The report's directory.
+        out: PathBuf,
+        /// What went wrong.
+        source: Box<Error>,
+    },
     /// An output file exists and overwriting was not asked for.
     #[error("{0} already exists; pass --force to overwrite it")]
     Exists(PathBuf),

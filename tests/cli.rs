@@ -675,3 +675,66 @@ fn another_techniques_parameter_names_the_technique() {
         "{out}"
     );
 }
+
+#[test]
+fn a_compare_run_that_fails_names_itself_and_keeps_the_runs_before_it() {
+    // 96 lights: the smear's occlusion buffer (one f32 per light and light-volume
+    // voxel, 320x180x8 at the default coverage) passes the 128 MiB storage-buffer
+    // limit, while the unshadowed splat before it runs
+    let dir = tmp("compare-fails");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let lights: Vec<String> = (0..96)
+        .map(|i| {
+            format!(
+                "(position: ({}, 1.5, 1.0), colour: (1, 1, 1), intensity: 0.05, radius: 3.0)",
+                (i % 12) as f32 - 6.0
+            )
+        })
+        .collect();
+    std::fs::write(
+        dir.join("many.ron"),
+        format!(
+            "(camera: (position: (0, 2, 10), target: (0, 1, 0)), lights: [{}], objects: [(shape: Box(size: (12, 0.5, 4)))])",
+            lights.join(", ")
+        ),
+    )
+    .unwrap();
+    let (ok, out) = voxlight_in(
+        &dir,
+        &[],
+        &[
+            "compare",
+            "many.ron",
+            "--width",
+            "32",
+            "--height",
+            "18",
+            "--frames",
+            "1",
+            "--warmup",
+            "0",
+            "--target",
+            "0.2",
+            "--cache",
+            "cache",
+            "--vary",
+            "shadow.technique=unshadowed,smear",
+            "--out",
+            "report",
+        ],
+    );
+    assert!(!ok, "{out}");
+    assert!(
+        out.contains("run 1 (shadow.technique=smear) failed")
+            && out.contains("holds the 1 run(s) before it"),
+        "{out}"
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report/results.json")).unwrap())
+            .unwrap();
+    let runs = report["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 1);
+    assert_eq!(runs[0]["technique"], "unshadowed");
+    assert!(dir.join("report/index.html").exists());
+}
