@@ -337,6 +337,9 @@ pub fn compare(
         },
         runs: Vec::new(),
     };
+    // a report with no runs yet: a first run that fails leaves a report that says so
+    // (and replaces a stale one in a directory reused with --force)
+    write_outputs(&results, out)?;
     let mut gpu = Some(gpu);
     for (id, run) in runs.iter().enumerate() {
         // the report is rewritten after every run, so a run that fails (a resource

@@ -27,8 +27,8 @@ fn write_err(path: &Path, e: impl std::fmt::Display) -> Error {
 
 /// The scene's geometry as FLIP collision, built on the CPU: each object's
 /// triangles, solid from every front-facing surface back by the object's
-/// voxel thickness along -z, which is how the voxelizer fills the world
-/// voxel grid. [`Sim::set_solid_scene`] rasterises it onto the grid and
+/// voxel thickness along -z (and, for a quad, from a back-facing one forward
+/// by it), which is how the voxelizer fills the world voxel grid. [`Sim::set_solid_scene`] rasterises it onto the grid and
 /// downsamples it ("downsample world voxel grid for collision"), again on
 /// every scroll or zoom.
 pub fn solid_scene(scene: &Scene) -> Result<SolidScene, Error> {
@@ -48,6 +48,8 @@ pub fn solid_scene(scene: &Scene) -> Result<SolidScene, Error> {
             solids = solids.with_surface(ThickSurface {
                 triangles,
                 thickness,
+                // a quad is single-sided: the voxelizer fills behind either side
+                open: matches!(scene.objects[i].shape, voxlight_scene::Shape::Quad { .. }),
             });
         }
     }

@@ -677,7 +677,8 @@ fn check_output(
 /// Finds out before the work, not after minutes of it, that `path` cannot be
 /// written: opens it without truncating (a file it had to create is removed again).
 fn probe_writable(path: &std::path::Path) -> Result<(), Error> {
-    let fresh = !path.exists();
+    // a dangling symlink is not fresh: removing it would delete the user's link
+    let fresh = std::fs::symlink_metadata(path).is_err();
     std::fs::OpenOptions::new()
         .append(true)
         .create(true)

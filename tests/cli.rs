@@ -738,3 +738,54 @@ fn a_compare_run_that_fails_names_itself_and_keeps_the_runs_before_it() {
     assert_eq!(runs[0]["technique"], "unshadowed");
     assert!(dir.join("report/index.html").exists());
 }
+
+#[cfg(target_os = "linux")]
+#[test]
+fn a_file_cut_short_by_a_size_limit_is_removed_and_an_unopenable_one_kept() {
+    let dir = tmp("size-limit");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    // a 2 KiB file-size limit (SIGXFSZ ignored, so the write fails with EFBIG)
+    // stops the PNG, some kilobytes, part way
+    let mut args = vec![
+        "-c".to_string(),
+        "trap '' XFSZ; ulimit -f 2; exec \"$0\" \"$@\"".to_string(),
+        env!("CARGO_BIN_EXE_voxlight").to_string(),
+        "render".into(),
+        "-o".into(),
+        "cut.png".into(),
+    ];
+    args.extend(SMALL.iter().map(|s| s.to_string()));
+    let out = Command::new("sh")
+        .current_dir(&dir)
+        .env("NODEVICE_SELECT", "1")
+        .args(&args)
+        .output()
+        .expect("runs");
+    let text = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{text}");
+    assert!(
+        text.contains("cannot write") && text.contains("cut.png"),
+        "{text}"
+    );
+    assert!(
+        !dir.join("cut.png").exists(),
+        "a truncated cut.png was left"
+    );
+    // a file that cannot even be opened for writing is left untouched
+    let kept = dir.join("kept.json");
+    std::fs::write(&kept, b"{}").unwrap();
+    let mut perms = std::fs::metadata(&kept).unwrap().permissions();
+    perms.set_readonly(true);
+    std::fs::set_permissions(&kept, perms).unwrap();
+    match voxlight::write_bytes(&kept, b"new") {
+        // refused (as any user but root is): the file is as it was
+        Err(e) => {
+            assert!(e.to_string().contains("kept.json"), "{e}");
+            assert_eq!(std::fs::read(&kept).unwrap(), b"{}");
+        }
+        // root may write a read-only file: then the write went through whole
+        Ok(()) => assert_eq!(std::fs::read(&kept).unwrap(), b"new"),
+    }
+    assert!(kept.exists(), "a file that could not be opened was removed");
+}

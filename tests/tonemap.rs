@@ -23,6 +23,12 @@ fn the_curve_is_narkowiczs_aces_fit() {
         assert_eq!(voxlight::reference::tonemap([x; 3], 1.0), [code; 3], "{x}");
     }
     assert_eq!(voxlight::reference::tonemap([0.0; 3], 1.0), [0; 3]);
+    // a NaN pixel is black on both sides, as the GPU's max(c, 0) makes it
+    assert_eq!(
+        voxlight::lightvol::tonemap_cpu([f32::NAN; 3], 1.0),
+        [0.0; 3]
+    );
+    assert_eq!(voxlight::reference::tonemap([f32::NAN; 3], 1.0), [0; 3]);
     // the fit tends to 2.51 / 2.43 > 1: clamped to white
     assert_eq!(voxlight::reference::tonemap([1e6; 3], 1.0), [255; 3]);
 }

@@ -140,32 +140,65 @@ pub struct Sphere {
 
 /// Triangles made solid the way the voxelizer fills the world voxel grid:
 /// from each front-facing surface (geometric normal towards +z, the camera
-/// side) back to `thickness` behind it along -z.
+/// side) back to `thickness` behind it along -z; for an `open` surface (a
+/// single-sided quad) a back-facing one fills `thickness` towards +z, behind
+/// it as well.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ThickSurface {
     /// World-space triangles, counter-clockwise seen from outside.
     pub triangles: Vec<[[f32; 3]; 3]>,
-    /// Depth filled behind each front-facing surface (> 0).
+    /// Depth filled behind each surface that fills (> 0).
     pub thickness: f32,
+    /// An open, single-sided surface: its back-facing triangles fill too.
+    #[serde(default)]
+    pub open: bool,
 }
 
 impl ThickSurface {
-    /// The front-facing triangles as (xy edge functions, plane) for the
-    /// column fill: returns `None` for back-facing or edge-on triangles.
-    fn front(t: &[[f32; 3]; 3]) -> Option<FrontTriangle> {
+    /// The triangles that fill, as (xy edge functions, plane) for the column
+    /// fill: the front-facing ones, and for an open surface the back-facing
+    /// ones too; `None` for the rest and for edge-on triangles.
+    fn filling(&self, t: &[[f32; 3]; 3]) -> Option<FrontTriangle> {
         let [a, b, c] = *t;
         // twice the signed xy area; > 0 for a normal towards +z
         let area = (b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]);
-        (area > 0.0).then_some(FrontTriangle { v: *t, area })
+        if area > 0.0 {
+            Some(FrontTriangle {
+                v: *t,
+                area,
+                back: false,
+            })
+        } else if self.open && area < 0.0 {
+            // wound the other way round, so the edge functions hold inside
+            Some(FrontTriangle {
+                v: [a, c, b],
+                area: -area,
+                back: true,
+            })
+        } else {
+            None
+        }
     }
 }
 
 struct FrontTriangle {
     v: [[f32; 3]; 3],
     area: f32,
+    /// A back-facing triangle of an open surface: it fills towards +z.
+    back: bool,
 }
 
 impl FrontTriangle {
+    /// The z interval a surface at depth `z` fills with `thickness`.
+    #[inline]
+    fn interval(&self, z: f32, thickness: f32) -> (f32, f32) {
+        if self.back {
+            (z, z + thickness)
+        } else {
+            (z - thickness, z)
+        }
+    }
+
     /// Depth of the surface above (x, y), when the point projects inside.
     #[inline]
     fn depth_at(&self, x: f32, y: f32) -> Option<f32> {
@@ -200,9 +233,12 @@ impl SolidShape {
                 d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < s.radius * s.radius
             }
             SolidShape::Surface(t) => t.triangles.iter().any(|tri| {
-                ThickSurface::front(tri)
-                    .and_then(|f| f.depth_at(p[0], p[1]))
-                    .is_some_and(|z| p[2] <= z && p[2] >= z - t.thickness)
+                t.filling(tri).is_some_and(|f| {
+                    f.depth_at(p[0], p[1]).is_some_and(|z| {
+                        let (lo, hi) = f.interval(z, t.thickness);
+                        p[2] >= lo && p[2] <= hi
+                    })
+                })
             }),
         }
     }
@@ -355,7 +391,7 @@ impl SolidScene {
             let SolidShape::Surface(t) = sh else {
                 continue;
             };
-            for f in t.triangles.iter().filter_map(ThickSurface::front) {
+            for f in t.triangles.iter().filter_map(|tri| t.filling(tri)) {
                 let lo = |a: usize| f.v.iter().map(|v| v[a]).fold(f32::INFINITY, f32::min);
                 let hi = |a: usize| f.v.iter().map(|v| v[a]).fold(f32::NEG_INFINITY, f32::max);
                 // sample index range whose centres can lie in [lo, hi]
@@ -370,7 +406,8 @@ impl SolidScene {
                         let Some(z) = f.depth_at(centre(i, 0), centre(j, 1)) else {
                             continue;
                         };
-                        for k in range(2, z - t.thickness, z) {
+                        let (zlo, zhi) = f.interval(z, t.thickness);
+                        for k in range(2, zlo, zhi) {
                             cov[i + fd[0] * (j + fd[1] * k)] = 1.0;
                         }
                     }
@@ -425,10 +462,12 @@ mod tests {
         let surf = ThickSurface {
             triangles: box_triangles(min, max),
             thickness: max[2] - min[2],
+            open: false,
         };
         let tilt = ThickSurface {
             triangles: tilted,
             thickness: 0.25,
+            open: false,
         };
         let scene = SolidScene {
             shapes: vec![
@@ -483,10 +522,45 @@ mod tests {
     }
 
     #[test]
+    fn an_open_surface_fills_behind_either_side_a_closed_one_only_its_front() {
+        // a quad in the plane z = 0 facing -z (wound clockwise seen from +z)
+        let quad = vec![
+            [[-0.5, -0.5, 0.0], [-0.5, 0.5, 0.0], [0.5, 0.5, 0.0]],
+            [[-0.5, -0.5, 0.0], [0.5, 0.5, 0.0], [0.5, -0.5, 0.0]],
+        ];
+        let frame = GridFrame::centred([8, 8, 8], 0.25, [0.0; 3]);
+        let solid = |open: bool| {
+            SolidScene {
+                samples_per_axis: 2,
+                ..SolidScene::new().with_surface(ThickSurface {
+                    triangles: quad.clone(),
+                    thickness: 0.5,
+                    open,
+                })
+            }
+            .rasterize(&frame)
+            .unwrap()
+        };
+        // closed, the back-facing quad fills nothing; open, it fills the half cell
+        // layers [0, 0.5] in z in front of it (cells 4 and 5 of 8 at 0.25)
+        assert_eq!(solid(false).count(), 0);
+        let open = solid(true);
+        assert_eq!(open.count(), 4 * 4 * 2);
+        assert!(open.get(3, 3, 4) && open.get(3, 3, 5) && !open.get(3, 3, 3) && !open.get(3, 3, 6));
+        let point = SolidShape::Surface(ThickSurface {
+            triangles: quad.clone(),
+            thickness: 0.5,
+            open: true,
+        });
+        assert!(point.contains([0.1, 0.1, 0.3]) && !point.contains([0.1, 0.1, -0.1]));
+    }
+
+    #[test]
     fn surface_with_bad_thickness_or_vertex_is_a_typed_error() {
         let mut t = ThickSurface {
             triangles: vec![[[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]],
             thickness: 0.0,
+            open: false,
         };
         let frame = GridFrame::centred([8, 8, 8], 0.25, [0.0; 3]);
         let err = SolidScene::new()

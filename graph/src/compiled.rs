@@ -133,9 +133,10 @@ pub struct CompiledGraph {
     nodes: Vec<Box<dyn Node>>,
     resources: Resources,
     timer: Option<Timer>,
-    /// Nodes whose parameters changed since they were prepared (by index into
-    /// `nodes`): prepared again before the next frame.
-    stale: Vec<bool>,
+    /// Each node's parameters when it was last prepared successfully (`Null`
+    /// after a failed prepare): a node whose parameters differ is prepared again
+    /// before the next frame.
+    prepared: Vec<serde_json::Value>,
 }
 
 impl CompiledGraph {
@@ -202,7 +203,7 @@ impl CompiledGraph {
         let resources = Resources { map };
 
         let mut g = CompiledGraph {
-            stale: vec![false; nodes.len()],
+            prepared: vec![serde_json::Value::Null; nodes.len()],
             timer,
             plan,
             nodes,
@@ -220,6 +221,9 @@ impl CompiledGraph {
         let decl = &self.plan.decls[self.plan.order[k]];
         let node = &mut self.nodes[k];
         let label = node.label().to_string();
+        // until it succeeds, the node counts as unprepared (a failed prepare may
+        // have replaced part of what it had built)
+        self.prepared[k] = serde_json::Value::Null;
         let guard = Scopes::push(&gpu.device);
         let res = node.prepare(&PrepareCtx {
             device: &gpu.device,
@@ -234,7 +238,7 @@ impl CompiledGraph {
                 message: e.to_string(),
             });
         }
-        self.stale[k] = false;
+        self.prepared[k] = node.params();
         Ok(())
     }
 
@@ -249,10 +253,12 @@ impl CompiledGraph {
     }
 
     /// Records, submits and waits for one frame; returns its timings. Nodes whose
-    /// parameters changed since the last frame are prepared again first.
+    /// parameters changed since they were prepared are prepared again first; if
+    /// that fails, the error comes back and the next frame tries again (set the
+    /// parameter back to recover).
     pub fn run(&mut self, gpu: &Gpu) -> Result<FrameTimings, GraphError> {
         for k in 0..self.nodes.len() {
-            if self.stale[k] {
+            if self.nodes[k].params() != self.prepared[k] {
                 self.prepare(gpu, k)?;
             }
         }
@@ -351,10 +357,10 @@ impl CompiledGraph {
                 serde_json::Value::String(s) => s.clone(),
                 other => other.to_string(),
             });
-            (declare(n), old, n.params())
+            (declare(n), old)
         });
         crate::graph::set_param(&mut self.nodes, dotted, value)?;
-        let (Some(i), Some((decl, old, params))) = (find(&self.nodes), before) else {
+        let (Some(i), Some((decl, old))) = (find(&self.nodes), before) else {
             return Ok(());
         };
         if decl != declare(self.nodes[i].as_ref()) {
@@ -368,9 +374,7 @@ impl CompiledGraph {
                 reason: "changes the node's resources; set it before the graph is compiled".into(),
             });
         }
-        if self.nodes[i].params() != params {
-            self.stale[i] = true;
-        }
+        // a changed node is prepared again before the next frame (`run`)
         Ok(())
     }
 

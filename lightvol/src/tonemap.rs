@@ -41,7 +41,9 @@ impl Params for TonemapParams {
 pub fn tonemap_cpu(c: [f32; 3], exposure: f32) -> [f32; 3] {
     c.map(|x| {
         // clamped far above where the curve reaches 1 (x = 7.24): no inf / inf
-        let x = (x * exposure).clamp(0.0, 1e4);
+        // NaN maps to 0 as on the GPU (`max`), which clamp would keep as NaN
+        #[allow(clippy::manual_clamp)]
+        let x = (x * exposure).max(0.0).min(1e4);
         ((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14)).clamp(0.0, 1.0)
     })
 }

@@ -7,12 +7,10 @@ use crate::{Image, RefError};
 /// The pipeline's filmic curve (Narkowicz's ACES fit) on one channel, after
 /// exposure: display-referred linear in `[0, 1]`.
 pub fn filmic(x: f32, exposure: f32) -> f32 {
-    let x = (x * exposure).max(0.0);
-    if x.is_nan() {
-        return 0.0;
-    }
-    // clamped far above where the curve reaches 1 (x = 7.24): no inf / inf
-    let x = x.min(1e4);
+    // NaN maps to 0 (`max`), and the input is clamped far above where the curve
+    // reaches 1 (x = 7.24): no inf / inf
+    #[allow(clippy::manual_clamp)]
+    let x = (x * exposure).max(0.0).min(1e4);
     ((x * (2.51 * x + 0.03)) / (x * (2.43 * x + 0.59) + 0.14)).clamp(0.0, 1.0)
 }
 
@@ -53,12 +51,23 @@ fn check_len(image: &Image) -> Result<(), RefError> {
 /// limit); on an error a partly written regular file is removed, so nothing
 /// truncated is left behind. `path` may also be a device such as `/dev/stdout`.
 pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), RefError> {
-    std::fs::write(path, bytes).map_err(|e| {
+    use std::io::Write;
+    // a file that cannot be opened (read-only, say) is left as it is
+    let mut f = std::fs::File::create(path).map_err(|e| RefError::io(path, e))?;
+    // what was opened and truncated, and then not fully written, goes
+    let written = f.write_all(bytes).and_then(|()| match f.sync_all() {
+        // devices such as /dev/stdout cannot be synced; their writes went through
+        Err(e) if e.kind() == std::io::ErrorKind::InvalidInput => Ok(()),
+        r => r,
+    });
+    if let Err(e) = written {
+        drop(f);
         if std::fs::symlink_metadata(path).is_ok_and(|m| m.is_file()) {
             let _ = std::fs::remove_file(path);
         }
-        RefError::io(path, e)
-    })
+        return Err(RefError::io(path, e));
+    }
+    Ok(())
 }
 
 /// Encodes `image` as `format` in memory, then [`write_file`]s it: an encoder

@@ -62,14 +62,13 @@ impl Params for VoxelParams {
         }
         // the anchor moves the volume around the camera target: farther than the
         // largest extent it covers would leave the scene out altogether
-        let reach = self.max_extent.iter().cloned().fold(0.0f32, f32::max);
-        if self
-            .anchor_shift
-            .iter()
-            .any(|e| !(e.is_finite() && e.abs() <= reach))
-        {
+        if let Some(a) = (0..3).find(|&a| {
+            let e = self.anchor_shift[a];
+            !(e.is_finite() && e.abs() <= self.max_extent[a])
+        }) {
             return Err(format!(
-                "anchor_shift components must be finite and within max_extent ({reach})"
+                "anchor_shift[{a}] must be finite and within max_extent[{a}] ({})",
+                self.max_extent[a]
             ));
         }
         Ok(())
