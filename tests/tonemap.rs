@@ -41,23 +41,7 @@ fn gpu_tonemap_matches_the_reference_tonemap() {
         let b = voxlight::reference::filmic(x, 1.3);
         assert!((a - b).abs() < 1e-6, "{x}: {a} vs {b}");
     }
-    let gpu = voxlight::graph::Gpu::new().unwrap_or_else(|e| panic!("{e}"));
-    let scene = voxlight::scene::Scene::builtin("cornell").unwrap();
-    let (w, h) = (64, 36);
-    let mut g = voxlight::standard_graph(&scene, w, h).unwrap();
-    voxlight::apply_settings(
-        &mut g,
-        &[
-            "voxelize.width=64".into(),
-            "voxelize.height=36".into(),
-            "tonemap.exposure=1.3".into(),
-        ],
-    )
-    .unwrap();
-    let mut r = voxlight::Renderer::new(gpu, g, [w, h]).unwrap();
-    r.frame().unwrap();
-    let ldr = r.read_output().unwrap();
-    let hdr = r.read_hdr().unwrap();
+    let (hdr, ldr) = frame("1.3");
     let mut worst = 0i32;
     for (p, q) in hdr.chunks_exact(4).zip(ldr.chunks_exact(4)) {
         let cpu = voxlight::reference::tonemap([p[0], p[1], p[2]], 1.3);
@@ -73,27 +57,14 @@ fn gpu_tonemap_matches_the_reference_tonemap() {
 fn the_largest_exposure_saturates_instead_of_overflowing() {
     // at exposure 1e6 every lit pixel is past the curve's knee: white, not the
     // black or noise that inf / inf gave
-    let gpu = voxlight::graph::Gpu::new().unwrap_or_else(|e| panic!("{e}"));
-    let scene = voxlight::scene::Scene::builtin("cornell").unwrap();
-    let (w, h) = (64, 36);
-    let mut g = voxlight::standard_graph(&scene, w, h).unwrap();
-    voxlight::apply_settings(
-        &mut g,
-        &[
-            "voxelize.width=64".into(),
-            "voxelize.height=36".into(),
-            "tonemap.exposure=1e6".into(),
-        ],
-    )
-    .unwrap();
+    let mut g =
+        voxlight::standard_graph(&voxlight::scene::Scene::builtin("cornell").unwrap(), 8, 8)
+            .unwrap();
     assert!(
         voxlight::apply_settings(&mut g, &["tonemap.exposure=2e6".into()]).is_err(),
         "past the limit"
     );
-    let mut r = voxlight::Renderer::new(gpu, g, [w, h]).unwrap();
-    r.frame().unwrap();
-    let ldr = r.read_output().unwrap();
-    let hdr = r.read_hdr().unwrap();
+    let (hdr, ldr) = frame("1e6");
     let (mut lit, mut white) = (0, 0);
     for (p, q) in hdr.chunks_exact(4).zip(ldr.chunks_exact(4)) {
         for c in 0..3 {
@@ -105,4 +76,25 @@ fn the_largest_exposure_saturates_instead_of_overflowing() {
     }
     println!("exposure 1e6: {white} of {lit} lit channels white");
     assert!(lit > 1000 && white == lit, "{white} of {lit}");
+}
+
+/// `cornell` at 64x36 (coverage too) with `tonemap.exposure`: the linear HDR frame
+/// (RGBA f32) and the tonemapped output (RGBA8 sRGB).
+fn frame(exposure: &str) -> (Vec<f32>, Vec<u8>) {
+    let gpu = voxlight::graph::Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let scene = voxlight::scene::Scene::builtin("cornell").unwrap();
+    let (w, h) = (64, 36);
+    let mut g = voxlight::standard_graph(&scene, w, h).unwrap();
+    voxlight::apply_settings(
+        &mut g,
+        &[
+            "voxelize.width=64".into(),
+            "voxelize.height=36".into(),
+            format!("tonemap.exposure={exposure}"),
+        ],
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let mut r = voxlight::Renderer::new(gpu, g, [w, h]).unwrap();
+    r.frame().unwrap();
+    (r.read_hdr().unwrap(), r.read_output().unwrap())
 }

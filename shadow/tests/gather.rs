@@ -6,9 +6,8 @@
 
 mod common;
 
-use glam::Vec3;
 use voxlight_graph::{texel::decode_f16, Gpu};
-use voxlight_lightvol::{voxel_centre, SH0};
+use voxlight_lightvol::SH0;
 use voxlight_pyramid::PYRAMID;
 use voxlight_scene::{Scene, Sun};
 use voxlight_shadow::{gather_cpu, gather_node, trilinear, GatherParams};
@@ -53,23 +52,17 @@ fn check(gpu: &Gpu, scene: &Scene, params: &GatherParams) -> (f32, f32, usize, u
         |q: [f32; 3]| (1.0 - frac) * trilinear(&a, asize, q) + frac * trilinear(&b, bsize, q);
     let light = lights(scene)[0];
     let (mut worst, mut sum, mut n, mut dark) = (0.0f32, 0.0f32, 0usize, 0usize);
-    for i in 0..size.iter().product::<u32>() {
+    let vis = common::visibility_from_sh0(&sh0, size, &placement, &light, 1);
+    for (i, &got) in vis.iter().enumerate() {
+        if got.is_nan() {
+            continue;
+        }
+        let i = i as u32;
         let id = [
             i % size[0],
             (i / size[0]) % size[1],
             i / (size[0] * size[1]),
         ];
-        let p = voxel_centre(&placement, size, id);
-        let falloff = if light.radiance_kind[3] > 0.5 {
-            1.0
-        } else {
-            let lp = Vec3::from_slice(&light.position_radius[..3]);
-            1.0 - (lp - p).length() / light.position_radius[3]
-        };
-        if falloff < 0.05 {
-            continue;
-        }
-        let got = sh0[i as usize * 4 + 1] / (light.radiance_kind[1] * falloff);
         let uvw = id.map(|v| v as f32 + 0.5);
         let uvw = [0, 1, 2].map(|k| uvw[k] / size[k] as f32);
         let want = gather_cpu(params, uvw, to_light(&placement, &light, uvw), sample);

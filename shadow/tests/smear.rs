@@ -55,26 +55,7 @@ fn run_between(
         .map(|(l, light)| {
             // one light: its green channel; several: light l's own channel
             let ch = if lights.len() == 1 { 1 } else { l };
-            (0..size.iter().product::<u32>())
-                .map(|i| {
-                    let id = [
-                        i % size[0],
-                        (i / size[0]) % size[1],
-                        i / (size[0] * size[1]),
-                    ];
-                    let p = voxel_centre(&placement, size, id);
-                    let falloff = if light.radiance_kind[3] > 0.5 {
-                        1.0
-                    } else {
-                        let lp = Vec3::from_slice(&light.position_radius[..3]);
-                        1.0 - (lp - p).length() / light.position_radius[3]
-                    };
-                    if falloff < 0.05 {
-                        return f32::NAN;
-                    }
-                    sh0[i as usize * 4 + ch] / (light.radiance_kind[ch] * falloff)
-                })
-                .collect()
+            common::visibility_from_sh0(&sh0, size, &placement, light, ch)
         })
         .collect();
     Run {

@@ -48,6 +48,21 @@ fn voxelize(gpu: &Gpu, scene: &Scene, w: u32, h: u32) -> (Vec<f32>, Placement) {
     (mrt, placement)
 }
 
+/// The coverage pixels whose centres lie inside `[-half, half]` in world x and y,
+/// a pixel clear of that square's edge.
+fn pixels_within(placement: &Placement, w: u32, h: u32, half: f32) -> Vec<(u32, u32)> {
+    let px = placement.extent.x / w as f32;
+    let py = placement.extent.y / h as f32;
+    (0..h)
+        .flat_map(|y| (0..w).map(move |x| (x, y)))
+        .filter(|&(x, y)| {
+            let wx = placement.origin.x + (x as f32 + 0.5) * px;
+            let wy = placement.origin.y + (y as f32 + 0.5) * py;
+            wx.abs() <= half - px && wy.abs() <= half - py
+        })
+        .collect()
+}
+
 /// Slice `k` of pixel (x, y) in the MRT read-back.
 fn slice(mrt: &[f32], w: u32, h: u32, x: u32, y: u32, k: usize) -> f32 {
     mrt[(((k / 4) * h as usize + y as usize) * w as usize + x as usize) * 4 + k % 4]
@@ -72,23 +87,14 @@ fn a_box_thinner_than_a_slice_adds_up_to_its_thickness_at_any_depth() {
         let (mrt, placement) = voxelize(&gpu, &scene, w, h);
         let want = thickness * 16.0 / placement.extent.z;
         assert!(want < 0.5, "the box is {want} slices deep");
-        let px = placement.extent.x / w as f32;
-        let py = placement.extent.y / h as f32;
         let mut checked = 0;
-        for y in 0..h {
-            for x in 0..w {
-                let wx = placement.origin.x + (x as f32 + 0.5) * px;
-                let wy = placement.origin.y + (y as f32 + 0.5) * py;
-                if wx.abs() > 1.0 - px || wy.abs() > 1.0 - py {
-                    continue;
-                }
-                let s: Vec<f32> = (0..16).map(|k| slice(&mrt, w, h, x, y, k)).collect();
-                let sum: f32 = s.iter().sum();
-                worst_sum = worst_sum.max((sum - want).abs() / want);
-                let most = s.iter().cloned().fold(0.0, f32::max);
-                worst_slice = worst_slice.max(most - want);
-                checked += 1;
-            }
+        for (x, y) in pixels_within(&placement, w, h, 1.0) {
+            let s: Vec<f32> = (0..16).map(|k| slice(&mrt, w, h, x, y, k)).collect();
+            let sum: f32 = s.iter().sum();
+            worst_sum = worst_sum.max((sum - want).abs() / want);
+            let most = s.iter().cloned().fold(0.0, f32::max);
+            worst_slice = worst_slice.max(most - want);
+            checked += 1;
         }
         assert!(checked > 100, "{checked} pixels");
     }
@@ -213,26 +219,17 @@ fn a_quad_turned_away_still_fills_its_thickness_behind_it() {
         let (mrt, placement) = voxelize(&gpu, &scene, w, h);
         let want = coverage_cpu_facing(0.3, t, 1.0, &placement, !turned);
         assert!(want.iter().sum::<f32>() > 0.5, "{want:?}");
-        let px = placement.extent.x / w as f32;
-        let py = placement.extent.y / h as f32;
         let mut checked = 0;
-        for y in 0..h {
-            for x in 0..w {
-                let wx = placement.origin.x + (x as f32 + 0.5) * px;
-                let wy = placement.origin.y + (y as f32 + 0.5) * py;
-                if wx.abs() > 0.6 - px || wy.abs() > 0.6 - py {
-                    continue;
-                }
-                for (k, want) in want.iter().enumerate() {
-                    let got = slice(&mrt, w, h, x, y, k);
-                    worst = worst.max((got - want).abs());
-                    assert!(
-                        (got - want).abs() < 2e-3,
-                        "turned {turned}, pixel ({x}, {y}) slice {k}: {got} vs {want}"
-                    );
-                }
-                checked += 1;
+        for (x, y) in pixels_within(&placement, w, h, 0.6) {
+            for (k, want) in want.iter().enumerate() {
+                let got = slice(&mrt, w, h, x, y, k);
+                worst = worst.max((got - want).abs());
+                assert!(
+                    (got - want).abs() < 2e-3,
+                    "turned {turned}, pixel ({x}, {y}) slice {k}: {got} vs {want}"
+                );
             }
+            checked += 1;
         }
         assert!(checked > 20, "{checked} pixels");
     }

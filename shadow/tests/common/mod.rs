@@ -2,9 +2,12 @@
 // each test binary uses its own subset of the helpers
 #![allow(dead_code)]
 
+use glam::Vec3;
 use voxlight_graph::{texel::decode_f16, wgpu, CompiledGraph, Gpu, Graph, Node};
+use voxlight_lightvol::voxel_centre;
 use voxlight_pyramid::{PyramidNode, PYRAMID};
 use voxlight_scene::Scene;
+use voxlight_voxel::gpu::LightGpu;
 use voxlight_voxel::{Placement, SceneNode, VoxelizeNode};
 
 /// scene -> voxelize -> pyramid -> `node`, the coverage `width` x `height` (R32F
@@ -59,4 +62,36 @@ pub fn pyramid_level(
     };
     assert_eq!(v.len(), texels, "mip {mip}");
     (v, s)
+}
+
+/// The visibility of `light` at every light-volume voxel of a `size` volume, recovered
+/// from the SH0 read back (RGBA, x fastest): channel `ch` over the light's radiance
+/// and falloff there. NaN where the falloff is below 0.05 (too faint to measure).
+pub fn visibility_from_sh0(
+    sh0: &[f32],
+    size: [u32; 3],
+    placement: &Placement,
+    light: &LightGpu,
+    ch: usize,
+) -> Vec<f32> {
+    (0..size.iter().product::<u32>())
+        .map(|i| {
+            let id = [
+                i % size[0],
+                (i / size[0]) % size[1],
+                i / (size[0] * size[1]),
+            ];
+            let p = voxel_centre(placement, size, id);
+            let falloff = if light.radiance_kind[3] > 0.5 {
+                1.0
+            } else {
+                let lp = Vec3::from_slice(&light.position_radius[..3]);
+                1.0 - (lp - p).length() / light.position_radius[3]
+            };
+            if falloff < 0.05 {
+                return f32::NAN;
+            }
+            sh0[i as usize * 4 + ch] / (light.radiance_kind[ch] * falloff)
+        })
+        .collect()
 }
