@@ -133,10 +133,10 @@ pub struct CompiledGraph {
     nodes: Vec<Box<dyn Node>>,
     resources: Resources,
     timer: Option<Timer>,
-    /// Each node's parameters when it was last prepared successfully (`Null`
-    /// after a failed prepare): a node whose parameters differ is prepared again
+    /// Nodes to prepare again before the next frame (by index into `nodes`): their
+    /// parameters changed since their last prepare, or it failed
     /// before the next frame.
-    prepared: Vec<serde_json::Value>,
+    stale: Vec<bool>,
 }
 
 impl CompiledGraph {
@@ -203,7 +203,7 @@ impl CompiledGraph {
         let resources = Resources { map };
 
         let mut g = CompiledGraph {
-            prepared: vec![serde_json::Value::Null; nodes.len()],
+            stale: vec![true; nodes.len()],
             timer,
             plan,
             nodes,
@@ -221,9 +221,9 @@ impl CompiledGraph {
         let decl = &self.plan.decls[self.plan.order[k]];
         let node = &mut self.nodes[k];
         let label = node.label().to_string();
-        // until it succeeds, the node counts as unprepared (a failed prepare may
-        // have replaced part of what it had built)
-        self.prepared[k] = serde_json::Value::Null;
+        // until it succeeds the node stays stale: a failed prepare may have
+        // replaced part of what it had built
+        self.stale[k] = true;
         let guard = Scopes::push(&gpu.device);
         let res = node.prepare(&PrepareCtx {
             device: &gpu.device,
@@ -238,7 +238,7 @@ impl CompiledGraph {
                 message: e.to_string(),
             });
         }
-        self.prepared[k] = node.params();
+        self.stale[k] = false;
         Ok(())
     }
 
@@ -258,7 +258,7 @@ impl CompiledGraph {
     /// parameter back to recover).
     pub fn run(&mut self, gpu: &Gpu) -> Result<FrameTimings, GraphError> {
         for k in 0..self.nodes.len() {
-            if self.nodes[k].params() != self.prepared[k] {
+            if self.stale[k] {
                 self.prepare(gpu, k)?;
             }
         }
@@ -350,14 +350,16 @@ impl CompiledGraph {
     pub fn set_param(&mut self, dotted: &str, value: &str) -> Result<(), ParamError> {
         let (label, key) = dotted.split_once('.').unwrap_or((dotted, ""));
         let find = |nodes: &[Box<dyn Node>]| nodes.iter().position(|n| n.label() == label);
-        // the old value in the form set_param parses: strings bare, the rest as JSON
-        let before = find(&self.nodes).map(|i| {
-            let n = self.nodes[i].as_ref();
-            let old = n.params().get(key).map(|v| match v {
+        // a parameter's value in the form set_param parses: strings bare, the rest as JSON
+        let value_of = |n: &dyn Node| {
+            n.params().get(key).map(|v| match v {
                 serde_json::Value::String(s) => s.clone(),
                 other => other.to_string(),
-            });
-            (declare(n), old)
+            })
+        };
+        let before = find(&self.nodes).map(|i| {
+            let n = self.nodes[i].as_ref();
+            (declare(n), value_of(n))
         });
         crate::graph::set_param(&mut self.nodes, dotted, value)?;
         let (Some(i), Some((decl, old))) = (find(&self.nodes), before) else {
@@ -375,6 +377,9 @@ impl CompiledGraph {
             });
         }
         // a changed node is prepared again before the next frame (`run`)
+        if value_of(self.nodes[i].as_ref()) != old {
+            self.stale[i] = true;
+        }
         Ok(())
     }
 
