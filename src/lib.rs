@@ -2,9 +2,12 @@
 //! 2011) as a render graph of swappable nodes, on wgpu.
 //!
 //! The standard frame ([`standard_graph`]) is
-//! `scene -> voxelize -> pyramid -> shadow (splat + gather) -> forward -> fog -> tonemap`.
-//! Every node lives in its own crate and is re-exported here; [`Renderer`] compiles
-//! the graph for a GPU and turns frames into images, and [`bench`](mod@bench) times them.
+//! `scene -> voxelize -> pyramid -> shadow (splat + gather) -> forward -> fog -> tonemap`,
+//! with the `sky` sweep between `pyramid` and `forward` when `forward.skylight` is on.
+//! Each technique's crate provides its nodes (`voxel`: scene and voxelize; `pyramid`;
+//! `shadow`: the gather, the smear and the sky sweep; `lightvol`: splat, forward, fog
+//! and tonemap), re-exported here; [`Renderer`] compiles the graph for a GPU and turns
+//! frames into images, and [`bench`](mod@bench) times them.
 
 #![warn(missing_docs)]
 

@@ -608,12 +608,12 @@ fn main() -> ExitCode {
     }
 }
 
-/// A count flag that must be at least 1, checked before any GPU work.
 /// The most frames (or steps) a command runs: more would only be a typo, and the
 /// timings of each are kept in memory.
 const MAX_COUNT: usize = 1_000_000;
 
-/// `n` must lie in `min..=MAX_COUNT`.
+/// A count flag (`--frames`, `--warmup`, `--steps`) must lie in `min..=MAX_COUNT`;
+/// checked before any GPU work.
 fn count(name: &'static str, n: usize, min: usize) -> Result<(), Error> {
     if n < min {
         return Err(Error::Arg {

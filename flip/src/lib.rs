@@ -40,8 +40,8 @@
 //!   the same order as the scalar code, so results are bit-identical
 //!   either way; [`SimParams::simd`] turns them off for A/B timing.
 //! * Collision comes from a solid occupancy grid: downsampled from a finer
-//!   coverage grid ([`downsample_coverage`]) or rasterised from boxes and
-//!   spheres ([`SolidScene`]).
+//!   coverage grid ([`downsample_coverage`]) or rasterised on the CPU from
+//!   boxes, spheres and thick triangle surfaces ([`SolidScene`]).
 //!
 //! Entry points: [`Sim`] (with [`SimParams`]), ready-made scenes in
 //! [`scenes`], [`plot_particles`], [`front_position`] and [`bench_report`].

@@ -110,7 +110,7 @@ fn hydrostatic_rest_stays_still_and_keeps_volume() {
         "mean speed {m:e} >= 1e-3 sqrt(gH) = {:e}",
         1e-3 * scale
     );
-    // the limit above; and, as a guard against slow spurious currents it
+    // the limit above (1e-3 sqrt(gH) at the end); and, as a guard against slow spurious currents it
     // would let through, the worst mean speed over the whole run (measured 8e-9)
     assert!(
         worst < 1e-6 * scale,

@@ -8,8 +8,10 @@ use crate::slot::{kind, Slot};
 /// One pass (or a few tightly coupled passes) of the frame.
 ///
 /// The life of a node: [`declare`](Node::declare) (pure, may run many times),
-/// [`prepare`](Node::prepare) once after the graph allocated its resources,
-/// then [`record`](Node::record) once per frame.
+/// [`prepare`](Node::prepare) after the graph allocated its resources, and again
+/// before the next frame whenever [`CompiledGraph::set_param`](crate::CompiledGraph::set_param)
+/// changed one of the node's parameters (so it must rebuild whatever it made from
+/// them, not add to it), then [`record`](Node::record) once per frame.
 pub trait Node: Send {
     /// Unique label within a graph, e.g. `"voxelize"`. Also the prefix of its
     /// parameters: `--set voxelize.width=320`.

@@ -29,7 +29,8 @@ pub const SCATTER_BLUR: TextureSlot = Slot::new("scatter_blur");
 #[serde(deny_unknown_fields)]
 pub struct FogParams {
     /// The talk's "foginess" slider: scales the scene's `fog_density` (extinction per
-    /// world unit). 0 turns the pass into a copy.
+    /// world unit). At 0 the pass only composites the transparent layers (a copy
+    /// where there are none).
     pub foginess: f32,
     /// Rows of the march (the talk: 160p); the width follows the output's aspect
     /// ratio. Never more than the output's rows.

@@ -54,9 +54,11 @@ pub const HDR_TARGET: voxlight_graph::TextureNeeds =
 
 /// Splat shader body (needs a visibility term appended).
 pub const SPLAT_WGSL: &str = include_str!("shaders/splat.wgsl");
-/// Forward shading shader body (needs the common WGSL before it and an AO term after).
+/// Forward shading shader body (needs the common WGSL before it, and an AO term and a
+/// skylight term after it: [`AO_WGSL`] or [`AO_OFF_WGSL`], [`SKYLIGHT_WGSL`] or
+/// [`SKYLIGHT_OFF_WGSL`]).
 pub const FORWARD_WGSL: &str = include_str!("shaders/forward.wgsl");
-/// The forward pass's world-space AO term (`sky_visibility`), sampling the pyramid.
+/// The forward pass's world-space AO term (`ao_visibility`), sampling the pyramid.
 pub const AO_WGSL: &str = include_str!("shaders/ao.wgsl");
 /// The forward pass's AO term when AO is off.
 pub const AO_OFF_WGSL: &str = include_str!("shaders/ao_off.wgsl");

@@ -338,10 +338,13 @@ pub fn volume_desc(scale: f32) -> TextureDesc {
 }
 
 /// CPU version of the splat at world point `p`: returns (SH0 rgb, SH1 xyzw) given a
-/// visibility function `vis(light_index) -> [0, 1]`.
+/// visibility function `vis(light_index) -> [0, 1]`. Where every light's visibility is
+/// 0, SH1 is the same mean taken without visibility, so that it still points at the
+/// lights; SH0 saturates at 65504, the largest RGBA16F value.
 pub fn splat_cpu(lights: &[LightGpu], p: Vec3, vis: impl Fn(usize) -> f32) -> ([f32; 3], [f32; 4]) {
     let luma = Vec3::new(0.2126, 0.7152, 0.0722);
     let (mut sh0, mut dir, mut wsum, mut fsum) = (Vec3::ZERO, Vec3::ZERO, 0.0f32, 0.0f32);
+    let (mut dir_u, mut wsum_u, mut fsum_u) = (Vec3::ZERO, 0.0f32, 0.0f32);
     for (i, l) in lights.iter().enumerate() {
         let lp = Vec3::from_slice(&l.position_radius[..3]);
         let (falloff, to_light) = if l.radiance_kind[3] > 0.5 {
@@ -361,13 +364,19 @@ pub fn splat_cpu(lights: &[LightGpu], p: Vec3, vis: impl Fn(usize) -> f32) -> ([
         dir += w * falloff * to_light;
         wsum += w;
         fsum += w * falloff;
+        let wu = rad.dot(luma) * falloff;
+        dir_u += wu * falloff * to_light;
+        wsum_u += wu;
+        fsum_u += wu * falloff;
     }
     let sh1 = if wsum > 1e-8 {
         (dir / wsum).extend(fsum / wsum).to_array()
+    } else if wsum_u > 1e-8 {
+        (dir_u / wsum_u).extend(fsum_u / wsum_u).to_array()
     } else {
         [0.0; 4]
     };
-    (sh0.to_array(), sh1)
+    (sh0.min(Vec3::splat(65504.0)).to_array(), sh1)
 }
 
 /// World position of the centre of light-volume voxel `id` in a volume of `size`.

@@ -193,3 +193,23 @@ fn a_light_on_a_voxel_centre_splats_finite_values() {
     // vector times a falloff of 1); the falloff itself is 1
     assert!(close(sh1[i * 4 + 3], 1.0), "sh1.w {}", sh1[i * 4 + 3]);
 }
+
+#[test]
+fn a_light_brighter_than_half_floats_saturates_sh0_instead_of_overflowing() {
+    let device = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let scene = scene_with(vec![PointLight {
+        position: [0.3, 0.2, 0.1],
+        colour: [1.0, 0.5, 0.25],
+        intensity: 1e6,
+        radius: 3.0,
+    }]);
+    let (sh0, sh1, _, _) = splat(&device, &scene);
+    let top = sh0.iter().cloned().fold(0.0f32, f32::max);
+    println!("a light of intensity 1e6: largest SH0 value {top}");
+    assert!(
+        sh0.iter().chain(&sh1).all(|v| v.is_finite()),
+        "non-finite values in the light volume"
+    );
+    // near the light the sum is far past RGBA16F's largest value, 65504
+    assert_eq!(top, 65504.0);
+}

@@ -10,7 +10,8 @@ use voxlight_pyramid::{LEVELS, PYRAMID};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GatherParams {
-    /// Taps toward the light (talk: `const int samples = 24`).
+    /// Samples of the march toward the light, counting the one at the voxel itself:
+    /// `samples - 1` coverage taps (talk: `const int samples = 24`).
     pub samples: u32,
     /// Longest march, in volume texture space (talk: `const float max_length = .875`).
     pub max_length: f32,

@@ -8,7 +8,7 @@ mod common;
 
 use glam::Vec3;
 use voxlight_graph::{texel::decode_f16, Gpu};
-use voxlight_lightvol::{voxel_centre, SH0};
+use voxlight_lightvol::{splat_cpu, voxel_centre, SH0, SH1};
 use voxlight_pyramid::PYRAMID;
 use voxlight_scene::{Scene, Sun};
 use voxlight_shadow::{smear_cpu, smear_node, smear_visibility, toward, trilinear, SmearParams};
@@ -268,4 +268,43 @@ fn smear_shadows_the_slab_and_lights_beside_it() {
         "behind the slab: visibility mean {mean}, up to {max}"
     );
     assert!(min > 0.99, "beside the slab: visibility down to {min}");
+}
+
+#[test]
+fn fully_shadowed_voxels_keep_the_light_direction_in_sh1() {
+    // Behind the slab the smear leaves visibility 0, so SH0 is 0 there. SH1 must
+    // still point at the light: the forward pass multiplies trilinear samples of the
+    // two, and a zero SH1 would square the fade from a lit voxel into a dark one.
+    let gpu = gpu();
+    let scene = Scene::builtin("slab").unwrap();
+    let node = smear_node(SmearParams::default()).unwrap();
+    let (g, placement) = common::graph(&gpu, &scene, node, [320, 176], &[]);
+    let outputs = [SH0.name(), SH1.name()];
+    let size = g.plan(&outputs).unwrap().sizes[SH0.name()];
+    let mut cg = g.compile(&gpu, &outputs).unwrap_or_else(|e| panic!("{e}"));
+    cg.run(&gpu).unwrap();
+    let sh0 = decode_f16(&cg.read_texture(&gpu, SH0, 0).unwrap());
+    let sh1 = decode_f16(&cg.read_texture(&gpu, SH1, 0).unwrap());
+    let lights = lights(&scene);
+    let (mut dark, mut worst) = (0, 0.0f32);
+    for z in 0..size[2] {
+        for y in 0..size[1] {
+            for x in 0..size[0] {
+                let i = ((z * size[1] + y) * size[0] + x) as usize;
+                let p = voxel_centre(&placement, size, [x, y, z]);
+                let (_, want) = splat_cpu(&lights, p, |_| 0.0);
+                let reach = Vec3::new(want[0], want[1], want[2]).length();
+                if sh0[i * 4..i * 4 + 3].iter().any(|&v| v != 0.0) || reach < 0.05 {
+                    continue;
+                }
+                dark += 1;
+                for c in 0..4 {
+                    worst = worst.max((sh1[i * 4 + c] - want[c]).abs());
+                }
+            }
+        }
+    }
+    println!("{dark} fully shadowed voxels; SH1 off the unshadowed mean by at most {worst:.2e}");
+    assert!(dark > 10, "only {dark} fully shadowed voxels");
+    assert!(worst < 5e-3, "SH1 of a fully shadowed voxel off by {worst}");
 }

@@ -55,9 +55,15 @@ fn shade(in: VsOut, front: bool) -> vec4<f32> {
     let len = length(sh1.xyz);
     if (len > 1e-5) {
         let l = sh1.xyz / len;
-        let h = normalize(l + v);
-        // sh1.w: the lights' mean falloff, so one light gives sh0 * falloff * lobe
-        specular = sh0 * sh1.w * pow(max(dot(n, h), 0.0), fwd[0].x) * f32(dot(n, l) > 0.0);
+        // l + v is 0 where the light is exactly behind the surface from the eye:
+        // normalize would give NaN there, and NaN times the dot(n, l) gate stays NaN
+        let hv = l + v;
+        let hl = length(hv);
+        if (hl > 1e-6 && dot(n, l) > 0.0) {
+            let h = hv / hl;
+            // sh1.w: the lights' mean falloff, so one light gives sh0 * falloff * lobe
+            specular = sh0 * sh1.w * pow(max(dot(n, h), 0.0), fwd[0].x);
+        }
     }
     let albedo = o.albedo_alpha.rgb;
     let colour = albedo * (diffuse + frame.sky.rgb * fwd[0].z * sky_visibility(in.world, n)) + o.emissive_specular.w * specular + o.emissive_specular.rgb;

@@ -24,6 +24,10 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     var dir = vec3<f32>(0.0);
     var wsum = 0.0;
     var fsum = 0.0;
+    // the same means without visibility, for a voxel every light's shadow blacks out
+    var dir_u = vec3<f32>(0.0);
+    var wsum_u = 0.0;
+    var fsum_u = 0.0;
     for (var i = 0u; i < frame.counts.x; i++) {
         let light = lights[i];
         var falloff = 1.0;
@@ -55,11 +59,24 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         dir += w * falloff * to_light_world;
         wsum += w;
         fsum += w * falloff;
+        let wu = dot(radiance, LUMA) * falloff;
+        dir_u += wu * falloff * to_light_world;
+        wsum_u += wu;
+        fsum_u += wu * falloff;
     }
+    // Where every light is fully shadowed SH0 is 0, but SH1 still gets the lights'
+    // direction: the forward pass multiplies trilinear samples of the two, and a zero
+    // SH1 would make the light fall off as (1 - t)^2 instead of (1 - t) between a lit
+    // voxel and this one.
     var sh1 = vec4<f32>(0.0);
     if (wsum > 1e-8) {
         sh1 = vec4<f32>(dir / wsum, fsum / wsum);
+    } else if (wsum_u > 1e-8) {
+        sh1 = vec4<f32>(dir_u / wsum_u, fsum_u / wsum_u);
     }
+    // RGBA16F saturates at 65504; past it the store would give inf, and inf times a
+    // zero weight in the filtering or a zero dot product NaN
+    sh0 = min(sh0, vec3<f32>(65504.0));
     textureStore(sh0_out, id, vec4<f32>(sh0, 1.0));
     textureStore(sh1_out, id, sh1);
 }
