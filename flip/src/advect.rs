@@ -172,27 +172,57 @@ impl Collider<'_> {
         (next, hit)
     }
 
-    /// A move that ends in a solid: clamps it back into the previous cell
-    /// axis by axis (sliding along the wall) until it ends outside solids,
-    /// or cancels it.
+    /// A move that ends in (or passes through) a solid: clamps it back into
+    /// the previous cell along as few axes as unblock it, trying first the
+    /// face the move crossed last (the one through which it entered the
+    /// solid), so a particle sliding along a wall keeps its motion along the
+    /// wall; cancels the move if no clamp unblocks it. Returns the move and,
+    /// per axis, the wall side hit (only the clamped axes: free slip).
     #[cold]
     #[inline(never)]
-    fn slide(&self, prev: [f32; 3], mut next: [f32; 3]) -> ([f32; 3], [i8; 3]) {
-        let mut hit = [0i8; 3];
+    fn slide(&self, prev: [f32; 3], next: [f32; 3]) -> ([f32; 3], [i8; 3]) {
+        // the axes whose cell changed, latest face crossing first
+        let mut axes = [(0.0f32, 0usize); 3];
+        let mut n = 0;
         for a in 0..3 {
             let pc = ffloor(prev[a]);
             if ffloor(next[a]) != pc {
-                hit[a] = if next[a] > prev[a] { 1 } else { -1 };
-                next[a] = next[a].clamp(pc + MARGIN, pc + 1.0 - MARGIN);
-                if !self.blocked(prev, next) {
-                    break;
-                }
+                let face = pc.max(ffloor(next[a]));
+                axes[n] = ((face - prev[a]) / (next[a] - prev[a]), a);
+                n += 1;
             }
         }
-        if self.blocked(prev, next) {
-            next = prev;
+        let axes = &mut axes[..n];
+        axes.sort_by(|x, y| y.0.total_cmp(&x.0));
+        let clamp = |mask: u32| {
+            let mut q = next;
+            let mut hit = [0i8; 3];
+            for (k, &(_, a)) in axes.iter().enumerate() {
+                if mask & (1 << k) != 0 {
+                    let pc = ffloor(prev[a]);
+                    hit[a] = if next[a] > prev[a] { 1 } else { -1 };
+                    q[a] = next[a].clamp(pc + MARGIN, pc + 1.0 - MARGIN);
+                }
+            }
+            (q, hit)
+        };
+        // one axis, then two, then all: masks over `axes` by popcount, each in
+        // the order of the latest crossing
+        let masks: &[u32] = match n {
+            0 => &[],
+            1 => &[0b1],
+            2 => &[0b01, 0b10, 0b11],
+            _ => &[0b001, 0b010, 0b100, 0b011, 0b101, 0b110, 0b111],
+        };
+        for &m in masks {
+            let (q, hit) = clamp(m);
+            if !self.blocked(prev, q) {
+                return (q, hit);
+            }
         }
-        (next, hit)
+        // nothing unblocks it: stay, and stop along every axis it tried to cross
+        let all = (1u32 << n) - 1;
+        (prev, clamp(all).1)
     }
 
     /// Keeps `next` a margin away from the solid faces of its cell.
@@ -484,5 +514,43 @@ mod tests {
         // three axes: (5, 1, 0) -> (6, 2, 1) crosses only fluid cells
         let (q, _) = col.resolve([5.8, 1.7, 0.9], [6.1, 2.2, 1.3]);
         assert_eq!(q, [6.1, 2.2, 1.3]);
+    }
+
+    #[test]
+    fn a_landing_across_a_cell_face_keeps_its_motion_along_the_floor() {
+        // a floor row j = 0 in an 8x4x2 box; a move from (5.95, 1.05) down and to
+        // the right ends in the floor cell (6, 0). Only y may be clamped: the
+        // particle slides on to x = 6.05 and loses only its downward velocity
+        let dims = [8, 4, 2];
+        let mut cells = vec![CellType::Fluid; 64];
+        for i in 0..8 {
+            for k in 0..2 {
+                cells[cell_index(dims, i, 0, k)] = CellType::Solid;
+            }
+        }
+        let col = Collider {
+            dims,
+            shape: StencilShape::new(dims),
+            cells: &cells,
+            closed: true,
+        };
+        let (q, hit) = col.resolve([5.95, 1.05, 0.5], [6.05, 0.95, 0.5]);
+        assert_eq!(q[0], 6.05, "x clamped: {q:?}");
+        assert!((q[1] - (1.0 + MARGIN)).abs() < 1e-6, "{q:?}");
+        assert_eq!(hit, [0, -1, 0]);
+        // an isolated solid cell entered across a corner: the face crossed last
+        // (here x, at 0.5 of the move; y at 0.25) is the one clamped
+        let mut cells = vec![CellType::Fluid; 64];
+        cells[cell_index(dims, 4, 1, 0)] = CellType::Solid;
+        let col = Collider {
+            dims,
+            shape: StencilShape::new(dims),
+            cells: &cells,
+            closed: true,
+        };
+        let (q, hit) = col.resolve([3.9, 2.05, 0.5], [4.1, 1.85, 0.5]);
+        assert!((q[0] - (4.0 - MARGIN)).abs() < 1e-6, "{q:?}");
+        assert_eq!(q[1], 1.85);
+        assert_eq!(hit, [1, 0, 0]);
     }
 }

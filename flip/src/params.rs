@@ -203,7 +203,9 @@ pub struct SimParams {
     /// Rest particle count per cell, used by the volume estimate
     /// [`crate::Sim::fluid_volume`]. Default 8.
     pub particles_per_cell: f32,
-    /// Layers of velocity extrapolation beyond the fluid. Default 2.
+    /// Layers of velocity extrapolation beyond the fluid, at least. Default 2.
+    /// A substep that moves a particle more cells than this reach (minus one)
+    /// extrapolates as far as it moves ([`crate::StepStats::extrapolation_layers`]).
     pub extrapolation_layers: u32,
     /// Water only: volume correction strength kappa. Where the particle
     /// density ([`crate::Sim::density_field`]) exceeds

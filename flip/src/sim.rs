@@ -64,6 +64,9 @@ pub struct StepStats {
     pub substeps: u32,
     /// Length of each substep (s).
     pub substep_dt: f64,
+    /// Layers of velocity extrapolation each substep used: at least
+    /// [`SimParams::extrapolation_layers`], more where a substep moves farther.
+    pub extrapolation_layers: u32,
     /// Pressure solve of the last substep.
     pub pressure: SolveStats,
     /// PCG iterations summed over substeps.
@@ -429,14 +432,26 @@ impl Sim {
         let cfl_dt = self.params.cfl * self.frame.cell_size / umax.max(1e-6);
         let n = ((dt / cfl_dt).ceil() as u32).clamp(1, self.params.max_substeps);
         let sub = dt as f64 / n as f64;
+        // The advection samples the grid velocity up to a substep's move away from
+        // the fluid; beyond the extrapolated layers the velocity is 0 and a particle
+        // leaving the fluid there would stall. So a substep that moves more cells
+        // than the layers reach (a CFL above `extrapolation_layers - 1`, or a step
+        // cut short by `max_substeps`) extrapolates further, as far as the
+        // advection's longest split move (57 cells).
+        let reach = (umax as f64 * sub / self.frame.cell_size as f64).ceil();
+        let layers = self
+            .params
+            .extrapolation_layers
+            .max((reach.min(64.0) as u32).saturating_add(1));
         let mut stats = StepStats {
             substeps: n,
             substep_dt: sub,
+            extrapolation_layers: layers,
             ..Default::default()
         };
         for _ in 0..n {
             if dt > 0.0 {
-                self.substep(sub, &mut stats);
+                self.substep(sub, layers, &mut stats);
             }
         }
         stats.timings.total = ms(t0);
@@ -444,7 +459,7 @@ impl Sim {
         Ok(&self.last)
     }
 
-    fn substep(&mut self, dt: f64, stats: &mut StepStats) {
+    fn substep(&mut self, dt: f64, layers: u32, stats: &mut StepStats) {
         let mut tm = StageTimings::default();
         let t_all = Instant::now();
         let closed = self.params.boundary == Boundary::Closed;
@@ -505,18 +520,9 @@ impl Sim {
             || {
                 // face work is limited to the fluid's bounding box plus the
                 // extrapolation rings and one cell of stencil reach
-                let region = Region::around_fluid(
-                    dims,
-                    &self.cells,
-                    self.params.extrapolation_layers as usize + 2,
-                );
-                let (masks, plan) = ExtrapolationPlan::build(
-                    dims,
-                    &self.cells,
-                    closed,
-                    self.params.extrapolation_layers,
-                    &region,
-                );
+                let region = Region::around_fluid(dims, &self.cells, layers as usize + 2);
+                let (masks, plan) =
+                    ExtrapolationPlan::build(dims, &self.cells, closed, layers, &region);
                 // the Poisson matrix and its preconditioner need only the
                 // markers too
                 let sys = PoissonSystem::new(dims, &self.cells, closed);

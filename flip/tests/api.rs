@@ -389,3 +389,63 @@ fn switching_a_sim_to_gas_remarks_its_cells() {
         "air cells left in a gas sim"
     );
 }
+
+#[test]
+fn a_substep_longer_than_the_extrapolated_layers_still_moves_its_particles() {
+    // A small blob thrown down at 10 m/s, one substep per step (cfl 10): the substep
+    // moves 5.3 cells, past the 2 layers the velocity is extrapolated by default. The
+    // advection's midpoint lies outside them, so without a wider extrapolation it
+    // reads velocity 0 there and the blob does not move.
+    let params = SimParams {
+        cfl: 10.0,
+        max_substeps: 1,
+        centre: [0.0, 0.0, 0.0],
+        ..SimParams::water()
+    };
+    let h = params.cell_size;
+    let mut sim = Sim::new(params).unwrap();
+    let f = *sim.frame();
+    let mut ps = Particles::default();
+    for i in 0..4 {
+        for j in 0..4 {
+            for k in 0..4 {
+                let g = [
+                    30.25 + 0.5 * i as f32,
+                    20.25 + 0.5 * j as f32,
+                    3.25 + 0.5 * k as f32,
+                ];
+                ps.push(Particle {
+                    position: f.to_world(g),
+                    velocity: [0.0, -10.0, 0.0],
+                    ..Default::default()
+                });
+            }
+        }
+    }
+    assert_eq!(sim.add_particles(&ps), Ok(64));
+    let y0 = mean_y(&sim);
+    let dt = 1.0f32 / 60.0;
+    let s = *sim.step(dt).unwrap();
+    let moved = (mean_y(&sim) - y0) / h as f64;
+    let t = dt as f64;
+    let want = (-10.0 * t - 0.5 * 9.81 * t * t) / h as f64;
+    println!(
+        "one substep of {} s: moved {moved:.3} cells, free fall {want:.3}; {} extrapolation layers",
+        s.substep_dt, s.extrapolation_layers
+    );
+    assert_eq!(s.substeps, 1);
+    assert!(
+        s.extrapolation_layers >= 7,
+        "{} layers",
+        s.extrapolation_layers
+    );
+    assert!(
+        ((moved - want) / want).abs() < 0.02,
+        "moved {moved} cells, free fall {want}"
+    );
+}
+
+fn mean_y(sim: &Sim) -> f64 {
+    let p = sim.particles();
+    p.py.iter().map(|&y| y as f64).sum::<f64>() / p.len() as f64
+}

@@ -51,7 +51,7 @@ pub struct ForwardParams {
     pub specular_power: f32,
     /// Offset of the volume lookup along the normal, in light-volume voxels, so a
     /// surface is not shadowed by its own voxel. 0.25 measured best against the
-    /// reference on every built-in scene (`voxlight compare --vary
+    /// reference on `diorama` and `cornell` (`voxlight compare --vary
     /// forward.normal_offset=0,0.25,0.5,1,1.5`: diorama FLIP 0.20, 0.17, 0.22, 0.28,
     /// 0.34); larger offsets light surfaces from lights just in front of them from the
     /// wrong side.
@@ -121,8 +121,8 @@ impl Params for ForwardParams {
 }
 
 /// Default [`ForwardParams::ao_strength`]: off. On the built-in scenes, whose sky is
-/// dim, AO at 2 raised the error against the reference slightly (diorama FLIP 0.1699
-/// -> 0.1702, cornell 0.0713 -> 0.0728 at 160x90); on a sky-lit diorama (no point
+/// dim, AO at 2 raised the error against the reference slightly or left it (diorama
+/// FLIP 0.1701 -> 0.1704, cornell 0.0697 -> 0.0708 at 160x90); on a sky-lit diorama (no point
 /// lights, sky intensity 1) it lowered FLIP from 0.196 to 0.177 and RMSE from 0.086
 /// to 0.073 with `ao_bend` 0 (0.181 and 0.076 with the talk's 0.75) (README, "The
 /// frame": "The AO snippet's step").
