@@ -357,7 +357,12 @@ pub fn pcg_with(
     }
     // the max-norms skip NaN (as `f64::max` does), so a non-finite input
     // would otherwise read as a zero residual: report it unconverged
-    if !b.iter().chain(x.iter()).all(|v| v.is_finite()) {
+    if !b
+        .iter()
+        .chain(x.iter())
+        .chain(sys.diag.iter())
+        .all(|v| v.is_finite())
+    {
         stats.initial_residual = f64::NAN;
         stats.final_residual = f64::NAN;
         return stats;
@@ -450,10 +455,16 @@ fn pcg_small(
     for it in 1..=params.max_iterations {
         let st = apply(&s, &mut t);
         stats.iterations = it;
-        if st.abs() < 1e-300 {
+        // a finite s . As means a finite As (a non-finite entry times s_i != 0
+        // is non-finite, times 0 NaN), so r stays finite and its max-norm,
+        // which skips NaN, cannot read a breakdown as convergence
+        if st.abs() < 1e-300 || !st.is_finite() {
             break;
         }
         let alpha = sigma / st;
+        if !alpha.is_finite() {
+            break;
+        }
         for i in 0..n {
             xp[i] += alpha * s[i];
             r[i] -= alpha * t[i];
@@ -581,11 +592,12 @@ fn pcg_large(
     for it in 1..=params.max_iterations {
         sys.apply(&s, &mut t);
         let st = dot(&s, &t);
-        if st.abs() < 1e-300 {
+        let alpha = sigma / st;
+        // as in `pcg_small`: stop on a breakdown rather than read it as converged
+        if st.abs() < 1e-300 || !st.is_finite() || !alpha.is_finite() {
             stats.iterations = it;
             break;
         }
-        let alpha = sigma / st;
         zip_apply(x, &s, |xi, si| xi + alpha * si);
         zip_apply(&mut r, &t, |ri, ti| ri - alpha * ti);
         rn = max_abs(&r);

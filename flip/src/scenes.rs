@@ -100,9 +100,11 @@ impl DamBreak {
     pub fn build(&self) -> Result<Sim> {
         let m = self.tank_margin_cells;
         let d = self.dims;
+        // in u128, where no sum of these can overflow
+        let (mw, cw) = (m as u128, self.column_cells as u128);
         if self.column_cells == 0
-            || m + self.column_cells >= d[0].saturating_sub(m)
-            || m + 2 * self.column_cells > d[1].saturating_sub(m)
+            || mw + cw >= (d[0] as u128).saturating_sub(mw)
+            || mw + 2 * cw > (d[1] as u128).saturating_sub(mw)
         {
             return Err(FlipError::InvalidParameter {
                 name: "column_cells",
@@ -114,11 +116,11 @@ impl DamBreak {
         }
         let h = self.cell_size;
         let mut params = tank_params(self.params, d, h);
-        let count = self.lattice.iter().product::<usize>();
+        let count = particle_count(self.lattice, "lattice")?;
         params.max_particles = params.max_particles.max(count);
         // the rest density is the lattice's: 16384 particles over the
         // 12 x 24 x 8 column cells are 7.1 per cell, not the default 8
-        let column = (self.column_cells * 2 * self.column_cells * d[2]) as f64;
+        let column = self.column_cells as f64 * 2.0 * self.column_cells as f64 * d[2] as f64;
         params.particles_per_cell = (count as f64 / column) as f32;
         let mut sim = Sim::new(params)?;
         if m > 0 {
@@ -201,6 +203,19 @@ impl Default for HydrostaticTank {
     }
 }
 
+/// The particles of a `lattice`, at most 2^31 (32-bit particle indices);
+/// an error naming `name` otherwise.
+fn particle_count(lattice: [usize; 3], name: &'static str) -> Result<usize> {
+    lattice
+        .iter()
+        .try_fold(1usize, |a, &b| a.checked_mul(b))
+        .filter(|&c| c <= 1 << 31)
+        .ok_or(FlipError::InvalidParameter {
+            name,
+            reason: format!("a lattice of {lattice:?} particles is more than 2^31"),
+        })
+}
+
 impl HydrostaticTank {
     /// Fill depth in world units.
     pub fn depth(&self) -> f32 {
@@ -219,9 +234,17 @@ impl HydrostaticTank {
         }
         let mut params = tank_params(self.params, d, h);
         let n = self.per_axis;
-        params.particles_per_cell = (n * n * n) as f32;
-        let counts = [d[0] * n, self.fill_cells * n, d[2] * n];
-        params.max_particles = params.max_particles.max(counts.iter().product());
+        params.particles_per_cell = (n as f64).powi(3) as f32;
+        let per = |cells: usize| {
+            cells.checked_mul(n).ok_or(FlipError::InvalidParameter {
+                name: "per_axis",
+                reason: format!("{n} particles per cell axis overflow the lattice"),
+            })
+        };
+        let counts = [per(d[0])?, per(self.fill_cells)?, per(d[2])?];
+        params.max_particles = params
+            .max_particles
+            .max(particle_count(counts, "per_axis")?);
         let mut sim = Sim::new(params)?;
         let p = fill_box_lattice(
             [0.0; 3],

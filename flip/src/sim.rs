@@ -104,18 +104,29 @@ pub struct Sim {
     last: StepStats,
 }
 
-/// How far (cells) the grid's origin may scroll from the world origin.
-const SCROLL_LIMIT: u64 = 1 << 40;
+/// How far (cells) every cell of the grid may lie from the world origin.
+/// Particle positions are f32 world coordinates; at `2^13` cells out their
+/// rounding is at most `2^13 * 2^-24 = 4.9e-4` cell, half the advection's
+/// wall margin (`1e-3` cell). Farther out, rounding alone could put a
+/// particle resting on a wall into the wall.
+const GRID_LIMIT: u64 = 1 << 13;
 
-/// Whether a grid origin (cells) lies within [`SCROLL_LIMIT`].
-fn within_limit(origin_cell: i64) -> bool {
-    origin_cell.unsigned_abs() <= SCROLL_LIMIT
+/// Whether a grid box from `origin_cell` spanning `dims` cells lies within
+/// [`GRID_LIMIT`] on every axis.
+fn within_limit(origin_cell: [i64; 3], dims: [usize; 3]) -> bool {
+    (0..3).all(|a| {
+        let far = origin_cell[a].saturating_add(dims[a] as i64);
+        origin_cell[a].unsigned_abs() <= GRID_LIMIT && far.unsigned_abs() <= GRID_LIMIT
+    })
 }
 
 fn out_of_range(name: &'static str, v: impl std::fmt::Debug) -> FlipError {
     FlipError::InvalidParameter {
         name,
-        reason: format!("{v:?} moves the grid more than 2^40 cells from the world origin"),
+        reason: format!(
+            "{v:?} puts the grid more than 2^13 cells from the world origin, where \
+             f32 world positions are too coarse for the solver's wall margin"
+        ),
     }
 }
 
@@ -130,11 +141,12 @@ impl Sim {
         let frame = GridFrame::centred(params.dims, params.cell_size, params.centre);
         // the limit `scroll`, `track` and `set_cell_size` keep (a tiny cell size
         // puts even a modest centre past it)
-        if !frame.origin_cell.into_iter().all(within_limit) {
+        if !within_limit(frame.origin_cell, frame.dims) {
             return Err(FlipError::InvalidParameter {
                 name: "centre",
                 reason: format!(
-                    "{:?} at cell size {:e} puts the grid more than 2^40 cells from the world origin",
+                    "{:?} at cell size {:e} puts the grid more than 2^13 cells from the world \
+                     origin, where f32 world positions are too coarse for the solver's wall margin",
                     params.centre, params.cell_size
                 ),
             });
@@ -274,10 +286,13 @@ impl Sim {
     /// kept (those inside the grid, outside solids, under `max_particles`;
     /// no more than there is room for are drawn). Each call draws new
     /// samples: the `n`-th burst of a sim uses the emitter's seed mixed
-    /// with `n`, so repeated bursts from one emitter do not stack copies.
+    /// with `n + 1` (never the seed itself, which the same emitter added
+    /// with [`Sim::add_emitter`] streams from), so repeated bursts, and a
+    /// burst beside the continuous stream, do not stack copies.
     pub fn emit_burst(&mut self, emitter: &Emitter, count: usize) -> Result<usize> {
         emitter.validate()?;
-        let mut rng = Rng::new(emitter.seed ^ self.bursts.wrapping_mul(0xD1B5_4A32_D192_ED03));
+        let mix = (self.bursts + 1).wrapping_mul(0xD1B5_4A32_D192_ED03);
+        let mut rng = Rng::new(emitter.seed ^ mix);
         self.bursts += 1;
         let count = count.min(self.room());
         let mut v = Vec::with_capacity(count);
@@ -424,9 +439,20 @@ impl Sim {
             .filter(|e| e.emitter.rate > 0.0)
             .map(|e| e.emitter.max_speed())
             .fold(vmax, f32::max);
+        // vorticity confinement accelerates by epsilon |omega| cells/s^2 (N is
+        // unit), bounded here by the last substep's largest vorticity
+        let confinement = if gas && gp.vorticity > 0.0 {
+            let m = crate::forces::vorticity(&self.grid)
+                .par_iter()
+                .map(|o| (o[0] * o[0] + o[1] * o[1] + o[2] * o[2]).sqrt())
+                .reduce(|| 0.0, f64::max);
+            (gp.vorticity as f64 * m * self.frame.cell_size as f64) as f32
+        } else {
+            0.0
+        };
         let g = match self.params.kind {
             SimKind::Water => crate::util::len3(self.params.water.gravity),
-            SimKind::Gas => buoyancy,
+            SimKind::Gas => buoyancy + confinement,
         };
         let umax = vmax + g * dt;
         let cfl_dt = self.params.cfl * self.frame.cell_size / umax.max(1e-6);
@@ -667,7 +693,7 @@ impl Sim {
     pub fn track(&mut self, centre: [f32; 3]) -> Result<[i64; 3]> {
         check_finite3("centre", centre)?;
         let target = GridFrame::centred(self.frame.dims, self.frame.cell_size, centre);
-        if !target.origin_cell.into_iter().all(within_limit) {
+        if !within_limit(target.origin_cell, target.dims) {
             return Err(out_of_range("centre", centre));
         }
         let s: [i64; 3] =
@@ -679,16 +705,18 @@ impl Sim {
     }
 
     /// Scrolls the grid by whole cells (`shift`, grid axes). A shift that
-    /// would put the grid's origin beyond 2^40 cells from the world origin
-    /// is an error (world positions there are no longer f32-accurate
-    /// anyway).
+    /// would put any cell of the grid beyond 2^13 cells from the world
+    /// origin is an error: particle positions are f32 world coordinates,
+    /// too coarse there for the solver's wall margin.
     pub fn scroll(&mut self, shift: [i64; 3]) -> Result<()> {
         let mut origin = self.frame.origin_cell;
         for a in 0..3 {
             origin[a] = origin[a]
                 .checked_add(shift[a])
-                .filter(|&o| within_limit(o))
                 .ok_or_else(|| out_of_range("shift", shift))?;
+        }
+        if !within_limit(origin, self.frame.dims) {
+            return Err(out_of_range("shift", shift));
         }
         let d = self.frame.dims;
         let moved = |old: &[f64]| -> Vec<f64> {
@@ -737,12 +765,24 @@ impl Sim {
         let centre = self.frame.centre();
         let r = (cell_size / self.frame.cell_size) as f64;
         let frame = GridFrame::centred(self.frame.dims, cell_size, centre);
-        if !frame.origin_cell.into_iter().all(within_limit) {
+        if !within_limit(frame.origin_cell, frame.dims) {
             return Err(out_of_range("cell_size", cell_size));
+        }
+        // the same particles are the same water: their count per cell scales
+        // with the cell's volume, and must stay a usable density
+        let ppc = self.params.particles_per_cell as f64 * (r * r * r);
+        if !((1e-6..=1e9).contains(&ppc)) {
+            return Err(FlipError::InvalidParameter {
+                name: "cell_size",
+                reason: format!(
+                    "{cell_size:e} (from {:e}) scales particles_per_cell to {ppc:e}, outside [1e-6, 1e9]",
+                    self.frame.cell_size
+                ),
+            });
         }
         self.frame = frame;
         self.params.cell_size = cell_size;
-        self.params.particles_per_cell = (self.params.particles_per_cell as f64 * r * r * r) as f32;
+        self.params.particles_per_cell = ppc as f32;
         self.params.centre = self.frame.centre();
         self.warm.iter_mut().for_each(|w| *w = 0.0);
         if let Some(scene) = &self.solid_scene {

@@ -71,7 +71,10 @@ pub fn downsample_coverage(
     threshold: f32,
 ) -> Result<SolidGrid> {
     check_range("threshold", threshold, 0.0, 1.0)?;
-    let n: usize = fine_dims.iter().product();
+    let n = fine_dims
+        .iter()
+        .try_fold(1usize, |a, &b| a.checked_mul(b))
+        .ok_or_else(|| FlipError::Dimensions(format!("fine dims {fine_dims:?} overflow")))?;
     if coverage.len() != n {
         return Err(FlipError::LengthMismatch {
             name: "coverage",

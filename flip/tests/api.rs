@@ -74,21 +74,43 @@ fn bad_parameters_are_typed_errors() {
             ..
         })
     ));
-    // scrolling or tracking past 2^40 cells
+    // scrolling or tracking past 2^13 cells, where f32 world positions round by
+    // more than half the wall margin
     assert!(sim.scroll([i64::MAX, 0, 0]).is_err());
     assert!(sim.scroll([0, i64::MIN, 0]).is_err());
     assert!(sim.track([1e30, 0.0, 0.0]).is_err());
-    // a cell so small that the grid's centre lies past 2^40 cells
+    let far = sim
+        .scroll([8192, 0, 0])
+        .expect_err("a grid past 2^13 cells");
+    assert!(far.to_string().contains("2^13"), "{far}");
+    let origin = sim.frame().origin_cell;
+    let to_edge = 8192 - origin[0] - sim.frame().dims[0] as i64;
+    assert!(sim.scroll([to_edge, 0, 0]).is_ok(), "up to the limit");
+    assert!(sim.scroll([1, 0, 0]).is_err(), "one cell past the limit");
+    assert!(sim.scroll([-to_edge, 0, 0]).is_ok());
+    // a cell so small that the grid's centre lies past 2^13 cells
     assert!(sim.set_cell_size(1e-30).is_err());
     assert!(sim.scroll([3, -2, 1]).is_ok());
+    // centred on the origin a tiny cell keeps the grid within the limit, but
+    // would scale particles_per_cell to 0
+    let mut at0 = Sim::new(SimParams {
+        centre: [0.0; 3],
+        ..SimParams::water()
+    })
+    .unwrap();
+    let e = at0
+        .set_cell_size(1e-30)
+        .expect_err("particles_per_cell of 0");
+    assert!(e.to_string().contains("particles_per_cell"), "{e}");
+    assert!(at0.set_cell_size(1.0 / 24.0).is_ok());
     // ... refused when the sim is built that way too
     let e = Sim::new(SimParams {
         cell_size: 1e-30,
         ..SimParams::water()
     })
     .err()
-    .expect("a grid past 2^40 cells was built");
-    assert!(e.to_string().contains("2^40"), "{e}");
+    .expect("a grid past 2^13 cells was built");
+    assert!(e.to_string().contains("2^13"), "{e}");
     // sizes past what 32-bit particle indices, memory or a plot can hold
     assert!(bad(SimParams {
         max_particles: (1 << 31) + 1,
@@ -178,6 +200,22 @@ fn repeated_bursts_draw_new_particles_and_stop_at_the_cap() {
     pos.sort();
     pos.dedup();
     assert_eq!(pos.len(), 600, "the second burst repeated the first");
+    // the first burst of an emitter that also streams does not repeat its stream
+    let mut both = Sim::new(SimParams::water()).unwrap();
+    let mut stream = e.clone();
+    stream.rate = 600.0;
+    both.add_emitter(stream).unwrap();
+    assert_eq!(both.emit_burst(&e, 50), Ok(50));
+    both.step(1.0 / 60.0).unwrap();
+    let q = both.particles();
+    let mut at: Vec<[u32; 3]> = (0..q.len())
+        .map(|i| [q.px[i].to_bits(), q.py[i].to_bits(), q.pz[i].to_bits()])
+        .collect();
+    let n = at.len();
+    assert!(n > 50, "the stream spawned nothing");
+    at.sort();
+    at.dedup();
+    assert_eq!(at.len(), n, "the burst repeated the stream's particles");
     // no more than there is room for
     assert_eq!(sim.emit_burst(&e, usize::MAX), Ok(400));
     assert_eq!(sim.emit_burst(&e, 10), Ok(0));
@@ -200,6 +238,14 @@ fn pcg_reports_a_non_finite_right_hand_side_as_unconverged() {
     b[5] = 1.0;
     let s = pcg(&sys, &b, &mut x, &PressureParams::default());
     assert!(s.converged && s.final_residual.is_finite(), "{s:?}");
+    // the system's fields are public: a non-finite diagonal is unconverged too,
+    // not a NaN residual read as zero
+    let mut bad = sys.clone();
+    bad.diag[0] = f64::INFINITY;
+    let mut x = vec![0.0; bad.len()];
+    let s = pcg(&bad, &b, &mut x, &PressureParams::default());
+    assert!(!s.converged, "{s:?}");
+    assert_eq!(s.iterations, 0, "{s:?}");
 }
 
 #[test]
@@ -448,4 +494,39 @@ fn a_substep_longer_than_the_extrapolated_layers_still_moves_its_particles() {
 fn mean_y(sim: &Sim) -> f64 {
     let p = sim.particles();
     p.py.iter().map(|&y| y as f64).sum::<f64>() / p.len() as f64
+}
+
+#[test]
+fn scene_builders_refuse_sizes_that_overflow() {
+    use voxlight_flip::scenes::HydrostaticTank;
+    for sc in [
+        DamBreak {
+            tank_margin_cells: usize::MAX,
+            ..DamBreak::lbp2()
+        },
+        DamBreak {
+            column_cells: usize::MAX / 2,
+            ..DamBreak::lbp2()
+        },
+        DamBreak {
+            lattice: [1 << 32, 1 << 32, 1],
+            ..DamBreak::lbp2()
+        },
+    ] {
+        let e = sc
+            .build()
+            .err()
+            .expect("an overflowing dam break was built");
+        assert!(matches!(e, FlipError::InvalidParameter { .. }), "{e}");
+    }
+    let e = HydrostaticTank {
+        per_axis: 1 << 22,
+        ..HydrostaticTank::default()
+    }
+    .build()
+    .err()
+    .expect("an overflowing tank was built");
+    assert!(matches!(e, FlipError::InvalidParameter { .. }), "{e}");
+    let e = downsample_coverage(&[], [usize::MAX, 2, 1], [1, 1, 1], 0.5).unwrap_err();
+    assert!(matches!(e, FlipError::Dimensions(_)), "{e}");
 }

@@ -88,8 +88,40 @@ fn mesh_emitter_explodes_along_normals_and_particles_expire() {
         );
         assert!(p.px[i] >= 0.8 && p.px[i] <= 1.2 && p.pz[i] >= 0.05 && p.pz[i] <= 0.2);
     }
+    // every particle must go by expiring, not by leaving the box or the speed cap
+    let mut expired = 0;
     for _ in 0..10 {
-        sim.step(1.0 / 30.0).unwrap();
+        let s = sim.step(1.0 / 30.0).unwrap();
+        assert_eq!(
+            (s.removed.outside, s.removed.too_fast, s.removed.in_solid),
+            (0, 0, 0),
+            "removed other than by expiry"
+        );
+        expired += s.removed.expired;
     }
     assert_eq!(sim.particles().len(), 0, "lifetimes did not expire");
+    assert_eq!(expired, 500, "removed as expired");
+}
+
+#[test]
+fn strong_vorticity_confinement_takes_more_substeps() {
+    // The substep count must bound the confinement's acceleration (epsilon
+    // |omega|) as it bounds buoyancy; at epsilon 1000 it dominates
+    let mut sim = GasPlume::default().build().unwrap();
+    for _ in 0..30 {
+        sim.step(1.0 / 60.0).unwrap();
+    }
+    let mild = sim.step(1.0 / 60.0).unwrap().substeps;
+    let mut p = *sim.params();
+    p.gas.vorticity = 1000.0;
+    sim.set_params(p).unwrap();
+    let strong = sim.step(1.0 / 60.0).unwrap().substeps;
+    println!(
+        "substeps at epsilon {}: {mild}; at 1000: {strong}",
+        GasPlume::default().params.gas.vorticity
+    );
+    assert!(
+        strong > mild,
+        "{strong} substeps at epsilon 1000, {mild} before"
+    );
 }

@@ -120,13 +120,26 @@ fn mic0_needs_at_least_half_the_iterations_of_plain_cg() {
     };
     let mic = run(Preconditioner::default());
     let cg = run(Preconditioner::None);
+    // IC(0), tau = 0: the modified term's share. A wrong modified term would
+    // leave MIC(0) no better than this
+    let ic = run(Preconditioner::Mic0 {
+        tau: 0.0,
+        sigma: 0.25,
+    });
     println!(
-        "64x32x8, {n} fluid cells: MIC(0) {} iterations, plain CG {} iterations, ratio {:.2}",
+        "64x32x8, {n} fluid cells: MIC(0) {} iterations, IC(0) {}, plain CG {}, ratio {:.2}",
         mic.iterations,
+        ic.iterations,
         cg.iterations,
         cg.iterations as f64 / mic.iterations as f64
     );
-    assert!(mic.converged && cg.converged);
+    assert!(mic.converged && cg.converged && ic.converged);
+    assert!(
+        mic.iterations < ic.iterations,
+        "MIC(0) {} iterations, IC(0) {}: the modified term does not help",
+        mic.iterations,
+        ic.iterations
+    );
     assert!(
         cg.iterations >= 2 * mic.iterations,
         "MIC(0) {} vs CG {}",
@@ -201,4 +214,43 @@ fn projection_removes_divergence_to_1e5_relative_within_200_iterations() {
         );
     }
     println!("worst relative max-norm divergence {worst:.3e}, max iterations per solve {max_it}");
+}
+
+#[test]
+fn a_solve_past_the_parallel_threshold_is_bit_identical_on_1_and_2_threads() {
+    // 40x40x24 fluid cells open to air on every side: 38400 unknowns, past the
+    // 32768 from which the solver splits its products, dots and norms over threads
+    let dims = [40, 40, 24];
+    let cells = vec![CellType::Fluid; dims.iter().product()];
+    let sys = PoissonSystem::new(dims, &cells, false);
+    assert!(sys.len() > 32768, "{} unknowns", sys.len());
+    let mut rng = Rng::new(5);
+    let b: Vec<f64> = (0..sys.len())
+        .map(|_| rng.range(-1.0, 1.0) as f64)
+        .collect();
+    let solve = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut x = vec![0.0; sys.len()];
+            let s = pcg(&sys, &b, &mut x, &PressureParams::default());
+            (s, x)
+        })
+    };
+    let (s1, x1) = solve(1);
+    let (s2, x2) = solve(2);
+    println!(
+        "{} unknowns: {} iterations, residual {:e}",
+        sys.len(),
+        s1.iterations,
+        s1.final_residual
+    );
+    assert!(s1.converged, "{s1:?}");
+    assert_eq!(s1, s2);
+    assert!(
+        x1.iter().zip(&x2).all(|(a, b)| a.to_bits() == b.to_bits()),
+        "solutions differ between 1 and 2 threads"
+    );
 }
