@@ -64,6 +64,13 @@ pub struct SmearParams {
     pub strength: f32,
     /// Pyramid level sampled by the base pass (0 = 180p x 16).
     pub level: f32,
+    /// `max` only: how much of its coverage a sample loses over the march's whole
+    /// length, the talk's "the sampled values are biased by the smear distance, and
+    /// then min-blended": a sample `t` out counts `coverage - fade * t / max_length`,
+    /// so a shadow lightens with its distance from the occluder. Default 0 (by
+    /// measurement against the reference: README, "The smear"); 1 fades a sample at
+    /// the march's end to nothing.
+    pub fade: f32,
 }
 
 impl Default for SmearParams {
@@ -75,6 +82,7 @@ impl Default for SmearParams {
             combine: Combine::Max,
             strength: 1.0,
             level: 0.0,
+            fade: 0.0,
         }
     }
 }
@@ -99,6 +107,12 @@ impl Params for SmearParams {
         if !(self.level >= 0.0 && self.level <= (LEVELS - 1) as f32) {
             return Err(format!("level must be in [0, {}]", LEVELS - 1));
         }
+        if !(self.fade >= 0.0 && self.fade <= 64.0) {
+            return Err("fade must be in [0, 64]".into());
+        }
+        if self.fade > 0.0 && self.combine == Combine::Absorb {
+            return Err("fade applies to combine=max; with absorb it must be 0".into());
+        }
         Ok(())
     }
 }
@@ -109,6 +123,15 @@ impl SmearParams {
         self.max_length / (1u32 << self.passes.min(MAX_PASSES)) as f32
     }
 
+    /// Coverage lost per unit of texture-space distance (`fade / max_length`).
+    pub fn fade_rate(&self) -> f32 {
+        if self.combine == Combine::Max {
+            self.fade / self.max_length
+        } else {
+            0.0
+        }
+    }
+
     fn pass_uniform(&self, pass: u32, size: [u32; 3]) -> PassUniform {
         PassUniform {
             step: self.step(),
@@ -117,6 +140,7 @@ impl SmearParams {
             level: self.level,
             size,
             absorb: (self.combine == Combine::Absorb) as u32,
+            fade: [self.fade_rate(), 0.0, 0.0, 0.0],
         }
     }
 }
@@ -135,6 +159,8 @@ struct PassUniform {
     size: [u32; 3],
     /// 1 to sum (absorption), 0 for the max.
     absorb: u32,
+    /// x: coverage lost per unit of texture-space distance (max only).
+    fade: [f32; 4],
 }
 
 /// Pass p's offset in steps: 0 for the base pass, then 1, 2, 4, ...
@@ -385,6 +411,7 @@ pub fn smear_cpu(
     let inside = |q: [f32; 3]| q.iter().all(|c| (0.0..=1.0).contains(c));
     let step = params.step();
     let absorb = params.combine == Combine::Absorb;
+    let fade = params.fade_rate();
     let mut occlusion: Vec<f32> = (0..n)
         .map(|i| {
             let uvw = centre(i);
@@ -401,6 +428,8 @@ pub fn smear_cpu(
                     .sum::<f32>()
                     .sqrt();
                 occ *= len;
+            } else {
+                occ = (occ - fade * at).max(0.0);
             }
             occ
         })
@@ -414,7 +443,11 @@ pub fn smear_cpu(
             let q: [f32; 3] = std::array::from_fn(|a| uvw[a] + dir[a] * off);
             if lit && off < dist && inside(q) {
                 let far = trilinear(&prev, size, q);
-                *ei = if absorb { *ei + far } else { ei.max(far) };
+                *ei = if absorb {
+                    *ei + far
+                } else {
+                    ei.max(far - fade * off)
+                };
             }
         }
     }
@@ -475,7 +508,7 @@ mod tests {
             let q: [f32; 3] = std::array::from_fn(|a| uvw[a] + dir[a] * t);
             if t < dist && q.iter().all(|c| (0.0..=1.0).contains(c)) {
                 occ = match p.combine {
-                    Combine::Max => occ.max(coverage(q)),
+                    Combine::Max => occ.max(coverage(q) - p.fade_rate() * t),
                     Combine::Absorb => occ + coverage(q) * len,
                 };
             }
@@ -493,11 +526,16 @@ mod tests {
         };
         let size = [64, 8, 8];
         let light = point([63.5, 4.5, 4.5], 1000.0);
-        for combine in [Combine::Max, Combine::Absorb] {
+        for (combine, fade) in [
+            (Combine::Max, 0.0),
+            (Combine::Max, 0.8),
+            (Combine::Absorb, 0.0),
+        ] {
             let p = SmearParams {
                 passes: 4,
                 max_length: 0.5,
                 combine,
+                fade,
                 ..Default::default()
             };
             let e = smear_cpu(&p, &pl, &light, size, coverage);
@@ -549,6 +587,7 @@ mod tests {
             ("strength", "-1"),
             ("combine", "sum"),
             ("level", "9"),
+            ("fade", "-1"),
         ] {
             let e = s.set_param("shadow", k, v).unwrap_err().to_string();
             assert!(e.contains(&format!("shadow.{k}")), "{e}");

@@ -102,23 +102,25 @@ fn gpu() -> Gpu {
 fn smear_matches_its_passes_on_the_cpu() {
     let gpu = gpu();
     let scene = Scene::builtin("slab").unwrap();
-    for combine in ["max", "absorb"] {
+    for (combine, fade) in [("max", "0"), ("max", "0.6"), ("absorb", "0")] {
         let settings = [
             ("shadow.passes", "4"),
             ("shadow.combine", combine),
             ("shadow.strength", "0.5"),
+            ("shadow.fade", fade),
         ];
         let r = run(&gpu, &scene, &settings);
         let p = SmearParams {
             passes: 4,
             strength: 0.5,
             combine: serde_json::from_value(serde_json::json!(combine)).unwrap(),
+            fade: fade.parse().unwrap(),
             ..Default::default()
         };
         let (max, mean, n) = compare(&r.vis[0], &cpu_vis(&r, &p, 0));
-        let shadowed = r.vis[0].iter().filter(|v| **v < 0.5).count();
+        let shadowed = r.vis[0].iter().filter(|v| **v < 0.9).count();
         println!(
-            "smear ({combine}) vs its CPU passes: {n} voxels ({shadowed} below 0.5), max |diff| {max:.4}, mean {mean:.5}"
+            "smear ({combine}, fade {fade}) vs its CPU passes: {n} voxels ({shadowed} below 0.9), max |diff| {max:.4}, mean {mean:.5}"
         );
         assert!(
             n > 1000 && shadowed > 100,

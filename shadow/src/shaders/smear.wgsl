@@ -3,7 +3,8 @@
 // For light-volume voxel x and light l, with unit direction w (texture space) toward
 // the light, step s and a skipped distance `bias`, the occlusion is the combination
 // (max, or sum for absorption) of the coverage samples at x + (bias + i s) w for
-// i = 1 .. 2^passes, those closer than the light and inside the volume. The `base` pass
+// i = 1 .. 2^passes, those closer than the light and inside the volume. With max, a
+// sample t out counts coverage - fade * t (never below 0). The `base` pass
 // takes the first sample; pass k combines each voxel's value with the value at
 // x + 2^(k-1) s w, which holds the next 2^(k-1) samples of the same ray (a point on the
 // ray toward a light has the same ray), so `passes` dispatches reach 2^passes samples.
@@ -21,6 +22,9 @@ struct Smear {
     a: vec4<f32>,
     // xyz: light-volume size, w: 1 to sum (absorption) instead of max
     b: vec4<u32>,
+    // x: coverage lost per unit of texture-space distance (max only; the talk's
+    // "biased by the smear distance")
+    c: vec4<f32>,
 };
 
 @group(0) @binding(0) var<uniform> volume: Volume;
@@ -108,6 +112,8 @@ fn base(@builtin(global_invocation_id) id: vec3<u32>) {
             if (smear.b.w == 1u) {
                 // absorption: coverage times the step's length in light-volume voxels
                 occ *= length(r.dir * step * vec3<f32>(smear.b.xyz));
+            } else {
+                occ = max(occ - smear.c.x * at, 0.0);
             }
         }
         dst[index(l, id)] = occ;
@@ -132,7 +138,8 @@ fn double(@builtin(global_invocation_id) id: vec3<u32>) {
                 if (smear.b.w == 1u) {
                     e += far;
                 } else {
-                    e = max(e, far);
+                    // the far voxel's samples lie `off` farther from this one
+                    e = max(e, far - smear.c.x * off);
                 }
             }
         }
