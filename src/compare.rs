@@ -392,6 +392,11 @@ fn measure_run(
     {
         let (g, _) = build(scene, cfg, run)?;
         let technique = technique_name(&g, "shadow")?;
+        // both images are scored as this run shows them: at its own exposure
+        // (`--set` or `--vary tonemap.exposure`), where the graph has a tonemap
+        let exposure = g.params()["tonemap"]["exposure"]
+            .as_f64()
+            .map_or(exposure, |e| e as f32);
         let Some(device) = gpu.take() else {
             return Err(Error::Arg {
                 name: "--vary",

@@ -107,3 +107,42 @@ fn two_by_two_sweep_reports_and_more_samples_reduce_error() {
         );
     }
 }
+
+#[test]
+fn each_run_is_scored_at_its_own_exposure() {
+    // The display metrics (FLIP, SSIM, PSNR) compare tonemapped images: a run that
+    // sets tonemap.exposure must be scored as it shows, the reference tonemapped the
+    // same way. The linear metrics do not depend on it.
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let scene = Scene::builtin("slab").unwrap();
+    let out = std::env::temp_dir().join(format!("voxlight-exposure-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let (w, h) = (96, 54);
+    let cfg = CompareConfig {
+        scene_name: "slab".into(),
+        width: w,
+        height: h,
+        frames: 1,
+        warmup: 1,
+        base: vec![
+            format!("voxelize.width={w}"),
+            format!("voxelize.height={h}"),
+        ],
+        vary: vec![("tonemap.exposure".into(), vec!["1".into(), "4".into()])],
+        out: out.clone(),
+        cache: out.join("cache"),
+        reference: voxlight::reference::Settings::new(w, h),
+        force: false,
+    };
+    let results = compare(&scene, &cfg, gpu, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    let [a, b] = [&results.runs[0].errors.full, &results.runs[1].errors.full];
+    println!(
+        "exposure 1: FLIP {:.4}, RMSE {:.4}; exposure 4: FLIP {:.4}, RMSE {:.4}",
+        a.flip_mean, a.rmse, b.flip_mean, b.rmse
+    );
+    assert_eq!(a.rmse, b.rmse, "the linear RMSE changed with the exposure");
+    assert_ne!(a.flip_mean, b.flip_mean, "both runs scored at one exposure");
+    let png = |i: usize| std::fs::read(out.join(&results.runs[i].images["render"])).unwrap();
+    assert_ne!(png(0), png(1), "both run images written at one exposure");
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -539,7 +539,8 @@ mod tests {
         assert!((q[1] - (1.0 + MARGIN)).abs() < 1e-6, "{q:?}");
         assert_eq!(hit, [0, -1, 0]);
         // an isolated solid cell entered across a corner: the face crossed last
-        // (here x, at 0.5 of the move; y at 0.25) is the one clamped
+        // is the one clamped, whichever axis it is. First y, at 0.5 of the move
+        // (x at 0.25), where clamping axes in x, y, z order would stop x instead
         let mut cells = vec![CellType::Fluid; 64];
         cells[cell_index(dims, 4, 1, 0)] = CellType::Solid;
         let col = Collider {
@@ -548,6 +549,11 @@ mod tests {
             cells: &cells,
             closed: true,
         };
+        let (q, hit) = col.resolve([3.95, 2.1, 0.5], [4.15, 1.9, 0.5]);
+        assert_eq!(q[0], 4.15, "{q:?}");
+        assert!((q[1] - (2.0 + MARGIN)).abs() < 1e-6, "{q:?}");
+        assert_eq!(hit, [0, -1, 0]);
+        // and when x is crossed last, x
         let (q, hit) = col.resolve([3.9, 2.05, 0.5], [4.1, 1.85, 0.5]);
         assert!((q[0] - (4.0 - MARGIN)).abs() < 1e-6, "{q:?}");
         assert_eq!(q[1], 1.85);

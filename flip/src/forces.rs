@@ -188,14 +188,15 @@ pub fn enstrophy(grid: &MacGrid, cells: &[CellType]) -> f64 {
 /// `N = grad|omega| / |grad|omega||` (Fedkiw, Stam & Jensen 2001). In grid
 /// units the world form `epsilon * h * (N x omega)` loses its `h`, so
 /// `epsilon` is zoom independent.
+/// Returns the largest vorticity magnitude it met (1/s), 0 when `epsilon` is 0.
 pub(crate) fn add_vorticity_confinement(
     grid: &mut MacGrid,
     cells: &[CellType],
     epsilon: f32,
     dt: f64,
-) {
+) -> f64 {
     if epsilon <= 0.0 {
-        return;
+        return 0.0;
     }
     let d = grid.dims;
     let w = vorticity(grid);
@@ -241,4 +242,5 @@ pub(crate) fn add_vorticity_confinement(
         })
         .collect();
     add_centred(grid, cells, &f, dt);
+    mag.iter().cloned().fold(0.0, f64::max)
 }

@@ -310,7 +310,7 @@ impl SimParams {
                 reason: format!("{} is more than 2^31", self.max_particles),
             });
         }
-        check_positive("particles_per_cell", self.particles_per_cell)?;
+        check_range("particles_per_cell", self.particles_per_cell, 1e-6, 1e9)?;
         if self.extrapolation_layers > 16 {
             return Err(FlipError::InvalidParameter {
                 name: "extrapolation_layers",

@@ -102,14 +102,18 @@ pub struct Sim {
     bursts: u64,
     time: f64,
     last: StepStats,
+    /// Largest vorticity magnitude (1/s) the last gas substep's confinement met.
+    vorticity_max: f64,
 }
 
 /// How far (cells) every cell of the grid may lie from the world origin.
-/// Particle positions are f32 world coordinates; at `2^13` cells out their
-/// rounding is at most `2^13 * 2^-24 = 4.9e-4` cell, half the advection's
-/// wall margin (`1e-3` cell). Farther out, rounding alone could put a
-/// particle resting on a wall into the wall.
-const GRID_LIMIT: u64 = 1 << 13;
+/// Particle positions are f32 world coordinates. At `2^11` cells out one
+/// rounding moves a position by at most `2^11 * 2^-24 = 1.2e-4` cell, and a
+/// substep rounds up to three times (the world update, then the grid
+/// coordinates of the old and the new position): at most `3.7e-4` cell, well
+/// inside the advection's wall margin (`1e-3` cell). Farther out, rounding
+/// alone could put a particle resting on a wall into the wall.
+const GRID_LIMIT: u64 = 1 << 11;
 
 /// Whether a grid box from `origin_cell` spanning `dims` cells lies within
 /// [`GRID_LIMIT`] on every axis.
@@ -124,7 +128,7 @@ fn out_of_range(name: &'static str, v: impl std::fmt::Debug) -> FlipError {
     FlipError::InvalidParameter {
         name,
         reason: format!(
-            "{v:?} puts the grid more than 2^13 cells from the world origin, where \
+            "{v:?} puts the grid more than 2^11 cells from the world origin, where \
              f32 world positions are too coarse for the solver's wall margin"
         ),
     }
@@ -145,7 +149,7 @@ impl Sim {
             return Err(FlipError::InvalidParameter {
                 name: "centre",
                 reason: format!(
-                    "{:?} at cell size {:e} puts the grid more than 2^13 cells from the world \
+                    "{:?} at cell size {:e} puts the grid more than 2^11 cells from the world \
                      origin, where f32 world positions are too coarse for the solver's wall margin",
                     params.centre, params.cell_size
                 ),
@@ -167,6 +171,7 @@ impl Sim {
             bursts: 0,
             time: 0.0,
             last: StepStats::default(),
+            vorticity_max: 0.0,
         })
     }
 
@@ -440,13 +445,10 @@ impl Sim {
             .map(|e| e.emitter.max_speed())
             .fold(vmax, f32::max);
         // vorticity confinement accelerates by epsilon |omega| cells/s^2 (N is
-        // unit), bounded here by the last substep's largest vorticity
+        // unit): estimated from the largest vorticity of the last substep (1/s,
+        // the same at any zoom, and kept across a scroll, which clears the grid)
         let confinement = if gas && gp.vorticity > 0.0 {
-            let m = crate::forces::vorticity(&self.grid)
-                .par_iter()
-                .map(|o| (o[0] * o[0] + o[1] * o[1] + o[2] * o[2]).sqrt())
-                .reduce(|| 0.0, f64::max);
-            (gp.vorticity as f64 * m * self.frame.cell_size as f64) as f32
+            (gp.vorticity as f64 * self.vorticity_max * self.frame.cell_size as f64) as f32
         } else {
             0.0
         };
@@ -463,12 +465,12 @@ impl Sim {
         // leaving the fluid there would stall. So a substep that moves more cells
         // than the layers reach (a CFL above `extrapolation_layers - 1`, or a step
         // cut short by `max_substeps`) extrapolates further, as far as the
-        // advection's longest split move (57 cells).
+        // advection's longest split move (64 pieces of 0.9 cell: 58 cells).
         let reach = (umax as f64 * sub / self.frame.cell_size as f64).ceil();
         let layers = self
             .params
             .extrapolation_layers
-            .max((reach.min(64.0) as u32).saturating_add(1));
+            .max((reach.min(58.0) as u32).saturating_add(1));
         let mut stats = StepStats {
             substeps: n,
             substep_dt: sub,
@@ -600,7 +602,8 @@ impl Sim {
                     h,
                     dt,
                 );
-                add_vorticity_confinement(&mut grid, &self.cells, gp.vorticity, dt);
+                self.vorticity_max =
+                    add_vorticity_confinement(&mut grid, &self.cells, gp.vorticity, dt);
             }
         }
         plan.apply_walls(&mut grid);
@@ -705,7 +708,7 @@ impl Sim {
     }
 
     /// Scrolls the grid by whole cells (`shift`, grid axes). A shift that
-    /// would put any cell of the grid beyond 2^13 cells from the world
+    /// would put any cell of the grid beyond 2^11 cells from the world
     /// origin is an error: particle positions are f32 world coordinates,
     /// too coarse there for the solver's wall margin.
     pub fn scroll(&mut self, shift: [i64; 3]) -> Result<()> {

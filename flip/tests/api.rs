@@ -74,21 +74,21 @@ fn bad_parameters_are_typed_errors() {
             ..
         })
     ));
-    // scrolling or tracking past 2^13 cells, where f32 world positions round by
-    // more than half the wall margin
+    // scrolling or tracking past 2^11 cells, where f32 world positions, rounded
+    // three times a substep, would come near the wall margin
     assert!(sim.scroll([i64::MAX, 0, 0]).is_err());
     assert!(sim.scroll([0, i64::MIN, 0]).is_err());
     assert!(sim.track([1e30, 0.0, 0.0]).is_err());
     let far = sim
-        .scroll([8192, 0, 0])
-        .expect_err("a grid past 2^13 cells");
-    assert!(far.to_string().contains("2^13"), "{far}");
+        .scroll([2048, 0, 0])
+        .expect_err("a grid past 2^11 cells");
+    assert!(far.to_string().contains("2^11"), "{far}");
     let origin = sim.frame().origin_cell;
-    let to_edge = 8192 - origin[0] - sim.frame().dims[0] as i64;
+    let to_edge = 2048 - origin[0] - sim.frame().dims[0] as i64;
     assert!(sim.scroll([to_edge, 0, 0]).is_ok(), "up to the limit");
     assert!(sim.scroll([1, 0, 0]).is_err(), "one cell past the limit");
     assert!(sim.scroll([-to_edge, 0, 0]).is_ok());
-    // a cell so small that the grid's centre lies past 2^13 cells
+    // a cell so small that the grid's centre lies past 2^11 cells
     assert!(sim.set_cell_size(1e-30).is_err());
     assert!(sim.scroll([3, -2, 1]).is_ok());
     // centred on the origin a tiny cell keeps the grid within the limit, but
@@ -109,8 +109,8 @@ fn bad_parameters_are_typed_errors() {
         ..SimParams::water()
     })
     .err()
-    .expect("a grid past 2^13 cells was built");
-    assert!(e.to_string().contains("2^13"), "{e}");
+    .expect("a grid past 2^11 cells was built");
+    assert!(e.to_string().contains("2^11"), "{e}");
     // sizes past what 32-bit particle indices, memory or a plot can hold
     assert!(bad(SimParams {
         max_particles: (1 << 31) + 1,

@@ -338,9 +338,9 @@ pub fn volume_desc(scale: f32) -> TextureDesc {
 }
 
 /// CPU version of the splat at world point `p`: returns (SH0 rgb, SH1 xyzw) given a
-/// visibility function `vis(light_index) -> [0, 1]`. Where every light's visibility is
-/// 0, SH1 is the same mean taken without visibility, so that it still points at the
-/// lights; SH0 saturates at 65504, the largest RGBA16F value.
+/// visibility function `vis(light_index) -> [0, 1]`. SH1 blends in the same mean taken
+/// without visibility at 1e-4 of its weight, so that where every light's visibility is
+/// 0 it still points at the lights; SH0 saturates at 65504, the largest RGBA16F value.
 pub fn splat_cpu(lights: &[LightGpu], p: Vec3, vis: impl Fn(usize) -> f32) -> ([f32; 3], [f32; 4]) {
     let luma = Vec3::new(0.2126, 0.7152, 0.0722);
     let (mut sh0, mut dir, mut wsum, mut fsum) = (Vec3::ZERO, Vec3::ZERO, 0.0f32, 0.0f32);
@@ -369,10 +369,13 @@ pub fn splat_cpu(lights: &[LightGpu], p: Vec3, vis: impl Fn(usize) -> f32) -> ([
         wsum_u += wu;
         fsum_u += wu * falloff;
     }
-    let sh1 = if wsum > 1e-8 {
-        (dir / wsum).extend(fsum / wsum).to_array()
-    } else if wsum_u > 1e-8 {
-        (dir_u / wsum_u).extend(fsum_u / wsum_u).to_array()
+    // the unshadowed means at 1e-4 of their weight, as the shader blends them
+    let u = 1e-4f32;
+    let wt = wsum + u * wsum_u;
+    let sh1 = if wt > 1e-12 {
+        ((dir + u * dir_u) / wt)
+            .extend((fsum + u * fsum_u) / wt)
+            .to_array()
     } else {
         [0.0; 4]
     };

@@ -118,9 +118,11 @@ fn smear_matches_its_passes_on_the_cpu() {
             ..Default::default()
         };
         let (max, mean, n) = compare(&r.vis[0], &cpu_vis(&r, &p, 0));
-        let shadowed = r.vis[0].iter().filter(|v| **v < 0.9).count();
+        // a fade lightens the shadows: count them below 0.9 there, below 0.5 else
+        let dark = if fade == "0" { 0.5 } else { 0.9 };
+        let shadowed = r.vis[0].iter().filter(|v| **v < dark).count();
         println!(
-            "smear ({combine}, fade {fade}) vs its CPU passes: {n} voxels ({shadowed} below 0.9), max |diff| {max:.4}, mean {mean:.5}"
+            "smear ({combine}, fade {fade}) vs its CPU passes: {n} voxels ({shadowed} below {dark}), max |diff| {max:.4}, mean {mean:.5}"
         );
         assert!(
             n > 1000 && shadowed > 100,
@@ -276,9 +278,18 @@ fn smear_shadows_the_slab_and_lights_beside_it() {
 fn fully_shadowed_voxels_keep_the_light_direction_in_sh1() {
     // Behind the slab the smear leaves visibility 0, so SH0 is 0 there. SH1 must
     // still point at the light: the forward pass multiplies trilinear samples of the
-    // two, and a zero SH1 would square the fade from a lit voxel into a dark one.
+    // two, and a zero SH1 would square the fade from a lit voxel into a dark one. Two
+    // lights of different colour and distance on the same side, so the fallback's
+    // luminance-and-falloff weighting of their directions is compared too.
     let gpu = gpu();
-    let scene = Scene::builtin("slab").unwrap();
+    let mut scene = Scene::builtin("slab").unwrap();
+    let mut second = scene.lights[0].clone();
+    second.position = [-2.5, 1.5, 1.0];
+    second.colour = [0.2, 0.4, 1.0];
+    second.intensity = 2.0;
+    second.radius = 9.0;
+    scene.lights.push(second);
+    scene.validate().unwrap_or_else(|e| panic!("{e}"));
     let node = smear_node(SmearParams::default()).unwrap();
     let (g, placement) = common::graph(&gpu, &scene, node, [320, 176], &[]);
     let outputs = [SH0.name(), SH1.name()];

@@ -11,6 +11,8 @@
 @group(0) @binding(5) var<uniform> vis_params: vec4<f32>;
 
 const LUMA = vec3<f32>(0.2126, 0.7152, 0.0722);
+// weight of the lights' unshadowed mean direction in SH1 (see the end of `main`)
+const UNSHADOWED = 1e-4;
 
 @compute @workgroup_size(4, 4, 4)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
@@ -67,12 +69,13 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     // Where every light is fully shadowed SH0 is 0, but SH1 still gets the lights'
     // direction: the forward pass multiplies trilinear samples of the two, and a zero
     // SH1 would make the light fall off as (1 - t)^2 instead of (1 - t) between a lit
-    // voxel and this one.
+    // voxel and this one. So the means without visibility are blended in at 1e-4 of
+    // their weight: they take over smoothly as the visibility goes to 0, and leave a
+    // lit voxel's SH1 as it was (exactly, for one light).
     var sh1 = vec4<f32>(0.0);
-    if (wsum > 1e-8) {
-        sh1 = vec4<f32>(dir / wsum, fsum / wsum);
-    } else if (wsum_u > 1e-8) {
-        sh1 = vec4<f32>(dir_u / wsum_u, fsum_u / wsum_u);
+    let wt = wsum + UNSHADOWED * wsum_u;
+    if (wt > 1e-12) {
+        sh1 = vec4<f32>(dir + UNSHADOWED * dir_u, fsum + UNSHADOWED * fsum_u) / wt;
     }
     // RGBA16F saturates at 65504; past it the store would give inf, and inf times a
     // zero weight in the filtering or a zero dot product NaN
