@@ -283,7 +283,7 @@ fn fully_shadowed_voxels_keep_the_light_direction_in_sh1() {
     // luminance-and-falloff weighting of their directions is compared too.
     let gpu = gpu();
     let mut scene = Scene::builtin("slab").unwrap();
-    let mut second = scene.lights[0].clone();
+    let mut second = scene.lights[0];
     second.position = [-2.5, 1.5, 1.0];
     second.colour = [0.2, 0.4, 1.0];
     second.intensity = 2.0;
