@@ -64,6 +64,9 @@ pub enum Error {
         /// What went wrong.
         source: Box<Error>,
     },
+    /// Standard output could not be written (a closed pipe, a full disk).
+    #[error("cannot write to standard output: {0}")]
+    Stdout(std::io::Error),
     /// An output file exists and overwriting was not asked for.
     #[error("{0} already exists; pass --force to overwrite it")]
     Exists(PathBuf),
@@ -132,6 +135,7 @@ pub fn apply_settings(g: &mut Graph, settings: &[String]) -> Result<(), Error> {
         ParamError::UnknownKey { key, mut valid } => {
             valid.extend(technique_keys());
             valid.sort();
+            valid.dedup();
             ParamError::UnknownKey { key, valid }
         }
         e => e,
@@ -153,7 +157,9 @@ pub fn apply_settings(g: &mut Graph, settings: &[String]) -> Result<(), Error> {
     for (k, v) in pairs.iter().filter(|(k, _)| !k.ends_with(".technique")) {
         g.set_param(k, v).map_err(|e| match other_technique_with(g, k) {
             // `shadow.passes` with the gather in place: say which technique has it
-            Some(technique) => ParamError::InvalidValue {
+            // (only for a key the node in place lacks; a range error of a key it has
+            // is its own)
+            Some(technique) if matches!(e, ParamError::UnknownKey { .. }) => ParamError::InvalidValue {
                 key: k.to_string(),
                 value: v.to_string(),
                 reason: format!(
@@ -162,7 +168,7 @@ pub fn apply_settings(g: &mut Graph, settings: &[String]) -> Result<(), Error> {
                     k.split('.').next().unwrap_or("")
                 ),
             },
-            None => with_techniques(e),
+            _ => with_techniques(e),
         })?;
     }
     Ok(())
@@ -195,10 +201,21 @@ pub fn technique_name(g: &Graph, label: &str) -> Result<String, Error> {
 }
 
 fn technique_keys() -> Vec<String> {
-    TECHNIQUES
+    let mut keys: Vec<String> = TECHNIQUES
         .iter()
         .map(|(l, _)| format!("{l}.technique"))
-        .collect()
+        .collect();
+    // and the parameters of every technique a swappable node can take
+    for (label, names) in TECHNIQUES {
+        for name in names.iter() {
+            if let Some(serde_json::Value::Object(m)) =
+                technique_node(label, name).map(|n| n.params())
+            {
+                keys.extend(m.keys().map(|k| format!("{label}.{k}")));
+            }
+        }
+    }
+    keys
 }
 
 /// A compiled standard frame on a GPU.

@@ -1,11 +1,27 @@
 //! The `voxlight` command line.
 
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 use voxlight::scene::{builtin_names, Scene, DEFAULT_SCENE};
 use voxlight::{apply_settings, bench, standard_graph, write_png, Error, Renderer};
+
+/// `println!` that returns [`Error::Stdout`] instead of panicking when standard
+/// output is closed or full (`voxlight params | head -1`, `> /dev/full`).
+macro_rules! say {
+    ($($t:tt)*) => {
+        writeln!(std::io::stdout().lock(), $($t)*).map_err(Error::Stdout)?
+    };
+}
+
+/// `print!` that returns [`Error::Stdout`] instead of panicking.
+macro_rules! say_raw {
+    ($($t:tt)*) => {
+        write!(std::io::stdout().lock(), $($t)*).map_err(Error::Stdout)?
+    };
+}
 
 #[derive(Parser)]
 #[command(
@@ -51,10 +67,10 @@ enum Command {
         #[command(flatten)]
         frame: FrameArgs,
         /// Frames measured after warm-up.
-        #[arg(long, default_value_t = 60)]
+        #[arg(long, default_value_t = 60, allow_negative_numbers = true)]
         frames: usize,
         /// Frames run before measuring.
-        #[arg(long, default_value_t = 5)]
+        #[arg(long, default_value_t = 5, allow_negative_numbers = true)]
         warmup: usize,
         /// Write the report as JSON here.
         #[arg(long)]
@@ -72,10 +88,10 @@ enum Command {
         #[arg(short, long, default_value = "reference.exr")]
         output: PathBuf,
         /// Width in pixels.
-        #[arg(long, default_value_t = 640)]
+        #[arg(long, default_value_t = 640, allow_negative_numbers = true)]
         width: u32,
         /// Height in pixels.
-        #[arg(long, default_value_t = 360)]
+        #[arg(long, default_value_t = 360, allow_negative_numbers = true)]
         height: u32,
         /// Terms to render: any of direct, sky, fog, emissive, or all.
         #[arg(long, value_delimiter = ',', default_value = "all")]
@@ -84,7 +100,7 @@ enum Command {
         #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
         target: f32,
         /// Random seed.
-        #[arg(long, default_value_t = 0)]
+        #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
         seed: u64,
         /// Cache directory for finished renders.
         #[arg(long, default_value = ".voxlight-cache")]
@@ -101,10 +117,10 @@ enum Command {
         #[arg(long, value_name = "KEY=V1,V2,...", required = true)]
         vary: Vec<String>,
         /// Frames timed per run, after warm-up.
-        #[arg(long, default_value_t = 10)]
+        #[arg(long, default_value_t = 10, allow_negative_numbers = true)]
         frames: usize,
         /// Frames run before timing.
-        #[arg(long, default_value_t = 2)]
+        #[arg(long, default_value_t = 2, allow_negative_numbers = true)]
         warmup: usize,
         /// Output directory (must be empty or absent unless --force).
         #[arg(long)]
@@ -129,16 +145,16 @@ enum Command {
         #[arg(long)]
         scene: Option<String>,
         /// Frames to simulate.
-        #[arg(long, default_value_t = 120)]
+        #[arg(long, default_value_t = 120, allow_negative_numbers = true)]
         frames: usize,
         /// Seconds per frame.
         #[arg(long, default_value_t = 1.0 / 60.0, allow_negative_numbers = true)]
         dt: f32,
         /// Plot width in pixels.
-        #[arg(long, default_value_t = 512)]
+        #[arg(long, default_value_t = 512, allow_negative_numbers = true)]
         width: usize,
         /// Plot height in pixels.
-        #[arg(long, default_value_t = 256)]
+        #[arg(long, default_value_t = 256, allow_negative_numbers = true)]
         height: usize,
         /// Output directory (must be empty or absent unless --force).
         #[arg(long)]
@@ -150,7 +166,7 @@ enum Command {
     /// Benchmark the FLIP solver: median ms per step and per stage.
     FlipBench {
         /// Measured steps per case.
-        #[arg(long, default_value_t = 60)]
+        #[arg(long, default_value_t = 60, allow_negative_numbers = true)]
         steps: usize,
         /// Skip the 131072-particle 128x64x16 case.
         #[arg(long)]
@@ -178,10 +194,10 @@ struct FrameArgs {
     #[arg(default_value = DEFAULT_SCENE)]
     scene: String,
     /// Output width in pixels.
-    #[arg(long, default_value_t = 640)]
+    #[arg(long, default_value_t = 640, allow_negative_numbers = true)]
     width: u32,
     /// Output height in pixels.
-    #[arg(long, default_value_t = 360)]
+    #[arg(long, default_value_t = 360, allow_negative_numbers = true)]
     height: u32,
     /// Set a node parameter, e.g. `--set shadow.samples=16` (see `voxlight params`).
     #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -229,7 +245,7 @@ fn run(cli: Cli) -> Result<(), Error> {
                 .gpu_ms
                 .map(|g| format!("{g:.2} ms GPU"))
                 .unwrap_or_else(|| format!("{:.2} ms wall", t.wall_ms));
-            println!(
+            say!(
                 "wrote {} ({}x{}, {}, {ms})",
                 output.display(),
                 frame.width,
@@ -241,7 +257,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             let (_, g) = frame.graph()?;
             let plan = g.plan(&[voxlight::OUTPUT.name()])?;
             if dot {
-                print!("{}", plan.dot());
+                say_raw!("{}", plan.dot());
             } else {
                 // columns as wide as their longest entry
                 let widest =
@@ -250,7 +266,7 @@ fn run(cli: Cli) -> Result<(), Error> {
                 for &i in &plan.order {
                     let reads: Vec<&str> = plan.decls[i].reads.iter().map(|r| r.slot).collect();
                     let writes: Vec<&str> = plan.decls[i].writes.iter().map(|w| w.slot).collect();
-                    println!(
+                    say!(
                         "{:<lw$}  {:<tw$}  reads [{}] writes [{}]",
                         plan.labels[i],
                         plan.techniques[i],
@@ -259,7 +275,7 @@ fn run(cli: Cli) -> Result<(), Error> {
                     );
                 }
                 if !plan.culled.is_empty() {
-                    println!("culled: {}", plan.culled.join(", "));
+                    say!("culled: {}", plan.culled.join(", "));
                 }
             }
         }
@@ -271,7 +287,7 @@ fn run(cli: Cli) -> Result<(), Error> {
                 } else {
                     ""
                 };
-                println!(
+                say!(
                     "{name:<12} {} objects, {} lights{default}",
                     s.objects.len(),
                     s.lights.len()
@@ -282,7 +298,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             let (_, g) = frame.graph()?;
             for (label, names) in voxlight::TECHNIQUES {
                 let current = voxlight::technique_name(&g, label)?;
-                println!(
+                say!(
                     "{label}.technique = {current:?} (one of: {})",
                     names.join(", ")
                 );
@@ -292,7 +308,7 @@ fn run(cli: Cli) -> Result<(), Error> {
                 for (label, p) in nodes {
                     if let serde_json::Value::Object(m) = p {
                         for (k, v) in m {
-                            println!("{label}.{k} = {v}");
+                            say!("{label}.{k} = {}", shown(v));
                         }
                     }
                 }
@@ -308,12 +324,12 @@ fn run(cli: Cli) -> Result<(), Error> {
                         serde_json::Value::Object(m) => m
                             .into_iter()
                             .filter(|(k, _)| params[*label].get(k).is_none())
-                            .map(|(k, v)| format!("{label}.{k} = {v}"))
+                            .map(|(k, v)| format!("{label}.{k} = {}", shown(&v)))
                             .collect(),
                         _ => Vec::new(),
                     };
                     if !extra.is_empty() {
-                        println!("with {label}.technique={name}, also: {}", extra.join(", "));
+                        say!("with {label}.technique={name}, also: {}", extra.join(", "));
                     }
                 }
             }
@@ -336,21 +352,27 @@ fn run(cli: Cli) -> Result<(), Error> {
             }
             let report = bench::bench(&mut r, &frame.scene, warmup, frames)?;
             let unit = if report.gpu_timestamps { "GPU" } else { "wall" };
-            println!(
+            say!(
                 "{} {}x{} on {}, {} frames",
-                report.scene, report.width, report.height, report.adapter, report.frames
+                report.scene,
+                report.width,
+                report.height,
+                report.adapter,
+                report.frames
             );
             for n in &report.nodes {
                 match (n.gpu_ms_median, n.gpu_ms_p95) {
                     (Some(m), Some(p)) => {
-                        println!("  {:<10} median {m:9.3} ms   p95 {p:9.3} ms", n.label)
+                        say!("  {:<10} median {m:9.3} ms   p95 {p:9.3} ms", n.label)
                     }
-                    _ => println!("  {:<10} (no GPU timestamps on this adapter)", n.label),
+                    _ => say!("  {:<10} (no GPU timestamps on this adapter)", n.label),
                 }
             }
-            println!(
+            say!(
                 "  {:<10} median {:9.3} ms   p95 {:9.3} ms ({unit})",
-                "frame", report.frame_ms_median, report.frame_ms_p95
+                "frame",
+                report.frame_ms_median,
+                report.frame_ms_p95
             );
             if let Some(path) = json {
                 write_json(&path, &report, force)?;
@@ -368,18 +390,6 @@ fn run(cli: Cli) -> Result<(), Error> {
             force,
         } => {
             // the EXR and its PNG preview share a stem: `-o x.exr` writes x.exr and x.png
-            if !output
-                .extension()
-                .is_some_and(|e| e.eq_ignore_ascii_case("exr"))
-            {
-                return Err(Error::Arg {
-                    name: "--output",
-                    reason: format!(
-                        "{} must end in .exr (a PNG preview is written beside it)",
-                        output.display()
-                    ),
-                });
-            }
             let png = output.with_extension("png");
             check_output("--output", &output, Some("exr"), force)?;
             check_output("--output", &png, Some("png"), force)?;
@@ -414,7 +424,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             voxlight::reference::write_exr(&output, &img)?;
             voxlight::reference::write_png(&png, &img, settings.exposure)?;
             let r = &img.report;
-            println!(
+            say!(
                 "wrote {} and {} ({width}x{height}); Monte Carlo pixels {}, mean relative standard error {:.4} (target {target}), unconverged {}",
                 output.display(),
                 png.display(),
@@ -464,7 +474,10 @@ fn run(cli: Cli) -> Result<(), Error> {
             let gpu = voxlight::graph::Gpu::new().map_err(voxlight::graph::GraphError::from)?;
             let results = voxlight::compare::compare(&scene, &cfg, gpu, |r| {
                 let s: Vec<String> = r.settings.iter().map(|(k, v)| format!("{k}={v}")).collect();
-                println!(
+                // progress only: the sweep goes on (and writes its report) if
+                // standard output is gone
+                let _ = writeln!(
+                    std::io::stdout().lock(),
                     "run {:>3}  {:<40} {:>9.3} ms (p95 {:>9.3})  FLIP {:.4} (p95 {:.4})  RMSE {:.4}  SSIM {:.4}  direct FLIP {:.4}",
                     r.id,
                     s.join(" "),
@@ -477,7 +490,7 @@ fn run(cli: Cli) -> Result<(), Error> {
                     r.errors.direct.flip_mean
                 );
             })?;
-            println!(
+            say!(
                 "wrote {} runs to {} (results.json, chart.png, chart.svg, index.html)",
                 results.runs.len(),
                 out.display()
@@ -508,7 +521,7 @@ fn run(cli: Cli) -> Result<(), Error> {
                 &out,
                 force,
             )?;
-            println!("wrote {frames} frames and front.csv to {}", out.display());
+            say!("wrote {frames} frames and front.csv to {}", out.display());
         }
         Command::FlipBench {
             steps,
@@ -527,7 +540,7 @@ fn run(cli: Cli) -> Result<(), Error> {
                 ..Default::default()
             };
             let report = voxlight::flip::bench_report(&config)?;
-            print!("{}", report.to_markdown());
+            say_raw!("{}", report.to_markdown());
             if let Some(path) = json {
                 write_json(&path, &report, force)?;
             }
@@ -570,7 +583,7 @@ fn write_json(
     };
     let text = serde_json::to_string_pretty(value).map_err(|e| fail(&e))?;
     voxlight::write_bytes(path, text.as_bytes())?;
-    println!("wrote {}", path.display());
+    say!("wrote {}", path.display());
     Ok(())
 }
 
@@ -601,10 +614,32 @@ fn main() -> ExitCode {
     quiet_mesa_device_select();
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
+        // a reader that stopped early (`voxlight params | head -1`) is not a failure
+        Err(Error::Stdout(e)) if e.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            let _ = writeln!(std::io::stderr(), "error: {e}");
             ExitCode::FAILURE
         }
+    }
+}
+
+/// A parameter's value as `--set` would take it: an f32 (stored widened to f64 in
+/// JSON, `0.10000000149011612`) printed as the f32 it is (`0.1`).
+fn shown(v: &serde_json::Value) -> String {
+    match v {
+        serde_json::Value::Number(n) if n.is_f64() => {
+            let x = n.as_f64().unwrap_or(f64::NAN);
+            let narrow = x as f32;
+            if narrow as f64 == x {
+                format!("{narrow:?}")
+            } else {
+                x.to_string()
+            }
+        }
+        serde_json::Value::Array(a) => {
+            format!("[{}]", a.iter().map(shown).collect::<Vec<_>>().join(","))
+        }
+        v => v.to_string(),
     }
 }
 
@@ -677,8 +712,10 @@ fn check_output(
 /// Finds out before the work, not after minutes of it, that `path` cannot be
 /// written: opens it without truncating (a file it had to create is removed again).
 fn probe_writable(path: &std::path::Path) -> Result<(), Error> {
-    // a dangling symlink is not fresh: removing it would delete the user's link
+    // a dangling symlink is not fresh: removing it would delete the user's link;
+    // the file the probe created at its target is removed instead
     let fresh = std::fs::symlink_metadata(path).is_err();
+    let dangling = !fresh && !path.exists();
     std::fs::OpenOptions::new()
         .append(true)
         .create(true)
@@ -689,6 +726,10 @@ fn probe_writable(path: &std::path::Path) -> Result<(), Error> {
         })?;
     if fresh {
         let _ = std::fs::remove_file(path);
+    } else if dangling {
+        if let Ok(target) = std::fs::canonicalize(path) {
+            let _ = std::fs::remove_file(target);
+        }
     }
     Ok(())
 }
@@ -703,7 +744,9 @@ fn probe_writable(path: &std::path::Path) -> Result<(), Error> {
 /// in `main`, before any thread exists.
 fn quiet_mesa_device_select() {
     let unset = |k: &str| std::env::var_os(k).is_none();
-    if unset("XDG_RUNTIME_DIR") && unset("MESA_VK_DEVICE_SELECT") && unset("NODEVICE_SELECT") {
+    // an empty XDG_RUNTIME_DIR is as good as none to the layer
+    let no_session = std::env::var_os("XDG_RUNTIME_DIR").is_none_or(|v| v.is_empty());
+    if no_session && unset("MESA_VK_DEVICE_SELECT") && unset("NODEVICE_SELECT") {
         std::env::set_var("NODEVICE_SELECT", "1");
     }
 }

@@ -772,6 +772,30 @@ fn a_file_cut_short_by_a_size_limit_is_removed_and_an_unopenable_one_kept() {
         !dir.join("cut.png").exists(),
         "a truncated cut.png was left"
     );
+    // replacing a file with --force: the failed write leaves the old one whole
+    std::fs::write(dir.join("old.png"), b"old").unwrap();
+    let mut replace = args.clone();
+    replace[5] = "old.png".into();
+    replace.push("--force".into());
+    let out = Command::new("sh")
+        .current_dir(&dir)
+        .env("NODEVICE_SELECT", "1")
+        .args(&replace)
+        .output()
+        .expect("runs");
+    assert!(
+        !out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(std::fs::read(dir.join("old.png")).unwrap(), b"old");
+    let left: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".tmp"))
+        .collect();
+    assert!(left.is_empty(), "temporary files left: {left:?}");
     // a file that cannot even be opened for writing is left untouched
     let kept = dir.join("kept.json");
     std::fs::write(&kept, b"{}").unwrap();
@@ -788,4 +812,65 @@ fn a_file_cut_short_by_a_size_limit_is_removed_and_an_unopenable_one_kept() {
         Ok(()) => assert_eq!(std::fs::read(&kept).unwrap(), b"new"),
     }
     assert!(kept.exists(), "a file that could not be opened was removed");
+}
+
+#[cfg(unix)]
+#[test]
+fn outputs_through_symbolic_links_keep_the_links() {
+    let dir = tmp("links");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    // a dangling link: the render goes to its target, the link stays
+    std::os::unix::fs::symlink("target.png", dir.join("link.png")).unwrap();
+    let mut args = vec!["render", "-o", "link.png"];
+    args.extend_from_slice(SMALL);
+    let (ok, out) = voxlight_in(&dir, &[], &args);
+    assert!(ok, "{out}");
+    assert!(std::fs::symlink_metadata(dir.join("link.png"))
+        .unwrap()
+        .file_type()
+        .is_symlink());
+    assert_eq!(image::open(dir.join("target.png")).unwrap().width(), 96);
+    // a link to an existing file, replaced with --force: the file changes, the link stays
+    std::fs::write(dir.join("real.png"), b"x").unwrap();
+    std::os::unix::fs::symlink("real.png", dir.join("l2.png")).unwrap();
+    let mut args = vec!["render", "-o", "l2.png", "--force"];
+    args.extend_from_slice(SMALL);
+    let (ok, out) = voxlight_in(&dir, &[], &args);
+    assert!(ok, "{out}");
+    assert!(std::fs::symlink_metadata(dir.join("l2.png"))
+        .unwrap()
+        .file_type()
+        .is_symlink());
+    assert_eq!(image::open(dir.join("real.png")).unwrap().width(), 96);
+}
+
+#[test]
+fn a_closed_or_full_standard_output_is_not_a_panic() {
+    // `voxlight params | head -1`: a closed pipe ends the command quietly
+    let mut child = Command::new(env!("CARGO_BIN_EXE_voxlight"))
+        .env("NODEVICE_SELECT", "1")
+        .args(["params"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("runs");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(out.status.success(), "{err}");
+    // a full disk is an error that says so
+    #[cfg(target_os = "linux")]
+    {
+        let full = std::fs::File::create("/dev/full").unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_voxlight"))
+            .args(["scenes"])
+            .stdout(full)
+            .output()
+            .expect("runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && !err.contains("panicked"), "{err}");
+        assert!(err.contains("standard output"), "{err}");
+    }
 }

@@ -1,6 +1,8 @@
 //! Headless GPU context: hardware adapter first, then Mesa's lavapipe, overridable by
 //! `WGPU_BACKEND` (e.g. `vulkan`, `gl`) and `WGPU_ADAPTER_NAME` (a substring).
 
+use std::io::Write as _;
+
 /// Why no usable GPU could be opened.
 #[derive(Debug, thiserror::Error)]
 pub enum GpuError {
@@ -82,7 +84,7 @@ impl Gpu {
     /// Opens the best adapter and prints which one to stderr.
     pub fn new() -> Result<Gpu, GpuError> {
         let gpu = Self::open()?;
-        eprintln!("voxlight: adapter {}", gpu.describe());
+        let _ = writeln!(std::io::stderr(), "voxlight: adapter {}", gpu.describe());
         Ok(gpu)
     }
 
@@ -140,7 +142,7 @@ impl Gpu {
         adapters.sort_by_key(|a| rank(&a.get_info()));
         let adapter = adapters.swap_remove(0);
         if adapter.get_info().backend == wgpu::Backend::Gl {
-            eprintln!("voxlight: warning: the GL backend is experimental; on llvmpipe the light volumes are known to come out wrong (unlit frames)");
+            let _ = writeln!(std::io::stderr(), "voxlight: warning: the GL backend is experimental; on llvmpipe the light volumes come out wrong and the fog pass's pipeline is refused");
         }
         let info = adapter.get_info();
         let timestamps = adapter.features().contains(TIMESTAMP_FEATURES);

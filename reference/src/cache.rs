@@ -6,6 +6,7 @@
 //! (u64) and UTF-8 text; width and height (u32); the [`Report`] fields; then
 //! `pixels`, `std_error` (3 f32 each per pixel) and `samples` (u32).
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use voxlight_scene::Scene;
@@ -162,7 +163,10 @@ pub fn render_cached_with_progress(
     let image = render(scene, settings, progress)?;
     // a render that cannot be stored is still returned: the cache only saves time
     if let Err(e) = store(cache_dir, &path, &key, &image) {
-        eprintln!("voxlight-reference: warning: could not cache the render: {e}");
+        let _ = writeln!(
+            std::io::stderr(),
+            "voxlight-reference: warning: could not cache the render: {e}"
+        );
     }
     Ok(image)
 }

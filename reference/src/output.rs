@@ -48,10 +48,33 @@ fn check_len(image: &Image) -> Result<(), RefError> {
 }
 
 /// Writes `bytes` to `path`, reporting every error (a full disk, a file-size
-/// limit); on an error a partly written regular file is removed, so nothing
-/// truncated is left behind. `path` may also be a device such as `/dev/stdout`.
+/// limit). A regular file (new, or replaced) is written to a temporary file beside
+/// it and renamed over it once complete, so a failed write leaves the old file as it
+/// was and nothing truncated behind; through a symbolic link, the file it points to
+/// is the one replaced. `path` may also be a device such as `/dev/stdout`, written
+/// directly.
 pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), RefError> {
     use std::io::Write;
+    // where a regular file goes: the path itself, or the file a link points to
+    let dest = match std::fs::symlink_metadata(path) {
+        Ok(m) if m.file_type().is_symlink() => std::fs::canonicalize(path).ok().or_else(|| {
+            let link = std::fs::read_link(path).ok()?;
+            Some(path.parent().unwrap_or(Path::new("")).join(link))
+        }),
+        Ok(m) if m.is_file() => Some(path.to_path_buf()),
+        Ok(_) => None,
+        Err(_) => Some(path.to_path_buf()),
+    };
+    // a link to a device, or a device: written in place; so is a read-only file, which
+    // a rename would replace without asking for its permission
+    let dest = dest.filter(|d| {
+        std::fs::metadata(d).map_or(true, |m| m.is_file() && !m.permissions().readonly())
+    });
+    if let Some(dest) = dest {
+        if let Some(r) = replace_via_temp(&dest, bytes) {
+            return r.map_err(|e| RefError::io(path, e));
+        }
+    }
     // a file that cannot be opened (read-only, say) is left as it is
     let mut f = std::fs::File::create(path).map_err(|e| RefError::io(path, e))?;
     // what was opened and truncated, and then not fully written, goes
@@ -68,6 +91,42 @@ pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), RefError> {
         return Err(RefError::io(path, e));
     }
     Ok(())
+}
+
+/// Writes `bytes` to a new file beside `dest` and renames it over `dest`. `None`
+/// when no file can be created there (a directory that is not writable), so the
+/// caller writes in place; otherwise the outcome, the temporary file removed on
+/// an error.
+fn replace_via_temp(dest: &Path, bytes: &[u8]) -> Option<std::io::Result<()>> {
+    use std::io::Write;
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static NEXT: AtomicU64 = AtomicU64::new(0);
+    let name = dest.file_name()?.to_string_lossy().into_owned();
+    let tmp = dest.with_file_name(format!(
+        ".{name}.{}-{}.tmp",
+        std::process::id(),
+        NEXT.fetch_add(1, Ordering::Relaxed)
+    ));
+    let mut f = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&tmp)
+        .ok()?;
+    // an existing file keeps its permissions
+    if let Ok(m) = std::fs::metadata(dest) {
+        let _ = f.set_permissions(m.permissions());
+    }
+    let done = f
+        .write_all(bytes)
+        .and_then(|()| f.sync_all())
+        .and_then(|()| {
+            drop(f);
+            std::fs::rename(&tmp, dest)
+        });
+    if done.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    Some(done)
 }
 
 /// Encodes `image` as `format` in memory, then [`write_file`]s it: an encoder

@@ -120,18 +120,28 @@ pub fn frame(scene: &Scene, aspect: f32, light_count: u32) -> FrameGpu {
 }
 
 /// Near and far planes that enclose the scene as seen from the camera.
+///
+/// The near plane is 0.05, or half the camera's distance to the scene's bounding box
+/// when that is larger: nothing lies nearer, and a fixed 0.05 would leave a camera
+/// 10^6 units away every surface's depth rounded to 1.0, the cleared depth, so
+/// nothing would be drawn.
 pub fn clip_planes(scene: &Scene) -> (f32, f32) {
     let b = scene.bounds();
     let cam = glam::DVec3::from(scene.camera.position.map(f64::from));
     // in f64: an object 1e20 away squares past f32's range, which made `far`
     // infinite and clipped the whole frame away
-    let far = if b.is_empty() {
-        100.0
+    let (near, far) = if b.is_empty() {
+        (0.0, 100.0)
     } else {
         let (lo, hi) = (b.min.as_dvec3(), b.max.as_dvec3());
-        ((lo + hi) * 0.5 - cam).length() + (hi - lo).length()
+        let outside = (lo - cam).max(cam - hi).max(glam::DVec3::ZERO).length();
+        (
+            0.5 * outside,
+            ((lo + hi) * 0.5 - cam).length() + (hi - lo).length(),
+        )
     };
-    (0.05, (far.max(1.0) * 1.5).min(f32::MAX as f64 / 4.0) as f32)
+    let far = (far.max(1.0) * 1.5).min(f32::MAX as f64 / 4.0);
+    (near.clamp(0.05, far * 0.5) as f32, far as f32)
 }
 
 /// Vertex attributes of `voxlight_scene::Vertex`: position, normal, object index.
@@ -279,6 +289,32 @@ mod tests {
             ndc.abs().max_element() < 1.0 && ndc.z > 0.0,
             "near {near}, far {far}: the quad at the origin is at {ndc} in clip space"
         );
+    }
+
+    #[test]
+    fn a_camera_far_from_the_scene_keeps_its_depths_apart() {
+        // a box 2e4 wide seen from 1e6 away: with the near plane at 0.05 every depth
+        // rounded to 1.0, the cleared depth, and the frame was empty
+        let mut scene = Scene {
+            objects: vec![quad_at(0.0, 1.0), quad_at(-5000.0, 1.0)],
+            ..Default::default()
+        };
+        scene.camera.position = [0.0, 0.0, 1e6];
+        scene.camera.target = [0.0, 0.0, 0.0];
+        let (near, far) = clip_planes(&scene);
+        assert!(near > 1e5 && near < 1e6 - 5000.0, "near {near}, far {far}");
+        let f = frame(&scene, 16.0 / 9.0, 0);
+        let vp = glam::Mat4::from_cols_array_2d(&f.view_proj);
+        let depth = |z: f32| {
+            let c = vp * glam::Vec4::new(0.0, 0.0, z, 1.0);
+            c.z / c.w
+        };
+        let (front, back) = (depth(0.0), depth(-5000.0));
+        println!("near {near}, far {far}: depths {front} and {back}");
+        assert!(front > 0.0 && front < back && back < 1.0, "{front} {back}");
+        // a camera inside the scene keeps the 0.05 near plane
+        scene.camera.position = [0.0, 0.0, -10.0];
+        assert_eq!(clip_planes(&scene).0, 0.05);
     }
 
     #[test]
