@@ -284,6 +284,7 @@ pub fn compare(
     {
         return Err(Error::Exists(out.clone()));
     }
+    // (the earlier report's run images are removed below, once the settings pass)
     // Check every run's settings before the (slow) reference render, and before
     // anything is written, drop settings a run's technique does not have, and drop
     // runs that end up identical.
@@ -298,6 +299,11 @@ pub fn compare(
         }
     }
     std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
+    // with --force into an earlier report: its run images go, so none of a longer
+    // sweep is left beside this one's
+    crate::remove_earlier_outputs(out, |n| {
+        crate::numbered(n, "run", 3, &[".png", "-heatmap.png"])
+    })?;
 
     let mut rs = cfg.reference.clone();
     rs.width = cfg.width;

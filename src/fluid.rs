@@ -166,6 +166,9 @@ pub fn run(
         (None, SimChoice::Gas) => Demo::new(SimKind::Gas)?,
     };
     std::fs::create_dir_all(out).map_err(|e| write_err(out, e))?;
+    // with --force into an earlier run's directory: its frames go, so none of a
+    // longer run is left beside this one's
+    crate::remove_earlier_outputs(out, |n| crate::numbered(n, "frame_", 4, &[".png"]))?;
     let csv_path = out.join("front.csv");
     let mut csv = std::fs::File::create(&csv_path).map_err(|e| write_err(&csv_path, e))?;
     writeln!(csv, "{}", FrameRecord::CSV_HEADER).map_err(|e| write_err(&csv_path, e))?;

@@ -80,6 +80,46 @@ pub enum Error {
     },
 }
 
+/// Removes the files directly in `dir` that an earlier run of a command wrote
+/// (`ours` matches their names: `run003.png`, `frame_0041.png`), so that a run
+/// with `--force` into the same directory leaves no images of the last one beside
+/// its own. Other files are kept. Returns how many were removed.
+pub fn remove_earlier_outputs(dir: &Path, ours: impl Fn(&str) -> bool) -> Result<usize, Error> {
+    let err = |e: std::io::Error| Error::Write {
+        path: dir.to_path_buf(),
+        message: e.to_string(),
+    };
+    let mut removed = 0;
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(0);
+    };
+    for entry in entries {
+        let entry = entry.map_err(err)?;
+        let is_file = entry.file_type().is_ok_and(|t| t.is_file());
+        if is_file && ours(&entry.file_name().to_string_lossy()) {
+            std::fs::remove_file(entry.path()).map_err(err)?;
+            removed += 1;
+        }
+    }
+    Ok(removed)
+}
+
+/// Whether `name` is `prefix` followed by `digits` decimal digits and then one of
+/// `rest`.
+///
+/// ```
+/// assert!(voxlight::numbered("run003-heatmap.png", "run", 3, &[".png", "-heatmap.png"]));
+/// assert!(!voxlight::numbered("run03.png", "run", 3, &[".png"]));
+/// assert!(!voxlight::numbered("run003.png.bak", "run", 3, &[".png"]));
+/// ```
+pub fn numbered(name: &str, prefix: &str, digits: usize, rest: &[&str]) -> bool {
+    name.strip_prefix(prefix).is_some_and(|t| {
+        t.len() > digits
+            && t.as_bytes()[..digits].iter().all(u8::is_ascii_digit)
+            && rest.contains(&&t[digits..])
+    })
+}
+
 /// Output slot of the standard frame.
 pub const OUTPUT: graph::TextureSlot = lightvol::LDR;
 

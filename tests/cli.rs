@@ -316,6 +316,27 @@ fn fluid_writes_frames_and_csv_and_refuses_a_non_empty_directory() {
     );
     let (ok, _, err) = voxlight(&["fluid", "--frames", "1", "--out", dir.to_str().unwrap()]);
     assert!(!ok && err.contains("already exists"), "{err}");
+    // with --force: the earlier run's frames go, a file of the user's stays
+    std::fs::write(dir.join("notes.txt"), b"mine").unwrap();
+    let (ok, _, err) = voxlight(&[
+        "fluid",
+        "--frames",
+        "1",
+        "--width",
+        "64",
+        "--height",
+        "32",
+        "--force",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["frame_0000.png", "front.csv", "notes.txt"]);
     let (ok, _, err) = voxlight(&[
         "fluid",
         "--frames",
