@@ -56,6 +56,7 @@ fn crawl(gpu: &Gpu, snap: bool) -> f32 {
         .unwrap_or_else(|e| panic!("{e}"));
     let voxel = VoxelizeNode::new(&scene)
         .with_params(base.clone())
+        .unwrap()
         .placement()
         .voxel_size([160, 90, 16]);
 
@@ -84,7 +85,10 @@ fn crawl(gpu: &Gpu, snap: bool) -> f32 {
             &serde_json::to_string(&shift).unwrap(),
         )
         .unwrap();
-        let placement: Placement = VoxelizeNode::new(&scene).with_params(params).placement();
+        let placement: Placement = VoxelizeNode::new(&scene)
+            .with_params(params)
+            .unwrap()
+            .placement();
         origins.push(placement.origin);
         cg.run(gpu).unwrap();
         let sh0 = decode_f16(&cg.read_texture(gpu, SH0, 0).unwrap());

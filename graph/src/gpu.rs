@@ -278,7 +278,8 @@ impl Gpu {
             return Err(GpuError::Readback(e.to_string()));
         }
         let raw = self.map(&staging, total)?;
-        let mut out = Vec::with_capacity((row * size.height * depth) as usize);
+        // in usize: 32768-byte rows x 8192 x 16 is 2^32
+        let mut out = Vec::with_capacity(row as usize * size.height as usize * depth as usize);
         for chunk in raw.chunks(padded as usize) {
             out.extend_from_slice(&chunk[..row as usize]);
         }

@@ -81,7 +81,10 @@ fn run(gpu: &Gpu, s: &Scene, strength: f32) -> (Vec<f32>, Vec<Level>, Placement)
         g.set_param(k, v).unwrap_or_else(|e| panic!("{e}"));
     }
     let params = serde_json::from_value(g.params()["voxelize"].clone()).unwrap();
-    let placement = VoxelizeNode::new(s).with_params(params).placement();
+    let placement = VoxelizeNode::new(s)
+        .with_params(params)
+        .unwrap()
+        .placement();
     let outputs = [HDR.name(), PYRAMID.name()];
     let base = g.plan(&outputs).unwrap().sizes[PYRAMID.name()];
     let mut cg = g.compile(gpu, &outputs).unwrap_or_else(|e| panic!("{e}"));

@@ -44,7 +44,10 @@ fn splat(gpu: &Gpu, scene: &Scene) -> (Vec<f32>, Vec<f32>, voxlight_voxel::Place
     g.set_param("voxelize.width", "64").unwrap();
     g.set_param("voxelize.height", "36").unwrap();
     let params = serde_json::from_value(g.params()["voxelize"].clone()).unwrap();
-    let placement = VoxelizeNode::new(scene).with_params(params).placement();
+    let placement = VoxelizeNode::new(scene)
+        .with_params(params)
+        .unwrap()
+        .placement();
     let plan = g.plan(&[SH0.name(), SH1.name()]).unwrap();
     assert_eq!(plan.sizes["sh0"], [32, 18, 8]);
     let mut cg = g

@@ -244,7 +244,10 @@ fn fog_dims_transparent_surfaces_to_their_own_distance() {
     let mut params: voxlight_voxel::VoxelParams =
         serde_json::from_value(VoxelizeNode::new(&s).params()).unwrap();
     (params.width, params.height) = (96, 56);
-    let placement = VoxelizeNode::new(&s).with_params(params).placement();
+    let placement = VoxelizeNode::new(&s)
+        .with_params(params)
+        .unwrap()
+        .placement();
     let sigma = s.fog_density;
     let scatter = Vec3::splat(2.0) / (4.0 * std::f32::consts::PI);
     let (ep, ew) = (Vec3::new(0.5, 0.2, 0.0), Vec3::new(0.0, 0.1, 0.3));

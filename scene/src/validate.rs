@@ -135,11 +135,13 @@ fn check_camera(c: &Camera) -> Result {
             "equals the camera position (the camera needs a view direction)",
         ));
     }
-    if !(c.fov > 0.0 && c.fov < 180.0) {
+    // below a thousandth of a degree the projection's cot(fov / 2) leaves f32's
+    // range, and the frame's matrices turn NaN
+    if !(c.fov >= 1e-3 && c.fov < 180.0) {
         return Err(SceneError::invalid(
             "camera.fov",
             format!(
-                "must be a vertical angle in degrees strictly between 0 and 180 (got {})",
+                "must be a vertical angle in degrees, at least 0.001 and below 180 (got {})",
                 c.fov
             ),
         ));

@@ -51,8 +51,10 @@ impl Default for VoxelParams {
 
 impl Params for VoxelParams {
     fn validate(&self) -> Result<(), String> {
-        if self.width < 2 || self.height < 2 || self.width > 8192 || self.height > 8192 {
-            return Err("width and height must be in 2..=8192".into());
+        // the placement sizes the volume for at least 16 voxels across (the snapping
+        // unit is 8 coverage voxels): a smaller target would not match it
+        if self.width < 16 || self.height < 16 || self.width > 8192 || self.height > 8192 {
+            return Err("width and height must be in 16..=8192".into());
         }
         if self.max_extent.iter().any(|e| !(e.is_finite() && *e > 0.0)) {
             return Err("max_extent components must be finite and positive".into());
@@ -104,10 +106,17 @@ impl VoxelizeNode {
         }
     }
 
-    /// With explicit parameters.
-    pub fn with_params(mut self, params: VoxelParams) -> Self {
+    /// With explicit parameters, checked as `--set voxelize.KEY=VALUE` checks them.
+    pub fn with_params(mut self, params: VoxelParams) -> Result<Self, ParamError> {
+        params
+            .validate()
+            .map_err(|reason| ParamError::InvalidValue {
+                key: "voxelize".into(),
+                value: serde_json::to_string(&params).unwrap_or_default(),
+                reason,
+            })?;
         self.params = params;
-        self
+        Ok(self)
     }
 
     /// Coverage resolution (x, y, slices).
@@ -149,13 +158,20 @@ pub fn coverage_cpu_facing(
     let scale = SLICES as f32 / placement.extent.z;
     let surface = (z - placement.origin.z) * scale - 0.5;
     let half = 0.5 * thickness * scale;
-    let zcen = if facing {
-        surface - half
+    let far_end = if facing {
+        surface - 2.0 * half
     } else {
-        surface + half
+        surface + 2.0 * half
     };
+    // the ends cut to the slices' span, as the shader does
+    let (lo, hi) = (
+        surface.min(far_end).max(-1.0),
+        surface.max(far_end).min(16.0),
+    );
+    let zcen = 0.5 * (lo + hi);
+    let cut = (0.5 * (hi - lo)).max(0.0);
     std::array::from_fn(|k| {
-        (half + 0.5 - (k as f32 - zcen).abs())
+        (cut + 0.5 - (k as f32 - zcen).abs())
             .clamp(0.0, 1.0)
             .min(2.0 * half)
             * alpha
@@ -346,5 +362,36 @@ impl Node for VoxelizeNode {
     }
     fn set_param(&mut self, key: &str, value: &str) -> Result<(), ParamError> {
         params::set(&mut self.params, "voxelize", key, value)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_huge_thickness_covers_the_slices_as_a_moderate_one_does() {
+        // A surface at slice 7.3, its thickness reaching far behind the volume: 1e7
+        // units is 1.6e7 slices, where f32 steps by 1 and `half + 0.5 - |k - zcen|`
+        // loses its fraction; cut to the slices' span it gives what 100 units give.
+        let placement = Placement {
+            origin: Vec3::ZERO,
+            extent: Vec3::new(10.0, 10.0, 10.0),
+        };
+        let z = (7.3 + 0.5) * 10.0 / 16.0;
+        for facing in [true, false] {
+            let moderate = coverage_cpu_facing(z, 100.0, 1.0, &placement, facing);
+            let huge = coverage_cpu_facing(z, 1e7, 1.0, &placement, facing);
+            for k in 0..16 {
+                assert!(
+                    (moderate[k] - huge[k]).abs() < 1e-5,
+                    "facing {facing}, slice {k}: {} against {}",
+                    huge[k],
+                    moderate[k]
+                );
+            }
+            // the slice the surface crosses is partly covered
+            assert!((moderate[7] - 0.8).abs() < 1e-4 || (moderate[7] - 0.2).abs() < 1e-4);
+        }
     }
 }

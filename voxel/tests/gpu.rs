@@ -39,6 +39,7 @@ fn voxelize(gpu: &Gpu, scene: &Scene, w: u32, h: u32) -> (Vec<f32>, Placement) {
     g.set_param("voxelize.height", &h.to_string()).unwrap();
     let placement = VoxelizeNode::new(scene)
         .with_params(serde_json::from_value(g.params()["voxelize"].clone()).unwrap())
+        .unwrap()
         .placement();
     let mut cg = g
         .compile(gpu, &[COVERAGE_MRT.name()])

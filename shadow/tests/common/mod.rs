@@ -34,7 +34,10 @@ pub fn graph(
         g.set_param(k, v).unwrap_or_else(|e| panic!("{e}"));
     }
     let params = serde_json::from_value(g.params()["voxelize"].clone()).unwrap();
-    let placement = VoxelizeNode::new(scene).with_params(params).placement();
+    let placement = VoxelizeNode::new(scene)
+        .with_params(params)
+        .unwrap()
+        .placement();
     (g, placement)
 }
 

@@ -47,11 +47,16 @@ fn fs_main(in: VsOut, @builtin(front_facing) facing: bool) -> FsOut {
     let scale = f32(volume.coverage_size.z) / volume.extent.z;
     let surface = (in.world_z - volume.origin.z) * scale - 0.5;
     let half_thick = 0.5 * o.thickness.x * scale;
-    // the interval lies behind the side the voxelizing camera sees
-    let zcen = select(surface + half_thick, surface - half_thick, facing);
+    // the interval lies behind the side the voxelizing camera sees; its ends are cut
+    // to the slices' span [-1, 16] (which leaves every slice's coverage as it was),
+    // so that a huge thickness does not cancel the fraction out of zcen - k
+    let far_end = select(surface + 2.0 * half_thick, surface - 2.0 * half_thick, facing);
+    let lo = max(min(surface, far_end), -1.0);
+    let hi = min(max(surface, far_end), 16.0);
+    let zcen = 0.5 * (lo + hi);
     // +0.5: the box filter of a unit-wide slice turns the interval into a trapezoid;
     // an interval thinner than a slice covers at most its own thickness of any one
-    let zthick = vec4<f32>(half_thick + 0.5);
+    let zthick = vec4<f32>(max(0.5 * (hi - lo), 0.0) + 0.5);
     let most = vec4<f32>(2.0 * half_thick);
     let alpha = o.albedo_alpha.w;
     var out: FsOut;
