@@ -187,7 +187,9 @@ pub fn apply_settings(g: &mut Graph, settings: &[String]) -> Result<(), Error> {
             g.set_param(k, v).map_err(with_techniques)?;
             continue;
         };
-        let node = technique_node(label, v).ok_or_else(|| ParamError::InvalidValue {
+        // a name may be quoted as JSON, as other string parameters may
+        let name = serde_json::from_str::<String>(v).unwrap_or_else(|_| v.to_string());
+        let node = technique_node(label, &name).ok_or_else(|| ParamError::InvalidValue {
             key: k.to_string(),
             value: v.to_string(),
             reason: format!("techniques: {}", names.join(", ")),

@@ -32,10 +32,20 @@ struct Face {
 
 /// Parses OBJ text. Errors are human-readable and start with `line N:` when
 /// they concern a specific line.
+/// The most triangles one OBJ file may hold once its faces are fanned out (2^24,
+/// 50 million vertices).
+pub(crate) const MAX_TRIANGLES: usize = 1 << 24;
+
 pub(crate) fn parse(src: &str) -> Result<ObjMesh, String> {
+    parse_limited(src, MAX_TRIANGLES)
+}
+
+/// [`parse`] with at most `max_triangles` triangles.
+fn parse_limited(src: &str, max_triangles: usize) -> Result<ObjMesh, String> {
     let mut positions: Vec<Vec3> = Vec::new();
     let mut normals: Vec<Vec3> = Vec::new();
     let mut faces: Vec<Face> = Vec::new();
+    let mut triangles = 0usize;
 
     for (i, raw) in src.lines().enumerate() {
         let line_no = i + 1;
@@ -77,6 +87,15 @@ pub(crate) fn parse(src: &str) -> Result<ObjMesh, String> {
                     return Err(format!(
                         "line {line_no}: a face needs at least 3 vertices, found {}",
                         corners.len()
+                    ));
+                }
+                // the fan triangulation below makes corners - 2 triangles of
+                // 3 vertices each: refuse what would not fit in memory or in the
+                // frame's 32-bit indices, before making any of it
+                triangles += corners.len() - 2;
+                if triangles > max_triangles {
+                    return Err(format!(
+                        "line {line_no}: more than {max_triangles} triangles in one file"
                     ));
                 }
                 faces.push(Face {
@@ -203,6 +222,18 @@ fn newell_normal(pos: &[Vec3]) -> Vec3 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn too_many_triangles_are_refused_before_they_are_made() {
+        // a hexagon fans into 4 triangles: 3 are allowed here, 4 are not
+        let hexagon = "v 0 0 0\nv 1 0 0\nv 2 1 0\nv 1 2 0\nv 0 2 0\nv -1 1 0\nf 1 2 3 4 5 6\n";
+        let e = parse_limited(hexagon, 3).unwrap_err();
+        assert!(
+            e.contains("line 7") && e.contains("more than 3 triangles"),
+            "{e}"
+        );
+        assert_eq!(parse_limited(hexagon, 4).unwrap().positions.len(), 12);
+    }
 
     #[test]
     fn triangle_with_flat_normal() {

@@ -258,7 +258,17 @@ fn append_object(
     let m = object.transform.matrix();
     let nm = object.transform.normal_matrix();
     let flip = object.transform.mirrors();
-    let base = out.vertices.len() as u32;
+    // the frame's indices are 32-bit
+    let base = u32::try_from(out.vertices.len())
+        .ok()
+        .filter(|b| b.checked_add(local.positions.len() as u32).is_some())
+        .filter(|_| u32::try_from(local.positions.len()).is_ok())
+        .ok_or_else(|| {
+            SceneError::invalid(
+                format!("objects[{index}]"),
+                "the scene has more than 2^32 vertices",
+            )
+        })?;
     let mut bounds = Aabb::empty();
     for (p, n) in local.positions.iter().zip(&local.normals) {
         let wp = m.transform_point3(*p);

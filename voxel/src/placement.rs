@@ -130,15 +130,33 @@ mod tests {
         let res = [64, 32, 16];
         let p0 = Placement::fit(big, 0.0, Vec3::splat(10.0), Vec3::ZERO, res, true);
         let v = p0.voxel_size(res);
-        for i in 0..10 {
-            let a = Vec3::new(i as f32 * 0.037, i as f32 * 0.021, 0.0);
+        let unit = v * Vec3::new(8.0, 8.0, 4.0);
+        let mut moves = 0;
+        let mut last = p0.origin;
+        // the anchor crosses several snapping units (1.43 in x, 2.86 in y)
+        for i in 0..20 {
+            let a = Vec3::new(i as f32 * 0.37, i as f32 * 0.29, 0.0);
             let p = Placement::fit(big, 0.0, Vec3::splat(10.0), a, res, true);
-            let cells = (p.origin - p0.origin) / (v * Vec3::new(8.0, 8.0, 4.0));
+            let cells = (p.origin - p0.origin) / unit;
             assert!(
                 (cells - cells.round()).abs().max_element() < 1e-3,
                 "{cells:?}"
             );
+            // the snapped box still covers the 10-unit region around the anchor
+            let want = a - Vec3::splat(5.0);
+            assert!(
+                p.origin.cmple(want + 1e-4).all()
+                    && (p.origin + p.extent)
+                        .cmpge(want + Vec3::splat(10.0) - 1e-4)
+                        .all(),
+                "anchor {a}: {p:?} does not cover {want} + 10"
+            );
+            if p.origin != last {
+                moves += 1;
+                last = p.origin;
+            }
         }
+        assert!(moves >= 4, "the snapped origin moved {moves} times");
     }
 
     #[test]
