@@ -489,6 +489,14 @@ fn run(cli: Cli) -> Result<(), Error> {
                     r.errors.full.ssim,
                     r.errors.direct.flip_mean
                 );
+                if r.errors.full.non_finite > 0 {
+                    let _ = writeln!(
+                        std::io::stderr(),
+                        "warning: run {} left {} pixels NaN or infinite",
+                        r.id,
+                        r.errors.full.non_finite
+                    );
+                }
             })?;
             say!(
                 "wrote {} runs to {} (results.json, chart.png, chart.svg, index.html)",

@@ -68,7 +68,15 @@ fn two_by_two_sweep_reports_and_more_samples_reduce_error() {
             assert!(!r[key].is_null(), "run lacks {key}: {r}");
         }
         for term in ["full", "direct"] {
-            for m in ["rmse", "rel_mse", "psnr", "ssim", "flip_mean", "flip_p95"] {
+            for m in [
+                "rmse",
+                "rel_mse",
+                "psnr",
+                "ssim",
+                "flip_mean",
+                "flip_p95",
+                "non_finite",
+            ] {
                 assert!(
                     r["errors"][term][m].is_number(),
                     "{term}.{m} missing in {r}"

@@ -30,6 +30,10 @@ pub struct Metrics {
     /// running sum first passes 95% of the total (not the error of the 95th
     /// percentile pixel).
     pub flip_p95: f32,
+    /// Pixels of the test image with a NaN or infinite channel. The display metrics
+    /// see them tonemapped (NaN as black, infinity as white), RMSE and relMSE turn
+    /// non-finite: a non-zero count marks the technique as broken there.
+    pub non_finite: usize,
 }
 
 fn check(what: &str, a: usize, b: usize, width: u32, height: u32) -> Result<(), RefError> {
@@ -226,6 +230,10 @@ pub fn compare(reference: &Image, test: &[[f32; 3]], exposure: f32) -> Result<Me
         ssim: ssim(&r8, &t8, w, h)?,
         flip_mean: f.mean,
         flip_p95: f.p95,
+        non_finite: test
+            .iter()
+            .filter(|p| !p.iter().all(|c| c.is_finite()))
+            .count(),
     })
 }
 
@@ -317,6 +325,12 @@ mod tests {
         assert!((m.ssim - 1.0).abs() < 1e-6, "{}", m.ssim);
         assert_eq!(m.flip_mean, 0.0);
         assert_eq!(m.flip_p95, 0.0);
+        assert_eq!(m.non_finite, 0);
+        // a NaN and an infinite pixel are counted, whatever the tonemap makes of them
+        let mut bad = a.pixels.clone();
+        bad[3][1] = f32::NAN;
+        bad[7] = [f32::INFINITY; 3];
+        assert_eq!(compare(&a, &bad, 1.0).unwrap().non_finite, 2);
     }
 
     #[test]
