@@ -299,11 +299,6 @@ pub fn compare(
         }
     }
     std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
-    // with --force into an earlier report: its run images go, so none of a longer
-    // sweep is left beside this one's
-    crate::remove_earlier_outputs(out, |n| {
-        crate::numbered(n, "run", 3, &[".png", "-heatmap.png"])
-    })?;
 
     let mut rs = cfg.reference.clone();
     rs.width = cfg.width;
@@ -343,6 +338,12 @@ pub fn compare(
         },
         runs: Vec::new(),
     };
+    // with --force into an earlier report: its run images go (once the reference is
+    // rendered, so a failed render leaves that report whole), so none of a longer
+    // sweep is left beside this one's
+    crate::remove_earlier_outputs(out, |n| {
+        crate::numbered(n, "run", 3, &[".png", "-heatmap.png"])
+    })?;
     // a report with no runs yet: a first run that fails leaves a report that says so
     // (and replaces a stale one in a directory reused with --force)
     write_outputs(&results, out)?;

@@ -104,19 +104,19 @@ pub fn remove_earlier_outputs(dir: &Path, ours: impl Fn(&str) -> bool) -> Result
     Ok(removed)
 }
 
-/// Whether `name` is `prefix` followed by `digits` decimal digits and then one of
-/// `rest`.
+/// Whether `name` is `prefix`, then at least `digits` decimal digits (a number
+/// padded to `digits`, or longer), then one of `rest`.
 ///
 /// ```
 /// assert!(voxlight::numbered("run003-heatmap.png", "run", 3, &[".png", "-heatmap.png"]));
+/// assert!(voxlight::numbered("run1000.png", "run", 3, &[".png"]));
 /// assert!(!voxlight::numbered("run03.png", "run", 3, &[".png"]));
 /// assert!(!voxlight::numbered("run003.png.bak", "run", 3, &[".png"]));
 /// ```
 pub fn numbered(name: &str, prefix: &str, digits: usize, rest: &[&str]) -> bool {
     name.strip_prefix(prefix).is_some_and(|t| {
-        t.len() > digits
-            && t.as_bytes()[..digits].iter().all(u8::is_ascii_digit)
-            && rest.contains(&&t[digits..])
+        let n = t.bytes().take_while(u8::is_ascii_digit).count();
+        n >= digits && rest.contains(&&t[n..])
     })
 }
 

@@ -351,6 +351,10 @@ fn run(cli: Cli) -> Result<(), Error> {
                 probe_writable(path)?;
             }
             let report = bench::bench(&mut r, &frame.scene, warmup, frames)?;
+            // the file first: a reader that stops early (`| head`) must not lose it
+            if let Some(path) = &json {
+                write_json(path, &report, force)?;
+            }
             let unit = if report.gpu_timestamps { "GPU" } else { "wall" };
             say!(
                 "{} {}x{} on {}, {} frames",
@@ -375,7 +379,7 @@ fn run(cli: Cli) -> Result<(), Error> {
                 report.frame_ms_p95
             );
             if let Some(path) = json {
-                write_json(&path, &report, force)?;
+                say!("wrote {}", path.display());
             }
         }
         Command::Reference {
@@ -548,9 +552,12 @@ fn run(cli: Cli) -> Result<(), Error> {
                 ..Default::default()
             };
             let report = voxlight::flip::bench_report(&config)?;
+            if let Some(path) = &json {
+                write_json(path, &report, force)?;
+            }
             say_raw!("{}", report.to_markdown());
             if let Some(path) = json {
-                write_json(&path, &report, force)?;
+                say!("wrote {}", path.display());
             }
         }
     }
@@ -591,7 +598,6 @@ fn write_json(
     };
     let text = serde_json::to_string_pretty(value).map_err(|e| fail(&e))?;
     voxlight::write_bytes(path, text.as_bytes())?;
-    say!("wrote {}", path.display());
     Ok(())
 }
 

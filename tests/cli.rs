@@ -695,6 +695,56 @@ fn another_techniques_parameter_names_the_technique() {
             && out.contains("shadow.passes = 5"),
         "{out}"
     );
+    // a key the gather has too: its own range error, not "a parameter of the smear"
+    let (ok, _, err) = voxlight(&["graph", "--set", "shadow.max_length=5"]);
+    assert!(!ok && err.contains("max_length must be in (0, 2]"), "{err}");
+    assert!(!err.contains("technique"), "{err}");
+    // an unknown key lists the other techniques' keys too
+    let (ok, _, err) = voxlight(&["graph", "--set", "shadow.pases=5"]);
+    assert!(
+        !ok && err.contains("shadow.passes") && err.contains("shadow.fade"),
+        "{err}"
+    );
+    // a technique quoted as JSON, and values printed as they were set
+    let (ok, out, err) = voxlight(&[
+        "params",
+        "--set",
+        "shadow.technique=\"smear\"",
+        "--set",
+        "tonemap.exposure=0.1",
+    ]);
+    assert!(ok, "{err}");
+    assert!(out.contains("shadow.technique = \"smear\""), "{out}");
+    assert!(out.contains("tonemap.exposure = 0.1\n"), "{out}");
+    // a negative count names its flag
+    let (ok, _, err) = voxlight(&["bench", "--frames", "-1"]);
+    assert!(!ok && err.contains("--frames"), "{err}");
+}
+
+#[test]
+fn bench_json_is_written_before_a_closed_stdout_ends_the_command() {
+    let dir = tmp("bench-pipe");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut args = vec![
+        "bench", "--frames", "1", "--warmup", "0", "--json", "r.json",
+    ];
+    args.extend_from_slice(SMALL);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_voxlight"))
+        .current_dir(&dir)
+        .env("NODEVICE_SELECT", "1")
+        .args(&args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("runs");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success() && !err.contains("panicked"), "{err}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("r.json")).unwrap()).unwrap();
+    assert!(v["frame_ms_median"].is_number(), "{v}");
 }
 
 #[test]

@@ -152,5 +152,26 @@ fn each_run_is_scored_at_its_own_exposure() {
     assert_ne!(a.flip_mean, b.flip_mean, "both runs scored at one exposure");
     let png = |i: usize| std::fs::read(out.join(&results.runs[i].images["render"])).unwrap();
     assert_ne!(png(0), png(1), "both run images written at one exposure");
+
+    // again into the same directory with --force and one run: the earlier sweep's
+    // second run and a longer sweep's images go, a file of the user's stays
+    std::fs::write(out.join("run1000.png"), b"stale").unwrap();
+    std::fs::write(out.join("notes.txt"), b"mine").unwrap();
+    let again = CompareConfig {
+        vary: vec![("tonemap.exposure".into(), vec!["2".into()])],
+        force: true,
+        ..cfg
+    };
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let results = compare(&scene, &again, gpu, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(results.runs.len(), 1);
+    let mut runs: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with("run"))
+        .collect();
+    runs.sort();
+    assert_eq!(runs, ["run000-heatmap.png", "run000.png"]);
+    assert_eq!(std::fs::read(out.join("notes.txt")).unwrap(), b"mine");
     let _ = std::fs::remove_dir_all(&out);
 }

@@ -31,7 +31,7 @@ pub struct Metrics {
     /// percentile pixel).
     pub flip_p95: f32,
     /// Pixels of the test image with a NaN or infinite channel. The display metrics
-    /// see them tonemapped (NaN as black, infinity as white), RMSE and relMSE turn
+    /// see them tonemapped (NaN and -inf as black, +inf as white), RMSE and relMSE turn
     /// non-finite: a non-zero count marks the technique as broken there.
     pub non_finite: usize,
 }

@@ -48,36 +48,141 @@ fn check_len(image: &Image) -> Result<(), RefError> {
 }
 
 /// Writes `bytes` to `path`, reporting every error (a full disk, a file-size
-/// limit). A regular file (new, or replaced) is written to a temporary file beside
-/// it and renamed over it once complete, so a failed write leaves the old file as it
-/// was and nothing truncated behind; through a symbolic link, the file it points to
-/// is the one replaced. `path` may also be a device such as `/dev/stdout`, written
-/// directly.
+/// limit).
+///
+/// An existing regular file (reached directly or through symbolic links) is
+/// replaced through a temporary file beside it, renamed over it once complete, so a
+/// failed write leaves it whole. Where that cannot be done safely it is written in
+/// place instead: the directory is not writable, the file is read-only by its
+/// mode, has other hard links or another owner, a link on the way passes through
+/// `/dev` or `/proc` (`/dev/stdout`), or the rename is refused. A new file, or one
+/// written in place, that is then not fully written is removed where it is a
+/// regular file at `path` itself, so nothing truncated is left there; a device such
+/// as `/dev/stdout` is written directly.
 pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), RefError> {
-    use std::io::Write;
-    // where a regular file goes: the path itself, or the file a link points to
-    let dest = match std::fs::symlink_metadata(path) {
-        Ok(m) if m.file_type().is_symlink() => std::fs::canonicalize(path).ok().or_else(|| {
-            let link = std::fs::read_link(path).ok()?;
-            Some(path.parent().unwrap_or(Path::new("")).join(link))
-        }),
-        Ok(m) if m.is_file() => Some(path.to_path_buf()),
-        Ok(_) => None,
-        Err(_) => Some(path.to_path_buf()),
-    };
-    // a link to a device, or a device: written in place; so is a read-only file, which
-    // a rename would replace without asking for its permission
-    let dest = dest.filter(|d| {
-        std::fs::metadata(d).map_or(true, |m| m.is_file() && !m.permissions().readonly())
-    });
-    if let Some(dest) = dest {
-        if let Some(r) = replace_via_temp(&dest, bytes) {
-            return r.map_err(|e| RefError::io(path, e));
+    if let Some(dest) = replaceable(path) {
+        match replace_via_temp(&dest, bytes) {
+            Replaced::Done => return Ok(()),
+            Replaced::Failed(e) => return Err(RefError::io(path, e)),
+            Replaced::InPlace => {}
         }
     }
-    // a file that cannot be opened (read-only, say) is left as it is
+    write_in_place(path, bytes)
+}
+
+/// The existing regular file `path` names, following its links, when it may be
+/// replaced by a rename: `None` for a new file, a device, a link through `/dev`
+/// or `/proc`, a dangling link, or a file whose replacement would change more than
+/// its contents (read-only, hard-linked).
+fn replaceable(path: &Path) -> Option<std::path::PathBuf> {
+    let mut cur = path.to_path_buf();
+    for _ in 0..40 {
+        let m = std::fs::symlink_metadata(&cur).ok()?;
+        if !m.file_type().is_symlink() {
+            let keeps_links = {
+                #[cfg(unix)]
+                {
+                    use std::os::unix::fs::MetadataExt;
+                    m.nlink() == 1
+                }
+                #[cfg(not(unix))]
+                {
+                    true
+                }
+            };
+            return (m.is_file() && !m.permissions().readonly() && keeps_links).then_some(cur);
+        }
+        let next = std::fs::read_link(&cur).ok()?;
+        let next = if next.is_absolute() {
+            next
+        } else {
+            cur.parent().unwrap_or(Path::new("")).join(next)
+        };
+        if next.starts_with("/dev") || next.starts_with("/proc") {
+            return None;
+        }
+        cur = next;
+    }
+    None
+}
+
+enum Replaced {
+    Done,
+    Failed(std::io::Error),
+    /// Not replaced, nothing changed: write in place.
+    InPlace,
+}
+
+/// Writes `bytes` to a new file beside `dest` and renames it over `dest`. The
+/// temporary file is removed on every error; the old file is untouched unless the
+/// rename succeeded.
+fn replace_via_temp(dest: &Path, bytes: &[u8]) -> Replaced {
+    use std::io::{ErrorKind, Write};
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static NEXT: AtomicU64 = AtomicU64::new(0);
+    let Some(name) = dest.file_name().map(|n| n.to_string_lossy().into_owned()) else {
+        return Replaced::InPlace;
+    };
+    let old = match std::fs::metadata(dest) {
+        Ok(m) => m,
+        Err(_) => return Replaced::InPlace,
+    };
+    let (tmp, mut f) = loop {
+        let tmp = dest.with_file_name(format!(
+            ".{name}.{}-{}.tmp",
+            std::process::id(),
+            NEXT.fetch_add(1, Ordering::Relaxed)
+        ));
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)
+        {
+            Ok(f) => break (tmp, f),
+            // a stale one of a killed run: the next name
+            Err(e) if e.kind() == ErrorKind::AlreadyExists => continue,
+            // a directory this user cannot write: the file itself may still be
+            Err(e) if e.kind() == ErrorKind::PermissionDenied => return Replaced::InPlace,
+            // a name too long for a prefix, and the like: in place
+            Err(e) if e.kind() == ErrorKind::InvalidFilename => return Replaced::InPlace,
+            Err(e) => return Replaced::Failed(e),
+        }
+    };
+    // a file of another owner would change hands with the rename
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        if f.metadata().map_or(true, |m| m.uid() != old.uid()) {
+            drop(f);
+            let _ = std::fs::remove_file(&tmp);
+            return Replaced::InPlace;
+        }
+    }
+    let _ = f.set_permissions(old.permissions());
+    let written = f.write_all(bytes).and_then(|()| f.sync_all());
+    drop(f);
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&tmp);
+        return Replaced::Failed(e);
+    }
+    match std::fs::rename(&tmp, dest) {
+        Ok(()) => Replaced::Done,
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            match e.kind() {
+                // a sticky directory, a bind mount: the file itself may be writable
+                ErrorKind::PermissionDenied | ErrorKind::ResourceBusy => Replaced::InPlace,
+                _ => Replaced::Failed(e),
+            }
+        }
+    }
+}
+
+/// Opens `path` truncating (through any links), writes `bytes`, and removes a
+/// regular file not fully written. A file that cannot be opened is left as it is.
+fn write_in_place(path: &Path, bytes: &[u8]) -> Result<(), RefError> {
+    use std::io::Write;
     let mut f = std::fs::File::create(path).map_err(|e| RefError::io(path, e))?;
-    // what was opened and truncated, and then not fully written, goes
     let written = f.write_all(bytes).and_then(|()| match f.sync_all() {
         // devices such as /dev/stdout cannot be synced; their writes went through
         Err(e) if e.kind() == std::io::ErrorKind::InvalidInput => Ok(()),
@@ -85,48 +190,14 @@ pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), RefError> {
     });
     if let Err(e) = written {
         drop(f);
+        // a regular file at `path` itself (not a link, whose removal would lose
+        // the link rather than what it points to)
         if std::fs::symlink_metadata(path).is_ok_and(|m| m.is_file()) {
             let _ = std::fs::remove_file(path);
         }
         return Err(RefError::io(path, e));
     }
     Ok(())
-}
-
-/// Writes `bytes` to a new file beside `dest` and renames it over `dest`. `None`
-/// when no file can be created there (a directory that is not writable), so the
-/// caller writes in place; otherwise the outcome, the temporary file removed on
-/// an error.
-fn replace_via_temp(dest: &Path, bytes: &[u8]) -> Option<std::io::Result<()>> {
-    use std::io::Write;
-    use std::sync::atomic::{AtomicU64, Ordering};
-    static NEXT: AtomicU64 = AtomicU64::new(0);
-    let name = dest.file_name()?.to_string_lossy().into_owned();
-    let tmp = dest.with_file_name(format!(
-        ".{name}.{}-{}.tmp",
-        std::process::id(),
-        NEXT.fetch_add(1, Ordering::Relaxed)
-    ));
-    let mut f = std::fs::OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(&tmp)
-        .ok()?;
-    // an existing file keeps its permissions
-    if let Ok(m) = std::fs::metadata(dest) {
-        let _ = f.set_permissions(m.permissions());
-    }
-    let done = f
-        .write_all(bytes)
-        .and_then(|()| f.sync_all())
-        .and_then(|()| {
-            drop(f);
-            std::fs::rename(&tmp, dest)
-        });
-    if done.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    Some(done)
 }
 
 /// Encodes `image` as `format` in memory, then [`write_file`]s it: an encoder

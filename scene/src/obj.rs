@@ -36,6 +36,7 @@ struct Face {
 /// 50 million vertices).
 pub(crate) const MAX_TRIANGLES: usize = 1 << 24;
 
+/// Parses OBJ text into triangles (at most [`MAX_TRIANGLES`]).
 pub(crate) fn parse(src: &str) -> Result<ObjMesh, String> {
     parse_limited(src, MAX_TRIANGLES)
 }

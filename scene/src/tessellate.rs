@@ -198,6 +198,9 @@ fn cylinder_mesh(radius: f32, height: f32) -> LocalMesh {
     m
 }
 
+/// The most vertices a tessellated scene may hold (2^26: 1.9 GB of vertices).
+pub const MAX_SCENE_VERTICES: usize = 1 << 26;
+
 fn obj_mesh(data: obj::ObjMesh) -> LocalMesh {
     let indices = (0..data.positions.len() as u32).collect();
     LocalMesh {
@@ -258,17 +261,17 @@ fn append_object(
     let m = object.transform.matrix();
     let nm = object.transform.normal_matrix();
     let flip = object.transform.mirrors();
-    // the frame's indices are 32-bit
-    let base = u32::try_from(out.vertices.len())
-        .ok()
-        .filter(|b| b.checked_add(local.positions.len() as u32).is_some())
-        .filter(|_| u32::try_from(local.positions.len()).is_ok())
-        .ok_or_else(|| {
-            SceneError::invalid(
-                format!("objects[{index}]"),
-                "the scene has more than 2^32 vertices",
-            )
-        })?;
+    // checked before this object's vertices are made: past MAX_SCENE_VERTICES
+    // (1.9 GB of vertices) the scene is refused rather than run out of memory,
+    // and the frame's 32-bit indices always fit
+    let total = out.vertices.len().saturating_add(local.positions.len());
+    if total > MAX_SCENE_VERTICES {
+        return Err(SceneError::invalid(
+            format!("objects[{index}]"),
+            format!("the scene would hold {total} vertices, more than {MAX_SCENE_VERTICES} (2^26)"),
+        ));
+    }
+    let base = out.vertices.len() as u32;
     let mut bounds = Aabb::empty();
     for (p, n) in local.positions.iter().zip(&local.normals) {
         let wp = m.transform_point3(*p);

@@ -135,8 +135,9 @@ fn check_camera(c: &Camera) -> Result {
             "equals the camera position (the camera needs a view direction)",
         ));
     }
-    // below a thousandth of a degree the projection's cot(fov / 2) leaves f32's
-    // range, and the frame's matrices turn NaN
+    // a field of view of 1e-38 degrees gives cot(fov / 2) past f32's range and NaN
+    // matrices; below a thousandth of a degree (cot about 1e5) the view is a
+    // needle whose depth and texel precision is already gone
     if !(c.fov >= 1e-3 && c.fov < 180.0) {
         return Err(SceneError::invalid(
             "camera.fov",

@@ -106,7 +106,7 @@ pub fn objects(scene: &Scene) -> Vec<ObjectGpu> {
 
 /// Frame constants for a camera rendering at `aspect` (width / height).
 pub fn frame(scene: &Scene, aspect: f32, light_count: u32) -> FrameGpu {
-    let (near, far) = clip_planes(scene);
+    let (near, far) = clip_planes(scene, aspect);
     let vp = scene.camera.projection_matrix(aspect, near, far) * scene.camera.view_matrix();
     let c = scene.camera.position;
     let s = scene.sky.colour.map(|v| v * scene.sky.intensity);
@@ -119,13 +119,16 @@ pub fn frame(scene: &Scene, aspect: f32, light_count: u32) -> FrameGpu {
     }
 }
 
-/// Near and far planes that enclose the scene as seen from the camera.
+/// Near and far planes that enclose the scene as seen from the camera, rendering at
+/// `aspect` (width / height).
 ///
-/// The near plane is 0.05, or half the camera's distance to the scene's bounding box
-/// when that is larger: nothing lies nearer, and a fixed 0.05 would leave a camera
-/// 10^6 units away every surface's depth rounded to 1.0, the cleared depth, so
-/// nothing would be drawn.
-pub fn clip_planes(scene: &Scene) -> (f32, f32) {
+/// Nothing lies nearer to the camera than its distance `d` to the scene's bounding
+/// box, and a point of the view frustum at distance `d` lies at least `d / sqrt(1 +
+/// t^2 (1 + aspect^2))` deep, `t = tan(fov / 2)` (at a corner of the frame). The near
+/// plane is 0.9 of that depth, and never below 0.05: a fixed 0.05 left a camera 10^6
+/// units away every surface's depth rounded to 1.0, the cleared depth, so that
+/// nothing was drawn.
+pub fn clip_planes(scene: &Scene, aspect: f32) -> (f32, f32) {
     let b = scene.bounds();
     let cam = glam::DVec3::from(scene.camera.position.map(f64::from));
     // in f64: an object 1e20 away squares past f32's range, which made `far`
@@ -139,6 +142,14 @@ pub fn clip_planes(scene: &Scene) -> (f32, f32) {
             0.5 * outside,
             ((lo + hi) * 0.5 - cam).length() + (hi - lo).length(),
         )
+    };
+    let t = ((scene.camera.fov as f64).to_radians() * 0.5).tan();
+    let a = aspect as f64;
+    let corner = (1.0 + t * t * (1.0 + a * a)).sqrt();
+    let near = if near.is_finite() && corner.is_finite() {
+        0.9 * near / corner
+    } else {
+        0.0
     };
     let far = (far.max(1.0) * 1.5).min(f32::MAX as f64 / 4.0);
     (near.clamp(0.05, far * 0.5) as f32, far as f32)
@@ -278,7 +289,7 @@ mod tests {
         };
         scene.objects[1].transform.translation = [1e20, 0.0, -50.0];
         scene.camera.position = [0.0, 2.0, 10.0];
-        let (near, far) = clip_planes(&scene);
+        let (near, far) = clip_planes(&scene, 16.0 / 9.0);
         assert!(far.is_finite() && far > 1e20, "far {far}");
         let f = frame(&scene, 16.0 / 9.0, 0);
         let vp = glam::Mat4::from_cols_array_2d(&f.view_proj);
@@ -293,15 +304,15 @@ mod tests {
 
     #[test]
     fn a_camera_far_from_the_scene_keeps_its_depths_apart() {
-        // a box 2e4 wide seen from 1e6 away: with the near plane at 0.05 every depth
-        // rounded to 1.0, the cleared depth, and the frame was empty
+        // two quads 5000 apart seen from 1e6 away: with the near plane at 0.05 every
+        // depth rounded to 1.0, the cleared depth, and the frame was empty
         let mut scene = Scene {
             objects: vec![quad_at(0.0, 1.0), quad_at(-5000.0, 1.0)],
             ..Default::default()
         };
         scene.camera.position = [0.0, 0.0, 1e6];
         scene.camera.target = [0.0, 0.0, 0.0];
-        let (near, far) = clip_planes(&scene);
+        let (near, far) = clip_planes(&scene, 16.0 / 9.0);
         assert!(near > 1e5 && near < 1e6 - 5000.0, "near {near}, far {far}");
         let f = frame(&scene, 16.0 / 9.0, 0);
         let vp = glam::Mat4::from_cols_array_2d(&f.view_proj);
@@ -314,7 +325,36 @@ mod tests {
         assert!(front > 0.0 && front < back && back < 1.0, "{front} {back}");
         // a camera inside the scene keeps the 0.05 near plane
         scene.camera.position = [0.0, 0.0, -10.0];
-        assert_eq!(clip_planes(&scene).0, 0.05);
+        assert_eq!(clip_planes(&scene, 16.0 / 9.0).0, 0.05);
+    }
+
+    #[test]
+    fn a_wide_view_keeps_geometry_beside_the_camera() {
+        // a wall along the view, 3 to the camera's left, reaching to 1 in front of
+        // it: at fov 120 and 16:9 its near end shows at the frame's left edge, 1 deep,
+        // nearer than half the camera's distance to the scene (3.2)
+        let mut wall = Object::new(Shape::Box {
+            size: [0.1, 100.0, 100.0],
+        });
+        wall.transform.translation = [-3.0, 0.0, -46.0];
+        let mut scene = Scene {
+            objects: vec![wall],
+            ..Default::default()
+        };
+        scene.camera.position = [0.0, 0.0, 5.0];
+        scene.camera.target = [0.0, 0.0, 0.0];
+        scene.camera.fov = 120.0;
+        let aspect = 16.0 / 9.0;
+        let f = frame(&scene, aspect, 0);
+        let vp = glam::Mat4::from_cols_array_2d(&f.view_proj);
+        let c = vp * glam::Vec4::new(-2.95, 0.0, 4.0, 1.0);
+        let ndc = c.truncate() / c.w;
+        let (near, _) = clip_planes(&scene, aspect);
+        println!("near {near}: the wall's near end at {ndc}");
+        assert!(
+            ndc.x.abs() < 1.0 && ndc.z > 0.0 && ndc.z < 1.0,
+            "near {near}: the wall's near end is clipped ({ndc})"
+        );
     }
 
     #[test]
