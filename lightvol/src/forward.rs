@@ -122,7 +122,7 @@ impl Params for ForwardParams {
 
 /// Default [`ForwardParams::ao_strength`]: off. On the built-in scenes, whose sky is
 /// dim, AO at 2 raised the error against the reference slightly or left it (diorama
-/// FLIP 0.1701 -> 0.1704, cornell 0.0700 -> 0.0711 at 160x90); on a sky-lit diorama (no point
+/// FLIP 0.1701 -> 0.1704, cornell 0.0699 -> 0.0711 at 160x90); on a sky-lit diorama (no point
 /// lights, sky intensity 1) it lowered FLIP from 0.196 to 0.177 and RMSE from 0.086
 /// to 0.073 with `ao_bend` 0 (0.181 and 0.076 with the talk's 0.75) (README, "The
 /// frame": "The AO snippet's step").
