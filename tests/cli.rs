@@ -15,6 +15,25 @@ fn voxlight(args: &[&str]) -> (bool, String, String) {
     )
 }
 
+/// Runs voxlight in `dir` with its standard output closed before it writes (a
+/// reader that stopped, as `| head -1` does); returns its status and stderr.
+fn with_closed_stdout(dir: &std::path::Path, args: &[&str]) -> (bool, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_voxlight"))
+        .current_dir(dir)
+        .env("NODEVICE_SELECT", "1")
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("runs");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stderr).into(),
+    )
+}
+
 fn tmp(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("voxlight-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -730,18 +749,8 @@ fn bench_json_is_written_before_a_closed_stdout_ends_the_command() {
         "bench", "--frames", "1", "--warmup", "0", "--json", "r.json",
     ];
     args.extend_from_slice(SMALL);
-    let mut child = Command::new(env!("CARGO_BIN_EXE_voxlight"))
-        .current_dir(&dir)
-        .env("NODEVICE_SELECT", "1")
-        .args(&args)
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .expect("runs");
-    drop(child.stdout.take());
-    let out = child.wait_with_output().unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success() && !err.contains("panicked"), "{err}");
+    let (ok, err) = with_closed_stdout(&dir, &args);
+    assert!(ok && !err.contains("panicked"), "{err}");
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("r.json")).unwrap()).unwrap();
     assert!(v["frame_ms_median"].is_number(), "{v}");
@@ -919,18 +928,9 @@ fn outputs_through_symbolic_links_keep_the_links() {
 #[test]
 fn a_closed_or_full_standard_output_is_not_a_panic() {
     // `voxlight params | head -1`: a closed pipe ends the command quietly
-    let mut child = Command::new(env!("CARGO_BIN_EXE_voxlight"))
-        .env("NODEVICE_SELECT", "1")
-        .args(["params"])
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .expect("runs");
-    drop(child.stdout.take());
-    let out = child.wait_with_output().unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
+    let (ok, err) = with_closed_stdout(&std::env::temp_dir(), &["params"]);
     assert!(!err.contains("panicked"), "{err}");
-    assert!(out.status.success(), "{err}");
+    assert!(ok, "{err}");
     // a full disk is an error that says so
     #[cfg(target_os = "linux")]
     {

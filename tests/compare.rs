@@ -5,35 +5,49 @@ use voxlight::compare::{compare, CompareConfig};
 use voxlight::graph::Gpu;
 use voxlight::scene::Scene;
 
+/// A sweep of `vary` on `slab` at 96x54 (coverage too) into `out`, its reference
+/// cached there.
+fn slab_sweep(
+    out: &std::path::Path,
+    frames: usize,
+    vary: Vec<(String, Vec<String>)>,
+) -> CompareConfig {
+    let (w, h) = (96, 54);
+    CompareConfig {
+        scene_name: "slab".into(),
+        width: w,
+        height: h,
+        frames,
+        warmup: 1,
+        base: vec![
+            format!("voxelize.width={w}"),
+            format!("voxelize.height={h}"),
+        ],
+        vary,
+        out: out.to_path_buf(),
+        cache: out.join("cache"),
+        reference: voxlight::reference::Settings::new(w, h),
+        force: false,
+    }
+}
+
 #[test]
 fn two_by_two_sweep_reports_and_more_samples_reduce_error() {
     let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
     let scene = Scene::builtin("slab").unwrap();
     let out = std::env::temp_dir().join(format!("voxlight-compare-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let (w, h) = (96, 54);
-    let cfg = CompareConfig {
-        scene_name: "slab".into(),
-        width: w,
-        height: h,
-        frames: 2,
-        warmup: 1,
-        base: vec![
-            format!("voxelize.width={w}"),
-            format!("voxelize.height={h}"),
-        ],
-        vary: vec![
+    let cfg = slab_sweep(
+        &out,
+        2,
+        vec![
             ("shadow.samples".into(), vec!["2".into(), "24".into()]),
             (
                 "forward.normal_offset".into(),
                 vec!["1.0".into(), "0.5".into()],
             ),
         ],
-        out: out.clone(),
-        cache: out.join("cache"),
-        reference: voxlight::reference::Settings::new(w, h),
-        force: false,
-    };
+    );
     let mut seen = 0;
     let results = compare(&scene, &cfg, gpu, |_| seen += 1).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(seen, 4);
@@ -125,23 +139,11 @@ fn each_run_is_scored_at_its_own_exposure() {
     let scene = Scene::builtin("slab").unwrap();
     let out = std::env::temp_dir().join(format!("voxlight-exposure-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let (w, h) = (96, 54);
-    let cfg = CompareConfig {
-        scene_name: "slab".into(),
-        width: w,
-        height: h,
-        frames: 1,
-        warmup: 1,
-        base: vec![
-            format!("voxelize.width={w}"),
-            format!("voxelize.height={h}"),
-        ],
-        vary: vec![("tonemap.exposure".into(), vec!["1".into(), "4".into()])],
-        out: out.clone(),
-        cache: out.join("cache"),
-        reference: voxlight::reference::Settings::new(w, h),
-        force: false,
-    };
+    let cfg = slab_sweep(
+        &out,
+        1,
+        vec![("tonemap.exposure".into(), vec!["1".into(), "4".into()])],
+    );
     let results = compare(&scene, &cfg, gpu, |_| {}).unwrap_or_else(|e| panic!("{e}"));
     let [a, b] = [&results.runs[0].errors.full, &results.runs[1].errors.full];
     println!(

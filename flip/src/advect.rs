@@ -516,6 +516,15 @@ mod tests {
         assert_eq!(q, [6.1, 2.2, 1.3]);
     }
 
+    fn closed_box(cells: &[CellType], dims: [usize; 3]) -> Collider<'_> {
+        Collider {
+            dims,
+            shape: StencilShape::new(dims),
+            cells,
+            closed: true,
+        }
+    }
+
     #[test]
     fn a_landing_across_a_cell_face_keeps_its_motion_along_the_floor() {
         // a floor row j = 0 in an 8x4x2 box; a move from (5.95, 1.05) down and to
@@ -528,12 +537,7 @@ mod tests {
                 cells[cell_index(dims, i, 0, k)] = CellType::Solid;
             }
         }
-        let col = Collider {
-            dims,
-            shape: StencilShape::new(dims),
-            cells: &cells,
-            closed: true,
-        };
+        let col = closed_box(&cells, dims);
         let (q, hit) = col.resolve([5.95, 1.05, 0.5], [6.05, 0.95, 0.5]);
         assert_eq!(q[0], 6.05, "x clamped: {q:?}");
         assert!((q[1] - (1.0 + MARGIN)).abs() < 1e-6, "{q:?}");
@@ -543,12 +547,7 @@ mod tests {
         // (x at 0.25), where clamping axes in x, y, z order would stop x instead
         let mut cells = vec![CellType::Fluid; 64];
         cells[cell_index(dims, 4, 1, 0)] = CellType::Solid;
-        let col = Collider {
-            dims,
-            shape: StencilShape::new(dims),
-            cells: &cells,
-            closed: true,
-        };
+        let col = closed_box(&cells, dims);
         let (q, hit) = col.resolve([3.95, 2.1, 0.5], [4.15, 1.9, 0.5]);
         assert_eq!(q[0], 4.15, "{q:?}");
         assert!((q[1] - (2.0 + MARGIN)).abs() < 1e-6, "{q:?}");
