@@ -5,6 +5,13 @@ use voxlight::compare::{compare, CompareConfig};
 use voxlight::graph::Gpu;
 use voxlight::scene::Scene;
 
+/// An empty directory `voxlight-NAME-PID` under the system's temporary directory.
+fn fresh_dir(name: &str) -> std::path::PathBuf {
+    let out = std::env::temp_dir().join(format!("voxlight-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    out
+}
+
 /// A sweep of `vary` on `slab` at 96x54 (coverage too) into `out`, its reference
 /// cached there.
 fn slab_sweep(
@@ -35,8 +42,7 @@ fn slab_sweep(
 fn two_by_two_sweep_reports_and_more_samples_reduce_error() {
     let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
     let scene = Scene::builtin("slab").unwrap();
-    let out = std::env::temp_dir().join(format!("voxlight-compare-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
+    let out = fresh_dir("compare");
     let cfg = slab_sweep(
         &out,
         2,
@@ -137,8 +143,7 @@ fn each_run_is_scored_at_its_own_exposure() {
     // same way. The linear metrics do not depend on it.
     let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
     let scene = Scene::builtin("slab").unwrap();
-    let out = std::env::temp_dir().join(format!("voxlight-exposure-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
+    let out = fresh_dir("exposure");
     let cfg = slab_sweep(
         &out,
         1,

@@ -16,6 +16,17 @@ pub trait Params: Serialize + DeserializeOwned + Clone {
     }
 }
 
+/// Checks a whole parameter struct given in code (not through [`set`]) as `set`
+/// checks each value: its [`Params::validate`] error as a [`ParamError`] naming
+/// `name` and the struct's JSON.
+pub fn check<P: Params>(name: &str, p: &P) -> Result<(), ParamError> {
+    p.validate().map_err(|reason| ParamError::InvalidValue {
+        key: name.to_string(),
+        value: serde_json::to_string(p).unwrap_or_default(),
+        reason,
+    })
+}
+
 /// The parameters as a JSON object.
 pub fn to_value<P: Params>(p: &P) -> Value {
     serde_json::to_value(p).unwrap_or(Value::Null)

@@ -199,13 +199,7 @@ pub struct Smear {
 impl Smear {
     /// A smear with `params`, checked as `--set` checks them.
     pub fn new(params: SmearParams) -> Result<Self, ParamError> {
-        params
-            .validate()
-            .map_err(|reason| ParamError::InvalidValue {
-                key: "smear".into(),
-                value: serde_json::to_string(&params).unwrap_or_default(),
-                reason,
-            })?;
+        params::check("smear", &params)?;
         Ok(Smear {
             params,
             passes: None,

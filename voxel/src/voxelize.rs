@@ -108,13 +108,7 @@ impl VoxelizeNode {
 
     /// With explicit parameters, checked as `--set voxelize.KEY=VALUE` checks them.
     pub fn with_params(mut self, params: VoxelParams) -> Result<Self, ParamError> {
-        params
-            .validate()
-            .map_err(|reason| ParamError::InvalidValue {
-                key: "voxelize".into(),
-                value: serde_json::to_string(&params).unwrap_or_default(),
-                reason,
-            })?;
+        params::check("voxelize", &params)?;
         self.params = params;
         Ok(self)
     }
