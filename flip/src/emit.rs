@@ -64,6 +64,19 @@ pub struct Emitter {
     pub seed: u64,
 }
 
+/// The triangle for a uniform `x` in `[0, total]` from cumulative areas:
+/// the first whose cumulative area passes `x`; where rounding puts `x` at the
+/// total, the last with any area (a zero-area triangle has no normal).
+fn pick_triangle(cum: &[f32], x: f32) -> usize {
+    let t = cum.partition_point(|&c| c <= x);
+    if t < cum.len() {
+        return t;
+    }
+    let total = cum.last().copied().unwrap_or(0.0);
+    cum.partition_point(|&c| c < total)
+        .min(cum.len().saturating_sub(1))
+}
+
 impl Emitter {
     /// An upper bound of the speed of the particles it spawns: the rigid-body
     /// velocity, plus the angular velocity times the farthest the shape reaches
@@ -228,7 +241,7 @@ impl Emitter {
                 EmitterShape::Mesh { positions, indices } => {
                     let total = *cum.last().unwrap_or(&0.0);
                     let x = rng.next_f32() * total;
-                    let t = cum.partition_point(|&c| c <= x).min(cum.len() - 1);
+                    let t = pick_triangle(&cum, x);
                     let a = positions[indices[3 * t] as usize];
                     let b = positions[indices[3 * t + 1] as usize];
                     let c = positions[indices[3 * t + 2] as usize];
@@ -344,4 +357,23 @@ pub fn fill_box_lattice(
         }
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pick_triangle_skips_zero_area_triangles() {
+        // areas 1, 0, 2, 0: cumulative 1, 1, 3, 3
+        let cum = [1.0, 1.0, 3.0, 3.0];
+        assert_eq!(pick_triangle(&cum, 0.0), 0);
+        assert_eq!(pick_triangle(&cum, 0.999), 0);
+        assert_eq!(pick_triangle(&cum, 1.0), 2);
+        assert_eq!(pick_triangle(&cum, 2.5), 2);
+        // x at the total by rounding: the last triangle with area, not the
+        // zero-area one after it
+        assert_eq!(pick_triangle(&cum, 3.0), 2);
+        assert_eq!(pick_triangle(&[2.0], 2.0), 0);
+    }
 }

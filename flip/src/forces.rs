@@ -184,15 +184,17 @@ pub fn enstrophy(grid: &MacGrid, cells: &[CellType]) -> f64 {
     parts.iter().sum()
 }
 
-/// `vorticity_force`: confinement `epsilon * (N x omega)` with
-/// `N = grad|omega| / |grad|omega||` (Fedkiw, Stam & Jensen 2001). In grid
-/// units the world form `epsilon * h * (N x omega)` loses its `h`, so
-/// `epsilon` is zoom independent.
-/// Returns the largest vorticity magnitude it met (1/s), 0 when `epsilon` is 0.
+/// `vorticity_force`: confinement `epsilon * (N x omega)` in grid units
+/// (cells/s^2) with `N = grad|omega| / |grad|omega||` (Fedkiw, Stam & Jensen
+/// 2001); the caller turns the world form `epsilon * h * (N x omega)` into
+/// grid units. `|omega|` and its gradient are taken over the non-solid cells
+/// only: a solid cell's velocity is the wall's, not the gas's.
+/// Returns the largest vorticity magnitude it met in a non-solid cell (1/s),
+/// 0 when `epsilon` is 0.
 pub(crate) fn add_vorticity_confinement(
     grid: &mut MacGrid,
     cells: &[CellType],
-    epsilon: f32,
+    epsilon: f64,
     dt: f64,
 ) -> f64 {
     if epsilon <= 0.0 {
@@ -205,7 +207,7 @@ pub(crate) fn add_vorticity_confinement(
         .map(|o| (o[0] * o[0] + o[1] * o[1] + o[2] * o[2]).sqrt())
         .collect();
     let n = d[0] * d[1] * d[2];
-    let eps = epsilon as f64;
+    let eps = epsilon;
     let f: Vec<[f64; 3]> = (0..n)
         .into_par_iter()
         .map(|c| {
@@ -215,8 +217,23 @@ pub(crate) fn add_vorticity_confinement(
             let q = [c % d[0], (c / d[0]) % d[1], c / (d[0] * d[1])];
             let mut g = [0.0f64; 3];
             for a in 0..3 {
-                let lo = q[a].saturating_sub(1);
-                let hi = (q[a] + 1).min(d[a] - 1);
+                // central where both neighbours are gas, one-sided beside a
+                // solid cell or the grid's edge
+                let open = |at: usize| {
+                    let mut qa = q;
+                    qa[a] = at;
+                    cells[cell_index(d, qa[0], qa[1], qa[2])] != CellType::Solid
+                };
+                let lo = if q[a] > 0 && open(q[a] - 1) {
+                    q[a] - 1
+                } else {
+                    q[a]
+                };
+                let hi = if q[a] + 1 < d[a] && open(q[a] + 1) {
+                    q[a] + 1
+                } else {
+                    q[a]
+                };
                 if hi == lo {
                     continue;
                 }
@@ -242,5 +259,9 @@ pub(crate) fn add_vorticity_confinement(
         })
         .collect();
     add_centred(grid, cells, &f, dt);
-    mag.iter().cloned().fold(0.0, f64::max)
+    mag.iter()
+        .zip(cells)
+        .filter(|(_, &t)| t != CellType::Solid)
+        .map(|(&m, _)| m)
+        .fold(0.0, f64::max)
 }

@@ -147,7 +147,9 @@ pub struct GasParams {
     /// Particle temperature relaxes to ambient at this rate (1/s). Default 0.5.
     pub cooling_rate: f32,
     /// Vorticity confinement strength epsilon (Fedkiw et al. 2001; force
-    /// `epsilon * h * (N x omega)` in world units). Default 2; 0 disables.
+    /// `epsilon * h * (N x omega)` in world units, `h` the cell size the
+    /// [`crate::Sim`] was built with, so a zoom keeps the world force).
+    /// Default 2; 0 disables.
     pub vorticity: f32,
     /// Fraction of the lifetime over which alpha ramps in. Default 0.1.
     pub fade_in: f32,

@@ -104,6 +104,10 @@ pub struct Sim {
     last: StepStats,
     /// Largest vorticity magnitude (1/s) the last gas substep's confinement met.
     vorticity_max: f64,
+    /// The cell size the sim was built with: the `h` of the confinement's
+    /// world force `epsilon * h * (N x omega)`, kept through a zoom so that
+    /// force stays constant in world units, as gravity does.
+    confinement_h: f32,
 }
 
 /// How far (cells) every cell of the grid may lie from the world origin.
@@ -172,6 +176,7 @@ impl Sim {
             time: 0.0,
             last: StepStats::default(),
             vorticity_max: 0.0,
+            confinement_h: params.cell_size,
         })
     }
 
@@ -448,7 +453,7 @@ impl Sim {
         // unit): estimated from the largest vorticity of the last substep (1/s,
         // the same at any zoom, and kept across a scroll, which clears the grid)
         let confinement = if gas && gp.vorticity > 0.0 {
-            (gp.vorticity as f64 * self.vorticity_max * self.frame.cell_size as f64) as f32
+            (gp.vorticity as f64 * self.vorticity_max * self.confinement_h as f64) as f32
         } else {
             0.0
         };
@@ -602,8 +607,10 @@ impl Sim {
                     h,
                     dt,
                 );
-                self.vorticity_max =
-                    add_vorticity_confinement(&mut grid, &self.cells, gp.vorticity, dt);
+                // grid units (cells/s^2): the world epsilon * h0 * (N x omega)
+                // over the current cell size h
+                let eps = gp.vorticity as f64 * (self.confinement_h as f64 / h as f64);
+                self.vorticity_max = add_vorticity_confinement(&mut grid, &self.cells, eps, dt);
             }
         }
         plan.apply_walls(&mut grid);

@@ -2,11 +2,11 @@
 //! enstrophy, emitters and lifetimes behave.
 
 use voxlight_flip::scenes::GasPlume;
-use voxlight_flip::{Emitter, EmitterShape, Sim, SimParams};
+use voxlight_flip::{Emitter, EmitterShape, GasParams, Sim, SimParams};
 
-fn run_plume(vorticity: f32, seconds: f32) -> Sim {
+fn run_plume_with(params: impl Fn(&mut GasParams), seconds: f32) -> Sim {
     let mut sc = GasPlume::default();
-    sc.params.gas.vorticity = vorticity;
+    params(&mut sc.params.gas);
     let mut sim = sc.build().unwrap();
     let frames = (seconds * 60.0).round() as usize;
     for _ in 0..frames {
@@ -15,34 +15,54 @@ fn run_plume(vorticity: f32, seconds: f32) -> Sim {
     sim
 }
 
+fn run_plume(vorticity: f32, seconds: f32) -> Sim {
+    run_plume_with(|g| g.vorticity = vorticity, seconds)
+}
+
 fn mean(v: &[f32]) -> f64 {
     v.iter().map(|&x| x as f64).sum::<f64>() / v.len().max(1) as f64
 }
 
 #[test]
 fn buoyant_plume_rises() {
+    // The emitter launches its particles upwards at 0.2 m/s; the same plume
+    // with its buoyancy off (a control that moves by that launch alone) shows
+    // how much of the rise is buoyancy's.
     let sc = GasPlume::default();
     let src_y = match sc.emitter.shape {
         EmitterShape::Sphere { centre, .. } => centre[1] as f64,
         _ => unreachable!(),
     };
-    let sim = run_plume(sc.params.gas.vorticity, 1.5);
-    let p = sim.particles();
-    let my = mean(&p.py);
-    let mvy = mean(&p.vy);
-    let top = p.py.iter().cloned().fold(f32::MIN, f32::max) as f64;
+    let measure = |sim: &Sim| {
+        let p = sim.particles();
+        let top = p.py.iter().cloned().fold(f32::MIN, f32::max) as f64;
+        (p.len(), mean(&p.py) - src_y, mean(&p.vy), top - src_y)
+    };
+    let (n, rise, mvy, top) = measure(&run_plume(sc.params.gas.vorticity, 1.5));
+    let (n0, rise0, mvy0, top0) = measure(&run_plume_with(
+        |g| {
+            g.temperature_weight = 0.0;
+            g.density_weight = 0.0;
+        },
+        1.5,
+    ));
     println!(
-        "plume after 1.5 s: {} particles, mean height {:.3} (source {:.3}), top {:.3}, mean vy {:.3} m/s",
-        p.len(),
-        my,
-        src_y,
-        top,
-        mvy
+        "plume after 1.5 s: {n} particles, mean height {rise:.3} above the source, top {top:.3}, \
+         mean vy {mvy:.3} m/s; without buoyancy: {n0} particles, {rise0:.3}, top {top0:.3}, \
+         mean vy {mvy0:.3} m/s"
     );
-    assert!(p.len() > 1000);
+    assert!(n > 1000);
     assert!(mvy > 0.05, "mean vertical velocity {mvy}");
-    assert!(my > src_y + 0.05, "plume did not rise: mean y {my}");
-    assert!(top > src_y + 0.25, "plume top {top}");
+    assert!(
+        rise > 0.05,
+        "plume did not rise: mean height {rise} above the source"
+    );
+    assert!(top > 0.25, "plume top {top} above the source");
+    assert!(
+        mvy > 2.0 * mvy0 && rise > 1.5 * rise0,
+        "buoyancy adds too little to the launch: mean vy {mvy} against {mvy0}, \
+         rise {rise} against {rise0}"
+    );
 }
 
 #[test]
@@ -123,5 +143,55 @@ fn strong_vorticity_confinement_takes_more_substeps() {
     assert!(
         strong > mild,
         "{strong} substeps at epsilon 1000, {mild} before"
+    );
+}
+
+#[test]
+fn gas_plume_is_bit_identical_on_one_and_two_threads() {
+    // the gas path: a continuous emitter, buoyancy from the cell-centre
+    // gather, vorticity confinement, ageing, cooling and expiry; every
+    // stream compared, not only positions and velocities
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut sc = GasPlume::default();
+            // lifetimes short enough that some expire within the run
+            sc.emitter.lifetime = [0.5, 1.0];
+            let mut sim = sc.build().unwrap();
+            let mut expired = 0;
+            for _ in 0..100 {
+                expired += sim.step(1.0 / 60.0).unwrap().removed.expired;
+            }
+            (sim.particles().clone(), expired)
+        })
+    };
+    let ((a, ea), (b, eb)) = (run(1), run(2));
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!((a.len(), ea), (b.len(), eb));
+    assert!(
+        ea > 0,
+        "no particle expired: the test does not reach expiry"
+    );
+    for (name, x, y) in [
+        ("px", &a.px, &b.px),
+        ("py", &a.py, &b.py),
+        ("pz", &a.pz, &b.pz),
+        ("vx", &a.vx, &b.vx),
+        ("vy", &a.vy, &b.vy),
+        ("vz", &a.vz, &b.vz),
+        ("age", &a.age, &b.age),
+        ("lifetime", &a.lifetime, &b.lifetime),
+        ("temperature", &a.temperature, &b.temperature),
+        ("density", &a.density, &b.density),
+    ] {
+        assert_eq!(bits(x), bits(y), "{name}");
+    }
+    assert_eq!(a.colour, b.colour, "colour");
+    println!(
+        "gas determinism: {} particles ({ea} expired) bit-identical in every stream after 100 steps on 1 and 2 threads",
+        a.len()
     );
 }

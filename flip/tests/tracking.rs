@@ -144,3 +144,98 @@ fn scrolling_moves_a_solid_grid_with_the_world() {
     }
     assert!(moved > 100, "{moved}");
 }
+
+#[test]
+fn zoom_keeps_vorticity_confinement_constant_in_world_units() {
+    // Confinement's world force is epsilon * h0 * (N x omega), h0 the cell
+    // size the sim was built with. A sim built at 1/32 and zoomed to 1/24 must
+    // therefore step like a sim built at 1/24 whose epsilon is scaled by
+    // (1/32) / (1/24), and unlike one built there with the same epsilon.
+    let (h0, h1) = (1.0f32 / 32.0, 1.0f32 / 24.0);
+    let swirl = || {
+        // a gas blob turning about z, fastest at its rim: |omega| varies, so
+        // N is defined and the confinement acts
+        let mut p = fill_box_lattice(
+            [22.0 * h0, 10.0 * h0, 0.0],
+            [42.0 * h0, 22.0 * h0, 8.0 * h0],
+            [40, 24, 16],
+            0.0,
+            3,
+            Particle {
+                lifetime: 10.0,
+                ..Particle::default()
+            },
+        )
+        .unwrap();
+        let c = [32.0 * h0, 16.0 * h0];
+        for i in 0..p.len() {
+            let (dx, dy) = (p.px[i] - c[0], p.py[i] - c[1]);
+            let r2 = (dx * dx + dy * dy) / (6.0 * h0).powi(2);
+            let s = 4.0 * (-r2).exp();
+            p.vx[i] = -s * dy;
+            p.vy[i] = s * dx;
+        }
+        p
+    };
+    let base = |epsilon: f32| {
+        let mut params = SimParams::gas();
+        params.gas.temperature_weight = 0.0;
+        params.gas.density_weight = 0.0;
+        params.gas.cooling_rate = 0.0;
+        params.gas.vorticity = epsilon;
+        params.max_substeps = 1;
+        params
+    };
+    let step = |mut sim: Sim| {
+        sim.add_particles(&swirl()).unwrap();
+        sim.step(1.0 / 240.0).unwrap();
+        let p = sim.particles();
+        (0..p.len())
+            .map(|i| [p.px[i], p.py[i], p.vx[i], p.vy[i]])
+            .collect::<Vec<_>>()
+    };
+    let zoomed = |epsilon: f32| {
+        let mut sim = Sim::new(base(epsilon)).unwrap();
+        sim.set_cell_size(h1).unwrap();
+        sim
+    };
+    let built_at_h1 = |epsilon: f32| {
+        let mut params = base(epsilon);
+        let zoomed = zoomed(epsilon);
+        params.cell_size = h1;
+        params.centre = zoomed.params().centre;
+        params.particles_per_cell = zoomed.params().particles_per_cell;
+        Sim::new(params).unwrap()
+    };
+    let max_diff = |a: &[[f32; 4]], b: &[[f32; 4]]| {
+        assert_eq!(a.len(), b.len());
+        a.iter()
+            .zip(b)
+            .flat_map(|(x, y)| (2..4).map(move |k| (x[k] - y[k]).abs()))
+            .fold(0.0f32, f32::max)
+    };
+    let eps = 20.0;
+    let a = step(zoomed(eps));
+    let same_world = step(built_at_h1(eps * h0 / h1));
+    let same_grid = step(built_at_h1(eps));
+    let none = step(zoomed(0.0));
+    let (d_world, d_grid, d_none) = (
+        max_diff(&a, &same_world),
+        max_diff(&a, &same_grid),
+        max_diff(&a, &none),
+    );
+    println!(
+        "zoomed 1/32 -> 1/24 against a sim built at 1/24: largest velocity difference \
+         {d_world:.2e} m/s with epsilon scaled by h0/h1, {d_grid:.2e} with the same epsilon; \
+         the confinement itself changed velocities by up to {d_none:.2e}"
+    );
+    assert!(d_none > 1e-3, "confinement did not act ({d_none})");
+    assert!(
+        d_world <= 1e-5 * d_none.max(1.0),
+        "world force not kept: {d_world}"
+    );
+    assert!(
+        d_grid > 0.1 * d_none,
+        "the test cannot tell the two apart: {d_grid}"
+    );
+}

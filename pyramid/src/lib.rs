@@ -1,13 +1,16 @@
 //! The coverage pyramid (talk: "unswizzle, blur and downsample to a MIP pyramid":
 //! 360p x 16 slices -> 180p x 16 -> 90p x 8 -> 45p x 4).
 //!
-//! [`PyramidNode`] unpacks the 4 RGBA voxelization targets into the full-resolution
-//! [`COVERAGE`] volume (clamped to [0, 1]), then blurs and downsamples into the 3-level
-//! [`PYRAMID`] volume. The first step halves x and y but keeps the 16 slices; the
-//! next two halve all three axes, so the pyramid is an ordinary 3D mip chain whose
+//! [`PyramidNode`] builds the 3-level [`PYRAMID`] volume from the 4 RGBA voxelization
+//! targets. Its first pass unswizzles them (slice = 4 x layer + channel, clamped to
+//! [0, 1]), blurs and downsamples at once: it halves x and y but keeps the 16 slices.
+//! The next two halve all three axes, so the pyramid is an ordinary 3D mip chain whose
 //! level the shaders pick with `textureSampleLevel` (the talk's "sneaky MIP-level
 //! picking in w"). Reduced axes use the 4-tap `[1 3 3 1]/8` kernel, a blur and a 2:1
 //! decimation in one.
+//!
+//! [`UnswizzleNode`] writes the full-resolution [`COVERAGE`] volume on its own, for
+//! graphs that read it (the lit frame does not).
 //!
 //! [`unswizzle_cpu`] and [`downsample_cpu`] are the same math on the CPU, for tests, and
 //! [`trilinear_cpu`] is how the shaders' linear samplers filter a volume.
@@ -48,11 +51,19 @@ pub fn trilinear_cpu(
 }
 
 pub use pyramid::{
-    downsample_cpu, unswizzle_cpu, CoverageFormat, PyramidNode, PyramidParams, COVERAGE, LEVELS,
-    PYRAMID,
+    downsample_cpu, unswizzle_cpu, CoverageFormat, PyramidNode, PyramidParams, UnswizzleNode,
+    COVERAGE, LEVELS, PYRAMID,
 };
 
-/// Unswizzle shader source.
+/// Unswizzle shader source ([`UnswizzleNode`]).
 pub const UNSWIZZLE_WGSL: &str = include_str!("shaders/unswizzle.wgsl");
-/// Blur + downsample shader source.
-pub const DOWNSAMPLE_WGSL: &str = include_str!("shaders/downsample.wgsl");
+/// Level 0 shader source: unswizzle, blur and downsample in one pass.
+pub const LEVEL0_WGSL: &str = concat!(
+    include_str!("shaders/taps.wgsl"),
+    include_str!("shaders/level0.wgsl")
+);
+/// Blur + downsample shader source (levels 1 and 2).
+pub const DOWNSAMPLE_WGSL: &str = concat!(
+    include_str!("shaders/taps.wgsl"),
+    include_str!("shaders/downsample.wgsl")
+);

@@ -9,7 +9,8 @@ use voxlight_graph::{
 };
 use voxlight_voxel::slots::COVERAGE_MRT;
 
-/// Full-resolution coverage, R32Float 3D (talk: 360p x 16 greyscale slices).
+/// Full-resolution coverage, R32Float 3D (talk: 360p x 16 greyscale slices),
+/// written by [`UnswizzleNode`].
 pub const COVERAGE: TextureSlot = Slot::new("coverage");
 /// Blurred, downsampled coverage, R32Float 3D with [`LEVELS`] mips
 /// (talk: 180p x 16, 90p x 8, 45p x 4).
@@ -49,22 +50,23 @@ impl CoverageFormat {
     }
 }
 
-/// Parameters of the pyramid node.
+/// Parameters of the pyramid node (and of [`UnswizzleNode`]).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PyramidParams {
-    /// Texel format of `coverage` and `pyramid` (`r32float` or `rgba16float`).
+    /// Texel format of the volume written (`r32float` or `rgba16float`).
     pub format: CoverageFormat,
 }
 
 impl Params for PyramidParams {}
 
-/// Unswizzles the voxelization targets and builds the coverage pyramid.
+/// Builds the coverage pyramid from the voxelization targets: level 0 is
+/// unswizzled, blurred and downsampled in one pass (`level0.wgsl`), levels 1
+/// and 2 are blurred and downsampled from the level below (`downsample.wgsl`).
 #[derive(Default)]
 pub struct PyramidNode {
     params: PyramidParams,
-    unswizzle: Option<(wgpu::ComputePipeline, Step)>,
-    downsample: Option<(wgpu::ComputePipeline, Vec<Step>)>,
+    steps: Vec<(wgpu::ComputePipeline, Step)>,
 }
 
 impl PyramidNode {
@@ -91,6 +93,87 @@ fn mip_view(t: &wgpu::Texture, mip: u32) -> wgpu::TextureView {
     })
 }
 
+/// The voxelization's 4 render targets: 4 layers of one RGBA16F 2D texture.
+fn read_mrt(d: &mut Declare) {
+    d.read_texture(
+        COVERAGE_MRT,
+        wgpu::TextureUsages::TEXTURE_BINDING,
+        TextureNeeds::d2(wgpu::TextureFormat::Rgba16Float),
+    );
+}
+
+fn volume(format: CoverageFormat, scale: [f32; 3], mips: u32) -> TextureDesc {
+    TextureDesc {
+        // 4 layers x 4 channels = 16 slices
+        size: Size::Relative {
+            of: COVERAGE_MRT.name(),
+            scale,
+        },
+        format: format.format(),
+        dimension: wgpu::TextureDimension::D3,
+        mip_level_count: mips,
+        usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING,
+    }
+}
+
+/// A compute pipeline from `src` with the volume format substituted, and
+/// a bind group of `(input, output)`.
+fn step(
+    ctx: &PrepareCtx,
+    node: &str,
+    name: &str,
+    src: &str,
+    format: CoverageFormat,
+    (input, output): (&wgpu::TextureView, &wgpu::TextureView),
+    groups: [u32; 3],
+) -> Result<(wgpu::ComputePipeline, Step), GraphError> {
+    let device = ctx.device;
+    let module = create_shader(device, node, name, &src.replace("r32float", format.wgsl()))?;
+    let p = voxlight_graph::layout::compute_pipeline(device, name, None, &module, "main");
+    let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some(name),
+        layout: &p.get_bind_group_layout(0),
+        entries: &voxlight_graph::layout::entries([
+            wgpu::BindingResource::TextureView(input),
+            wgpu::BindingResource::TextureView(output),
+        ]),
+    });
+    Ok((p, Step { bind_group, groups }))
+}
+
+fn mrt_view(ctx: &PrepareCtx) -> Result<wgpu::TextureView, GraphError> {
+    Ok(ctx
+        .res
+        .texture(COVERAGE_MRT)?
+        .create_view(&wgpu::TextureViewDescriptor {
+            dimension: Some(wgpu::TextureViewDimension::D2Array),
+            ..Default::default()
+        }))
+}
+
+fn record_steps(
+    ctx: &mut RecordCtx,
+    node: &str,
+    steps: &[(wgpu::ComputePipeline, Step)],
+) -> Result<(), GraphError> {
+    if steps.is_empty() {
+        return Err(GraphError::NotPrepared { node: node.into() });
+    }
+    for (p, s) in steps {
+        let ts = ctx.compute_timestamps();
+        let mut pass = ctx
+            .encoder
+            .begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some(node),
+                timestamp_writes: ts,
+            });
+        pass.set_pipeline(p);
+        pass.set_bind_group(0, &s.bind_group, &[]);
+        pass.dispatch_workgroups(s.groups[0], s.groups[1], s.groups[2]);
+    }
+    Ok(())
+}
+
 impl Node for PyramidNode {
     fn label(&self) -> &str {
         "pyramid"
@@ -99,131 +182,105 @@ impl Node for PyramidNode {
         "unswizzle + blur/downsample"
     }
     fn declare(&self, d: &mut Declare) {
-        use wgpu::TextureUsages as T;
-        // the voxelization's 4 render targets: 4 layers of one RGBA16F 2D texture
-        d.read_texture(
-            COVERAGE_MRT,
-            T::TEXTURE_BINDING,
-            TextureNeeds::d2(wgpu::TextureFormat::Rgba16Float),
-        );
-        let vol = |size, mips| TextureDesc {
-            size,
-            format: self.params.format.format(),
-            dimension: wgpu::TextureDimension::D3,
-            mip_level_count: mips,
-            usage: T::STORAGE_BINDING | T::TEXTURE_BINDING,
-        };
-        // 4 layers x 4 channels = 16 slices
-        d.write(
-            COVERAGE,
-            vol(
-                Size::Relative {
-                    of: COVERAGE_MRT.name(),
-                    scale: [1.0, 1.0, 4.0],
-                },
-                1,
-            ),
-        );
-        d.write(
-            PYRAMID,
-            vol(
-                Size::Relative {
-                    of: COVERAGE.name(),
-                    scale: [0.5, 0.5, 1.0],
-                },
-                LEVELS,
-            ),
-        );
+        read_mrt(d);
+        d.write(PYRAMID, volume(self.params.format, [0.5, 0.5, 4.0], LEVELS));
     }
     fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
-        let device = ctx.device;
-        let mrt = ctx.res.texture(COVERAGE_MRT)?;
-        let coverage = ctx.res.texture(COVERAGE)?;
         let pyramid = ctx.res.texture(PYRAMID)?;
-        let pipeline = |name: &str, src: &str| -> Result<wgpu::ComputePipeline, GraphError> {
-            let module = create_shader(device, "pyramid", name, src)?;
-            Ok(voxlight_graph::layout::compute_pipeline(
-                device, name, None, &module, "main",
-            ))
-        };
-        let bind = |p: &wgpu::ComputePipeline, a: &wgpu::TextureView, b: &wgpu::TextureView| {
-            device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("pyramid"),
-                layout: &p.get_bind_group_layout(0),
-                entries: &voxlight_graph::layout::entries([
-                    wgpu::BindingResource::TextureView(a),
-                    wgpu::BindingResource::TextureView(b),
-                ]),
-            })
-        };
-        let fmt = self.params.format.wgsl();
-        let un = pipeline(
-            "unswizzle.wgsl",
-            &crate::UNSWIZZLE_WGSL.replace("r32float", fmt),
-        )?;
-        let mrt_view = mrt.create_view(&wgpu::TextureViewDescriptor {
-            dimension: Some(wgpu::TextureViewDimension::D2Array),
-            ..Default::default()
-        });
-        let cov_view = coverage.create_view(&Default::default());
-        let step = Step {
-            bind_group: bind(&un, &mrt_view, &cov_view),
-            groups: groups(coverage.size()),
-        };
-        self.unswizzle = Some((un, step));
-
-        let down = pipeline(
-            "downsample.wgsl",
-            &crate::DOWNSAMPLE_WGSL.replace("r32float", fmt),
-        )?;
-        let mut steps = Vec::new();
-        for mip in 0..pyramid.mip_level_count() {
-            let src = if mip == 0 {
-                coverage.create_view(&Default::default())
-            } else {
-                mip_view(pyramid, mip - 1)
-            };
-            let dst = mip_view(pyramid, mip);
-            let size = pyramid
+        let fmt = self.params.format;
+        let size = |mip| {
+            pyramid
                 .size()
-                .mip_level_size(mip, wgpu::TextureDimension::D3);
-            steps.push(Step {
-                bind_group: bind(&down, &src, &dst),
-                groups: groups(size),
-            });
+                .mip_level_size(mip, wgpu::TextureDimension::D3)
+        };
+        let mut steps = Vec::new();
+        // level 0: one invocation per texel and layer, writing the layer's 4 slices
+        let s0 = size(0);
+        steps.push(step(
+            ctx,
+            "pyramid",
+            "level0.wgsl",
+            crate::LEVEL0_WGSL,
+            fmt,
+            (&mrt_view(ctx)?, &mip_view(pyramid, 0)),
+            [
+                s0.width.div_ceil(8),
+                s0.height.div_ceil(8),
+                s0.depth_or_array_layers / 4,
+            ],
+        )?);
+        for mip in 1..pyramid.mip_level_count() {
+            steps.push(step(
+                ctx,
+                "pyramid",
+                "downsample.wgsl",
+                crate::DOWNSAMPLE_WGSL,
+                fmt,
+                (&mip_view(pyramid, mip - 1), &mip_view(pyramid, mip)),
+                groups(size(mip)),
+            )?);
         }
-        self.downsample = Some((down, steps));
+        self.steps = steps;
         Ok(())
     }
     fn record(&mut self, ctx: &mut RecordCtx) -> Result<(), GraphError> {
-        let (Some((un, ustep)), Some((down, steps))) = (&self.unswizzle, &self.downsample) else {
-            return Err(GraphError::NotPrepared {
-                node: "pyramid".into(),
-            });
-        };
-        let run = |ctx: &mut RecordCtx, p: &wgpu::ComputePipeline, s: &Step| {
-            let ts = ctx.compute_timestamps();
-            let mut pass = ctx
-                .encoder
-                .begin_compute_pass(&wgpu::ComputePassDescriptor {
-                    label: Some("pyramid"),
-                    timestamp_writes: ts,
-                });
-            pass.set_pipeline(p);
-            pass.set_bind_group(0, &s.bind_group, &[]);
-            pass.dispatch_workgroups(s.groups[0], s.groups[1], s.groups[2]);
-        };
-        run(ctx, un, ustep);
-        for s in steps {
-            run(ctx, down, s);
-        }
-        Ok(())
+        record_steps(ctx, "pyramid", &self.steps)
     }
     fn params(&self) -> serde_json::Value {
         params::to_value(&self.params)
     }
     fn set_param(&mut self, key: &str, value: &str) -> Result<(), ParamError> {
         params::set(&mut self.params, "pyramid", key, value)
+    }
+}
+
+/// Unpacks the voxelization targets into [`COVERAGE`], the full-resolution
+/// volume (talk: 360p x 16 greyscale slices), clamped to [0, 1]. The lit frame
+/// does not need it, since [`PyramidNode`] reads the targets itself; add this
+/// node to a graph that reads `coverage` (a test, a debug view, a technique
+/// of your own), and the graph culls it where nothing does.
+#[derive(Default)]
+pub struct UnswizzleNode {
+    params: PyramidParams,
+    steps: Vec<(wgpu::ComputePipeline, Step)>,
+}
+
+impl UnswizzleNode {
+    /// A new node.
+    pub fn new() -> Self {
+        Self::default()
+    }
+}
+
+impl Node for UnswizzleNode {
+    fn label(&self) -> &str {
+        "unswizzle"
+    }
+    fn declare(&self, d: &mut Declare) {
+        read_mrt(d);
+        d.write(COVERAGE, volume(self.params.format, [1.0, 1.0, 4.0], 1));
+    }
+    fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
+        let coverage = ctx.res.texture(COVERAGE)?;
+        self.steps = vec![step(
+            ctx,
+            "unswizzle",
+            "unswizzle.wgsl",
+            crate::UNSWIZZLE_WGSL,
+            self.params.format,
+            (&mrt_view(ctx)?, &coverage.create_view(&Default::default())),
+            groups(coverage.size()),
+        )?];
+        Ok(())
+    }
+    fn record(&mut self, ctx: &mut RecordCtx) -> Result<(), GraphError> {
+        record_steps(ctx, "unswizzle", &self.steps)
+    }
+    fn params(&self) -> serde_json::Value {
+        params::to_value(&self.params)
+    }
+    fn set_param(&mut self, key: &str, value: &str) -> Result<(), ParamError> {
+        params::set(&mut self.params, "unswizzle", key, value)
     }
 }
 
@@ -242,16 +299,25 @@ pub fn unswizzle_cpu(mrt: &[f32], w: usize, h: usize, layers: usize) -> Vec<f32>
     out
 }
 
-/// CPU blur + downsample of one level, matching `downsample.wgsl`: `src` is
-/// `size` (x fastest); z is reduced when `reduce_z`. Returns the level and its size.
+/// CPU blur + downsample of one level, matching `level0.wgsl` (after the
+/// unswizzle) and `downsample.wgsl`: `src` is `size` (x fastest); z is reduced when
+/// `reduce_z`, which is every level but level 0. Returns the level and its size.
 ///
-/// On a reduced axis (source `n`, destination `m = n / 2` rounded down, at least 1)
-/// destination texel `j` is centred at `(j + 0.5) n / m` source texels, so every
-/// level spans the same texture space; the `[1 3 3 1] / 8` taps lie one source texel
-/// apart around it, each the linear blend of its two nearest texels (for an even `n`
-/// they land on texels `2j - 1 ..= 2j + 2`).
+/// Level 0 (z kept) halves x and y to `n / 2` rounded to nearest, half up (the
+/// graph's relative size 0.5: a coverage 641 wide gives 321); the later levels halve
+/// every axis to `n / 2` rounded down, at least 1 (a mip chain). Destination texel
+/// `j` of a reduced axis (source `n`, destination `m`) is centred at
+/// `(j + 0.5) n / m` source texels, so every level spans the same texture space; the
+/// `[1 3 3 1] / 8` taps lie one source texel apart around it, each the linear blend
+/// of its two nearest texels (for an even `n` they land on texels `2j - 1 ..= 2j + 2`).
 pub fn downsample_cpu(src: &[f32], size: [usize; 3], reduce_z: bool) -> (Vec<f32>, [usize; 3]) {
-    let half = |n: usize| (n / 2).max(1);
+    let half = |n: usize| {
+        if reduce_z {
+            (n / 2).max(1)
+        } else {
+            n.div_ceil(2)
+        }
+    };
     let out_size = [
         half(size[0]),
         half(size[1]),

@@ -1,10 +1,13 @@
-//! GPU test: unswizzle and the three pyramid levels against the same math on the CPU.
+//! GPU test: the unswizzle and the three pyramid levels against the same math on the
+//! CPU.
 
 use voxlight_graph::texel::{decode_f16, decode_f32, f16_to_f32, f32_to_f16};
 use voxlight_graph::{
     wgpu, Declare, Gpu, Graph, GraphError, Node, PrepareCtx, RecordCtx, TextureDesc,
 };
-use voxlight_pyramid::{downsample_cpu, unswizzle_cpu, PyramidNode, COVERAGE, LEVELS, PYRAMID};
+use voxlight_pyramid::{
+    downsample_cpu, unswizzle_cpu, PyramidNode, UnswizzleNode, COVERAGE, LEVELS, PYRAMID,
+};
 use voxlight_voxel::slots::COVERAGE_MRT;
 
 /// Writes fixed data into `coverage_mrt`, standing in for the voxelizer.
@@ -50,15 +53,18 @@ impl Node for Upload {
 #[test]
 fn pyramid_matches_cpu() {
     let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
-    for format in ["r32float", "rgba16float"] {
-        check(&gpu, format);
+    // 90x46 -> 45x23 -> 22x11 -> 11x5: odd sizes from level 1 on, where the
+    // taps fall between texels and clamp at the edges; 91x47 -> 46x24 ->
+    // 23x12 -> 11x6: odd from the start, where level 0 rounds up
+    for (w, h, last) in [(90, 46, [11, 5, 4]), (91, 47, [11, 6, 4])] {
+        for format in ["r32float", "rgba16float"] {
+            check(&gpu, format, w, h, last);
+        }
     }
 }
 
-fn check(gpu: &Gpu, format: &str) {
-    println!("format {format}");
-    // odd sizes exercise the clamped edges: 90x46 -> 45x23 -> 22x11 -> 11x5
-    let (w, h) = (90u32, 46u32);
+fn check(gpu: &Gpu, format: &str, w: u32, h: u32, last: [usize; 3]) {
+    println!("format {format}, coverage {w}x{h}");
     let mut seed = 12345u32;
     let mut rnd = || {
         seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
@@ -71,7 +77,9 @@ fn check(gpu: &Gpu, format: &str) {
     let mut g = Graph::new();
     g.add(Upload { w, h, halves }).unwrap();
     g.add(PyramidNode::new()).unwrap();
+    g.add(UnswizzleNode::new()).unwrap();
     g.set_param("pyramid.format", format).unwrap();
+    g.set_param("unswizzle.format", format).unwrap();
     let mut cg = g
         .compile(gpu, &[PYRAMID.name(), COVERAGE.name()])
         .unwrap_or_else(|e| panic!("{e}"));
@@ -103,7 +111,7 @@ fn check(gpu: &Gpu, format: &str) {
         assert!(err < tol, "level {mip} differs by {err}");
         (level, size) = (next, nsize);
     }
-    assert_eq!(size, [11, 5, 4]);
+    assert_eq!(size, last);
 }
 
 fn max_diff(a: &[f32], b: &[f32]) -> f32 {
