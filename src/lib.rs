@@ -137,7 +137,7 @@ pub fn standard_graph(scene: &Scene, width: u32, height: u32) -> Result<Graph, E
     g.add(voxel::SceneNode::new(scene, width as f32 / height as f32)?)?;
     g.add(voxel::VoxelizeNode::new(scene))?;
     g.add(pyramid::PyramidNode::new())?;
-    g.add(shadow::gather_node(Default::default()))?;
+    g.add(shadow::gather_node(Default::default())?)?;
     // read only with forward.skylight=true, and culled otherwise
     g.add(shadow::SkyNode::new())?;
     g.add(lightvol::ForwardNode::new(width, height))?;
@@ -154,7 +154,9 @@ pub const TECHNIQUES: &[(&str, &[&str])] = &[("shadow", &["gather", "smear", "un
 /// [`TECHNIQUES`]); `None` for an unknown pair.
 pub fn technique_node(label: &str, name: &str) -> Option<Box<dyn graph::Node>> {
     match (label, name) {
-        ("shadow", "gather") => Some(Box::new(shadow::gather_node(Default::default()))),
+        ("shadow", "gather") => shadow::gather_node(Default::default())
+            .ok()
+            .map(|n| Box::new(n) as Box<dyn graph::Node>),
         ("shadow", "smear") => shadow::smear_node(Default::default())
             .ok()
             .map(|n| Box::new(n) as Box<dyn graph::Node>),
@@ -273,7 +275,23 @@ pub struct Renderer {
 impl Renderer {
     /// Compiles `g` for the standard output on `gpu`. Where the adapter cannot
     /// filter R32Float (wgpu's GL backend), the coverage volumes switch to RGBA16F.
+    /// `size` must be the size of `g`'s output, as it is read back and encoded
+    /// at that size; another is an [`Error::Arg`] naming both.
     pub fn new(gpu: Gpu, mut g: Graph, size: [u32; 2]) -> Result<Self, Error> {
+        let plan = g.plan(&[OUTPUT.name()])?;
+        if let Some(&[w, h, _]) = plan.sizes.get(OUTPUT.name()) {
+            if [w, h] != size {
+                return Err(Error::Arg {
+                    name: "size",
+                    reason: format!(
+                        "the graph's `{}` slot is {w}x{h}, not the {}x{} asked for",
+                        OUTPUT.name(),
+                        size[0],
+                        size[1]
+                    ),
+                });
+            }
+        }
         adapt_to(&gpu, &mut g)?;
         let graph = g.compile(&gpu, &[OUTPUT.name()])?;
         Ok(Renderer { gpu, graph, size })

@@ -45,7 +45,7 @@ fn crawl(gpu: &Gpu, snap: bool) -> f32 {
         .unwrap();
     g.add(VoxelizeNode::new(&scene)).unwrap();
     g.add(voxlight::pyramid::PyramidNode::new()).unwrap();
-    g.add(voxlight::shadow::gather_node(Default::default()))
+    g.add(voxlight::shadow::gather_node(Default::default()).unwrap())
         .unwrap();
     g.set_param("voxelize.width", "160").unwrap();
     g.set_param("voxelize.height", "90").unwrap();

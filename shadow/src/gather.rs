@@ -54,8 +54,21 @@ impl Params for GatherParams {
 /// The talk's raymarched gather through the coverage pyramid.
 #[derive(Clone, Debug, Default)]
 pub struct Gather {
-    /// Its parameters.
-    pub params: GatherParams,
+    params: GatherParams,
+}
+
+impl Gather {
+    /// The gather with `params`, checked (`samples` in 2..=256, `max_length` in
+    /// (0, 2], `strength` in [0, 4], `level` in [0, 2]).
+    pub fn new(params: GatherParams) -> Result<Self, ParamError> {
+        params::check("shadow", &params)?;
+        Ok(Gather { params })
+    }
+
+    /// Its parameters (change them with `set_param`, which checks them).
+    pub fn params(&self) -> &GatherParams {
+        &self.params
+    }
 }
 
 impl Visibility for Gather {
@@ -80,9 +93,10 @@ impl Visibility for Gather {
     }
 }
 
-/// The `shadow` node: lights splatted into `sh0`/`sh1` with the gather as visibility.
-pub fn gather_node(params: GatherParams) -> SplatNode {
-    SplatNode::new("shadow", Gather { params })
+/// The `shadow` node: lights splatted into `sh0`/`sh1` with the gather as
+/// visibility; `params` are checked as [`Gather::new`] does.
+pub fn gather_node(params: GatherParams) -> Result<SplatNode, ParamError> {
+    Ok(SplatNode::new("shadow", Gather::new(params)?))
 }
 
 /// The gather on the CPU: `sample(uvw)` is the coverage at a texture-space point
@@ -109,4 +123,30 @@ pub fn gather_cpu(
         last = s;
     }
     (1.0 - occ * params.strength).clamp(0.0, 1.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gather_node_checks_its_parameters() {
+        for (params, field) in [
+            (GatherParams { samples: 0, ..Default::default() }, "samples"),
+            (GatherParams { samples: 1, ..Default::default() }, "samples"),
+            (GatherParams { max_length: f32::NAN, ..Default::default() }, "max_length"),
+            (GatherParams { strength: -1.0, ..Default::default() }, "strength"),
+            (GatherParams { level: 2.5, ..Default::default() }, "level"),
+        ] {
+            match gather_node(params) {
+                Err(ParamError::InvalidValue { key, reason, .. }) => {
+                    assert_eq!(key, "shadow");
+                    assert!(reason.contains(field), "{reason}");
+                }
+                Err(e) => panic!("{field}: {e}"),
+                Ok(_) => panic!("{field}: accepted"),
+            }
+        }
+        assert!(gather_node(GatherParams::default()).is_ok());
+    }
 }

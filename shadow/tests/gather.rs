@@ -28,7 +28,7 @@ fn to_light(placement: &Placement, light: &LightGpu, uvw: [f32; 3]) -> [f32; 3] 
 
 /// (largest, mean |GPU - CPU|, voxels compared, voxels below 0.5 visibility).
 fn check(gpu: &Gpu, scene: &Scene, params: &GatherParams) -> (f32, f32, usize, usize) {
-    let node = gather_node(params.clone());
+    let node = gather_node(params.clone()).unwrap();
     let settings = [
         ("shadow.samples", params.samples.to_string()),
         ("shadow.level", params.level.to_string()),

@@ -8,14 +8,17 @@ fn visibility(pos: vec3<f32>, to_light: vec3<f32>, light: u32) -> f32 {
     let samples = i32(vis_params.x);
     let max_length = vis_params.y;
     let l = length(to_light);
-    // march to the light, but never further than max_length
+    // the talk's lscale: max_length of the way to a light less than one texture
+    // unit away (the last 1 - max_length of the path, next to the light, is not
+    // sampled), and max_length texture units towards a farther one
     let lscale = min(max_length, max_length / max(l, 1e-6));
     let ff = to_light * lscale;
     var occ = 0.0;
     var last = 0.0;
     // from the light end toward the voxel, stopping short of the voxel itself
     for (var i = samples; i > 1; i--) {
-        let p = pos + ff * f32(i) / f32(samples);
+        // one division per tap, as gather_cpu computes it
+        let p = pos + ff * (f32(i) / f32(samples));
         // beyond the volume there is no coverage (the sampler would repeat the edge)
         let inside = all(p >= vec3<f32>(0.0)) && all(p <= vec3<f32>(1.0));
         let samp = select(0.0, textureSampleLevel(coverage_tex, coverage_sampler, p, vis_params.w).r, inside);
@@ -23,6 +26,10 @@ fn visibility(pos: vec3<f32>, to_light: vec3<f32>, light: u32) -> f32 {
         // The talk's snippet never updates `last`, which would count every tap's
         // coverage; its evident intent is to count only where coverage rises.
         last = samp;
+        // occ never falls: once it darkens fully, the rest of the march cannot matter
+        if (occ * vis_params.z >= 1.0) {
+            break;
+        }
     }
     return saturate(1.0 - occ * vis_params.z);
 }
