@@ -265,7 +265,18 @@ fn run(cli: Cli) -> Result<(), Error> {
                 let (lw, tw) = (widest(&plan.labels), widest(&plan.techniques));
                 for &i in &plan.order {
                     let reads: Vec<&str> = plan.decls[i].reads.iter().map(|r| r.slot).collect();
-                    let writes: Vec<&str> = plan.decls[i].writes.iter().map(|w| w.slot).collect();
+                    // a mip count left to the readers: how many they take of the most
+                    let writes: Vec<String> = plan.decls[i]
+                        .writes
+                        .iter()
+                        .map(|w| match &w.desc {
+                            voxlight::graph::AnyDesc::Texture(t) if t.mips_as_read => format!(
+                                "{} ({} of {} mips)",
+                                w.slot, plan.mips[w.slot], t.mip_level_count
+                            ),
+                            _ => w.slot.to_string(),
+                        })
+                        .collect();
                     say!(
                         "{:<lw$}  {:<tw$}  reads [{}] writes [{}]",
                         plan.labels[i],

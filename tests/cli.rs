@@ -156,6 +156,20 @@ fn the_sky_sweep_runs_only_when_the_forward_pass_reads_it() {
 }
 
 #[test]
+fn graph_shows_how_many_pyramid_levels_the_readers_take() {
+    let (ok, out, err) = voxlight(&["graph"]);
+    assert!(
+        ok && out.contains("writes [pyramid (1 of 3 mips)]"),
+        "{out}{err}"
+    );
+    let (ok, out, err) = voxlight(&["graph", "--set", "forward.ao_strength=0.5"]);
+    assert!(
+        ok && out.contains("writes [pyramid (3 of 3 mips)]"),
+        "{out}{err}"
+    );
+}
+
+#[test]
 fn unknown_parameter_lists_valid_ones() {
     // `graph --set SETTING` fails, and its error holds every one of `wanted`
     let fails_with = |setting: &str, wanted: &[&str]| {

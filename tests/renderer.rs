@@ -1,5 +1,25 @@
-//! The `Renderer` API: a size that is not the graph's output size is a typed error
-//! before anything is compiled, not a garbled image.
+//! The standard frame's plan and the `Renderer` API: the pyramid builds only the
+//! levels its readers sample, and a size that is not the graph's output size is a
+//! typed error before anything is compiled, not a garbled image.
+
+#[test]
+fn the_pyramid_has_as_many_levels_as_its_readers_sample() {
+    let scene = voxlight::scene::Scene::builtin("single_box").unwrap();
+    let levels = |settings: &[&str]| {
+        let mut g = voxlight::standard_graph(&scene, 64, 36).unwrap();
+        let settings: Vec<String> = settings.iter().map(|s| s.to_string()).collect();
+        voxlight::apply_settings(&mut g, &settings).unwrap();
+        g.plan(&[voxlight::OUTPUT.name()]).unwrap().mips["pyramid"]
+    };
+    // the gather samples level 0; the AO is off and the sky culled
+    assert_eq!(levels(&[]), 1);
+    assert_eq!(levels(&["shadow.level=0.5"]), 2);
+    assert_eq!(levels(&["shadow.technique=smear", "shadow.level=2"]), 3);
+    assert_eq!(levels(&["forward.skylight=true", "sky.level=1"]), 2);
+    // the AO reads levels 0, 0, 1 and 2
+    assert_eq!(levels(&["forward.ao_strength=0.5"]), 3);
+    assert_eq!(levels(&["shadow.technique=unshadowed"]), 1);
+}
 
 #[test]
 fn a_size_other_than_the_outputs_is_refused() {
@@ -9,7 +29,10 @@ fn a_size_other_than_the_outputs_is_refused() {
     match voxlight::Renderer::new(gpu, g, [32, 18]) {
         Err(voxlight::Error::Arg { name, reason }) => {
             assert_eq!(name, "size");
-            assert!(reason.contains("64x36") && reason.contains("32x18"), "{reason}");
+            assert!(
+                reason.contains("64x36") && reason.contains("32x18"),
+                "{reason}"
+            );
         }
         Err(e) => panic!("another error: {e}"),
         Ok(_) => panic!("accepted a 32x18 size for a 64x36 output"),

@@ -169,7 +169,7 @@ impl CompiledGraph {
                                 height: s[1],
                                 depth_or_array_layers: s[2],
                             },
-                            mip_level_count: d.mip_level_count,
+                            mip_level_count: plan.mips[w.slot],
                             sample_count: 1,
                             dimension: d.dimension,
                             format: d.format,

@@ -53,26 +53,36 @@ pub struct ReadAccess {
 }
 
 /// What a reader requires of the texture in a slot beyond its usage, so that a
-/// writer swapped in with another format or dimension is a typed error naming
-/// the slot, the reader and the writer, not a bind-group failure deep in
-/// `prepare` (or, for a format that binds the same way, no error at all).
-/// `None` accepts anything.
+/// writer swapped in with another format or dimension, or too few mips, is a typed
+/// error naming the slot, the reader and the writer, not a bind-group failure deep
+/// in `prepare` (or, for a format that binds the same way, no error at all; for a
+/// missing mip, a sample clamped to the last level). `None` accepts anything.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct TextureNeeds {
     /// The exact texel format.
     pub format: Option<wgpu::TextureFormat>,
     /// 2D or 3D.
     pub dimension: Option<wgpu::TextureDimension>,
+    /// At least this many mip levels: a reader that samples level `l` needs
+    /// `ceil(l) + 1`. A writer that leaves its mip count to its readers
+    /// ([`TextureDesc::mips_as_read`](crate::TextureDesc::mips_as_read)) builds as
+    /// many as its running readers need.
+    pub min_mips: Option<u32>,
 }
 
 impl std::fmt::Display for TextureNeeds {
-    /// E.g. "a D3 Rgba16Float texture", "a D3 texture of any format", "any texture".
+    /// E.g. "a D3 Rgba16Float texture", "a D3 texture of any format with at least
+    /// 3 mips", "any texture".
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match (self.dimension, self.format) {
-            (Some(d), Some(t)) => write!(f, "a {d:?} {t:?} texture"),
-            (Some(d), None) => write!(f, "a {d:?} texture of any format"),
-            (None, Some(t)) => write!(f, "a {t:?} texture"),
-            (None, None) => f.write_str("any texture"),
+            (Some(d), Some(t)) => write!(f, "a {d:?} {t:?} texture")?,
+            (Some(d), None) => write!(f, "a {d:?} texture of any format")?,
+            (None, Some(t)) => write!(f, "a {t:?} texture")?,
+            (None, None) => f.write_str("any texture")?,
+        }
+        match self.min_mips {
+            Some(m) if m > 1 => write!(f, " with at least {m} mips"),
+            _ => Ok(()),
         }
     }
 }
@@ -82,12 +92,14 @@ impl TextureNeeds {
     pub const ANY: Self = Self {
         format: None,
         dimension: None,
+        min_mips: None,
     };
     /// A 2D texture of `format`.
     pub const fn d2(format: wgpu::TextureFormat) -> Self {
         Self {
             format: Some(format),
             dimension: Some(wgpu::TextureDimension::D2),
+            min_mips: None,
         }
     }
     /// A 3D texture of `format`.
@@ -95,18 +107,38 @@ impl TextureNeeds {
         Self {
             format: Some(format),
             dimension: Some(wgpu::TextureDimension::D3),
+            min_mips: None,
         }
-    }
-    /// Whether a texture of `format` and `dimension` meets these needs.
-    pub fn accepts(&self, format: wgpu::TextureFormat, dimension: wgpu::TextureDimension) -> bool {
-        self.format.is_none_or(|f| f == format) && self.dimension.is_none_or(|d| d == dimension)
     }
     /// A texture of `dimension`, any format.
     pub const fn dimension(dimension: wgpu::TextureDimension) -> Self {
         Self {
             format: None,
             dimension: Some(dimension),
+            min_mips: None,
         }
+    }
+    /// These needs, and at least `mips` mip levels.
+    pub const fn with_min_mips(mut self, mips: u32) -> Self {
+        self.min_mips = Some(mips);
+        self
+    }
+    /// The mips a reader sampling `level` (fractions blend two levels) needs:
+    /// `ceil(level) + 1`.
+    pub fn mips_for_level(level: f32) -> u32 {
+        level.max(0.0).ceil() as u32 + 1
+    }
+    /// Whether a texture of `format` and `dimension` with `mips` mip levels
+    /// meets these needs.
+    pub fn accepts(
+        &self,
+        format: wgpu::TextureFormat,
+        dimension: wgpu::TextureDimension,
+        mips: u32,
+    ) -> bool {
+        self.format.is_none_or(|f| f == format)
+            && self.dimension.is_none_or(|d| d == dimension)
+            && self.min_mips.is_none_or(|m| mips >= m)
     }
 }
 

@@ -93,8 +93,9 @@ pub enum GraphError {
         /// What is wrong with it.
         why: String,
     },
-    /// A reader requires another format or dimension than the writer declares.
-    #[error("node `{reader}` reads slot `{slot}` as {needs}, but `{writer}` writes a {dimension:?} {format:?} texture")]
+    /// A reader requires another format or dimension, or more mips, than the
+    /// writer declares.
+    #[error("node `{reader}` reads slot `{slot}` as {needs}, but `{writer}` writes a {dimension:?} {format:?} texture{}", mips_note(.needs, *.mips))]
     DescMismatch {
         /// Slot.
         slot: String,
@@ -108,6 +109,8 @@ pub enum GraphError {
         format: wgpu::TextureFormat,
         /// The dimension the writer declares.
         dimension: wgpu::TextureDimension,
+        /// The most mips the writer declares.
+        mips: u32,
     },
     /// A relative texture size refers to an unknown, non-texture or circular slot.
     #[error("slot `{slot}` (written by `{node}`) sizes itself relative to `{of}`, which {why}")]
@@ -197,4 +200,12 @@ pub enum ParamError {
     /// `--set` text without `=`.
     #[error("`{0}` is not of the form key=value")]
     Malformed(String),
+}
+
+/// " with N mip(s)" where the reader asks for more mips than that, else nothing.
+fn mips_note(needs: &crate::TextureNeeds, mips: u32) -> String {
+    match needs.min_mips {
+        Some(m) if m > mips => format!(" with {mips} mip{}", if mips == 1 { "" } else { "s" }),
+        _ => String::new(),
+    }
 }

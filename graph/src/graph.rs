@@ -45,6 +45,9 @@ pub struct Plan {
     pub edges: Vec<Edge>,
     /// Resolved extent of every texture slot.
     pub sizes: HashMap<&'static str, [u32; 3]>,
+    /// Mip levels of every texture slot: the writer's count, or for one left to
+    /// the readers ([`crate::TextureDesc::mips_as_read`]) as many as they need.
+    pub mips: HashMap<&'static str, u32>,
     /// The requested outputs.
     pub outputs: Vec<&'static str>,
 }
@@ -212,7 +215,9 @@ impl Graph {
                     });
                 }
                 if let AnyDesc::Texture(t) = desc {
-                    if !r.needs.accepts(t.format, t.dimension) {
+                    // against the most mips the writer may have: a count left to
+                    // the readers is at most that, and meets every running one
+                    if !r.needs.accepts(t.format, t.dimension, t.mip_level_count) {
                         return Err(GraphError::DescMismatch {
                             slot: r.slot.to_string(),
                             reader: labels[i].clone(),
@@ -220,6 +225,7 @@ impl Graph {
                             needs: r.needs,
                             format: t.format,
                             dimension: t.dimension,
+                            mips: t.mip_level_count,
                         });
                     }
                 }
@@ -274,13 +280,27 @@ impl Graph {
             .map(|i| labels[i].clone())
             .collect();
 
-        // Phase 5: resolve texture sizes.
+        // Phase 5: resolve texture sizes, and the mip counts left to the readers
+        // (those of the nodes that run, or all of them for a requested output).
         let mut sizes = HashMap::new();
+        let mut mips = HashMap::new();
         for d in &decls {
             for w in &d.writes {
-                if let AnyDesc::Texture(_) = w.desc {
+                if let AnyDesc::Texture(t) = &w.desc {
                     let s = resolve_size(w.slot, &decls, &writer, &labels, &mut BTreeSet::new())?;
                     sizes.insert(w.slot, s);
+                    let n = if !t.mips_as_read || outputs.contains(&w.slot) {
+                        t.mip_level_count
+                    } else {
+                        order
+                            .iter()
+                            .flat_map(|&i| decls[i].reads.iter())
+                            .filter(|r| r.slot == w.slot)
+                            .filter_map(|r| r.needs.min_mips)
+                            .fold(1, u32::max)
+                            .min(t.mip_level_count)
+                    };
+                    mips.insert(w.slot, n);
                 }
             }
         }
@@ -297,6 +317,7 @@ impl Graph {
             culled,
             edges,
             sizes,
+            mips,
             outputs: outputs.to_vec(),
         })
     }

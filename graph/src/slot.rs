@@ -114,10 +114,16 @@ pub struct TextureDesc {
     pub format: wgpu::TextureFormat,
     /// 2D or 3D.
     pub dimension: wgpu::TextureDimension,
-    /// Mip levels (1 = no chain).
+    /// Mip levels (1 = no chain); with `mips_as_read`, the most there may be.
     pub mip_level_count: u32,
     /// Usages the writer needs; readers' usages are added at allocation.
     pub usage: wgpu::TextureUsages,
+    /// Leaves the mip count to the readers: the graph allocates as many mips
+    /// as the running readers need ([`TextureNeeds::min_mips`](crate::TextureNeeds)),
+    /// at least 1 and at most `mip_level_count`, and all `mip_level_count`
+    /// where the slot is a requested output. The writer builds the mips the
+    /// allocated texture has. [`Plan::mips`](crate::Plan) holds the count.
+    pub mips_as_read: bool,
 }
 
 impl TextureDesc {
@@ -134,6 +140,7 @@ impl TextureDesc {
             dimension: wgpu::TextureDimension::D2,
             mip_level_count: 1,
             usage,
+            mips_as_read: false,
         }
     }
     /// A 3D texture of an absolute size.
@@ -144,11 +151,19 @@ impl TextureDesc {
             dimension: wgpu::TextureDimension::D3,
             mip_level_count: 1,
             usage,
+            mips_as_read: false,
         }
     }
     /// With a mip chain of `levels`.
     pub fn with_mips(mut self, levels: u32) -> Self {
         self.mip_level_count = levels;
+        self
+    }
+    /// With a mip chain of up to `levels`, as many as the readers need (see
+    /// [`TextureDesc::mips_as_read`]).
+    pub fn with_mips_as_read(mut self, levels: u32) -> Self {
+        self.mip_level_count = levels;
+        self.mips_as_read = true;
         self
     }
 }

@@ -424,6 +424,84 @@ fn a_reader_gets_the_format_and_dimension_it_needs_or_a_typed_error() {
     assert_eq!(plan(needs, volume(Rgba8Unorm)), Ok(2));
     let e = plan(needs, flat).unwrap_err();
     assert!(e.contains("as a D3 texture of any format"), "{e}");
+    // too few mips: a reader sampling level 2 of a texture without a chain
+    let e = plan(
+        needs.with_min_mips(TextureNeeds::mips_for_level(1.5)),
+        volume(Rgba8Unorm),
+    )
+    .unwrap_err();
+    assert_eq!(
+        e,
+        "node `forward` reads slot `sh0` as a D3 texture of any format with at least 3 mips, \
+         but `my_shadow` writes a D3 Rgba8Unorm texture with 1 mip"
+    );
+    assert_eq!(
+        plan(needs.with_min_mips(3), volume(Rgba8Unorm).with_mips(3)),
+        Ok(2)
+    );
+}
+
+#[test]
+fn a_mip_count_left_to_the_readers_is_as_many_as_the_running_readers_need() {
+    use wgpu::TextureFormat::Rgba16Float;
+    let d3 = TextureNeeds::dimension(wgpu::TextureDimension::D3);
+    let reader = |label: &'static str, needs, out: &'static str| Custom {
+        label,
+        reads: vec![("pyramid", needs)],
+        writes: vec![(out, volume(Rgba16Float))],
+    };
+    let mips = |readers: Vec<Custom>, outputs: &[&'static str]| {
+        let mut g = Graph::new();
+        g.add(Custom {
+            label: "pyramid",
+            reads: vec![],
+            writes: vec![("pyramid", volume(Rgba16Float).with_mips_as_read(3))],
+        })
+        .unwrap();
+        for r in readers {
+            g.add(r).unwrap();
+        }
+        g.plan(outputs)
+            .map(|p| p.mips["pyramid"])
+            .map_err(|e| e.to_string())
+    };
+    // a reader of level 0 alone: one mip
+    assert_eq!(mips(vec![reader("a", d3, "a")], &["a"]), Ok(1));
+    assert_eq!(
+        mips(vec![reader("a", d3.with_min_mips(1), "a")], &["a"]),
+        Ok(1)
+    );
+    // the most any running reader needs
+    assert_eq!(
+        mips(
+            vec![reader("a", d3.with_min_mips(2), "a"), reader("b", d3, "b"),],
+            &["a", "b"]
+        ),
+        Ok(2)
+    );
+    // a culled reader does not count
+    assert_eq!(
+        mips(
+            vec![reader("a", d3, "a"), reader("b", d3.with_min_mips(3), "b"),],
+            &["a"]
+        ),
+        Ok(1)
+    );
+    // a requested output gets the whole chain
+    assert_eq!(mips(vec![reader("a", d3, "a")], &["a", "pyramid"]), Ok(3));
+    // more than the writer can have is an error, even for a culled reader
+    let e = mips(
+        vec![reader("a", d3, "a"), reader("b", d3.with_min_mips(4), "b")],
+        &["a"],
+    )
+    .unwrap_err();
+    assert!(
+        e.contains(
+            "node `b` reads slot `pyramid` as a D3 texture of any format with at least 4 mips"
+        ),
+        "{e}"
+    );
+    assert!(e.ends_with("with 3 mips"), "{e}");
 }
 
 #[test]

@@ -209,6 +209,7 @@ impl Node for FogNode {
                 dimension: wgpu::TextureDimension::D2,
                 mip_level_count: 1,
                 usage: T::RENDER_ATTACHMENT | T::TEXTURE_BINDING,
+                mips_as_read: false,
             },
         );
     }

@@ -300,7 +300,12 @@ impl Node for ForwardNode {
             .read_texture(SH1, T::TEXTURE_BINDING, LIGHT_VOLUME);
         if self.ao() {
             // R32F, or RGBA16F where R32F cannot be filtered
-            d.read_texture(PYRAMID, T::TEXTURE_BINDING, TextureNeeds::dimension(D3));
+            // the AO's taps sample levels 0, 0, 1 and 2
+            d.read_texture(
+                PYRAMID,
+                T::TEXTURE_BINDING,
+                TextureNeeds::dimension(D3).with_min_mips(voxlight_pyramid::LEVELS),
+            );
         }
         if self.params.skylight {
             d.read_texture(SKYLIGHT, T::TEXTURE_BINDING, LIGHT_VOLUME);

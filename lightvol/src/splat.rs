@@ -47,6 +47,13 @@ pub trait Visibility: Send {
     fn uniform(&self) -> [f32; 4];
     /// The 3D texture the term samples, if any.
     fn reads(&self) -> Option<TextureSlot>;
+    /// What the term requires of the texture it [`Visibility::reads`]: by default
+    /// any 3D texture. A term that samples a pyramid level above 0 states the
+    /// mips it needs ([`TextureNeeds::with_min_mips`]), so a pyramid with fewer
+    /// is a typed error and one that leaves its count to its readers builds them.
+    fn needs(&self) -> TextureNeeds {
+        TextureNeeds::dimension(wgpu::TextureDimension::D3)
+    }
     /// Parameters as a JSON object.
     fn params(&self) -> serde_json::Value;
     /// Sets one parameter; `prefix` is the node label, for messages.
@@ -200,11 +207,7 @@ impl Node for SplatNode {
             .read(LIGHTS, B::STORAGE);
         if let Some(slot) = self.visibility.reads() {
             // the coverage pyramid: R32F, or RGBA16F where R32F cannot be filtered
-            d.read_texture(
-                slot,
-                T::TEXTURE_BINDING,
-                TextureNeeds::dimension(wgpu::TextureDimension::D3),
-            );
+            d.read_texture(slot, T::TEXTURE_BINDING, self.visibility.needs());
         }
         let desc = volume_desc(self.params.resolution_scale);
         d.write(SH0, desc.clone()).write(SH1, desc);
@@ -334,6 +337,7 @@ pub fn volume_desc(scale: f32) -> TextureDesc {
         dimension: wgpu::TextureDimension::D3,
         mip_level_count: 1,
         usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING,
+        mips_as_read: false,
     }
 }
 

@@ -104,6 +104,7 @@ impl Node for TonemapNode {
                 dimension: wgpu::TextureDimension::D2,
                 mip_level_count: 1,
                 usage: T::RENDER_ATTACHMENT,
+                mips_as_read: false,
             },
         );
     }

@@ -113,6 +113,9 @@ fn volume(format: CoverageFormat, scale: [f32; 3], mips: u32) -> TextureDesc {
         dimension: wgpu::TextureDimension::D3,
         mip_level_count: mips,
         usage: wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::TEXTURE_BINDING,
+        // the pyramid builds only the levels its readers sample (all of them
+        // where it is a requested output)
+        mips_as_read: mips > 1,
     }
 }
 

@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 use voxlight_graph::params::{self, Params};
-use voxlight_graph::{ParamError, TextureSlot};
+use voxlight_graph::{wgpu, ParamError, TextureNeeds, TextureSlot};
 use voxlight_lightvol::{SplatNode, Visibility};
 use voxlight_pyramid::{LEVELS, PYRAMID};
 
@@ -85,6 +85,10 @@ impl Visibility for Gather {
     fn reads(&self) -> Option<TextureSlot> {
         Some(PYRAMID)
     }
+    fn needs(&self) -> TextureNeeds {
+        TextureNeeds::dimension(wgpu::TextureDimension::D3)
+            .with_min_mips(TextureNeeds::mips_for_level(self.params.level))
+    }
     fn params(&self) -> serde_json::Value {
         params::to_value(&self.params)
     }
@@ -132,11 +136,41 @@ mod tests {
     #[test]
     fn gather_node_checks_its_parameters() {
         for (params, field) in [
-            (GatherParams { samples: 0, ..Default::default() }, "samples"),
-            (GatherParams { samples: 1, ..Default::default() }, "samples"),
-            (GatherParams { max_length: f32::NAN, ..Default::default() }, "max_length"),
-            (GatherParams { strength: -1.0, ..Default::default() }, "strength"),
-            (GatherParams { level: 2.5, ..Default::default() }, "level"),
+            (
+                GatherParams {
+                    samples: 0,
+                    ..Default::default()
+                },
+                "samples",
+            ),
+            (
+                GatherParams {
+                    samples: 1,
+                    ..Default::default()
+                },
+                "samples",
+            ),
+            (
+                GatherParams {
+                    max_length: f32::NAN,
+                    ..Default::default()
+                },
+                "max_length",
+            ),
+            (
+                GatherParams {
+                    strength: -1.0,
+                    ..Default::default()
+                },
+                "strength",
+            ),
+            (
+                GatherParams {
+                    level: 2.5,
+                    ..Default::default()
+                },
+                "level",
+            ),
         ] {
             match gather_node(params) {
                 Err(ParamError::InvalidValue { key, reason, .. }) => {

@@ -153,7 +153,8 @@ impl Node for SkyNode {
         d.read(PLACEMENT, B::UNIFORM).read_texture(
             PYRAMID,
             T::TEXTURE_BINDING,
-            TextureNeeds::dimension(wgpu::TextureDimension::D3),
+            TextureNeeds::dimension(wgpu::TextureDimension::D3)
+                .with_min_mips(TextureNeeds::mips_for_level(self.params.level)),
         );
         d.write(SKYLIGHT, volume_desc(self.params.resolution_scale));
     }

@@ -24,7 +24,9 @@ use serde::{Deserialize, Serialize};
 use voxlight_graph::layout;
 use voxlight_graph::params::{self, Params};
 use voxlight_graph::wgpu::{self, util::DeviceExt};
-use voxlight_graph::{create_shader, GraphError, ParamError, PrepareCtx, TextureSlot};
+use voxlight_graph::{
+    create_shader, GraphError, ParamError, PrepareCtx, TextureNeeds, TextureSlot,
+};
 use voxlight_lightvol::{SplatNode, Visibility};
 use voxlight_pyramid::{LEVELS, PYRAMID};
 use voxlight_voxel::gpu::LightGpu;
@@ -225,6 +227,10 @@ impl Visibility for Smear {
     }
     fn reads(&self) -> Option<TextureSlot> {
         Some(PYRAMID)
+    }
+    fn needs(&self) -> TextureNeeds {
+        TextureNeeds::dimension(wgpu::TextureDimension::D3)
+            .with_min_mips(TextureNeeds::mips_for_level(self.params.level))
     }
     fn params(&self) -> serde_json::Value {
         params::to_value(&self.params)

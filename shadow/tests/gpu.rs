@@ -19,7 +19,13 @@ fn sh0_with(
     let shadowed = technique != "unshadowed";
     // with the renderer's fallback where R32F coverage cannot be filtered
     let (g, placement) = match technique {
-        "gather" => common::graph(gpu, scene, gather_node(Default::default()).unwrap(), [160, 90], &[]),
+        "gather" => common::graph(
+            gpu,
+            scene,
+            gather_node(Default::default()).unwrap(),
+            [160, 90],
+            &[],
+        ),
         "smear" => common::graph(
             gpu,
             scene,

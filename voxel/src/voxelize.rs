@@ -193,6 +193,7 @@ impl Node for VoxelizeNode {
                 dimension: wgpu::TextureDimension::D2,
                 mip_level_count: 1,
                 usage: T::RENDER_ATTACHMENT,
+                mips_as_read: false,
             },
         );
         d.write(
