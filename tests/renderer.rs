@@ -38,3 +38,23 @@ fn a_size_other_than_the_outputs_is_refused() {
         Ok(_) => panic!("accepted a 32x18 size for a 64x36 output"),
     }
 }
+
+#[test]
+fn setting_a_culled_nodes_parameter_after_compiling_says_it_was_culled() {
+    let gpu = voxlight::graph::Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let scene = voxlight::scene::Scene::builtin("single_box").unwrap();
+    let g = voxlight::standard_graph(&scene, 64, 36).unwrap();
+    let mut cg = g
+        .compile(&gpu, &[voxlight::OUTPUT.name()])
+        .unwrap_or_else(|e| panic!("{e}"));
+    // the sky sweep runs only when the forward pass reads it
+    match cg.set_param("sky.spread", "1") {
+        Err(voxlight::graph::ParamError::InvalidValue { key, reason, .. }) => {
+            assert_eq!(key, "sky.spread");
+            assert!(reason.contains("`sky` was culled"), "{reason}");
+        }
+        other => panic!("{other:?}"),
+    }
+    // a running node's key still sets
+    cg.set_param("shadow.strength", "0.5").unwrap();
+}

@@ -361,6 +361,16 @@ impl CompiledGraph {
             let n = self.nodes[i].as_ref();
             (declare(n), value_of(n))
         });
+        if before.is_none() && self.plan.culled.iter().any(|c| c == label) {
+            return Err(ParamError::InvalidValue {
+                key: dotted.to_string(),
+                value: value.to_string(),
+                reason: format!(
+                    "node `{label}` was culled when the graph was compiled (nothing it \
+                     writes is read) and does not run; set it before compiling"
+                ),
+            });
+        }
         crate::graph::set_param(&mut self.nodes, dotted, value)?;
         let (Some(i), Some((decl, old))) = (find(&self.nodes), before) else {
             return Ok(());
