@@ -381,6 +381,69 @@ fn fluid_writes_frames_and_csv_and_refuses_a_non_empty_directory() {
 }
 
 #[test]
+fn fluid_runs_the_gas_sim_and_its_csv_has_no_front() {
+    let dir = tmp("fluid-gas");
+    let _ = std::fs::remove_dir_all(&dir);
+    let (ok, _, err) = voxlight(&[
+        "fluid",
+        "--sim",
+        "gas",
+        "--frames",
+        "2",
+        "--width",
+        "32",
+        "--height",
+        "16",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    for f in 0..2 {
+        let img = image::open(dir.join(format!("frame_{f:04}.png"))).unwrap();
+        assert_eq!((img.width(), img.height()), (32, 16));
+    }
+    let csv = std::fs::read_to_string(dir.join("front.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 2, "{csv}");
+    for r in &rows {
+        // a plume has no dam-break front: T and Z are NaN; it has particles
+        assert_eq!((r[3], r[4]), ("NaN", "NaN"), "{csv}");
+        assert!(r[2].parse::<usize>().unwrap() > 0, "{csv}");
+    }
+}
+
+#[test]
+fn flip_bench_writes_its_json_and_prints_the_table() {
+    let file = tmp("flip-bench.json");
+    let _ = std::fs::remove_file(&file);
+    let (ok, out, err) = voxlight(&[
+        "flip-bench",
+        "--steps",
+        "3",
+        "--small-only",
+        "--json",
+        file.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(out.contains("| dam16k | 16384 | 64x32x8 |"), "{out}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    let cases = v["cases"].as_array().unwrap();
+    assert!(!cases.is_empty());
+    for c in cases {
+        assert_eq!(c["name"], "dam16k");
+        assert_eq!(c["steps"], 3);
+        assert!(c["step_ms"].as_f64().unwrap() > 0.0, "{c}");
+    }
+    // one case per thread count, one thread among them
+    assert!(cases.iter().any(|c| c["threads"] == 1), "{v}");
+}
+
+#[test]
 fn fluid_pours_onto_a_scene_and_names_bad_scene_arguments() {
     let dir = tmp("fluid-scene");
     let _ = std::fs::remove_dir_all(&dir);

@@ -195,3 +195,72 @@ fn gas_plume_is_bit_identical_on_one_and_two_threads() {
         a.len()
     );
 }
+
+#[test]
+fn alpha_fades_in_and_out_over_the_lifetime() {
+    use voxlight_flip::fade_alpha;
+    // lifetime 2 s, fade in over the first 10%, out over the last 30%
+    let a = |age: f32| fade_alpha(age, 2.0, 0.1, 0.3);
+    assert_eq!(a(0.0), 0.0);
+    // half way through the ramp in: smoothstep(0.5) = 0.5
+    assert!((a(0.1) - 0.5).abs() < 1e-6, "{}", a(0.1));
+    assert_eq!(a(0.2), 1.0);
+    assert_eq!(a(1.0), 1.0);
+    assert_eq!(a(1.4), 1.0);
+    // the ramp out is the mirror image
+    assert!((a(1.7) - 0.5).abs() < 1e-6, "{}", a(1.7));
+    assert_eq!(a(2.0), 0.0);
+    // monotone up, then flat, then down
+    let v: Vec<f32> = (0..=200).map(|i| a(i as f32 * 0.01)).collect();
+    assert!(v[..=20].windows(2).all(|w| w[1] >= w[0]));
+    assert!(v[140..].windows(2).all(|w| w[1] <= w[0]));
+    // water lives for ever and is never faded
+    assert_eq!(fade_alpha(5.0, f32::INFINITY, 0.1, 0.3), 1.0);
+}
+
+#[test]
+fn emitters_add_the_rigid_bodys_spin_and_the_explosion_along_the_normal() {
+    let mut sim = Sim::new(SimParams::gas()).unwrap();
+    let c = [1.0f32, 0.5, 0.125];
+    // a spinning sphere: v = w x (p - pivot), nothing else
+    let mut spin = Emitter::new(EmitterShape::Sphere {
+        centre: c,
+        radius: 0.05,
+    });
+    spin.angular_velocity = [0.0, 0.0, 2.0];
+    spin.pivot = c;
+    spin.lifetime = [1.0, 1.0];
+    assert_eq!(sim.emit_burst(&spin, 200).unwrap(), 200);
+    // an exploding box moving right: v = velocity + 0.5 * unit(p - box centre)
+    let (lo, hi) = ([0.4f32, 0.4, 0.05], [0.5f32, 0.5, 0.15]);
+    let mut blast = Emitter::new(EmitterShape::Box { min: lo, max: hi });
+    blast.velocity = [0.3, 0.0, 0.0];
+    blast.explosiveness = 0.5;
+    blast.lifetime = [1.0, 1.0];
+    assert_eq!(sim.emit_burst(&blast, 200).unwrap(), 200);
+    let p = sim.particles();
+    let (mut spun, mut blasted) = (0, 0);
+    for i in 0..p.len() {
+        let (x, y, z) = (p.px[i], p.py[i], p.pz[i]);
+        let v = [p.vx[i], p.vy[i], p.vz[i]];
+        if x >= lo[0] && x <= hi[0] && y >= lo[1] && y <= hi[1] {
+            let m = [0.45f32, 0.45, 0.1];
+            let d = [x - m[0], y - m[1], z - m[2]];
+            let l = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            let want = [0.3 + 0.5 * d[0] / l, 0.5 * d[1] / l, 0.5 * d[2] / l];
+            assert!(
+                (0..3).all(|k| (v[k] - want[k]).abs() < 1e-5),
+                "{v:?} vs {want:?}"
+            );
+            blasted += 1;
+        } else {
+            let want = [-2.0 * (y - c[1]), 2.0 * (x - c[0]), 0.0];
+            assert!(
+                (0..3).all(|k| (v[k] - want[k]).abs() < 1e-5),
+                "{v:?} vs {want:?}"
+            );
+            spun += 1;
+        }
+    }
+    assert_eq!((spun, blasted), (200, 200));
+}

@@ -122,6 +122,45 @@ fn hydrostatic_rest_stays_still_and_keeps_volume() {
 }
 
 #[test]
+fn hydrostatic_rest_holds_with_the_surface_inside_a_cell() {
+    // The default tank's surface lies on a cell face (16 full rows). Here it lies half
+    // way up row 15: the top fluid row is half full, and its air neighbour above is at
+    // p = 0 one cell centre away, not at the surface.
+    let tank = HydrostaticTank::default();
+    let params = *tank.build().unwrap().params();
+    let mut sim = Sim::new(params).unwrap();
+    let h = tank.cell_size;
+    let d = tank.dims;
+    let p = fill_box_lattice(
+        [0.0; 3],
+        [d[0] as f32 * h, 15.5 * h, d[2] as f32 * h],
+        [2 * d[0], 31, 2 * d[2]],
+        1.0,
+        3,
+        Particle::default(),
+    )
+    .unwrap();
+    sim.add_particles(&p).unwrap();
+    let (v0, n0) = (sim.fluid_volume(), sim.particles().len());
+    let scale = (9.81f64 * 15.5 * h as f64).sqrt();
+    let mut worst = 0.0f64;
+    for _ in 0..300 {
+        step_clear_of_solids(&mut sim, 1.0 / 60.0);
+        worst = worst.max(sim.mean_speed());
+    }
+    let m = sim.mean_speed();
+    let vol = sim.fluid_volume() / v0;
+    println!(
+        "hydrostatic, surface mid-cell, after 5 s: mean speed / sqrt(gH) = {:.3e} (worst {:.3e}), volume ratio {vol:.5}",
+        m / scale,
+        worst / scale
+    );
+    assert!(m < 1e-3 * scale, "mean speed {m:e} >= 1e-3 sqrt(gH)");
+    assert!((vol - 1.0).abs() <= 0.02, "volume ratio {vol}");
+    assert_eq!(sim.particles().len(), n0);
+}
+
+#[test]
 fn dam_break_front_within_15_percent_of_martin_moyce_for_t_up_to_3() {
     let data = experiment();
     let sc = DamBreak::lbp2();
