@@ -274,7 +274,8 @@ pub struct Renderer {
 
 impl Renderer {
     /// Compiles `g` for the standard output on `gpu`. Where the adapter cannot
-    /// filter R32Float (wgpu's GL backend), the coverage volumes switch to RGBA16F.
+    /// filter R32Float (wgpu's GL backend), the coverage volumes switch to RGBA16F
+    /// (see [`adapt_to`]).
     /// `size` must be the size of `g`'s output, as it is read back and encoded
     /// at that size; another is an [`Error::Arg`] naming both.
     pub fn new(gpu: Gpu, mut g: Graph, size: [u32; 2]) -> Result<Self, Error> {
@@ -328,13 +329,20 @@ impl Renderer {
     }
 }
 
-/// Adjusts parameters the adapter cannot honour (R32Float filtering).
+/// Adjusts parameters the adapter cannot honour: without R32Float filtering the
+/// coverage volumes (`pyramid.format`, and `unswizzle.format` where the graph has
+/// an `unswizzle` node) switch to RGBA16F.
 pub fn adapt_to(gpu: &Gpu, g: &mut Graph) -> Result<(), Error> {
     let filterable = gpu
         .features
         .contains(graph::wgpu::Features::FLOAT32_FILTERABLE);
-    if !filterable && g.param_keys().iter().any(|k| k == "pyramid.format") {
-        g.set_param("pyramid.format", "rgba16float")?;
+    if !filterable {
+        let keys = g.param_keys();
+        for key in ["pyramid.format", "unswizzle.format"] {
+            if keys.iter().any(|k| k == key) {
+                g.set_param(key, "rgba16float")?;
+            }
+        }
     }
     Ok(())
 }

@@ -124,8 +124,9 @@ fn centred_velocity(grid: &MacGrid, i: usize, j: usize, k: usize) -> [f64; 3] {
 }
 
 /// `vorticity`: cell-centred curl of the velocity (1/s, central
-/// differences of centred velocities, one-sided at the grid edges).
-pub fn vorticity(grid: &MacGrid) -> Vec<[f64; 3]> {
+/// differences of centred velocities, one-sided at the grid edges and beside
+/// a solid cell, whose centred velocity is the wall's, not the fluid's).
+pub fn vorticity(grid: &MacGrid, cells: &[CellType]) -> Vec<[f64; 3]> {
     let d = grid.dims;
     let n = d[0] * d[1] * d[2];
     let cv: Vec<[f64; 3]> = (0..n)
@@ -141,10 +142,23 @@ pub fn vorticity(grid: &MacGrid) -> Vec<[f64; 3]> {
         .into_par_iter()
         .map(|c| {
             let q = [c % d[0], (c / d[0]) % d[1], c / (d[0] * d[1])];
+            let open = |a: usize, at: usize| {
+                let mut qa = q;
+                qa[a] = at;
+                cells[cell_index(d, qa[0], qa[1], qa[2])] != CellType::Solid
+            };
             // derivative of component comp along axis a
             let deriv = |comp: usize, a: usize| -> f64 {
-                let lo = q[a].saturating_sub(1);
-                let hi = (q[a] + 1).min(d[a] - 1);
+                let lo = if q[a] > 0 && open(a, q[a] - 1) {
+                    q[a] - 1
+                } else {
+                    q[a]
+                };
+                let hi = if q[a] + 1 < d[a] && open(a, q[a] + 1) {
+                    q[a] + 1
+                } else {
+                    q[a]
+                };
                 let mut ql = q;
                 ql[a] = lo;
                 let mut qh = q;
@@ -169,7 +183,7 @@ pub fn vorticity(grid: &MacGrid) -> Vec<[f64; 3]> {
 /// Total enstrophy `sum |omega|^2` over non-solid cells (grid units, 1/s^2
 /// per cell).
 pub fn enstrophy(grid: &MacGrid, cells: &[CellType]) -> f64 {
-    let w = vorticity(grid);
+    let w = vorticity(grid, cells);
     let parts: Vec<f64> = w
         .par_chunks(crate::util::SUM_CHUNK)
         .zip(cells.par_chunks(crate::util::SUM_CHUNK))
@@ -201,7 +215,7 @@ pub(crate) fn add_vorticity_confinement(
         return 0.0;
     }
     let d = grid.dims;
-    let w = vorticity(grid);
+    let w = vorticity(grid, cells);
     let mag: Vec<f64> = w
         .par_iter()
         .map(|o| (o[0] * o[0] + o[1] * o[1] + o[2] * o[2]).sqrt())
@@ -264,4 +278,46 @@ pub(crate) fn add_vorticity_confinement(
         .filter(|(_, &t)| t != CellType::Solid)
         .map(|(&m, _)| m)
         .fold(0.0, f64::max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn vorticity_beside_a_solid_cell_ignores_the_solids_velocity() {
+        // a shear flow u_x = j (1/s) on a 6x6x3 grid, so curl_z = -du_x/dy = -1,
+        // with a solid cell at (3, 3, 1) whose faces are the wall's, 0
+        let d = [6usize, 6, 3];
+        let mut grid = MacGrid::new(d);
+        for k in 0..d[2] {
+            for j in 0..d[1] {
+                for i in 0..=d[0] {
+                    grid.u[0][i + (d[0] + 1) * (j + d[1] * k)] = j as f64;
+                }
+            }
+        }
+        let (ux, s) = (
+            |i: usize, j: usize, k: usize| i + (d[0] + 1) * (j + d[1] * k),
+            [3, 3, 1],
+        );
+        grid.u[0][ux(s[0], s[1], s[2])] = 0.0;
+        grid.u[0][ux(s[0] + 1, s[1], s[2])] = 0.0;
+        let mut cells = vec![CellType::Fluid; d[0] * d[1] * d[2]];
+        cells[cell_index(d, s[0], s[1], s[2])] = CellType::Solid;
+        let w = vorticity(&grid, &cells);
+        let curl_z = |i, j, k| w[cell_index(d, i, j, k)][2];
+        // below and above the solid: one-sided differences through the gas give
+        // the shear's -1; central ones through the wall's 0 gave +0.5 and -2.5
+        assert_eq!(curl_z(3, 2, 1), -1.0);
+        assert_eq!(curl_z(3, 4, 1), -1.0);
+        // beside it in x, and away from it, central differences as before
+        assert_eq!(curl_z(2, 3, 1), -1.0);
+        assert_eq!(curl_z(4, 3, 1), -1.0);
+        assert_eq!(curl_z(1, 2, 0), -1.0);
+        // the same grid with that cell counted as gas: the central difference
+        // reads the zeroed faces, as one through the solid did before
+        let open = vorticity(&grid, &vec![CellType::Fluid; d[0] * d[1] * d[2]]);
+        assert_eq!(open[cell_index(d, 3, 2, 1)][2], 0.5);
+    }
 }

@@ -449,7 +449,7 @@ impl Sim {
             .filter(|e| e.emitter.rate > 0.0)
             .map(|e| e.emitter.max_speed())
             .fold(vmax, f32::max);
-        // vorticity confinement accelerates by epsilon |omega| cells/s^2 (N is
+        // vorticity confinement accelerates by epsilon h0 |omega| m/s^2 (N is
         // unit): estimated from the largest vorticity of the last substep (1/s,
         // the same at any zoom, and kept across a scroll, which clears the grid)
         let confinement = if gas && gp.vorticity > 0.0 {

@@ -230,10 +230,7 @@ fn zoom_keeps_vorticity_confinement_constant_in_world_units() {
          the confinement itself changed velocities by up to {d_none:.2e}"
     );
     assert!(d_none > 1e-3, "confinement did not act ({d_none})");
-    assert!(
-        d_world <= 1e-5 * d_none.max(1.0),
-        "world force not kept: {d_world}"
-    );
+    assert!(d_world <= 1e-4 * d_none, "world force not kept: {d_world}");
     assert!(
         d_grid > 0.1 * d_none,
         "the test cannot tell the two apart: {d_grid}"

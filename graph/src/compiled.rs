@@ -343,8 +343,9 @@ impl CompiledGraph {
     }
 
     /// Sets a parameter between frames. A parameter that would change the node's
-    /// resources (a size, say) is refused, and the node keeps its old value: set it
-    /// before compiling. A node whose parameters changed is prepared again before
+    /// declaration (a size, say, or the mips it reads, so another allocation) is
+    /// refused, and the node keeps its old value: set it before compiling. So is a
+    /// key of a node culled at compile time, which does not run. A node whose parameters changed is prepared again before
     /// the next frame, so a parameter its pipelines or draw lists were built from
     /// takes effect too.
     pub fn set_param(&mut self, dotted: &str, value: &str) -> Result<(), ParamError> {
@@ -383,7 +384,9 @@ impl CompiledGraph {
             return Err(ParamError::InvalidValue {
                 key: dotted.to_string(),
                 value: value.to_string(),
-                reason: "changes the node's resources; set it before the graph is compiled".into(),
+                reason: "changes what the node reads or writes (a size, a format, the mips it samples); \
+                         set it before the graph is compiled"
+                    .into(),
             });
         }
         // a changed node is prepared again before the next frame (`run`)

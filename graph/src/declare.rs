@@ -47,8 +47,8 @@ pub struct ReadAccess {
     pub slot: &'static str,
     /// What the reader needs.
     pub usage: AnyUsage,
-    /// What the reader requires of a texture's format and dimension (checked
-    /// against the writer's descriptor when the graph is planned).
+    /// What the reader requires of a texture's format, dimension and mips
+    /// (checked against the writer's descriptor when the graph is planned).
     pub needs: TextureNeeds,
 }
 

@@ -1,8 +1,8 @@
 //! The coverage pyramid (talk: "unswizzle, blur and downsample to a MIP pyramid":
 //! 360p x 16 slices -> 180p x 16 -> 90p x 8 -> 45p x 4).
 //!
-//! [`PyramidNode`] builds the 3-level [`PYRAMID`] volume from the 4 RGBA voxelization
-//! targets. Its first pass unswizzles them (slice = 4 x layer + channel, clamped to
+//! [`PyramidNode`] builds the [`PYRAMID`] volume, up to 3 levels (as many as its readers
+//! sample), from the 4 RGBA voxelization targets. Its first pass unswizzles them (slice = 4 x layer + channel, clamped to
 //! [0, 1]), blurs and downsamples at once: it halves x and y but keeps the 16 slices.
 //! The next two halve all three axes, so the pyramid is an ordinary 3D mip chain whose
 //! level the shaders pick with `textureSampleLevel` (the talk's "sneaky MIP-level

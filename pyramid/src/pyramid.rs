@@ -12,10 +12,12 @@ use voxlight_voxel::slots::COVERAGE_MRT;
 /// Full-resolution coverage, R32Float 3D (talk: 360p x 16 greyscale slices),
 /// written by [`UnswizzleNode`].
 pub const COVERAGE: TextureSlot = Slot::new("coverage");
-/// Blurred, downsampled coverage, R32Float 3D with [`LEVELS`] mips
-/// (talk: 180p x 16, 90p x 8, 45p x 4).
+/// Blurred, downsampled coverage, R32Float 3D with up to [`LEVELS`] mips
+/// (talk: 180p x 16, 90p x 8, 45p x 4): only as many as the running readers
+/// state in their `TextureNeeds::min_mips` (all of them where it is a requested
+/// output), so a reader that samples level `l` must state `ceil(l) + 1`.
 pub const PYRAMID: TextureSlot = Slot::new("pyramid");
-/// Mip levels of [`PYRAMID`].
+/// The most mip levels [`PYRAMID`] has.
 pub const LEVELS: u32 = 3;
 
 struct Step {
@@ -408,24 +410,28 @@ mod tests {
     #[test]
     fn every_level_keeps_an_impulse_where_it_was_in_texture_space() {
         // odd sizes, where a destination texel's centre falls inside a source texel;
-        // an impulse two or more texels from the edges (the clamp moves mass there)
-        for n in [9usize, 11, 45, 90] {
-            let size = [n, 3, 1];
-            let mut worst = 0.0f64;
-            for k in 2..n - 2 {
-                let mut src = vec![0.0f32; n * 3];
-                src[n + k] = 1.0;
-                let (out, out_size) = downsample_cpu(&src, size, false);
-                let want = (k as f64 + 0.5) / n as f64;
-                let err = (centroid_x(&out, out_size) - want).abs() * n as f64;
-                worst = worst.max(err);
+        // an impulse two or more texels from the edges (the clamp moves mass there);
+        // level 0 (45 -> 23, rounded up) and the levels above (45 -> 22, rounded down)
+        for reduce_z in [false, true] {
+            for n in [9usize, 11, 45, 90] {
+                let size = [n, 3, 1];
+                let mut worst = 0.0f64;
+                for k in 2..n - 2 {
+                    let mut src = vec![0.0f32; n * 3];
+                    src[n + k] = 1.0;
+                    let (out, out_size) = downsample_cpu(&src, size, reduce_z);
+                    let want = (k as f64 + 0.5) / n as f64;
+                    let err = (centroid_x(&out, out_size) - want).abs() * n as f64;
+                    worst = worst.max(err);
+                }
+                // in source texels; destination texels centred on 2j + 1 would drift
+                // by up to one source texel towards the far edge (0.94 at n = 45
+                // halved to 22)
+                assert!(
+                    worst < 0.1,
+                    "n = {n}, reduce_z {reduce_z}: centroid off by {worst} source texels"
+                );
             }
-            // in source texels; destination texels centred on 2j + 1 would drift by
-            // up to one source texel towards the far edge (0.94 at n = 45)
-            assert!(
-                worst < 0.1,
-                "n = {n}: centroid off by {worst} source texels"
-            );
         }
     }
 

@@ -10,8 +10,8 @@
 //
 // The step is one voxel per axis, as the talk's "say, 1 voxel", not a fixed world
 // length. The volume is 16 slices deep over the whole scene, so its voxels are far
-// deeper than wide (about 0.55 by 0.08 world units in `diorama`) and a +z normal
-// reaches about 7 times farther in world units than an x or y one. A step of the
+// deeper than wide (about 0.71 by 0.082 world units at level 0 in `diorama`) and a
+// +z normal reaches about 8.6 times farther in world units than an x or y one. A step of the
 // x/y voxel's world length in every direction would leave the first samples of a
 // z-facing surface inside the trilinear footprint of its own voxel, and the surface
 // would occlude itself.
