@@ -1,6 +1,7 @@
 //! The standard frame's plan and the `Renderer` API: the pyramid builds only the
-//! levels its readers sample, and a size that is not the graph's output size is a
-//! typed error before anything is compiled, not a garbled image.
+//! levels its readers sample, and a size that is not the graph's output size, or a
+//! fog node built for another size than the forward pass, is a typed error before
+//! anything is compiled, not a garbled image.
 
 #[test]
 fn the_pyramid_has_as_many_levels_as_its_readers_sample() {
@@ -57,4 +58,18 @@ fn setting_a_culled_nodes_parameter_after_compiling_says_it_was_culled() {
     }
     // a running node's key still sets
     cg.set_param("shadow.strength", "0.5").unwrap();
+}
+
+#[test]
+fn a_fog_node_of_another_size_than_the_forward_pass_is_refused_at_plan() {
+    let scene = voxlight::scene::Scene::builtin("fog").unwrap();
+    let mut g = voxlight::standard_graph(&scene, 64, 36).unwrap();
+    g.replace("fog", voxlight::lightvol::FogNode::new(&scene, 32, 18))
+        .unwrap();
+    let e = g.plan(&[voxlight::OUTPUT.name()]).unwrap_err();
+    assert!(
+        matches!(&e, voxlight::graph::GraphError::SizeMismatch { reader, writer, needs: [32, 18, 1], size: [64, 36, 1], .. }
+            if reader == "fog" && writer == "forward"),
+        "{e}"
+    );
 }

@@ -68,6 +68,10 @@ pub struct TextureNeeds {
     /// ([`TextureDesc::mips_as_read`](crate::TextureDesc::mips_as_read)) builds as
     /// many as its running readers need.
     pub min_mips: Option<u32>,
+    /// The exact extent (width, height, depth or layers), for a reader that
+    /// addresses the texture pixel for pixel at a size of its own (checked once
+    /// sizes are resolved: a [`GraphError::SizeMismatch`](crate::GraphError)).
+    pub size: Option<[u32; 3]>,
 }
 
 impl std::fmt::Display for TextureNeeds {
@@ -81,8 +85,13 @@ impl std::fmt::Display for TextureNeeds {
             (None, None) => f.write_str("any texture")?,
         }
         match self.min_mips {
-            Some(m) if m > 1 => write!(f, " with at least {m} mips"),
-            _ => Ok(()),
+            Some(m) if m > 1 => write!(f, " with at least {m} mips")?,
+            _ => {}
+        }
+        match self.size {
+            Some([w, h, 1]) => write!(f, " of {w}x{h}"),
+            Some([w, h, d]) => write!(f, " of {w}x{h}x{d}"),
+            None => Ok(()),
         }
     }
 }
@@ -93,6 +102,7 @@ impl TextureNeeds {
         format: None,
         dimension: None,
         min_mips: None,
+        size: None,
     };
     /// A 2D texture of `format`.
     pub const fn d2(format: wgpu::TextureFormat) -> Self {
@@ -100,6 +110,7 @@ impl TextureNeeds {
             format: Some(format),
             dimension: Some(wgpu::TextureDimension::D2),
             min_mips: None,
+            size: None,
         }
     }
     /// A 3D texture of `format`.
@@ -108,6 +119,7 @@ impl TextureNeeds {
             format: Some(format),
             dimension: Some(wgpu::TextureDimension::D3),
             min_mips: None,
+            size: None,
         }
     }
     /// A texture of `dimension`, any format.
@@ -116,7 +128,13 @@ impl TextureNeeds {
             format: None,
             dimension: Some(dimension),
             min_mips: None,
+            size: None,
         }
+    }
+    /// These needs, and exactly this extent (a 2D texture's depth is 1).
+    pub const fn with_size(mut self, size: [u32; 3]) -> Self {
+        self.size = Some(size);
+        self
     }
     /// These needs, and at least `mips` mip levels.
     pub const fn with_min_mips(mut self, mips: u32) -> Self {

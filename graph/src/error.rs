@@ -103,14 +103,28 @@ pub enum GraphError {
         reader: String,
         /// The writer.
         writer: String,
-        /// What the reader requires.
-        needs: crate::TextureNeeds,
+        /// What the reader requires (boxed: it keeps every `GraphError` small).
+        needs: Box<crate::TextureNeeds>,
         /// The format the writer declares.
         format: wgpu::TextureFormat,
         /// The dimension the writer declares.
         dimension: wgpu::TextureDimension,
         /// The most mips the writer declares.
         mips: u32,
+    },
+    /// A reader requires another extent than the writer's texture resolves to.
+    #[error("node `{reader}` reads slot `{slot}` at {}, but `{writer}` writes it at {}", extent(.needs), extent(.size))]
+    SizeMismatch {
+        /// Slot.
+        slot: String,
+        /// The reader.
+        reader: String,
+        /// The writer.
+        writer: String,
+        /// The extent the reader requires.
+        needs: [u32; 3],
+        /// The extent the writer's texture resolves to.
+        size: [u32; 3],
     },
     /// A relative texture size refers to an unknown, non-texture or circular slot.
     #[error("slot `{slot}` (written by `{node}`) sizes itself relative to `{of}`, which {why}")]
@@ -207,5 +221,13 @@ fn mips_note(needs: &crate::TextureNeeds, mips: u32) -> String {
     match needs.min_mips {
         Some(m) if m > mips => format!(" with {mips} mip{}", if mips == 1 { "" } else { "s" }),
         _ => String::new(),
+    }
+}
+
+/// "640x360" for a 2D extent, "320x180x8" for a 3D one.
+fn extent(s: &[u32; 3]) -> String {
+    match s {
+        [w, h, 1] => format!("{w}x{h}"),
+        [w, h, d] => format!("{w}x{h}x{d}"),
     }
 }

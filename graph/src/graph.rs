@@ -222,7 +222,7 @@ impl Graph {
                             slot: r.slot.to_string(),
                             reader: labels[i].clone(),
                             writer: labels[w].clone(),
-                            needs: r.needs,
+                            needs: Box::new(r.needs),
                             format: t.format,
                             dimension: t.dimension,
                             mips: t.mip_level_count,
@@ -301,6 +301,23 @@ impl Graph {
                             .min(t.mip_level_count)
                     };
                     mips.insert(w.slot, n);
+                }
+            }
+        }
+        // readers that address a texture at a size of their own (every node,
+        // culled or not, as the other needs)
+        for (i, d) in decls.iter().enumerate() {
+            for r in &d.reads {
+                if let (Some(needs), Some(&size)) = (r.needs.size, sizes.get(r.slot)) {
+                    if needs != size {
+                        return Err(GraphError::SizeMismatch {
+                            slot: r.slot.to_string(),
+                            reader: labels[i].clone(),
+                            writer: labels[writer[r.slot]].clone(),
+                            needs,
+                            size,
+                        });
+                    }
                 }
             }
         }

@@ -629,3 +629,42 @@ fn dot_escapes_what_custom_nodes_report() {
         assert_eq!(unescaped.matches('"').count() % 2, 0, "{line}");
     }
 }
+
+#[test]
+fn a_reader_that_needs_an_exact_size_gets_it_or_a_typed_error() {
+    use wgpu::TextureFormat::Rgba16Float;
+    let plan = |needs: TextureNeeds| {
+        let mut g = Graph::new();
+        g.add(Custom {
+            label: "forward",
+            reads: vec![],
+            writes: vec![(
+                "hdr",
+                TextureDesc::d2(64, 36, Rgba16Float, wgpu::TextureUsages::RENDER_ATTACHMENT),
+            )],
+        })
+        .unwrap();
+        g.add(Custom {
+            label: "fog",
+            reads: vec![("hdr", needs)],
+            writes: vec![(
+                "hdr_fog",
+                TextureDesc::d2(64, 36, Rgba16Float, wgpu::TextureUsages::RENDER_ATTACHMENT),
+            )],
+        })
+        .unwrap();
+        g.plan(&["hdr_fog"]).map(|p| p.order.len())
+    };
+    let needs = TextureNeeds::d2(Rgba16Float);
+    assert_eq!(plan(needs.with_size([64, 36, 1])).unwrap(), 2);
+    let e = plan(needs.with_size([32, 18, 1])).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "node `fog` reads slot `hdr` at 32x18, but `forward` writes it at 64x36"
+    );
+    assert!(
+        matches!(&e, GraphError::SizeMismatch { slot, reader, writer, needs: [32, 18, 1], size: [64, 36, 1] }
+            if slot == "hdr" && reader == "fog" && writer == "forward"),
+        "{e}"
+    );
+}

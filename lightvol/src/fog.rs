@@ -118,7 +118,11 @@ pub struct FogNode {
 }
 
 impl FogNode {
-    /// For `scene` (its `fog_density`) rendered at `width` x `height`.
+    /// For `scene` (its `fog_density`) rendered at `width` x `height`: the scene the
+    /// `scene` node uploads (the shader takes the density from the `frame` uniform;
+    /// this one only decides whether the march runs), and the forward pass's size
+    /// (its targets are read at that size, or `plan` refuses the graph with a
+    /// `SizeMismatch`).
     pub fn new(scene: &Scene, width: u32, height: u32) -> Self {
         FogNode {
             size: [width, height],
@@ -177,19 +181,22 @@ impl Node for FogNode {
     }
     fn declare(&self, d: &mut Declare) {
         use wgpu::TextureUsages as T;
+        // the composite reads the forward pass's targets pixel for pixel, and the
+        // march's size follows the output's aspect: all at the node's size
+        let at = [self.size[0], self.size[1], 1];
         d.read(FRAME, wgpu::BufferUsages::UNIFORM)
             .read(PLACEMENT, wgpu::BufferUsages::UNIFORM)
-            .read_texture(HDR, T::TEXTURE_BINDING, HDR_TARGET)
+            .read_texture(HDR, T::TEXTURE_BINDING, HDR_TARGET.with_size(at))
             .read_texture(
                 DEPTH,
                 T::TEXTURE_BINDING,
-                TextureNeeds::d2(wgpu::TextureFormat::Depth32Float),
+                TextureNeeds::d2(wgpu::TextureFormat::Depth32Float).with_size(at),
             )
-            .read_texture(TRANSPARENT, T::TEXTURE_BINDING, HDR_TARGET)
+            .read_texture(TRANSPARENT, T::TEXTURE_BINDING, HDR_TARGET.with_size(at))
             .read_texture(
                 TRANSPARENT_DISTANCE,
                 T::TEXTURE_BINDING,
-                TextureNeeds::d2(crate::forward::DISTANCE_FORMAT),
+                TextureNeeds::d2(crate::forward::DISTANCE_FORMAT).with_size(at),
             )
             .read_texture(SH0, T::TEXTURE_BINDING, LIGHT_VOLUME)
             .read_texture(SH1, T::TEXTURE_BINDING, LIGHT_VOLUME);
