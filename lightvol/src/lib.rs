@@ -4,8 +4,8 @@
 //!
 //! * [`SplatNode`] splats every light into two fp16 volumes at 180p x 8: [`SH0`] =
 //!   RGB intensity with the `1 - d/r` falloff (`d` the distance, `r` the light's
-//!   radius) baked in, [`SH1`] = the luminance-weighted mean direction (xyz) and
-//!   mean falloff (w).
+//!   radius) baked in, [`SH1`] = the luminance-weighted mean of `falloff x direction`
+//!   (xyz; for one light `falloff * L`) and the mean falloff (w).
 //!   How much of each light reaches a voxel is a pluggable [`Visibility`] term: none
 //!   here ([`Unshadowed`], LBP0's leaking volumes); the `voxlight-shadow` crate supplies
 //!   the talk's raymarched gather. The node that writes `sh0`/`sh1` is the swap point
@@ -52,7 +52,8 @@ pub const LIGHT_VOLUME: voxlight_graph::TextureNeeds =
 pub const HDR_TARGET: voxlight_graph::TextureNeeds =
     voxlight_graph::TextureNeeds::d2(voxlight_graph::wgpu::TextureFormat::Rgba16Float);
 
-/// Splat shader body (needs a visibility term appended).
+/// Splat shader body (needs the common WGSL before it and a visibility term after
+/// it: [`splat_source`] assembles the three).
 pub const SPLAT_WGSL: &str = include_str!("shaders/splat.wgsl");
 /// Forward shading shader body (needs the common WGSL before it, and an AO term and a
 /// skylight term after it: [`AO_WGSL`] or [`AO_OFF_WGSL`], [`SKYLIGHT_WGSL`] or

@@ -14,7 +14,9 @@ use voxlight_voxel::Placement;
 
 /// RGB light intensity with falloff and visibility, fp16 3D (talk: "'SH0' colour intensity").
 pub const SH0: TextureSlot = Slot::new("sh0");
-/// Monochrome direction (xyz) and mean falloff (w), fp16 3D (talk: "'SH1' light direction").
+/// The lights' luminance-weighted mean of `falloff x direction` (xyz: for one light
+/// exactly `falloff * L`, so its length is the falloff) and their mean falloff (w),
+/// fp16 3D (talk: "'SH1' light direction").
 pub const SH1: TextureSlot = Slot::new("sh1");
 
 /// The splat shader as the node compiles it: the shared voxel helpers, the splat body
@@ -26,9 +28,14 @@ pub fn splat_source(visibility: &dyn Visibility) -> String {
 /// How much of a light reaches a voxel: the pluggable part of the splat.
 ///
 /// `wgsl()` must define
-/// `fn visibility(pos: vec3<f32>, to_light: vec3<f32>, light: u32) -> f32` (`pos` and
-/// `to_light` in the volume's [0, 1] texture space, `light` the index into the light
-/// buffer) and may read the `vis_params` uniform ([`Visibility::uniform`]). What it
+/// `fn visibility(pos: vec3<f32>, to_light: vec3<f32>, light: u32) -> f32`: `pos` is
+/// the voxel centre in the volume's [0, 1] texture space (`(p - origin) / extent`),
+/// `to_light` the unnormalised texture-space offset to the light (it reaches the
+/// light exactly; for a sun it is the direction over the extent times 1000, far
+/// past the volume), `light` the index into the light buffer. It may read the
+/// `vis_params` uniform ([`Visibility::uniform`]) and the splat's group-0 bindings
+/// (`volume`, `frame`, `lights`; the smear also reads `sh0_out`'s size), and must
+/// not reuse the splat's names (`main`, `LUMA`, `UNSHADOWED`, `sh0_out`, `sh1_out`). What it
 /// binds at `@group(1)` comes from [`Visibility::prepare`]: by default the texture of
 /// the slot [`Visibility::reads`] names, as
 /// `@group(1) @binding(0) var coverage_tex: texture_3d<f32>` with

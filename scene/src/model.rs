@@ -228,7 +228,8 @@ pub struct VolumeSettings {
     /// World units added around the scene bounds on every side (`>= 0`).
     /// Default 1.
     pub padding: f32,
-    /// Whether the volume origin snaps to whole voxels. Default `true`.
+    /// Whether the volume origin snaps to whole snapping units (8 x 8 x 4 coverage
+    /// voxels, a voxel of the coarsest pyramid level). Default `true`.
     pub snap: bool,
 }
 

@@ -201,7 +201,8 @@ pub struct Smear {
 impl Smear {
     /// A smear with `params`, checked as `--set` checks them.
     pub fn new(params: SmearParams) -> Result<Self, ParamError> {
-        params::check("smear", &params)?;
+        // named as the node it goes into and its --set keys: `shadow`
+        params::check("shadow", &params)?;
         Ok(Smear {
             params,
             passes: None,
@@ -601,5 +602,6 @@ mod tests {
         };
         let e = smear_node(bad).err().expect("rejected").to_string();
         assert!(e.contains("passes must be in 1..=10"), "{e}");
+        assert!(e.starts_with("parameter `shadow`"), "{e}");
     }
 }

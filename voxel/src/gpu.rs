@@ -125,7 +125,8 @@ pub fn frame(scene: &Scene, aspect: f32, light_count: u32) -> FrameGpu {
 /// Nothing lies nearer to the camera than its distance `d` to the scene's bounding
 /// box, and a point of the view frustum at distance `d` lies at least `d / sqrt(1 +
 /// t^2 (1 + aspect^2))` deep, `t = tan(fov / 2)` (at a corner of the frame). The near
-/// plane is 0.9 of that depth, and never below 0.05: a fixed 0.05 left a camera 10^6
+/// plane is 0.9 of that depth for half the distance, `0.45 d / sqrt(...)` (the half
+/// keeps a margin for geometry on the box's faces), and never below 0.05: a fixed 0.05 left a camera 10^6
 /// units away every surface's depth rounded to 1.0, the cleared depth, so that
 /// nothing was drawn.
 pub fn clip_planes(scene: &Scene, aspect: f32) -> (f32, f32) {

@@ -3,7 +3,7 @@
 //! * [`SceneNode`] uploads the tessellated scene, its materials and lights, and the
 //!   camera to GPU buffers (slots in [`slots`]).
 //! * [`VoxelizeNode`] places the volume in world space ([`Placement`]: fitted to the
-//!   scene, origin snapped to whole voxels, clamped to a maximum extent) and renders the
+//!   scene, origin snapped to whole snapping units of 8 x 8 x 4 voxels, clamped to a maximum extent) and renders the
 //!   scene once with an orthographic camera into 4 RGBA16F targets = 16 slices of
 //!   *coverage* (talk: "render to 360p x 4MRTs -> 16 slices in one pass"), each
 //!   front-facing fragment adding `saturate(zthick - abs(slice - zcen)) * alpha`.

@@ -20,7 +20,8 @@ pub struct Placement {
 impl Placement {
     /// Fits the volume to `bounds` (padded): it covers at most `max_extent` per axis
     /// of them, centred on `anchor` where the scene is larger than that, with the origin snapped
-    /// to whole voxels of a `resolution` grid when `snap` is set.
+    /// to whole snapping units ([`SNAP_CELLS`] voxels of a `resolution` grid) when `snap`
+    /// is set.
     ///
     /// Snapping keeps the voxel lattice fixed in world space while the anchor (the
     /// camera) moves, so the lighting sampled at a world point does not change as the

@@ -25,7 +25,8 @@ pub struct VoxelParams {
     pub width: u32,
     /// Coverage height in voxels (talk: 360).
     pub height: u32,
-    /// Snap the volume origin to whole voxels (talk: "quantize to stop crawling").
+    /// Snap the volume origin to whole snapping units, 8 x 8 x 4 voxels: a voxel of the
+    /// coarsest pyramid level (talk: "quantize to stop crawling").
     pub snap: bool,
     /// Largest world extent the volume covers per axis (talk: "clamp maximum size");
     /// its textures span one snapping unit more (see [`Placement::fit`]).
