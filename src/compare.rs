@@ -289,14 +289,34 @@ pub fn compare(
     // anything is written, drop settings a run's technique does not have, and drop
     // runs that end up identical.
     let mut runs: Vec<Vec<(String, String)>> = Vec::new();
-    let mut seen = Vec::new();
+    let mut seen: Vec<(String, String)> = Vec::new();
+    // every varied key some run applied
+    let mut used: Vec<String> = Vec::new();
     for run in product(&cfg.vary) {
         let (g, applied) = build(scene, cfg, &run)?;
+        used.extend(applied.iter().map(|(k, _)| k.clone()));
         let key = (technique_name(&g, "shadow")?, g.params().to_string());
         if !seen.contains(&key) {
             seen.push(key);
             runs.push(applied);
         }
+    }
+    // a varied key that no run's technique has would vanish from the sweep silently
+    if let Some((k, _)) = cfg
+        .vary
+        .iter()
+        .find(|(k, _)| !k.ends_with(".technique") && !used.contains(k))
+    {
+        let mut techniques: Vec<&str> = seen.iter().map(|(t, _)| t.as_str()).collect();
+        techniques.dedup();
+        return Err(Error::Arg {
+            name: "--vary",
+            reason: format!(
+                "`{k}` is a parameter of none of the techniques this sweep runs ({}): \
+                 vary the technique over one that has it, or leave `{k}` out",
+                techniques.join(", ")
+            ),
+        });
     }
     std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
 

@@ -145,6 +145,12 @@ pub fn run(
             });
         }
     }
+    if out.exists() && !out.is_dir() {
+        return Err(Error::Arg {
+            name: "--out",
+            reason: format!("{} exists and is not a directory", out.display()),
+        });
+    }
     if out.exists()
         && !force
         && std::fs::read_dir(out)

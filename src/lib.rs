@@ -199,34 +199,47 @@ pub fn apply_settings(g: &mut Graph, settings: &[String]) -> Result<(), Error> {
         g.replace_boxed(label, node)?;
     }
     for (k, v) in pairs.iter().filter(|(k, _)| !k.ends_with(".technique")) {
-        g.set_param(k, v).map_err(|e| match other_technique_with(g, k) {
-            // `shadow.passes` with the gather in place: say which technique has it
-            // (only for a key the node in place lacks; a range error of a key it has
-            // is its own)
-            Some(technique) if matches!(e, ParamError::UnknownKey { .. }) => ParamError::InvalidValue {
-                key: k.to_string(),
-                value: v.to_string(),
-                reason: format!(
-                    "a parameter of the {technique} technique, not of {}; set {}.technique={technique} too",
-                    technique_name(g, k.split('.').next().unwrap_or("")).unwrap_or_default(),
-                    k.split('.').next().unwrap_or("")
-                ),
-            },
-            _ => with_techniques(e),
-        })?;
+        g.set_param(k, v)
+            .map_err(|e| match other_technique_with(g, k) {
+                // `shadow.passes` with the gather in place: say which technique has it
+                // (only for a key the node in place lacks; a range error of a key it has
+                // is its own)
+                Some(others) if matches!(e, ParamError::UnknownKey { .. }) => {
+                    ParamError::InvalidValue {
+                        key: k.to_string(),
+                        value: v.to_string(),
+                        reason: format!(
+                            "a parameter of the {} technique{}, not of {}; set {}.technique={} too",
+                            others.join(" and "),
+                            if others.len() > 1 { "s" } else { "" },
+                            technique_name(g, k.split('.').next().unwrap_or(""))
+                                .unwrap_or_default(),
+                            k.split('.').next().unwrap_or(""),
+                            others.join(" or ")
+                        ),
+                    }
+                }
+                _ => with_techniques(e),
+            })?;
     }
     Ok(())
 }
 
-/// For `LABEL.key` unknown to the node now in `LABEL`: the first other technique
-/// of that swappable node that has `key`.
-fn other_technique_with(g: &Graph, dotted: &str) -> Option<&'static str> {
+/// For `LABEL.key` unknown to the node now in `LABEL`: the other techniques of
+/// that swappable node that have `key` (`None` if there are none).
+fn other_technique_with(g: &Graph, dotted: &str) -> Option<Vec<&'static str>> {
     let (label, key) = dotted.split_once('.')?;
     let now = technique_name(g, label).ok()?;
     let (_, names) = TECHNIQUES.iter().find(|(l, _)| *l == label)?;
-    names.iter().copied().find(|&name| {
-        name != now && technique_node(label, name).is_some_and(|n| n.params().get(key).is_some())
-    })
+    let with: Vec<&'static str> = names
+        .iter()
+        .copied()
+        .filter(|&name| {
+            name != now
+                && technique_node(label, name).is_some_and(|n| n.params().get(key).is_some())
+        })
+        .collect();
+    (!with.is_empty()).then_some(with)
 }
 
 /// The technique name (as `--set LABEL.technique` takes it) of the node now in `label`.

@@ -193,11 +193,13 @@ struct FrameArgs {
     /// A built-in scene name (see `voxlight scenes`) or a path to a .ron scene file.
     #[arg(default_value = DEFAULT_SCENE)]
     scene: String,
-    /// Output width in pixels.
-    #[arg(long, default_value_t = 640, allow_negative_numbers = true)]
+    /// Output width in pixels (1 to 8192).
+    #[arg(long, default_value_t = 640, allow_negative_numbers = true,
+          value_parser = clap::value_parser!(u32).range(1..=8192))]
     width: u32,
-    /// Output height in pixels.
-    #[arg(long, default_value_t = 360, allow_negative_numbers = true)]
+    /// Output height in pixels (1 to 8192).
+    #[arg(long, default_value_t = 360, allow_negative_numbers = true,
+          value_parser = clap::value_parser!(u32).range(1..=8192))]
     height: u32,
     /// Set a node parameter, e.g. `--set shadow.samples=16` (see `voxlight params`).
     #[arg(long = "set", value_name = "KEY=VALUE")]

@@ -130,6 +130,20 @@ fn smear_swaps_in_with_its_own_parameters() {
             && err.contains("of the gather technique, not of smear"),
         "{err}"
     );
+    // a key two other techniques have names both
+    let (ok, _, err) = voxlight(&[
+        "graph",
+        "--set",
+        "shadow.technique=unshadowed",
+        "--set",
+        "shadow.level=2",
+    ]);
+    assert!(
+        !ok && err.contains(
+            "of the gather and smear techniques, not of unshadowed; set shadow.technique=gather or smear too"
+        ),
+        "{err}"
+    );
     let (ok, _, err) = voxlight(&[
         "graph",
         "--set",
@@ -1021,4 +1035,49 @@ fn a_closed_or_full_standard_output_is_not_a_panic() {
         assert!(!out.status.success() && !err.contains("panicked"), "{err}");
         assert!(err.contains("standard output"), "{err}");
     }
+}
+
+#[test]
+fn fluid_refuses_an_out_that_is_a_file() {
+    let file = tmp("fluid-file");
+    std::fs::write(&file, b"keep me").unwrap();
+    for force in [false, true] {
+        let mut args = vec!["fluid", "--frames", "1", "--out", file.to_str().unwrap()];
+        if force {
+            args.push("--force");
+        }
+        let (ok, _, err) = voxlight(&args);
+        assert!(
+            !ok && err.contains("invalid --out:") && err.contains("exists and is not a directory"),
+            "{err}"
+        );
+        assert_eq!(std::fs::read(&file).unwrap(), b"keep me");
+    }
+}
+
+#[test]
+fn compare_refuses_a_varied_key_no_run_uses() {
+    let out = tmp("compare-unused");
+    let _ = std::fs::remove_dir_all(&out);
+    // the smear has no `samples`: varying it would add no runs and vanish silently
+    let (ok, _, err) = voxlight(&[
+        "compare",
+        "single_box",
+        "--width",
+        "16",
+        "--height",
+        "9",
+        "--vary",
+        "shadow.technique=smear",
+        "--vary",
+        "shadow.samples=8,16",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!ok, "{err}");
+    assert!(
+        err.contains("invalid --vary: `shadow.samples` is a parameter of none of the techniques this sweep runs (smear)"),
+        "{err}"
+    );
+    assert!(!out.exists(), "wrote {}", out.display());
 }
