@@ -307,7 +307,7 @@ impl Renderer {
             }
         }
         adapt_to(&gpu, &mut g)?;
-        let graph = g.compile(&gpu, &[OUTPUT.name()])?;
+        let graph = g.compile(&gpu, &[OUTPUT.name()]).map_err(with_size_keys)?;
         Ok(Renderer { gpu, graph, size })
     }
 
@@ -339,6 +339,35 @@ impl Renderer {
         };
         let raw = self.graph.read_texture(&self.gpu, slot, 0)?;
         Ok(graph::texel::decode_f16(&raw))
+    }
+}
+
+/// The `--set` keys (or flags) that size a slot of the standard frame.
+pub fn size_keys(slot: &str) -> Option<&'static str> {
+    Some(match slot {
+        "coverage_mrt" | "coverage" | "pyramid" => "voxelize.width, voxelize.height",
+        "sh0" | "sh1" => "shadow.resolution_scale (of voxelize.width, voxelize.height)",
+        "skylight" => "sky.resolution_scale (of voxelize.width, voxelize.height)",
+        "scatter" | "scatter_blur" => "fog.height",
+        "hdr" | "depth" | "transparent" | "transparent_distance" | "hdr_fog" | "ldr" => {
+            "--width, --height"
+        }
+        _ => return None,
+    })
+}
+
+/// A slot of the standard frame too large for the device: its error also names the
+/// settings that size it.
+fn with_size_keys(e: GraphError) -> GraphError {
+    match e {
+        GraphError::BadSize { slot, node, why } => {
+            let why = match size_keys(&slot) {
+                Some(keys) => format!("{why} (it is sized by {keys})"),
+                None => why,
+            };
+            GraphError::BadSize { slot, node, why }
+        }
+        e => e,
     }
 }
 
@@ -409,3 +438,41 @@ pub mod bench;
 pub mod chart;
 pub mod compare;
 pub mod fluid;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_slot_too_large_for_the_device_names_the_settings_that_size_it() {
+        let e = with_size_keys(GraphError::BadSize {
+            slot: "sh0".into(),
+            node: "shadow".into(),
+            why: "its width 8192 is more than this device's max_texture_dimension_3d (4096)".into(),
+        });
+        assert_eq!(
+            e.to_string(),
+            "slot `sh0` (written by `shadow`) has a bad size: its width 8192 is more than \
+             this device's max_texture_dimension_3d (4096) (it is sized by \
+             shadow.resolution_scale (of voxelize.width, voxelize.height))"
+        );
+        // every texture slot of the standard frame has its keys
+        let scene = Scene::builtin("fog").unwrap();
+        let mut g = standard_graph(&scene, 64, 36).unwrap();
+        apply_settings(&mut g, &["forward.skylight=true".to_string()]).unwrap();
+        let plan = g.plan(&[OUTPUT.name()]).unwrap();
+        for slot in plan.sizes.keys() {
+            assert!(size_keys(slot).is_some(), "{slot} has no keys");
+        }
+        // a slot of another graph keeps its message
+        let other = GraphError::BadSize {
+            slot: "mine".into(),
+            node: "n".into(),
+            why: "w".into(),
+        };
+        assert_eq!(
+            with_size_keys(other).to_string(),
+            "slot `mine` (written by `n`) has a bad size: w"
+        );
+    }
+}

@@ -257,7 +257,8 @@ impl Visibility for Smear {
                 message: format!(
                     "the smear needs {bytes} bytes of occlusion ({lights} lights x {volume:?} \
                      voxels), over the adapter's storage buffer limit of {limit}; lower the \
-                     splat's resolution_scale, or use the gather"
+                     splat node's resolution_scale (`shadow.resolution_scale` in the standard \
+                     frame), or use the gather"
                 ),
             });
         }
