@@ -480,6 +480,17 @@ fn measure_run(
     }
 }
 
+/// A run's error on the chart: its mean FLIP, or NaN (off the chart and the Pareto
+/// front) for a run that left NaN or infinite pixels, which is broken however its
+/// tonemapped, so finite, FLIP scores.
+pub fn chart_error(m: &reference::metrics::Metrics) -> f64 {
+    if m.non_finite > 0 {
+        f64::NAN
+    } else {
+        m.flip_mean as f64
+    }
+}
+
 /// The chart of a result set: frame time against mean FLIP, one series per technique.
 pub fn chart(results: &Results) -> Chart {
     Chart {
@@ -494,7 +505,7 @@ pub fn chart(results: &Results) -> Chart {
             .iter()
             .map(|r| Point {
                 x: r.frame_ms_median,
-                y: r.errors.full.flip_mean as f64,
+                y: chart_error(&r.errors.full),
                 series: r.technique.clone(),
                 label: r
                     .settings
@@ -616,6 +627,45 @@ document.querySelectorAll('#runs th').forEach((th, col) => th.addEventListener('
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_run_with_non_finite_pixels_is_off_the_chart_and_the_front() {
+        let (w, h) = (16u32, 8u32);
+        let n = (w * h) as usize;
+        let pixels: Vec<[f32; 3]> = (0..n).map(|i| [i as f32 / n as f32; 3]).collect();
+        let truth = reference::Image {
+            width: w,
+            height: h,
+            pixels: pixels.clone(),
+            std_error: vec![[0.0; 3]; n],
+            samples: vec![0; n],
+            report: reference::Report {
+                mean_rel_error: 0.0,
+                max_rel_error: 0.0,
+                mc_pixels: 0,
+                unconverged_pixels: 0,
+                total_samples: 0,
+                triangles: 0,
+            },
+        };
+        let mut broken = pixels.clone();
+        broken[5] = [f32::NAN; 3];
+        let good = reference::metrics::compare(&truth, &pixels, 1.0).unwrap();
+        let bad = reference::metrics::compare(&truth, &broken, 1.0).unwrap();
+        // the tonemap makes the NaN black: its FLIP alone would look fine
+        assert!(bad.flip_mean.is_finite() && bad.non_finite == 1);
+        assert_eq!(chart_error(&good), 0.0);
+        assert!(chart_error(&bad).is_nan());
+        let point = |y| crate::chart::Point {
+            x: 1.0,
+            y,
+            series: "gather".into(),
+            label: String::new(),
+        };
+        // the broken run, fastest and with the lowest FLIP, is not on the front
+        let points = [point(chart_error(&bad)), point(0.1)];
+        assert_eq!(crate::chart::pareto(&points), [1]);
+    }
 
     fn config(base: &[&str]) -> CompareConfig {
         CompareConfig {

@@ -264,7 +264,7 @@ fn changed_axes(a: [f32; 3], b: [f32; 3]) -> u32 {
 /// touch along an edge) is blocked like one that ends in it; a blocked
 /// move is clamped back into the previous cell (sliding along the wall)
 /// and the particle's velocity component into the wall is removed. A
-/// move is split into at most 64 pieces; a longer one (over 57 cells in
+/// move is split into at most 64 pieces; a longer one (over 57.6 cells in
 /// one substep) is shortened. With `simd`,
 /// the midpoint samples of one-piece moves come from the AVX2 kernel where
 /// the CPU has it (bit-identical, see `simd`).

@@ -1,6 +1,6 @@
 //! Staggered MAC grid, its placement in the world, cell markers, face
-//! masks and velocity extrapolation (`zero`, `apply_boundary_markers`,
-//! `apply_boundary_velocity`, `stagger`).
+//! masks and velocity extrapolation (the talk's `zero`, `apply_boundary_markers`
+//! and `apply_boundary_velocity`).
 //!
 //! All grid quantities are in *grid units*: positions in cells, velocities
 //! in cells per second. Particles live in world space; the conversion is
@@ -167,7 +167,8 @@ impl MacGrid {
             .fold(0.0, f64::max)
     }
 
-    /// Net outflow (divergence, cells/s) of cell (i, j, k); 0 outside.
+    /// Net outflow (divergence, 1/s: cells/s per cell, the same at any zoom) of
+    /// cell (i, j, k); 0 outside.
     #[inline]
     pub fn divergence(&self, i: usize, j: usize, k: usize) -> f64 {
         let d = self.dims;

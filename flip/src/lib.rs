@@ -12,7 +12,7 @@
 //! |---|---|---|
 //! | spawn, age, cool | [`emit`], `sim` | `flip_spawn`, `flip_generate(_vel)`, `flip_alive` |
 //! | keys, removal, counting sort | `sort` | `flip_keys`, `flip_sort`, `flip_order` |
-//! | markers, boundary | [`grid`] | `flip_splat_fluid_markers`, `flip_apply_boundary_*` |
+//! | markers, boundary | `sim` (`Sim::mark`), [`grid`] | `flip_splat_fluid_markers`, `flip_apply_boundary_*` |
 //! | particle to grid | `transfer` | `flip_barify`, `flip_accumulate`, `flip_average` |
 //! | forces | [`forces`] | `flip_add_gravity`, `flip_vorticity(_force)` |
 //! | pressure | [`pressure`] | `flip_form_poisson`, `flip_form_preconditioner`, `flip_apply_preconditioner1/2`, `flip_apply_poisson`, `flip_dot`, `flip_add_gradient` |

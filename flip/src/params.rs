@@ -146,7 +146,7 @@ pub struct GasParams {
     pub ambient_temperature: f32,
     /// Particle temperature relaxes to ambient at this rate (1/s). Default 0.5.
     pub cooling_rate: f32,
-    /// Vorticity confinement strength epsilon (Fedkiw et al. 2001; force
+    /// Vorticity confinement strength epsilon, in 1/s (Fedkiw et al. 2001; force
     /// `epsilon * h * (N x omega)` in world units, `h` the cell size the
     /// [`crate::Sim`] was built with, so a zoom keeps the world force).
     /// Default 2; 0 disables.
@@ -195,15 +195,17 @@ pub struct SimParams {
     /// Maximum substeps per [`crate::Sim::step`]. Default 8. When more would
     /// be needed each substep moves more than `cfl` cells, but advection
     /// itself splits each particle's move into pieces shorter than a cell, so
-    /// collisions stay exact (up to 64 pieces, 57 cells in one substep;
-    /// a longer move is shortened).
+    /// collisions stay exact (up to 64 pieces of 0.9 cell, 57.6 cells in one
+    /// substep; a longer move is shortened).
     pub max_substeps: u32,
     /// Particles faster than this (world units/s) are removed. Default 50.
     pub max_speed: f32,
     /// Emitters stop once this many particles are alive. Default 16384.
     pub max_particles: usize,
-    /// Rest particle count per cell, used by the volume estimate
-    /// [`crate::Sim::fluid_volume`]. Default 8.
+    /// Rest particle count per cell: the density the volume correction keeps
+    /// cells below (above `volume_correction_threshold` times this) and the unit of
+    /// [`crate::Sim::density_field`] and [`crate::Sim::fluid_volume`]. Default 8.
+    /// At this struct's `cell_size`: a zoom scales it by the cell volume.
     pub particles_per_cell: f32,
     /// Layers of velocity extrapolation beyond the fluid, at least. Default 2.
     /// A substep that moves a particle more cells than this reach (minus one)

@@ -34,7 +34,8 @@ pub struct StageTimings {
     pub p2g: f64,
     /// Gravity / buoyancy / vorticity confinement.
     pub forces: f64,
-    /// Poisson formation, MIC(0), PCG, gradient.
+    /// PCG and the pressure gradient (the Poisson system and its MIC(0)
+    /// factors are built alongside the transfer, and counted in `p2g`).
     pub pressure: f64,
     /// Extrapolation, velocity update and grid-to-particle FLIP/PIC blend.
     pub g2p: f64,
@@ -195,6 +196,20 @@ impl Sim {
                 "dims cannot change on a live Sim; build a new one".into(),
             ));
         }
+        // `particles_per_cell` is given at the cell size `params` describes: a zoom
+        // since has scaled the live one by the cell volume, and so is this
+        let r = (self.params.cell_size / params.cell_size) as f64;
+        let ppc = params.particles_per_cell as f64 * (r * r * r);
+        if !((1e-6..=1e9).contains(&ppc)) {
+            return Err(FlipError::InvalidParameter {
+                name: "particles_per_cell",
+                reason: format!(
+                    "{:e} at cell size {:e} is {ppc:e} at the sim's {:e}, outside [1e-6, 1e9]",
+                    params.particles_per_cell, params.cell_size, self.params.cell_size
+                ),
+            });
+        }
+        params.particles_per_cell = ppc as f32;
         params.cell_size = self.params.cell_size;
         params.centre = self.params.centre;
         self.params = params;
@@ -463,14 +478,20 @@ impl Sim {
         };
         let umax = vmax + g * dt;
         let cfl_dt = self.params.cfl * self.frame.cell_size / umax.max(1e-6);
-        let n = ((dt / cfl_dt).ceil() as u32).clamp(1, self.params.max_substeps);
-        let sub = dt as f64 / n as f64;
+        // a zero step runs no substep (and reports none)
+        let n = if dt > 0.0 {
+            ((dt / cfl_dt).ceil() as u32).clamp(1, self.params.max_substeps)
+        } else {
+            0
+        };
+        let sub = dt as f64 / n.max(1) as f64;
         // The advection samples the grid velocity up to a substep's move away from
         // the fluid; beyond the extrapolated layers the velocity is 0 and a particle
         // leaving the fluid there would stall. So a substep that moves more cells
         // than the layers reach (a CFL above `extrapolation_layers - 1`, or a step
         // cut short by `max_substeps`) extrapolates further, as far as the
-        // advection's longest split move (64 pieces of 0.9 cell: 58 cells).
+        // advection's longest split move (64 pieces of 0.9 cell: 57.6 cells, so
+        // 58 layers).
         let reach = (umax as f64 * sub / self.frame.cell_size as f64).ceil();
         let layers = self
             .params
@@ -483,9 +504,7 @@ impl Sim {
             ..Default::default()
         };
         for _ in 0..n {
-            if dt > 0.0 {
-                self.substep(sub, layers, &mut stats);
-            }
+            self.substep(sub, layers, &mut stats);
         }
         stats.timings.total = ms(t0);
         self.last = stats;
@@ -836,7 +855,7 @@ impl Sim {
             * h
     }
 
-    /// Max |divergence| (cells/s) of the current grid over fluid cells.
+    /// Max |divergence| (1/s) of the current grid over fluid cells.
     pub fn max_fluid_divergence(&self) -> f64 {
         let d = self.frame.dims;
         (0..self.frame.cell_count())

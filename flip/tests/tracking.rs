@@ -236,3 +236,27 @@ fn zoom_keeps_vorticity_confinement_constant_in_world_units() {
         "the test cannot tell the two apart: {d_grid}"
     );
 }
+
+#[test]
+fn set_params_after_a_zoom_keeps_the_zoomed_rest_density() {
+    // `particles_per_cell` of the struct passed is at that struct's cell size: a
+    // fresh SimParams::water() after a zoom must not put back the unzoomed density
+    let mut sim = Sim::new(SimParams::water()).unwrap();
+    sim.set_cell_size(1.0 / 24.0).unwrap();
+    let zoomed = sim.params().particles_per_cell;
+    let want = SimParams::water().particles_per_cell * (32.0f32 / 24.0).powi(3);
+    assert!((zoomed / want - 1.0).abs() < 1e-6, "{zoomed} vs {want}");
+    let mut fresh = SimParams::water();
+    fresh.flip_blend = 0.5;
+    sim.set_params(fresh).unwrap();
+    let after = sim.params().particles_per_cell;
+    assert!((after / zoomed - 1.0).abs() < 1e-6, "{after} vs {zoomed}");
+    assert_eq!(sim.params().flip_blend, 0.5);
+    // the live parameters given back keep every bit
+    let live = *sim.params();
+    sim.set_params(live).unwrap();
+    assert_eq!(sim.params().particles_per_cell, after);
+    // a step of zero seconds runs and reports no substep
+    let s = sim.step(0.0).unwrap();
+    assert_eq!(s.substeps, 0);
+}
