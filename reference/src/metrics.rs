@@ -378,7 +378,7 @@ mod tests {
         let c3 = 0.03f64 * 0.03 / 2.0;
         let expect = (-0.25 + c3) / (0.25 + c3);
         let s = ssim(&board, &inverse, w, h).unwrap() as f64;
-        assert!((s - expect).abs() < 0.01, "{s} vs {expect}");
+        assert!((s - expect).abs() < 1e-3, "{s} vs {expect}");
         assert!((ssim(&board, &board, w, h).unwrap() - 1.0).abs() < 1e-6);
         // Against a flat grey of the same mean only the contrast and structure
         // terms fall: the contrast term is C2 / (1/4 + C2), about 0.003.
