@@ -106,6 +106,11 @@ pub struct Results {
     pub runs: Vec<RunRecord>,
 }
 
+/// Settings of the frame's look that the reference renders at their defaults only
+/// (specular power 22, sky ambient 1, the scene's own fog density): a run that changes
+/// one is scored against the default look.
+pub const LOOK_KEYS: &[&str] = &["forward.specular_power", "forward.ambient", "fog.foginess"];
+
 /// Parses `KEY=V1,V2,...`.
 pub fn parse_vary(s: &str) -> Result<(String, Vec<String>), Error> {
     let (k, v) = crate::graph::params::split_assignment(s)?;

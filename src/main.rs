@@ -488,6 +488,18 @@ fn run(cli: Cli) -> Result<(), Error> {
                 reference,
                 force,
             };
+            // the reference renders the frame's default look (README, Known limitations)
+            for key in voxlight::compare::LOOK_KEYS {
+                let varied = cfg.vary.iter().any(|(k, _)| k == key);
+                let set = cfg.base.iter().any(|s| s.split('=').next() == Some(key));
+                if varied || set {
+                    let _ = writeln!(
+                        std::io::stderr(),
+                        "warning: the reference does not follow {key}; runs are scored against \
+                         the frame's default {key}"
+                    );
+                }
+            }
             let gpu = voxlight::graph::Gpu::new().map_err(voxlight::graph::GraphError::from)?;
             let results = voxlight::compare::compare(&scene, &cfg, gpu, |r| {
                 let s: Vec<String> = r.settings.iter().map(|(k, v)| format!("{k}={v}")).collect();

@@ -1071,10 +1071,17 @@ fn compare_refuses_a_varied_key_no_run_uses() {
         "shadow.technique=smear",
         "--vary",
         "shadow.samples=8,16",
+        "--set",
+        "forward.ambient=0.5",
         "--out",
         out.to_str().unwrap(),
     ]);
     assert!(!ok, "{err}");
+    // and a setting the reference does not follow is warned about first
+    assert!(
+        err.contains("warning: the reference does not follow forward.ambient"),
+        "{err}"
+    );
     assert!(
         err.contains("invalid --vary: `shadow.samples` is a parameter of none of the techniques this sweep runs (smear)"),
         "{err}"
