@@ -367,7 +367,7 @@ pub fn compare(
     // rendered, so a failed render leaves that report whole), so none of a longer
     // sweep is left beside this one's
     crate::remove_earlier_outputs(out, |n| {
-        crate::numbered(n, "run", 3, &[".png", "-heatmap.png"])
+        crate::numbered(n, "run", 3, &[".png", "-heatmap.png", "-reference.png"])
     })?;
     // a report with no runs yet: a first run that fails leaves a report that says so
     // (and replaces a stale one in a directory reused with --force)
@@ -424,6 +424,7 @@ fn measure_run(
     {
         let (g, _) = build(scene, cfg, run)?;
         let technique = technique_name(&g, "shadow")?;
+        let reference_exposure = exposure;
         // both images are scored as this run shows them: at its own exposure
         // (`--set` or `--vary tonemap.exposure`), where the graph has a tonemap
         let exposure = g.params()["tonemap"]["exposure"]
@@ -468,6 +469,13 @@ fn measure_run(
             1.0,
         )?;
         images.insert("heatmap".into(), heat_name);
+        // reference.png is at the reference's exposure: a run at another one gets
+        // the reference as it was scored against, beside its render
+        if exposure != reference_exposure {
+            let name = format!("run{id:03}-reference.png");
+            reference::write_png(&out.join(&name), full_ref, exposure)?;
+            images.insert("reference".into(), name);
+        }
         let rec = RunRecord {
             id,
             settings: run.iter().cloned().collect(),
@@ -575,8 +583,14 @@ fn html(r: &Results) -> String {
             e.full.ssim,
             e.direct.flip_mean
         ));
+        // the reference at the run's exposure, where it differs from reference.png's
+        let reference = run
+            .images
+            .get("reference")
+            .map(|r| format!("<img src=\"{r}\">"))
+            .unwrap_or_default();
         figures.push_str(&format!(
-            "<figure><img src=\"{}\"><img src=\"{}\"><figcaption>run {}: {} ({}), {:.2} ms, FLIP {:.4}</figcaption></figure>\n",
+            "<figure>{reference}<img src=\"{}\"><img src=\"{}\"><figcaption>run {}: {} ({}), {:.2} ms, FLIP {:.4}</figcaption></figure>\n",
             run.images["render"],
             run.images["heatmap"],
             run.id,

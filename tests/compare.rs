@@ -159,6 +159,20 @@ fn each_run_is_scored_at_its_own_exposure() {
     assert_ne!(a.flip_mean, b.flip_mean, "both runs scored at one exposure");
     let png = |i: usize| std::fs::read(out.join(&results.runs[i].images["render"])).unwrap();
     assert_ne!(png(0), png(1), "both run images written at one exposure");
+    // reference.png is at exposure 1; the run at 4 gets the reference it was scored
+    // against beside it, in the report too
+    assert!(!results.runs[0].images.contains_key("reference"));
+    let own = &results.runs[1].images["reference"];
+    assert_eq!(own, "run001-reference.png");
+    assert_ne!(
+        std::fs::read(out.join(own)).unwrap(),
+        std::fs::read(out.join("reference.png")).unwrap()
+    );
+    let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+    assert!(
+        html.contains("<img src=\"run001-reference.png\">"),
+        "{html}"
+    );
 
     // again into the same directory with --force and one run: the earlier sweep's
     // second run and a longer sweep's images go, a file of the user's stays
@@ -178,7 +192,11 @@ fn each_run_is_scored_at_its_own_exposure() {
         .filter(|n| n.starts_with("run"))
         .collect();
     runs.sort();
-    assert_eq!(runs, ["run000-heatmap.png", "run000.png"]);
+    // the earlier run 1's reference image went with it; this run at exposure 2 has its own
+    assert_eq!(
+        runs,
+        ["run000-heatmap.png", "run000-reference.png", "run000.png"]
+    );
     assert_eq!(std::fs::read(out.join("notes.txt")).unwrap(), b"mine");
     let _ = std::fs::remove_dir_all(&out);
 }
