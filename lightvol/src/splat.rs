@@ -31,8 +31,8 @@ pub fn splat_source(visibility: &dyn Visibility) -> String {
 /// `fn visibility(pos: vec3<f32>, to_light: vec3<f32>, light: u32) -> f32`: `pos` is
 /// the voxel centre in the volume's [0, 1] texture space (`(p - origin) / extent`),
 /// `to_light` the unnormalised texture-space offset to the light (it reaches the
-/// light exactly; for a sun it is the direction over the extent times 1000, far
-/// past the volume), `light` the index into the light buffer. It may read the
+/// light exactly; for a sun it is the direction over the extent times
+/// `voxlight_voxel::SUN_REACH`, 1000, far past the volume), `light` the index into the light buffer. It may read the
 /// `vis_params` uniform ([`Visibility::uniform`]) and the splat's group-0 bindings
 /// (`volume`, `frame`, `lights`; the smear also reads `sh0_out`'s size), and must
 /// not reuse the splat's names (`main`, `LUMA`, `UNSHADOWED`, `sh0_out`, `sh1_out`). What it

@@ -378,7 +378,7 @@ pub fn toward(placement: &Placement, light: &LightGpu, uvw: [f32; 3]) -> ([f32; 
     let sun = light.radiance_kind[3] > 0.5;
     let v: [f32; 3] = std::array::from_fn(|a| {
         if sun {
-            p[a] / placement.extent[a] * 1000.0
+            p[a] / placement.extent[a] * voxlight_voxel::SUN_REACH
         } else {
             (p[a] - placement.origin[a]) / placement.extent[a] - uvw[a]
         }

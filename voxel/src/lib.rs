@@ -25,6 +25,11 @@ pub use voxelize::{coverage_cpu, coverage_cpu_facing, VoxelParams, VoxelizeNode,
 
 /// WGSL structs and helpers shared by every node (include-only: no entry points).
 pub const COMMON_WGSL: &str = include_str!("shaders/common.wgsl");
+/// How far towards a sun the splat reaches, in volume extents: a sun's texture-space
+/// `to_light` is its direction over the extent times this (`SUN_REACH` in
+/// [`COMMON_WGSL`]), far past the volume, so a march clamped to its longest length
+/// runs that whole length.
+pub const SUN_REACH: f32 = 1000.0;
 /// The voxelization shader (without [`COMMON_WGSL`], which is prepended at build).
 pub const VOXELIZE_WGSL: &str = include_str!("shaders/voxelize.wgsl");
 

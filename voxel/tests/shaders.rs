@@ -8,3 +8,18 @@ fn voxelize_shader_validates() {
     )
     .unwrap_or_else(|e| panic!("{e}"));
 }
+
+#[test]
+fn the_shaders_sun_reach_is_the_rust_constant() {
+    // the splat, the smear and their CPU versions must march a sun alike
+    let line = voxlight_voxel::COMMON_WGSL
+        .lines()
+        .find(|l| l.starts_with("const SUN_REACH: f32 = "))
+        .expect("common.wgsl defines SUN_REACH");
+    let value: f32 = line
+        .trim_start_matches("const SUN_REACH: f32 = ")
+        .trim_end_matches(';')
+        .parse()
+        .unwrap();
+    assert_eq!(value, voxlight_voxel::SUN_REACH);
+}

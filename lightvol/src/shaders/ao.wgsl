@@ -29,7 +29,7 @@ fn ao_visibility(world: vec3<f32>, n: vec3<f32>) -> f32 {
     var ao = 0.0;
     for (var i = 0; i < 4; i++) {
         // outside the volume nothing occludes (the sampler would repeat its border)
-        let inside = f32(all(uvw >= vec3<f32>(0.0)) && all(uvw <= vec3<f32>(1.0)));
+        let inside = f32(in_volume(uvw));
         ao += inside * textureSampleLevel(ao_tex, ao_sampler, uvw, min(f32(max(i - 1, 0)), last)).r;
         step *= 2.0;
         uvw += step;

@@ -47,7 +47,7 @@ fn shade(in: VsOut, front: bool) -> vec4<f32> {
     // not shadow it
     let voxel = volume.extent.xyz / vec3<f32>(textureDimensions(sh0_tex));
     let uvw = world_to_uvw(volume, in.world + n * voxel * fwd[0].y);
-    let inside = f32(all(uvw >= vec3<f32>(0.0)) && all(uvw <= vec3<f32>(1.0)));
+    let inside = f32(in_volume(uvw));
     let sh0 = textureSampleLevel(sh0_tex, lin, uvw, 0.0).rgb * inside;
     let sh1 = textureSampleLevel(sh1_tex, lin, uvw, 0.0);
     let diffuse = sh0 * max(dot(sh1.xyz, n), 0.0);

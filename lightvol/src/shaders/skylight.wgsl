@@ -12,7 +12,7 @@ fn skylight_visibility(world: vec3<f32>, n: vec3<f32>) -> f32 {
     let dims = vec3<f32>(textureDimensions(sky_tex));
     let uvw = world_to_uvw(volume, world) + n / dims * fwd[1].z;
     var v = 1.0;
-    if (all(uvw >= vec3<f32>(0.0)) && all(uvw <= vec3<f32>(1.0))) {
+    if (in_volume(uvw)) {
         v = textureSampleLevel(sky_tex, sky_sampler, uvw, 0.0).r;
     }
     return v;

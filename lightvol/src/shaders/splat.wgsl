@@ -38,7 +38,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         if (light.radiance_kind.w > 0.5) {
             // sun: a direction; the march length is clamped by the technique
             to_light_world = light.position_radius.xyz;
-            to_light_uvw = light.position_radius.xyz / volume.extent.xyz * 1000.0;
+            to_light_uvw = light.position_radius.xyz / volume.extent.xyz * SUN_REACH;
         } else {
             let d = light.position_radius.xyz - p;
             let dist = length(d);

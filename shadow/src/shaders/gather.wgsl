@@ -20,7 +20,7 @@ fn visibility(pos: vec3<f32>, to_light: vec3<f32>, light: u32) -> f32 {
         // one division per tap, as gather_cpu computes it
         let p = pos + ff * (f32(i) / f32(samples));
         // beyond the volume there is no coverage (the sampler would repeat the edge)
-        let inside = all(p >= vec3<f32>(0.0)) && all(p <= vec3<f32>(1.0));
+        let inside = in_volume(p);
         let samp = select(0.0, textureSampleLevel(coverage_tex, coverage_sampler, p, vis_params.w).r, inside);
         occ += saturate(samp - last);
         // The talk's snippet never updates `last`, which would count every tap's

@@ -52,7 +52,7 @@ fn toward(l: u32, uvw: vec3<f32>) -> Ray {
     var v: vec3<f32>;
     r.lit = true;
     if (light.radiance_kind.w > 0.5) {
-        v = light.position_radius.xyz / volume.extent.xyz * 1000.0;
+        v = light.position_radius.xyz / volume.extent.xyz * SUN_REACH;
     } else {
         v = world_to_uvw(volume, light.position_radius.xyz) - uvw;
         r.lit = length(v * volume.extent.xyz) < light.position_radius.w;
@@ -63,7 +63,7 @@ fn toward(l: u32, uvw: vec3<f32>) -> Ray {
 }
 
 fn inside(q: vec3<f32>) -> bool {
-    return all(q >= vec3<f32>(0.0)) && all(q <= vec3<f32>(1.0));
+    return in_volume(q);
 }
 
 fn index(l: u32, c: vec3<u32>) -> u32 {

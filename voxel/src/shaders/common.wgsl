@@ -44,3 +44,14 @@ fn world_to_uvw(vol: Volume, p: vec3<f32>) -> vec3<f32> {
 fn uvw_to_world(vol: Volume, uvw: vec3<f32>) -> vec3<f32> {
     return vol.origin.xyz + uvw * vol.extent.xyz;
 }
+
+// Whether a texture-space point lies in the volume, edges included (beyond it the
+// clamped samplers would repeat the edge texels).
+fn in_volume(uvw: vec3<f32>) -> bool {
+    return all(uvw >= vec3<f32>(0.0)) && all(uvw <= vec3<f32>(1.0));
+}
+
+// How far towards a sun the splat reaches, in volume extents: its texture-space
+// `to_light` is the direction over the extent times this, far past the volume, so a
+// march clamped to `max_length` runs its full length (SUN_REACH in voxlight-voxel).
+const SUN_REACH: f32 = 1000.0;
