@@ -652,21 +652,7 @@ mod tests {
         let (w, h) = (16u32, 8u32);
         let n = (w * h) as usize;
         let pixels: Vec<[f32; 3]> = (0..n).map(|i| [i as f32 / n as f32; 3]).collect();
-        let truth = reference::Image {
-            width: w,
-            height: h,
-            pixels: pixels.clone(),
-            std_error: vec![[0.0; 3]; n],
-            samples: vec![0; n],
-            report: reference::Report {
-                mean_rel_error: 0.0,
-                max_rel_error: 0.0,
-                mc_pixels: 0,
-                unconverged_pixels: 0,
-                total_samples: 0,
-                triangles: 0,
-            },
-        };
+        let truth = reference::Image::exact(w, h, pixels.clone());
         let mut broken = pixels.clone();
         broken[5] = [f32::NAN; 3];
         let good = reference::metrics::compare(&truth, &pixels, 1.0).unwrap();

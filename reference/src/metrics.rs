@@ -295,22 +295,7 @@ mod tests {
     }
 
     fn image(pixels: Vec<[f32; 3]>, w: u32, h: u32) -> Image {
-        let n = pixels.len();
-        Image {
-            width: w,
-            height: h,
-            pixels,
-            std_error: vec![[0.0; 3]; n],
-            samples: vec![0; n],
-            report: crate::Report {
-                mean_rel_error: 0.0,
-                max_rel_error: 0.0,
-                mc_pixels: 0,
-                unconverged_pixels: 0,
-                total_samples: 0,
-                triangles: 0,
-            },
-        }
+        Image::exact(w, h, pixels)
     }
 
     #[test]

@@ -16,7 +16,7 @@ use crate::{RefError, Settings};
 pub const SPECULAR_POWER: f32 = 22.0;
 
 /// Summary of a render's convergence.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Report {
     /// Mean over Monte Carlo pixels of the achieved relative standard error
     /// of the luminance (`std_error / max(mean, error_floor)`); 0 if no
@@ -56,6 +56,21 @@ pub struct Image {
 }
 
 impl Image {
+    /// An image known exactly, not rendered: zero standard error, no samples, an
+    /// empty report (a test's ground truth, say). `pixels` should hold `width x
+    /// height` values, row 0 at the top; the metrics refuse another count.
+    pub fn exact(width: u32, height: u32, pixels: Vec<[f32; 3]>) -> Image {
+        let n = pixels.len();
+        Image {
+            width,
+            height,
+            pixels,
+            std_error: vec![[0.0; 3]; n],
+            samples: vec![0; n],
+            report: Report::default(),
+        }
+    }
+
     /// The pixel at `(x, y)` (row 0 at the top), or `None` outside.
     pub fn pixel(&self, x: u32, y: u32) -> Option<[f32; 3]> {
         if x >= self.width || y >= self.height {
