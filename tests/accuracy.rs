@@ -1,6 +1,6 @@
 //! Accuracy regression limits: every built-in scene, default settings, against the CPU
 //! reference, with each shadow technique (the gather and the smear). The limits are the
-//! values measured when they were set plus a margin (15% + 0.002), so accuracy cannot
+//! values measured when they were set plus a margin (15% + 0.0005), so accuracy cannot
 //! silently get worse; an improvement is recorded by lowering them (the test prints
 //! the current values).
 
@@ -23,7 +23,7 @@ const MEASURED: &[(&str, [f32; 2], [f32; 2])] = &[
 ];
 
 fn limit(measured: f32) -> f32 {
-    measured * 1.15 + 0.002
+    measured * 1.15 + 0.0005
 }
 
 /// The standard frame's linear HDR output for `scene` at W x H with `settings`.

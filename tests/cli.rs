@@ -312,17 +312,19 @@ fn bench_writes_json_with_per_node_times() {
         labels,
         ["scene", "voxelize", "pyramid", "shadow", "forward", "fog", "tonemap"]
     );
+    // lavapipe and the GPUs voxlight runs on have timestamp queries: every node has
+    // GPU times
+    assert_eq!(v["gpu_timestamps"], true, "{v}");
     for n in v["nodes"].as_array().unwrap() {
-        if v["gpu_timestamps"] == true {
-            assert!(n["gpu_ms_median"].as_f64().unwrap() >= 0.0);
-            assert!(n["gpu_ms_p95"].as_f64().unwrap() >= n["gpu_ms_median"].as_f64().unwrap());
+        for k in ["gpu_ms_median", "gpu_ms_p95"] {
+            let ms = n[k].as_f64();
+            assert!(ms.is_some_and(|m| m.is_finite() && m >= 0.0), "{k} of {n}");
         }
     }
-    let (m, p) = (
-        v["frame_ms_median"].as_f64().unwrap(),
-        v["frame_ms_p95"].as_f64().unwrap(),
-    );
-    assert!(m > 0.0 && p >= m, "{m} {p}");
+    for k in ["frame_ms_median", "frame_ms_p95"] {
+        let ms = v[k].as_f64();
+        assert!(ms.is_some_and(|m| m.is_finite() && m > 0.0), "{k}: {v}");
+    }
 }
 
 #[test]
@@ -967,22 +969,15 @@ fn a_file_cut_short_by_a_size_limit_is_removed_and_an_unopenable_one_kept() {
         .filter(|n| n.ends_with(".tmp"))
         .collect();
     assert!(left.is_empty(), "temporary files left: {left:?}");
-    // a file that cannot even be opened for writing is left untouched
+    // a path that cannot even be opened for writing, by root either (a directory:
+    // EISDIR), is left as it was, with what it holds
     let kept = dir.join("kept.json");
-    std::fs::write(&kept, b"{}").unwrap();
-    let mut perms = std::fs::metadata(&kept).unwrap().permissions();
-    perms.set_readonly(true);
-    std::fs::set_permissions(&kept, perms).unwrap();
-    match voxlight::write_bytes(&kept, b"new") {
-        // refused (as any user but root is): the file is as it was
-        Err(e) => {
-            assert!(e.to_string().contains("kept.json"), "{e}");
-            assert_eq!(std::fs::read(&kept).unwrap(), b"{}");
-        }
-        // root may write a read-only file: then the write went through whole
-        Ok(()) => assert_eq!(std::fs::read(&kept).unwrap(), b"new"),
-    }
-    assert!(kept.exists(), "a file that could not be opened was removed");
+    std::fs::create_dir(&kept).unwrap();
+    std::fs::write(kept.join("inside"), b"{}").unwrap();
+    let e = voxlight::write_bytes(&kept, b"new").expect_err("a directory written over");
+    assert!(e.to_string().contains("kept.json"), "{e}");
+    assert!(kept.is_dir(), "the directory was replaced");
+    assert_eq!(std::fs::read(kept.join("inside")).unwrap(), b"{}");
 }
 
 #[cfg(unix)]

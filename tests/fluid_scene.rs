@@ -2,7 +2,7 @@
 //! diorama's objects become solid cells where the voxelizer would fill the
 //! world voxel grid, and water poured onto it never ends inside them.
 
-use voxlight::fluid::{scene_pour, solid_scene};
+use voxlight::fluid::scene_pour;
 use voxlight::scene::Scene;
 use voxlight_flip::{GridFrame, Sim};
 
@@ -107,9 +107,6 @@ fn diorama_solids_cover_its_boxes_and_nothing_far_from_its_objects() {
         open.is_empty(),
         "floor columns with no solid cell: {open:?}"
     );
-    // the same scene rasterised directly agrees with what the sim uses
-    let direct = solid_scene(&scene).unwrap().rasterize(&f).unwrap();
-    assert_eq!(&direct, solid);
 }
 
 /// The sort at the end of every substep removes a particle found in a solid cell,

@@ -3,7 +3,8 @@
 //!
 //! Every run writes `tests/reference/NAME-actual.png` and `NAME-difference.png` (the
 //! FLIP error map, git-ignored) so a failure is something to look at. A missing
-//! reference is an error; `VOXLIGHT_BLESS=1 cargo test --test golden` writes it.
+//! reference is an error; `VOXLIGHT_BLESS=1 cargo test --test golden` writes it (and
+//! fails: a bless run compares nothing).
 
 use std::path::PathBuf;
 
@@ -36,7 +37,11 @@ fn golden(name: &str) {
             "VOXLIGHT_BLESS=1 with CI set: references are blessed by hand, not in CI"
         );
         std::fs::copy(&actual, &expected).unwrap();
-        println!("blessed {}", expected.display());
+        // a bless run compares nothing, so it must not count as a pass
+        panic!(
+            "blessed {}; look at it, then run the test again without VOXLIGHT_BLESS",
+            expected.display()
+        );
     }
     let reference = image::open(&expected)
         .unwrap_or_else(|e| panic!("missing reference {} ({e}); run VOXLIGHT_BLESS=1 cargo test --test golden to create it", expected.display()))

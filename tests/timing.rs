@@ -1,10 +1,18 @@
-//! Per-node GPU times: each node's time runs from the previous node's end to its own,
-//! so on an adapter with timestamp queries the nodes add up to the frame.
+//! Per-node GPU times on a real device: every node of the frame gets a time, and the
+//! frame's GPU time lies within the wall-clock time from submit to completion. How
+//! timestamps become node times (from the previous node's end to the node's own, the
+//! lavapipe case where both stamps of a pass come at its end, nodes that record
+//! nothing) is unit-tested with made-up ticks in `graph/src/timing.rs`.
 
 #[test]
-fn node_times_add_up_to_the_frame() {
+fn every_node_is_timed_within_the_frames_wall_clock() {
     let gpu = voxlight::graph::Gpu::new().unwrap_or_else(|e| panic!("{e}"));
-    let timestamps = gpu.timestamps;
+    assert!(
+        gpu.timestamps,
+        "adapter {} has no timestamp queries (wgpu's TIMESTAMP_QUERY); \
+         run this on Mesa's lavapipe (mesa-vulkan-drivers) or a GPU that has them",
+        gpu.describe()
+    );
     let scene = voxlight::scene::Scene::builtin("cornell").unwrap();
     let (w, h) = (64, 36);
     let mut g = voxlight::standard_graph(&scene, w, h).unwrap();
@@ -16,36 +24,31 @@ fn node_times_add_up_to_the_frame() {
     let mut r = voxlight::Renderer::new(gpu, g, [w, h]).unwrap();
     for frame in 0..3 {
         let t = r.frame().unwrap();
-        assert!(t.wall_ms > 0.0);
         let labels: Vec<&str> = t.nodes.iter().map(|n| n.label.as_str()).collect();
         assert_eq!(
             labels,
             ["scene", "voxelize", "pyramid", "shadow", "forward", "fog", "tonemap"]
         );
-        if !timestamps {
-            // without timestamp queries there are no GPU times at all
-            assert!(t.gpu_ms.is_none() && t.nodes.iter().all(|n| n.gpu_ms.is_none()));
-            println!(
-                "frame {frame}: no timestamp queries on this adapter; wall {:.2} ms",
-                t.wall_ms
-            );
-            continue;
-        }
         let total = t.gpu_ms.expect("the frame's GPU time");
         let nodes: Vec<f64> = t
             .nodes
             .iter()
             .map(|n| n.gpu_ms.expect("a node's time"))
             .collect();
-        let sum: f64 = nodes.iter().sum();
-        println!("frame {frame}: nodes {nodes:.3?} ms, sum {sum:.4} ms, frame {total:.4} ms");
-        assert!(nodes.iter().all(|&m| m >= 0.0), "{nodes:?}");
-        assert!(total > 0.0);
-        assert!(
-            (sum - total).abs() <= 1e-9 * total.max(1.0),
-            "nodes add up to {sum} ms, the frame took {total} ms"
+        println!(
+            "frame {frame}: nodes {nodes:.3?} ms, frame {total:.4} ms on the GPU, {:.4} ms wall",
+            t.wall_ms
         );
-        // the shadow node does the frame's heaviest work (23 taps per voxel and light)
-        assert!(nodes[3] > 0.0, "the shadow node took no time");
+        assert!(
+            nodes.iter().all(|m| m.is_finite() && *m >= 0.0),
+            "{nodes:?}"
+        );
+        // the GPU's work happens between the submit and the wait's return; the 1% and
+        // 0.05 ms allow for the two clocks' rates and the timestamp period's rounding
+        assert!(
+            total.is_finite() && total > 0.0 && total <= t.wall_ms * 1.01 + 0.05,
+            "the frame took {total} ms on the GPU but {} ms from submit to completion",
+            t.wall_ms
+        );
     }
 }

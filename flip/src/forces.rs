@@ -214,8 +214,21 @@ pub(crate) fn add_vorticity_confinement(
     if epsilon <= 0.0 {
         return 0.0;
     }
-    let d = grid.dims;
     let w = vorticity(grid, cells);
+    let (f, max) = confinement_force(grid.dims, cells, &w, epsilon);
+    add_centred(grid, cells, &f, dt);
+    max
+}
+
+/// The confinement force per cell (grid units) from the vorticity `w`, and the
+/// largest `|omega|` of a non-solid cell: the part of
+/// [`add_vorticity_confinement`] after the curl.
+fn confinement_force(
+    d: [usize; 3],
+    cells: &[CellType],
+    w: &[[f64; 3]],
+    epsilon: f64,
+) -> (Vec<[f64; 3]>, f64) {
     let mag: Vec<f64> = w
         .par_iter()
         .map(|o| (o[0] * o[0] + o[1] * o[1] + o[2] * o[2]).sqrt())
@@ -272,12 +285,13 @@ pub(crate) fn add_vorticity_confinement(
             ]
         })
         .collect();
-    add_centred(grid, cells, &f, dt);
-    mag.iter()
+    let max = mag
+        .iter()
         .zip(cells)
         .filter(|(_, &t)| t != CellType::Solid)
         .map(|(&m, _)| m)
-        .fold(0.0, f64::max)
+        .fold(0.0, f64::max);
+    (f, max)
 }
 
 #[cfg(test)]
@@ -319,5 +333,43 @@ mod tests {
         // reads the zeroed faces, as one through the solid did before
         let open = vorticity(&grid, &vec![CellType::Fluid; d[0] * d[1] * d[2]]);
         assert_eq!(open[cell_index(d, 3, 2, 1)][2], 0.5);
+    }
+
+    #[test]
+    fn confinement_skips_solid_cells_in_its_gradient_and_its_maximum() {
+        // omega = (0, 0, 1 + i) on a 5x4x3 grid: |omega| grows along x, so N = +x
+        // and N x omega = (0, -(1 + i), 0), times epsilon 2
+        let d = [5usize, 4, 3];
+        let n = d[0] * d[1] * d[2];
+        let mut w: Vec<[f64; 3]> = (0..n)
+            .map(|c| [0.0, 0.0, 1.0 + (c % d[0]) as f64])
+            .collect();
+        let mut cells = vec![CellType::Fluid; n];
+        let s = cell_index(d, 2, 1, 1);
+        cells[s] = CellType::Solid;
+        let (f, max) = confinement_force(d, &cells, &w, 2.0);
+        for (c, fc) in f.iter().enumerate() {
+            let want = if c == s {
+                [0.0; 3]
+            } else {
+                [0.0, -2.0 * (1.0 + (c % d[0]) as f64), 0.0]
+            };
+            assert_eq!(*fc, want, "cell {c}");
+        }
+        assert_eq!(max, 5.0);
+        // a solid cell's |omega|, 0 (against the slope) or huge, changes neither
+        // the force beside it nor the maximum
+        for ws in [0.0, -1e6] {
+            w[s] = [0.0, 0.0, ws];
+            assert_eq!(confinement_force(d, &cells, &w, 2.0), (f.clone(), max));
+        }
+        // the same cell counted as gas: at 0 the central gradient beside it turns
+        // N to -x and the force over; at 1e6 it is the maximum
+        cells[s] = CellType::Fluid;
+        w[s] = [0.0; 3];
+        let (open, _) = confinement_force(d, &cells, &w, 2.0);
+        assert_eq!(open[cell_index(d, 1, 1, 1)], [0.0, 4.0, 0.0]);
+        w[s] = [0.0, 0.0, -1e6];
+        assert_eq!(confinement_force(d, &cells, &w, 2.0).1, 1e6);
     }
 }

@@ -58,10 +58,11 @@ fn buoyant_plume_rises() {
         "plume did not rise: mean height {rise} above the source"
     );
     assert!(top > 0.25, "plume top {top} above the source");
+    // what buoyancy adds over the control (measured: 0.35 m/s and 0.155 m)
     assert!(
-        mvy > 2.0 * mvy0 && rise > 1.5 * rise0,
-        "buoyancy adds too little to the launch: mean vy {mvy} against {mvy0}, \
-         rise {rise} against {rise0}"
+        mvy - mvy0 > 0.2 && rise - rise0 > 0.1,
+        "buoyancy adds too little to the launch: mean vy {mvy} against {mvy0} m/s, \
+         rise {rise} against {rise0} m"
     );
 }
 

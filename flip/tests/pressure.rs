@@ -96,7 +96,7 @@ fn pcg_mic0_matches_dense_direct_solve() {
 }
 
 #[test]
-fn mic0_needs_at_least_half_the_iterations_of_plain_cg() {
+fn mic0_needs_at_most_half_the_iterations_of_plain_cg() {
     // a developed dam-break state on the talk's 64x32x8 grid
     let sc = DamBreak::lbp2();
     let mut sim = sc.build().unwrap();
@@ -148,15 +148,17 @@ fn mic0_needs_at_least_half_the_iterations_of_plain_cg() {
     );
 }
 
+// Only on x86-64, where the AVX2 kernels exist; elsewhere both sides would be the
+// scalar code.
+#[cfg(target_arch = "x86_64")]
 #[test]
 fn the_avx2_and_the_scalar_poisson_product_give_the_same_solve() {
-    #[cfg(target_arch = "x86_64")]
     assert!(
         std::arch::is_x86_feature_detected!("avx2"),
         "this x86-64 CPU has no AVX2, so the AVX2 kernels cannot be checked against the scalar ones here"
     );
-    // the dam-break system above, with and without the AVX2 product (the
-    // same code where the CPU has no AVX2): bit-identical iterates
+    // the dam-break system above, with and without the AVX2 product:
+    // bit-identical iterates
     let mut sim = DamBreak::lbp2().build().unwrap();
     for _ in 0..30 {
         sim.step(1.0 / 240.0).unwrap();
@@ -197,7 +199,7 @@ fn projection_removes_divergence_to_1e5_relative_within_200_iterations() {
     sc.params.volume_correction = 0.0;
     sc.params.pressure.max_iterations = 200;
     let mut sim = sc.build().unwrap();
-    let mut worst = 0.0f64;
+    let (mut worst, mut worst_gap) = (0.0f64, 0.0f64);
     let mut max_it = 0;
     for _ in 0..60 {
         let s = *sim.step(1.0 / 240.0).unwrap();
@@ -212,8 +214,21 @@ fn projection_removes_divergence_to_1e5_relative_within_200_iterations() {
             rel <= 1e-5,
             "relative divergence {rel:e} (pre {pre:e}, post {post:e})"
         );
+        // the velocities the pressure gradient left are as divergent as the solve's
+        // residual said, to rounding (measured 1e-14 of pre): the gradient applied is the
+        // one the matrix assumed
+        let gap = (post - s.pressure.final_residual).abs() / pre;
+        worst_gap = worst_gap.max(gap);
+        assert!(
+            gap <= 1e-10,
+            "divergence after projection {post:e}, the solve's residual {:e} (pre {pre:e})",
+            s.pressure.final_residual
+        );
     }
-    println!("worst relative max-norm divergence {worst:.3e}, max iterations per solve {max_it}");
+    println!(
+        "worst relative max-norm divergence {worst:.3e}, max iterations per solve {max_it}, \
+         worst |divergence - residual| / pre {worst_gap:.3e}"
+    );
 }
 
 #[test]

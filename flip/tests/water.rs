@@ -156,6 +156,19 @@ fn hydrostatic_rest_holds_with_the_surface_inside_a_cell() {
         worst / scale
     );
     assert!(m < 1e-3 * scale, "mean speed {m:e} >= 1e-3 sqrt(gH)");
+    // and, against the currents that limit would let through: settled by the end
+    // (measured 7.8e-9 sqrt(gH)), and never more than the half-full row's first
+    // settling (1.2e-5 at worst, early)
+    assert!(
+        m < 1e-6 * scale,
+        "mean speed {:e} sqrt(gH) at the end",
+        m / scale
+    );
+    assert!(
+        worst < 1e-4 * scale,
+        "mean speed reached {:e} sqrt(gH) during the run",
+        worst / scale
+    );
     assert!((vol - 1.0).abs() <= 0.02, "volume ratio {vol}");
     assert_eq!(sim.particles().len(), n0);
 }

@@ -25,7 +25,7 @@
 //! A node of one's own: it declares what it writes, builds nothing in `prepare`,
 //! and clears its texture each frame. Each pass hands the graph its timestamp writes
 //! (`ctx.render_timestamps()` or `ctx.compute_timestamps()`), or the node's time is
-//! charged to the next node that passes them.
+//! charged to the next node that passes them (to none, before the first).
 //!
 //! ```
 //! use voxlight_graph::{

@@ -55,7 +55,34 @@ impl Node for Volume {
             Fault::Undeclared => {
                 ctx.res.texture(TextureSlot::new("elsewhere"))?;
             }
-            _ => {}
+            _ => {
+                // every mip its own bytes, so a readback of the wrong mip, rows or
+                // layers shows
+                let t = ctx.res.texture(VOL)?;
+                for mip in 0..3 {
+                    let bytes = pattern(mip);
+                    let [w, h, d] = [8 >> mip, 8 >> mip, 4 >> mip];
+                    ctx.queue.write_texture(
+                        wgpu::TexelCopyTextureInfo {
+                            texture: t,
+                            mip_level: mip,
+                            origin: wgpu::Origin3d::ZERO,
+                            aspect: wgpu::TextureAspect::All,
+                        },
+                        &bytes,
+                        wgpu::TexelCopyBufferLayout {
+                            offset: 0,
+                            bytes_per_row: Some(w * 8),
+                            rows_per_image: Some(h),
+                        },
+                        wgpu::Extent3d {
+                            width: w,
+                            height: h,
+                            depth_or_array_layers: d,
+                        },
+                    );
+                }
+            }
         }
         Ok(())
     }
@@ -86,6 +113,15 @@ impl Node for Volume {
     }
 }
 
+/// Mip `mip`'s bytes as uploaded: each byte from its mip and index, so no two
+/// mips, rows or layers hold the same bytes.
+fn pattern(mip: u32) -> Vec<u8> {
+    let texels = [256usize, 32, 4][mip as usize];
+    (0..texels * 8)
+        .map(|i| (i as u32 * 7 + mip * 101 + i as u32 / 251) as u8)
+        .collect()
+}
+
 fn compile(gpu: &Gpu, fault: Fault) -> Result<voxlight_graph::CompiledGraph, GraphError> {
     let mut g = Graph::new();
     g.add(Volume(fault)).unwrap();
@@ -97,10 +133,13 @@ fn readback_checks_the_mip_and_returns_every_level_it_has() {
     let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
     let mut cg = compile(&gpu, Fault::None).unwrap_or_else(|e| panic!("{e}"));
     cg.run(&gpu).unwrap_or_else(|e| panic!("{e}"));
-    // 8 bytes per RGBA16F texel: 8x8x4, 4x4x2, 2x2x1
-    for (mip, texels) in [(0, 256), (1, 32), (2, 4)] {
+    // 8 bytes per RGBA16F texel: 8x8x4, 4x4x2, 2x2x1, each as uploaded in prepare
+    for mip in 0..3 {
         let bytes = cg.read_texture(&gpu, VOL, mip).unwrap();
-        assert_eq!(bytes.len(), texels * 8, "mip {mip}");
+        assert!(
+            bytes == pattern(mip),
+            "mip {mip}: read back other bytes than uploaded"
+        );
     }
     for mip in [3, 40] {
         let e = cg.read_texture(&gpu, VOL, mip).unwrap_err();

@@ -294,9 +294,8 @@ mod tests {
         assert_eq!(tonemap([0.0, -1.0, f32::NAN], 1.0), [0, 0, 0]);
         assert_eq!(tonemap([1e6, f32::INFINITY, 100.0], 1.0), [255, 255, 255]);
         // x = 0.18: curve = 0.18*(2.51*0.18+0.03)/(0.18*(2.43*0.18+0.59)+0.14)
-        let c = 0.18f32 * (2.51 * 0.18 + 0.03) / (0.18 * (2.43 * 0.18 + 0.59) + 0.14);
-        let expect = (srgb_encode(c) * 255.0 + 0.5).floor() as u8;
-        assert_eq!(tonemap([0.18; 3], 1.0), [expect; 3]);
-        assert_eq!(tonemap([0.09; 3], 2.0), [expect; 3]);
+        // = 0.26690, sRGB-encoded 0.55346, times 255: 141.13 (worked by hand)
+        assert_eq!(tonemap([0.18; 3], 1.0), [141; 3]);
+        assert_eq!(tonemap([0.09; 3], 2.0), [141; 3]);
     }
 }

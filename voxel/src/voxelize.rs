@@ -386,8 +386,15 @@ mod tests {
                     moderate[k]
                 );
             }
-            // the slice the surface crosses is partly covered
-            assert!((moderate[7] - 0.8).abs() < 1e-4 || (moderate[7] - 0.2).abs() < 1e-4);
+            // the slice the surface crosses is partly covered: 0.8 of it lies behind
+            // the surface, where a front-facing surface fills; the back-facing one
+            // fills the 0.2 in front of it
+            let want = if facing { 0.8 } else { 0.2 };
+            assert!(
+                (moderate[7] - want).abs() < 1e-4,
+                "facing {facing}: slice 7 covered {}, not {want}",
+                moderate[7]
+            );
         }
     }
 }
