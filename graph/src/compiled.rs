@@ -126,6 +126,32 @@ fn check_limits(
     }
 }
 
+/// The size a buffer slot is allocated at: its declared size, at least 16 bytes,
+/// rounded up to a multiple of 4, and no more than the device allows.
+fn buffer_size(
+    limits: &wgpu::Limits,
+    slot: &str,
+    node: &str,
+    declared: u64,
+) -> Result<u64, GraphError> {
+    let bad = |why: String| GraphError::BadSize {
+        slot: slot.to_string(),
+        node: node.to_string(),
+        why,
+    };
+    let size = declared
+        .max(16)
+        .checked_next_multiple_of(4)
+        .ok_or_else(|| bad(format!("its size {declared} bytes overflows")))?;
+    if size > limits.max_buffer_size {
+        return Err(bad(format!(
+            "its size {declared} bytes is more than this device's max_buffer_size ({})",
+            limits.max_buffer_size
+        )));
+    }
+    Ok(size)
+}
+
 /// A graph ready to run: nodes in order, resources allocated, pipelines built.
 pub struct CompiledGraph {
     plan: Plan,
@@ -137,6 +163,9 @@ pub struct CompiledGraph {
     /// parameters changed since their last prepare, or it failed
     /// before the next frame.
     stale: Vec<bool>,
+    /// A node left declaring other resources than were allocated for it (a
+    /// refused `set_param` whose old value could not be set back): no more frames.
+    broken: Option<String>,
 }
 
 impl CompiledGraph {
@@ -153,15 +182,17 @@ impl CompiledGraph {
         // limits violations (a texture or buffer too large) and running out
         // of memory as typed errors.
         let limits = gpu.device.limits();
-        let alloc_scope = Scopes::push(&gpu.device);
         let mut map = HashMap::new();
         for &i in &plan.order {
             for w in &plan.decls[i].writes {
                 let (tu, bu) = usage_union(&plan, w.slot);
+                let node = &plan.labels[i];
+                // each resource in scopes of its own, so a refusal names its slot
+                let scope = Scopes::push(&gpu.device);
                 let res = match &w.desc {
                     AnyDesc::Texture(d) => {
                         let s = plan.sizes[w.slot];
-                        check_limits(&limits, w.slot, &plan.labels[i], d.dimension, s)?;
+                        check_limits(&limits, w.slot, node, d.dimension, s)?;
                         let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
                             label: Some(w.slot),
                             size: wgpu::Extent3d {
@@ -180,23 +211,34 @@ impl CompiledGraph {
                         Resource::Texture { texture, view }
                     }
                     AnyDesc::Buffer(d) => {
+                        let size = buffer_size(&limits, w.slot, node, d.size)?;
                         Resource::Buffer(gpu.device.create_buffer(&wgpu::BufferDescriptor {
                             label: Some(w.slot),
-                            size: d.size.max(16).div_ceil(4) * 4,
+                            size,
                             usage: bu.unwrap_or(d.usage) | wgpu::BufferUsages::COPY_SRC,
                             mapped_at_creation: false,
                         }))
                     }
                 };
+                if let Some(e) = scope.pop() {
+                    return Err(GraphError::Allocation {
+                        what: w.slot.to_string(),
+                        node: node.clone(),
+                        message: e.to_string(),
+                    });
+                }
                 map.insert(w.slot, res);
             }
         }
-        // the timestamp queries and their buffers, inside the same scopes
+        // the timestamp queries and their buffers
+        let scope = Scopes::push(&gpu.device);
         let timer = gpu
             .timestamps
             .then(|| Timer::new(&gpu.device, &gpu.queue, nodes.len()));
-        if let Some(e) = alloc_scope.pop() {
+        if let Some(e) = scope.pop() {
             return Err(GraphError::Allocation {
+                what: "the timestamp queries".to_string(),
+                node: "(the graph's own)".to_string(),
                 message: e.to_string(),
             });
         }
@@ -204,6 +246,7 @@ impl CompiledGraph {
 
         let mut g = CompiledGraph {
             stale: vec![true; nodes.len()],
+            broken: None,
             timer,
             plan,
             nodes,
@@ -257,21 +300,32 @@ impl CompiledGraph {
     /// that fails, the error comes back and the next frame tries again (set the
     /// parameter back to recover).
     pub fn run(&mut self, gpu: &Gpu) -> Result<FrameTimings, GraphError> {
+        if let Some(node) = &self.broken {
+            return Err(GraphError::Frame {
+                node: Some(node.clone()),
+                message: "a parameter change was refused and could not be undone, so the \
+                          node no longer matches its resources; compile the graph again"
+                    .to_string(),
+            });
+        }
         for k in 0..self.nodes.len() {
             if self.stale[k] {
                 self.prepare(gpu, k)?;
             }
         }
-        let mut encoder = gpu
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("voxlight frame"),
-            });
-        let guard = Scopes::push(&gpu.device);
+        // one command buffer per node, finished in scopes of its own, so an error in
+        // a node's commands names the node; all of them go in one submit
+        let mut buffers = Vec::with_capacity(self.nodes.len() + 1);
         let mut passes = Vec::with_capacity(self.nodes.len());
         for (k, node) in self.nodes.iter_mut().enumerate() {
             let decl = &self.plan.decls[self.plan.order[k]];
             let label = node.label().to_string();
+            let guard = Scopes::push(&gpu.device);
+            let mut encoder = gpu
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some(&label),
+                });
             let mut ctx = RecordCtx {
                 device: &gpu.device,
                 queue: &gpu.queue,
@@ -283,18 +337,35 @@ impl CompiledGraph {
                     passes: Cell::new(0),
                 }),
             };
-            node.record(&mut ctx)?;
+            let recorded = node.record(&mut ctx);
             passes.push(ctx.timer.map_or(0, |t| t.passes.get()));
+            buffers.push(encoder.finish());
+            let scope = guard.pop();
+            recorded?;
+            if let Some(e) = scope {
+                return Err(GraphError::Frame {
+                    node: Some(label),
+                    message: e.to_string(),
+                });
+            }
         }
+        let guard = Scopes::push(&gpu.device);
         if let Some(t) = &self.timer {
+            let mut encoder = gpu
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("timestamp resolve"),
+                });
             encoder.resolve_query_set(&t.query_set, 0..t.count, &t.resolve, 0);
+            buffers.push(encoder.finish());
         }
         let start = std::time::Instant::now();
-        gpu.queue.submit([encoder.finish()]);
+        gpu.queue.submit(buffers);
         gpu.wait()?;
         let wall_ms = start.elapsed().as_secs_f64() * 1e3;
         if let Some(e) = guard.pop() {
             return Err(GraphError::Frame {
+                node: None,
                 message: e.to_string(),
             });
         }
@@ -351,13 +422,9 @@ impl CompiledGraph {
     pub fn set_param(&mut self, dotted: &str, value: &str) -> Result<(), ParamError> {
         let (label, key) = dotted.split_once('.').unwrap_or((dotted, ""));
         let find = |nodes: &[Box<dyn Node>]| nodes.iter().position(|n| n.label() == label);
-        // a parameter's value in the form set_param parses: strings bare, the rest as JSON
-        let value_of = |n: &dyn Node| {
-            n.params().get(key).map(|v| match v {
-                serde_json::Value::String(s) => s.clone(),
-                other => other.to_string(),
-            })
-        };
+        // a parameter's value as JSON text, which set_param parses back to the same
+        // value (a string parameter `"16"` stays a string)
+        let value_of = |n: &dyn Node| n.params().get(key).map(|v| v.to_string());
         let before = find(&self.nodes).map(|i| {
             let n = self.nodes[i].as_ref();
             (declare(n), value_of(n))
@@ -377,16 +444,22 @@ impl CompiledGraph {
             return Ok(());
         };
         if decl != declare(self.nodes[i].as_ref()) {
-            if let Some(old) = old {
-                // the old value was accepted once, so it is accepted again
-                let _ = self.nodes[i].set_param(key, &old);
+            let restored = old.is_some_and(|old| self.nodes[i].set_param(key, &old).is_ok())
+                && decl == declare(self.nodes[i].as_ref());
+            let mut reason =
+                "changes what the node reads or writes (a size, a format, the mips it \
+                              samples); set it before the graph is compiled"
+                    .to_string();
+            if !restored {
+                // the node no longer matches what was allocated for it: it must not run
+                self.broken = Some(label.to_string());
+                reason += "; the old value could not be set back, so this graph no longer \
+                           runs: compile it again";
             }
             return Err(ParamError::InvalidValue {
                 key: dotted.to_string(),
                 value: value.to_string(),
-                reason: "changes what the node reads or writes (a size, a format, the mips it samples); \
-                         set it before the graph is compiled"
-                    .into(),
+                reason,
             });
         }
         // a changed node is prepared again before the next frame (`run`)

@@ -144,7 +144,7 @@ impl TextureNeeds {
     /// The mips a reader sampling `level` (fractions blend two levels) needs:
     /// `ceil(level) + 1`.
     pub fn mips_for_level(level: f32) -> u32 {
-        level.max(0.0).ceil() as u32 + 1
+        (level.max(0.0).ceil() as u32).saturating_add(1)
     }
     /// Whether a texture of `format` and `dimension` with `mips` mip levels
     /// meets these needs.

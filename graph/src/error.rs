@@ -36,6 +36,15 @@ pub enum GraphError {
         /// Labels present.
         available: Vec<String>,
     },
+    /// A label that `--set label.key=value` could not address: empty, or holding a
+    /// `.`, `=`, `,` or white space.
+    #[error("node label `{label}` cannot be used: {why}")]
+    BadLabel {
+        /// The label.
+        label: String,
+        /// What is wrong with it.
+        why: &'static str,
+    },
     /// Two nodes share a label.
     #[error("a node labelled `{label}` is already in the graph")]
     DuplicateLabel {
@@ -170,15 +179,24 @@ pub enum GraphError {
         /// The validation message from wgpu or naga.
         message: String,
     },
-    /// The device refused a slot's texture or buffer (its label is the slot name).
-    #[error("allocating the graph's resources: {message}")]
+    /// The device refused a resource: a slot's texture or buffer, or one a node
+    /// sizes for itself.
+    #[error("allocating `{what}` for node `{node}`: {message}")]
     Allocation {
-        /// The validation message from wgpu.
+        /// What was being allocated: a slot's name, or the resource's own.
+        what: String,
+        /// The node it is for (the slot's writer).
+        node: String,
+        /// The validation message from wgpu, or why it cannot be allocated.
         message: String,
     },
-    /// The device reported a validation error while the frame ran.
-    #[error("running the frame: {message}")]
+    /// The device reported an error in a frame: in the commands one node recorded,
+    /// or at submit.
+    #[error("running the frame{}: {message}", match .node { Some(n) => format!(", in the commands of node `{n}`"), None => " (at submit)".to_string() })]
     Frame {
+        /// The node whose commands the device refused; `None` for an error at
+        /// submit (outside any node's commands).
+        node: Option<String>,
         /// The validation message from wgpu (it names the pass or resource).
         message: String,
     },

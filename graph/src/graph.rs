@@ -9,7 +9,7 @@ use crate::declare::{AnyDesc, AnyUsage, Declaration, Declare};
 use crate::error::{GraphError, ParamError};
 use crate::gpu::Gpu;
 use crate::node::Node;
-use crate::slot::Size;
+use crate::slot::{Size, TextureDesc};
 
 /// An uncompiled set of nodes.
 #[derive(Default)]
@@ -65,6 +65,7 @@ impl Graph {
 
     /// Adds a boxed node; its label must be new.
     pub fn add_boxed(&mut self, node: Box<dyn Node>) -> Result<&mut Self, GraphError> {
+        check_label(node.label())?;
         if self.index(node.label()).is_some() {
             return Err(GraphError::DuplicateLabel {
                 label: node.label().to_string(),
@@ -116,6 +117,7 @@ impl Graph {
         node: Box<dyn Node>,
     ) -> Result<Box<dyn Node>, GraphError> {
         let i = self.index(label).ok_or_else(|| self.unknown(label))?;
+        check_label(node.label())?;
         if let Some(j) = self.index(node.label()) {
             if j != i {
                 return Err(GraphError::DuplicateLabel {
@@ -288,6 +290,11 @@ impl Graph {
             for w in &d.writes {
                 if let AnyDesc::Texture(t) = &w.desc {
                     let s = resolve_size(w.slot, &decls, &writer, &labels, &mut BTreeSet::new())?;
+                    check_mips(t, s).map_err(|why| GraphError::BadSize {
+                        slot: w.slot.to_string(),
+                        node: labels[writer[w.slot]].clone(),
+                        why,
+                    })?;
                     sizes.insert(w.slot, s);
                     let n = if !t.mips_as_read || outputs.contains(&w.slot) {
                         t.mip_level_count
@@ -369,6 +376,47 @@ pub(crate) fn usage_union(
         }
     }
     (t, b)
+}
+
+/// A label must be one `label.key=value` can name: not empty, and without `.`
+/// (which ends the label), `=` (which ends the key), `,` (which separates the
+/// values of `compare --vary`) or white space.
+fn check_label(label: &str) -> Result<(), GraphError> {
+    let why = if label.is_empty() {
+        "it is empty"
+    } else if label.contains('.') {
+        "it holds a `.`, which would end the label in `label.key`"
+    } else if label.contains('=') {
+        "it holds a `=`, which would end the key in `label.key=value`"
+    } else if label.contains(',') {
+        "it holds a `,`, which separates the values of `--vary`"
+    } else if label.chars().any(char::is_whitespace) {
+        "it holds white space"
+    } else {
+        return Ok(());
+    };
+    Err(GraphError::BadLabel {
+        label: label.to_string(),
+        why,
+    })
+}
+
+/// Why a texture of extent `size` cannot have the mips `t` declares: none, or more
+/// than its largest extent halves to 1 in (depth counts for 3D textures only).
+fn check_mips(t: &TextureDesc, size: [u32; 3]) -> Result<(), String> {
+    let largest = match t.dimension {
+        wgpu::TextureDimension::D1 => size[0],
+        wgpu::TextureDimension::D2 => size[0].max(size[1]),
+        wgpu::TextureDimension::D3 => size[0].max(size[1]).max(size[2]),
+    };
+    let most = u32::BITS - largest.max(1).leading_zeros();
+    match t.mip_level_count {
+        0 => Err("it declares 0 mip levels (at least 1)".to_string()),
+        n if n > most => Err(format!(
+            "it declares {n} mip levels, but a texture of extent {size:?} has at most {most}"
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// The size of `slot`, following relative sizes back through their writers; an error

@@ -14,7 +14,8 @@ use crate::slot::{kind, Slot};
 /// them, not add to it), then [`record`](Node::record) once per frame.
 pub trait Node: Send {
     /// Unique label within a graph, e.g. `"voxelize"`. Also the prefix of its
-    /// parameters: `--set voxelize.width=320`.
+    /// parameters: `--set voxelize.width=320`, so [`crate::Graph::add`] refuses one
+    /// that is empty or holds a `.`, `=`, `,` or white space.
     fn label(&self) -> &str;
 
     /// Which technique this node implements (shown in DOT output and reports),
@@ -62,6 +63,11 @@ impl<'a> Access<'a> {
             decl,
             resources,
         }
+    }
+
+    /// The label of the node this access is for (to name it in an error).
+    pub fn node(&self) -> &'a str {
+        self.node
     }
 
     fn check(&self, slot: &'static str) -> Result<(), GraphError> {
@@ -156,7 +162,10 @@ impl<'a> RecordCtx<'a> {
     }
 }
 
-/// Validates WGSL with wgpu's error scope, turning a failure into a typed error naming the node.
+/// Creates a shader module, checking the WGSL with naga first so a bad shader is a
+/// typed error naming the node (with naga's annotated message) rather than an
+/// uncaptured wgpu error. The device validates the module again, against its own
+/// features, inside the error scopes of `prepare`.
 pub fn create_shader(
     device: &wgpu::Device,
     node: &str,
@@ -180,7 +189,9 @@ pub(crate) fn naga_check(node: &str, label: &str, source: &str) -> Result<(), Gr
     };
     let module =
         wgpu::naga::front::wgsl::parse_str(source).map_err(|e| fail(e.emit_to_string(source)))?;
-    Validator::new(ValidationFlags::all(), Capabilities::all())
+    // naga's default capabilities, which every WebGPU device has: a shader that
+    // needs more (f64, push constants, ...) would run on some adapters only
+    Validator::new(ValidationFlags::all(), Capabilities::default())
         .validate(&module)
         .map_err(|e| fail(e.emit_to_string(source)))?;
     Ok(())

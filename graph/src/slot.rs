@@ -171,7 +171,8 @@ impl TextureDesc {
 /// Describes a buffer a node writes.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BufferDesc {
-    /// Size in bytes (rounded up to 4 at allocation, at least 16).
+    /// Size in bytes (rounded up to 4 at allocation, at least 16; one past the
+    /// device's `max_buffer_size` is a [`crate::GraphError::BadSize`] at compile).
     pub size: u64,
     /// Usages the writer needs; readers' usages are added at allocation.
     pub usage: wgpu::BufferUsages,

@@ -171,7 +171,11 @@ fn wgpu_errors_in_prepare_and_in_a_frame_are_typed() {
     }
     let mut cg = compile(&gpu, Fault::Record).unwrap_or_else(|e| panic!("{e}"));
     match cg.run(&gpu) {
-        Err(GraphError::Frame { message }) => println!("frame: {message}"),
+        Err(GraphError::Frame { node, message }) => {
+            // the device's error is traced to the node whose commands it refused
+            assert_eq!(node.as_deref(), Some("volume"), "{message}");
+            println!("frame: {message}");
+        }
         Err(e) => panic!("{e}"),
         Ok(_) => panic!("a copy from a missing mip ran"),
     }
@@ -222,4 +226,132 @@ fn a_texture_past_the_device_limits_names_slot_writer_and_limit() {
         Err(e) => panic!("{e}"),
         Ok(_) => panic!("a texture past the limit was allocated"),
     }
+}
+
+const BUF: voxlight_graph::BufferSlot = voxlight_graph::BufferSlot::new("buf");
+
+/// Writes a buffer of `0` bytes.
+struct BigBuffer(u64);
+
+impl Node for BigBuffer {
+    fn label(&self) -> &str {
+        "bigbuffer"
+    }
+    fn declare(&self, d: &mut Declare) {
+        d.write(
+            BUF,
+            voxlight_graph::BufferDesc {
+                size: self.0,
+                usage: wgpu::BufferUsages::STORAGE,
+            },
+        );
+    }
+    fn prepare(&mut self, _: &PrepareCtx) -> Result<(), GraphError> {
+        Ok(())
+    }
+    fn record(&mut self, _: &mut RecordCtx) -> Result<(), GraphError> {
+        Ok(())
+    }
+}
+
+#[test]
+fn a_buffer_past_the_device_limit_or_u64_names_slot_and_writer() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let max = gpu.device.limits().max_buffer_size;
+    for (size, why) in [
+        (
+            max + 1,
+            format!(
+                "its size {} bytes is more than this device's max_buffer_size ({max})",
+                max + 1
+            ),
+        ),
+        (
+            u64::MAX - 1,
+            format!("its size {} bytes overflows", u64::MAX - 1),
+        ),
+    ] {
+        let mut g = Graph::new();
+        g.add(BigBuffer(size)).unwrap();
+        match g.compile(&gpu, &[BUF.name()]) {
+            Err(GraphError::BadSize { slot, node, why: w }) => {
+                assert_eq!((slot.as_str(), node.as_str(), w), ("buf", "bigbuffer", why))
+            }
+            Err(e) => panic!("{e}"),
+            Ok(_) => panic!("a buffer of {size} bytes was allocated"),
+        }
+    }
+}
+
+/// Writes `vol` at the width its string parameter gives.
+struct Sized {
+    p: SizedParams,
+}
+
+#[derive(Clone, serde::Serialize, serde::Deserialize)]
+struct SizedParams {
+    width: String,
+}
+
+impl voxlight_graph::params::Params for SizedParams {
+    fn validate(&self) -> Result<(), String> {
+        self.width
+            .parse::<u32>()
+            .map(|_| ())
+            .map_err(|e| format!("width: {e}"))
+    }
+}
+
+impl Node for Sized {
+    fn label(&self) -> &str {
+        "sized"
+    }
+    fn declare(&self, d: &mut Declare) {
+        let w = self.p.width.parse().unwrap_or(1);
+        d.write(
+            VOL,
+            TextureDesc::d2(
+                w,
+                4,
+                wgpu::TextureFormat::Rgba8Unorm,
+                wgpu::TextureUsages::TEXTURE_BINDING,
+            ),
+        );
+    }
+    fn prepare(&mut self, _: &PrepareCtx) -> Result<(), GraphError> {
+        Ok(())
+    }
+    fn record(&mut self, _: &mut RecordCtx) -> Result<(), GraphError> {
+        Ok(())
+    }
+    fn params(&self) -> serde_json::Value {
+        voxlight_graph::params::to_value(&self.p)
+    }
+    fn set_param(&mut self, key: &str, value: &str) -> Result<(), voxlight_graph::ParamError> {
+        voxlight_graph::params::set(&mut self.p, "sized", key, value)
+    }
+}
+
+#[test]
+fn a_refused_change_after_compile_sets_a_string_parameter_back() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let mut g = Graph::new();
+    g.add(Sized {
+        p: SizedParams { width: "16".into() },
+    })
+    .unwrap();
+    let mut cg = g
+        .compile(&gpu, &[VOL.name()])
+        .unwrap_or_else(|e| panic!("{e}"));
+    // "16" as a bare word would parse as the number 16, which a string field refuses:
+    // the old value must go back as the string it was
+    let e = cg.set_param("sized.width", "\"8\"").unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("set it before the graph is compiled"),
+        "{e}"
+    );
+    assert!(!e.to_string().contains("could not be set back"), "{e}");
+    assert_eq!(cg.params()["sized"]["width"], "16");
+    cg.run(&gpu).unwrap_or_else(|e| panic!("{e}"));
 }

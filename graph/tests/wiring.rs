@@ -135,6 +135,24 @@ fn duplicate_and_unknown_labels() {
         g.node("zzz").map(|n| n.label().to_string()),
         Err(GraphError::UnknownLabel { .. })
     ));
+    // labels `label.key=value` could not address are refused, by add and replace
+    for bad in ["", "my.node", "a=b", "x,y", "two words"] {
+        let Err(e) = g.add(stub(bad, &[], &["q"])) else {
+            panic!("added a node labelled `{bad}`")
+        };
+        assert!(
+            matches!(&e, GraphError::BadLabel { label, .. } if label == bad),
+            "{e}"
+        );
+        assert!(
+            matches!(
+                g.replace("a", stub(bad, &[], &["a"])),
+                Err(GraphError::BadLabel { .. })
+            ),
+            "replaced with `{bad}`"
+        );
+    }
+    assert_eq!(g.labels(), ["c", "a", "b", "unused"]);
 }
 
 #[test]
@@ -157,8 +175,9 @@ fn replacement_must_keep_slots_that_others_read() {
     );
     // The failed replace left the graph as it was.
     assert_eq!(g.labels(), ["c", "a", "b2", "unused"]);
-    // A replacement may drop a slot nobody reads.
-    assert!(g.replace("c", stub("c", &["b"], &["out"])).is_ok());
+    // A replacement may drop a slot nobody reads: `out` is read by no node.
+    assert!(g.replace("c", stub("c", &["b"], &["other"])).is_ok());
+    assert_eq!(g.labels(), ["c", "a", "b2", "unused"]);
 }
 
 #[test]
@@ -606,6 +625,43 @@ fn bad_sizes_and_writing_a_slot_twice_are_typed_errors() {
         e.to_string(),
         "node `w` declares slot `t` twice among its writes"
     );
+    // mip counts: none, or more than the extent halves in, at plan, not at allocation
+    // (an 8x8x4 volume has 4 mips: 8, 4, 2, 1; a 64x64 2D texture 7)
+    for (desc, why) in [
+        (
+            volume(Rgba16Float).with_mips(0),
+            "it declares 0 mip levels (at least 1)",
+        ),
+        (
+            volume(Rgba16Float).with_mips_as_read(0),
+            "it declares 0 mip levels (at least 1)",
+        ),
+        (
+            volume(Rgba16Float).with_mips(5),
+            "it declares 5 mip levels, but a texture of extent [8, 8, 4] has at most 4",
+        ),
+        (
+            TextureDesc::d2(64, 64, Rgba16Float, wgpu::TextureUsages::STORAGE_BINDING).with_mips(8),
+            "it declares 8 mip levels, but a texture of extent [64, 64, 1] has at most 7",
+        ),
+    ] {
+        let e = plan_of(vec![("t", desc)], "t").unwrap_err();
+        assert!(
+            matches!(&e, GraphError::BadSize { slot, node, why: w } if slot == "t" && node == "w" && w == why),
+            "{e}"
+        );
+    }
+    let full = plan_of(vec![("t", volume(Rgba16Float).with_mips(4))], "t").unwrap();
+    assert_eq!(full.mips["t"], 4);
+}
+
+#[test]
+fn mips_for_a_level_saturate() {
+    assert_eq!(TextureNeeds::mips_for_level(0.0), 1);
+    assert_eq!(TextureNeeds::mips_for_level(1.5), 3);
+    assert_eq!(TextureNeeds::mips_for_level(-2.0), 1);
+    assert_eq!(TextureNeeds::mips_for_level(f32::INFINITY), u32::MAX);
+    assert_eq!(TextureNeeds::mips_for_level(1e20), u32::MAX);
 }
 
 #[test]
@@ -667,4 +723,14 @@ fn a_reader_that_needs_an_exact_size_gets_it_or_a_typed_error() {
             if slot == "hdr" && reader == "fog" && writer == "forward"),
         "{e}"
     );
+}
+
+#[test]
+fn shader_validation_allows_only_what_every_device_has() {
+    let plain = "@compute @workgroup_size(1) fn main() { var x: f32 = 1.0; x = x * 2.0; }";
+    assert_eq!(voxlight_graph::validate_wgsl("plain", plain), Ok(()));
+    // f64 is a capability some adapters lack: refused here, not on a user's device
+    let f64_shader = "@compute @workgroup_size(1) fn main() { var x: f64 = 1.0lf; x = x * 2.0lf; }";
+    let e = voxlight_graph::validate_wgsl("doubles", f64_shader).unwrap_err();
+    assert!(e.contains("doubles") && e.contains("FLOAT64"), "{e}");
 }

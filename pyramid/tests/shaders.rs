@@ -1,4 +1,4 @@
-//! Every WGSL file of this crate validated by naga on the CPU.
+//! Every WGSL file of this crate validated by naga on the CPU, in both storage formats.
 
 #[test]
 fn pyramid_shaders_validate() {
@@ -8,5 +8,11 @@ fn pyramid_shaders_validate() {
         ("downsample.wgsl", voxlight_pyramid::DOWNSAMPLE_WGSL),
     ] {
         voxlight_graph::validate_wgsl(name, src).unwrap_or_else(|e| panic!("{e}"));
+        // and as built for `format = rgba16float` (the fallback without
+        // FLOAT32_FILTERABLE), which swaps the storage format
+        assert!(src.contains("r32float"), "{name} names no storage format");
+        let half = src.replace("r32float", "rgba16float");
+        voxlight_graph::validate_wgsl(&format!("{name} (rgba16float)"), &half)
+            .unwrap_or_else(|e| panic!("{e}"));
     }
 }

@@ -339,8 +339,22 @@ mod tests {
         let (x, y) = (100.0f64 / 255.0, 151.0f64 / 255.0);
         let expect = (2.0 * x * y + 1e-4) / (x * x + y * y + 1e-4);
         assert!((s as f64 - expect).abs() < 1e-5, "{s} vs {expect}");
+        // FLIP of flat images: the same error at every pixel, so the mean and the
+        // 95th percentile are that error; none for an image against itself, and a
+        // larger one for a larger offset
         let f = flip(&p8, &q8, 4, 4).unwrap();
-        assert!(f.mean > 0.0 && f.p95 >= f.mean * 0.5, "{f:?}");
+        let e0 = f.errors[0];
+        assert!(
+            e0 > 0.0 && f.errors.iter().all(|&e| (e - e0).abs() < 1e-6),
+            "{f:?}"
+        );
+        assert!(
+            (f.mean - e0).abs() < 1e-6 && (f.p95 - e0).abs() < 1e-6,
+            "{f:?}"
+        );
+        assert_eq!(flip(&p8, &p8, 4, 4).unwrap().mean, 0.0);
+        let far = flip(&p8, &[[220u8; 3]; 16], 4, 4).unwrap();
+        assert!(far.mean > f.mean, "{} against {}", far.mean, f.mean);
     }
 
     #[test]
@@ -365,11 +379,14 @@ mod tests {
         let s = ssim(&board, &inverse, w, h).unwrap() as f64;
         assert!((s - expect).abs() < 1e-3, "{s} vs {expect}");
         assert!((ssim(&board, &board, w, h).unwrap() - 1.0).abs() < 1e-6);
-        // Against a flat grey of the same mean only the contrast and structure
-        // terms fall: the contrast term is C2 / (1/4 + C2), about 0.003.
+        // Against a flat grey of about the same mean only the contrast and structure
+        // terms fall: SSIM is the luminance term times C2 / (1/4 + C2), about 0.0036.
         let grey = vec![[128u8; 3]; (w * h) as usize];
-        let s = ssim(&board, &grey, w, h).unwrap();
-        assert!(s.abs() < 0.02, "{s}");
+        let s = ssim(&board, &grey, w, h).unwrap() as f64;
+        let (mx, my) = (0.5f64, 128.0 / 255.0);
+        let c2 = 0.03f64 * 0.03;
+        let expect = (2.0 * mx * my + 1e-4) / (mx * mx + my * my + 1e-4) * c2 / (0.25 + c2);
+        assert!((s - expect).abs() < 1e-3, "{s} vs {expect}");
     }
 
     #[test]

@@ -254,6 +254,8 @@ impl Visibility for Smear {
         let limit = device.limits().max_storage_buffer_binding_size;
         if bytes > limit {
             return Err(GraphError::Allocation {
+                what: "the smear's occlusion volumes".to_string(),
+                node: ctx.res.node().to_string(),
                 message: format!(
                     "the smear needs {bytes} bytes of occlusion ({lights} lights x {volume:?} \
                      voxels), over the adapter's storage buffer limit of {limit}; lower the \
