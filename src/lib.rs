@@ -326,17 +326,41 @@ impl Renderer {
         self.gpu
     }
 
-    /// Reads the linear HDR image (RGBA f32 per pixel): the fog node's
-    /// [`lightvol::FOGGED`] where a node labelled `fog` runs (the standard frame),
-    /// else the forward pass's [`lightvol::HDR`].
+    /// Reads the linear HDR image (RGBA f32 per pixel): [`lightvol::FOGGED`] where
+    /// a running node writes it (the fog node of the standard frame, whatever its
+    /// label), else the forward pass's [`lightvol::HDR`]. Either must be
+    /// `rgba16float`, as the standard frame's are.
     pub fn read_hdr(&self) -> Result<Vec<f32>, Error> {
         let plan = self.graph.plan();
-        let fog_runs = plan.order.iter().any(|&i| plan.labels[i] == "fog");
-        let slot = if fog_runs {
+        let written = |slot: &str| {
+            plan.order.iter().find_map(|&i| {
+                plan.decls[i]
+                    .writes
+                    .iter()
+                    .find(|w| w.slot == slot)
+                    .map(|w| (i, &w.desc))
+            })
+        };
+        let slot = if written(lightvol::FOGGED.name()).is_some() {
             lightvol::FOGGED
         } else {
             lightvol::HDR
         };
+        if let Some((i, graph::AnyDesc::Texture(d))) = written(slot.name()) {
+            if d.format != graph::wgpu::TextureFormat::Rgba16Float {
+                return Err(Error::Graph(GraphError::DescMismatch {
+                    slot: slot.name().to_string(),
+                    reader: "Renderer::read_hdr".to_string(),
+                    writer: plan.labels[i].clone(),
+                    needs: Box::new(graph::TextureNeeds::d2(
+                        graph::wgpu::TextureFormat::Rgba16Float,
+                    )),
+                    format: d.format,
+                    dimension: d.dimension,
+                    mips: plan.mips.get(slot.name()).copied().unwrap_or(1),
+                }));
+            }
+        }
         let raw = self.graph.read_texture(&self.gpu, slot, 0)?;
         Ok(graph::texel::decode_f16(&raw))
     }

@@ -21,8 +21,8 @@ pub enum SceneError {
         line: usize,
         /// 1-based column of the error.
         column: usize,
-        /// Path of the value being read, e.g. `objects[0].shape.radius`, where the
-        /// text parsed but did not match the schema.
+        /// Path of the value being read, e.g. `objects[0].shape.Sphere.radius` (the shape's variant
+        /// included), where the text parsed but did not match the schema.
         field: Option<String>,
         /// What the parser expected or found.
         message: String,

@@ -196,15 +196,17 @@ pub const MAX_OBJ_BYTES: u64 = 1 << 30;
 /// device) is an `InvalidData` error saying so.
 pub(crate) fn read_text(path: &Path, limit: u64) -> std::io::Result<String> {
     use std::io::Read;
-    let mut text = String::new();
+    let mut bytes = Vec::new();
     std::fs::File::open(path)?
         .take(limit + 1)
-        .read_to_string(&mut text)?;
-    if text.len() as u64 > limit {
+        .read_to_end(&mut bytes)?;
+    // the size first: a file cut at the limit may end inside a character
+    if bytes.len() as u64 > limit {
         return Err(std::io::Error::new(
             std::io::ErrorKind::InvalidData,
             format!("larger than {} MiB", limit >> 20),
         ));
     }
-    Ok(text)
+    String::from_utf8(bytes)
+        .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidData, e.to_string()))
 }

@@ -91,7 +91,7 @@ pub struct Camera {
     pub position: [f32; 3],
     /// Point the camera looks at; must differ from `position`.
     pub target: [f32; 3],
-    /// Vertical field of view in degrees, in `(0, 180)`. Default 45.
+    /// Vertical field of view in degrees, at least 0.001 and below 180. Default 45.
     #[serde(default = "default_fov")]
     pub fov: f32,
     /// Up hint; must not be parallel to the view direction. Default `+Y`.

@@ -264,13 +264,10 @@ fn append_object(
     // checked before this object's vertices are made: past MAX_SCENE_VERTICES
     // (1.9 GB of vertices) the scene is refused rather than run out of memory,
     // and the frame's 32-bit indices always fit
-    let total = out.vertices.len().saturating_add(local.positions.len());
-    if total > MAX_SCENE_VERTICES {
-        return Err(SceneError::invalid(
-            format!("objects[{index}]"),
-            format!("the scene would hold {total} vertices, more than {MAX_SCENE_VERTICES} (2^26)"),
-        ));
-    }
+    check_vertex_total(
+        index,
+        out.vertices.len().saturating_add(local.positions.len()),
+    )?;
     let base = out.vertices.len() as u32;
     let mut bounds = Aabb::empty();
     for (p, n) in local.positions.iter().zip(&local.normals) {
@@ -312,8 +309,30 @@ pub(crate) fn object_bounds(
     index: usize,
     base_dir: Option<&Path>,
 ) -> Result<Aabb, SceneError> {
+    object_bounds_and_vertices(object, index, base_dir).map(|(b, _)| b)
+}
+
+/// [`object_bounds`], and how many vertices the object tessellates to.
+pub(crate) fn object_bounds_and_vertices(
+    object: &Object,
+    index: usize,
+    base_dir: Option<&Path>,
+) -> Result<(Aabb, usize), SceneError> {
     let mut scratch = Mesh::default();
-    append_object(&mut scratch, object, index, base_dir)
+    let bounds = append_object(&mut scratch, object, index, base_dir)?;
+    Ok((bounds, scratch.vertices.len()))
+}
+
+/// The error for a scene whose vertices up to object `index` number `total`,
+/// past [`MAX_SCENE_VERTICES`].
+pub(crate) fn check_vertex_total(index: usize, total: usize) -> Result<(), SceneError> {
+    if total > MAX_SCENE_VERTICES {
+        return Err(SceneError::invalid(
+            format!("objects[{index}]"),
+            format!("the scene would hold {total} vertices, more than {MAX_SCENE_VERTICES} (2^26)"),
+        ));
+    }
+    Ok(())
 }
 
 /// Resolved thickness given a way to get the object's world bounds.

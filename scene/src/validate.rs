@@ -2,7 +2,6 @@
 
 use glam::Vec3;
 
-use crate::tessellate::{load_obj, resolve_path};
 use crate::{Camera, Material, Object, Scene, SceneError, Shape, Transform};
 
 type Result<T = ()> = std::result::Result<T, SceneError>;
@@ -101,10 +100,26 @@ fn colour(field: &str, c: &[f32; 3]) -> Result {
 
 fn nonzero_vector(field: &str, v: &[f32; 3]) -> Result {
     finite_n(field, v)?;
-    if Vec3::from(*v).length() < 1e-6 {
-        Err(SceneError::invalid(field, "must be a non-zero vector"))
-    } else {
-        Ok(())
+    direction(field, v).map(|_| ())
+}
+
+/// `v` normalised, as the renderers normalise it; an error naming `field` where
+/// that gives no direction: a vector shorter than 1e-6, or one so long that its
+/// squared length overflows f32 (about 1.8e19), which normalises to zero.
+fn direction(field: &str, v: &[f32; 3]) -> std::result::Result<Vec3, SceneError> {
+    let v = Vec3::from(*v);
+    if v.length() < 1e-6 {
+        return Err(SceneError::invalid(field, "must be a non-zero vector"));
+    }
+    match v.try_normalize() {
+        Some(n) => Ok(n),
+        None => Err(SceneError::invalid(
+            field,
+            format!(
+                "is too long to normalise in f32 (length {:.3e}); only its direction counts, so scale it down",
+                v.as_dvec3().length()
+            ),
+        )),
     }
 }
 
@@ -147,14 +162,9 @@ fn check_camera(c: &Camera) -> Result {
             ),
         ));
     }
-    let up = Vec3::from(c.up);
-    if up.length() < 1e-6 {
-        return Err(SceneError::invalid(
-            "camera.up",
-            "must be a non-zero vector",
-        ));
-    }
-    if dir.normalize().cross(up.normalize()).length() < 1e-4 {
+    let up = direction("camera.up", &c.up)?;
+    let dir = direction("camera.target", &dir.to_array())?;
+    if dir.cross(up).length() < 1e-4 {
         return Err(SceneError::invalid(
             "camera.up",
             "is parallel to the view direction (camera.target - camera.position)",
@@ -279,15 +289,14 @@ impl Scene {
     /// found.
     pub fn validate(&self) -> Result {
         self.validate_values()?;
+        // every OBJ file loads, every object's world-space geometry is finite once
+        // transformed, and the whole scene fits `mesh()`'s vertex cap
+        let mut total = 0usize;
         for (i, o) in self.objects.iter().enumerate() {
-            if let Shape::Mesh { path } = &o.shape {
-                let field = format!("objects[{i}].shape.path");
-                load_obj(&field, &resolve_path(self.base_dir.as_deref(), path))?;
-            }
-        }
-        // every object's world-space geometry is finite once transformed
-        for (i, o) in self.objects.iter().enumerate() {
-            crate::tessellate::object_bounds(o, i, self.base_dir.as_deref())?;
+            let (_, vertices) =
+                crate::tessellate::object_bounds_and_vertices(o, i, self.base_dir.as_deref())?;
+            total = total.saturating_add(vertices);
+            crate::tessellate::check_vertex_total(i, total)?;
         }
         Ok(())
     }

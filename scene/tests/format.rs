@@ -137,3 +137,17 @@ fn an_endless_file_is_refused_not_read_until_memory_runs_out() {
     let e = Scene::load(std::path::Path::new("/dev/zero")).unwrap_err();
     assert!(e.to_string().contains("larger than 64 MiB"), "{e}");
 }
+
+#[test]
+fn a_file_past_the_limit_is_too_large_even_where_the_cut_splits_a_character() {
+    // 64 MiB of spaces, then a two-byte "é": the reader stops one byte past the
+    // limit, inside that character
+    let path = std::env::temp_dir().join(format!("voxlight-scene-utf8-{}.ron", std::process::id()));
+    let mut text = vec![b' '; voxlight_scene::MAX_SCENE_BYTES as usize];
+    text.extend_from_slice("é".as_bytes());
+    text.extend_from_slice(b" ()");
+    std::fs::write(&path, &text).unwrap();
+    let e = Scene::load(&path).unwrap_err();
+    let _ = std::fs::remove_file(&path);
+    assert!(e.to_string().contains("larger than 64 MiB"), "{e}");
+}
