@@ -557,6 +557,24 @@ fn esc(s: &str) -> String {
         .replace('"', "&quot;")
 }
 
+/// What the reference holds, in words, for the report.
+fn reference_terms(t: &reference::Terms) -> String {
+    let mut terms = Vec::new();
+    if t.direct {
+        terms.push("direct light with exact ray-traced visibility");
+    }
+    if t.sky {
+        terms.push("sky light with Monte Carlo sky visibility");
+    }
+    if t.fog {
+        terms.push("the fog's attenuation and single scattering (Monte Carlo)");
+    }
+    if t.emissive {
+        terms.push("emissive surfaces");
+    }
+    terms.join(", ")
+}
+
 fn html(r: &Results) -> String {
     let mut rows = String::new();
     let mut figures = String::new();
@@ -606,7 +624,7 @@ fn html(r: &Results) -> String {
 <style>body{{font-family:sans-serif;margin:2em}} table{{border-collapse:collapse}} td,th{{border:1px solid #ccc;padding:3px 8px;text-align:right}} th{{cursor:pointer;background:#eee}} figure{{display:inline-block;margin:8px}} img{{image-rendering:pixelated;margin-right:4px}}</style></head>
 <body>
 <h1>voxlight compare: {scene}</h1>
-<p>{w}x{h} on {adapter}; {frames} timed frames per run. Errors against the CPU reference (direct light with exact ray-traced visibility, exact sky visibility, emissive; mean relative standard error {rel:.4}).</p>
+<p>{w}x{h} on {adapter}; {frames} timed frames per run. Errors against the CPU reference ({terms}; mean relative standard error {rel:.4}).</p>
 <h2>Speed vs accuracy</h2>
 <img src="chart.png" alt="frame time vs error"> <p><a href="chart.svg">chart.svg</a> · <a href="results.json">results.json</a></p>
 <h2>Runs</h2>
@@ -638,6 +656,7 @@ document.querySelectorAll('#runs th').forEach((th, col) => th.addEventListener('
         adapter = esc(&r.adapter),
         frames = r.frames,
         rel = r.reference.report.mean_rel_error,
+        terms = reference_terms(&r.reference.settings.terms),
         rows = rows,
         figures = figures
     )

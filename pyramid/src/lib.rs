@@ -23,6 +23,12 @@ mod pyramid;
 /// values per texel (x fastest) at texture coordinate `uvw`: texel centres at
 /// `(i + 0.5) / n`, clamped to the edge, as the nodes' linear samplers filter (up to
 /// the sampler's fixed-point weights).
+///
+/// # Panics
+///
+/// If a side of `size` is 0, `channel >= channels`, or `data` holds fewer than
+/// `size[0] * size[1] * size[2] * channels` values: it is a mirror for tests,
+/// called on volumes the caller made.
 pub fn trilinear_cpu(
     data: &[f32],
     size: [u32; 3],

@@ -9,10 +9,12 @@ use voxlight_graph::{
 };
 use voxlight_voxel::slots::COVERAGE_MRT;
 
-/// Full-resolution coverage, R32Float 3D (talk: 360p x 16 greyscale slices),
+/// Full-resolution coverage, a 3D texture, `r32float` by default or `rgba16float`
+/// (`unswizzle.format`) (talk: 360p x 16 greyscale slices),
 /// written by [`UnswizzleNode`].
 pub const COVERAGE: TextureSlot = Slot::new("coverage");
-/// Blurred, downsampled coverage, R32Float 3D with up to [`LEVELS`] mips
+/// Blurred, downsampled coverage, a 3D texture, `r32float` by default or
+/// `rgba16float` (`pyramid.format`), with up to [`LEVELS`] mips
 /// (talk: 180p x 16, 90p x 8, 45p x 4): only as many as the running readers
 /// state in their `TextureNeeds::min_mips` (all of them where it is a requested
 /// output), so a reader that samples level `l` must state `ceil(l) + 1`.
@@ -315,6 +317,11 @@ pub fn unswizzle_cpu(mrt: &[f32], w: usize, h: usize, layers: usize) -> Vec<f32>
 /// `(j + 0.5) n / m` source texels, so every level spans the same texture space; the
 /// `[1 3 3 1] / 8` taps lie one source texel apart around it, each the linear blend
 /// of its two nearest texels (for an even `n` they land on texels `2j - 1 ..= 2j + 2`).
+///
+/// # Panics
+///
+/// If a side of `size` is 0 or `src` holds fewer than `size[0] * size[1] * size[2]`
+/// values (a mirror for tests, called on volumes the caller made).
 pub fn downsample_cpu(src: &[f32], size: [usize; 3], reduce_z: bool) -> (Vec<f32>, [usize; 3]) {
     let half = |n: usize| {
         if reduce_z {

@@ -4,6 +4,11 @@
 use glam::Vec3;
 use voxlight_scene::Mesh;
 
+/// Two hits of one object closer than `SAME_CROSSING * (1 + t)` along a ray are one
+/// crossing of its surface (a ray through the shared edge of two triangles); every
+/// ray of the reference merges hits with this tolerance.
+pub(crate) const SAME_CROSSING: f32 = 1e-5;
+
 /// Triangles per leaf at most.
 const MAX_LEAF: usize = 4;
 /// Barycentric slack, so that a ray through an edge shared by two
@@ -433,9 +438,9 @@ impl Bvh {
             for i in range {
                 let tri = &self.tris[i];
                 if let Some((t, _, _)) = tri.intersect(o, d, tmin, tmax) {
-                    let dup = seen
-                        .iter()
-                        .any(|&(obj, s)| obj == tri.object && (s - t).abs() <= 1e-5 * (1.0 + t));
+                    let dup = seen.iter().any(|&(obj, s)| {
+                        obj == tri.object && (s - t).abs() <= SAME_CROSSING * (1.0 + t)
+                    });
                     if dup {
                         continue;
                     }

@@ -312,3 +312,46 @@ fn read_file(path: &Path) -> Result<(String, Image), RefError> {
         },
     ))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::model_hash;
+    use voxlight_scene::Scene;
+
+    #[test]
+    fn the_model_hash_follows_the_lights_the_sun_and_the_camera() {
+        let base = Scene::builtin("diorama").unwrap();
+        let h = model_hash(&base);
+        assert_eq!(
+            model_hash(&base.clone()),
+            h,
+            "the same scene, the same hash"
+        );
+        // what the model evaluates: a light's falloff (its radius), the sun's
+        // direction, the camera's matrices and rays
+        let mut changed = Vec::new();
+        let mut s = base.clone();
+        s.lights[0].radius *= 1.5;
+        changed.push(("a light's radius", s));
+        let mut s = base.clone();
+        s.camera.fov += 1.0;
+        changed.push(("the field of view", s));
+        let mut s = base.clone();
+        s.camera.position[0] += 0.5;
+        changed.push(("the camera position", s));
+        let mut s = base.clone();
+        s.sun = Some(voxlight_scene::Sun {
+            direction: [0.3, -1.0, 0.2],
+            colour: [1.0; 3],
+            intensity: 1.0,
+        });
+        changed.push(("the sun", s));
+        for (what, s) in &changed {
+            assert_ne!(model_hash(s), h, "{what} left the model hash as it was");
+        }
+        // what it does not evaluate (the RON text in the key covers that)
+        let mut s = base.clone();
+        s.objects[0].material.albedo = [0.1, 0.2, 0.3];
+        assert_eq!(model_hash(&s), h);
+    }
+}

@@ -15,13 +15,11 @@ pub enum RefError {
         /// Why it is rejected.
         reason: String,
     },
-    /// The scene could not be tessellated (for example a missing OBJ file).
+    /// The scene is invalid (non-finite positions, a degenerate camera: the scene
+    /// crate's validation names the field) or could not be tessellated (for
+    /// example a missing OBJ file).
     #[error("scene error: {0}")]
     Scene(#[from] voxlight_scene::SceneError),
-    /// The scene has values the renderer cannot use (non-finite positions,
-    /// a degenerate camera).
-    #[error("unusable scene: {0}")]
-    BadScene(String),
     /// Reading or writing a file failed.
     #[error("I/O error on {}: {source}", path.display())]
     Io {

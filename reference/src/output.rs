@@ -269,12 +269,17 @@ pub fn write_rgb8(path: &Path, width: u32, height: u32, rgb: &[[u8; 3]]) -> Resu
 
 /// Encodes 8-bit RGBA pixels (row-major, row 0 at the top) as PNG bytes.
 pub fn encode_rgba8_png(width: u32, height: u32, rgba: &[u8]) -> Result<Vec<u8>, RefError> {
-    let buf = image::RgbaImage::from_raw(width, height, rgba.to_vec()).ok_or_else(|| {
+    let mismatch = || {
         RefError::SizeMismatch(format!(
             "{} bytes for a {width}x{height} RGBA PNG",
             rgba.len()
         ))
-    })?;
+    };
+    // exactly: `from_raw` would cut a longer buffer short without a word
+    if (width as u64 * height as u64).checked_mul(4) != Some(rgba.len() as u64) {
+        return Err(mismatch());
+    }
+    let buf = image::RgbaImage::from_raw(width, height, rgba.to_vec()).ok_or_else(mismatch)?;
     let mut bytes = std::io::Cursor::new(Vec::new());
     image::DynamicImage::ImageRgba8(buf)
         .write_to(&mut bytes, image::ImageFormat::Png)
@@ -288,6 +293,18 @@ pub fn encode_rgba8_png(width: u32, height: u32, rgba: &[u8]) -> Result<Vec<u8>,
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_png_gets_exactly_its_pixels_bytes() {
+        assert!(encode_rgba8_png(2, 2, &[0; 16]).is_ok());
+        for n in [12, 20] {
+            let e = encode_rgba8_png(2, 2, &vec![0; n]).unwrap_err();
+            assert!(
+                e.to_string().contains(&format!("{n} bytes for a 2x2")),
+                "{e}"
+            );
+        }
+    }
 
     #[test]
     fn tonemap_endpoints() {

@@ -280,16 +280,24 @@ impl Ctx<'_> {
     fn layers(&self, o: Vec3, d: Vec3) -> (Vec<(Surface, f32)>, f32) {
         let mut out = Vec::new();
         let mut through = 1.0f32;
-        // the distance of the last surface and the objects met there: a
-        // surface of another object at the same distance (a face lying on
-        // another) is still met, a second triangle of one already met (a ray
-        // through a shared edge) is not
-        let (mut t_at, mut eps, mut met) = (0.0f32, 0.0f32, Vec::<u32>::new());
+        // the distance of the last surface, and the hits (object, distance) met
+        // within `eps` of it: a surface of another object at the same distance (a
+        // face lying on another) is still met, and so is another surface of one
+        // already met (the far side of a pane thinner than `eps`); a second
+        // triangle of one object at the same distance (a ray through a shared
+        // edge) is not. "The same distance" is the tolerance the shadow, sky and
+        // fog rays merge crossings with, so every ray counts a pane's sides alike.
+        let (mut t_at, mut eps, mut met) = (0.0f32, 0.0f32, Vec::<(u32, f32)>::new());
+        let same_crossing = |met: &[(u32, f32)], object: u32, t: f32| {
+            met.iter().any(|&(m, tm)| {
+                m == object && (t - tm).abs() <= crate::bvh::SAME_CROSSING * (1.0 + t)
+            })
+        };
         let mut first = true;
         loop {
             let tmin = if first { 0.0 } else { t_at - eps };
             let s = self.surface(o, d, tmin, |object, t| {
-                first || t > t_at + eps || !met.contains(&object)
+                first || t > t_at + eps || !same_crossing(&met, object, t)
             });
             let Some(s) = s else { break };
             if first || s.t > t_at + eps {
@@ -297,7 +305,7 @@ impl Ctx<'_> {
                 met.clear();
             }
             first = false;
-            met.push(s.object as u32);
+            met.push((s.object as u32, s.t));
             let alpha = self.alpha[s.object];
             if alpha <= 0.0 {
                 continue;
@@ -482,8 +490,10 @@ impl Ctx<'_> {
 /// Renders the sky visibility `S` itself (the ground truth of an ambient
 /// occlusion node): the [`Terms::SKY`](crate::Terms::SKY) image of a copy of
 /// `scene` whose albedos and sky are white with intensity 1, so every
-/// channel of a hit pixel is `S` in `[0, 1]` (0 for background pixels).
-/// `settings.terms` is ignored.
+/// channel of a pixel that meets an opaque surface is its `S` in `[0, 1]`
+/// (0 for background pixels). Through transparent surfaces a pixel is their
+/// composite, as in [`render`]: a pane of alpha `a` over the background gives
+/// `a S`. `settings.terms` is ignored.
 pub fn render_sky_visibility(
     scene: &Scene,
     settings: &Settings,

@@ -102,9 +102,11 @@ pub struct Settings {
     pub fog_strata: u32,
     /// Seed of the per-pixel random streams.
     pub seed: u64,
-    /// Exposure multiplier for [`write_png`](crate::write_png) and
-    /// [`Image::to_rgb8`](crate::Image::to_rgb8) (`> 0`); not applied to the
-    /// linear data. Default 1.
+    /// Exposure multiplier (`> 0`) for the tonemapped 8-bit images; not applied
+    /// to the linear data, and not read by [`write_png`](crate::write_png) or
+    /// [`Image::to_rgb8`](crate::Image::to_rgb8), which take it as an argument:
+    /// callers pass it on (as the `reference` command does). Not part of the cache
+    /// key. Default 1.
     pub exposure: f32,
 }
 

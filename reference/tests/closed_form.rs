@@ -664,6 +664,42 @@ fn transparent_surfaces_composite_front_to_back() {
     assert!(worst < 1e-5, "compositing off by {worst:e}");
 }
 
+/// (h, thin) A pane thinner than the camera ray's surface tolerance (the offset
+/// `2e-4 (1 + |p|)`, 2.2e-3 at 10 units from the origin) still has two sides, as
+/// it has for the shadow and sky rays: a box 0.002 thick of alpha 0.5, emissive
+/// green, at z = 10 before an emissive blue wall gives `0.5 G + 0.25 G + 0.25 B`
+/// (its far side merged into the near one gave `0.5 G + 0.5 B`).
+#[test]
+fn a_pane_thinner_than_the_surface_tolerance_has_two_sides() {
+    let sc = scene(
+        r#"(
+        camera: (position: (0, 0, 30), target: (0, 0, 0), fov: 20),
+        sky: (intensity: 0),
+        objects: [
+            (shape: Box(size: (4, 4, 0.002)), transform: (translation: (0, 0, 10)),
+             material: (albedo: (0, 0, 0), specular: 0, emissive: (0, 1, 0), alpha: 0.5)),
+            (shape: Box(size: (40, 40, 1)), transform: (translation: (0, 0, -0.5)),
+             material: (albedo: (0, 0, 0), specular: 0, emissive: (0, 0, 1))),
+        ],
+    )"#,
+    );
+    let st = settings(16, 16, Terms::ALL);
+    let img = render(&sc, &st, None).unwrap();
+    let expect = Vec3::Y * 0.75 + Vec3::Z * 0.25;
+    let (mut n, mut worst) = (0usize, 0.0f32);
+    for (x, y, o, d) in pixel_rays(&sc, &st) {
+        let p = o + d * ((10.0 - o.z) / d.z);
+        if p.x.abs() < 1.8 && p.y.abs() < 1.8 {
+            let got = Vec3::from(img.pixel(x, y).unwrap());
+            worst = worst.max((got - expect).abs().max_element());
+            n += 1;
+        }
+    }
+    println!("thin pane: {n} pixels, worst error {worst:.2e}");
+    assert!(n > 20, "{n} pixels on the pane");
+    assert!(worst < 1e-5, "compositing off by {worst:e}");
+}
+
 /// (h') Fog behind a transparent surface: under a sun from straight above,
 /// whose shadow rays run parallel to a pane of alpha 0.4 (so nothing shadows
 /// the fog), the scattered light in front of the pane counts whole and the
