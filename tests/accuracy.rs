@@ -45,8 +45,8 @@ fn gpu_hdr(gpu: Gpu, scene: &Scene, settings: &[String]) -> (Vec<[f32; 3]>, Gpu)
 /// reference's exact sky visibility: `diorama` with its point lights removed and the
 /// sky at intensity 1. Measured at 160x90, against a flat sky ambient (FLIP 0.196, RMSE
 /// 0.086): `forward.ao_strength=2` gives 0.177 and 0.073, `forward.skylight=true`
-/// 0.131 and 0.034. Asserted: AO lowers both by at least 3%, the skylight volume by at
-/// least 15%.
+/// (two lookups, `sky.spread` 3) 0.099 and 0.026. Asserted: AO lowers both by at least
+/// 3%, the skylight volume by at least 40%.
 #[test]
 fn ao_and_the_sky_sweep_bring_a_sky_lit_frame_closer_to_the_reference() {
     let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
@@ -70,8 +70,8 @@ fn ao_and_the_sky_sweep_bring_a_sky_lit_frame_closer_to_the_reference() {
         "AO should lower FLIP and RMSE against the reference by at least 3%"
     );
     assert!(
-        ms.flip_mean <= 0.85 * m0.flip_mean && ms.rmse <= 0.85 * m0.rmse,
-        "the skylight volume should lower FLIP and RMSE against the reference by at least 15%"
+        ms.flip_mean <= 0.6 * m0.flip_mean && ms.rmse <= 0.6 * m0.rmse,
+        "the skylight volume should lower FLIP and RMSE against the reference by at least 40%"
     );
 }
 

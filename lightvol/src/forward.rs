@@ -75,6 +75,11 @@ pub struct ForwardParams {
     /// Offset of the skylight lookup along the normal, in skylight-volume voxels.
     /// Default 1.
     pub skylight_offset: f32,
+    /// How many lookups of the skylight volume are averaged (1 to 4), at 1, 3, 7
+    /// and 15 times `skylight_offset` off the surface, the AO's spacing (the talk:
+    /// "sample volume a few times, off the surface, as per the AO"). Default 2
+    /// (measured, see the README).
+    pub skylight_samples: u32,
     /// Blend transparent objects (alpha < 1) over what is behind them, back to
     /// front, after the opaque ones. Default on; off draws every object opaque (for
     /// A/B comparisons). The voxelization scales coverage by alpha either way.
@@ -91,6 +96,7 @@ impl Default for ForwardParams {
             ao_bend: 0.0,
             skylight: false,
             skylight_offset: 1.0,
+            skylight_samples: 2,
             blend: true,
         }
     }
@@ -112,6 +118,9 @@ impl Params for ForwardParams {
         }
         if !(self.skylight_offset >= 0.0 && self.skylight_offset <= 8.0) {
             return Err("skylight_offset must be in [0, 8]".into());
+        }
+        if !(1..=4).contains(&self.skylight_samples) {
+            return Err("skylight_samples must be in [1, 4]".into());
         }
         if !(self.ao_bend >= 0.0 && self.ao_bend <= 4.0) {
             return Err("ao_bend must be in [0, 4]".into());
@@ -272,7 +281,7 @@ impl ForwardNode {
             p.ao_strength,
             p.ao_bend,
             p.skylight_offset,
-            0.0,
+            p.skylight_samples as f32,
         ]
     }
 }

@@ -33,7 +33,7 @@ pub struct SkyParams {
     /// separate parameter). Default 0.5 (320x180x8 for the default coverage).
     pub resolution_scale: f32,
     /// The blur's standard deviation per layer, as a multiple of the layer height (a
-    /// distance in world units, converted to voxels per axis). Default 2 (measured, see
+    /// distance in world units, converted to voxels per axis). Default 3 (measured, see
     /// the README).
     pub spread: f32,
     /// Darkening per unit of coverage. Default 1.
@@ -49,7 +49,7 @@ impl Default for SkyParams {
     fn default() -> Self {
         SkyParams {
             resolution_scale: 0.5,
-            spread: 2.0,
+            spread: 3.0,
             strength: 1.0,
             fade: 0.0,
             level: 0.0,

@@ -96,7 +96,10 @@ fn sky_sweep_matches_the_sweep_on_the_cpu() {
 #[test]
 fn a_shelf_shades_the_floor_under_it_and_not_beside_it() {
     let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
-    let r = run(&gpu, &shelf(), &[]);
+    // at spread 2: the default 3, chosen against the reference on a sky-lit scene,
+    // carries the shelf's shade 2.5 units out into the open too (measured: down to
+    // 0.90 there, and up to 0.286 under the shelf)
+    let r = run(&gpu, &shelf(), &[("sky.spread", "2")]);
     let (mut under, mut open) = (Vec::new(), Vec::new());
     let n = r.size.map(|v| v as usize);
     for (i, &v) in r.sky.iter().enumerate() {
