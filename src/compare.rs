@@ -113,11 +113,12 @@ pub const LOOK_KEYS: &[&str] = &["forward.specular_power", "forward.ambient", "f
 
 /// Parses `KEY=V1,V2,...`.
 pub fn parse_vary(s: &str) -> Result<(String, Vec<String>), Error> {
-    let (k, v) = crate::graph::params::split_assignment(s)?;
     let bad = |reason: String| Error::Arg {
         name: "--vary",
         reason,
     };
+    let (k, v) = crate::graph::params::split_assignment(s)
+        .map_err(|_| bad(format!("`{s}` is not of the form KEY=V1,V2,...")))?;
     // split on the commas outside brackets, so a list value (`[1,0,0]`) stays whole
     let (mut values, mut depth, mut start) = (Vec::new(), 0i32, 0);
     for (i, c) in v.char_indices() {
@@ -208,9 +209,7 @@ fn build(
     let base = cfg
         .base
         .iter()
-        .map(|s| {
-            crate::graph::params::split_assignment(s).map(|(k, v)| (k.to_string(), v.to_string()))
-        })
+        .map(|s| crate::split_set(s).map(|(k, v)| (k.to_string(), v.to_string())))
         .collect::<Result<Vec<_>, _>>()?;
     let is_tech = |k: &str| k.ends_with(".technique");
     let in_run = |k: &str| run.iter().any(|(r, _)| r == k);
@@ -287,7 +286,15 @@ pub fn compare(
             .next()
             .is_some()
     {
-        return Err(Error::Exists(out.clone()));
+        return Err(Error::Arg {
+            name: "--out",
+            reason: format!(
+                "{} is not empty; pass --force to write the report into it (replacing \
+                 results.json, index.html, chart.* and reference*, and removing an earlier \
+                 report's runNNN*.png)",
+                out.display()
+            ),
+        });
     }
     // (the earlier report's run images are removed below, once the settings pass)
     // Check every run's settings before the (slow) reference render, and before
@@ -312,8 +319,13 @@ pub fn compare(
         .iter()
         .find(|(k, _)| !k.ends_with(".technique") && !used.contains(k))
     {
-        let mut techniques: Vec<&str> = seen.iter().map(|(t, _)| t.as_str()).collect();
-        techniques.dedup();
+        // each technique once, in the order the sweep first runs it
+        let mut techniques: Vec<&str> = Vec::new();
+        for (t, _) in &seen {
+            if !techniques.contains(&t.as_str()) {
+                techniques.push(t);
+            }
+        }
         return Err(Error::Arg {
             name: "--vary",
             reason: format!(

@@ -1,6 +1,5 @@
 //! `voxlight fluid` and `voxlight flip-bench`: the FLIP solver from the command line.
 
-use std::io::Write;
 use std::path::Path;
 
 use voxlight_flip::scenes::{Demo, FrameRecord};
@@ -158,7 +157,14 @@ pub fn run(
             .next()
             .is_some()
     {
-        return Err(Error::Exists(out.to_path_buf()));
+        return Err(Error::Arg {
+            name: "--out",
+            reason: format!(
+                "{} is not empty; pass --force to write into it (replacing front.csv and \
+                 frame_NNNN.png, and removing an earlier run's frames beyond this run's)",
+                out.display()
+            ),
+        });
     }
     let mut demo = match (scene, sim_kind) {
         (Some(scene), SimChoice::Water) => Demo::from_sim(scene_pour(scene)?),
@@ -172,18 +178,27 @@ pub fn run(
         (None, SimChoice::Gas) => Demo::new(SimKind::Gas)?,
     };
     std::fs::create_dir_all(out).map_err(|e| write_err(out, e))?;
-    // with --force into an earlier run's directory: its frames go, so none of a
-    // longer run is left beside this one's
-    crate::remove_earlier_outputs(out, |n| crate::numbered(n, "frame_", 4, &[".png"]))?;
+    // Every file is replaced whole (written beside it and renamed over it), the CSV
+    // after every frame, so a run that fails part way leaves complete files: this
+    // run's frames so far and their rows, and whatever an earlier run had beyond them.
     let csv_path = out.join("front.csv");
-    let mut csv = std::fs::File::create(&csv_path).map_err(|e| write_err(&csv_path, e))?;
-    writeln!(csv, "{}", FrameRecord::CSV_HEADER).map_err(|e| write_err(&csv_path, e))?;
+    let mut csv = format!("{}\n", FrameRecord::CSV_HEADER);
     for frame in 0..frames {
         let rec = demo.step_frame(dt)?;
-        writeln!(csv, "{}", rec.csv_row()).map_err(|e| write_err(&csv_path, e))?;
         let rgba = voxlight_flip::plot_particles(demo.sim(), size[0], size[1])?;
         let path = out.join(format!("frame_{frame:04}.png"));
         crate::write_png(&path, &rgba, size[0] as u32, size[1] as u32, true)?;
+        csv.push_str(&rec.csv_row());
+        csv.push('\n');
+        crate::write_bytes(&csv_path, csv.as_bytes())?;
     }
+    // with --force into an earlier, longer run's directory: its frames past this
+    // run's go, so none is left beside this one's
+    crate::remove_earlier_outputs(out, |n| {
+        crate::numbered(n, "frame_", 4, &[".png"])
+            && n["frame_".len()..n.len() - ".png".len()]
+                .parse::<usize>()
+                .is_ok_and(|i| i >= frames)
+    })?;
     Ok(())
 }

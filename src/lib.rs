@@ -165,12 +165,21 @@ pub fn technique_node(label: &str, name: &str) -> Option<Box<dyn graph::Node>> {
     }
 }
 
+/// One `--set` text as its key and value; text without `=` (or without a key) is an
+/// error naming `--set`.
+pub fn split_set(s: &str) -> Result<(&str, &str), Error> {
+    graph::params::split_assignment(s).map_err(|_| Error::Arg {
+        name: "--set",
+        reason: format!("`{s}` is not of the form KEY=VALUE"),
+    })
+}
+
 /// Applies `key=value` settings to a graph: first every `LABEL.technique` (which
 /// swaps the node), then the node parameters.
 pub fn apply_settings(g: &mut Graph, settings: &[String]) -> Result<(), Error> {
     let pairs = settings
         .iter()
-        .map(|s| graph::params::split_assignment(s))
+        .map(|s| split_set(s))
         .collect::<Result<Vec<_>, _>>()?;
     // an unknown key's error lists every node parameter and technique key
     let with_techniques = |e: ParamError| match e {
@@ -397,7 +406,8 @@ fn with_size_keys(e: GraphError) -> GraphError {
 
 /// Adjusts parameters the adapter cannot honour: without R32Float filtering the
 /// coverage volumes (`pyramid.format`, and `unswizzle.format` where the graph has
-/// an `unswizzle` node) switch to RGBA16F.
+/// an `unswizzle` node) switch to RGBA16F, with a warning on standard error for
+/// each that was `r32float` (the default, or asked for).
 pub fn adapt_to(gpu: &Gpu, g: &mut Graph) -> Result<(), Error> {
     let filterable = gpu
         .features
@@ -406,7 +416,15 @@ pub fn adapt_to(gpu: &Gpu, g: &mut Graph) -> Result<(), Error> {
         let keys = g.param_keys();
         for key in ["pyramid.format", "unswizzle.format"] {
             if keys.iter().any(|k| k == key) {
+                let (label, field) = key.split_once('.').unwrap_or((key, ""));
+                let was = g.params()[label][field].clone();
                 g.set_param(key, "rgba16float")?;
+                if was != "rgba16float" {
+                    eprintln!(
+                        "voxlight: warning: this adapter cannot filter r32float textures \
+                         (no FLOAT32_FILTERABLE); {key} is rgba16float instead of {was}"
+                    );
+                }
             }
         }
     }

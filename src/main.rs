@@ -87,11 +87,13 @@ enum Command {
         /// Output EXR (the PNG goes beside it).
         #[arg(short, long, default_value = "reference.exr")]
         output: PathBuf,
-        /// Width in pixels.
-        #[arg(long, default_value_t = 640, allow_negative_numbers = true)]
+        /// Width in pixels (1 to 8192).
+        #[arg(long, default_value_t = 640, allow_negative_numbers = true,
+              value_parser = clap::value_parser!(u32).range(1..=8192))]
         width: u32,
-        /// Height in pixels.
-        #[arg(long, default_value_t = 360, allow_negative_numbers = true)]
+        /// Height in pixels (1 to 8192).
+        #[arg(long, default_value_t = 360, allow_negative_numbers = true,
+              value_parser = clap::value_parser!(u32).range(1..=8192))]
         height: u32,
         /// Terms to render: any of direct, sky, fog, emissive, or all.
         #[arg(long, value_delimiter = ',', default_value = "all")]
@@ -131,7 +133,9 @@ enum Command {
         /// Cache directory for reference renders.
         #[arg(long, default_value = ".voxlight-cache")]
         cache: PathBuf,
-        /// Write into a non-empty output directory.
+        /// Write into a non-empty output directory: replaces results.json, index.html,
+        /// chart.png, chart.svg and the reference images, and removes an earlier
+        /// report's runNNN*.png.
         #[arg(short, long)]
         force: bool,
     },
@@ -147,7 +151,7 @@ enum Command {
         /// Frames to simulate.
         #[arg(long, default_value_t = 120, allow_negative_numbers = true)]
         frames: usize,
-        /// Seconds per frame.
+        /// Seconds per frame (more than 0, at most 0.1).
         #[arg(long, default_value_t = 1.0 / 60.0, allow_negative_numbers = true)]
         dt: f32,
         /// Plot width in pixels.
@@ -159,7 +163,8 @@ enum Command {
         /// Output directory (must be empty or absent unless --force).
         #[arg(long)]
         out: PathBuf,
-        /// Write into a non-empty directory.
+        /// Write into a non-empty directory: replaces front.csv and frame_NNNN.png,
+        /// and removes an earlier run's frames beyond this run's.
         #[arg(short, long)]
         force: bool,
     },
@@ -491,7 +496,10 @@ fn run(cli: Cli) -> Result<(), Error> {
             // the reference renders the frame's default look (README, Known limitations)
             for key in voxlight::compare::LOOK_KEYS {
                 let varied = cfg.vary.iter().any(|(k, _)| k == key);
-                let set = cfg.base.iter().any(|s| s.split('=').next() == Some(key));
+                let set = cfg
+                    .base
+                    .iter()
+                    .any(|s| voxlight::split_set(s).is_ok_and(|(k, _)| k == *key));
                 if varied || set {
                     let _ = writeln!(
                         std::io::stderr(),

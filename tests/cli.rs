@@ -202,7 +202,59 @@ fn unknown_parameter_lists_valid_ones() {
         ],
     );
     fails_with("shadow.samples=0", &["shadow.samples", "2..=256"]);
-    fails_with("shadow.samples", &["key=value"]);
+    fails_with(
+        "shadow.samples",
+        &[
+            "invalid --set",
+            "`shadow.samples` is not of the form KEY=VALUE",
+        ],
+    );
+    fails_with("=3", &["invalid --set", "`=3`"]);
+    // and a --vary without `=`, or a compare into a directory that holds something
+    let unused = tmp("compare-vary-unused");
+    let _ = std::fs::remove_dir_all(&unused);
+    let (ok, _, err) = voxlight(&[
+        "compare",
+        "--vary",
+        "shadow.samples",
+        "--out",
+        unused.to_str().unwrap(),
+    ]);
+    assert!(
+        !ok && err.contains("invalid --vary") && err.contains("KEY=V1,V2,..."),
+        "{err}"
+    );
+    assert!(!unused.exists(), "a refused compare made its directory");
+    // the reference's size has the frame's range
+    let (ok, _, err) = voxlight(&[
+        "reference",
+        "--width",
+        "9000",
+        "-o",
+        unused.join("r.exr").to_str().unwrap(),
+    ]);
+    assert!(
+        !ok && err.contains("--width") && err.contains("1..=8192"),
+        "{err}"
+    );
+    let dir = tmp("compare-nonempty");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("mine.txt"), b"mine").unwrap();
+    let (ok, _, err) = voxlight(&[
+        "compare",
+        "--vary",
+        "shadow.samples=4,8",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(
+        !ok && err.contains("invalid --out")
+            && err.contains("is not empty")
+            && err.contains("--force"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(dir.join("mine.txt")).unwrap(), b"mine");
     // a technique key of a node that has no techniques lists them all too
     fails_with(
         "fog.technique=x",
@@ -364,7 +416,12 @@ fn fluid_writes_frames_and_csv_and_refuses_a_non_empty_directory() {
         "{z:?}"
     );
     let (ok, _, err) = voxlight(&["fluid", "--frames", "1", "--out", dir.to_str().unwrap()]);
-    assert!(!ok && err.contains("already exists"), "{err}");
+    assert!(
+        !ok && err.contains("invalid --out")
+            && err.contains("is not empty")
+            && err.contains("--force"),
+        "{err}"
+    );
     // with --force: the earlier run's frames go, a file of the user's stays
     std::fs::write(dir.join("notes.txt"), b"mine").unwrap();
     let (ok, _, err) = voxlight(&[
