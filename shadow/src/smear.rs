@@ -18,7 +18,9 @@
 //! Two combinations: [`Combine::Max`] (the smear's MIN blending of light: the densest
 //! occluder decides, `1 - strength * max`) and [`Combine::Absorb`] (coverage as an
 //! absorbing medium: `exp(-strength * sum)` with each sample weighted by its step's
-//! length in light-volume voxels, the reference renderer's transmittance).
+//! world length in light-volume voxel widths, [`step_length`], so a medium absorbs
+//! alike along every axis; the reference renders opaque objects as opaque, so this is
+//! a model of its own, not the reference's transmittance).
 
 use serde::{Deserialize, Serialize};
 use voxlight_graph::layout;
@@ -391,6 +393,17 @@ pub fn toward(placement: &Placement, light: &LightGpu, uvw: [f32; 3]) -> ([f32; 
     (v.map(|c| c / d.max(1e-12)), d, lit)
 }
 
+/// The world length of a texture-space step `step` along the unit texture-space
+/// direction `dir`, in widths (x) of a light-volume voxel of a volume of `size`: what
+/// the absorbing smear weights a sample's coverage by, alike along every axis.
+pub fn step_length(placement: &Placement, size: [u32; 3], dir: [f32; 3], step: f32) -> f32 {
+    let world = (0..3)
+        .map(|a| (dir[a] * step * placement.extent[a]).powi(2))
+        .sum::<f32>()
+        .sqrt();
+    world / (placement.extent[0] / size[0] as f32)
+}
+
 /// The smear's passes on the CPU for one light: the occlusion of every voxel of a light
 /// volume of `size` (x fastest; 0 beyond a point light's radius), with `coverage(uvw)`
 /// the base pass's (trilinear) pyramid sample. Each doubling pass filters the previous
@@ -427,11 +440,7 @@ pub fn smear_cpu(
             }
             let mut occ = coverage(q);
             if absorb {
-                let len: f32 = (0..3)
-                    .map(|a| (dir[a] * step * size[a] as f32).powi(2))
-                    .sum::<f32>()
-                    .sqrt();
-                occ *= len;
+                occ *= step_length(placement, size, dir, step);
             } else {
                 occ = (occ - fade * at).max(0.0);
             }
@@ -502,10 +511,7 @@ mod tests {
             return 0.0;
         }
         let s = p.step();
-        let len = (0..3)
-            .map(|a| (dir[a] * s * size[a] as f32).powi(2))
-            .sum::<f32>()
-            .sqrt();
+        let len = step_length(pl, size, dir, s);
         let mut occ = 0.0f32;
         for k in 1..=(1u32 << p.passes) {
             let t = p.bias + k as f32 * s;
@@ -554,6 +560,42 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn absorption_weighs_world_length_alike_along_every_axis() {
+        // a cube 64 wide in 64 x 8 x 8 voxels: 1 wide in x, 8 deep in y and z, so a
+        // step of one texture-space length spans the same world length along each axis
+        let pl = Placement {
+            origin: Vec3::ZERO,
+            extent: Vec3::splat(64.0),
+        };
+        let size = [64, 8, 8];
+        let sun = |d: [f32; 3]| LightGpu {
+            position_radius: [d[0], d[1], d[2], 0.0],
+            radiance_kind: [1.0, 1.0, 1.0, 1.0],
+        };
+        let p = SmearParams {
+            combine: Combine::Absorb,
+            passes: 2,
+            max_length: 0.4,
+            ..Default::default()
+        };
+        // a uniform medium: the voxel in the middle, toward a sun along x, then along z
+        let mid = 32 + 64 * (4 + 8 * 3);
+        let along_x = smear_cpu(&p, &pl, &sun([1.0, 0.0, 0.0]), size, |_| 1.0)[mid];
+        let along_z = smear_cpu(&p, &pl, &sun([0.0, 0.0, 1.0]), size, |_| 1.0)[mid];
+        // 4 samples, all inside, of p.step() * 64 world units each, in voxel widths
+        // of 1 (counted in voxels along each axis, z gave an eighth of x)
+        let want = 4.0 * p.step() * 64.0;
+        assert!(
+            (along_x - want).abs() < 1e-4 && (along_z - want).abs() < 1e-4,
+            "along x {along_x}, along z {along_z}, want {want}"
+        );
+        assert_eq!(
+            step_length(&pl, size, [0.0, 0.0, 1.0], 0.25),
+            step_length(&pl, size, [1.0, 0.0, 0.0], 0.25)
+        );
     }
 
     #[test]

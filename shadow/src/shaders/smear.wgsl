@@ -110,8 +110,11 @@ fn base(@builtin(global_invocation_id) id: vec3<u32>) {
         if (r.lit && at < r.dist && inside(q)) {
             occ = textureSampleLevel(coverage_tex, linear_clamp, q, smear.a.w).r;
             if (smear.b.w == 1u) {
-                // absorption: coverage times the step's length in light-volume voxels
-                occ *= length(r.dir * step * vec3<f32>(smear.b.xyz));
+                // absorption: coverage times the step's world length, in widths of a
+                // light-volume voxel (x), so a medium absorbs alike along every axis
+                // although the voxels are deeper than wide
+                let width = volume.extent.x / f32(smear.b.x);
+                occ *= length(r.dir * step * volume.extent.xyz) / width;
             } else {
                 occ = max(occ - smear.c.x * at, 0.0);
             }
