@@ -63,10 +63,11 @@ pub struct ForwardParams {
     /// default, see [`AO_STRENGTH`]) turns AO off, and the forward pass then does not
     /// read the pyramid; 2 measured best on a sky-lit scene.
     pub ao_strength: f32,
-    /// How far the AO samples' direction is bent towards the sky (+y), added to the
-    /// normal. The talk adds 0.75 (`aoNormal.y += 0.75`) for a sky from above; the
-    /// reference's sky comes from every direction, and against it 0 measured better
-    /// (see [`AO_STRENGTH`]), so 0 is the default.
+    /// How far the AO samples' direction is bent towards the sky (+y): each step
+    /// rises `ao_bend` times its own world length, so every surface tilts by
+    /// atan(ao_bend). The talk adds 0.75 (`aoNormal.y += 0.75`) for a sky from above;
+    /// the reference's sky comes from every direction, and against it 0 measured
+    /// better in RMSE (see [`AO_STRENGTH`]), so 0 is the default.
     pub ao_bend: f32,
     /// Darken the sky ambient by the skylight volume ([`SKYLIGHT`]) as well: its value
     /// `skylight_offset` of its voxels off the surface along the normal. Default off
@@ -133,7 +134,7 @@ impl Params for ForwardParams {
 /// dim, AO at 2 raised the error against the reference slightly or left it (diorama
 /// FLIP 0.1701 -> 0.1704, cornell 0.0699 -> 0.0711 at 160x90); on a sky-lit diorama (no point
 /// lights, sky intensity 1) it lowered FLIP from 0.196 to 0.177 and RMSE from 0.086
-/// to 0.073 with `ao_bend` 0 (0.181 and 0.076 with the talk's 0.75) (README, "The
+/// to 0.073 with `ao_bend` 0 (0.177 and 0.077 with the talk's 0.75) (README, "The
 /// frame": "The AO snippet's step").
 pub const AO_STRENGTH: f32 = 0.0;
 

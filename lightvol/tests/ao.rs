@@ -118,7 +118,9 @@ fn ao_cpu(levels: &[Level], placement: &Placement, p: Vec3) -> f32 {
         levels[0].1[1] as f32,
         levels[0].1[2] as f32,
     );
-    let mut step = Vec3::new(0.0, BEND, 1.0) / dims;
+    // one voxel along the normal (+z), then bent up by BEND times its world length
+    let along = Vec3::Z * placement.extent / dims;
+    let mut step = (along + Vec3::Y * BEND * along.length()) / placement.extent;
     let mut uvw = (p - placement.origin) / placement.extent + step;
     let mut ao = 0.0;
     for lod in [0usize, 0, 1, 2] {
@@ -189,9 +191,10 @@ fn ao_matches_the_same_sums_on_the_cpu_and_darkens_under_a_shelf() {
         "too few pixels under the shelf ({n_near}) or away from it ({n_far})"
     );
     // under the shelf the four samples find it and AO saturates to black; far from
-    // it they find nothing (measured 0.000 and 0.993)
+    // it they find next to nothing (measured 0.000 and 0.977: the bent samples of the
+    // wall below the shelf rise towards it)
     assert!(
-        near <= 0.05 && far >= 0.98,
+        near <= 0.05 && far >= 0.95,
         "the shelf should darken the wall under it: {near} vs {far}"
     );
 }

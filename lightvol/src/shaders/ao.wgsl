@@ -15,6 +15,12 @@
 // x/y voxel's world length in every direction would leave the first samples of a
 // z-facing surface inside the trilinear footprint of its own voxel, and the surface
 // would occlude itself.
+//
+// The bend (`aoNormal.y += 0.75`) is taken in world space, relative to that step: the
+// step goes `bend` times its own world length up, so a surface facing any way is
+// pushed towards the sky by the same angle, atan(bend). (Added in y-voxels, it would
+// tilt an x-facing step by atan(0.75) but a z-facing one, 8.6 times longer, by a
+// ninth of that.)
 
 @group(1) @binding(0) var ao_tex: texture_3d<f32>;
 @group(1) @binding(1) var ao_sampler: sampler;
@@ -24,7 +30,8 @@ fn ao_visibility(world: vec3<f32>, n: vec3<f32>) -> f32 {
     let bend = fwd[1].y;
     let dims = vec3<f32>(textureDimensions(ao_tex, 0));
     let last = f32(textureNumLevels(ao_tex) - 1u);
-    var step = (n + vec3<f32>(0.0, bend, 0.0)) / dims;
+    let along = n * volume.extent.xyz / dims;
+    var step = (along + vec3<f32>(0.0, bend * length(along), 0.0)) / volume.extent.xyz;
     var uvw = world_to_uvw(volume, world) + step;
     var ao = 0.0;
     for (var i = 0; i < 4; i++) {
