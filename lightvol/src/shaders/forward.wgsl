@@ -67,7 +67,9 @@ fn shade(in: VsOut, front: bool) -> vec4<f32> {
     }
     let albedo = o.albedo_alpha.rgb;
     let colour = albedo * (diffuse + frame.sky.rgb * fwd[0].z * sky_visibility(in.world, n)) + o.emissive_specular.w * specular + o.emissive_specular.rgb;
-    return vec4<f32>(colour, o.albedo_alpha.a);
+    // RGBA16F saturates at 65504: past it the target would hold inf, and the fog's
+    // composite multiplies by transmittances that reach 0 (inf x 0 = NaN)
+    return vec4<f32>(min(colour, vec3<f32>(65504.0)), o.albedo_alpha.a);
 }
 
 // The opaque draw: the target's alpha is 1.
