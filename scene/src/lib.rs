@@ -76,6 +76,7 @@ pub use model::{
     Camera, Color, Material, Object, PointLight, Scene, Shape, Sky, Sun, Transform, VolumeSettings,
 };
 pub use tessellate::{Mesh, Vertex, DEFAULT_FLAT_THICKNESS, ROUND_SEGMENTS, SPHERE_RINGS};
+pub use validate::{MAX_CAMERA_COORDINATE, MAX_FOG_DENSITY, MAX_RADIANCE};
 
 /// The built-in scenes as `(name, RON source)` pairs; the first is the
 /// default. The sources are the files in `scene/scenes/`.

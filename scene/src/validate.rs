@@ -192,17 +192,34 @@ fn check_transform(prefix: &str, t: &Transform) -> Result {
     Ok(())
 }
 
-/// `colour * intensity` stays finite (each is checked on its own first): an
-/// infinite radiance would turn into NaN in any renderer.
+/// The largest radiance (`colour * intensity`, per channel) a light or the sky may
+/// have: the renderers add up lights' luminance-weighted directions in f32, which
+/// a few lights near f32's largest value (3.4e38) would take to infinity, and NaN.
+pub const MAX_RADIANCE: f32 = 1e30;
+
+/// The largest `fog_density` (per world unit): the fog node multiplies it by a
+/// foginess of up to 1000 and by distances, which must stay finite in f32.
+pub const MAX_FOG_DENSITY: f32 = 1e6;
+
+/// `colour * intensity` stays finite and at most [`MAX_RADIANCE`] (each is checked
+/// on its own first): an infinite radiance would turn into NaN in any renderer.
 fn radiance(field: &str, c: &[f32; 3], intensity: f32) -> Result {
-    if c.iter().all(|v| (v * intensity).is_finite()) {
-        Ok(())
-    } else {
-        Err(SceneError::invalid(
+    if !c.iter().all(|v| (v * intensity).is_finite()) {
+        return Err(SceneError::invalid(
             field,
             format!("colour {c:?} times intensity {intensity:e} overflows f32"),
-        ))
+        ));
     }
+    if c.iter().any(|v| v * intensity > MAX_RADIANCE) {
+        return Err(SceneError::invalid(
+            field,
+            format!(
+                "colour {c:?} times intensity {intensity:e} is more than {MAX_RADIANCE:e} \
+                 (sums of such lights overflow f32)"
+            ),
+        ));
+    }
+    Ok(())
 }
 
 fn check_material(prefix: &str, m: &Material) -> Result {
@@ -268,6 +285,16 @@ impl Scene {
             positive(&format!("lights[{i}].radius"), l.radius)?;
         }
         non_negative("fog_density", self.fog_density)?;
+        if self.fog_density > MAX_FOG_DENSITY {
+            return Err(SceneError::invalid(
+                "fog_density",
+                format!(
+                    "{:e} is more than {MAX_FOG_DENSITY:e} per unit (light is gone within \
+                     a millionth of a unit; the fog's products would overflow f32)",
+                    self.fog_density
+                ),
+            ));
+        }
         positive_n("volume.max_extent", &self.volume.max_extent)?;
         non_negative("volume.padding", self.volume.padding)?;
         if self.objects.is_empty() {
