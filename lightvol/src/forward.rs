@@ -69,12 +69,13 @@ pub struct ForwardParams {
     /// the reference's sky comes from every direction, and against it 0 measured
     /// better in RMSE (see [`AO_STRENGTH`]), so 0 is the default.
     pub ao_bend: f32,
-    /// Darken the sky ambient by the skylight volume ([`SKYLIGHT`]) as well: its value
-    /// `skylight_offset` of its voxels off the surface along the normal. Default off
+    /// Darken the sky ambient by the skylight volume ([`SKYLIGHT`]) as well: the mean
+    /// of its values off the surface along the normal (`skylight_samples` lookups,
+    /// the first `skylight_offset` of its voxels out). Default off
     /// (see the README: it helps a sky-lit scene, not the dimly sky-lit built-ins).
     pub skylight: bool,
-    /// Offset of the skylight lookup along the normal, in skylight-volume voxels.
-    /// Default 1.
+    /// Offset of the first skylight lookup along the normal, in skylight-volume
+    /// voxels (the others lie 3, 7 and 15 times as far). Default 1.
     pub skylight_offset: f32,
     /// How many lookups of the skylight volume are averaged (1 to 4), at 1, 3, 7
     /// and 15 times `skylight_offset` off the surface, the AO's spacing (the talk:
