@@ -178,20 +178,25 @@ pub fn run(
         (None, SimChoice::Gas) => Demo::new(SimKind::Gas)?,
     };
     std::fs::create_dir_all(out).map_err(|e| write_err(out, e))?;
-    // Every file is replaced whole (written beside it and renamed over it), the CSV
-    // after every frame, so a run that fails part way leaves complete files: this
-    // run's frames so far and their rows, and whatever an earlier run had beyond them.
+    // Every file is replaced whole (written beside it and renamed over it): the
+    // frames as they are made, the CSV once at the end, or where a frame fails, so a
+    // run that stops part way leaves complete files (this run's frames so far and
+    // their rows, and whatever an earlier run had beyond them).
     let csv_path = out.join("front.csv");
     let mut csv = format!("{}\n", FrameRecord::CSV_HEADER);
-    for frame in 0..frames {
+    let run = (0..frames).try_for_each(|frame| {
         let rec = demo.step_frame(dt)?;
         let rgba = voxlight_flip::plot_particles(demo.sim(), size[0], size[1])?;
         let path = out.join(format!("frame_{frame:04}.png"));
         crate::write_png(&path, &rgba, size[0] as u32, size[1] as u32, true)?;
         csv.push_str(&rec.csv_row());
         csv.push('\n');
-        crate::write_bytes(&csv_path, csv.as_bytes())?;
-    }
+        Ok::<(), Error>(())
+    });
+    let wrote = crate::write_bytes(&csv_path, csv.as_bytes());
+    // the frame's error first: it is why the run stopped
+    run?;
+    wrote?;
     // with --force into an earlier, longer run's directory: its frames past this
     // run's go, so none is left beside this one's
     crate::remove_earlier_outputs(out, |n| {

@@ -44,7 +44,7 @@ fn gpu_hdr(gpu: Gpu, scene: &Scene, settings: &[String]) -> (Vec<[f32; 3]>, Gpu)
 /// The talk's world-space AO and its sky sweep bring a sky-lit frame closer to the
 /// reference's exact sky visibility: `diorama` with its point lights removed and the
 /// sky at intensity 1. Measured at 160x90, against a flat sky ambient (FLIP 0.196, RMSE
-/// 0.086): `forward.ao_strength=2` gives 0.177 and 0.073, `forward.skylight=true`
+/// 0.086): `forward.ao_strength=2` gives 0.178 and 0.073, `forward.skylight=true`
 /// (two lookups, `sky.spread` 3) 0.099 and 0.026. Asserted: AO lowers both by at least
 /// 3%, the skylight volume by at least 40%.
 #[test]

@@ -298,7 +298,9 @@ impl CompiledGraph {
     /// Records, submits and waits for one frame; returns its timings. Nodes whose
     /// parameters changed since they were prepared are prepared again first; if
     /// that fails, the error comes back and the next frame tries again (set the
-    /// parameter back to recover).
+    /// parameter back to recover). After a refused [`CompiledGraph::set_param`] whose
+    /// old value could not be set back, every frame is an error: compile the graph
+    /// again.
     pub fn run(&mut self, gpu: &Gpu) -> Result<FrameTimings, GraphError> {
         if let Some(node) = &self.broken {
             return Err(GraphError::Frame {
@@ -415,7 +417,9 @@ impl CompiledGraph {
 
     /// Sets a parameter between frames. A parameter that would change the node's
     /// declaration (a size, say, or the mips it reads, so another allocation) is
-    /// refused, and the node keeps its old value: set it before compiling. So is a
+    /// refused, and the node gets its old value back: set it before compiling. (Where
+    /// the old value cannot be set back, the error says so and the graph runs no more
+    /// frames.) So is a
     /// key of a node culled at compile time, which does not run. A node whose parameters changed is prepared again before
     /// the next frame, so a parameter its pipelines or draw lists were built from
     /// takes effect too.

@@ -116,7 +116,8 @@ pub struct RecordCtx<'a> {
     pub device: &'a wgpu::Device,
     /// Queue, for per-frame uniform uploads (they land before this frame's commands).
     pub queue: &'a wgpu::Queue,
-    /// The frame's command encoder.
+    /// The node's own command encoder for this frame (one per node, so an error in
+    /// its commands names it; all go in one submit).
     pub encoder: &'a mut wgpu::CommandEncoder,
     /// The node's declared resources.
     pub res: Access<'a>,

@@ -20,8 +20,8 @@ pub struct FrameTimings {
     /// Per node, in execution order.
     pub nodes: Vec<NodeTiming>,
     /// GPU milliseconds from the first timed node's start to the last one's end
-    /// (the sum of the nodes' times); `None` without timestamp queries or when no
-    /// node recorded a timed pass.
+    /// (the sum of the nodes' times where the ticks only rise); `None` without
+    /// timestamp queries or when no node recorded a timed pass.
     pub gpu_ms: Option<f64>,
     /// Wall-clock milliseconds from submit to completion, as seen by the CPU.
     pub wall_ms: f64,

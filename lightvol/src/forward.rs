@@ -64,8 +64,9 @@ pub struct ForwardParams {
     /// read the pyramid; 2 measured best on a sky-lit scene.
     pub ao_strength: f32,
     /// How far the AO samples' direction is bent towards the sky (+y): each step
-    /// rises `ao_bend` times its own world length, so every surface tilts by
-    /// atan(ao_bend). The talk adds 0.75 (`aoNormal.y += 0.75`) for a sky from above;
+    /// rises `ao_bend` times its own world length, so a step along a horizontal
+    /// normal tilts by atan(ao_bend) whichever way it faces (one along a floor's
+    /// normal lengthens, one along a ceiling's shortens). The talk adds 0.75 (`aoNormal.y += 0.75`) for a sky from above;
     /// the reference's sky comes from every direction, and against it 0 measured
     /// better in RMSE (see [`AO_STRENGTH`]), so 0 is the default.
     pub ao_bend: f32,
@@ -134,7 +135,7 @@ impl Params for ForwardParams {
 /// Default [`ForwardParams::ao_strength`]: off. On the built-in scenes, whose sky is
 /// dim, AO at 2 raised the error against the reference slightly or left it (diorama
 /// FLIP 0.1701 -> 0.1704, cornell 0.0699 -> 0.0711 at 160x90); on a sky-lit diorama (no point
-/// lights, sky intensity 1) it lowered FLIP from 0.196 to 0.177 and RMSE from 0.086
+/// lights, sky intensity 1) it lowered FLIP from 0.196 to 0.178 and RMSE from 0.086
 /// to 0.073 with `ao_bend` 0 (0.177 and 0.077 with the talk's 0.75) (README, "The
 /// frame": "The AO snippet's step").
 pub const AO_STRENGTH: f32 = 0.0;

@@ -44,7 +44,8 @@ const MAX_PASSES: u32 = 10;
 pub enum Combine {
     /// The largest coverage on the ray: `saturate(1 - strength * max)`.
     Max,
-    /// Coverage as absorption: `exp(-strength * sum(coverage * step in voxels))`.
+    /// Coverage as absorption: `exp(-strength * sum(coverage * step))`, each step its
+    /// world length in light-voxel widths ([`step_length`]).
     Absorb,
 }
 

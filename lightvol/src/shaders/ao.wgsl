@@ -17,10 +17,11 @@
 // would occlude itself.
 //
 // The bend (`aoNormal.y += 0.75`) is taken in world space, relative to that step: the
-// step goes `bend` times its own world length up, so a surface facing any way is
-// pushed towards the sky by the same angle, atan(bend). (Added in y-voxels, it would
-// tilt an x-facing step by atan(0.75) but a z-facing one, 8.6 times longer, by a
-// ninth of that.)
+// step goes `bend` times its own world length up, so a step along any horizontal
+// normal is pushed towards the sky by the same angle, atan(bend) (one along a floor's
+// normal lengthens, one along a ceiling's shortens). Added in y-voxels, it would tilt
+// an x-facing step by atan(0.75) but a z-facing one, 8.6 times longer, by a ninth of
+// that.
 
 @group(1) @binding(0) var ao_tex: texture_3d<f32>;
 @group(1) @binding(1) var ao_sampler: sampler;
