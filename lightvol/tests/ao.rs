@@ -9,12 +9,12 @@
 
 mod common;
 
-use common::{eye_ray, trilinear};
+use common::trilinear;
 use glam::Vec3;
 use voxlight_graph::{texel::decode_f16, Gpu, Graph};
 use voxlight_lightvol::{ForwardNode, SplatNode, HDR};
 use voxlight_pyramid::{PyramidNode, PYRAMID};
-use voxlight_scene::{Object, Scene};
+use voxlight_scene::Scene;
 use voxlight_voxel::{Placement, SceneNode, VoxelizeNode};
 
 const W: u32 = 160;
@@ -24,31 +24,8 @@ const SKY: f32 = 1.0;
 const BEND: f32 = 0.75;
 const STRENGTH: f32 = 2.0;
 
-/// A box of the wall's material: grey, no specular.
-fn boxed(size: [f32; 3], at: [f32; 3]) -> Object {
-    let mut o = common::boxed(size, at);
-    o.material.albedo = [ALBEDO; 3];
-    o.material.specular = 0.0;
-    o
-}
-
-/// A wall (front face z = 0) filling the view, with a shelf standing 3 out of it
-/// (x from -4 to 0, y from 1 to 1.5).
 fn scene() -> Scene {
-    let mut s = Scene {
-        objects: vec![
-            boxed([24.0, 14.0, 1.0], [0.0, 0.0, -0.5]),
-            boxed([4.0, 0.5, 3.0], [-2.0, 1.25, 1.5]),
-        ],
-        lights: vec![],
-        ..Default::default()
-    };
-    s.sky.colour = [1.0; 3];
-    s.sky.intensity = SKY;
-    s.camera.position = [0.0, 0.0, 12.0];
-    s.camera.target = [0.0, 0.0, 0.0];
-    s.validate().unwrap_or_else(|e| panic!("{e}"));
-    s
+    common::wall_with_shelf(ALBEDO, SKY)
 }
 
 /// One pyramid level read back: texels (x fastest) and size.
@@ -133,12 +110,6 @@ fn ao_cpu(levels: &[Level], placement: &Placement, p: Vec3) -> f32 {
     (1.0 - ao * STRENGTH).clamp(0.0, 1.0)
 }
 
-/// Where the eye ray of pixel (x, y) meets the wall's plane z = 0.
-fn wall_point(s: &Scene, x: u32, y: u32) -> Vec3 {
-    let (eye, d) = eye_ray(s, [W, H], x, y);
-    eye + d * (-eye.z / d.z)
-}
-
 #[test]
 fn ao_matches_the_same_sums_on_the_cpu_and_darkens_under_a_shelf() {
     let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
@@ -151,9 +122,9 @@ fn ao_matches_the_same_sums_on_the_cpu_and_darkens_under_a_shelf() {
     let (mut n_near, mut n_far) = (0usize, 0usize);
     for y in (4..H - 4).step_by(3) {
         for x in (4..W - 4).step_by(3) {
-            let p = wall_point(&s, x, y);
             // wall pixels only: not on the shelf or behind its silhouette
-            if p.x > -5.5 && p.x < 0.2 && p.y > 0.95 && p.y < 2.1 {
+            let (p, on_wall) = common::wall_point(&s, [W, H], x, y);
+            if !on_wall {
                 continue;
             }
             let i = ((y * W + x) * 4) as usize;

@@ -9,41 +9,21 @@
 
 mod common;
 
-use common::{eye_ray, trilinear};
+use common::trilinear;
 use glam::Vec3;
 use voxlight_graph::{texel::decode_f16, Gpu, Graph};
 use voxlight_lightvol::{ForwardNode, SplatNode, HDR, SKYLIGHT};
 use voxlight_pyramid::PyramidNode;
-use voxlight_scene::{Object, Scene};
+use voxlight_scene::Scene;
 use voxlight_voxel::{Placement, SceneNode, VoxelizeNode};
 
 const W: u32 = 160;
 const H: u32 = 90;
 const ALBEDO: f32 = 0.8;
 
-fn boxed(size: [f32; 3], at: [f32; 3]) -> Object {
-    let mut o = common::boxed(size, at);
-    o.material.albedo = [ALBEDO; 3];
-    o.material.specular = 0.0;
-    o
-}
-
-/// A wall (front face z = 0) filling the view, a shelf 3 deep standing out of it.
+/// The wall and shelf of `tests/ao.rs`, under a sky of 1.
 fn scene() -> Scene {
-    let mut s = Scene {
-        objects: vec![
-            boxed([24.0, 14.0, 1.0], [0.0, 0.0, -0.5]),
-            boxed([4.0, 0.5, 3.0], [-2.0, 1.25, 1.5]),
-        ],
-        lights: vec![],
-        ..Default::default()
-    };
-    s.sky.colour = [1.0; 3];
-    s.sky.intensity = 1.0;
-    s.camera.position = [0.0, 0.0, 12.0];
-    s.camera.target = [0.0, 0.0, 0.0];
-    s.validate().unwrap_or_else(|e| panic!("{e}"));
-    s
+    common::wall_with_shelf(ALBEDO, 1.0)
 }
 
 /// The HDR image, the skylight volume (channel 0) with its size, and the placement.
@@ -129,10 +109,9 @@ fn skylight_lookups_match_the_same_means_on_the_cpu() {
         let (mut lo, mut hi) = (f32::MAX, f32::MIN);
         for y in (4..H - 4).step_by(3) {
             for x in (4..W - 4).step_by(3) {
-                let (eye, d) = eye_ray(&s, [W, H], x, y);
-                let p = eye + d * (-eye.z / d.z);
                 // wall pixels only: not on the shelf or behind its silhouette
-                if p.x > -5.5 && p.x < 0.2 && p.y > 0.95 && p.y < 2.1 {
+                let (p, on_wall) = common::wall_point(&s, [W, H], x, y);
+                if !on_wall {
                     continue;
                 }
                 let i = ((y * W + x) * 4) as usize;

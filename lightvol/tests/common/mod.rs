@@ -39,3 +39,39 @@ pub fn boxed(size: [f32; 3], at: [f32; 3]) -> Object {
 pub fn trilinear(data: &[f32], size: [u32; 3], channels: usize, ch: usize, uvw: Vec3) -> f32 {
     voxlight_pyramid::trilinear_cpu(data, size, channels, ch, uvw.to_array())
 }
+
+/// A wall (front face z = 0) filling the view of a camera 12 in front of it, with a
+/// shelf standing 3 out of it (x from -4 to 0, y from 1 to 1.5), both grey (`albedo`,
+/// no specular), lit by a white sky of intensity `sky` alone.
+pub fn wall_with_shelf(albedo: f32, sky: f32) -> Scene {
+    let grey = |size, at| {
+        let mut o = boxed(size, at);
+        o.material.albedo = [albedo; 3];
+        o.material.specular = 0.0;
+        o
+    };
+    let mut s = Scene {
+        objects: vec![
+            grey([24.0, 14.0, 1.0], [0.0, 0.0, -0.5]),
+            grey([4.0, 0.5, 3.0], [-2.0, 1.25, 1.5]),
+        ],
+        lights: vec![],
+        ..Default::default()
+    };
+    s.sky.colour = [1.0; 3];
+    s.sky.intensity = sky;
+    s.camera.position = [0.0, 0.0, 12.0];
+    s.camera.target = [0.0, 0.0, 0.0];
+    s.validate().unwrap_or_else(|e| panic!("{e}"));
+    s
+}
+
+/// Where the eye ray of pixel (x, y) of a `size` image meets the plane z = 0 (the
+/// wall of [`wall_with_shelf`]), and whether that point is on the wall as the eye
+/// sees it: not on the shelf or behind its silhouette.
+pub fn wall_point(scene: &Scene, size: [u32; 2], x: u32, y: u32) -> (Vec3, bool) {
+    let (eye, d) = eye_ray(scene, size, x, y);
+    let p = eye + d * (-eye.z / d.z);
+    let hidden = p.x > -5.5 && p.x < 0.2 && p.y > 0.95 && p.y < 2.1;
+    (p, !hidden)
+}
