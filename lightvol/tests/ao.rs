@@ -11,11 +11,11 @@ mod common;
 
 use common::trilinear;
 use glam::Vec3;
-use voxlight_graph::{texel::decode_f16, Gpu, Graph};
-use voxlight_lightvol::{ForwardNode, SplatNode, HDR};
-use voxlight_pyramid::{PyramidNode, PYRAMID};
+use voxlight_graph::{texel::decode_f16, Gpu};
+use voxlight_lightvol::HDR;
+use voxlight_pyramid::PYRAMID;
 use voxlight_scene::Scene;
-use voxlight_voxel::{Placement, SceneNode, VoxelizeNode};
+use voxlight_voxel::Placement;
 
 const W: u32 = 160;
 const H: u32 = 90;
@@ -34,38 +34,14 @@ type Level = (Vec<f32>, [u32; 3]);
 /// scene -> voxelize -> pyramid; unshadowed splat -> forward, at a 160x88 coverage.
 /// Returns the HDR image, the pyramid's levels and the volume placement.
 fn run(gpu: &Gpu, s: &Scene, strength: f32) -> (Vec<f32>, Vec<Level>, Placement) {
-    let mut g = Graph::new();
-    g.add(SceneNode::new(s, W as f32 / H as f32).unwrap())
-        .unwrap();
-    g.add(VoxelizeNode::new(s)).unwrap();
-    g.add(PyramidNode::new()).unwrap();
-    g.add(SplatNode::unshadowed()).unwrap();
-    g.add(ForwardNode::new(W, H)).unwrap();
     let strength = strength.to_string();
-    // R32F coverage needs FLOAT32_FILTERABLE; the renderer's fallback otherwise
-    if !gpu
-        .features
-        .contains(voxlight_graph::wgpu::Features::FLOAT32_FILTERABLE)
-    {
-        g.set_param("pyramid.format", "rgba16float").unwrap();
-    }
-    for (k, v) in [
-        ("voxelize.width", "160"),
-        ("voxelize.height", "88"),
+    let settings = [
         ("forward.ao_strength", strength.as_str()),
         ("forward.ao_bend", "0.75"),
-    ] {
-        g.set_param(k, v).unwrap_or_else(|e| panic!("{e}"));
-    }
-    let params = serde_json::from_value(g.params()["voxelize"].clone()).unwrap();
-    let placement = VoxelizeNode::new(s)
-        .with_params(params)
-        .unwrap()
-        .placement();
+    ];
     let outputs = [HDR.name(), PYRAMID.name()];
-    let base = g.plan(&outputs).unwrap().sizes[PYRAMID.name()];
-    let mut cg = g.compile(gpu, &outputs).unwrap_or_else(|e| panic!("{e}"));
-    cg.run(gpu).unwrap();
+    let (cg, placement, sizes) = common::run_sky_lit(gpu, s, [W, H], false, &settings, &outputs);
+    let base = sizes[PYRAMID.name()];
     let hdr = decode_f16(&cg.read_texture(gpu, HDR, 0).unwrap());
     let levels = (0..3)
         .map(|m| {

@@ -11,11 +11,10 @@ mod common;
 
 use common::trilinear;
 use glam::Vec3;
-use voxlight_graph::{texel::decode_f16, Gpu, Graph};
-use voxlight_lightvol::{ForwardNode, SplatNode, HDR, SKYLIGHT};
-use voxlight_pyramid::PyramidNode;
+use voxlight_graph::{texel::decode_f16, Gpu};
+use voxlight_lightvol::{HDR, SKYLIGHT};
 use voxlight_scene::Scene;
-use voxlight_voxel::{Placement, SceneNode, VoxelizeNode};
+use voxlight_voxel::Placement;
 
 const W: u32 = 160;
 const H: u32 = 90;
@@ -33,39 +32,15 @@ fn run(
     samples: u32,
     offset: f32,
 ) -> (Vec<f32>, (Vec<f32>, [u32; 3]), Placement) {
-    let mut g = Graph::new();
-    g.add(SceneNode::new(s, W as f32 / H as f32).unwrap())
-        .unwrap();
-    g.add(VoxelizeNode::new(s)).unwrap();
-    g.add(PyramidNode::new()).unwrap();
-    g.add(SplatNode::unshadowed()).unwrap();
-    g.add(voxlight_shadow::SkyNode::new()).unwrap();
-    g.add(ForwardNode::new(W, H)).unwrap();
-    if !gpu
-        .features
-        .contains(voxlight_graph::wgpu::Features::FLOAT32_FILTERABLE)
-    {
-        g.set_param("pyramid.format", "rgba16float").unwrap();
-    }
     let (samples, offset) = (samples.to_string(), offset.to_string());
-    for (k, v) in [
-        ("voxelize.width", "160"),
-        ("voxelize.height", "88"),
+    let settings = [
         ("forward.skylight", "true"),
         ("forward.skylight_samples", samples.as_str()),
         ("forward.skylight_offset", offset.as_str()),
-    ] {
-        g.set_param(k, v).unwrap_or_else(|e| panic!("{e}"));
-    }
-    let params = serde_json::from_value(g.params()["voxelize"].clone()).unwrap();
-    let placement = VoxelizeNode::new(s)
-        .with_params(params)
-        .unwrap()
-        .placement();
+    ];
     let outputs = [HDR.name(), SKYLIGHT.name()];
-    let size = g.plan(&outputs).unwrap().sizes[SKYLIGHT.name()];
-    let mut cg = g.compile(gpu, &outputs).unwrap_or_else(|e| panic!("{e}"));
-    cg.run(gpu).unwrap();
+    let (cg, placement, sizes) = common::run_sky_lit(gpu, s, [W, H], true, &settings, &outputs);
+    let size = sizes[SKYLIGHT.name()];
     let hdr = decode_f16(&cg.read_texture(gpu, HDR, 0).unwrap());
     let sky: Vec<f32> = decode_f16(&cg.read_texture(gpu, SKYLIGHT, 0).unwrap())
         .chunks_exact(4)

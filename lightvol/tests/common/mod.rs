@@ -3,8 +3,12 @@
 #![allow(dead_code)]
 
 use glam::{Mat4, Vec3, Vec4};
+use voxlight_graph::{CompiledGraph, Gpu, Graph};
+use voxlight_lightvol::{ForwardNode, SplatNode};
+use voxlight_pyramid::PyramidNode;
 use voxlight_scene::{Object, Scene, Shape, Transform};
 use voxlight_voxel::gpu::frame;
+use voxlight_voxel::{Placement, SceneNode, VoxelizeNode};
 
 /// The eye and the unit direction of the eye ray through the centre of pixel (x, y)
 /// of a `size` image of `scene` (the camera the frame uniform holds).
@@ -74,4 +78,54 @@ pub fn wall_point(scene: &Scene, size: [u32; 2], x: u32, y: u32) -> (Vec3, bool)
     let p = eye + d * (-eye.z / d.z);
     let hidden = p.x > -5.5 && p.x < 0.2 && p.y > 0.95 && p.y < 2.1;
     (p, !hidden)
+}
+
+/// scene -> voxelize -> pyramid -> unshadowed splat (-> sky sweep, with `sky`) ->
+/// forward at `size`, the coverage 160x88, with `settings` applied, compiled for
+/// `outputs` and run once. Returns the graph, the volume placement and the plan's
+/// texture sizes.
+pub fn run_sky_lit(
+    gpu: &Gpu,
+    s: &Scene,
+    size: [u32; 2],
+    sky: bool,
+    settings: &[(&str, &str)],
+    outputs: &[&'static str],
+) -> (
+    CompiledGraph,
+    Placement,
+    std::collections::HashMap<&'static str, [u32; 3]>,
+) {
+    let mut g = Graph::new();
+    g.add(SceneNode::new(s, size[0] as f32 / size[1] as f32).unwrap())
+        .unwrap();
+    g.add(VoxelizeNode::new(s)).unwrap();
+    g.add(PyramidNode::new()).unwrap();
+    g.add(SplatNode::unshadowed()).unwrap();
+    if sky {
+        g.add(voxlight_shadow::SkyNode::new()).unwrap();
+    }
+    g.add(ForwardNode::new(size[0], size[1])).unwrap();
+    // R32F coverage needs FLOAT32_FILTERABLE; the renderer's fallback otherwise
+    if !gpu
+        .features
+        .contains(voxlight_graph::wgpu::Features::FLOAT32_FILTERABLE)
+    {
+        g.set_param("pyramid.format", "rgba16float").unwrap();
+    }
+    for (k, v) in [("voxelize.width", "160"), ("voxelize.height", "88")]
+        .iter()
+        .chain(settings)
+    {
+        g.set_param(k, v).unwrap_or_else(|e| panic!("{e}"));
+    }
+    let params = serde_json::from_value(g.params()["voxelize"].clone()).unwrap();
+    let placement = VoxelizeNode::new(s)
+        .with_params(params)
+        .unwrap()
+        .placement();
+    let sizes = g.plan(outputs).unwrap().sizes;
+    let mut cg = g.compile(gpu, outputs).unwrap_or_else(|e| panic!("{e}"));
+    cg.run(gpu).unwrap();
+    (cg, placement, sizes)
 }
