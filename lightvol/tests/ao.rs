@@ -96,36 +96,25 @@ fn ao_matches_the_same_sums_on_the_cpu_and_darkens_under_a_shelf() {
     // the least-darkened pixel under the shelf, the most-darkened one far from it
     let (mut near, mut far) = (0.0f32, f32::MAX);
     let (mut n_near, mut n_far) = (0usize, 0usize);
-    for y in (4..H - 4).step_by(3) {
-        for x in (4..W - 4).step_by(3) {
-            // wall pixels only: not on the shelf or behind its silhouette
-            let (p, on_wall) = common::wall_point(&s, [W, H], x, y);
-            if !on_wall {
-                continue;
-            }
-            let i = ((y * W + x) * 4) as usize;
-            let gpu_ao = hdr[i] / (ALBEDO * SKY);
-            let want = ao_cpu(&levels, &placement, p);
-            let err = (gpu_ao - want).abs();
-            worst = worst.max(err);
-            checked += 1;
-            assert!(
-                err <= 0.01,
-                "pixel ({x}, {y}) at {p}: GPU AO {gpu_ao} != CPU {want}"
-            );
-            // with AO off, the wall gets the whole sky
-            assert!(
-                (flat[i] / (ALBEDO * SKY) - 1.0).abs() < 2e-3,
-                "flat {}",
-                flat[i]
-            );
-            if p.x > -3.5 && p.x < -0.5 && p.y > 0.2 && p.y < 0.8 {
-                near = near.max(gpu_ao);
-                n_near += 1;
-            } else if (p.x + 2.0).abs() > 6.0 || p.y < -2.0 {
-                far = far.min(gpu_ao);
-                n_far += 1;
-            }
+    for (p, i) in common::wall_pixels(&s, [W, H]) {
+        let gpu_ao = hdr[i] / (ALBEDO * SKY);
+        let want = ao_cpu(&levels, &placement, p);
+        let err = (gpu_ao - want).abs();
+        worst = worst.max(err);
+        checked += 1;
+        assert!(err <= 0.01, "wall point {p}: GPU AO {gpu_ao} != CPU {want}");
+        // with AO off, the wall gets the whole sky
+        assert!(
+            (flat[i] / (ALBEDO * SKY) - 1.0).abs() < 2e-3,
+            "flat {}",
+            flat[i]
+        );
+        if p.x > -3.5 && p.x < -0.5 && p.y > 0.2 && p.y < 0.8 {
+            near = near.max(gpu_ao);
+            n_near += 1;
+        } else if (p.x + 2.0).abs() > 6.0 || p.y < -2.0 {
+            far = far.min(gpu_ao);
+            n_far += 1;
         }
     }
     println!(

@@ -82,25 +82,17 @@ fn skylight_lookups_match_the_same_means_on_the_cpu() {
         let (hdr, sky, placement) = run(&gpu, &s, samples, offset);
         let (mut worst, mut checked) = (0.0f32, 0);
         let (mut lo, mut hi) = (f32::MAX, f32::MIN);
-        for y in (4..H - 4).step_by(3) {
-            for x in (4..W - 4).step_by(3) {
-                // wall pixels only: not on the shelf or behind its silhouette
-                let (p, on_wall) = common::wall_point(&s, [W, H], x, y);
-                if !on_wall {
-                    continue;
-                }
-                let i = ((y * W + x) * 4) as usize;
-                let got = hdr[i] / ALBEDO;
-                let want = skylight_cpu(&sky, &placement, p, samples, offset);
-                let err = (got - want).abs();
-                worst = worst.max(err);
-                (lo, hi) = (lo.min(want), hi.max(want));
-                checked += 1;
-                assert!(
-                    err <= 0.01,
-                    "{samples} lookups, offset {offset}: pixel ({x}, {y}) at {p}: GPU {got} != CPU {want}"
-                );
-            }
+        for (p, i) in common::wall_pixels(&s, [W, H]) {
+            let got = hdr[i] / ALBEDO;
+            let want = skylight_cpu(&sky, &placement, p, samples, offset);
+            let err = (got - want).abs();
+            worst = worst.max(err);
+            (lo, hi) = (lo.min(want), hi.max(want));
+            checked += 1;
+            assert!(
+                err <= 0.01,
+                "{samples} lookups, offset {offset}: wall point {p}: GPU {got} != CPU {want}"
+            );
         }
         println!(
             "skylight, {samples} lookups at offset {offset}: {checked} wall pixels within {worst:.2e} of the CPU means, which range {lo:.3} to {hi:.3}"

@@ -70,14 +70,24 @@ pub fn wall_with_shelf(albedo: f32, sky: f32) -> Scene {
     s
 }
 
-/// Where the eye ray of pixel (x, y) of a `size` image meets the plane z = 0 (the
-/// wall of [`wall_with_shelf`]), and whether that point is on the wall as the eye
-/// sees it: not on the shelf or behind its silhouette.
-pub fn wall_point(scene: &Scene, size: [u32; 2], x: u32, y: u32) -> (Vec3, bool) {
-    let (eye, d) = eye_ray(scene, size, x, y);
-    let p = eye + d * (-eye.z / d.z);
-    let hidden = p.x > -5.5 && p.x < 0.2 && p.y > 0.95 && p.y < 2.1;
-    (p, !hidden)
+/// The pixels the tests of [`wall_with_shelf`] sample in a `size` image (every third,
+/// 4 from the edges) that see the wall itself, not the shelf or the wall behind its
+/// silhouette: each with the point where its eye ray meets the wall (z = 0) and the
+/// index of its first channel in an RGBA image.
+pub fn wall_pixels(scene: &Scene, size: [u32; 2]) -> Vec<(Vec3, usize)> {
+    let [w, h] = size;
+    let mut out = Vec::new();
+    for y in (4..h - 4).step_by(3) {
+        for x in (4..w - 4).step_by(3) {
+            let (eye, d) = eye_ray(scene, size, x, y);
+            let p = eye + d * (-eye.z / d.z);
+            let hidden = p.x > -5.5 && p.x < 0.2 && p.y > 0.95 && p.y < 2.1;
+            if !hidden {
+                out.push((p, ((y * w + x) * 4) as usize));
+            }
+        }
+    }
+    out
 }
 
 /// scene -> voxelize -> pyramid -> unshadowed splat (-> sky sweep, with `sky`) ->
