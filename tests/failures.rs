@@ -80,3 +80,144 @@ fn duelling_lights_merge_into_one_highlight() {
         "the frame separates the lights by {got} px of the reference's {want}"
     );
 }
+
+/// A floor under a point light, seen from the front and above, with `objects`
+/// (RON object entries) on it.
+fn stage(objects: &str) -> Scene {
+    let ron = format!(
+        r#"(
+    camera: (position: (0.0, 3.0, 9.0), target: (0.0, 0.0, 0.0), fov: 40.0),
+    sky: (colour: (1.0, 1.0, 1.0), intensity: 0.0),
+    lights: [
+        (position: (3.0, 1.8, 1.5), colour: (1.0, 1.0, 1.0), intensity: 3.0, radius: 10.0),
+    ],
+    objects: [
+        (name: "floor", shape: Box(size: (10.0, 0.2, 8.0)), transform: (translation: (0.0, -0.1, 0.0))),
+        {objects}
+    ],
+)"#
+    );
+    Scene::from_ron(&ron, None).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The frame's linear HDR pixels (RGB).
+fn frame(gpu: Gpu, scene: &Scene) -> (Vec<[f32; 3]>, Gpu) {
+    let g = voxlight::standard_graph(scene, W, H).unwrap();
+    let mut r = voxlight::Renderer::new(gpu, g, [W, H]).unwrap();
+    r.frame().unwrap();
+    let px = r
+        .read_hdr()
+        .unwrap()
+        .chunks_exact(4)
+        .map(|p| [p[0], p[1], p[2]])
+        .collect();
+    (px, r.into_gpu())
+}
+
+fn truth(scene: &Scene) -> Vec<[f32; 3]> {
+    let mut st = Settings::new(W, H);
+    st.terms = Terms {
+        fog: false,
+        ..Terms::ALL
+    };
+    reference::render(scene, &st, None)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .pixels
+}
+
+/// How an occluder `object` shades the floor: over the pixels the reference puts in
+/// its shadow (below half their light without it), the mean fraction of the light the
+/// frame takes away there (1 = as dark as the reference's hard shadow; the talk's
+/// strength 0.75 keeps a quarter of the light behind any occluder). `extra` objects
+/// are in both scenes.
+fn shading(gpu: Gpu, object: &str, extra: &str) -> (f32, Gpu) {
+    let without = stage(extra);
+    let with = stage(&format!("{object}\n{extra}"));
+    let (t0, t1) = (truth(&without), truth(&with));
+    let (f0, gpu) = frame(gpu, &without);
+    let (f1, gpu) = frame(gpu, &with);
+    let lum = |p: &[f32; 3]| p[0] + p[1] + p[2];
+    let (mut dark, mut n_shadow) = (0.0f32, 0usize);
+    for i in 0..t0.len() {
+        // floor pixels lit well enough to measure, in both images
+        if lum(&t0[i]) < 0.05 || lum(&f0[i]) < 0.05 {
+            continue;
+        }
+        let (rt, rf) = (lum(&t1[i]) / lum(&t0[i]), lum(&f1[i]) / lum(&f0[i]));
+        if rt < 0.5 {
+            dark += 1.0 - rf.min(1.0);
+            n_shadow += 1;
+        }
+    }
+    assert!(n_shadow > 10, "{n_shadow} shadow pixels");
+    (dark / n_shadow as f32, gpu)
+}
+
+/// Five posts 0.2 wide (in x), 1.2 tall and 0.6 deep, side by side in depth and
+/// staggered in x (so their edges fall at different places in the voxels), whose
+/// shadows the light at the side throws across the floor.
+fn posts() -> String {
+    (0..5)
+        .map(|k| {
+            format!(
+                r#"(shape: Box(size: (0.2, 1.2, 0.6)), transform: (translation: ({x}, 0.6, {z}))),"#,
+                x = -0.6 + 0.37 * k as f32,
+                z = -2.4 + 1.2 * k as f32
+            )
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// "Super lo-res if the scene gets large": the volume is fitted to the scene, so two
+/// specks far off screen (at x = +-30, y = +-14) stretch its voxels 4 times in x and 12
+/// in y, up to `max_extent`, and the posts' shadows, a voxel or two wide at the normal
+/// size, blur away. The reference's shadows are the same in both scenes.
+#[test]
+fn a_scene_grown_large_blurs_small_shadows_away() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let specks = r#"(shape: Box(size: (0.1, 0.1, 0.1)), transform: (translation: (-30.0, 14.0, -3.0))),
+        (shape: Box(size: (0.1, 0.1, 0.1)), transform: (translation: (30.0, -14.0, 3.0))),"#;
+    let extent = |extra: &str| {
+        let p = voxlight::voxel::VoxelizeNode::new(&stage(extra)).placement();
+        p.extent
+    };
+    let (small, large) = (extent(""), extent(specks));
+    let (normal, gpu) = shading(gpu, &posts(), "");
+    let (grown, _) = shading(gpu, &posts(), specks);
+    println!(
+        "posts' shadows: {normal:.3} of the reference's in a volume {small:?} wide, {grown:.3} in one {large:?} wide"
+    );
+    assert!(
+        large.x > 3.5 * small.x && large.y > 10.0 * small.y,
+        "{small} {large}"
+    );
+    // measured 0.384 and 0.296
+    assert!(
+        grown < 0.85 * normal,
+        "the large scene's shadows ({grown}) should be weaker than the normal one's ({normal})"
+    );
+}
+
+/// Orientation: the coverage is taken in slices along the view, each as deep as a
+/// sixteenth of the volume (0.83 here), so a wall 0.1 thick facing the camera fills
+/// an eighth of a slice and casts almost no shadow, while the same wall turned 60
+/// degrees spans several slices and casts a strong one; the reference's shadow is
+/// hard at every angle. (voxlight's form of the talk's "aliasing at oblique angles".)
+#[test]
+fn a_thin_wall_casts_a_shadow_only_when_turned_from_the_view() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let wall = |yaw: f32| {
+        format!(
+            r#"(shape: Box(size: (3.0, 1.2, 0.1)), transform: (translation: (0.0, 0.6, 0.5), rotation: (0.0, {yaw}, 0.0))),"#
+        )
+    };
+    let (facing, gpu) = shading(gpu, &wall(0.0), "");
+    let (turned, _) = shading(gpu, &wall(60.0), "");
+    println!(
+        "a wall 0.1 thick: its shadow {facing:.3} of the reference's facing the camera, {turned:.3} turned 60 degrees"
+    );
+    // measured 0.071 and 0.647
+    assert!(facing < 0.2, "the wall facing the camera shades {facing}");
+    assert!(turned > 0.4, "the turned wall shades only {turned}");
+}
