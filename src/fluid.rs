@@ -15,6 +15,11 @@ pub enum SimChoice {
     Water,
     /// A buoyant plume from a hot source.
     Gas,
+    /// Both at once, as LBP2 ran them ("run a 2nd version of the fluid sim in
+    /// 'water' mode in parallel with the 'gas' mode sim"): the dam break and the
+    /// plume, each on its own grid, stepped side by side on two threads and plotted
+    /// side by side, water on the left.
+    Both,
 }
 
 fn write_err(path: &Path, e: impl std::fmt::Display) -> Error {
@@ -111,10 +116,11 @@ pub fn scene_pour(scene: &Scene) -> Result<Sim, Error> {
     Ok(sim)
 }
 
-/// Simulates `frames` frames of `dt` seconds (the dam break or gas plume,
+/// Simulates `frames` frames of `dt` seconds (the dam break, the gas plume or both,
 /// or with `scene` water poured onto it, see [`scene_pour`]) and writes `frame_NNNN.png` (an
-/// orthographic particle plot) per frame and `front.csv` to `out`. `out` must be empty
-/// or absent unless `force`.
+/// orthographic particle plot) per frame and `front.csv` to `out` (with
+/// [`SimChoice::Both`], `front.csv` for the water and `gas.csv` for the gas, and the
+/// two plots side by side in each frame). `out` must be empty or absent unless `force`.
 pub fn run(
     sim_kind: SimChoice,
     scene: Option<&Scene>,
@@ -144,6 +150,12 @@ pub fn run(
             });
         }
     }
+    if sim_kind == SimChoice::Both && size[0] < 2 {
+        return Err(Error::Arg {
+            name: "--width",
+            reason: "must be at least 2 with --sim both (two plots side by side)".into(),
+        });
+    }
     if out.exists() && !out.is_dir() {
         return Err(Error::Arg {
             name: "--out",
@@ -160,40 +172,78 @@ pub fn run(
         return Err(Error::Arg {
             name: "--out",
             reason: format!(
-                "{} is not empty; pass --force to write into it (replacing front.csv and \
-                 frame_NNNN.png, and removing an earlier run's frames beyond this run's)",
+                "{} is not empty; pass --force to write into it (replacing front.csv, gas.csv \
+                 and frame_NNNN.png, and removing an earlier run's frames beyond this run's)",
                 out.display()
             ),
         });
     }
-    let mut demo = match (scene, sim_kind) {
-        (Some(scene), SimChoice::Water) => Demo::from_sim(scene_pour(scene)?),
-        (Some(_), SimChoice::Gas) => {
+    // each sim with the CSV its rows go to
+    let mut demos: Vec<(Demo, &str)> = match (scene, sim_kind) {
+        (Some(scene), SimChoice::Water) => vec![(Demo::from_sim(scene_pour(scene)?), "front.csv")],
+        (Some(_), _) => {
             return Err(Error::Arg {
                 name: "--scene",
                 reason: "pours water; use it with --sim water".into(),
             })
         }
-        (None, SimChoice::Water) => Demo::new(SimKind::Water)?,
-        (None, SimChoice::Gas) => Demo::new(SimKind::Gas)?,
+        (None, SimChoice::Water) => vec![(Demo::new(SimKind::Water)?, "front.csv")],
+        (None, SimChoice::Gas) => vec![(Demo::new(SimKind::Gas)?, "front.csv")],
+        (None, SimChoice::Both) => vec![
+            (Demo::new(SimKind::Water)?, "front.csv"),
+            (Demo::new(SimKind::Gas)?, "gas.csv"),
+        ],
     };
     std::fs::create_dir_all(out).map_err(|e| write_err(out, e))?;
     // Every file is replaced whole (written beside it and renamed over it): the
-    // frames as they are made, the CSV once at the end, or where a frame fails, so a
+    // frames as they are made, the CSVs once at the end, or where a frame fails, so a
     // run that stops part way leaves complete files (this run's frames so far and
     // their rows, and whatever an earlier run had beyond them).
-    let csv_path = out.join("front.csv");
-    let mut csv = format!("{}\n", FrameRecord::CSV_HEADER);
+    let mut csvs: Vec<String> = demos
+        .iter()
+        .map(|_| format!("{}\n", FrameRecord::CSV_HEADER))
+        .collect();
+    // the plots side by side: the first sim gets the left half (rounded down)
+    let widths: Vec<usize> = match demos.len() {
+        1 => vec![size[0]],
+        _ => vec![size[0] / 2, size[0] - size[0] / 2],
+    };
     let run = (0..frames).try_for_each(|frame| {
-        let rec = demo.step_frame(dt)?;
-        let rgba = voxlight_flip::plot_particles(demo.sim(), size[0], size[1])?;
+        // every sim steps on a thread of its own (each spreads its stages over the
+        // rayon pool)
+        let records = std::thread::scope(|s| {
+            let steps: Vec<_> = demos
+                .iter_mut()
+                .map(|(demo, _)| s.spawn(move || demo.step_frame(dt)))
+                .collect();
+            steps
+                .into_iter()
+                .map(|h| h.join().expect("a sim's thread panicked"))
+                .collect::<Result<Vec<_>, _>>()
+        })?;
+        let mut rgba = vec![0u8; size[0] * size[1] * 4];
+        let mut x0 = 0;
+        for ((demo, _), &w) in demos.iter().zip(&widths) {
+            let plot = voxlight_flip::plot_particles(demo.sim(), w, size[1])?;
+            for y in 0..size[1] {
+                let dst = (y * size[0] + x0) * 4;
+                rgba[dst..dst + w * 4].copy_from_slice(&plot[y * w * 4..(y + 1) * w * 4]);
+            }
+            x0 += w;
+        }
         let path = out.join(format!("frame_{frame:04}.png"));
         crate::write_png(&path, &rgba, size[0] as u32, size[1] as u32, true)?;
-        csv.push_str(&rec.csv_row());
-        csv.push('\n');
+        for (csv, rec) in csvs.iter_mut().zip(&records) {
+            csv.push_str(&rec.csv_row());
+            csv.push('\n');
+        }
         Ok::<(), Error>(())
     });
-    let wrote = crate::write_bytes(&csv_path, csv.as_bytes());
+    let mut wrote = Ok(());
+    for ((_, name), csv) in demos.iter().zip(&csvs) {
+        let w = crate::write_bytes(&out.join(name), csv.as_bytes());
+        wrote = wrote.and(w);
+    }
     // the frame's error first: it is why the run stopped
     run?;
     wrote?;

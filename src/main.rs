@@ -163,8 +163,8 @@ enum Command {
         /// Output directory (must be empty or absent unless --force).
         #[arg(long)]
         out: PathBuf,
-        /// Write into a non-empty directory: replaces front.csv and frame_NNNN.png,
-        /// and removes an earlier run's frames beyond this run's.
+        /// Write into a non-empty directory: replaces front.csv, gas.csv and
+        /// frame_NNNN.png, and removes an earlier run's frames beyond this run's.
         #[arg(short, long)]
         force: bool,
     },
@@ -191,6 +191,8 @@ enum SimArg {
     Water,
     /// A buoyant plume from a hot source (gas type).
     Gas,
+    /// Both side by side, stepped in parallel, as LBP2 ran them (gas rows in gas.csv).
+    Both,
 }
 
 #[derive(Args, Clone)]
@@ -555,6 +557,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             let kind = match sim {
                 SimArg::Water => voxlight::fluid::SimChoice::Water,
                 SimArg::Gas => voxlight::fluid::SimChoice::Gas,
+                SimArg::Both => voxlight::fluid::SimChoice::Both,
             };
             let scene = scene.as_deref().map(Scene::open).transpose()?;
             voxlight::fluid::run(
@@ -566,7 +569,12 @@ fn run(cli: Cli) -> Result<(), Error> {
                 &out,
                 force,
             )?;
-            say!("wrote {frames} frames and front.csv to {}", out.display());
+            let csvs = if kind == voxlight::fluid::SimChoice::Both {
+                "front.csv and gas.csv"
+            } else {
+                "front.csv"
+            };
+            say!("wrote {frames} frames and {csvs} to {}", out.display());
         }
         Command::FlipBench {
             steps,

@@ -454,6 +454,68 @@ fn fluid_writes_frames_and_csv_and_refuses_a_non_empty_directory() {
 }
 
 #[test]
+fn fluid_runs_both_sims_side_by_side_as_each_runs_alone() {
+    let run = |sim: &str, width: &str, name: &str| {
+        let dir = tmp(name);
+        let _ = std::fs::remove_dir_all(&dir);
+        let (ok, out, err) = voxlight(&[
+            "fluid",
+            "--sim",
+            sim,
+            "--frames",
+            "2",
+            "--width",
+            width,
+            "--height",
+            "32",
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        assert!(ok, "{err}");
+        (dir, out)
+    };
+    let (both, said) = run("both", "64", "fluid-both");
+    assert!(said.contains("front.csv and gas.csv"), "{said}");
+    let (water, _) = run("water", "32", "fluid-both-water");
+    let (gas, _) = run("gas", "32", "fluid-both-gas");
+    let img = |dir: &std::path::Path| image::open(dir.join("frame_0001.png")).unwrap().to_rgba8();
+    let (b, w, g) = (img(&both), img(&water), img(&gas));
+    assert_eq!(b.dimensions(), (64, 32));
+    // the sims are independent: each half is the plot of that sim run alone
+    for y in 0..32 {
+        for x in 0..32 {
+            assert_eq!(
+                b.get_pixel(x, y),
+                w.get_pixel(x, y),
+                "water half at ({x}, {y})"
+            );
+            assert_eq!(
+                b.get_pixel(x + 32, y),
+                g.get_pixel(x, y),
+                "gas half at ({x}, {y})"
+            );
+        }
+    }
+    let read = |p: std::path::PathBuf| std::fs::read_to_string(p).unwrap();
+    assert_eq!(read(both.join("front.csv")), read(water.join("front.csv")));
+    assert_eq!(read(both.join("gas.csv")), read(gas.join("front.csv")));
+    // two plots need two pixels
+    let (ok, _, err) = voxlight(&[
+        "fluid",
+        "--sim",
+        "both",
+        "--width",
+        "1",
+        "--out",
+        tmp("fluid-both-1").to_str().unwrap(),
+    ]);
+    assert!(
+        !ok && err.contains("--width") && err.contains("--sim both"),
+        "{err}"
+    );
+}
+
+#[test]
 fn fluid_runs_the_gas_sim_and_its_csv_has_no_front() {
     let dir = tmp("fluid-gas");
     let _ = std::fs::remove_dir_all(&dir);
