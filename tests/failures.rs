@@ -29,17 +29,6 @@ const DUEL: &str = r#"(
     ],
 )"#;
 
-fn gpu_hdr(gpu: Gpu, scene: &Scene) -> Vec<[f32; 3]> {
-    let g = voxlight::standard_graph(scene, W, H).unwrap();
-    let mut r = voxlight::Renderer::new(gpu, g, [W, H]).unwrap();
-    r.frame().unwrap();
-    r.read_hdr()
-        .unwrap()
-        .chunks_exact(4)
-        .map(|p| [p[0], p[1], p[2]])
-        .collect()
-}
-
 /// The x (pixels) of the centroid of channel `c`'s light over the image, and the total.
 fn centroid(img: &[[f32; 3]], c: usize) -> (f32, f32) {
     let (mut sum, mut sx) = (0.0f64, 0.0f64);
@@ -55,7 +44,7 @@ fn centroid(img: &[[f32; 3]], c: usize) -> (f32, f32) {
 fn duelling_lights_merge_into_one_highlight() {
     let scene = Scene::from_ron(DUEL, None).unwrap_or_else(|e| panic!("{e}"));
     let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
-    let frame = gpu_hdr(gpu, &scene);
+    let (frame, _) = hdr_frame(gpu, &scene);
     let mut settings = Settings::new(W, H);
     settings.terms = Terms {
         fog: false,
@@ -101,7 +90,7 @@ fn stage(objects: &str) -> Scene {
 }
 
 /// The frame's linear HDR pixels (RGB).
-fn frame(gpu: Gpu, scene: &Scene) -> (Vec<[f32; 3]>, Gpu) {
+fn hdr_frame(gpu: Gpu, scene: &Scene) -> (Vec<[f32; 3]>, Gpu) {
     let g = voxlight::standard_graph(scene, W, H).unwrap();
     let mut r = voxlight::Renderer::new(gpu, g, [W, H]).unwrap();
     r.frame().unwrap();
@@ -134,8 +123,8 @@ fn shading(gpu: Gpu, object: &str, extra: &str) -> (f32, Gpu) {
     let without = stage(extra);
     let with = stage(&format!("{object}\n{extra}"));
     let (t0, t1) = (truth(&without), truth(&with));
-    let (f0, gpu) = frame(gpu, &without);
-    let (f1, gpu) = frame(gpu, &with);
+    let (f0, gpu) = hdr_frame(gpu, &without);
+    let (f1, gpu) = hdr_frame(gpu, &with);
     let lum = |p: &[f32; 3]| p[0] + p[1] + p[2];
     let (mut dark, mut n_shadow) = (0.0f32, 0usize);
     for i in 0..t0.len() {
