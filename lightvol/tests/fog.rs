@@ -79,11 +79,7 @@ fn run_with(gpu: &Gpu, scene: &Scene, foginess: &str, extra: &[(&str, &str)]) ->
     {
         g.set_param(k, v).unwrap_or_else(|e| panic!("{e}"));
     }
-    let params = serde_json::from_value(g.params()["voxelize"].clone()).unwrap();
-    let placement = VoxelizeNode::new(scene)
-        .with_params(params)
-        .unwrap()
-        .placement();
+    let placement = common::placement(&g, scene);
     let outputs = [FOGGED.name(), HDR.name()];
     let plan = g.plan(&outputs).unwrap();
     let (scatter_size, volume_size) = (plan.sizes[SCATTER.name()], plan.sizes[SH0.name()]);

@@ -65,11 +65,7 @@ fn forward_shading_matches_the_formula_over_the_volumes() {
     ] {
         g.set_param(k, v).unwrap_or_else(|e| panic!("{e}"));
     }
-    let params = serde_json::from_value(g.params()["voxelize"].clone()).unwrap();
-    let placement = VoxelizeNode::new(&s)
-        .with_params(params)
-        .unwrap()
-        .placement();
+    let placement = common::placement(&g, &s);
     let fwd = g.params()["forward"].clone();
     let (power, offset) = (
         fwd["specular_power"].as_f64().unwrap() as f32,

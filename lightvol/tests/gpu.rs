@@ -2,6 +2,8 @@
 //! lights in one frame against the CPU splat, and a light exactly on a voxel centre
 //! (where normalising the zero vector toward it gave NaN).
 
+mod common;
+
 use glam::Vec3;
 use voxlight_graph::{texel::decode_f16, Gpu, Graph};
 use voxlight_lightvol::{splat_cpu, voxel_centre, SplatNode, SH0, SH1};
@@ -43,11 +45,7 @@ fn splat(gpu: &Gpu, scene: &Scene) -> (Vec<f32>, Vec<f32>, voxlight_voxel::Place
     g.add(SplatNode::unshadowed()).unwrap();
     g.set_param("voxelize.width", "64").unwrap();
     g.set_param("voxelize.height", "36").unwrap();
-    let params = serde_json::from_value(g.params()["voxelize"].clone()).unwrap();
-    let placement = VoxelizeNode::new(scene)
-        .with_params(params)
-        .unwrap()
-        .placement();
+    let placement = common::placement(&g, scene);
     let plan = g.plan(&[SH0.name(), SH1.name()]).unwrap();
     assert_eq!(plan.sizes["sh0"], [32, 18, 8]);
     let mut cg = g

@@ -129,13 +129,19 @@ pub fn run_sky_lit(
     {
         g.set_param(k, v).unwrap_or_else(|e| panic!("{e}"));
     }
-    let params = serde_json::from_value(g.params()["voxelize"].clone()).unwrap();
-    let placement = VoxelizeNode::new(s)
-        .with_params(params)
-        .unwrap()
-        .placement();
+    let placement = placement(&g, s);
     let sizes = g.plan(outputs).unwrap().sizes;
     let mut cg = g.compile(gpu, outputs).unwrap_or_else(|e| panic!("{e}"));
     cg.run(gpu).unwrap();
     (cg, placement, sizes)
+}
+
+/// The volume placement the `voxelize` node of `g` (with its parameters as set) makes
+/// for `scene`.
+pub fn placement(g: &Graph, scene: &Scene) -> Placement {
+    let params = serde_json::from_value(g.params()["voxelize"].clone()).unwrap();
+    VoxelizeNode::new(scene)
+        .with_params(params)
+        .unwrap()
+        .placement()
 }
