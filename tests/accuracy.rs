@@ -170,6 +170,73 @@ fn fog_pass_brings_a_foggy_frame_to_the_reference() {
     );
 }
 
+/// Custom falloffs end to end: `diorama` (eight lights) and `cornell` (one) with
+/// every light's falloff switched from the default linear to `Smooth` and to a
+/// `Curve` of knots. The change a curve makes to the frame must follow the change it
+/// makes to the reference: the RMS of the two changes' difference at most half the
+/// RMS of the reference's change (a splat that ignored the curve would score 1), and
+/// the mean changes within a quarter of each other. Measured at 160x90: ratios 0.38
+/// and 0.36 on diorama, 0.16 and 0.36 on cornell; mean changes within 16%.
+#[test]
+fn custom_falloffs_change_the_frame_as_they_change_the_reference() {
+    use voxlight::scene::Falloff;
+    let mut gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let grey = |a: &[f32; 3], b: &[f32; 3]| (a[0] + a[1] + a[2] - b[0] - b[1] - b[2]) as f64 / 3.0;
+    let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    for name in ["diorama", "cornell"] {
+        let linear = Scene::builtin(name).unwrap();
+        let (linear_frame, g) = gpu_hdr(gpu, &linear, &[]);
+        gpu = g;
+        let linear_truth = reference::render(&linear, &Settings::new(W, H), None)
+            .unwrap_or_else(|e| panic!("{e}"));
+        for falloff in [
+            Falloff::Smooth,
+            Falloff::Curve(vec![1.0, 0.95, 0.8, 0.5, 0.2, 0.05, 0.0]),
+        ] {
+            let mut scene = linear.clone();
+            for l in &mut scene.lights {
+                l.falloff = falloff.clone();
+            }
+            scene.validate().unwrap_or_else(|e| panic!("{e}"));
+            let truth = reference::render(&scene, &Settings::new(W, H), None)
+                .unwrap_or_else(|e| panic!("{e}"));
+            let (frame, g) = gpu_hdr(gpu, &scene, &[]);
+            gpu = g;
+            let d_truth: Vec<f64> = (truth.pixels.iter().zip(&linear_truth.pixels))
+                .map(|(a, b)| grey(a, b))
+                .collect();
+            let d_frame: Vec<f64> = frame
+                .iter()
+                .zip(&linear_frame)
+                .map(|(a, b)| grey(a, b))
+                .collect();
+            let miss: Vec<f64> = d_truth.iter().zip(&d_frame).map(|(a, b)| a - b).collect();
+            let ratio = rms(&miss) / rms(&d_truth);
+            let (mt, mf) = (mean(&d_truth), mean(&d_frame));
+            let m = metrics::compare(&truth, &frame, 1.0).unwrap();
+            println!(
+                "{name}, {falloff:?}: change RMS {:.4} in the reference, {:.4} in the frame, \
+                 missed {:.4} (ratio {ratio:.3}); mean change {mt:+.4} and {mf:+.4}; \
+                 FLIP {:.4}, RMSE {:.4} against its reference",
+                rms(&d_truth),
+                rms(&d_frame),
+                rms(&miss),
+                m.flip_mean,
+                m.rmse
+            );
+            assert!(
+                ratio <= 0.5,
+                "{name}, {falloff:?}: the frame's change misses {ratio:.3} of the reference's"
+            );
+            assert!(
+                (mf - mt).abs() <= 0.25 * mt.abs(),
+                "{name}, {falloff:?}: mean change {mf} in the frame, {mt} in the reference"
+            );
+        }
+    }
+}
+
 #[test]
 fn default_settings_stay_within_recorded_error() {
     let mut gpu = Some(Gpu::new().unwrap_or_else(|e| panic!("{e}")));

@@ -9,7 +9,7 @@ use voxlight_graph::{
     TextureDesc, TextureNeeds, TextureSlot,
 };
 use voxlight_voxel::gpu::LightGpu;
-use voxlight_voxel::slots::{COVERAGE_MRT, FRAME, LIGHTS, PLACEMENT};
+use voxlight_voxel::slots::{COVERAGE_MRT, FALLOFF, FRAME, LIGHTS, PLACEMENT};
 use voxlight_voxel::Placement;
 
 /// RGB light intensity with falloff and visibility, fp16 3D (talk: "'SH0' colour intensity").
@@ -35,7 +35,8 @@ pub fn splat_source(visibility: &dyn Visibility) -> String {
 /// `voxlight_voxel::SUN_REACH`, 1000, far past the volume), `light` the index into the light buffer. It may read the
 /// `vis_params` uniform ([`Visibility::uniform`]) and the splat's group-0 bindings
 /// (`volume`, `frame`, `lights`; the smear also reads `sh0_out`'s size), and must
-/// not reuse the splat's names (`main`, `LUMA`, `UNSHADOWED`, `sh0_out`, `sh1_out`). What it
+/// not reuse the splat's names (`main`, `LUMA`, `UNSHADOWED`, `sh0_out`, `sh1_out`,
+/// `falloff_knots`, `light_falloff`). What it
 /// binds at `@group(1)` comes from [`Visibility::prepare`]: by default the texture of
 /// the slot [`Visibility::reads`] names, as
 /// `@group(1) @binding(0) var coverage_tex: texture_3d<f32>` with
@@ -211,7 +212,8 @@ impl Node for SplatNode {
         use wgpu::{BufferUsages as B, TextureUsages as T};
         d.read(PLACEMENT, B::UNIFORM)
             .read(FRAME, B::UNIFORM)
-            .read(LIGHTS, B::STORAGE);
+            .read(LIGHTS, B::STORAGE)
+            .read(FALLOFF, B::STORAGE);
         if let Some(slot) = self.visibility.reads() {
             // the coverage pyramid: R32F, or RGBA16F where R32F cannot be filtered
             d.read_texture(slot, T::TEXTURE_BINDING, self.visibility.needs());
@@ -236,6 +238,7 @@ impl Node for SplatNode {
                 layout::storage_texture(3, S::COMPUTE, f16, D::D3),
                 layout::storage_texture(4, S::COMPUTE, f16, D::D3),
                 layout::uniform(5, S::COMPUTE),
+                layout::storage_read(6, S::COMPUTE),
             ],
         });
         let s = ctx.res.texture(SH0)?.size();
@@ -269,6 +272,7 @@ impl Node for SplatNode {
                 wgpu::BindingResource::TextureView(sh0_view),
                 wgpu::BindingResource::TextureView(sh1_view),
                 vis_uniform.as_entire_binding(),
+                ctx.res.buffer(FALLOFF)?.as_entire_binding(),
             ]),
         });
         let mut groups = vec![g0];
@@ -348,11 +352,17 @@ pub fn volume_desc(scale: f32) -> TextureDesc {
     }
 }
 
-/// CPU version of the splat at world point `p`: returns (SH0 rgb, SH1 xyzw) given a
+/// CPU version of the splat at world point `p`: returns (SH0 rgb, SH1 xyzw) given
+/// the falloff buffer's `knots` (`voxlight_voxel::gpu::falloff_knots`) and a
 /// visibility function `vis(light_index) -> [0, 1]`. SH1 blends in the same mean taken
 /// without visibility at 1e-4 of its weight, so that where every light's visibility is
 /// 0 it still points at the lights; SH0 saturates at 65504, the largest RGBA16F value.
-pub fn splat_cpu(lights: &[LightGpu], p: Vec3, vis: impl Fn(usize) -> f32) -> ([f32; 3], [f32; 4]) {
+pub fn splat_cpu(
+    lights: &[LightGpu],
+    knots: &[f32],
+    p: Vec3,
+    vis: impl Fn(usize) -> f32,
+) -> ([f32; 3], [f32; 4]) {
     let luma = Vec3::new(0.2126, 0.7152, 0.0722);
     let (mut sh0, mut dir, mut wsum, mut fsum) = (Vec3::ZERO, Vec3::ZERO, 0.0f32, 0.0f32);
     let (mut dir_u, mut wsum_u, mut fsum_u) = (Vec3::ZERO, 0.0f32, 0.0f32);
@@ -362,8 +372,7 @@ pub fn splat_cpu(lights: &[LightGpu], p: Vec3, vis: impl Fn(usize) -> f32) -> ([
             (1.0, lp.normalize())
         } else {
             let d = lp - p;
-            let f = (1.0 - d.length() / l.position_radius[3]).clamp(0.0, 1.0);
-            (f, d.normalize_or_zero())
+            (l.falloff_at(knots, d.length()), d.normalize_or_zero())
         };
         if falloff <= 0.0 {
             continue;

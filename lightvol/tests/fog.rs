@@ -180,6 +180,7 @@ fn point_light_march_matches_the_same_sums_on_the_cpu() {
         colour: [1.0, 0.6, 0.3],
         intensity: 3.0,
         radius: 6.0,
+        falloff: Default::default(),
     }];
     // no blur, so the march target holds each pixel's own jittered sum
     let r = run_with(

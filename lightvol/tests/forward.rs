@@ -37,6 +37,7 @@ fn scene() -> Scene {
             colour: [1.0, 0.9, 0.7],
             intensity: 2.0,
             radius: 5.0,
+            falloff: Default::default(),
         }],
         ..Default::default()
     };

@@ -1,5 +1,5 @@
-//! GPU tests of the splat: one unoccluded light against the analytic SH0/SH1, 1024
-//! lights in one frame against the CPU splat, and a light exactly on a voxel centre
+//! GPU tests of the splat: one unoccluded light against the analytic SH0/SH1 (for
+//! each falloff curve), 1024 lights in one frame against the CPU splat, and a light exactly on a voxel centre
 //! (where normalising the zero vector toward it gave NaN).
 
 mod common;
@@ -7,7 +7,7 @@ mod common;
 use glam::Vec3;
 use voxlight_graph::{texel::decode_f16, Gpu, Graph};
 use voxlight_lightvol::{splat_cpu, voxel_centre, SplatNode, SH0, SH1};
-use voxlight_scene::{Object, PointLight, Scene, Shape, Transform};
+use voxlight_scene::{Falloff, Object, PointLight, Scene, Shape, Transform};
 use voxlight_voxel::{gpu, SceneNode, VoxelizeNode};
 
 fn scene_with(lights: Vec<PointLight>) -> Scene {
@@ -63,16 +63,28 @@ fn close(a: f32, b: f32) -> bool {
 }
 
 #[test]
-fn one_light_matches_analytic_sh() {
+fn one_light_matches_analytic_sh_for_every_falloff() {
     let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    for falloff in [
+        Falloff::Linear,
+        Falloff::Smooth,
+        // not monotonic, and a step at the radius: the knots are read as given
+        Falloff::Curve(vec![1.0, 0.2, 0.6, 0.3, 0.1]),
+    ] {
+        one_light(&gpu, falloff);
+    }
+}
+
+fn one_light(gpu: &Gpu, falloff: Falloff) {
     let light = PointLight {
         position: [0.3, 0.7, 0.2],
         colour: [1.0, 0.5, 0.25],
         intensity: 2.0,
         radius: 3.0,
+        falloff,
     };
-    let scene = scene_with(vec![light]);
-    let (sh0, sh1, placement, size) = splat(&gpu, &scene);
+    let scene = scene_with(vec![light.clone()]);
+    let (sh0, sh1, placement, size) = splat(gpu, &scene);
     let lp = Vec3::from(light.position);
     let (mut lit, mut checked) = (0, 0);
     for z in 0..size[2] {
@@ -80,7 +92,7 @@ fn one_light_matches_analytic_sh() {
             for x in 0..size[0] {
                 let p = voxel_centre(&placement, size, [x, y, z]);
                 let d = lp - p;
-                let f = (1.0 - d.length() / light.radius).clamp(0.0, 1.0);
+                let f = light.falloff(d.length());
                 let dir = d.normalize();
                 let want0 = light.colour.map(|c| c * light.intensity * f);
                 let want1 = [dir.x * f, dir.y * f, dir.z * f, f];
@@ -88,7 +100,8 @@ fn one_light_matches_analytic_sh() {
                 for c in 0..3 {
                     assert!(
                         close(sh0[i * 4 + c], want0[c]),
-                        "sh0 at {p}: {:?} vs {want0:?}",
+                        "{:?}: sh0 at {p}: {:?} vs {want0:?}",
+                        light.falloff,
                         &sh0[i * 4..i * 4 + 3]
                     );
                 }
@@ -96,7 +109,8 @@ fn one_light_matches_analytic_sh() {
                     for c in 0..4 {
                         assert!(
                             close(sh1[i * 4 + c], want1[c]),
-                            "sh1 at {p}: {:?} vs {want1:?}",
+                            "{:?}: sh1 at {p}: {:?} vs {want1:?}",
+                            light.falloff,
                             &sh1[i * 4..i * 4 + 4]
                         );
                     }
@@ -106,7 +120,10 @@ fn one_light_matches_analytic_sh() {
             }
         }
     }
-    println!("{checked} voxels checked, {lit} inside the light's radius");
+    println!(
+        "{:?}: {checked} voxels checked, {lit} inside the light's radius",
+        light.falloff
+    );
     assert!(lit > 200 && lit < checked, "{lit} of {checked}");
 }
 
@@ -118,24 +135,36 @@ fn a_thousand_lights_in_one_frame() {
         seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
         lo + (hi - lo) * ((seed >> 8) as f32 / (1u32 << 24) as f32)
     };
+    // every third light of each falloff; the curves of 2 to 17 random knots
     let lights: Vec<PointLight> = (0..1024)
-        .map(|_| PointLight {
+        .map(|i| PointLight {
             position: [rnd(-4.0, 4.0), rnd(-2.0, 2.0), rnd(-2.0, 2.0)],
             colour: [rnd(0.0, 1.0), rnd(0.0, 1.0), rnd(0.0, 1.0)],
             intensity: rnd(0.01, 0.05),
             radius: rnd(0.5, 2.0),
+            falloff: match i % 3 {
+                0 => Falloff::Linear,
+                1 => Falloff::Smooth,
+                _ => Falloff::Curve(
+                    (0..2 + (rnd(0.0, 16.0) as usize))
+                        .map(|_| rnd(0.0, 1.0))
+                        .collect(),
+                ),
+            },
         })
         .collect();
     let scene = scene_with(lights);
     let gpu_lights = gpu::lights(&scene);
+    let knots = gpu::falloff_knots(&scene);
     assert_eq!(gpu_lights.len(), 1024);
+    assert!(knots.len() > 341 * 2, "{} knots", knots.len());
     let (sh0, sh1, placement, size) = splat(&device, &scene);
     let mut max_rel = 0.0f32;
     for z in 0..size[2] {
         for y in 0..size[1] {
             for x in 0..size[0] {
                 let p = voxel_centre(&placement, size, [x, y, z]);
-                let (w0, w1) = splat_cpu(&gpu_lights, p, |_| 1.0);
+                let (w0, w1) = splat_cpu(&gpu_lights, &knots, p, |_| 1.0);
                 let i = ((z * size[1] + y) * size[0] + x) as usize;
                 for c in 0..3 {
                     let rel = (sh0[i * 4 + c] - w0[c]).abs() / w0[c].abs().max(1e-2);
@@ -168,12 +197,13 @@ fn a_light_on_a_voxel_centre_splats_finite_values() {
         colour: [1.0, 0.8, 0.6],
         intensity: 1.0,
         radius: 2.0,
+        falloff: Default::default(),
     }]);
     let (sh0, sh1, placement2, _) = splat(&device, &scene);
     assert_eq!(placement, placement2);
     let gpu_lights = gpu::lights(&scene);
     let i = ((at[2] * size[1] + at[1]) * size[0] + at[0]) as usize;
-    let (w0, w1) = splat_cpu(&gpu_lights, centre, |_| 1.0);
+    let (w0, w1) = splat_cpu(&gpu_lights, &gpu::falloff_knots(&scene), centre, |_| 1.0);
     println!(
         "light on voxel {at:?}: GPU sh0 {:?} sh1 {:?}, CPU {w0:?} {w1:?}",
         &sh0[i * 4..i * 4 + 3],
@@ -203,6 +233,7 @@ fn a_light_brighter_than_half_floats_saturates_sh0_instead_of_overflowing() {
         colour: [1.0, 0.5, 0.25],
         intensity: 1e6,
         radius: 3.0,
+        falloff: Default::default(),
     }]);
     let (sh0, sh1, _, _) = splat(&device, &scene);
     let top = sh0.iter().cloned().fold(0.0f32, f32::max);

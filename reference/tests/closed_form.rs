@@ -52,27 +52,44 @@ fn floor_point(scene: &Scene, img: &Image, x: u32, y: u32) -> Option<(Vec3, Vec3
 const PLANE_LIGHT: &str = r#"(
     camera: (position: (0, 8, 0), target: (0, 0, 0), up: (0, 0, -1), fov: 60),
     sky: (intensity: 0),
-    lights: [(position: (0.3, 2, -0.2), colour: (1, 0.5, 0.25), intensity: 2, radius: 6)],
+    lights: [(position: (0.3, 2, -0.2), colour: (1, 0.5, 0.25), intensity: 2, radius: 6,
+              falloff: FALLOFF)],
     objects: [(shape: Box(size: (40, 1, 40)), transform: (translation: (0, -0.5, 0)),
                material: (albedo: (ALBEDO, ALBEDO, ALBEDO), specular: SPEC))],
 )"#;
 
-fn plane_light(albedo: f32, spec: f32) -> Scene {
+fn plane_light(albedo: f32, spec: f32, falloff: &str) -> Scene {
     scene(
         &PLANE_LIGHT
             .replace("ALBEDO", &albedo.to_string())
-            .replace("SPEC", &spec.to_string()),
+            .replace("SPEC", &spec.to_string())
+            .replace("FALLOFF", falloff),
     )
 }
 
 /// (a) A point light at height h over a plane: the shading value
-/// `c f² (albedo cos + spec (N·H)^22)` at every visible floor point.
+/// `c f² (albedo cos + spec (N·H)^22)` at every visible floor point, for the
+/// linear falloff `f = 1 - x` (`x = d / radius`), the smooth `(1 - x^2)^2` and
+/// a curve of knots (1, 0.5, 0.4, 0) at x = 0, 1/3, 2/3, 1.
 #[test]
 fn point_light_over_plane() {
-    for (albedo, spec) in [(1.0f32, 0.0f32), (0.5, 1.0)] {
-        let sc = plane_light(albedo, spec);
+    let curve = |x: f32| -> f32 {
+        let k = [1.0f32, 0.5, 0.4, 0.0];
+        let t = x * 3.0;
+        let i = (t.floor() as usize).min(2);
+        k[i] + (k[i + 1] - k[i]) * (t - i as f32)
+    };
+    type Curve<'a> = &'a dyn Fn(f32) -> f32;
+    let cases: [(f32, f32, &str, Curve); 4] = [
+        (1.0, 0.0, "Linear", &|x| 1.0 - x),
+        (0.5, 1.0, "Linear", &|x| 1.0 - x),
+        (1.0, 0.0, "Smooth", &|x| (1.0 - x * x).powi(2)),
+        (0.5, 1.0, "Curve([1, 0.5, 0.4, 0])", &curve),
+    ];
+    for (albedo, spec, falloff, curve) in cases {
+        let sc = plane_light(albedo, spec, falloff);
         let img = render(&sc, &settings(24, 16, Terms::DIRECT), None).unwrap();
-        let light = sc.lights[0];
+        let light = sc.lights[0].clone();
         let lp = Vec3::from(light.position);
         let c = Vec3::from(light.colour) * light.intensity;
         let mut worst = 0.0f32;
@@ -84,7 +101,8 @@ fn point_light_over_plane() {
                 let dist = to.length();
                 let l = to / dist;
                 let cos = l.y;
-                let f = (1.0 - dist / light.radius).clamp(0.0, 1.0);
+                let u = dist / light.radius;
+                let f = if u < 1.0 { curve(u) } else { 0.0 };
                 let h = (l - d).normalize();
                 let lobe = h.y.max(0.0).powf(22.0);
                 let expect = c * f * f * (albedo * cos + spec * lobe);
@@ -107,7 +125,7 @@ fn point_light_over_plane() {
             }
         }
         println!(
-            "plane + point light (albedo {albedo}, specular {spec}): {checked} pixels, worst relative error {worst:.2e}"
+            "plane + point light (albedo {albedo}, specular {spec}, {falloff}): {checked} pixels, worst relative error {worst:.2e}"
         );
         assert!(checked > 100);
         assert!(worst < 0.01, "worst relative error {worst}");
@@ -325,7 +343,7 @@ fn fog_single_scattering() {
         ..settings(24, 16, Terms::FOG)
     };
     let img = render(&sc, &st, None).unwrap();
-    let light = sc.lights[0];
+    let light = sc.lights[0].clone();
     let lp = Vec3::from(light.position).as_dvec3();
     let sigma = sc.fog_density as f64;
     let c = light.colour[0] as f64 * light.intensity as f64;
@@ -783,7 +801,7 @@ fn a_transparent_block_on_a_floor_shows_the_lit_floor() {
     );
     let st = settings(12, 12, Terms::ALL);
     let img = render(&sc, &st, None).unwrap();
-    let light = sc.lights[0];
+    let light = sc.lights[0].clone();
     let lp = Vec3::from(light.position);
     let (mut n, mut worst) = (0, 0.0f32);
     for y in 0..st.height {

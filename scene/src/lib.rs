@@ -73,7 +73,8 @@ use std::path::Path;
 pub use aabb::Aabb;
 pub use error::SceneError;
 pub use model::{
-    Camera, Color, Material, Object, PointLight, Scene, Shape, Sky, Sun, Transform, VolumeSettings,
+    falloff_curve, falloff_linear, falloff_smooth, Camera, Color, Falloff, Material, Object,
+    PointLight, Scene, Shape, Sky, Sun, Transform, VolumeSettings, MAX_FALLOFF_KNOTS,
 };
 pub use tessellate::{Mesh, Vertex, DEFAULT_FLAT_THICKNESS, ROUND_SEGMENTS, SPHERE_RINGS};
 pub use validate::{MAX_CAMERA_COORDINATE, MAX_FOG_DENSITY, MAX_RADIANCE};

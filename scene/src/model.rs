@@ -191,7 +191,7 @@ impl Sun {
 }
 
 /// A point light with a finite range.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PointLight {
     /// World-space position.
@@ -202,20 +202,95 @@ pub struct PointLight {
     /// Multiplier (`>= 0`). Default 1.
     #[serde(default = "one")]
     pub intensity: f32,
-    /// Distance at which the linear `(1 - d / radius)` falloff reaches zero;
-    /// must be `> 0`.
+    /// Distance at which the falloff reaches zero; must be `> 0`. Nothing
+    /// beyond it is lit, whatever the [`falloff`](PointLight::falloff) curve.
     pub radius: f32,
+    /// The curve of the light's intensity over `d / radius`. Default
+    /// [`Falloff::Linear`], the talk's `1 - d`.
+    #[serde(default)]
+    pub falloff: Falloff,
 }
 
 impl PointLight {
-    /// The light's falloff factor `max(0, 1 - d / radius)` at distance `d`.
+    /// The light's falloff factor at distance `d`: its [`Falloff`] curve at
+    /// `d / radius`, 0 from `radius` on.
     pub fn falloff(&self, d: f32) -> f32 {
         if self.radius > 0.0 {
-            (1.0 - d / self.radius).max(0.0)
+            self.falloff.eval(d / self.radius)
         } else {
             0.0
         }
     }
+}
+
+/// Most knots a [`Falloff::Curve`] may have.
+pub const MAX_FALLOFF_KNOTS: usize = 256;
+
+/// How a point light's intensity falls off with distance: a curve over
+/// `x = d / radius` in `[0, 1)`, 0 from `x = 1` on. The talk's "custom falloff
+/// textures", baked in when the lights are splatted; the forward pass's
+/// `dot(SH1, N)` multiplies it in once more, so a surface sees its square
+/// (`(1 - x)^2` for the linear curve).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub enum Falloff {
+    /// `1 - x`, the talk's "something like 1 - d".
+    #[default]
+    Linear,
+    /// `(1 - x^2)^2`: flatter near the light, and reaching 0 with zero slope,
+    /// so the edge of the light's reach does not show.
+    Smooth,
+    /// Knots at `x = i / (n - 1)`, `i = 0..n`, joined by straight lines: an
+    /// artist's curve, a falloff texture's texels. 2 to [`MAX_FALLOFF_KNOTS`]
+    /// knots, each in `[0, 1]`. A last knot above 0 ends the light with a
+    /// step at `radius`.
+    Curve(Vec<f32>),
+}
+
+impl Falloff {
+    /// The curve at `x = d / radius` (0 for `x >= 1` or NaN, 1 at `x <= 0`
+    /// for [`Falloff::Linear`] and [`Falloff::Smooth`], the first knot for a
+    /// [`Falloff::Curve`]).
+    pub fn eval(&self, x: f32) -> f32 {
+        match self {
+            Falloff::Linear => falloff_linear(x),
+            Falloff::Smooth => falloff_smooth(x),
+            Falloff::Curve(knots) => falloff_curve(knots, x),
+        }
+    }
+}
+
+/// [`Falloff::Linear`] at `x`.
+pub fn falloff_linear(x: f32) -> f32 {
+    if x < 1.0 {
+        (1.0 - x).min(1.0)
+    } else {
+        0.0
+    }
+}
+
+/// [`Falloff::Smooth`] at `x`.
+pub fn falloff_smooth(x: f32) -> f32 {
+    if x < 1.0 {
+        let s = 1.0 - x.clamp(0.0, 1.0) * x.clamp(0.0, 1.0);
+        s * s
+    } else {
+        0.0
+    }
+}
+
+/// A [`Falloff::Curve`] of `knots` at `x`: the straight line between the
+/// knots either side of `x (n - 1)`. 0 for fewer than two knots. The splat
+/// shader evaluates it with the same operations.
+pub fn falloff_curve(knots: &[f32], x: f32) -> f32 {
+    let n = knots.len();
+    // `x >= 1` or NaN
+    if n < 2 || x.partial_cmp(&1.0) != Some(std::cmp::Ordering::Less) {
+        return 0.0;
+    }
+    let t = x.max(0.0) * (n - 1) as f32;
+    let i = (t as usize).min(n - 2);
+    let f = t - i as f32;
+    knots[i] + (knots[i + 1] - knots[i]) * f
 }
 
 /// How the lighting volume is placed around the scene.

@@ -2,7 +2,9 @@
 
 use glam::Vec3;
 
-use crate::{Camera, Material, Object, Scene, SceneError, Shape, Transform};
+use crate::{
+    Camera, Falloff, Material, Object, Scene, SceneError, Shape, Transform, MAX_FALLOFF_KNOTS,
+};
 
 type Result<T = ()> = std::result::Result<T, SceneError>;
 
@@ -29,6 +31,35 @@ fn finite_n(field: &str, v: &[f32]) -> Result {
             return Err(SceneError::invalid(
                 field,
                 format!("must be finite (component {axis} is {c})"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// A [`Falloff::Curve`] has 2..=MAX_FALLOFF_KNOTS knots, each in [0, 1].
+fn check_falloff(field: &str, falloff: &Falloff) -> Result {
+    let Falloff::Curve(knots) = falloff else {
+        return Ok(());
+    };
+    if !(2..=MAX_FALLOFF_KNOTS).contains(&knots.len()) {
+        return Err(SceneError::invalid(
+            field,
+            format!(
+                "a Curve needs 2 to {MAX_FALLOFF_KNOTS} knots (got {}): the first is the \
+                 falloff at the light, the last at its radius",
+                knots.len()
+            ),
+        ));
+    }
+    for (k, v) in knots.iter().enumerate() {
+        if !(0.0..=1.0).contains(v) {
+            return Err(SceneError::invalid(
+                field,
+                format!(
+                    "knot {k} is {v}; every knot must lie in [0, 1] (scale the light with \
+                     its intensity)"
+                ),
             ));
         }
     }
@@ -283,6 +314,7 @@ impl Scene {
             non_negative(&format!("lights[{i}].intensity"), l.intensity)?;
             radiance(&format!("lights[{i}].intensity"), &l.colour, l.intensity)?;
             positive(&format!("lights[{i}].radius"), l.radius)?;
+            check_falloff(&format!("lights[{i}].falloff"), &l.falloff)?;
         }
         non_negative("fog_density", self.fog_density)?;
         if self.fog_density > MAX_FOG_DENSITY {

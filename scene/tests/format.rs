@@ -151,3 +151,32 @@ fn a_file_past_the_limit_is_too_large_even_where_the_cut_splits_a_character() {
     let _ = std::fs::remove_file(&path);
     assert!(e.to_string().contains("larger than 64 MiB"), "{e}");
 }
+
+#[test]
+fn light_falloff_curves_read_evaluate_and_round_trip() {
+    use voxlight_scene::Falloff;
+    let src = r#"(
+        camera: (position: (0, 1, 5), target: (0, 0, 0)),
+        lights: [
+            (position: (0, 2, 0), radius: 4),
+            (position: (1, 2, 0), radius: 4, falloff: Smooth),
+            (position: (2, 2, 0), radius: 4, falloff: Curve([1.0, 0.25, 0.5])),
+        ],
+        objects: [(shape: Box(size: (1, 1, 1)))],
+    )"#;
+    let s = Scene::from_ron(src, None).expect("valid");
+    assert_eq!(s.lights[0].falloff, Falloff::Linear, "the default");
+    assert_eq!(s.lights[1].falloff, Falloff::Smooth);
+    assert_eq!(Scene::from_ron(&s.to_ron(), None).expect("round trip"), s);
+    // d = 0, 1, 2, 3, 4, 5 of radius 4: x = d / 4
+    let at = |l: usize| -> Vec<f32> { (0..6).map(|d| s.lights[l].falloff(d as f32)).collect() };
+    assert_eq!(at(0), [1.0, 0.75, 0.5, 0.25, 0.0, 0.0]);
+    // (1 - x^2)^2: (15/16)^2, (3/4)^2, (7/16)^2
+    assert_eq!(at(1), [1.0, 0.878_906_25, 0.5625, 0.191_406_25, 0.0, 0.0]);
+    // knots at x = 0, 0.5, 1: straight lines between, 0 from the radius on
+    // even though the last knot is 0.5
+    assert_eq!(at(2), [1.0, 0.625, 0.25, 0.375, 0.0, 0.0]);
+    // a knot exactly: x = 0.5 is knot 1
+    assert_eq!(Falloff::Curve(vec![0.0, 0.7, 0.0]).eval(0.5), 0.7);
+    assert_eq!(Falloff::Linear.eval(f32::NAN), 0.0);
+}

@@ -492,6 +492,7 @@ mod tests {
         LightGpu {
             position_radius: [at[0], at[1], at[2], radius],
             radiance_kind: [1.0, 1.0, 1.0, 0.0],
+            falloff: [0; 4],
         }
     }
 
@@ -575,6 +576,7 @@ mod tests {
         let sun = |d: [f32; 3]| LightGpu {
             position_radius: [d[0], d[1], d[2], 0.0],
             radiance_kind: [1.0, 1.0, 1.0, 1.0],
+            falloff: [0; 4],
         };
         let p = SmearParams {
             combine: Combine::Absorb,

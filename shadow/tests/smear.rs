@@ -12,7 +12,7 @@ use voxlight_lightvol::{splat_cpu, voxel_centre, SH0, SH1};
 use voxlight_pyramid::PYRAMID;
 use voxlight_scene::{Scene, Sun};
 use voxlight_shadow::{smear_cpu, smear_node, smear_visibility, toward, trilinear, SmearParams};
-use voxlight_voxel::gpu::{lights, LightGpu};
+use voxlight_voxel::gpu::{falloff_knots, lights, LightGpu};
 use voxlight_voxel::Placement;
 
 struct Run {
@@ -146,7 +146,7 @@ fn two_lights_and_a_pass_count_changed_between_frames() {
     let gpu = gpu();
     let mut scene = Scene::builtin("slab").unwrap();
     scene.lights[0].colour = [1.0, 0.0, 0.0];
-    let mut green = scene.lights[0];
+    let mut green = scene.lights[0].clone();
     green.position = [3.0, 2.0, 1.0];
     green.colour = [0.0, 1.0, 0.0];
     scene.lights.push(green);
@@ -283,7 +283,7 @@ fn fully_shadowed_voxels_keep_the_light_direction_in_sh1() {
     // luminance-and-falloff weighting of their directions is compared too.
     let gpu = gpu();
     let mut scene = Scene::builtin("slab").unwrap();
-    let mut second = scene.lights[0];
+    let mut second = scene.lights[0].clone();
     second.position = [-2.5, 1.5, 1.0];
     second.colour = [0.2, 0.4, 1.0];
     second.intensity = 2.0;
@@ -305,7 +305,7 @@ fn fully_shadowed_voxels_keep_the_light_direction_in_sh1() {
             for x in 0..size[0] {
                 let i = ((z * size[1] + y) * size[0] + x) as usize;
                 let p = voxel_centre(&placement, size, [x, y, z]);
-                let (_, want) = splat_cpu(&lights, p, |_| 0.0);
+                let (_, want) = splat_cpu(&lights, &falloff_knots(&scene), p, |_| 0.0);
                 let reach = Vec3::new(want[0], want[1], want[2]).length();
                 if sh0[i * 4..i * 4 + 3].iter().any(|&v| v != 0.0) || reach < 0.05 {
                     continue;

@@ -1,7 +1,7 @@
 //! GPU layouts shared by all nodes; they mirror `shaders/common.wgsl`.
 
 use bytemuck::{Pod, Zeroable};
-use voxlight_scene::Scene;
+use voxlight_scene::{Falloff, Scene};
 
 /// Camera and frame constants (uniform `Frame`).
 #[repr(C)]
@@ -41,6 +41,40 @@ pub struct LightGpu {
     pub position_radius: [f32; 4],
     /// Colour * intensity, and kind (0 point, 1 sun).
     pub radiance_kind: [f32; 4],
+    /// The point light's falloff: x its curve ([`FALLOFF_LINEAR`],
+    /// [`FALLOFF_SMOOTH`] or [`FALLOFF_CURVE`]), for a curve y its first knot
+    /// in the falloff buffer ([`falloff_knots`]) and z its knot count.
+    pub falloff: [u32; 4],
+}
+
+/// [`LightGpu::falloff`]`[0]` of `Falloff::Linear` (and of the sun, which has none).
+pub const FALLOFF_LINEAR: u32 = 0;
+/// [`LightGpu::falloff`]`[0]` of `Falloff::Smooth`.
+pub const FALLOFF_SMOOTH: u32 = 1;
+/// [`LightGpu::falloff`]`[0]` of `Falloff::Curve`: its knots are in the falloff buffer.
+pub const FALLOFF_CURVE: u32 = 2;
+
+impl LightGpu {
+    /// A point light's falloff at distance `d`, read from its GPU form as the
+    /// splat shader reads it (`knots`: the falloff buffer, [`falloff_knots`]);
+    /// 1 for a sun. The same functions as `PointLight::falloff`.
+    pub fn falloff_at(&self, knots: &[f32], d: f32) -> f32 {
+        if self.radiance_kind[3] > 0.5 {
+            return 1.0;
+        }
+        let x = d / self.position_radius[3];
+        match self.falloff[0] {
+            FALLOFF_SMOOTH => voxlight_scene::falloff_smooth(x),
+            FALLOFF_CURVE => {
+                let first = self.falloff[1] as usize;
+                let n = self.falloff[2] as usize;
+                knots
+                    .get(first..first + n)
+                    .map_or(0.0, |k| voxlight_scene::falloff_curve(k, x))
+            }
+            _ => voxlight_scene::falloff_linear(x),
+        }
+    }
 }
 
 /// An object's material (storage `ObjectData`).
@@ -56,17 +90,29 @@ pub struct ObjectGpu {
     pub thickness: [f32; 4],
 }
 
-/// The scene's lights in GPU form: point lights, then the sun if any.
+/// The scene's lights in GPU form: point lights, then the sun if any. A
+/// `Falloff::Curve` light points into [`falloff_knots`].
 pub fn lights(scene: &Scene) -> Vec<LightGpu> {
+    let mut first = 0u32;
     let mut out: Vec<LightGpu> = scene
         .lights
         .iter()
         .map(|l| {
             let p = l.position;
             let c = l.colour.map(|c| c * l.intensity);
+            let falloff = match &l.falloff {
+                Falloff::Linear => [FALLOFF_LINEAR, 0, 0, 0],
+                Falloff::Smooth => [FALLOFF_SMOOTH, 0, 0, 0],
+                Falloff::Curve(k) => {
+                    let f = [FALLOFF_CURVE, first, k.len() as u32, 0];
+                    first += k.len() as u32;
+                    f
+                }
+            };
             LightGpu {
                 position_radius: [p[0], p[1], p[2], l.radius],
                 radiance_kind: [c[0], c[1], c[2], 0.0],
+                falloff,
             }
         })
         .collect();
@@ -76,9 +122,26 @@ pub fn lights(scene: &Scene) -> Vec<LightGpu> {
         out.push(LightGpu {
             position_radius: [toward.x, toward.y, toward.z, 0.0],
             radiance_kind: [c[0], c[1], c[2], 1.0],
+            falloff: [FALLOFF_LINEAR, 0, 0, 0],
         });
     }
     out
+}
+
+/// The knots of every `Falloff::Curve` light, in light order (the falloff
+/// buffer; [`LightGpu::falloff`] gives each light's range of it). Empty when
+/// no light has a curve.
+pub fn falloff_knots(scene: &Scene) -> Vec<f32> {
+    scene
+        .lights
+        .iter()
+        .filter_map(|l| match &l.falloff {
+            Falloff::Curve(k) => Some(k.as_slice()),
+            _ => None,
+        })
+        .flatten()
+        .copied()
+        .collect()
 }
 
 /// The scene's materials in GPU form, indexed like `scene.objects`.

@@ -6,7 +6,7 @@ use voxlight_graph::{BufferDesc, Declare, GraphError, Node, PrepareCtx, RecordCt
 use voxlight_scene::{Scene, SceneError};
 
 use crate::gpu::{self, FrameGpu, LightGpu, ObjectGpu, SceneDraw};
-use crate::slots::{DRAW, FRAME, INDICES, LIGHTS, OBJECTS, VERTICES};
+use crate::slots::{DRAW, FALLOFF, FRAME, INDICES, LIGHTS, OBJECTS, VERTICES};
 
 /// Writes the scene's GPU buffers once, at prepare time.
 pub struct SceneNode {
@@ -16,6 +16,8 @@ pub struct SceneNode {
     ranges: [(u32, u32); SceneDraw::COUNT],
     objects: Vec<ObjectGpu>,
     lights: Vec<LightGpu>,
+    /// The falloff curves' knots ([`gpu::falloff_knots`]).
+    knots: Vec<f32>,
     frame: FrameGpu,
 }
 
@@ -32,6 +34,7 @@ impl SceneNode {
             objects: gpu::objects(scene),
             frame: gpu::frame(scene, aspect, lights.len() as u32),
             lights,
+            knots: gpu::falloff_knots(scene),
         })
     }
 
@@ -88,6 +91,13 @@ impl Node for SceneNode {
             },
         );
         d.write(
+            FALLOFF,
+            BufferDesc {
+                size: sz(bytes_of_at_least_one(&self.knots).len()),
+                usage: U::STORAGE | U::COPY_DST,
+            },
+        );
+        d.write(
             FRAME,
             BufferDesc {
                 size: std::mem::size_of::<FrameGpu>() as u64,
@@ -119,6 +129,11 @@ impl Node for SceneNode {
             ctx.res.buffer(LIGHTS)?,
             0,
             &bytes_of_at_least_one(&self.lights),
+        );
+        q.write_buffer(
+            ctx.res.buffer(FALLOFF)?,
+            0,
+            &bytes_of_at_least_one(&self.knots),
         );
         q.write_buffer(ctx.res.buffer(FRAME)?, 0, bytemuck::bytes_of(&self.frame));
         let args: Vec<u8> = self

@@ -10,6 +10,9 @@ pub const INDICES: BufferSlot = Slot::new("indices");
 pub const OBJECTS: BufferSlot = Slot::new("objects");
 /// Point lights and the sun (`gpu::LightGpu`).
 pub const LIGHTS: BufferSlot = Slot::new("lights");
+/// The knots of the lights' falloff curves (f32; `gpu::falloff_knots`), at least
+/// one zero when no light has a curve.
+pub const FALLOFF: BufferSlot = Slot::new("falloff");
 /// Indexed indirect draw arguments: the whole scene mesh, its opaque part and its
 /// transparent part (`gpu::SceneDraw`).
 pub const DRAW: BufferSlot = Slot::new("draw");

@@ -9,10 +9,40 @@
 @group(0) @binding(4) var sh1_out: texture_storage_3d<rgba16float, write>;
 // technique parameters (the gather: samples, max_length, strength, pyramid level)
 @group(0) @binding(5) var<uniform> vis_params: vec4<f32>;
+// the knots of the lights' falloff curves (Light.falloff.yz: first, count)
+@group(0) @binding(6) var<storage, read> falloff_knots: array<f32>;
 
 const LUMA = vec3<f32>(0.2126, 0.7152, 0.0722);
 // weight of the lights' unshadowed mean direction in SH1 (see the end of `main`)
 const UNSHADOWED = 1e-4;
+
+// The talk's "custom falloff textures, something like 1 - d", baked in at splat
+// time, at x = distance / radius: linear 1 - x, smooth (1 - x^2)^2, or a curve of
+// knots at x = i / (n - 1) joined by straight lines, as its 1D texture would be
+// filtered (the same operations as voxlight_scene::falloff_curve). 0 from x = 1.
+fn light_falloff(light: Light, x: f32) -> f32 {
+    if (!(x < 1.0)) {
+        return 0.0;
+    }
+    let mode = light.falloff.x;
+    if (mode == 1u) {
+        let s = 1.0 - x * x;
+        return s * s;
+    }
+    if (mode == 2u) {
+        let n = light.falloff.z;
+        if (n < 2u) {
+            return 0.0;
+        }
+        let t = max(x, 0.0) * f32(n - 1u);
+        let i = min(u32(t), n - 2u);
+        let f = t - f32(i);
+        let k0 = falloff_knots[light.falloff.y + i];
+        let k1 = falloff_knots[light.falloff.y + i + 1u];
+        return k0 + (k1 - k0) * f;
+    }
+    return min(1.0 - x, 1.0);
+}
 
 @compute @workgroup_size(4, 4, 4)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
@@ -42,8 +72,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         } else {
             let d = light.position_radius.xyz - p;
             let dist = length(d);
-            // custom falloff "something like 1 - d", baked in at splat time
-            falloff = saturate(1.0 - dist / light.position_radius.w);
+            falloff = light_falloff(light, dist / light.position_radius.w);
             if (falloff <= 0.0) {
                 continue;
             }

@@ -27,6 +27,9 @@ struct Light {
     position_radius: vec4<f32>,
     // rgb colour * intensity, w: 0 point, 1 sun
     radiance_kind: vec4<f32>,
+    // point light's falloff: x 0 linear, 1 smooth, 2 a curve of z knots from knot y of
+    // the falloff buffer (FALLOFF_* in voxlight_voxel::gpu)
+    falloff: vec4<u32>,
 };
 
 struct ObjectData {
