@@ -334,6 +334,61 @@ mod tests {
     use super::*;
     use voxlight_scene::{Object, Shape, Transform};
 
+    #[test]
+    fn gpu_lights_point_at_their_own_knots_and_evaluate_the_scene_curve() {
+        use voxlight_scene::{Falloff, PointLight};
+        let light = |falloff| PointLight {
+            position: [0.0; 3],
+            colour: [1.0; 3],
+            intensity: 1.0,
+            radius: 2.0,
+            falloff,
+        };
+        let mut scene = Scene {
+            lights: vec![
+                light(Falloff::Curve(vec![1.0, 0.5, 0.0])),
+                light(Falloff::Linear),
+                light(Falloff::Curve(vec![0.2, 0.9])),
+                light(Falloff::Smooth),
+            ],
+            objects: vec![Object::new(Shape::Box { size: [1.0; 3] })],
+            ..Default::default()
+        };
+        scene.camera.position = [0.0, 0.0, 5.0];
+        let gl = lights(&scene);
+        let knots = falloff_knots(&scene);
+        assert_eq!(knots, [1.0, 0.5, 0.0, 0.2, 0.9]);
+        let f: Vec<[u32; 4]> = gl.iter().map(|l| l.falloff).collect();
+        assert_eq!(
+            f,
+            [
+                [FALLOFF_CURVE, 0, 3, 0],
+                [FALLOFF_LINEAR, 0, 0, 0],
+                [FALLOFF_CURVE, 3, 2, 0],
+                [FALLOFF_SMOOTH, 0, 0, 0],
+            ]
+        );
+        for (g, l) in gl.iter().zip(&scene.lights) {
+            for i in 0..=24 {
+                let d = i as f32 / 10.0;
+                assert_eq!(
+                    g.falloff_at(&knots, d),
+                    l.falloff(d),
+                    "{:?} at {d}",
+                    l.falloff
+                );
+            }
+        }
+        // a sun has no falloff
+        scene.sun = Some(voxlight_scene::Sun {
+            direction: [0.0, -1.0, 0.0],
+            colour: [1.0; 3],
+            intensity: 1.0,
+        });
+        let sun = *lights(&scene).last().unwrap();
+        assert_eq!(sun.falloff_at(&knots, 100.0), 1.0);
+    }
+
     fn quad_at(z: f32, alpha: f32) -> Object {
         let mut o = Object::new(Shape::Quad { size: [1.0, 1.0] });
         o.transform = Transform {
