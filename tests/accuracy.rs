@@ -170,7 +170,7 @@ fn fog_pass_brings_a_foggy_frame_to_the_reference() {
     );
 }
 
-/// Custom falloffs end to end: `diorama` (eight lights) and `cornell` (one) with
+/// Custom falloffs end to end: `diorama` (nine lights) and `cornell` (one) with
 /// every light's falloff switched from the default linear to `Smooth` and to a
 /// `Curve` of knots. The change a curve makes to the frame must follow the change it
 /// makes to the reference: the RMS of the two changes' difference at most half the
@@ -217,11 +217,12 @@ fn custom_falloffs_change_the_frame_as_they_change_the_reference() {
             let m = metrics::compare(&truth, &frame, 1.0).unwrap();
             println!(
                 "{name}, {falloff:?}: change RMS {:.4} in the reference, {:.4} in the frame, \
-                 missed {:.4} (ratio {ratio:.3}); mean change {mt:+.4} and {mf:+.4}; \
+                 missed {:.4} (ratio {ratio:.3}); mean change {mt:+.4} and {mf:+.4} ({:.1}% apart); \
                  FLIP {:.4}, RMSE {:.4} against its reference",
                 rms(&d_truth),
                 rms(&d_frame),
                 rms(&miss),
+                100.0 * (mf - mt).abs() / mt.abs(),
                 m.flip_mean,
                 m.rmse
             );

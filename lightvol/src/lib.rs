@@ -3,15 +3,17 @@
 //! volumes once per pixel").
 //!
 //! * [`SplatNode`] splats every light into two fp16 volumes at 180p x 8: [`SH0`] =
-//!   RGB intensity with the `1 - d/r` falloff (`d` the distance, `r` the light's
-//!   radius) baked in, [`SH1`] = the luminance-weighted mean of `falloff x direction`
+//!   RGB intensity with the light's falloff baked in (by default `1 - d/r`, `d` the
+//!   distance, `r` the light's radius; or the scene's `Smooth` or `Curve`, read from
+//!   the `falloff` buffer), [`SH1`] = the luminance-weighted mean of `falloff x direction`
 //!   (xyz; for one light `falloff * L`) and the mean falloff (w).
 //!   How much of each light reaches a voxel is a pluggable [`Visibility`] term: none
 //!   here ([`Unshadowed`], LBP0's leaking volumes); the `voxlight-shadow` crate supplies
 //!   the talk's raymarched gather. The node that writes `sh0`/`sh1` is the swap point
 //!   for other propagation techniques.
 //! * [`ForwardNode`] rasterizes the scene and samples the volumes once per pixel:
-//!   `SH0.rgb * dot(SH1, N)` diffuse (so `(1 - d/r)^2` overall), a specular lobe of
+//!   `SH0.rgb * dot(SH1, N)` diffuse (so the falloff squared overall: `(1 - d/r)^2`
+//!   by default), a specular lobe of
 //!   power 22, albedo and emissive, into an HDR target; with `ao_strength > 0` the
 //!   sky ambient is darkened by the talk's world-space AO from the coverage pyramid,
 //!   and with `skylight = true` by the sky sweep's [`SKYLIGHT`] volume. Transparent

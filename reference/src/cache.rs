@@ -83,7 +83,9 @@ pub fn cache_key(scene: &Scene, settings: &Settings) -> Result<String, RefError>
 }
 
 /// A hash of the scene crate's model evaluated for `scene`: every light's
-/// falloff at eight distances, the sun's direction, and the camera's view and
+/// falloff at eight fractions of its radius (between a curve's knots for most
+/// knot counts, so a change to the interpolation misses too) and at eight fixed
+/// distances, the sun's direction, and the camera's view and
 /// projection matrices and its rays through the image corners.
 fn model_hash(scene: &Scene) -> u64 {
     let mut h = 0x6C62_272E_07BB_0142u64;
@@ -93,8 +95,11 @@ fn model_hash(scene: &Scene) -> u64 {
         }
     };
     for light in &scene.lights {
+        // eight points of the curve (between a curve's knots for most knot counts),
+        // and eight fixed distances, which follow the radius
         let d: Vec<f32> = (0..8)
-            .map(|i| light.falloff(light.radius * i as f32 / 7.0))
+            .map(|i| light.falloff(light.radius * (i as f32 + 0.5) / 8.0))
+            .chain((0..8).map(|i| light.falloff((i as f32 + 0.5) * 1.25)))
             .collect();
         put(&d);
     }
@@ -333,6 +338,9 @@ mod tests {
         let mut s = base.clone();
         s.lights[0].radius *= 1.5;
         changed.push(("a light's radius", s));
+        let mut s = base.clone();
+        s.lights[0].falloff = voxlight_scene::Falloff::Smooth;
+        changed.push(("a light's falloff curve", s));
         let mut s = base.clone();
         s.camera.fov += 1.0;
         changed.push(("the field of view", s));

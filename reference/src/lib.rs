@@ -9,7 +9,8 @@
 //! For each surface seen through a pixel centre (see Transparency), with `N` the
 //! interpolated vertex normal flipped to face the viewer, `V` the unit
 //! vector to the camera, and for each point light `c = colour * intensity`,
-//! `f = clamp(1 - d / radius, 0, 1)`, `L` towards the light, `v` its
+//! `f` the light's falloff curve at `d / radius` (`PointLight::falloff`: by default
+//! `1 - d / radius`, 0 from the radius on), `L` towards the light, `v` its
 //! visibility:
 //!
 //! * **direct**: `albedo c f² max(0, N·L) v + specular c f² max(0, N·H)^22 [N·L > 0] v`

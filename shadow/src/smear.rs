@@ -375,10 +375,17 @@ pub fn smear_node(params: SmearParams) -> Result<SplatNode, ParamError> {
     Ok(SplatNode::new("shadow", Smear::new(params)?))
 }
 
-/// The ray toward `light` from texture-space point `uvw`, as the splat and the smear
-/// measure it: the unit texture-space direction, the texture-space distance (huge for
-/// a sun), and whether `uvw` is within a point light's radius.
-pub fn toward(placement: &Placement, light: &LightGpu, uvw: [f32; 3]) -> ([f32; 3], f32, bool) {
+/// The ray toward `light` from texture-space point `uvw` of a light volume of `size`,
+/// as the splat and the smear measure it: the unit texture-space direction, the
+/// texture-space distance (huge for a sun), and whether the smear computes the voxel:
+/// within a point light's radius plus one voxel diagonal, so that every voxel the
+/// splat lights filters only computed ones.
+pub fn toward(
+    placement: &Placement,
+    light: &LightGpu,
+    size: [u32; 3],
+    uvw: [f32; 3],
+) -> ([f32; 3], f32, bool) {
     let p = light.position_radius;
     let sun = light.radiance_kind[3] > 0.5;
     let v: [f32; 3] = std::array::from_fn(|a| {
@@ -390,7 +397,10 @@ pub fn toward(placement: &Placement, light: &LightGpu, uvw: [f32; 3]) -> ([f32; 
     });
     let len = |v: [f32; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
     let d = len(v);
-    let lit = sun || len(std::array::from_fn(|a| v[a] * placement.extent[a])) < p[3];
+    let diagonal = len(std::array::from_fn(|a| {
+        placement.extent[a] / size[a] as f32
+    }));
+    let lit = sun || len(std::array::from_fn(|a| v[a] * placement.extent[a])) < p[3] + diagonal;
     (v.map(|c| c / d.max(1e-12)), d, lit)
 }
 
@@ -406,7 +416,7 @@ pub fn step_length(placement: &Placement, size: [u32; 3], dir: [f32; 3], step: f
 }
 
 /// The smear's passes on the CPU for one light: the occlusion of every voxel of a light
-/// volume of `size` (x fastest; 0 beyond a point light's radius), with `coverage(uvw)`
+/// volume of `size` (x fastest; 0 beyond a point light's radius plus a voxel diagonal), with `coverage(uvw)`
 /// the base pass's (trilinear) pyramid sample. Each doubling pass filters the previous
 /// one trilinearly (texel centres, clamped to the edge), in f32, as the shader does.
 pub fn smear_cpu(
@@ -433,7 +443,7 @@ pub fn smear_cpu(
     let mut occlusion: Vec<f32> = (0..n)
         .map(|i| {
             let uvw = centre(i);
-            let (dir, dist, lit) = toward(placement, light, uvw);
+            let (dir, dist, lit) = toward(placement, light, size, uvw);
             let at = params.bias + step;
             let q: [f32; 3] = std::array::from_fn(|a| uvw[a] + dir[a] * at);
             if !(lit && at < dist && inside(q)) {
@@ -453,7 +463,7 @@ pub fn smear_cpu(
         let prev = occlusion.clone();
         for (i, ei) in occlusion.iter_mut().enumerate() {
             let uvw = centre(i);
-            let (dir, dist, lit) = toward(placement, light, uvw);
+            let (dir, dist, lit) = toward(placement, light, size, uvw);
             let q: [f32; 3] = std::array::from_fn(|a| uvw[a] + dir[a] * off);
             if lit && off < dist && inside(q) {
                 let far = trilinear(&prev, size, q);
@@ -508,7 +518,7 @@ mod tests {
         let n = size.map(|v| v as usize);
         let id = [i % n[0], (i / n[0]) % n[1], i / (n[0] * n[1])];
         let uvw: [f32; 3] = std::array::from_fn(|a| (id[a] as f32 + 0.5) / n[a] as f32);
-        let (dir, dist, lit) = toward(pl, l, uvw);
+        let (dir, dist, lit) = toward(pl, l, size, uvw);
         if !lit {
             return 0.0;
         }
@@ -611,18 +621,27 @@ mod tests {
         let light = point([16.0, 16.0, 16.0], 8.0);
         let p = SmearParams::default();
         let e = smear_cpu(&p, &pl, &light, size, |_| 1.0);
+        let mut margin = 0;
         for (i, &v) in e.iter().enumerate() {
             let id = [i % 32, (i / 32) % 32, i / 1024];
             let c = Vec3::new(id[0] as f32, id[1] as f32, id[2] as f32) + 0.5;
             let d = (c - Vec3::splat(16.0)).length();
-            if d >= 8.0 {
-                assert_eq!(v, 0.0, "beyond the radius at {c}");
+            // computed out to the radius plus a voxel diagonal (sqrt 3 here)
+            if d >= 8.0 + 3f32.sqrt() {
+                assert_eq!(v, 0.0, "beyond the radius and its margin at {c}");
+            } else if d >= 8.0 {
+                margin += 1;
+                assert!(
+                    (v - 1.0).abs() < 1e-5,
+                    "in the margin past the radius at {c}: {v}"
+                );
             } else if d <= (p.bias + p.step()) * 32.0 {
                 // the first sample would lie past the light
                 assert_eq!(v, 0.0, "next to the light at {c}");
             }
         }
         assert!(e.contains(&1.0));
+        assert!(margin > 100, "{margin} voxels in the margin");
     }
 
     #[test]

@@ -208,7 +208,7 @@ fn axis_aligned_smear_equals_the_direct_march() {
         .map(|i| {
             let id = [i % n[0], (i / n[0]) % n[1], i / (n[0] * n[1])];
             let uvw: [f32; 3] = std::array::from_fn(|a| (id[a] as f32 + 0.5) / n[a] as f32);
-            let (dir, _, _) = toward(&r.placement, light, uvw);
+            let (dir, _, _) = toward(&r.placement, light, r.size, uvw);
             let mut occ = 0.0f32;
             for k in 1..=8 {
                 let t = p.bias + k as f32 * step;

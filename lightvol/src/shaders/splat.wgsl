@@ -26,7 +26,8 @@ fn light_falloff(light: Light, x: f32) -> f32 {
     }
     let mode = light.falloff.x;
     if (mode == 1u) {
-        let s = 1.0 - x * x;
+        let c = max(x, 0.0);
+        let s = 1.0 - c * c;
         return s * s;
     }
     if (mode == 2u) {

@@ -12,9 +12,11 @@
 // The values live in f32 storage buffers, light l's volume after light l - 1's
 // (x fastest), one invocation per voxel looping over the lights. The doubling filters
 // trilinearly by hand (8 loads, clamped to the edge), exact on every adapter. Voxels
-// beyond a point light's radius are skipped (stored 0): the splat gives them no light.
-// Voxels just inside the radius may filter a skipped neighbour, which only lightens
-// where the falloff is near 0.
+// farther from a point light than its radius plus one voxel diagonal are skipped
+// (stored 0): the splat gives them no light. The margin keeps every voxel the splat
+// lights from filtering a skipped one (a filter point lies nearer the light than its
+// voxel, and its 8 texels within a diagonal of it), which matters for a falloff curve
+// that is still bright at the radius.
 
 struct Smear {
     // x: step s (texture-space length), y: this pass's offset in steps (2^(k-1)),
@@ -41,7 +43,7 @@ struct Ray {
     dir: vec3<f32>,
     // distance to it in texture space (huge for the sun)
     dist: f32,
-    // false beyond a point light's radius
+    // false beyond a point light's radius plus one voxel diagonal
     lit: bool,
 };
 
@@ -55,7 +57,8 @@ fn toward(l: u32, uvw: vec3<f32>) -> Ray {
         v = light.position_radius.xyz / volume.extent.xyz * SUN_REACH;
     } else {
         v = world_to_uvw(volume, light.position_radius.xyz) - uvw;
-        r.lit = length(v * volume.extent.xyz) < light.position_radius.w;
+        let diagonal = length(volume.extent.xyz / vec3<f32>(smear.b.xyz));
+        r.lit = length(v * volume.extent.xyz) < light.position_radius.w + diagonal;
     }
     r.dist = length(v);
     r.dir = v / max(r.dist, 1e-12);

@@ -69,7 +69,8 @@ pub fn pyramid_level(
 
 /// The visibility of `light` at every light-volume voxel of a `size` volume, recovered
 /// from the SH0 read back (RGBA, x fastest): channel `ch` over the light's radiance
-/// and falloff there. NaN where the falloff is below 0.05 (too faint to measure).
+/// and falloff there (`LightGpu::falloff_at`; not for a curve, whose knots it does not
+/// take). NaN where the falloff is below 0.05 (too faint to measure).
 pub fn visibility_from_sh0(
     sh0: &[f32],
     size: [u32; 3],
@@ -77,6 +78,12 @@ pub fn visibility_from_sh0(
     light: &LightGpu,
     ch: usize,
 ) -> Vec<f32> {
+    // a curve's knots are not passed: it would read as falloff 0, every voxel NaN
+    assert_ne!(
+        light.falloff[0],
+        voxlight_voxel::gpu::FALLOFF_CURVE,
+        "visibility_from_sh0 takes linear or smooth lights"
+    );
     (0..size.iter().product::<u32>())
         .map(|i| {
             let id = [
@@ -85,12 +92,8 @@ pub fn visibility_from_sh0(
                 i / (size[0] * size[1]),
             ];
             let p = voxel_centre(placement, size, id);
-            let falloff = if light.radiance_kind[3] > 0.5 {
-                1.0
-            } else {
-                let lp = Vec3::from_slice(&light.position_radius[..3]);
-                1.0 - (lp - p).length() / light.position_radius[3]
-            };
+            let lp = Vec3::from_slice(&light.position_radius[..3]);
+            let falloff = light.falloff_at(&[], (lp - p).length());
             if falloff < 0.05 {
                 return f32::NAN;
             }
