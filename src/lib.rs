@@ -142,13 +142,18 @@ pub fn standard_graph(scene: &Scene, width: u32, height: u32) -> Result<Graph, E
     g.add(shadow::SkyNode::new())?;
     g.add(lightvol::ForwardNode::new(width, height))?;
     g.add(lightvol::FogNode::new(scene, width, height))?;
-    g.add(lightvol::TonemapNode::reading(lightvol::FOGGED))?;
+    // anti-aliasing, off by default (a copy); `--set aa.technique=mlaa` swaps MLAA in
+    g.add(lightvol::AaOff::reading(lightvol::FOGGED))?;
+    g.add(lightvol::TonemapNode::reading(lightvol::HDR_AA))?;
     Ok(g)
 }
 
 /// The swappable nodes of the standard frame and the techniques each can be:
 /// `--set shadow.technique=unshadowed` replaces the node before other settings apply.
-pub const TECHNIQUES: &[(&str, &[&str])] = &[("shadow", &["gather", "smear", "unshadowed"])];
+pub const TECHNIQUES: &[(&str, &[&str])] = &[
+    ("shadow", &["gather", "smear", "unshadowed"]),
+    ("aa", &["none", "mlaa"]),
+];
 
 /// A default node of technique `name` for the swappable node `label` (see
 /// [`TECHNIQUES`]); `None` for an unknown pair.
@@ -161,6 +166,8 @@ pub fn technique_node(label: &str, name: &str) -> Option<Box<dyn graph::Node>> {
             .ok()
             .map(|n| Box::new(n) as Box<dyn graph::Node>),
         ("shadow", "unshadowed") => Some(Box::new(lightvol::SplatNode::unshadowed())),
+        ("aa", "none") => Some(Box::new(lightvol::AaOff::reading(lightvol::FOGGED))),
+        ("aa", "mlaa") => Some(Box::new(lightvol::MlaaNode::reading(lightvol::FOGGED))),
         _ => None,
     }
 }
@@ -350,7 +357,9 @@ impl Renderer {
                     .map(|w| (i, &w.desc))
             })
         };
-        let slot = if written(lightvol::FOGGED.name()).is_some() {
+        let slot = if written(lightvol::HDR_AA.name()).is_some() {
+            lightvol::HDR_AA
+        } else if written(lightvol::FOGGED.name()).is_some() {
             lightvol::FOGGED
         } else {
             lightvol::HDR
@@ -382,9 +391,15 @@ pub fn size_keys(slot: &str) -> Option<&'static str> {
         "sh0" | "sh1" => "shadow.resolution_scale (of voxelize.width, voxelize.height)",
         "skylight" => "sky.resolution_scale (of voxelize.width, voxelize.height)",
         "scatter" | "scatter_blur" => "fog.height",
-        "hdr" | "depth" | "transparent" | "transparent_distance" | "hdr_fog" | "ldr" => {
-            "--width, --height"
-        }
+        "hdr"
+        | "depth"
+        | "transparent"
+        | "transparent_distance"
+        | "hdr_fog"
+        | "hdr_aa"
+        | "aa_edges"
+        | "aa_weights"
+        | "ldr" => "--width, --height",
         _ => return None,
     })
 }
@@ -501,7 +516,14 @@ mod tests {
         // every texture slot of the standard frame has its keys
         let scene = Scene::builtin("fog").unwrap();
         let mut g = standard_graph(&scene, 64, 36).unwrap();
-        apply_settings(&mut g, &["forward.skylight=true".to_string()]).unwrap();
+        apply_settings(
+            &mut g,
+            &[
+                "forward.skylight=true".to_string(),
+                "aa.technique=mlaa".to_string(),
+            ],
+        )
+        .unwrap();
         let plan = g.plan(&[OUTPUT.name()]).unwrap();
         for slot in plan.sizes.keys() {
             assert!(size_keys(slot).is_some(), "{slot} has no keys");

@@ -104,6 +104,10 @@ enum Command {
         /// Random seed.
         #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
         seed: u64,
+        /// Rays per pixel along each axis (1 to 8): the mean of N x N sub-pixels, the
+        /// box-filtered image anti-aliasing aims at.
+        #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
+        supersample: u32,
         /// Cache directory for finished renders.
         #[arg(long, default_value = ".voxlight-cache")]
         cache: PathBuf,
@@ -130,6 +134,10 @@ enum Command {
         /// Target relative standard error of the reference.
         #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
         target: f32,
+        /// Reference rays per pixel along each axis (1 to 8), to score anti-aliasing
+        /// (`--vary aa.technique=none,mlaa`) against a box-filtered image.
+        #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
+        supersample: u32,
         /// Cache directory for reference renders.
         #[arg(long, default_value = ".voxlight-cache")]
         cache: PathBuf,
@@ -410,6 +418,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             terms,
             target,
             seed,
+            supersample,
             cache,
             force,
         } => {
@@ -422,6 +431,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             settings.terms = parse_terms(&terms)?;
             settings.target_rel_error = target;
             settings.seed = seed;
+            settings.supersample = supersample;
             settings.validate().map_err(cli_setting)?;
             probe_writable(&output)?;
             probe_writable(&png)?;
@@ -464,6 +474,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             warmup,
             out,
             target,
+            supersample,
             cache,
             force,
         } => {
@@ -478,6 +489,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             let scene = Scene::open(&frame.scene)?;
             let mut reference = voxlight::reference::Settings::new(frame.width, frame.height);
             reference.target_rel_error = target;
+            reference.supersample = supersample;
             reference.validate().map_err(cli_setting)?;
             let cfg = voxlight::compare::CompareConfig {
                 scene_name: frame.scene.clone(),
@@ -614,6 +626,7 @@ fn cli_setting(e: voxlight::reference::RefError) -> Error {
                 "width" => "--width",
                 "height" => "--height",
                 "target_rel_error" => "--target",
+                "supersample" => "--supersample",
                 other => other,
             },
             reason,

@@ -72,7 +72,8 @@ fn graph_dot_shows_the_frame() {
         "\"pyramid\" -> \"shadow\"",
         "\"shadow\" -> \"forward\"",
         "\"forward\" -> \"fog\"",
-        "\"fog\" -> \"tonemap\"",
+        "\"fog\" -> \"aa\"",
+        "\"aa\" -> \"tonemap\"",
         "\"tonemap\" -> \"output: ldr\"",
     ] {
         assert!(out.contains(edge), "missing {edge} in\n{out}");
@@ -362,7 +363,7 @@ fn bench_writes_json_with_per_node_times() {
         .collect();
     assert_eq!(
         labels,
-        ["scene", "voxelize", "pyramid", "shadow", "forward", "fog", "tonemap"]
+        ["scene", "voxelize", "pyramid", "shadow", "forward", "fog", "aa", "tonemap"]
     );
     // lavapipe and the GPUs voxlight runs on have timestamp queries: every node has
     // GPU times
@@ -659,7 +660,23 @@ fn out_of_range_values_name_their_flag_and_create_nothing() {
         (vec!["fluid", "--height", "9000", "--out", d], "--height"),
         (vec!["flip-bench", "--steps", "0"], "--steps"),
         (vec!["reference", "--target", "0", "-o", exr], "--target"),
+        (
+            vec!["reference", "--supersample", "9", "-o", exr],
+            "--supersample",
+        ),
+        (
+            vec!["reference", "--supersample", "0", "-o", exr],
+            "--supersample",
+        ),
         (vec!["render", "--width", "0", "-o", png], "--width"),
+        (
+            vec!["render", "--set", "aa.threshold=0", "-o", png],
+            "aa.threshold",
+        ),
+        (
+            vec!["render", "--set", "aa.technique=fxaa", "-o", png],
+            "aa.technique",
+        ),
     ] {
         let (ok, _, err) = voxlight(&args);
         assert!(!ok, "{args:?} was accepted");

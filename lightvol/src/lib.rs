@@ -22,8 +22,11 @@
 //! * [`FogNode`] adds the talk's single scattering: eye rays marched through SH0 at
 //!   160p with 2x2 stratified jitter, a separable gaussian blur, and the composite
 //!   `hdr * exp(-sigma t) + scattered` into [`FOGGED`].
+//! * [`MlaaNode`] anti-aliases an HDR slot into [`HDR_AA`] (the talk's "no MSAA
+//!   (MLAA instead)"): morphological anti-aliasing in three full-screen passes, the same
+//!   on the CPU in [`mlaa_cpu`]; [`AaOff`], the standard frame's default, copies.
 //! * [`TonemapNode`] maps HDR to the sRGB output: [`HDR`] by default,
-//!   [`FOGGED`] in the standard frame ([`TonemapNode::reading`]).
+//!   [`HDR_AA`] in the standard frame ([`TonemapNode::reading`]).
 //!
 //! The light math on the CPU ([`splat_cpu`]) is what the GPU tests compare against.
 
@@ -32,6 +35,7 @@
 mod fog;
 mod forward;
 mod fullscreen;
+mod mlaa;
 mod splat;
 mod tonemap;
 
@@ -39,6 +43,10 @@ pub use fog::{FogNode, FogParams, FOGGED, SCATTER, SCATTER_BLUR};
 pub use forward::{
     forward_source, ForwardNode, ForwardParams, AO_STRENGTH, DEPTH, DISTANCE_FORMAT, HDR, SKYLIGHT,
     TRANSPARENT, TRANSPARENT_DISTANCE,
+};
+pub use mlaa::{
+    edge_area, mlaa_cpu, perceptual_luma, AaOff, Mlaa, MlaaNode, MlaaParams, AA_EDGES, AA_WEIGHTS,
+    HDR_AA,
 };
 pub use splat::{
     slot_group, splat_cpu, splat_source, volume_desc, voxel_centre, SplatNode, SplatParams,
@@ -73,3 +81,5 @@ pub const SKYLIGHT_OFF_WGSL: &str = include_str!("shaders/skylight_off.wgsl");
 pub const FOG_WGSL: &str = include_str!("shaders/fog.wgsl");
 /// Tonemap shader.
 pub const TONEMAP_WGSL: &str = include_str!("shaders/tonemap.wgsl");
+/// MLAA shader: the `aa` node's edges, weights, blend and copy passes.
+pub const MLAA_WGSL: &str = include_str!("shaders/mlaa.wgsl");

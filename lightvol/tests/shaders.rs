@@ -1,6 +1,8 @@
 //! Every WGSL file of this crate, assembled as at runtime, validated by naga on the CPU.
 
-use voxlight_lightvol::{forward_source, splat_source, Unshadowed, FOG_WGSL, TONEMAP_WGSL};
+use voxlight_lightvol::{
+    forward_source, splat_source, Unshadowed, FOG_WGSL, MLAA_WGSL, TONEMAP_WGSL,
+};
 use voxlight_voxel::with_common;
 
 #[test]
@@ -21,6 +23,7 @@ fn lightvol_shaders_validate() {
         ),
         ("fog.wgsl", with_common(FOG_WGSL)),
         ("tonemap.wgsl", TONEMAP_WGSL.to_string()),
+        ("mlaa.wgsl", MLAA_WGSL.to_string()),
     ] {
         voxlight_graph::validate_wgsl(name, &src).unwrap_or_else(|e| panic!("{e}"));
     }

@@ -509,6 +509,48 @@ pub fn render_sky_visibility(
     render(&white, &settings, progress)
 }
 
+/// [`render`] at `supersample` times the size, each block of `supersample^2`
+/// sub-pixels averaged into its pixel (their standard errors combined as those of
+/// a mean of independent estimates; `samples` summed; the report counts sub-pixels).
+fn supersampled(
+    scene: &Scene,
+    settings: &Settings,
+    progress: Option<&dyn Fn(f32)>,
+) -> Result<Image, RefError> {
+    let s = settings.supersample;
+    let fine = Settings {
+        width: settings.width * s,
+        height: settings.height * s,
+        supersample: 1,
+        ..settings.clone()
+    };
+    let img = render(scene, &fine, progress)?;
+    let (w, h) = (settings.width, settings.height);
+    let n = (s * s) as f32;
+    let mut pixels = vec![[0.0f32; 3]; (w * h) as usize];
+    let mut var = vec![[0.0f32; 3]; (w * h) as usize];
+    let mut samples = vec![0u32; (w * h) as usize];
+    for fy in 0..fine.height {
+        for fx in 0..fine.width {
+            let src = (fy * fine.width + fx) as usize;
+            let dst = ((fy / s) * w + fx / s) as usize;
+            for c in 0..3 {
+                pixels[dst][c] += img.pixels[src][c] / n;
+                var[dst][c] += (img.std_error[src][c] / n).powi(2);
+            }
+            samples[dst] += img.samples[src];
+        }
+    }
+    Ok(Image {
+        width: w,
+        height: h,
+        pixels,
+        std_error: var.iter().map(|v| v.map(f32::sqrt)).collect(),
+        samples,
+        report: img.report,
+    })
+}
+
 /// Renders the reference image of `scene` with `settings`.
 ///
 /// `progress`, if given, is called from the calling thread with the
@@ -521,6 +563,9 @@ pub fn render(
 ) -> Result<Image, RefError> {
     settings.validate()?;
     scene.validate_values()?;
+    if settings.supersample > 1 {
+        return supersampled(scene, settings, progress);
+    }
     let mesh = scene.mesh()?;
     let bvh = Bvh::new(&mesh);
     let sky = if settings.terms.sky {

@@ -102,6 +102,11 @@ pub struct Settings {
     pub fog_strata: u32,
     /// Seed of the per-pixel random streams.
     pub seed: u64,
+    /// Camera rays per pixel along each axis (1..=8): each pixel is the mean of
+    /// `supersample^2` sub-pixels on a regular grid over its area, the box-filtered
+    /// image an anti-aliasing node aims at. Default 1, one ray through the pixel
+    /// centre.
+    pub supersample: u32,
     /// Exposure multiplier (`> 0`) for the tonemapped 8-bit images; not applied
     /// to the linear data, and not read by [`write_png`](crate::write_png) or
     /// [`Image::to_rgb8`](crate::Image::to_rgb8), which take it as an argument:
@@ -124,6 +129,7 @@ impl Default for Settings {
             sky_strata: 8,
             fog_strata: 16,
             seed: 0,
+            supersample: 1,
             exposure: 1.0,
         }
     }
@@ -153,10 +159,17 @@ impl Settings {
         if self.height == 0 {
             return Err(RefError::setting("height", "must be at least 1"));
         }
-        if (self.width as u64) * (self.height as u64) > 1 << 28 {
+        if !(1..=8).contains(&self.supersample) {
+            return Err(RefError::setting(
+                "supersample",
+                format!("must be in 1..=8, got {}", self.supersample),
+            ));
+        }
+        let s = self.supersample as u64;
+        if (self.width as u64) * (self.height as u64) * s * s > 1 << 28 {
             return Err(RefError::setting(
                 "width",
-                "width * height exceeds 2^28 pixels",
+                "width * height * supersample^2 exceeds 2^28 rays",
             ));
         }
         let t = self.target_rel_error;

@@ -74,6 +74,20 @@ fn bad_settings_are_named() {
         ),
         (
             Settings {
+                supersample: 0,
+                ..Settings::new(4, 4)
+            },
+            "supersample",
+        ),
+        (
+            Settings {
+                supersample: 9,
+                ..Settings::new(4, 4)
+            },
+            "supersample",
+        ),
+        (
+            Settings {
                 sky_strata: 0,
                 ..Settings::new(4, 4)
             },
@@ -266,4 +280,57 @@ fn terms_add_up_and_progress_reports() {
             );
         }
     }
+}
+
+/// `supersample = s` is the render at `s` times the size with each block of `s x s`
+/// pixels averaged: the same rays (a sub-pixel grid), their standard errors
+/// combined as a mean's.
+#[test]
+fn supersampling_box_filters_the_finer_render() {
+    let scene = Scene::builtin("single_box").unwrap();
+    let (w, h, s) = (12u32, 8u32, 3u32);
+    let coarse = render(
+        &scene,
+        &Settings {
+            supersample: s,
+            ..Settings::new(w, h)
+        },
+        None,
+    )
+    .unwrap();
+    let fine = render(&scene, &Settings::new(w * s, h * s), None).unwrap();
+    assert_eq!((coarse.width, coarse.height), (w, h));
+    let mut edge = 0;
+    for y in 0..h {
+        for x in 0..w {
+            let (mut mean, mut var, mut n) = ([0.0f32; 3], [0.0f32; 3], 0u32);
+            for j in 0..s {
+                for i in 0..s {
+                    let k = ((y * s + j) * w * s + x * s + i) as usize;
+                    for c in 0..3 {
+                        mean[c] += fine.pixels[k][c] / (s * s) as f32;
+                        var[c] += (fine.std_error[k][c] / (s * s) as f32).powi(2);
+                    }
+                    n += fine.samples[k];
+                }
+            }
+            let k = (y * w + x) as usize;
+            for c in 0..3 {
+                assert!(
+                    (coarse.pixels[k][c] - mean[c]).abs() <= 1e-6,
+                    "pixel ({x}, {y})"
+                );
+                assert!((coarse.std_error[k][c] - var[c].sqrt()).abs() <= 1e-6);
+            }
+            assert_eq!(coarse.samples[k], n);
+            // a pixel the box's silhouette crosses is a mix of its sub-pixels
+            let sub: Vec<f32> = (0..s * s)
+                .map(|q| fine.pixels[((y * s + q / s) * w * s + x * s + q % s) as usize][0])
+                .collect();
+            if sub.iter().any(|v| (v - sub[0]).abs() > 0.05) {
+                edge += 1;
+            }
+        }
+    }
+    assert!(edge >= 4, "only {edge} pixels on the silhouette");
 }
