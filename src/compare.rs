@@ -307,7 +307,7 @@ pub fn compare(
     for run in product(&cfg.vary) {
         let (g, applied) = build(scene, cfg, &run)?;
         used.extend(applied.iter().map(|(k, _)| k.clone()));
-        let key = (technique_name(&g, "shadow")?, g.params().to_string());
+        let key = (run_technique(&g)?, g.params().to_string());
         if !seen.contains(&key) {
             seen.push(key);
             runs.push(applied);
@@ -435,7 +435,7 @@ fn measure_run(
     let out = &cfg.out;
     {
         let (g, _) = build(scene, cfg, run)?;
-        let technique = technique_name(&g, "shadow")?;
+        let technique = run_technique(&g)?;
         let reference_exposure = exposure;
         // both images are scored as this run shows them: at its own exposure
         // (`--set` or `--vary tonemap.exposure`), where the graph has a tonemap
@@ -636,7 +636,7 @@ fn html(r: &Results) -> String {
 <style>body{{font-family:sans-serif;margin:2em}} table{{border-collapse:collapse}} td,th{{border:1px solid #ccc;padding:3px 8px;text-align:right}} th{{cursor:pointer;background:#eee}} figure{{display:inline-block;margin:8px}} img{{image-rendering:pixelated;margin-right:4px}}</style></head>
 <body>
 <h1>voxlight compare: {scene}</h1>
-<p>{w}x{h} on {adapter}; {frames} timed frames per run. Errors against the CPU reference ({terms}; mean relative standard error {rel:.4}).</p>
+<p>{w}x{h} on {adapter}; {frames} timed frames per run. Errors against the CPU reference ({terms}; {rays}; mean relative standard error {rel:.4}).</p>
 <h2>Speed vs accuracy</h2>
 <img src="chart.png" alt="frame time vs error"> <p><a href="chart.svg">chart.svg</a> · <a href="results.json">results.json</a></p>
 <h2>Runs</h2>
@@ -669,9 +669,24 @@ document.querySelectorAll('#runs th').forEach((th, col) => th.addEventListener('
         frames = r.frames,
         rel = r.reference.report.mean_rel_error,
         terms = reference_terms(&r.reference.settings.terms),
+        rays = match r.reference.settings.supersample {
+            1 => "one ray through each pixel centre".to_string(),
+            s => format!("{s}x{s} rays per pixel, box-filtered"),
+        },
         rows = rows,
         figures = figures
     )
+}
+
+/// A run's technique as the report and the chart's series name it: the shadow
+/// technique, and ` + mlaa` (any `aa` technique but `none`) where the frame
+/// anti-aliases.
+fn run_technique(g: &crate::graph::Graph) -> Result<String, Error> {
+    let shadow = technique_name(g, "shadow")?;
+    Ok(match technique_name(g, "aa") {
+        Ok(aa) if aa != "none" => format!("{shadow} + {aa}"),
+        _ => shadow,
+    })
 }
 
 #[cfg(test)]

@@ -2,11 +2,11 @@
 //! 2011) as a render graph of swappable nodes, on wgpu.
 //!
 //! The standard frame ([`standard_graph`]) is
-//! `scene -> voxelize -> pyramid -> shadow (splat + gather) -> forward -> fog -> tonemap`,
+//! `scene -> voxelize -> pyramid -> shadow (splat + gather) -> forward -> fog -> aa -> tonemap`,
 //! with the `sky` sweep between `pyramid` and `forward` when `forward.skylight` is on.
 //! Each technique's crate provides its nodes (`voxel`: scene and voxelize; `pyramid`;
-//! `shadow`: the gather, the smear and the sky sweep; `lightvol`: splat, forward, fog
-//! and tonemap), re-exported here; [`Renderer`] compiles the graph for a GPU and turns
+//! `shadow`: the gather, the smear and the sky sweep; `lightvol`: splat, forward, fog,
+//! aa (MLAA, off by default) and tonemap), re-exported here; [`Renderer`] compiles the graph for a GPU and turns
 //! frames into images, and [`bench`](mod@bench) times them.
 
 #![warn(missing_docs)]
@@ -342,9 +342,10 @@ impl Renderer {
         self.gpu
     }
 
-    /// Reads the linear HDR image (RGBA f32 per pixel): [`lightvol::FOGGED`] where
-    /// a running node writes it (the fog node of the standard frame, whatever its
-    /// label), else the forward pass's [`lightvol::HDR`]. Either must be
+    /// Reads the linear HDR image (RGBA f32 per pixel): [`lightvol::HDR_AA`] where a
+    /// running node writes it (the `aa` node of the standard frame), else
+    /// [`lightvol::FOGGED`] (the fog node, whatever its label), else the forward pass's
+    /// [`lightvol::HDR`]. Either must be
     /// `rgba16float`, as the standard frame's are.
     pub fn read_hdr(&self) -> Result<Vec<f32>, Error> {
         let plan = self.graph.plan();

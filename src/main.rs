@@ -458,8 +458,14 @@ fn run(cli: Cli) -> Result<(), Error> {
             voxlight::reference::write_exr(&output, &img)?;
             voxlight::reference::write_png(&png, &img, settings.exposure)?;
             let r = &img.report;
+            // a supersampled render reports its sub-pixels
+            let what = if supersample > 1 {
+                format!("{supersample}x{supersample} rays per pixel; Monte Carlo sub-pixels")
+            } else {
+                "Monte Carlo pixels".to_string()
+            };
             say!(
-                "wrote {} and {} ({width}x{height}); Monte Carlo pixels {}, mean relative standard error {:.4} (target {target}), unconverged {}",
+                "wrote {} and {} ({width}x{height}); {what} {}, mean relative standard error {:.4} (target {target}), unconverged {}",
                 output.display(),
                 png.display(),
                 r.mc_pixels,
@@ -507,6 +513,17 @@ fn run(cli: Cli) -> Result<(), Error> {
                 reference,
                 force,
             };
+            // anti-aliasing scored against a reference of one ray per pixel centre
+            let aa_varied = cfg.vary.iter().any(|(k, v)| {
+                k.starts_with("aa.") && (k != "aa.technique" || v.iter().any(|t| t != "none"))
+            });
+            if aa_varied && cfg.reference.supersample == 1 {
+                let _ = writeln!(
+                    std::io::stderr(),
+                    "warning: the reference shoots one ray through each pixel centre, so it is \
+                     aliased too; score anti-aliasing against --supersample 4"
+                );
+            }
             // the reference renders the frame's default look (README, Known limitations)
             for key in voxlight::compare::LOOK_KEYS {
                 let varied = cfg.vary.iter().any(|(k, _)| k == key);

@@ -670,7 +670,15 @@ fn out_of_range_values_name_their_flag_and_create_nothing() {
         ),
         (vec!["render", "--width", "0", "-o", png], "--width"),
         (
-            vec!["render", "--set", "aa.threshold=0", "-o", png],
+            vec![
+                "render",
+                "--set",
+                "aa.technique=mlaa",
+                "--set",
+                "aa.threshold=0",
+                "-o",
+                png,
+            ],
             "aa.threshold",
         ),
         (

@@ -26,8 +26,9 @@
 //! 3. **blend**: each pixel mixes in its four neighbours by the weights of the edges
 //!    between them (scaled down where they add past 1).
 //!
-//! This is Reshetov's 2009 MLAA in its split-at-the-middle form, with the area
-//! integrated in the shader instead of read from a precomputed texture.
+//! This is a variant of Reshetov's 2009 MLAA in its split-at-the-middle form: the
+//! corner rule above is not in the original, and the area is integrated in the
+//! shader instead of read from a precomputed texture.
 
 use serde::{Deserialize, Serialize};
 use voxlight_graph::params::{self, Params};
@@ -55,8 +56,8 @@ const LUMA: [f32; 3] = [0.2126, 0.7152, 0.0722];
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MlaaParams {
-    /// Smallest difference of perceptual luma (`sqrt(L / (1 + L))`, 0 to 1) that
-    /// makes an edge. Default 0.05.
+    /// An edge is where the perceptual luma (`sqrt(L / (1 + L))`, 0 to 1) of
+    /// neighbours differs by more than this. Default 0.05.
     pub threshold: f32,
     /// Most pixels an edge line is followed each way from a pixel (1..=64). A longer
     /// line is treated as ending there without a turn. Default 16.
@@ -84,11 +85,13 @@ impl Params for MlaaParams {
     }
 }
 
-/// The perceptual luma MLAA compares: `sqrt(L / (1 + L))` of the luminance `L`
-/// (negative and NaN luminance count as 0).
+/// The perceptual luma MLAA compares: `sqrt(L / (1 + L))` of the luminance `L`,
+/// computed as `sqrt(1 - 1 / (1 + L))` so an infinite `L` gives 1 (negative and NaN
+/// luminance count as 0).
 pub fn perceptual_luma(c: [f32; 3]) -> f32 {
-    let l = (c[0] * LUMA[0] + c[1] * LUMA[1] + c[2] * LUMA[2]).max(0.0);
-    (l / (1.0 + l)).sqrt()
+    let l = c[0] * LUMA[0] + c[1] * LUMA[1] + c[2] * LUMA[2];
+    let l = if l > 0.0 { l } else { 0.0 };
+    (1.0 - 1.0 / (1.0 + l)).sqrt()
 }
 
 /// The area, over `[a, b]`, between the edge line and a silhouette line of height
@@ -558,8 +561,8 @@ mod tests {
     #[test]
     fn straight_edges_along_the_pixel_grid_are_left_alone() {
         // a band across the whole image, each way: every edge line runs to the image's
-        // border without turning, so nothing blends (corners, by contrast, are
-        // rounded: an L or U of edges reads as a turning silhouette)
+        // border without turning, so nothing blends (only a one-pixel crossing edge,
+        // a staircase's step, turns a line; longer ones are corners, kept sharp)
         let (w, h) = (16u32, 12u32);
         for across in [true, false] {
             let img: Vec<[f32; 4]> = (0..w * h)

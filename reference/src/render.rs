@@ -518,10 +518,12 @@ fn supersampled(
     progress: Option<&dyn Fn(f32)>,
 ) -> Result<Image, RefError> {
     let s = settings.supersample;
+    // the mean of s^2 sub-pixels has about 1/s of their relative error
     let fine = Settings {
         width: settings.width * s,
         height: settings.height * s,
         supersample: 1,
+        target_rel_error: (settings.target_rel_error * s as f32).min(1.0),
         ..settings.clone()
     };
     let img = render(scene, &fine, progress)?;

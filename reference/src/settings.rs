@@ -104,8 +104,10 @@ pub struct Settings {
     pub seed: u64,
     /// Camera rays per pixel along each axis (1..=8): each pixel is the mean of
     /// `supersample^2` sub-pixels on a regular grid over its area, the box-filtered
-    /// image an anti-aliasing node aims at. Default 1, one ray through the pixel
-    /// centre.
+    /// image an anti-aliasing node aims at. Each sub-pixel samples to
+    /// `supersample` times `target_rel_error` (at most 1), so that the pixel, their
+    /// mean, meets about the target: the Monte Carlo work stays about that of one
+    /// ray per pixel. Default 1, one ray through the pixel centre.
     pub supersample: u32,
     /// Exposure multiplier (`> 0`) for the tonemapped 8-bit images; not applied
     /// to the linear data, and not read by [`write_png`](crate::write_png) or
@@ -165,11 +167,21 @@ impl Settings {
                 format!("must be in 1..=8, got {}", self.supersample),
             ));
         }
-        let s = self.supersample as u64;
-        if (self.width as u64) * (self.height as u64) * s * s > 1 << 28 {
+        let pixels = (self.width as u64) * (self.height as u64);
+        if pixels > 1 << 28 {
             return Err(RefError::setting(
                 "width",
-                "width * height * supersample^2 exceeds 2^28 rays",
+                "width * height exceeds 2^28 pixels",
+            ));
+        }
+        let s = self.supersample as u64;
+        if pixels * s * s > 1 << 28 {
+            return Err(RefError::setting(
+                "supersample",
+                format!(
+                    "width * height * supersample^2 exceeds 2^28 rays ({} x {} x {s}^2)",
+                    self.width, self.height
+                ),
             ));
         }
         let t = self.target_rel_error;

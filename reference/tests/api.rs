@@ -86,6 +86,14 @@ fn bad_settings_are_named() {
             },
             "supersample",
         ),
+        // 8192^2 pixels fit; 64 rays each do not
+        (
+            Settings {
+                supersample: 8,
+                ..Settings::new(8192, 8192)
+            },
+            "supersample",
+        ),
         (
             Settings {
                 sky_strata: 0,
@@ -282,9 +290,9 @@ fn terms_add_up_and_progress_reports() {
     }
 }
 
-/// `supersample = s` is the render at `s` times the size with each block of `s x s`
-/// pixels averaged: the same rays (a sub-pixel grid), their standard errors
-/// combined as a mean's.
+/// `supersample = s` is the render at `s` times the size, each sub-pixel to `s`
+/// times the target error, with each block of `s x s` pixels averaged: the same
+/// rays (a sub-pixel grid), their standard errors combined as a mean's.
 #[test]
 fn supersampling_box_filters_the_finer_render() {
     let scene = Scene::builtin("single_box").unwrap();
@@ -298,7 +306,12 @@ fn supersampling_box_filters_the_finer_render() {
         None,
     )
     .unwrap();
-    let fine = render(&scene, &Settings::new(w * s, h * s), None).unwrap();
+    // each sub-pixel to s times the target
+    let fine = Settings {
+        target_rel_error: 0.01 * s as f32,
+        ..Settings::new(w * s, h * s)
+    };
+    let fine = render(&scene, &fine, None).unwrap();
     assert_eq!((coarse.width, coarse.height), (w, h));
     let mut edge = 0;
     for y in 0..h {

@@ -24,9 +24,12 @@ fn inside(p: vec2<i32>) -> bool {
     return all(p >= vec2<i32>(0)) && all(p < s);
 }
 
+// sqrt(L / (1 + L)), written so an infinite L gives 1; negative (and, where the
+// comparison sees it, NaN) luminance counts as 0
 fn luma(p: vec2<i32>) -> f32 {
-    let l = max(dot(textureLoad(hdr, p, 0).rgb, LUMA), 0.0);
-    return sqrt(l / (1.0 + l));
+    let d = dot(textureLoad(hdr, p, 0).rgb, LUMA);
+    let l = select(0.0, d, d > 0.0);
+    return sqrt(1.0 - 1.0 / (1.0 + l));
 }
 
 // 1. edges: r the pixel's left edge, g its top edge
