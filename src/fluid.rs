@@ -116,6 +116,51 @@ pub fn scene_pour(scene: &Scene) -> Result<Sim, Error> {
     Ok(sim)
 }
 
+/// The FLIP water of [`scene_pour`] after `seconds` of pouring (stepped at 60 Hz),
+/// as sprites for the frame's `particles` node: each particle a disk of radius 0.75
+/// cells (the pour's 8 particles per cell lie half a cell apart, so neighbours
+/// overlap), its albedo the particle's colour (sRGB decoded) and opacity 0.35 times
+/// its alpha.
+pub fn pour_sprites(scene: &Scene, seconds: f32) -> Result<Vec<voxlight_lightvol::Sprite>, Error> {
+    if !(seconds.is_finite() && (0.0..=60.0).contains(&seconds)) {
+        return Err(Error::Arg {
+            name: "--fluid",
+            reason: format!("{seconds} must be in [0, 60] seconds"),
+        });
+    }
+    let mut sim = scene_pour(scene)?;
+    let dt = 1.0 / 60.0;
+    for _ in 0..(seconds / dt).round() as usize {
+        sim.step(dt)?;
+    }
+    Ok(sprites_of(&sim))
+}
+
+/// Every particle of `sim` as a sprite (see [`pour_sprites`]).
+pub fn sprites_of(sim: &Sim) -> Vec<voxlight_lightvol::Sprite> {
+    let p = sim.particles();
+    let radius = 0.75 * sim.params().cell_size;
+    let linear = |c: u8| {
+        let c = c as f32 / 255.0;
+        if c <= 0.04045 {
+            c / 12.92
+        } else {
+            ((c + 0.055) / 1.055).powf(2.4)
+        }
+    };
+    (0..p.len())
+        .map(|i| {
+            let [r, g, b, a] = p.colour[i].to_le_bytes();
+            voxlight_lightvol::Sprite {
+                position: [p.px[i], p.py[i], p.pz[i]],
+                radius,
+                albedo: [linear(r), linear(g), linear(b)],
+                alpha: 0.35 * a as f32 / 255.0,
+            }
+        })
+        .collect()
+}
+
 /// Simulates `frames` frames of `dt` seconds (the dam break, the gas plume or both,
 /// or with `scene` water poured onto it, see [`scene_pour`]) and writes `frame_NNNN.png` (an
 /// orthographic particle plot) per frame and `front.csv` to `out` (with

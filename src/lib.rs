@@ -51,6 +51,9 @@ pub enum Error {
     /// The fluid solver rejected its setup.
     #[error(transparent)]
     Flip(#[from] voxlight_flip::FlipError),
+    /// A particle sprite out of range.
+    #[error(transparent)]
+    Sprite(#[from] lightvol::SpriteError),
     /// One run of a `compare` sweep failed; the report written so far holds the
     /// runs before it.
     #[error("run {id} ({settings}) failed: {source}; {out} holds the {id} run(s) before it")]
@@ -142,10 +145,26 @@ pub fn standard_graph(scene: &Scene, width: u32, height: u32) -> Result<Graph, E
     g.add(shadow::SkyNode::new())?;
     g.add(lightvol::ForwardNode::new(width, height))?;
     g.add(lightvol::FogNode::new(scene, width, height))?;
+    // particles laid over the fogged frame: none (a copy) unless given
+    // ([`with_particles`])
+    g.add(lightvol::ParticlesNode::reading(scene, lightvol::FOGGED))?;
     // anti-aliasing, off by default (a copy); `--set aa.technique=mlaa` swaps MLAA in
-    g.add(lightvol::AaOff::reading(lightvol::FOGGED))?;
+    g.add(lightvol::AaOff::reading(lightvol::HDR_PARTICLES))?;
     g.add(lightvol::TonemapNode::reading(lightvol::HDR_AA))?;
     Ok(g)
+}
+
+/// Puts `sprites` into the standard frame's `particles` node (replacing it: call
+/// this before [`apply_settings`], or `particles.*` settings are lost), seen from
+/// `scene`'s camera.
+pub fn with_particles(
+    g: &mut Graph,
+    scene: &Scene,
+    sprites: Vec<lightvol::Sprite>,
+) -> Result<(), Error> {
+    let node = lightvol::ParticlesNode::reading(scene, lightvol::FOGGED).with_sprites(sprites)?;
+    g.replace_boxed("particles", Box::new(node))?;
+    Ok(())
 }
 
 /// The swappable nodes of the standard frame and the techniques each can be:
@@ -166,8 +185,10 @@ pub fn technique_node(label: &str, name: &str) -> Option<Box<dyn graph::Node>> {
             .ok()
             .map(|n| Box::new(n) as Box<dyn graph::Node>),
         ("shadow", "unshadowed") => Some(Box::new(lightvol::SplatNode::unshadowed())),
-        ("aa", "none") => Some(Box::new(lightvol::AaOff::reading(lightvol::FOGGED))),
-        ("aa", "mlaa") => Some(Box::new(lightvol::MlaaNode::reading(lightvol::FOGGED))),
+        ("aa", "none") => Some(Box::new(lightvol::AaOff::reading(lightvol::HDR_PARTICLES))),
+        ("aa", "mlaa") => Some(Box::new(lightvol::MlaaNode::reading(
+            lightvol::HDR_PARTICLES,
+        ))),
         _ => None,
     }
 }
@@ -344,6 +365,7 @@ impl Renderer {
 
     /// Reads the linear HDR image (RGBA f32 per pixel): [`lightvol::HDR_AA`] where a
     /// running node writes it (the `aa` node of the standard frame), else
+    /// [`lightvol::HDR_PARTICLES`] (the particles node), else
     /// [`lightvol::FOGGED`] (the fog node, whatever its label), else the forward pass's
     /// [`lightvol::HDR`]. Either must be
     /// `rgba16float`, as the standard frame's are.
@@ -360,6 +382,8 @@ impl Renderer {
         };
         let slot = if written(lightvol::HDR_AA.name()).is_some() {
             lightvol::HDR_AA
+        } else if written(lightvol::HDR_PARTICLES.name()).is_some() {
+            lightvol::HDR_PARTICLES
         } else if written(lightvol::FOGGED.name()).is_some() {
             lightvol::FOGGED
         } else {
@@ -392,11 +416,13 @@ pub fn size_keys(slot: &str) -> Option<&'static str> {
         "sh0" | "sh1" => "shadow.resolution_scale (of voxelize.width, voxelize.height)",
         "skylight" => "sky.resolution_scale (of voxelize.width, voxelize.height)",
         "scatter" | "scatter_blur" => "fog.height",
+        "particle_layer" => "particles.resolution_scale (of --width, --height)",
         "hdr"
         | "depth"
         | "transparent"
         | "transparent_distance"
         | "hdr_fog"
+        | "hdr_particles"
         | "hdr_aa"
         | "aa_edges"
         | "aa_weights"

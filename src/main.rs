@@ -46,6 +46,10 @@ enum Command {
         /// Overwrite the output if it exists.
         #[arg(short, long)]
         force: bool,
+        /// Pour FLIP water onto the scene for this many seconds (0 to 60) and draw its
+        /// particles into the frame, lit by the light volumes (the `particles` node).
+        #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+        fluid: Option<f32>,
     },
     /// Print the compiled frame graph (`--dot` for Graphviz).
     Graph {
@@ -223,13 +227,27 @@ struct FrameArgs {
 
 impl FrameArgs {
     fn graph(&self) -> Result<(Scene, voxlight::graph::Graph), Error> {
+        self.graph_with_fluid(None)
+    }
+    /// The frame, with `fluid` seconds of water poured onto the scene drawn in it.
+    fn graph_with_fluid(
+        &self,
+        fluid: Option<f32>,
+    ) -> Result<(Scene, voxlight::graph::Graph), Error> {
         let scene = Scene::open(&self.scene)?;
         let mut g = standard_graph(&scene, self.width, self.height)?;
+        if let Some(seconds) = fluid {
+            let sprites = voxlight::fluid::pour_sprites(&scene, seconds)?;
+            voxlight::with_particles(&mut g, &scene, sprites)?;
+        }
         apply_settings(&mut g, &self.set)?;
         Ok((scene, g))
     }
     fn renderer(&self) -> Result<Renderer, Error> {
-        let (_, g) = self.graph()?;
+        self.renderer_with_fluid(None)
+    }
+    fn renderer_with_fluid(&self, fluid: Option<f32>) -> Result<Renderer, Error> {
+        let (_, g) = self.graph_with_fluid(fluid)?;
         let gpu = voxlight::graph::Gpu::new().map_err(voxlight::graph::GraphError::from)?;
         Renderer::new(gpu, g, [self.width, self.height])
     }
@@ -245,15 +263,17 @@ fn run(cli: Cli) -> Result<(), Error> {
         },
         output: "voxlight.png".into(),
         force: false,
+        fluid: None,
     });
     match command {
         Command::Render {
             frame,
             output,
             force,
+            fluid,
         } => {
             check_output("--output", &output, Some("png"), force)?;
-            let mut r = frame.renderer()?;
+            let mut r = frame.renderer_with_fluid(fluid)?;
             probe_writable(&output)?;
             let t = r.frame()?;
             let px = r.read_output()?;

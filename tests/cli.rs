@@ -363,7 +363,17 @@ fn bench_writes_json_with_per_node_times() {
         .collect();
     assert_eq!(
         labels,
-        ["scene", "voxelize", "pyramid", "shadow", "forward", "fog", "aa", "tonemap"]
+        [
+            "scene",
+            "voxelize",
+            "pyramid",
+            "shadow",
+            "forward",
+            "fog",
+            "particles",
+            "aa",
+            "tonemap"
+        ]
     );
     // lavapipe and the GPUs voxlight runs on have timestamp queries: every node has
     // GPU times
@@ -1226,4 +1236,27 @@ fn compare_refuses_a_varied_key_no_run_uses() {
         "{err}"
     );
     assert!(!out.exists(), "wrote {}", out.display());
+}
+
+#[test]
+fn render_fluid_out_of_range_is_named_and_writes_nothing() {
+    let dir = std::env::temp_dir().join(format!("voxlight-cli-fluid-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("wet.png");
+    for bad in ["-1", "61", "nan", "inf"] {
+        let (ok, _, err) = voxlight(&[
+            "render",
+            "single_box",
+            "--fluid",
+            bad,
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert!(
+            !ok && err.contains("invalid --fluid:") && err.contains("must be in [0, 60] seconds"),
+            "--fluid {bad}: {err}"
+        );
+        assert!(!out.exists(), "--fluid {bad} wrote {}", out.display());
+    }
+    std::fs::remove_dir_all(&dir).ok();
 }

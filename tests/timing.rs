@@ -27,7 +27,17 @@ fn every_node_is_timed_within_the_frames_wall_clock() {
         let labels: Vec<&str> = t.nodes.iter().map(|n| n.label.as_str()).collect();
         assert_eq!(
             labels,
-            ["scene", "voxelize", "pyramid", "shadow", "forward", "fog", "aa", "tonemap"]
+            [
+                "scene",
+                "voxelize",
+                "pyramid",
+                "shadow",
+                "forward",
+                "fog",
+                "particles",
+                "aa",
+                "tonemap"
+            ]
         );
         let total = t.gpu_ms.expect("the frame's GPU time");
         let nodes: Vec<f64> = t

@@ -25,6 +25,11 @@
 //! * [`MlaaNode`] anti-aliases an HDR slot into [`HDR_AA`] (the talk's "no MSAA
 //!   (MLAA instead)"): morphological anti-aliasing in three full-screen passes, the same
 //!   on the CPU in [`mlaa_cpu`]; [`AaOff`], the standard frame's default, copies.
+//! * [`ParticlesNode`] lays particles over an HDR slot into [`HDR_PARTICLES`] (the
+//!   talk's gas cloud particles): camera-facing sprites lit from SH0/SH1 at their
+//!   centres, faded by soft Z against the coverage pyramid, composited front to back at
+//!   half resolution and upsampled; with none it copies. The layer on the CPU:
+//!   [`particle_layer_cpu`].
 //! * [`TonemapNode`] maps HDR to the sRGB output: [`HDR`] by default,
 //!   [`HDR_AA`] in the standard frame ([`TonemapNode::reading`]).
 //!
@@ -36,6 +41,7 @@ mod fog;
 mod forward;
 mod fullscreen;
 mod mlaa;
+mod particles;
 mod splat;
 mod tonemap;
 
@@ -47,6 +53,10 @@ pub use forward::{
 pub use mlaa::{
     edge_area, mlaa_cpu, perceptual_luma, AaOff, Mlaa, MlaaNode, MlaaParams, AA_EDGES, AA_WEIGHTS,
     HDR_AA,
+};
+pub use particles::{
+    particle_layer_cpu, particles_source, sort_front_to_back, ParticleParams, ParticlesNode,
+    Sprite, SpriteError, HDR_PARTICLES, MAX_SPRITES, PARTICLES_WGSL, PARTICLE_LAYER,
 };
 pub use splat::{
     slot_group, splat_cpu, splat_source, volume_desc, voxel_centre, SplatNode, SplatParams,

@@ -1,0 +1,567 @@
+//! The `particles` node: the talk's gas cloud particles drawn into the frame.
+//!
+//! The talk renders its FLIP particles as alpha sprites: "SPU sorts particles front to
+//! back", "Comp lots of alpha sprites over top of each other", at reduced resolution
+//! ("1/2 res, upsampled in post"), each "sample[s] the lighting volumes in the sprite
+//! shader to pick up glow, shadows etc.", with the "soft Z" trick against the scene
+//! ("alpha *= 1-solidness of voxel scene at sprite pos"), and the result is upscaled
+//! and composited over the main scene. Here, in two passes:
+//!
+//! 1. **sprites** into [`PARTICLE_LAYER`] (RGBA16F, `resolution_scale` of the input's
+//!    size, cleared to nothing, `(0, 0, 0, 1)`): each sprite is a square facing the eye
+//!    with a disk of opacity `alpha * (1 - r^2)` (`r` in radii from the centre), lit
+//!    once at its centre as `albedo * (SH0 * SH1.w + sky * ambient)` (for one light,
+//!    what the forward pass gives a surface turned towards it) and faded by soft Z,
+//!    `saturate(1 - soft_z * coverage)` of the coverage pyramid's level 0 at the centre.
+//!    The sprites are sorted front to back on the CPU and laid *under* what is drawn
+//!    already: the layer holds the premultiplied colour `C` and what it lets through
+//!    `T`, and each fragment adds `T * a * colour` and multiplies `T` by `1 - a`.
+//!    Fragments behind the opaque surface under the layer pixel's centre ([`DEPTH`])
+//!    are dropped.
+//! 2. **composite** into [`HDR_PARTICLES`] at the input's size: the layer sampled
+//!    bilinearly, `hdr * T + C`. With no sprites this is an exact copy.
+//!
+//! The same layer on the CPU: [`particle_layer_cpu`]. The sprites are fixed when the
+//! node is built ([`ParticlesNode::with_sprites`]), like the scene node's camera: a new
+//! set of particles needs a new node.
+
+use serde::{Deserialize, Serialize};
+use voxlight_graph::params::{self, Params};
+use voxlight_graph::wgpu::{self, util::DeviceExt};
+use voxlight_graph::{
+    create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Size, Slot,
+    TextureDesc, TextureNeeds, TextureSlot,
+};
+use voxlight_scene::Scene;
+use voxlight_voxel::slots::{FRAME, PLACEMENT};
+
+use crate::forward::DEPTH;
+use crate::fullscreen::pipeline as fullscreen_pipeline;
+use crate::splat::{SH0, SH1};
+use crate::LIGHT_VOLUME;
+use voxlight_pyramid::PYRAMID;
+
+/// The sprites composited on their own at reduced resolution, RGBA16F: rgb the
+/// premultiplied colour, a the fraction of what is behind them that they let through.
+pub const PARTICLE_LAYER: TextureSlot = Slot::new("particle_layer");
+/// The frame with the particles laid over it (RGBA16F, the input's size).
+pub const HDR_PARTICLES: TextureSlot = Slot::new("hdr_particles");
+
+/// The shader: sprite and composite passes (needs the common WGSL before it and a
+/// soft-Z term after it; [`particles_source`] assembles them).
+pub const PARTICLES_WGSL: &str = include_str!("shaders/particles.wgsl");
+
+/// One particle as the node draws it (32 bytes, the shader's `Sprite`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct Sprite {
+    /// World-space centre.
+    pub position: [f32; 3],
+    /// World-space radius of its disk (> 0).
+    pub radius: f32,
+    /// Linear albedo (each >= 0).
+    pub albedo: [f32; 3],
+    /// Opacity at the centre, in [0, 1].
+    pub alpha: f32,
+}
+
+/// A sprite that cannot be drawn: its index in the list given and the field.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("sprites[{index}].{field}: {reason}")]
+pub struct SpriteError {
+    /// Index in the list given to [`ParticlesNode::with_sprites`].
+    pub index: usize,
+    /// The field at fault.
+    pub field: &'static str,
+    /// What is wrong with it.
+    pub reason: String,
+}
+
+impl Sprite {
+    /// Checks the fields' ranges (`index` is only for the error).
+    pub fn validate(&self, index: usize) -> Result<(), SpriteError> {
+        let err = |field, reason: &str| {
+            Err(SpriteError {
+                index,
+                field,
+                reason: reason.to_string(),
+            })
+        };
+        if !self.position.iter().all(|v| v.is_finite()) {
+            return err("position", "must be finite");
+        }
+        if !(self.radius.is_finite() && self.radius > 0.0) {
+            return err("radius", "must be finite and above 0");
+        }
+        if !self.albedo.iter().all(|v| v.is_finite() && *v >= 0.0) {
+            return err("albedo", "must be finite and at least 0");
+        }
+        if !(0.0..=1.0).contains(&self.alpha) {
+            return err("alpha", "must be in [0, 1]");
+        }
+        Ok(())
+    }
+}
+
+/// Most sprites one node draws (32 MiB of sprites, within every device's storage
+/// buffer binding limit of 128 MiB).
+pub const MAX_SPRITES: usize = 1 << 20;
+
+/// Sorts `sprites` front to back: by distance of the centre from `eye`, nearest first
+/// (ties keep their order), as the node draws them.
+pub fn sort_front_to_back(sprites: &mut [Sprite], eye: [f32; 3]) {
+    let d = |s: &Sprite| {
+        let v = glam::Vec3::from(s.position) - glam::Vec3::from(eye);
+        v.length_squared()
+    };
+    sprites.sort_by(|a, b| d(a).total_cmp(&d(b)));
+}
+
+/// Parameters of the particles node (`--set particles.KEY=VALUE`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticleParams {
+    /// The layer's size as a fraction of the frame's (talk: "1/2 res, upsampled in
+    /// post"). Default 0.5; (0, 1].
+    pub resolution_scale: f32,
+    /// Soft Z: a sprite's opacity is multiplied by `saturate(1 - soft_z * coverage)`,
+    /// the scene's coverage (pyramid level 0) at its centre (talk: "alpha *=
+    /// 1-solidness of voxel scene at sprite pos"). Default 1; 0 turns it off, and the
+    /// node then does not read the pyramid. [0, 16].
+    pub soft_z: f32,
+    /// Scale of the sky ambient on the sprites, as `forward.ambient` on surfaces.
+    /// Default 1; [0, 1000].
+    pub ambient: f32,
+}
+
+impl Default for ParticleParams {
+    fn default() -> Self {
+        ParticleParams {
+            resolution_scale: 0.5,
+            soft_z: 1.0,
+            ambient: 1.0,
+        }
+    }
+}
+
+impl Params for ParticleParams {
+    fn validate(&self) -> Result<(), String> {
+        if !(self.resolution_scale > 0.0 && self.resolution_scale <= 1.0) {
+            return Err("resolution_scale must be in (0, 1]".into());
+        }
+        if !(self.soft_z >= 0.0 && self.soft_z <= 16.0) {
+            return Err("soft_z must be in [0, 16]".into());
+        }
+        if !(self.ambient >= 0.0 && self.ambient <= 1e3) {
+            return Err("ambient must be in [0, 1000]".into());
+        }
+        Ok(())
+    }
+}
+
+const SOFT_Z_WGSL: &str = "
+@group(0) @binding(10) var coverage_tex: texture_3d<f32>;
+fn soft_z(uvw: vec3<f32>) -> f32 {
+    let c = textureSampleLevel(coverage_tex, lin, uvw, 0.0).r * f32(in_volume(uvw));
+    return saturate(1.0 - part.y * c);
+}
+";
+const SOFT_Z_OFF_WGSL: &str = "
+fn soft_z(uvw: vec3<f32>) -> f32 {
+    return 1.0;
+}
+";
+
+/// The particles shader as the node compiles it: the common WGSL, the body and the
+/// soft-Z term (the pyramid lookup, or a constant 1).
+pub fn particles_source(soft_z: bool) -> String {
+    let term = if soft_z { SOFT_Z_WGSL } else { SOFT_Z_OFF_WGSL };
+    voxlight_voxel::with_common(&format!("{PARTICLES_WGSL}\n{term}"))
+}
+
+/// The sprites' layer on the CPU, as the node's first pass computes it: `sprites` in
+/// draw order (see [`sort_front_to_back`]) with their lit colour and soft-Z-faded
+/// opacity at the centre in `shaded` (`[r, g, b, alpha]`), seen from `eye` through
+/// `view_proj` (world to clip, depth 0 to 1), into a `layer` of pixels (x fastest, y
+/// down) over a frame of `full` pixels whose opaque depth at full-size pixel `(x, y)`
+/// is `depth(x, y)`. Each layer pixel's centre is one sample: the eye ray through it
+/// meets each sprite's plane, and a point on its disk in front of the opaque depth
+/// (at the full-size pixel `floor(centre * full / layer)`) is laid under the ones
+/// before it.
+#[allow(clippy::too_many_arguments)]
+pub fn particle_layer_cpu(
+    sprites: &[Sprite],
+    shaded: &[[f32; 4]],
+    eye: [f32; 3],
+    view_proj: [[f32; 4]; 4],
+    layer: [u32; 2],
+    full: [u32; 2],
+    depth: impl Fn(u32, u32) -> f32,
+) -> Vec<[f32; 4]> {
+    use glam::{Mat4, Vec3, Vec4};
+    let vp = Mat4::from_cols_array_2d(&view_proj);
+    let inv = vp.inverse();
+    let eye = Vec3::from(eye);
+    // each sprite's plane: centre, the unit direction to the eye, right and up
+    let frames: Vec<Option<(Vec3, Vec3, Vec3, Vec3)>> = sprites
+        .iter()
+        .map(|s| {
+            let c = Vec3::from(s.position);
+            let to_eye = eye - c;
+            let dist = to_eye.length();
+            if dist <= s.radius {
+                return None;
+            }
+            let f = to_eye / dist;
+            let hint = if f.y.abs() > 0.999 { Vec3::X } else { Vec3::Y };
+            let right = hint.cross(f).normalize();
+            Some((c, f, right, f.cross(right)))
+        })
+        .collect();
+    let (lw, lh) = (layer[0] as f32, layer[1] as f32);
+    let mut out = Vec::with_capacity((layer[0] * layer[1]) as usize);
+    for y in 0..layer[1] {
+        for x in 0..layer[0] {
+            let at = [x as f32 + 0.5, y as f32 + 0.5];
+            let ndc = [at[0] / lw * 2.0 - 1.0, 1.0 - at[1] / lh * 2.0];
+            let far = inv * Vec4::new(ndc[0], ndc[1], 1.0, 1.0);
+            let dir = (far.truncate() / far.w - eye).normalize();
+            let fx = ((at[0] * full[0] as f32 / lw).floor() as u32).min(full[0] - 1);
+            let fy = ((at[1] * full[1] as f32 / lh).floor() as u32).min(full[1] - 1);
+            let opaque = depth(fx, fy);
+            let (mut c, mut t) = (Vec3::ZERO, 1.0f32);
+            for (i, s) in sprites.iter().enumerate() {
+                let Some((centre, f, right, up)) = frames[i] else {
+                    continue;
+                };
+                let denom = dir.dot(f);
+                if denom.abs() < 1e-12 {
+                    continue;
+                }
+                let along = (centre - eye).dot(f) / denom;
+                if along <= 0.0 {
+                    continue;
+                }
+                let q = eye + dir * along;
+                let d = q - centre;
+                let disk = [d.dot(right) / s.radius, d.dot(up) / s.radius];
+                let r2 = disk[0] * disk[0] + disk[1] * disk[1];
+                if r2 >= 1.0 {
+                    continue;
+                }
+                let clip = vp * q.extend(1.0);
+                let z = clip.z / clip.w;
+                // behind the eye's near plane, or the opaque surface
+                if !(0.0..opaque).contains(&z) {
+                    continue;
+                }
+                let a = shaded[i][3] * (1.0 - r2);
+                c += t * a * Vec3::new(shaded[i][0], shaded[i][1], shaded[i][2]);
+                t *= 1.0 - a;
+            }
+            out.push([c.x, c.y, c.z, t]);
+        }
+    }
+    out
+}
+
+struct Prepared {
+    sprites: Option<(wgpu::RenderPipeline, wgpu::BindGroup)>,
+    composite: (wgpu::RenderPipeline, wgpu::BindGroup),
+    uniform: wgpu::Buffer,
+    count: u32,
+}
+
+/// Lays lit particle sprites over an HDR slot (RGBA16F; the fog node's output in the
+/// standard frame) into [`HDR_PARTICLES`], through [`PARTICLE_LAYER`]. Labelled
+/// `particles`.
+pub struct ParticlesNode {
+    input: TextureSlot,
+    eye: [f32; 3],
+    sprites: Vec<Sprite>,
+    params: ParticleParams,
+    prepared: Option<Prepared>,
+}
+
+impl ParticlesNode {
+    /// No particles (the composite is then an exact copy of `input`), seen from
+    /// `scene`'s camera.
+    pub fn reading(scene: &Scene, input: TextureSlot) -> Self {
+        ParticlesNode {
+            input,
+            eye: scene.camera.position,
+            sprites: Vec::new(),
+            params: ParticleParams::default(),
+            prepared: None,
+        }
+    }
+
+    /// Draws `sprites`, sorted here front to back from the camera. Errors name the
+    /// first sprite out of range, or the count past [`MAX_SPRITES`].
+    pub fn with_sprites(mut self, mut sprites: Vec<Sprite>) -> Result<Self, SpriteError> {
+        if sprites.len() > MAX_SPRITES {
+            return Err(SpriteError {
+                index: MAX_SPRITES,
+                field: "len",
+                reason: format!("{} sprites, at most {MAX_SPRITES}", sprites.len()),
+            });
+        }
+        for (i, s) in sprites.iter().enumerate() {
+            s.validate(i)?;
+        }
+        sort_front_to_back(&mut sprites, self.eye);
+        self.sprites = sprites;
+        Ok(self)
+    }
+
+    /// The sprites in draw order (front to back).
+    pub fn sprites(&self) -> &[Sprite] {
+        &self.sprites
+    }
+
+    fn uniform(&self, layer: [u32; 2]) -> [f32; 4] {
+        [
+            self.params.ambient,
+            self.params.soft_z,
+            layer[0] as f32,
+            layer[1] as f32,
+        ]
+    }
+
+    fn soft_z(&self) -> bool {
+        self.params.soft_z > 0.0
+    }
+}
+
+fn bind_group(
+    device: &wgpu::Device,
+    pipeline: &wgpu::RenderPipeline,
+    label: &str,
+    entries: Vec<(u32, wgpu::BindingResource)>,
+) -> wgpu::BindGroup {
+    let entries: Vec<wgpu::BindGroupEntry> = entries
+        .into_iter()
+        .map(|(binding, resource)| wgpu::BindGroupEntry { binding, resource })
+        .collect();
+    device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some(label),
+        layout: &pipeline.get_bind_group_layout(0),
+        entries: &entries,
+    })
+}
+
+fn sprite_pipeline(device: &wgpu::Device, module: &wgpu::ShaderModule) -> wgpu::RenderPipeline {
+    // under: colour += T * (a * colour), T *= 1 - a, with T in the target's alpha
+    let blend = wgpu::BlendState {
+        color: wgpu::BlendComponent {
+            src_factor: wgpu::BlendFactor::DstAlpha,
+            dst_factor: wgpu::BlendFactor::One,
+            operation: wgpu::BlendOperation::Add,
+        },
+        alpha: wgpu::BlendComponent {
+            src_factor: wgpu::BlendFactor::Zero,
+            dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
+            operation: wgpu::BlendOperation::Add,
+        },
+    };
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some("particles sprites"),
+        layout: None,
+        vertex: wgpu::VertexState {
+            module,
+            entry_point: Some("vs_sprite"),
+            compilation_options: Default::default(),
+            buffers: &[],
+        },
+        primitive: wgpu::PrimitiveState {
+            cull_mode: None,
+            ..Default::default()
+        },
+        depth_stencil: None,
+        multisample: Default::default(),
+        fragment: Some(wgpu::FragmentState {
+            module,
+            entry_point: Some("fs_sprite"),
+            compilation_options: Default::default(),
+            targets: &[Some(wgpu::ColorTargetState {
+                format: wgpu::TextureFormat::Rgba16Float,
+                blend: Some(blend),
+                write_mask: wgpu::ColorWrites::ALL,
+            })],
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
+}
+
+impl Node for ParticlesNode {
+    fn label(&self) -> &str {
+        "particles"
+    }
+    fn technique(&self) -> &str {
+        if self.sprites.is_empty() {
+            "no particles, a copy"
+        } else {
+            "lit sprites, front to back, upsampled"
+        }
+    }
+    fn declare(&self, d: &mut Declare) {
+        use wgpu::{BufferUsages as B, TextureUsages as T};
+        d.read_texture(self.input, T::TEXTURE_BINDING, crate::HDR_TARGET);
+        if !self.sprites.is_empty() {
+            d.read(FRAME, B::UNIFORM)
+                .read(PLACEMENT, B::UNIFORM)
+                .read_texture(SH0, T::TEXTURE_BINDING, LIGHT_VOLUME)
+                .read_texture(SH1, T::TEXTURE_BINDING, LIGHT_VOLUME)
+                .read_texture(
+                    DEPTH,
+                    T::TEXTURE_BINDING,
+                    TextureNeeds::d2(wgpu::TextureFormat::Depth32Float),
+                );
+            if self.soft_z() {
+                d.read_texture(
+                    PYRAMID,
+                    T::TEXTURE_BINDING,
+                    TextureNeeds::dimension(wgpu::TextureDimension::D3),
+                );
+            }
+        }
+        let desc = |scale: f32| TextureDesc {
+            size: Size::Relative {
+                of: self.input.name(),
+                scale: [scale, scale, 1.0],
+            },
+            format: wgpu::TextureFormat::Rgba16Float,
+            dimension: wgpu::TextureDimension::D2,
+            mip_level_count: 1,
+            usage: T::RENDER_ATTACHMENT | T::TEXTURE_BINDING,
+            mips_as_read: false,
+        };
+        d.write(PARTICLE_LAYER, desc(self.params.resolution_scale))
+            .write(HDR_PARTICLES, desc(1.0));
+    }
+    fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
+        use wgpu::BindingResource as R;
+        let device = ctx.device;
+        let layer = ctx.res.texture(PARTICLE_LAYER)?;
+        let layer_size = [layer.width(), layer.height()];
+        let module = create_shader(
+            device,
+            "particles",
+            "particles.wgsl",
+            &particles_source(self.soft_z()),
+        )?;
+        let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("particles params"),
+            contents: bytemuck::cast_slice(&self.uniform(layer_size)),
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        });
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("particles"),
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            ..Default::default()
+        });
+        let sprites = if self.sprites.is_empty() {
+            None
+        } else {
+            let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("particles sprites"),
+                contents: bytemuck::cast_slice(&self.sprites),
+                usage: wgpu::BufferUsages::STORAGE,
+            });
+            let p = sprite_pipeline(device, &module);
+            let mut entries = vec![
+                (0, ctx.res.buffer(FRAME)?.as_entire_binding()),
+                (1, ctx.res.buffer(PLACEMENT)?.as_entire_binding()),
+                (2, buffer.as_entire_binding()),
+                (3, R::TextureView(ctx.res.view(SH0)?)),
+                (4, R::TextureView(ctx.res.view(SH1)?)),
+                (5, R::Sampler(&sampler)),
+                (6, R::TextureView(ctx.res.view(DEPTH)?)),
+                (7, uniform.as_entire_binding()),
+            ];
+            if self.soft_z() {
+                entries.push((10, R::TextureView(ctx.res.view(PYRAMID)?)));
+            }
+            let g = bind_group(device, &p, "particles sprites", entries);
+            Some((p, g))
+        };
+        let p = fullscreen_pipeline(
+            device,
+            &module,
+            "fs_composite",
+            wgpu::TextureFormat::Rgba16Float,
+        );
+        let g = bind_group(
+            device,
+            &p,
+            "particles composite",
+            vec![
+                (5, R::Sampler(&sampler)),
+                (8, R::TextureView(ctx.res.view(PARTICLE_LAYER)?)),
+                (9, R::TextureView(ctx.res.view(self.input)?)),
+            ],
+        );
+        self.prepared = Some(Prepared {
+            sprites,
+            composite: (p, g),
+            uniform,
+            count: self.sprites.len() as u32,
+        });
+        Ok(())
+    }
+    fn record(&mut self, ctx: &mut RecordCtx) -> Result<(), GraphError> {
+        let Some(p) = &self.prepared else {
+            return Err(GraphError::NotPrepared {
+                node: "particles".into(),
+            });
+        };
+        let layer = ctx.res.texture(PARTICLE_LAYER)?;
+        let u = self.uniform([layer.width(), layer.height()]);
+        ctx.queue
+            .write_buffer(&p.uniform, 0, bytemuck::cast_slice(&u));
+        let ts = ctx.render_timestamps();
+        let mut pass = ctx.encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("particles sprites"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: ctx.res.view(PARTICLE_LAYER)?,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    // nothing drawn: no colour, everything behind let through
+                    load: wgpu::LoadOp::Clear(wgpu::Color {
+                        r: 0.0,
+                        g: 0.0,
+                        b: 0.0,
+                        a: 1.0,
+                    }),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: ts,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        if let Some((pipeline, bg)) = &p.sprites {
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, bg, &[]);
+            pass.draw(0..6, 0..p.count);
+        }
+        drop(pass);
+        crate::fullscreen::pass(
+            ctx,
+            "particles composite",
+            HDR_PARTICLES,
+            &p.composite.0,
+            &p.composite.1,
+        )
+    }
+    fn params(&self) -> serde_json::Value {
+        params::to_value(&self.params)
+    }
+    fn set_param(&mut self, key: &str, value: &str) -> Result<(), ParamError> {
+        params::set(&mut self.params, "particles", key, value)
+    }
+}

@@ -1,0 +1,118 @@
+// Particles: camera-facing sprites lit from the light volumes, composited front to
+// back into a reduced-resolution layer, then laid over the frame (the talk's gas cloud
+// particles: "Sample the lighting volumes in the sprite shader", "alpha *= 1-solidness
+// of voxel scene at sprite pos", "Upscale and comp it over the main scene"). The CPU
+// version is voxlight_lightvol::particle_layer_cpu; see src/particles.rs.
+
+struct Sprite {
+    // xyz world centre, w world radius
+    position_radius: vec4<f32>,
+    // rgb albedo (linear), a opacity at the centre
+    albedo_alpha: vec4<f32>,
+};
+
+@group(0) @binding(0) var<uniform> frame: Frame;
+@group(0) @binding(1) var<uniform> volume: Volume;
+@group(0) @binding(2) var<storage, read> sprites: array<Sprite>;
+@group(0) @binding(3) var sh0_tex: texture_3d<f32>;
+@group(0) @binding(4) var sh1_tex: texture_3d<f32>;
+@group(0) @binding(5) var lin: sampler;
+@group(0) @binding(6) var depth_tex: texture_depth_2d;
+// x: ambient scale, y: soft-Z strength (read by `soft_z`), zw: the layer's size
+@group(0) @binding(7) var<uniform> part: vec4<f32>;
+@group(0) @binding(8) var layer_tex: texture_2d<f32>;
+@group(0) @binding(9) var hdr_tex: texture_2d<f32>;
+// `fn soft_z(uvw) -> f32` is appended: 1 minus the strength times the scene's coverage
+// at the sprite's centre (clamped to [0, 1]), or 1 with soft Z off.
+
+struct SpriteOut {
+    @builtin(position) clip: vec4<f32>,
+    // position on the sprite's disk, in radii from its centre
+    @location(0) disk: vec2<f32>,
+    // rgb the lit colour, a the opacity at the centre after soft Z
+    @location(1) @interpolate(flat) colour_alpha: vec4<f32>,
+};
+
+// The two triangles of a sprite's square, in radii.
+fn corner(v: u32) -> vec2<f32> {
+    var c = array<vec2<f32>, 6>(
+        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, -1.0), vec2<f32>(1.0, 1.0),
+        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, 1.0), vec2<f32>(-1.0, 1.0),
+    );
+    return c[v];
+}
+
+@vertex
+fn vs_sprite(@builtin(vertex_index) v: u32, @builtin(instance_index) i: u32) -> SpriteOut {
+    let s = sprites[i];
+    let c = s.position_radius.xyz;
+    let r = s.position_radius.w;
+    var out: SpriteOut;
+    let to_eye = frame.camera_pos.xyz - c;
+    let dist = length(to_eye);
+    if (dist <= r) {
+        // the eye inside the sprite: nothing drawn (a degenerate triangle)
+        out.clip = vec4<f32>(0.0, 0.0, -1.0, 1.0);
+        out.disk = vec2<f32>(2.0);
+        out.colour_alpha = vec4<f32>(0.0);
+        return out;
+    }
+    // the square faces the eye: right and up span the plane through the centre
+    // perpendicular to the direction to the eye
+    let f = to_eye / dist;
+    var hint = vec3<f32>(0.0, 1.0, 0.0);
+    if (abs(f.y) > 0.999) {
+        hint = vec3<f32>(1.0, 0.0, 0.0);
+    }
+    let right = normalize(cross(hint, f));
+    let up = cross(f, right);
+    let k = corner(v);
+    let world = c + (right * k.x + up * k.y) * r;
+    out.clip = frame.view_proj * vec4<f32>(world, 1.0);
+    out.disk = k;
+    // lit once per sprite at its centre, as a surface facing every light: SH0 times
+    // the mean falloff (for one light `intensity * falloff^2`, what the forward pass
+    // gives a surface turned to it), plus the sky ambient
+    let uvw = world_to_uvw(volume, c);
+    let inside = f32(in_volume(uvw));
+    let sh0 = textureSampleLevel(sh0_tex, lin, uvw, 0.0).rgb * inside;
+    let sh1w = textureSampleLevel(sh1_tex, lin, uvw, 0.0).w;
+    let albedo = s.albedo_alpha.rgb;
+    let lit = albedo * (sh0 * sh1w + frame.sky.rgb * part.x);
+    out.colour_alpha = vec4<f32>(min(lit, vec3<f32>(65504.0)), s.albedo_alpha.a * soft_z(uvw));
+    return out;
+}
+
+// One sprite fragment, laid under what the layer holds (the sprites are drawn front
+// to back): the blend adds `rgb * T` and multiplies the layer's transmittance `T` by
+// `1 - a`. Opacity falls off over the disk as `1 - r^2`; fragments behind the opaque
+// surface under the layer pixel's centre are dropped.
+@fragment
+fn fs_sprite(in: SpriteOut) -> @location(0) vec4<f32> {
+    let r2 = dot(in.disk, in.disk);
+    if (r2 >= 1.0) {
+        discard;
+    }
+    let full = vec2<f32>(textureDimensions(depth_tex));
+    let px = vec2<i32>(min(floor(in.clip.xy * full / part.zw), full - 1.0));
+    if (in.clip.z >= textureLoad(depth_tex, px, 0)) {
+        discard;
+    }
+    let a = in.colour_alpha.a * (1.0 - r2);
+    return vec4<f32>(in.colour_alpha.rgb * a, a);
+}
+
+@vertex
+fn vs_main(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
+    let uv = vec2<f32>(f32((i << 1u) & 2u), f32(i & 2u));
+    return vec4<f32>(uv * 2.0 - 1.0, 0.0, 1.0);
+}
+
+// The layer upsampled (bilinear) over the frame: `hdr * T + C`.
+@fragment
+fn fs_composite(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
+    let hdr = textureLoad(hdr_tex, vec2<i32>(pos.xy), 0);
+    let uv = pos.xy / vec2<f32>(textureDimensions(hdr_tex));
+    let layer = textureSampleLevel(layer_tex, lin, uv, 0.0);
+    return vec4<f32>(hdr.rgb * layer.a + layer.rgb, hdr.a);
+}
