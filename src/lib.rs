@@ -2,11 +2,11 @@
 //! 2011) as a render graph of swappable nodes, on wgpu.
 //!
 //! The standard frame ([`standard_graph`]) is
-//! `scene -> voxelize -> pyramid -> shadow (splat + gather) -> forward -> fog -> aa -> tonemap`,
+//! `scene -> voxelize -> pyramid -> shadow (splat + gather) -> forward -> fog -> particles -> aa -> tonemap`,
 //! with the `sky` sweep between `pyramid` and `forward` when `forward.skylight` is on.
 //! Each technique's crate provides its nodes (`voxel`: scene and voxelize; `pyramid`;
 //! `shadow`: the gather, the smear and the sky sweep; `lightvol`: splat, forward, fog,
-//! aa (MLAA, off by default) and tonemap), re-exported here; [`Renderer`] compiles the graph for a GPU and turns
+//! particles, aa (MLAA, off by default) and tonemap), re-exported here; [`Renderer`] compiles the graph for a GPU and turns
 //! frames into images, and [`bench`](mod@bench) times them.
 
 #![warn(missing_docs)]

@@ -82,6 +82,10 @@ enum Command {
         /// Overwrite the JSON file if it exists.
         #[arg(short, long)]
         force: bool,
+        /// Draw this many seconds of FLIP water poured onto the scene, as `render
+        /// --fluid` does (the pour is simulated once, before the frames are timed).
+        #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+        fluid: Option<f32>,
     },
     /// Render the CPU ground truth: linear HDR EXR plus a tonemapped PNG beside it.
     Reference {
@@ -388,13 +392,14 @@ fn run(cli: Cli) -> Result<(), Error> {
             warmup,
             json,
             force,
+            fluid,
         } => {
             count("--frames", frames, 1)?;
             count("--warmup", warmup, 0)?;
             if let Some(path) = &json {
                 check_output("--json", path, Some("json"), force)?;
             }
-            let mut r = frame.renderer()?;
+            let mut r = frame.renderer_with_fluid(fluid)?;
             if let Some(path) = &json {
                 probe_writable(path)?;
             }

@@ -72,7 +72,8 @@ fn graph_dot_shows_the_frame() {
         "\"pyramid\" -> \"shadow\"",
         "\"shadow\" -> \"forward\"",
         "\"forward\" -> \"fog\"",
-        "\"fog\" -> \"aa\"",
+        "\"fog\" -> \"particles\"",
+        "\"particles\" -> \"aa\"",
         "\"aa\" -> \"tonemap\"",
         "\"tonemap\" -> \"output: ldr\"",
     ] {
@@ -1243,20 +1244,25 @@ fn render_fluid_out_of_range_is_named_and_writes_nothing() {
     let dir = std::env::temp_dir().join(format!("voxlight-cli-fluid-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let out = dir.join("wet.png");
+    let json = dir.join("bench.json");
     for bad in ["-1", "61", "nan", "inf"] {
-        let (ok, _, err) = voxlight(&[
-            "render",
-            "single_box",
-            "--fluid",
-            bad,
-            "-o",
-            out.to_str().unwrap(),
-        ]);
-        assert!(
-            !ok && err.contains("invalid --fluid:") && err.contains("must be in [0, 60] seconds"),
-            "--fluid {bad}: {err}"
-        );
-        assert!(!out.exists(), "--fluid {bad} wrote {}", out.display());
+        for args in [
+            vec!["render", "single_box", "-o", out.to_str().unwrap()],
+            vec!["bench", "single_box", "--json", json.to_str().unwrap()],
+        ] {
+            let (ok, _, err) = voxlight(&[&args[..], &["--fluid", bad]].concat());
+            assert!(
+                !ok && err.contains("invalid --fluid:")
+                    && err.contains("must be in [0, 60] seconds"),
+                "{} --fluid {bad}: {err}",
+                args[0]
+            );
+            assert!(
+                !out.exists() && !json.exists(),
+                "{} --fluid {bad} wrote a file",
+                args[0]
+            );
+        }
     }
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -1,7 +1,7 @@
 //! Every WGSL file of this crate, assembled as at runtime, validated by naga on the CPU.
 
 use voxlight_lightvol::{
-    forward_source, splat_source, Unshadowed, FOG_WGSL, MLAA_WGSL, TONEMAP_WGSL,
+    forward_source, particles_source, splat_source, Unshadowed, FOG_WGSL, MLAA_WGSL, TONEMAP_WGSL,
 };
 use voxlight_voxel::with_common;
 
@@ -24,6 +24,8 @@ fn lightvol_shaders_validate() {
         ("fog.wgsl", with_common(FOG_WGSL)),
         ("tonemap.wgsl", TONEMAP_WGSL.to_string()),
         ("mlaa.wgsl", MLAA_WGSL.to_string()),
+        ("particles.wgsl + soft Z", particles_source(true)),
+        ("particles.wgsl, soft Z off", particles_source(false)),
     ] {
         voxlight_graph::validate_wgsl(name, &src).unwrap_or_else(|e| panic!("{e}"));
     }
