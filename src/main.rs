@@ -242,13 +242,14 @@ impl FrameArgs {
         let mut g = standard_graph(&scene, self.width, self.height)?;
         if let Some(seconds) = fluid {
             let sprites = voxlight::fluid::pour_sprites(&scene, seconds)?;
+            eprintln!(
+                "voxlight: {} particles of water after {seconds} s of pouring",
+                sprites.len()
+            );
             voxlight::with_particles(&mut g, &scene, sprites)?;
         }
         apply_settings(&mut g, &self.set)?;
         Ok((scene, g))
-    }
-    fn renderer(&self) -> Result<Renderer, Error> {
-        self.renderer_with_fluid(None)
     }
     fn renderer_with_fluid(&self, fluid: Option<f32>) -> Result<Renderer, Error> {
         let (_, g) = self.graph_with_fluid(fluid)?;
