@@ -354,7 +354,8 @@ pub fn volume_desc(scale: f32) -> TextureDesc {
 
 /// CPU version of the splat at world point `p`: returns (SH0 rgb, SH1 xyzw) given
 /// the falloff buffer's `knots` (`voxlight_voxel::gpu::falloff_knots`) and a
-/// visibility function `vis(light_index) -> [0, 1]`. SH1 blends in the same mean taken
+/// visibility function `vis(light_index) -> [0, 1]` (not called for glows, which are
+/// not shadowed). SH1 blends in the same mean taken
 /// without visibility at 1e-4 of its weight, so that where every light's visibility is
 /// 0 it still points at the lights; SH0 saturates at 65504, the largest RGBA16F value.
 pub fn splat_cpu(
@@ -367,8 +368,12 @@ pub fn splat_cpu(
     let (mut sh0, mut dir, mut wsum, mut fsum) = (Vec3::ZERO, Vec3::ZERO, 0.0f32, 0.0f32);
     let (mut dir_u, mut wsum_u, mut fsum_u) = (Vec3::ZERO, 0.0f32, 0.0f32);
     for (i, l) in lights.iter().enumerate() {
-        let lp = Vec3::from_slice(&l.position_radius[..3]);
-        let (falloff, to_light) = if l.radiance_kind[3] > 0.5 {
+        let glow = l.glow();
+        let lp = match &glow {
+            Some(g) => Vec3::from(g.closest_point(p.to_array())),
+            None => Vec3::from_slice(&l.position_radius[..3]),
+        };
+        let (falloff, to_light) = if l.is_sun() {
             (1.0, lp.normalize())
         } else {
             let d = lp - p;
@@ -377,7 +382,8 @@ pub fn splat_cpu(
         if falloff <= 0.0 {
             continue;
         }
-        let a = falloff * vis(i);
+        // glows are not shadowed
+        let a = falloff * if glow.is_some() { 1.0 } else { vis(i) };
         let rad = Vec3::from_slice(&l.radiance_kind[..3]);
         sh0 += rad * a;
         let w = rad.dot(luma) * a;

@@ -245,3 +245,127 @@ fn a_light_brighter_than_half_floats_saturates_sh0_instead_of_overflowing() {
     // near the light the sum is far past RGBA16F's largest value, 65504
     assert_eq!(top, 65504.0);
 }
+
+/// Glow lights (emissive objects with a `glow` radius): a turned, scaled box, a quad,
+/// a sphere and a cylinder glowing beside a point light, against `splat_cpu` at every
+/// voxel: each glow falls off from its shape's nearest point and points there, so the
+/// voxels beside a long box are lit alike along it.
+#[test]
+fn glows_splat_their_shapes() {
+    let device = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let mut scene = scene_with(vec![PointLight {
+        position: [2.5, 1.0, 0.5],
+        colour: [1.0, 1.0, 1.0],
+        intensity: 0.5,
+        radius: 2.0,
+        falloff: Falloff::Linear,
+    }]);
+    let glowing = |shape, translation, rotation, scale, emissive, glow| {
+        let mut o = Object::new(shape);
+        o.transform = Transform {
+            translation,
+            rotation,
+            scale,
+        };
+        o.material.emissive = emissive;
+        o.material.glow = glow;
+        o
+    };
+    scene.objects.extend([
+        glowing(
+            Shape::Box {
+                size: [2.0, 0.3, 0.3],
+            },
+            [-2.0, 0.5, 0.0],
+            [0.0, 20.0, 15.0],
+            [1.0, 1.5, 1.0],
+            [1.0, 0.4, 0.1],
+            1.0,
+        ),
+        glowing(
+            Shape::Quad { size: [1.0, 1.0] },
+            [0.0, -1.0, 0.5],
+            [-60.0, 0.0, 0.0],
+            [1.0; 3],
+            [0.2, 0.5, 1.0],
+            0.8,
+        ),
+        glowing(
+            Shape::Sphere { radius: 0.4 },
+            [1.0, 0.0, -0.5],
+            [0.0; 3],
+            [1.0; 3],
+            [0.3, 1.0, 0.3],
+            1.2,
+        ),
+        glowing(
+            Shape::Cylinder {
+                radius: 0.25,
+                height: 1.0,
+            },
+            [3.0, -1.0, 0.0],
+            [0.0, 0.0, 40.0],
+            [1.0; 3],
+            [1.0, 1.0, 0.2],
+            0.6,
+        ),
+    ]);
+    scene.validate().unwrap_or_else(|e| panic!("{e}"));
+    let gpu_lights = gpu::lights(&scene);
+    assert_eq!(
+        gpu_lights.iter().filter(|l| l.is_glow()).count(),
+        4,
+        "one glow per glowing object"
+    );
+    let knots = gpu::falloff_knots(&scene);
+    let (sh0, sh1, placement, size) = splat(&device, &scene);
+    let (mut max_rel, mut lit) = (0.0f32, 0);
+    for z in 0..size[2] {
+        for y in 0..size[1] {
+            for x in 0..size[0] {
+                let p = voxel_centre(&placement, size, [x, y, z]);
+                let (w0, w1) = splat_cpu(&gpu_lights, &knots, p, |_| 1.0);
+                let i = ((z * size[1] + y) * size[0] + x) as usize;
+                for c in 0..3 {
+                    let rel = (sh0[i * 4 + c] - w0[c]).abs() / w0[c].abs().max(1e-2);
+                    max_rel = max_rel.max(rel);
+                }
+                for c in 0..4 {
+                    assert!(
+                        (sh1[i * 4 + c] - w1[c]).abs() < 5e-3,
+                        "sh1 at {p}: {:?} vs {w1:?}",
+                        &sh1[i * 4..i * 4 + 4]
+                    );
+                }
+                lit += usize::from(w0.iter().any(|&v| v > 0.05));
+            }
+        }
+    }
+    // the glows alone: the point light's own share is far smaller than what is lit
+    let point_only = scene_with(scene.lights.clone());
+    let point_lights = gpu::lights(&point_only);
+    let point_lit = (0..size.iter().product::<u32>())
+        .filter(|&i| {
+            let id = [
+                i % size[0],
+                (i / size[0]) % size[1],
+                i / (size[0] * size[1]),
+            ];
+            let (w0, _) = splat_cpu(
+                &point_lights,
+                &[],
+                voxel_centre(&placement, size, id),
+                |_| 1.0,
+            );
+            w0.iter().any(|&v| v > 0.05)
+        })
+        .count();
+    println!(
+        "glows: {lit} voxels lit ({point_lit} by the point light alone), max relative SH0 error vs CPU {max_rel:e}"
+    );
+    assert!(max_rel < 5e-3, "{max_rel}");
+    assert!(
+        lit > 2 * point_lit,
+        "{lit} lit with glows, {point_lit} without"
+    );
+}

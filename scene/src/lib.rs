@@ -73,11 +73,12 @@ use std::path::Path;
 pub use aabb::Aabb;
 pub use error::SceneError;
 pub use model::{
-    falloff_curve, falloff_linear, falloff_smooth, Camera, Color, Falloff, Material, Object,
-    PointLight, Scene, Shape, Sky, Sun, Transform, VolumeSettings, MAX_FALLOFF_KNOTS,
+    falloff_curve, falloff_linear, falloff_smooth, Camera, Color, Falloff, Glow, GlowShape,
+    Material, Object, PointLight, Scene, Shape, Sky, Sun, Transform, VolumeSettings,
+    MAX_FALLOFF_KNOTS,
 };
 pub use tessellate::{Mesh, Vertex, DEFAULT_FLAT_THICKNESS, ROUND_SEGMENTS, SPHERE_RINGS};
-pub use validate::{MAX_CAMERA_COORDINATE, MAX_FOG_DENSITY, MAX_RADIANCE};
+pub use validate::{MAX_CAMERA_COORDINATE, MAX_FOG_DENSITY, MAX_GLOW, MAX_RADIANCE};
 
 /// The built-in scenes as `(name, RON source)` pairs; the first is the
 /// default. The sources are the files in `scene/scenes/`.

@@ -478,6 +478,11 @@ pub struct Material {
     pub emissive: Color,
     /// Opacity in `[0, 1]`. Default 1.
     pub alpha: f32,
+    /// Radius, in world units, of the local light the object casts with its
+    /// `emissive` colour (the talk's "hot objects splat their shape into the light
+    /// volume textures to create local 'glow' lights"; see [`Glow`]). Default 0: no
+    /// glow. A glow needs a non-zero `emissive` and a box, quad, sphere or cylinder.
+    pub glow: f32,
 }
 
 impl Default for Material {
@@ -487,6 +492,133 @@ impl Default for Material {
             specular: 0.2,
             emissive: [0.0; 3],
             alpha: 1.0,
+            glow: 0.0,
         }
+    }
+}
+
+/// The shape a [`Glow`] falls off from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GlowShape {
+    /// A box (a quad is a box of no depth): `half` its half extents.
+    Box,
+    /// A sphere of radius `half[0]`.
+    Sphere,
+    /// A cylinder along the second axis: radius `half[0]`, half height `half[1]`.
+    Cylinder,
+}
+
+/// The local light of an emissive object with a `glow` radius: its `emissive`
+/// colour, falling off linearly, `1 - d / radius`, with the distance `d` from the
+/// object's shape (so the light takes the shape's form, as the talk's glow lights
+/// "splat their shape"), from the direction of the shape's closest point, and
+/// unshadowed. The shape is the object's, placed by its transform: a box (or quad)
+/// exactly; a sphere or cylinder scaled unevenly is taken with its radius times the
+/// larger scale of its round axes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Glow {
+    /// The object (index into [`Scene::objects`]).
+    pub object: usize,
+    /// World-space centre of the shape.
+    pub centre: [f32; 3],
+    /// Unit world-space axes of the shape (the rotation's columns).
+    pub axes: [[f32; 3]; 3],
+    /// Half extents along the axes; see [`GlowShape`].
+    pub half: [f32; 3],
+    /// The shape's kind.
+    pub shape: GlowShape,
+    /// How far the light reaches from the shape.
+    pub radius: f32,
+    /// Its colour: the object's emissive colour.
+    pub radiance: [f32; 3],
+}
+
+impl Glow {
+    /// The point of the shape nearest `p` (`p` itself inside it).
+    pub fn closest_point(&self, p: [f32; 3]) -> [f32; 3] {
+        let d = Vec3::from(p) - Vec3::from(self.centre);
+        let a = self.axes.map(Vec3::from);
+        let mut l = Vec3::new(d.dot(a[0]), d.dot(a[1]), d.dot(a[2]));
+        let h = Vec3::from(self.half);
+        match self.shape {
+            GlowShape::Box => l = l.clamp(-h, h),
+            GlowShape::Sphere => {
+                let len = l.length();
+                if len > h.x {
+                    l *= h.x / len;
+                }
+            }
+            GlowShape::Cylinder => {
+                let radial = glam::Vec2::new(l.x, l.z);
+                let len = radial.length();
+                if len > h.x {
+                    l.x *= h.x / len;
+                    l.z *= h.x / len;
+                }
+                l.y = l.y.clamp(-h.y, h.y);
+            }
+        }
+        (Vec3::from(self.centre) + a[0] * l.x + a[1] * l.y + a[2] * l.z).to_array()
+    }
+
+    /// The farthest from the centre the light reaches: the shape's bounding radius
+    /// plus the glow's radius.
+    pub fn reach(&self) -> f32 {
+        let h = Vec3::from(self.half);
+        let bound = match self.shape {
+            GlowShape::Box => h.length(),
+            GlowShape::Sphere => h.x,
+            GlowShape::Cylinder => (h.x * h.x + h.y * h.y).sqrt(),
+        };
+        bound + self.radius
+    }
+}
+
+impl Scene {
+    /// The glow lights of the objects with a `glow` radius and an emissive colour,
+    /// in object order.
+    pub fn glows(&self) -> Vec<Glow> {
+        self.objects
+            .iter()
+            .enumerate()
+            .filter(|(_, o)| o.material.glow > 0.0 && o.material.emissive.iter().any(|&c| c > 0.0))
+            .filter_map(|(i, o)| {
+                let t = &o.transform;
+                let r = t.rotation_matrix();
+                let s = Vec3::from(t.scale).abs();
+                let (shape, half) = match o.shape {
+                    Shape::Box { size } => (GlowShape::Box, Vec3::from(size) * 0.5 * s),
+                    Shape::Quad { size } => (
+                        GlowShape::Box,
+                        Vec3::new(size[0] * 0.5 * s.x, size[1] * 0.5 * s.y, 0.0),
+                    ),
+                    Shape::Sphere { radius } => {
+                        (GlowShape::Sphere, Vec3::splat(radius * s.max_element()))
+                    }
+                    Shape::Cylinder { radius, height } => (
+                        GlowShape::Cylinder,
+                        Vec3::new(
+                            radius * s.x.max(s.z),
+                            0.5 * height * s.y,
+                            radius * s.x.max(s.z),
+                        ),
+                    ),
+                    Shape::Mesh { .. } => return None,
+                };
+                Some(Glow {
+                    object: i,
+                    centre: t.translation,
+                    axes: [
+                        r.x_axis.to_array(),
+                        r.y_axis.to_array(),
+                        r.z_axis.to_array(),
+                    ],
+                    half: half.to_array(),
+                    shape,
+                    radius: o.material.glow,
+                    radiance: o.material.emissive,
+                })
+            })
+            .collect()
     }
 }

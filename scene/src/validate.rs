@@ -228,6 +228,9 @@ fn check_transform(prefix: &str, t: &Transform) -> Result {
 /// a few lights near f32's largest value (3.4e38) would take to infinity, and NaN.
 pub const MAX_RADIANCE: f32 = 1e30;
 
+/// The largest glow radius ([`crate::Material::glow`]), in world units.
+pub const MAX_GLOW: f32 = 1e6;
+
 /// The largest `fog_density` (per world unit): the fog node multiplies it by a
 /// foginess of up to 1000 and by distances, which must stay finite in f32.
 pub const MAX_FOG_DENSITY: f32 = 1e6;
@@ -288,6 +291,31 @@ fn check_object(i: usize, o: &Object) -> Result {
     check_shape(&format!("{prefix}.shape"), &o.shape)?;
     check_transform(&format!("{prefix}.transform"), &o.transform)?;
     check_material(&format!("{prefix}.material"), &o.material)?;
+    let glow = o.material.glow;
+    let field = format!("{prefix}.material.glow");
+    finite(&field, glow)?;
+    if !(0.0..=MAX_GLOW).contains(&glow) {
+        return Err(SceneError::invalid(
+            &field,
+            format!("must be in [0, {MAX_GLOW:e}] world units (got {glow})"),
+        ));
+    }
+    if glow > 0.0 {
+        if o.material.emissive.iter().all(|&c| c == 0.0) {
+            return Err(SceneError::invalid(
+                &field,
+                "a glow lights with the object's emissive colour, which is black; \
+                 give the material an emissive colour or leave glow at 0"
+                    .to_string(),
+            ));
+        }
+        if matches!(o.shape, Shape::Mesh { .. }) {
+            return Err(SceneError::invalid(
+                &field,
+                "glows are cast by box, quad, sphere and cylinder objects, not meshes".to_string(),
+            ));
+        }
+    }
     if let Some(t) = o.thickness {
         positive(&format!("{prefix}.thickness"), t)?;
     }

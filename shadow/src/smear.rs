@@ -387,7 +387,7 @@ pub fn toward(
     uvw: [f32; 3],
 ) -> ([f32; 3], f32, bool) {
     let p = light.position_radius;
-    let sun = light.radiance_kind[3] > 0.5;
+    let sun = light.is_sun();
     let v: [f32; 3] = std::array::from_fn(|a| {
         if sun {
             p[a] / placement.extent[a] * voxlight_voxel::SUN_REACH
@@ -400,7 +400,10 @@ pub fn toward(
     let diagonal = len(std::array::from_fn(|a| {
         placement.extent[a] / size[a] as f32
     }));
-    let lit = sun || len(std::array::from_fn(|a| v[a] * placement.extent[a])) < p[3] + diagonal;
+    // a glow is not shadowed: the splat never reads its occlusion
+    let lit = sun
+        || (!light.is_glow()
+            && len(std::array::from_fn(|a| v[a] * placement.extent[a])) < p[3] + diagonal);
     (v.map(|c| c / d.max(1e-12)), d, lit)
 }
 
@@ -500,6 +503,7 @@ mod tests {
 
     fn point(at: [f32; 3], radius: f32) -> LightGpu {
         LightGpu {
+            axes: [[0.0; 4]; 3],
             position_radius: [at[0], at[1], at[2], radius],
             radiance_kind: [1.0, 1.0, 1.0, 0.0],
             falloff: [0; 4],
@@ -584,6 +588,7 @@ mod tests {
         };
         let size = [64, 8, 8];
         let sun = |d: [f32; 3]| LightGpu {
+            axes: [[0.0; 4]; 3],
             position_radius: [d[0], d[1], d[2], 0.0],
             radiance_kind: [1.0, 1.0, 1.0, 1.0],
             falloff: [0; 4],

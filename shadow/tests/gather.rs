@@ -18,7 +18,7 @@ use voxlight_voxel::Placement;
 fn to_light(placement: &Placement, light: &LightGpu, uvw: [f32; 3]) -> [f32; 3] {
     let p = light.position_radius;
     std::array::from_fn(|a| {
-        if light.radiance_kind[3] > 0.5 {
+        if light.is_sun() {
             p[a] / placement.extent[a] * voxlight_voxel::SUN_REACH
         } else {
             (p[a] - placement.origin[a]) / placement.extent[a] - uvw[a]

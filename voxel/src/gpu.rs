@@ -43,9 +43,26 @@ pub struct LightGpu {
     pub radiance_kind: [f32; 4],
     /// The point light's falloff: x its curve ([`FALLOFF_LINEAR`],
     /// [`FALLOFF_SMOOTH`] or [`FALLOFF_CURVE`]), for a curve y its first knot
-    /// in the falloff buffer ([`falloff_knots`]) and z its knot count.
+    /// in the falloff buffer ([`falloff_knots`]) and z its knot count; a glow's
+    /// shape in w ([`GLOW_BOX`], [`GLOW_SPHERE`], [`GLOW_CYLINDER`]).
     pub falloff: [u32; 4],
+    /// A glow's shape (zero for other lights): its unit world axes in xyz and its
+    /// half extents along them in w (see [`voxlight_scene::Glow`]).
+    pub axes: [[f32; 4]; 3],
 }
+
+/// [`LightGpu::radiance_kind`]`[3]` of a point light.
+pub const KIND_POINT: f32 = 0.0;
+/// [`LightGpu::radiance_kind`]`[3]` of the sun.
+pub const KIND_SUN: f32 = 1.0;
+/// [`LightGpu::radiance_kind`]`[3]` of a glow light (an emissive object's).
+pub const KIND_GLOW: f32 = 2.0;
+/// [`LightGpu::falloff`]`[3]` of a glowing box (or quad).
+pub const GLOW_BOX: u32 = 0;
+/// [`LightGpu::falloff`]`[3]` of a glowing sphere.
+pub const GLOW_SPHERE: u32 = 1;
+/// [`LightGpu::falloff`]`[3]` of a glowing cylinder.
+pub const GLOW_CYLINDER: u32 = 2;
 
 /// [`LightGpu::falloff`]`[0]` of `Falloff::Linear` (and of the sun, which has none).
 pub const FALLOFF_LINEAR: u32 = 0;
@@ -55,11 +72,52 @@ pub const FALLOFF_SMOOTH: u32 = 1;
 pub const FALLOFF_CURVE: u32 = 2;
 
 impl LightGpu {
-    /// A point light's falloff at distance `d`, read from its GPU form as the
-    /// splat shader reads it (`knots`: the falloff buffer, [`falloff_knots`]);
-    /// 1 for a sun. The same functions as `PointLight::falloff`.
+    /// Whether this is the sun.
+    pub fn is_sun(&self) -> bool {
+        self.radiance_kind[3] > 0.5 && self.radiance_kind[3] < 1.5
+    }
+
+    /// Whether this is a glow light.
+    pub fn is_glow(&self) -> bool {
+        self.radiance_kind[3] > 1.5
+    }
+
+    /// The glow as the scene describes it, read back from its GPU form (`None` for
+    /// other lights); its `object` is 0.
+    pub fn glow(&self) -> Option<voxlight_scene::Glow> {
+        if !self.is_glow() {
+            return None;
+        }
+        let a = self.axes;
+        Some(voxlight_scene::Glow {
+            object: 0,
+            centre: [
+                self.position_radius[0],
+                self.position_radius[1],
+                self.position_radius[2],
+            ],
+            axes: a.map(|r| [r[0], r[1], r[2]]),
+            half: [a[0][3], a[1][3], a[2][3]],
+            shape: match self.falloff[3] {
+                GLOW_SPHERE => voxlight_scene::GlowShape::Sphere,
+                GLOW_CYLINDER => voxlight_scene::GlowShape::Cylinder,
+                _ => voxlight_scene::GlowShape::Box,
+            },
+            radius: self.position_radius[3],
+            radiance: [
+                self.radiance_kind[0],
+                self.radiance_kind[1],
+                self.radiance_kind[2],
+            ],
+        })
+    }
+
+    /// A point light's falloff at distance `d` (for a glow, `d` from its shape),
+    /// read from its GPU form as the splat shader reads it (`knots`: the falloff
+    /// buffer, [`falloff_knots`]); 1 for a sun. The same functions as
+    /// `PointLight::falloff`.
     pub fn falloff_at(&self, knots: &[f32], d: f32) -> f32 {
-        if self.radiance_kind[3] > 0.5 {
+        if self.is_sun() {
             return 1.0;
         }
         let x = d / self.position_radius[3];
@@ -90,8 +148,9 @@ pub struct ObjectGpu {
     pub thickness: [f32; 4],
 }
 
-/// The scene's lights in GPU form: point lights, then the sun if any. A
-/// `Falloff::Curve` light points into [`falloff_knots`].
+/// The scene's lights in GPU form: point lights, then the sun if any, then the
+/// objects' glows ([`Scene::glows`]). A `Falloff::Curve` light points into
+/// [`falloff_knots`].
 pub fn lights(scene: &Scene) -> Vec<LightGpu> {
     let mut first = 0u32;
     let mut out: Vec<LightGpu> = scene
@@ -111,8 +170,9 @@ pub fn lights(scene: &Scene) -> Vec<LightGpu> {
             };
             LightGpu {
                 position_radius: [p[0], p[1], p[2], l.radius],
-                radiance_kind: [c[0], c[1], c[2], 0.0],
+                radiance_kind: [c[0], c[1], c[2], KIND_POINT],
                 falloff,
+                axes: [[0.0; 4]; 3],
             }
         })
         .collect();
@@ -121,8 +181,23 @@ pub fn lights(scene: &Scene) -> Vec<LightGpu> {
         let c = sun.colour.map(|c| c * sun.intensity);
         out.push(LightGpu {
             position_radius: [toward.x, toward.y, toward.z, 0.0],
-            radiance_kind: [c[0], c[1], c[2], 1.0],
+            radiance_kind: [c[0], c[1], c[2], KIND_SUN],
             falloff: [FALLOFF_LINEAR, 0, 0, 0],
+            axes: [[0.0; 4]; 3],
+        });
+    }
+    for g in scene.glows() {
+        let (c, e) = (g.centre, g.radiance);
+        let shape = match g.shape {
+            voxlight_scene::GlowShape::Box => GLOW_BOX,
+            voxlight_scene::GlowShape::Sphere => GLOW_SPHERE,
+            voxlight_scene::GlowShape::Cylinder => GLOW_CYLINDER,
+        };
+        out.push(LightGpu {
+            position_radius: [c[0], c[1], c[2], g.radius],
+            radiance_kind: [e[0], e[1], e[2], KIND_GLOW],
+            falloff: [FALLOFF_LINEAR, 0, 0, shape],
+            axes: std::array::from_fn(|k| [g.axes[k][0], g.axes[k][1], g.axes[k][2], g.half[k]]),
         });
     }
     out

@@ -1,4 +1,5 @@
-// Splat: every light into SH0 (rgb intensity x falloff x visibility) and SH1
+// Splat: every light (points, the sun, and the glows of emissive objects) into SH0
+// (rgb intensity x falloff x visibility; glows are not shadowed) and SH1
 // (monochrome direction), one thread per light-volume voxel. The visibility term
 // `fn visibility(pos_uvw, to_light_uvw, light_index) -> f32` is appended by the technique.
 
@@ -66,21 +67,32 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         var falloff = 1.0;
         var to_light_world: vec3<f32>;
         var to_light_uvw: vec3<f32>;
-        if (light.radiance_kind.w > 0.5) {
+        let glow = light_is_glow(light);
+        if (light_is_sun(light)) {
             // sun: a direction; the march length is clamped by the technique
             to_light_world = light.position_radius.xyz;
             to_light_uvw = light.position_radius.xyz / volume.extent.xyz * SUN_REACH;
         } else {
-            let d = light.position_radius.xyz - p;
+            // a point light, or a glow from the nearest point of its object's shape
+            var lp = light.position_radius.xyz;
+            if (glow) {
+                lp = glow_closest_point(light, p);
+            }
+            let d = lp - p;
             let dist = length(d);
             falloff = light_falloff(light, dist / light.position_radius.w);
             if (falloff <= 0.0) {
                 continue;
             }
             to_light_world = d / max(dist, 1e-6);
-            to_light_uvw = world_to_uvw(volume, light.position_radius.xyz) - uvw;
+            to_light_uvw = world_to_uvw(volume, lp) - uvw;
         }
-        let a = falloff * visibility(uvw, to_light_uvw, i);
+        // glows are local and not shadowed
+        var vis = 1.0;
+        if (!glow) {
+            vis = visibility(uvw, to_light_uvw, i);
+        }
+        let a = falloff * vis;
         let radiance = light.radiance_kind.rgb;
         sh0 += radiance * a;
         // SH1: luminance-weighted mean of falloff x direction, so one light gives

@@ -53,12 +53,14 @@ fn toward(l: u32, uvw: vec3<f32>) -> Ray {
     var r: Ray;
     var v: vec3<f32>;
     r.lit = true;
-    if (light.radiance_kind.w > 0.5) {
+    if (light_is_sun(light)) {
         v = light.position_radius.xyz / volume.extent.xyz * SUN_REACH;
     } else {
         v = world_to_uvw(volume, light.position_radius.xyz) - uvw;
         let diagonal = length(volume.extent.xyz / vec3<f32>(smear.b.xyz));
-        r.lit = length(v * volume.extent.xyz) < light.position_radius.w + diagonal;
+        // a glow is not shadowed: the splat never reads its occlusion
+        r.lit = length(v * volume.extent.xyz) < light.position_radius.w + diagonal
+            && !light_is_glow(light);
     }
     r.dist = length(v);
     r.dir = v / max(r.dist, 1e-12);

@@ -28,9 +28,51 @@ struct Light {
     // rgb colour * intensity, w: 0 point, 1 sun
     radiance_kind: vec4<f32>,
     // point light's falloff: x 0 linear, 1 smooth, 2 a curve of z knots from knot y of
-    // the falloff buffer (FALLOFF_* in voxlight_voxel::gpu)
+    // the falloff buffer (FALLOFF_* in voxlight_voxel::gpu); w a glow's shape: 0 box,
+    // 1 sphere, 2 cylinder (GLOW_*)
     falloff: vec4<u32>,
+    // a glow's shape: unit world axes (xyz) and half extents along them (w); for a
+    // sphere the radius in axis_x.w, for a cylinder (along axis_y) the radius in
+    // axis_x.w and the half height in axis_y.w
+    axis_x: vec4<f32>,
+    axis_y: vec4<f32>,
+    axis_z: vec4<f32>,
 };
+
+// radiance_kind.w: 0 point, 1 sun, 2 glow (KIND_* in voxlight_voxel::gpu)
+fn light_is_sun(l: Light) -> bool {
+    return l.radiance_kind.w > 0.5 && l.radiance_kind.w < 1.5;
+}
+
+fn light_is_glow(l: Light) -> bool {
+    return l.radiance_kind.w > 1.5;
+}
+
+// The point of a glow's shape nearest `p` (`p` itself inside it), as
+// voxlight_scene::Glow::closest_point computes it.
+fn glow_closest_point(l: Light, p: vec3<f32>) -> vec3<f32> {
+    let c = l.position_radius.xyz;
+    let d = p - c;
+    var q = vec3<f32>(dot(d, l.axis_x.xyz), dot(d, l.axis_y.xyz), dot(d, l.axis_z.xyz));
+    let h = vec3<f32>(l.axis_x.w, l.axis_y.w, l.axis_z.w);
+    let shape = l.falloff.w;
+    if (shape == 1u) {
+        let len = length(q);
+        if (len > h.x) {
+            q = q * (h.x / len);
+        }
+    } else if (shape == 2u) {
+        let len = length(q.xz);
+        if (len > h.x) {
+            q.x = q.x * (h.x / len);
+            q.z = q.z * (h.x / len);
+        }
+        q.y = clamp(q.y, -h.y, h.y);
+    } else {
+        q = clamp(q, -h, h);
+    }
+    return c + l.axis_x.xyz * q.x + l.axis_y.xyz * q.y + l.axis_z.xyz * q.z;
+}
 
 struct ObjectData {
     albedo_alpha: vec4<f32>,
