@@ -6,6 +6,9 @@ use voxlight::graph::Gpu;
 use voxlight::reference::{self, Settings, Terms};
 use voxlight::scene::Scene;
 
+#[path = "common/glow.rs"]
+mod glow;
+
 const W: u32 = 160;
 const H: u32 = 90;
 
@@ -209,4 +212,45 @@ fn a_thin_wall_casts_a_shadow_only_when_turned_from_the_view() {
     // measured 0.071 and 0.647
     assert!(facing < 0.2, "the wall facing the camera shades {facing}");
     assert!(turned > 0.4, "the turned wall shades only {turned}");
+}
+
+/// A glow hugging a wall: `diorama`'s sign, a quad 0.05 in front of the back wall,
+/// given a glow of 3. The reference lights the wall around the sign from the sign's
+/// nearest point, at grazing angles that grow towards its edges; the light volume is
+/// far coarser than that gap (8 slices over the scene's depth), and its one SH
+/// direction per voxel takes the glow's sideways and downward directions from the
+/// voxels the wall shares with the sign, so the wall gains less than it should beside
+/// the sign and even loses light above it, where the other lights' shared direction
+/// is turned away from the wall. The frame's change misses more of the reference's
+/// than it gets right (a frame without the glow would score 1).
+#[test]
+fn a_glow_against_a_wall_is_lost_in_the_light_volume() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let plain = Scene::builtin("diorama").unwrap();
+    let mut glowing = plain.clone();
+    let sign = glowing
+        .objects
+        .iter_mut()
+        .find(|o| o.name.as_deref() == Some("sign"))
+        .expect("diorama has its sign");
+    sign.material.glow = 3.0;
+    glowing.validate().unwrap_or_else(|e| panic!("{e}"));
+    let (c, _) = glow::glow_change(gpu, "diorama, the sign's glow", &plain, &glowing);
+    // measured 0.925, mean changes +0.0013 (reference) and -0.0000 (frame)
+    assert!(
+        c.lit > 100,
+        "the sign's glow lights {} pixels of the reference",
+        c.lit
+    );
+    assert!(
+        c.ratio > 0.8,
+        "the frame follows the sign's glow (ratio {:.3}): make this a regression test",
+        c.ratio
+    );
+    assert!(
+        c.mean_frame < 0.5 * c.mean_truth,
+        "the frame gains {} on average against the reference's {}",
+        c.mean_frame,
+        c.mean_truth
+    );
 }

@@ -377,7 +377,12 @@ pub fn splat_cpu(
             (1.0, lp.normalize())
         } else {
             let d = lp - p;
-            (l.falloff_at(knots, d.length()), d.normalize_or_zero())
+            let dir = match &glow {
+                // inside the glowing shape: toward its centre
+                Some(g) if d.length() <= 0.0 => (Vec3::from(g.centre) - p).normalize_or_zero(),
+                _ => d.normalize_or_zero(),
+            };
+            (l.falloff_at(knots, d.length()), dir)
         };
         if falloff <= 0.0 {
             continue;

@@ -16,7 +16,10 @@
 //! * **direct**: `albedo c f² max(0, N·L) v + specular c f² max(0, N·H)^22 [N·L > 0] v`
 //!   with `H = normalize(L + V)`; the sun likewise with `f = 1` and
 //!   `L = -direction`. Shadow rays go to the exact light point, so this term
-//!   is deterministic.
+//!   is deterministic. Each glow light (an emissive object with a `glow`
+//!   radius, `Scene::glows`) likewise, with `c` its emissive colour, `L`
+//!   toward its shape's nearest point and `f = 1 - d / glow` of the distance
+//!   `d` to it, unshadowed (as the frame's splat), and not on its own object.
 //! * **sky**: `albedo * sky.colour * sky.intensity * S`, `S` the
 //!   cosine-weighted fraction of the hemisphere about `N` that reaches the
 //!   sky (Monte Carlo, stratified).
@@ -27,7 +30,8 @@
 //!   `∫_0^t_hit exp(-sigma s) sigma / (4π) Σ c f(x(s))² v(x(s)) ds` is added
 //!   (to infinity for rays that miss). The light path from a light to a
 //!   scattering point (or a surface) is not attenuated: the falloff stands
-//!   in for it, as in the pipeline. The sky does not scatter into the fog.
+//!   in for it, as in the pipeline. Glows scatter too, unshadowed. The sky
+//!   does not scatter into the fog.
 //! * The background is black.
 //!
 //! ## Transparency

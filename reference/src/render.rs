@@ -131,6 +131,8 @@ struct Ctx<'a> {
     sigma: f32,
     fog: bool,
     sky: Vec3,
+    /// The emissive objects' glow lights ([`Scene::glows`]).
+    glows: Vec<voxlight_scene::Glow>,
 }
 
 /// A pixel's result.
@@ -205,16 +207,20 @@ impl Ctx<'_> {
         let mut out = Vec3::ZERO;
         let terms = self.settings.terms;
         if terms.direct {
-            let mut shade = |l: Vec3, radiance: Vec3, f: f32, target: Option<Vec3>| {
+            // toward a point light (`Some(Some(point))`), the sun (`Some(None)`) or a
+            // glow, which is not shadowed (`None`)
+            let mut shade = |l: Vec3, radiance: Vec3, f: f32, target: Option<Option<Vec3>>| {
                 let ndl = s.n.dot(l);
                 if ndl <= 0.0 || f <= 0.0 || radiance == Vec3::ZERO {
                     return;
                 }
                 let vis = match target {
-                    Some(t) => self.visibility(s.origin, t),
-                    None => self
-                        .bvh
-                        .transmittance(s.origin, l, 0.0, f32::INFINITY, &self.alpha),
+                    Some(Some(t)) => self.visibility(s.origin, t),
+                    Some(None) => {
+                        self.bvh
+                            .transmittance(s.origin, l, 0.0, f32::INFINITY, &self.alpha)
+                    }
+                    None => 1.0,
                 };
                 if vis <= 0.0 {
                     return;
@@ -232,11 +238,21 @@ impl Ctx<'_> {
                 }
                 let f = light.falloff(d).clamp(0.0, 1.0);
                 let c = Vec3::from(light.colour) * light.intensity;
-                shade(to / d, c, f, Some(lp));
+                shade(to / d, c, f, Some(Some(lp)));
             }
             if let Some(sun) = &self.scene.sun {
                 let l = -sun.direction_normalized();
-                shade(l, Vec3::from(sun.colour) * sun.intensity, 1.0, None);
+                shade(l, Vec3::from(sun.colour) * sun.intensity, 1.0, Some(None));
+            }
+            // each glow from its shape's nearest point; not on the glowing object itself
+            for g in self.glows.iter().filter(|g| g.object != s.object) {
+                let to = Vec3::from(g.closest_point(s.p.to_array())) - s.p;
+                let d = to.length();
+                if d <= 0.0 {
+                    continue;
+                }
+                let f = voxlight_scene::falloff_linear(d / g.radius);
+                shade(to / d, Vec3::from(g.radiance), f, None);
             }
         }
         if terms.emissive {
@@ -374,6 +390,25 @@ impl Ctx<'_> {
                 c * (f * f * self.visibility(x, lp))
             });
         }
+        for g in &self.glows {
+            let c = Vec3::from(g.radiance);
+            let centre = Vec3::from(g.centre);
+            // the ray's interval inside the sphere the glow reaches
+            let reach = g.reach();
+            let oc = o - centre;
+            let b = oc.dot(d);
+            let disc = b * b - (oc.length_squared() - reach * reach);
+            if disc <= 0.0 {
+                continue;
+            }
+            let r = disc.sqrt();
+            let (t0, t1) = ((-b - r).max(t_start), (-b + r).min(t_end));
+            march(t0, t1, &mut |x: Vec3| {
+                let q = Vec3::from(g.closest_point(x.to_array()));
+                let f = voxlight_scene::falloff_linear(q.distance(x) / g.radius);
+                c * (f * f)
+            });
+        }
         if let Some(sun) = &self.scene.sun {
             let c = Vec3::from(sun.colour) * sun.intensity;
             if c != Vec3::ZERO {
@@ -426,7 +461,10 @@ impl Ctx<'_> {
         if through > 0.0 || layers.is_empty() {
             segments.push((t_prev, f32::INFINITY, through));
         }
-        let fog_light = self.fog && (!self.scene.lights.is_empty() || self.scene.sun.is_some());
+        let fog_light = self.fog
+            && (!self.scene.lights.is_empty()
+                || self.scene.sun.is_some()
+                || !self.glows.is_empty());
         let needs_sky = skies.iter().any(|&k| k != Vec3::ZERO);
         if !needs_sky && !fog_light {
             return PixelOut {
@@ -588,6 +626,7 @@ pub fn render(
         sigma: scene.fog_density,
         fog: settings.terms.fog && scene.fog_density > 0.0,
         sky,
+        glows: scene.glows(),
     };
     let (w, h) = (settings.width, settings.height);
     let rows_per_chunk = (h / 32).max(1);

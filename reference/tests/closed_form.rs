@@ -132,6 +132,63 @@ fn point_light_over_plane() {
     }
 }
 
+/// (a') A glowing rod over a plane: every visible floor point gets `c f² albedo
+/// cos` from the rod's nearest point, `f = 1 - d / glow` of the distance to it,
+/// unshadowed (the rod's own shadow does not count), and nothing beyond the glow.
+#[test]
+fn glowing_rod_over_plane() {
+    let sc = scene(
+        r#"(
+        camera: (position: (0, 8, 0), target: (0, 0, 0), up: (0, 0, -1), fov: 60),
+        sky: (intensity: 0),
+        objects: [
+            (shape: Box(size: (40, 1, 40)), transform: (translation: (0, -0.5, 0)),
+             material: (albedo: (0.7, 0.7, 0.7), specular: 0)),
+            (shape: Box(size: (3, 0.2, 0.2)), transform: (translation: (0.5, 1, 0.3)),
+             material: (emissive: (2, 1, 0.5), glow: 2)),
+        ],
+    )"#,
+    );
+    let img = render(&sc, &settings(32, 32, Terms::DIRECT), None).unwrap();
+    let g = sc.glows()[0];
+    let (lo, hi) = (Vec3::new(-1.0, 0.9, 0.2), Vec3::new(2.0, 1.1, 0.4));
+    let (mut worst, mut checked, mut dark) = (0.0f32, 0, 0);
+    for y in 0..img.height {
+        for x in 0..img.width {
+            let (p, d, _) = floor_point(&sc, &img, x, y).unwrap();
+            // pixels that see the rod (or nearly) are left out
+            let o = Vec3::from(sc.camera.position);
+            let at = |h: f32| o + d * ((h - o.y) / d.y);
+            let over = |q: Vec3| {
+                q.x > lo.x - 0.05 && q.x < hi.x + 0.05 && q.z > lo.z - 0.05 && q.z < hi.z + 0.05
+            };
+            if over(at(hi.y)) || over(at(lo.y)) {
+                continue;
+            }
+            let q = Vec3::from(g.closest_point(p.to_array()));
+            let to = q - p;
+            let dist = to.length();
+            let f = (1.0 - dist / 2.0).max(0.0);
+            let expect = Vec3::new(2.0, 1.0, 0.5) * (f * f * 0.7 * (to.y / dist));
+            let got = Vec3::from(img.pixel(x, y).unwrap());
+            if expect.x > 0.05 {
+                let rel = ((got - expect) / expect).abs().max_element();
+                worst = worst.max(rel);
+                checked += 1;
+            } else {
+                assert!(
+                    (got - expect).abs().max_element() < 2e-3,
+                    "({x}, {y}): {got} vs {expect}"
+                );
+                dark += usize::from(expect.x == 0.0);
+            }
+        }
+    }
+    println!("plane + glowing rod: {checked} lit pixels, {dark} beyond the glow, worst relative error {worst:.2e}");
+    assert!(checked > 100 && dark > 50, "{checked} {dark}");
+    assert!(worst < 0.01, "worst relative error {worst}");
+}
+
 /// (b) A light inside a closed box lights nothing outside; with a
 /// half-transparent box the floor gets exactly half (one face crossed).
 #[test]

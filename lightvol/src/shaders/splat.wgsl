@@ -86,6 +86,12 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             }
             to_light_world = d / max(dist, 1e-6);
             to_light_uvw = world_to_uvw(volume, lp) - uvw;
+            if (glow && dist <= 0.0) {
+                // inside the glowing shape: toward its centre, as from just outside
+                // it, rather than no direction, which would dilute SH1 beside it
+                let c = light.position_radius.xyz - p;
+                to_light_world = c / max(length(c), 1e-6);
+            }
         }
         // glows are local and not shadowed
         var vis = 1.0;
