@@ -3,6 +3,8 @@
 //! size and box-filtered: the image anti-aliasing aims at, each pixel the mean of the
 //! same lighting over its area.
 
+mod common;
+
 use voxlight::graph::{texel::decode_f16, Gpu};
 use voxlight::lightvol::{mlaa_cpu, MlaaParams, FOGGED, HDR_AA};
 use voxlight::scene::Scene;
@@ -11,18 +13,8 @@ const W: u32 = 160;
 const H: u32 = 90;
 
 fn frame(gpu: Gpu, scene: &Scene, w: u32, h: u32, settings: &[&str]) -> (Vec<[f32; 3]>, Gpu) {
-    let mut g = voxlight::standard_graph(scene, w, h).unwrap();
     let settings: Vec<String> = settings.iter().map(|s| s.to_string()).collect();
-    voxlight::apply_settings(&mut g, &settings).unwrap_or_else(|e| panic!("{e}"));
-    let mut r = voxlight::Renderer::new(gpu, g, [w, h]).unwrap();
-    r.frame().unwrap();
-    let hdr = r
-        .read_hdr()
-        .unwrap()
-        .chunks_exact(4)
-        .map(|p| [p[0], p[1], p[2]])
-        .collect();
-    (hdr, r.into_gpu())
+    common::hdr_frame(gpu, scene, w, h, &settings)
 }
 
 fn box_filter(img: &[[f32; 3]], w: u32, h: u32, s: u32) -> Vec<[f32; 3]> {

@@ -8,9 +8,8 @@ use voxlight::graph::Gpu;
 use voxlight::reference::{self, metrics, Settings, Terms};
 use voxlight::scene::Scene;
 
-#[path = "common/glow.rs"]
-mod glow;
-use glow::glow_change;
+mod common;
+use common::glow::glow_change;
 
 const W: u32 = 160;
 const H: u32 = 90;
@@ -32,17 +31,7 @@ fn limit(measured: f32) -> f32 {
 
 /// The standard frame's linear HDR output for `scene` at W x H with `settings`.
 fn gpu_hdr(gpu: Gpu, scene: &Scene, settings: &[String]) -> (Vec<[f32; 3]>, Gpu) {
-    let mut g = voxlight::standard_graph(scene, W, H).unwrap();
-    voxlight::apply_settings(&mut g, settings).unwrap_or_else(|e| panic!("{e}"));
-    let mut r = voxlight::Renderer::new(gpu, g, [W, H]).unwrap();
-    r.frame().unwrap();
-    let hdr = r
-        .read_hdr()
-        .unwrap()
-        .chunks_exact(4)
-        .map(|p| [p[0], p[1], p[2]])
-        .collect();
-    (hdr, r.into_gpu())
+    common::hdr_frame(gpu, scene, W, H, settings)
 }
 
 /// The talk's world-space AO and its sky sweep bring a sky-lit frame closer to the

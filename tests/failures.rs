@@ -6,8 +6,8 @@ use voxlight::graph::Gpu;
 use voxlight::reference::{self, Settings, Terms};
 use voxlight::scene::Scene;
 
-#[path = "common/glow.rs"]
-mod glow;
+mod common;
+use common::glow;
 
 const W: u32 = 160;
 const H: u32 = 90;

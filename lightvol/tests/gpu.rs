@@ -57,6 +57,42 @@ fn splat(gpu: &Gpu, scene: &Scene) -> (Vec<f32>, Vec<f32>, voxlight_voxel::Place
     (sh0, sh1, placement, [32, 18, 8])
 }
 
+/// Compares the unshadowed splat read back with `splat_cpu` at every voxel: SH1 within
+/// 5e-3 (asserted); returns the largest relative SH0 error (against at least 1e-2) and
+/// how many voxels the CPU lights above 0.05.
+fn against_cpu(
+    sh0: &[f32],
+    sh1: &[f32],
+    placement: &voxlight_voxel::Placement,
+    size: [u32; 3],
+    lights: &[gpu::LightGpu],
+    knots: &[f32],
+) -> (f32, usize) {
+    let (mut max_rel, mut lit) = (0.0f32, 0);
+    for z in 0..size[2] {
+        for y in 0..size[1] {
+            for x in 0..size[0] {
+                let p = voxel_centre(placement, size, [x, y, z]);
+                let (w0, w1) = splat_cpu(lights, knots, p, |_| 1.0);
+                let i = ((z * size[1] + y) * size[0] + x) as usize;
+                for c in 0..3 {
+                    let rel = (sh0[i * 4 + c] - w0[c]).abs() / w0[c].abs().max(1e-2);
+                    max_rel = max_rel.max(rel);
+                }
+                for c in 0..4 {
+                    assert!(
+                        (sh1[i * 4 + c] - w1[c]).abs() < 5e-3,
+                        "sh1 at {p}: {:?} vs {w1:?}",
+                        &sh1[i * 4..i * 4 + 4]
+                    );
+                }
+                lit += usize::from(w0.iter().any(|&v| v > 0.05));
+            }
+        }
+    }
+    (max_rel, lit)
+}
+
 fn close(a: f32, b: f32) -> bool {
     // fp16 storage: ~1e-3 relative, plus a small absolute floor
     (a - b).abs() <= 2e-3 * a.abs().max(b.abs()) + 2e-3
@@ -159,27 +195,7 @@ fn a_thousand_lights_in_one_frame() {
     assert_eq!(gpu_lights.len(), 1024);
     assert!(knots.len() > 341 * 2, "{} knots", knots.len());
     let (sh0, sh1, placement, size) = splat(&device, &scene);
-    let mut max_rel = 0.0f32;
-    for z in 0..size[2] {
-        for y in 0..size[1] {
-            for x in 0..size[0] {
-                let p = voxel_centre(&placement, size, [x, y, z]);
-                let (w0, w1) = splat_cpu(&gpu_lights, &knots, p, |_| 1.0);
-                let i = ((z * size[1] + y) * size[0] + x) as usize;
-                for c in 0..3 {
-                    let rel = (sh0[i * 4 + c] - w0[c]).abs() / w0[c].abs().max(1e-2);
-                    max_rel = max_rel.max(rel);
-                }
-                for c in 0..4 {
-                    assert!(
-                        (sh1[i * 4 + c] - w1[c]).abs() < 5e-3,
-                        "sh1 at {p}: {:?} vs {w1:?}",
-                        &sh1[i * 4..i * 4 + 4]
-                    );
-                }
-            }
-        }
-    }
+    let (max_rel, _) = against_cpu(&sh0, &sh1, &placement, size, &gpu_lights, &knots);
     println!("1024 lights: max relative SH0 error vs CPU {max_rel:e}");
     assert!(max_rel < 5e-3, "{max_rel}");
 }
@@ -319,28 +335,7 @@ fn glows_splat_their_shapes() {
     );
     let knots = gpu::falloff_knots(&scene);
     let (sh0, sh1, placement, size) = splat(&device, &scene);
-    let (mut max_rel, mut lit) = (0.0f32, 0);
-    for z in 0..size[2] {
-        for y in 0..size[1] {
-            for x in 0..size[0] {
-                let p = voxel_centre(&placement, size, [x, y, z]);
-                let (w0, w1) = splat_cpu(&gpu_lights, &knots, p, |_| 1.0);
-                let i = ((z * size[1] + y) * size[0] + x) as usize;
-                for c in 0..3 {
-                    let rel = (sh0[i * 4 + c] - w0[c]).abs() / w0[c].abs().max(1e-2);
-                    max_rel = max_rel.max(rel);
-                }
-                for c in 0..4 {
-                    assert!(
-                        (sh1[i * 4 + c] - w1[c]).abs() < 5e-3,
-                        "sh1 at {p}: {:?} vs {w1:?}",
-                        &sh1[i * 4..i * 4 + 4]
-                    );
-                }
-                lit += usize::from(w0.iter().any(|&v| v > 0.05));
-            }
-        }
-    }
+    let (max_rel, lit) = against_cpu(&sh0, &sh1, &placement, size, &gpu_lights, &knots);
     // the glows alone: the point light's own share is far smaller than what is lit
     let point_only = scene_with(scene.lights.clone());
     let point_lights = gpu::lights(&point_only);

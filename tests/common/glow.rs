@@ -20,27 +20,14 @@ pub struct GlowChange {
     pub lit: usize,
 }
 
-fn frame(gpu: Gpu, scene: &Scene) -> (Vec<[f32; 3]>, Gpu) {
-    let g = voxlight::standard_graph(scene, W, H).unwrap();
-    let mut r = voxlight::Renderer::new(gpu, g, [W, H]).unwrap();
-    r.frame().unwrap();
-    let hdr = r
-        .read_hdr()
-        .unwrap()
-        .chunks_exact(4)
-        .map(|p| [p[0], p[1], p[2]])
-        .collect();
-    (hdr, r.into_gpu())
-}
-
 /// Renders both scenes on the GPU and in the reference at 160x90 and compares the
 /// changes; prints what it measured under `name`.
 pub fn glow_change(gpu: Gpu, name: &str, plain: &Scene, glowing: &Scene) -> (GlowChange, Gpu) {
     let grey = |a: &[f32; 3], b: &[f32; 3]| (a[0] + a[1] + a[2] - b[0] - b[1] - b[2]) as f64 / 3.0;
     let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
-    let (plain_frame, gpu) = frame(gpu, plain);
-    let (glow_frame, gpu) = frame(gpu, glowing);
+    let (plain_frame, gpu) = super::hdr_frame(gpu, plain, W, H, &[]);
+    let (glow_frame, gpu) = super::hdr_frame(gpu, glowing, W, H, &[]);
     let truth = |s: &Scene| {
         reference::render(s, &Settings::new(W, H), None).unwrap_or_else(|e| panic!("{e}"))
     };
