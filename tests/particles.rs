@@ -1,7 +1,10 @@
 //! FLIP water in the frame: water poured onto the diorama (`voxlight render --fluid
 //! SECONDS`) drawn by the standard frame's `particles` node. The node's own math is
 //! tested against the CPU in `lightvol/tests/particles.rs`; here, the frame with the
-//! water changes where the particles' disks project and nowhere else, bit for bit.
+//! water changes where the particles' disks project and nowhere else, bit for bit,
+//! and changes as the reference's particles (`reference::composite_particles`:
+//! exact lighting at each centre, full resolution, exact depth) change the
+//! reference.
 
 use glam::{Mat4, Vec3, Vec4};
 use voxlight::graph::Gpu;
@@ -78,5 +81,59 @@ fn poured_water_changes_the_frame_only_under_its_particles() {
     assert!(
         reached > 100 && changed as f32 > 0.4 * reached as f32,
         "only {changed} of the {reached} pixels within reach changed"
+    );
+}
+
+/// The water's change to the frame follows its change to the reference: the RMS of
+/// the two changes' difference at most half the RMS of the reference's change (a frame
+/// without the particles scores 1), and the mean changes within a quarter of each
+/// other.
+#[test]
+fn poured_water_changes_the_frame_as_it_changes_the_reference() {
+    use voxlight::reference::{self, composite_particles, Particle, Settings};
+    let scene = Scene::builtin("diorama").unwrap();
+    let sprites = voxlight::fluid::pour_sprites(&scene, 0.5).unwrap_or_else(|e| panic!("{e}"));
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let (dry, gpu) = hdr(gpu, &scene, None);
+    let (wet, _) = hdr(gpu, &scene, Some(sprites.clone()));
+    let st = Settings::new(W, H);
+    let base = reference::render(&scene, &st, None).unwrap_or_else(|e| panic!("{e}"));
+    let particles: Vec<Particle> = sprites
+        .iter()
+        .map(|s| Particle {
+            position: s.position,
+            radius: s.radius,
+            albedo: s.albedo,
+            alpha: s.alpha,
+        })
+        .collect();
+    let truth =
+        composite_particles(&scene, &st, &base, &particles).unwrap_or_else(|e| panic!("{e}"));
+    let grey = |p: &[f32]| (p[0] + p[1] + p[2]) as f64 / 3.0;
+    let n = (W * H) as usize;
+    let d_truth: Vec<f64> = (0..n)
+        .map(|i| grey(&truth.pixels[i]) - grey(&base.pixels[i]))
+        .collect();
+    let d_frame: Vec<f64> = (0..n)
+        .map(|i| grey(&wet[i * 4..i * 4 + 3]) - grey(&dry[i * 4..i * 4 + 3]))
+        .collect();
+    let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let miss: Vec<f64> = d_truth.iter().zip(&d_frame).map(|(a, b)| a - b).collect();
+    let ratio = rms(&miss) / rms(&d_truth);
+    let (mt, mf) = (mean(&d_truth), mean(&d_frame));
+    println!(
+        "poured water against the reference: change RMS {:.4} in the reference, {:.4} in the frame, missed {:.4} (ratio {ratio:.3}); mean change {mt:+.5} and {mf:+.5}",
+        rms(&d_truth),
+        rms(&d_frame),
+        rms(&miss)
+    );
+    assert!(
+        ratio <= 0.5,
+        "the frame's change misses {ratio:.3} of the reference's"
+    );
+    assert!(
+        (mf - mt).abs() <= 0.25 * mt.abs(),
+        "mean change {mf} in the frame, {mt} in the reference"
     );
 }

@@ -46,6 +46,17 @@ pub enum RefError {
         /// What is wrong with it.
         reason: String,
     },
+    /// A particle given to [`composite_particles`](crate::composite_particles) is out
+    /// of range.
+    #[error("particles[{index}].{field}: {reason}")]
+    InvalidParticle {
+        /// Its index in the list given.
+        index: usize,
+        /// The field at fault.
+        field: &'static str,
+        /// Why it is rejected.
+        reason: String,
+    },
     /// Two images (or an image and its declared size) do not match.
     #[error("image size mismatch: {0}")]
     SizeMismatch(String),

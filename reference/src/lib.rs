@@ -113,5 +113,8 @@ pub use error::RefError;
 pub use output::{
     encode_rgba8_png, filmic, srgb_encode, tonemap, write_exr, write_file, write_png, write_rgb8,
 };
-pub use render::{camera_ray, render, render_sky_visibility, Image, Report, SPECULAR_POWER};
+pub use render::{
+    camera_ray, composite_particles, render, render_sky_visibility, Image, Particle, Report,
+    SPECULAR_POWER,
+};
 pub use settings::{Settings, Terms};

@@ -135,6 +135,19 @@ struct Ctx<'a> {
     glows: Vec<voxlight_scene::Glow>,
 }
 
+/// A particle for [`composite_particles`]: a disk facing the eye.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Particle {
+    /// World-space centre.
+    pub position: [f32; 3],
+    /// World-space radius of its disk (> 0).
+    pub radius: f32,
+    /// Linear albedo (each >= 0).
+    pub albedo: [f32; 3],
+    /// Opacity at the centre, in [0, 1]; it falls off over the disk as `1 - r^2`.
+    pub alpha: f32,
+}
+
 /// A pixel's result.
 struct PixelOut {
     mean: [f32; 3],
@@ -163,7 +176,31 @@ fn offset_eps(p: Vec3) -> f32 {
     2e-4 * (1.0 + p.abs().max_element())
 }
 
-impl Ctx<'_> {
+impl<'a> Ctx<'a> {
+    fn new(scene: &'a Scene, settings: &'a Settings) -> Result<Self, RefError> {
+        let mesh = scene.mesh()?;
+        let sky = if settings.terms.sky {
+            Vec3::from(scene.sky.colour) * scene.sky.intensity
+        } else {
+            Vec3::ZERO
+        };
+        Ok(Ctx {
+            bvh: Bvh::new(&mesh),
+            alpha: scene
+                .objects
+                .iter()
+                .map(|o| o.material.alpha.clamp(0.0, 1.0))
+                .collect(),
+            materials: scene.objects.iter().map(|o| o.material).collect(),
+            scene,
+            settings,
+            sigma: scene.fog_density,
+            fog: settings.terms.fog && scene.fog_density > 0.0,
+            sky,
+            glows: scene.glows(),
+        })
+    }
+
     fn visibility(&self, from: Vec3, to: Vec3) -> f32 {
         let d = to - from;
         let len = d.length();
@@ -606,28 +643,7 @@ pub fn render(
     if settings.supersample > 1 {
         return supersampled(scene, settings, progress);
     }
-    let mesh = scene.mesh()?;
-    let bvh = Bvh::new(&mesh);
-    let sky = if settings.terms.sky {
-        Vec3::from(scene.sky.colour) * scene.sky.intensity
-    } else {
-        Vec3::ZERO
-    };
-    let ctx = Ctx {
-        bvh,
-        alpha: scene
-            .objects
-            .iter()
-            .map(|o| o.material.alpha.clamp(0.0, 1.0))
-            .collect(),
-        materials: scene.objects.iter().map(|o| o.material).collect(),
-        scene,
-        settings,
-        sigma: scene.fog_density,
-        fog: settings.terms.fog && scene.fog_density > 0.0,
-        sky,
-        glows: scene.glows(),
-    };
+    let ctx = Ctx::new(scene, settings)?;
     let (w, h) = (settings.width, settings.height);
     let rows_per_chunk = (h / 32).max(1);
     let mut outs: Vec<PixelOut> = Vec::with_capacity((w * h) as usize);
@@ -664,6 +680,160 @@ pub fn render(
         std_error: outs.iter().map(|o| o.se).collect(),
         samples: outs.iter().map(|o| o.samples).collect(),
         report,
+    })
+}
+
+impl Ctx<'_> {
+    /// The light reaching a particle's centre, as reaching a surface turned towards
+    /// each light: `sum c f^2 v` over the point lights (shadow rays to each), the sun
+    /// (`f = 1`) and the glows (unshadowed), plus the sky, unoccluded.
+    fn particle_light(&self, p: Vec3) -> Vec3 {
+        let mut out = self.sky;
+        if !self.settings.terms.direct {
+            return out;
+        }
+        for light in &self.scene.lights {
+            let lp = Vec3::from(light.position);
+            let f = light.falloff(lp.distance(p)).clamp(0.0, 1.0);
+            if f > 0.0 {
+                out +=
+                    Vec3::from(light.colour) * light.intensity * (f * f * self.visibility(p, lp));
+            }
+        }
+        if let Some(sun) = &self.scene.sun {
+            let l = -sun.direction_normalized();
+            let v = self
+                .bvh
+                .transmittance(p, l, 0.0, f32::INFINITY, &self.alpha);
+            out += Vec3::from(sun.colour) * sun.intensity * v;
+        }
+        for g in &self.glows {
+            let q = Vec3::from(g.closest_point(p.to_array()));
+            let f = voxlight_scene::falloff_linear(q.distance(p) / g.radius);
+            out += Vec3::from(g.radiance) * (f * f);
+        }
+        out
+    }
+
+    /// The distance along `o + t d` to the first opaque surface (infinite if none).
+    fn opaque_distance(&self, o: Vec3, d: Vec3) -> f32 {
+        self.bvh
+            .closest_where(o, d, 0.0, f32::INFINITY, |object, _| {
+                self.alpha[object as usize] >= 1.0
+            })
+            .map_or(f32::INFINITY, |h| h.t)
+    }
+}
+
+/// Lays `particles` over `image` (a reference render of `scene` with `settings`), as
+/// ground truth for the frame's particles node: each particle is a disk facing the
+/// eye with opacity `alpha * (1 - r^2)`, lit once at its centre with exact shadow rays
+/// (`albedo * (sum c f^2 v + sky)`, see the crate docs' direct term), composited front
+/// to back over the pixel along each camera ray and cut by the first opaque surface
+/// (no soft Z). With `settings.supersample` at `s`, each pixel averages `s x s`
+/// sub-pixel rays' particle layers over its colour. The particles are laid over the
+/// pixel unfogged and in front of any transparent surface, as the frame does.
+/// Errors name the first particle out of range (`particles[i].field`).
+pub fn composite_particles(
+    scene: &Scene,
+    settings: &Settings,
+    image: &Image,
+    particles: &[Particle],
+) -> Result<Image, RefError> {
+    settings.validate()?;
+    scene.validate_values()?;
+    if (image.width, image.height) != (settings.width, settings.height) {
+        return Err(RefError::SizeMismatch(format!(
+            "the image is {}x{}, the settings {}x{}",
+            image.width, image.height, settings.width, settings.height
+        )));
+    }
+    for (i, p) in particles.iter().enumerate() {
+        let bad = |field: &'static str, reason: &str| {
+            Err(RefError::InvalidParticle {
+                index: i,
+                field,
+                reason: reason.to_string(),
+            })
+        };
+        if !p.position.iter().all(|v| v.is_finite()) {
+            return bad("position", "must be finite");
+        }
+        if !(p.radius.is_finite() && p.radius > 0.0) {
+            return bad("radius", "must be finite and above 0");
+        }
+        if !p.albedo.iter().all(|v| v.is_finite() && *v >= 0.0) {
+            return bad("albedo", "must be finite and at least 0");
+        }
+        if !(0.0..=1.0).contains(&p.alpha) {
+            return bad("alpha", "must be in [0, 1]");
+        }
+    }
+    let ctx = Ctx::new(scene, settings)?;
+    let eye = Vec3::from(scene.camera.position);
+    // front to back from the eye, lit at their centres
+    let mut order: Vec<usize> = (0..particles.len()).collect();
+    let dist = |i: usize| Vec3::from(particles[i].position).distance_squared(eye);
+    order.sort_by(|&a, &b| dist(a).total_cmp(&dist(b)));
+    let lit: Vec<(Particle, Vec3)> = order
+        .par_iter()
+        .map(|&i| {
+            let p = particles[i];
+            (
+                p,
+                Vec3::from(p.albedo) * ctx.particle_light(Vec3::from(p.position)),
+            )
+        })
+        .collect();
+    let (w, h, s) = (settings.width, settings.height, settings.supersample.max(1));
+    let pixels: Vec<[f32; 3]> = (0..w * h)
+        .into_par_iter()
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            let (mut c, mut t) = (Vec3::ZERO, 0.0f32);
+            for sy in 0..s {
+                for sx in 0..s {
+                    let at = |k: u32| (k as f32 + 0.5) / s as f32;
+                    let (o, d) =
+                        camera_ray(&scene.camera, w, h, x as f32 + at(sx), y as f32 + at(sy));
+                    let far = ctx.opaque_distance(o, d);
+                    let (mut sc, mut st) = (Vec3::ZERO, 1.0f32);
+                    for (p, colour) in &lit {
+                        let centre = Vec3::from(p.position);
+                        let to_eye = eye - centre;
+                        let len = to_eye.length();
+                        if len <= p.radius {
+                            continue;
+                        }
+                        let n = to_eye / len;
+                        let denom = d.dot(n);
+                        if denom.abs() < 1e-12 {
+                            continue;
+                        }
+                        let along = (centre - o).dot(n) / denom;
+                        if !(along > 0.0 && along < far) {
+                            continue;
+                        }
+                        let r2 = (o + d * along - centre).length_squared() / (p.radius * p.radius);
+                        if r2 >= 1.0 {
+                            continue;
+                        }
+                        let a = p.alpha * (1.0 - r2);
+                        sc += st * a * *colour;
+                        st *= 1.0 - a;
+                    }
+                    c += sc;
+                    t += st;
+                }
+            }
+            let n = (s * s) as f32;
+            let base = Vec3::from(image.pixels[i as usize]);
+            (base * (t / n) + c / n).to_array()
+        })
+        .collect();
+    Ok(Image {
+        pixels,
+        ..image.clone()
     })
 }
 

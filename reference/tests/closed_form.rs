@@ -892,3 +892,88 @@ fn a_transparent_block_on_a_floor_shows_the_lit_floor() {
     assert!(n >= 16, "too few pixels under the block: {n}");
     assert!(worst < 1e-4, "off by {worst:e}");
 }
+
+/// (p) Particles over a plane under one point light: a particle's centre pixel is
+/// `base (1 - alpha) + alpha albedo c f²` (lit as a surface turned to the light), a
+/// pixel past its disk keeps its colour, a particle under the floor changes nothing,
+/// and one in a closed box's shadow gets only the sky (none here).
+#[test]
+fn particles_over_a_plane() {
+    use voxlight_reference::{composite_particles, Particle};
+    let sc = scene(
+        r#"(
+        camera: (position: (0, 8, 0), target: (0, 0, 0), up: (0, 0, -1), fov: 60),
+        sky: (intensity: 0),
+        lights: [(position: (0, 3, 0), colour: (1, 0.5, 0.25), intensity: 2, radius: 6)],
+        objects: [
+            (shape: Box(size: (40, 1, 40)), transform: (translation: (0, -0.5, 0)),
+             material: (albedo: (0.5, 0.5, 0.5), specular: 0)),
+            (shape: Box(size: (0.5, 0.5, 0.5)), transform: (translation: (1, 3.6, 0))),
+        ],
+    )"#,
+    );
+    let st = settings(33, 33, Terms::DIRECT);
+    let base = render(&sc, &st, None).unwrap();
+    let particle = |p: [f32; 3], alpha| Particle {
+        position: p,
+        radius: 0.5,
+        albedo: [0.8, 0.8, 0.8],
+        alpha,
+    };
+    // one lit; one on the line from the light through the box's centre, beyond it
+    let lit = particle([-1.5, 1.0, 1.0], 0.6);
+    let shaded = particle([2.0, 4.2, 0.0], 1.0);
+    let buried = particle([1.5, -0.8, -1.5], 1.0);
+    let out = composite_particles(&sc, &st, &base, &[lit, shaded, buried]).unwrap();
+    let centre_pixel = |p: [f32; 3]| {
+        // the camera looks down -y with up -z: x to the right, z down the image
+        let (o, _) = (Vec3::from(sc.camera.position), ());
+        let ndc = |v: f32, depth: f32| v / (depth * (30.0f32).to_radians().tan());
+        let depth = o.y - p[1];
+        let px = ((ndc(p[0], depth) * 0.5 + 0.5) * 33.0) as u32;
+        let py = ((ndc(p[2], depth) * 0.5 + 0.5) * 33.0) as u32;
+        (py * 33 + px) as usize
+    };
+    let light = Vec3::new(1.0, 0.5, 0.25) * 2.0;
+    let f = 1.0 - Vec3::from(lit.position).distance(Vec3::new(0.0, 3.0, 0.0)) / 6.0;
+    let i = centre_pixel(lit.position);
+    let b = Vec3::from(base.pixels[i]);
+    let got = Vec3::from(out.pixels[i]);
+    // the pixel centre is within a few hundredths of a radius of the disk's centre
+    let want = b * (1.0 - 0.6) + Vec3::splat(0.8 * 0.6) * light * (f * f);
+    let rel = ((got - want) / want).abs().max_element();
+    println!("particle over a plane: {got} against {want} (relative {rel:.2e})");
+    assert!(rel < 0.02, "{got} vs {want}");
+    let i = centre_pixel(shaded.position);
+    assert!(
+        Vec3::from(out.pixels[i]).max_element() < 1e-4,
+        "the shadowed particle is lit: {:?}",
+        out.pixels[i]
+    );
+    // away from the particles, and over the buried one, nothing changed
+    let buried_px = centre_pixel(buried.position);
+    assert_eq!(out.pixels[buried_px], base.pixels[buried_px]);
+    assert_eq!(out.pixels[0], base.pixels[0]);
+    let changed = out
+        .pixels
+        .iter()
+        .zip(&base.pixels)
+        .filter(|(a, b)| a != b)
+        .count();
+    assert!(changed > 10 && changed < 200, "{changed} pixels changed");
+    // a bad particle is named
+    let e = composite_particles(
+        &sc,
+        &st,
+        &base,
+        &[
+            lit,
+            Particle {
+                radius: -1.0,
+                ..lit
+            },
+        ],
+    )
+    .unwrap_err();
+    assert!(e.to_string().starts_with("particles[1].radius: "), "{e}");
+}
