@@ -725,6 +725,67 @@ impl Ctx<'_> {
     }
 }
 
+/// The side of the screen tiles [`composite_particles`] bins the particles into.
+const TILE: u32 = 8;
+
+/// For each `TILE`-pixel tile of a `w x h` image (row by row), the particles (indices
+/// into `lit`, in its front-to-back order) whose disk's square facing the eye
+/// projects onto it; a particle with a corner behind the eye is in every tile.
+fn particle_tiles(camera: &Camera, w: u32, h: u32, lit: &[(Particle, Vec3)]) -> Vec<Vec<u32>> {
+    let (tx, ty) = (w.div_ceil(TILE), h.div_ceil(TILE));
+    let mut tiles = vec![Vec::new(); (tx * ty) as usize];
+    let vp = camera.projection_matrix(w as f32 / h as f32, 1e-3, 1e6) * camera.view_matrix();
+    let eye = Vec3::from(camera.position);
+    for (k, (p, _)) in lit.iter().enumerate() {
+        let c = Vec3::from(p.position);
+        let to_eye = eye - c;
+        let len = to_eye.length();
+        if len <= p.radius {
+            continue;
+        }
+        let f = to_eye / len;
+        let hint = if f.y.abs() > 0.999 { Vec3::X } else { Vec3::Y };
+        let right = hint.cross(f).normalize() * p.radius;
+        let up = f.cross(right.normalize()) * p.radius;
+        let (mut lo, mut hi) = ([f32::MAX; 2], [f32::MIN; 2]);
+        let mut everywhere = false;
+        for (a, b) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+            let q = vp * (c + right * a + up * b).extend(1.0);
+            if q.w <= 1e-6 {
+                everywhere = true;
+                break;
+            }
+            let px = [
+                (q.x / q.w * 0.5 + 0.5) * w as f32,
+                (0.5 - q.y / q.w * 0.5) * h as f32,
+            ];
+            for i in 0..2 {
+                lo[i] = lo[i].min(px[i]);
+                hi[i] = hi[i].max(px[i]);
+            }
+        }
+        let span = |lo: f32, hi: f32, n: u32| -> (u32, u32) {
+            let a = (lo.floor().max(0.0) as u32 / TILE).min(n);
+            let b = ((hi.ceil().max(0.0) as u32).div_ceil(TILE)).min(n);
+            (a, b)
+        };
+        let ((x0, x1), (y0, y1)) = if everywhere {
+            ((0, tx), (0, ty))
+        } else {
+            (
+                span(lo[0] - 1.0, hi[0] + 1.0, tx),
+                span(lo[1] - 1.0, hi[1] + 1.0, ty),
+            )
+        };
+        for y in y0..y1 {
+            for x in x0..x1 {
+                tiles[(y * tx + x) as usize].push(k as u32);
+            }
+        }
+    }
+    tiles
+}
+
 /// Lays `particles` over `image` (a reference render of `scene` with `settings`), as
 /// ground truth for the frame's particles node: each particle is a disk facing the
 /// eye with opacity `alpha * (1 - r^2)`, lit once at its centre with exact shadow rays
@@ -786,10 +847,13 @@ pub fn composite_particles(
         })
         .collect();
     let (w, h, s) = (settings.width, settings.height, settings.supersample.max(1));
+    let tiles = particle_tiles(&scene.camera, w, h, &lit);
+    let tiles_x = w.div_ceil(TILE);
     let pixels: Vec<[f32; 3]> = (0..w * h)
         .into_par_iter()
         .map(|i| {
             let (x, y) = (i % w, i / w);
+            let tile = &tiles[((y / TILE) * tiles_x + x / TILE) as usize];
             let (mut c, mut t) = (Vec3::ZERO, 0.0f32);
             for sy in 0..s {
                 for sx in 0..s {
@@ -798,7 +862,8 @@ pub fn composite_particles(
                         camera_ray(&scene.camera, w, h, x as f32 + at(sx), y as f32 + at(sy));
                     let far = ctx.opaque_distance(o, d);
                     let (mut sc, mut st) = (Vec3::ZERO, 1.0f32);
-                    for (p, colour) in &lit {
+                    for &k in tile {
+                        let (p, colour) = &lit[k as usize];
                         let centre = Vec3::from(p.position);
                         let to_eye = eye - centre;
                         let len = to_eye.length();
