@@ -38,6 +38,9 @@ pub struct CompareConfig {
     pub reference: reference::Settings,
     /// Write into a non-empty `out`.
     pub force: bool,
+    /// Particles drawn in every run (the `particles` node) and laid over the reference
+    /// images ([`reference::composite_particles`]); empty for none.
+    pub particles: Vec<crate::lightvol::Sprite>,
 }
 
 /// Errors of one run against one reference.
@@ -100,6 +103,8 @@ pub struct Results {
     pub height: u32,
     /// Frames timed per run.
     pub frames: usize,
+    /// Particles drawn in every run and laid over the reference (0: none).
+    pub particles: usize,
     /// The reference.
     pub reference: ReferenceRecord,
     /// Every run.
@@ -206,6 +211,9 @@ fn build(
     run: &[(String, String)],
 ) -> Result<(crate::graph::Graph, Vec<(String, String)>), Error> {
     let mut g = standard_graph(scene, cfg.width, cfg.height)?;
+    if !cfg.particles.is_empty() {
+        crate::with_particles(&mut g, scene, cfg.particles.clone())?;
+    }
     let base = cfg
         .base
         .iter()
@@ -353,6 +361,17 @@ pub fn compare(
         ..reference::Terms::NONE
     };
     let direct_ref = reference::render_cached(scene, &direct_settings, &cfg.cache)?;
+    // the particles over both, lit as each reference lights them (the direct one
+    // without the sky)
+    let (full_ref, direct_ref) = if cfg.particles.is_empty() {
+        (full_ref, direct_ref)
+    } else {
+        let parts = crate::fluid::reference_particles(&cfg.particles);
+        (
+            reference::composite_particles(scene, &rs, &full_ref, &parts)?,
+            reference::composite_particles(scene, &direct_settings, &direct_ref, &parts)?,
+        )
+    };
     reference::write_png(&out.join("reference.png"), &full_ref, exposure)?;
     reference::write_exr(&out.join("reference.exr"), &full_ref)?;
     reference::write_png(&out.join("reference-direct.png"), &direct_ref, exposure)?;
@@ -367,6 +386,7 @@ pub fn compare(
         width: cfg.width,
         height: cfg.height,
         frames: cfg.frames,
+        particles: cfg.particles.len(),
         reference: ReferenceRecord {
             settings: rs,
             report: full_ref.report.clone(),
@@ -453,6 +473,9 @@ fn measure_run(
         let full = rgb_of(&r.read_hdr()?);
         // the direct-light reference has neither the sky nor the fog
         r.graph.set_param("forward.ambient", "0")?;
+        if r.graph.params().get("particles").is_some() {
+            r.graph.set_param("particles.ambient", "0")?;
+        }
         if r.graph.params().get("fog").is_some() {
             r.graph.set_param("fog.foginess", "0")?;
         }
@@ -731,6 +754,7 @@ mod tests {
             cache: PathBuf::from("unused"),
             reference: reference::Settings::default(),
             force: false,
+            particles: Vec::new(),
         }
     }
 

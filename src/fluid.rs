@@ -161,6 +161,21 @@ pub fn sprites_of(sim: &Sim) -> Vec<voxlight_lightvol::Sprite> {
         .collect()
 }
 
+/// The reference's form of `sprites` ([`voxlight_reference::composite_particles`]).
+pub fn reference_particles(
+    sprites: &[voxlight_lightvol::Sprite],
+) -> Vec<voxlight_reference::Particle> {
+    sprites
+        .iter()
+        .map(|s| voxlight_reference::Particle {
+            position: s.position,
+            radius: s.radius,
+            albedo: s.albedo,
+            alpha: s.alpha,
+        })
+        .collect()
+}
+
 /// Simulates `frames` frames of `dt` seconds (the dam break, the gas plume or both,
 /// or with `scene` water poured onto it, see [`scene_pour`]) and writes `frame_NNNN.png` (an
 /// orthographic particle plot) per frame and `front.csv` to `out` (with

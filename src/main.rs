@@ -122,6 +122,10 @@ enum Command {
         /// Overwrite existing outputs.
         #[arg(short, long)]
         force: bool,
+        /// Pour FLIP water onto the scene for this many seconds (0 to 60) and lay its
+        /// particles over the image, lit exactly at their centres.
+        #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+        fluid: Option<f32>,
     },
     /// Sweep settings and techniques; time each run and measure its error against the reference.
     Compare {
@@ -154,6 +158,10 @@ enum Command {
         /// report's runNNN*.png.
         #[arg(short, long)]
         force: bool,
+        /// Pour FLIP water onto the scene for this many seconds (0 to 60) and draw it
+        /// in every run and over the reference (its particles lit exactly there).
+        #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+        fluid: Option<f32>,
     },
     /// Run the FLIP fluid solver: a PNG particle plot per frame and front.csv.
     Fluid {
@@ -447,6 +455,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             supersample,
             cache,
             force,
+            fluid,
         } => {
             // the EXR and its PNG preview share a stem: `-o x.exr` writes x.exr and x.png
             let png = output.with_extension("png");
@@ -459,6 +468,12 @@ fn run(cli: Cli) -> Result<(), Error> {
             settings.seed = seed;
             settings.supersample = supersample;
             settings.validate().map_err(cli_setting)?;
+            let particles = match fluid {
+                Some(seconds) => voxlight::fluid::reference_particles(
+                    &voxlight::fluid::pour_sprites(&s, seconds)?,
+                ),
+                None => Vec::new(),
+            };
             probe_writable(&output)?;
             probe_writable(&png)?;
             let bar = indicatif::ProgressBar::new(1000);
@@ -475,6 +490,11 @@ fn run(cli: Cli) -> Result<(), Error> {
                 Some(&progress),
             )?;
             bar.finish_and_clear();
+            let img = if particles.is_empty() {
+                img
+            } else {
+                voxlight::reference::composite_particles(&s, &settings, &img, &particles)?
+            };
             // checked again: the render may have taken minutes
             for p in [&output, &png] {
                 if p.exists() && !force {
@@ -509,6 +529,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             supersample,
             cache,
             force,
+            fluid,
         } => {
             count("--frames", frames, 1)?;
             count("--warmup", warmup, 0)?;
@@ -523,6 +544,10 @@ fn run(cli: Cli) -> Result<(), Error> {
             reference.target_rel_error = target;
             reference.supersample = supersample;
             reference.validate().map_err(cli_setting)?;
+            let particles = match fluid {
+                Some(seconds) => voxlight::fluid::pour_sprites(&scene, seconds)?,
+                None => Vec::new(),
+            };
             let cfg = voxlight::compare::CompareConfig {
                 scene_name: frame.scene.clone(),
                 width: frame.width,
@@ -538,6 +563,7 @@ fn run(cli: Cli) -> Result<(), Error> {
                 cache,
                 reference,
                 force,
+                particles,
             };
             // anti-aliasing scored against a reference of one ray per pixel centre
             let aa_varied = cfg.vary.iter().any(|(k, v)| {

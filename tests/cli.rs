@@ -1245,10 +1245,21 @@ fn render_fluid_out_of_range_is_named_and_writes_nothing() {
     std::fs::create_dir_all(&dir).unwrap();
     let out = dir.join("wet.png");
     let json = dir.join("bench.json");
+    let exr = dir.join("truth.exr");
+    let report = dir.join("report");
     for bad in ["-1", "61", "nan", "inf"] {
         for args in [
             vec!["render", "single_box", "-o", out.to_str().unwrap()],
             vec!["bench", "single_box", "--json", json.to_str().unwrap()],
+            vec!["reference", "single_box", "-o", exr.to_str().unwrap()],
+            vec![
+                "compare",
+                "single_box",
+                "--vary",
+                "particles.soft_z=0,1",
+                "--out",
+                report.to_str().unwrap(),
+            ],
         ] {
             let (ok, _, err) = voxlight(&[&args[..], &["--fluid", bad]].concat());
             assert!(

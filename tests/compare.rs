@@ -35,6 +35,7 @@ fn slab_sweep(
         cache: out.join("cache"),
         reference: voxlight::reference::Settings::new(w, h),
         force: false,
+        particles: Vec::new(),
     }
 }
 
@@ -199,4 +200,37 @@ fn each_run_is_scored_at_its_own_exposure() {
     );
     assert_eq!(std::fs::read(out.join("notes.txt")).unwrap(), b"mine");
     let _ = std::fs::remove_dir_all(&out);
+}
+
+/// `compare --fluid`: the poured water is drawn in every run and laid over the
+/// reference; the particles node's parameters can be swept like any other.
+#[test]
+fn a_sweep_with_particles_draws_them_and_varies_their_node() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let scene = Scene::builtin("slab").unwrap();
+    let out = fresh_dir("compare-particles");
+    let mut cfg = slab_sweep(
+        &out,
+        1,
+        vec![(
+            "particles.resolution_scale".into(),
+            vec!["0.5".into(), "1".into()],
+        )],
+    );
+    cfg.particles = voxlight::fluid::pour_sprites(&scene, 0.3).unwrap_or_else(|e| panic!("{e}"));
+    assert!(cfg.particles.len() > 1000, "{} poured", cfg.particles.len());
+    let results = compare(&scene, &cfg, gpu, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(results.particles, cfg.particles.len());
+    let [a, b] = [&results.runs[0].errors.full, &results.runs[1].errors.full];
+    println!(
+        "slab with {} particles: half-size layer FLIP {:.4} RMSE {:.4}, full-size FLIP {:.4} RMSE {:.4}",
+        results.particles, a.flip_mean, a.rmse, b.flip_mean, b.rmse
+    );
+    assert!(a.rmse.is_finite() && b.rmse.is_finite());
+    assert_ne!(a.rmse, b.rmse, "the layer's size did not reach the node");
+    let json = std::fs::read_to_string(out.join("results.json")).unwrap();
+    assert!(
+        json.contains(&format!("\"particles\": {}", cfg.particles.len())),
+        "{json}"
+    );
 }
