@@ -220,6 +220,11 @@ pub fn particle_layer_cpu(
         .collect();
     let (lw, lh) = (layer[0] as f32, layer[1] as f32);
     let mut out = Vec::with_capacity((layer[0] * layer[1]) as usize);
+    if full.contains(&0) {
+        // no frame: nothing to draw over (and no depth to read)
+        out.resize((layer[0] * layer[1]) as usize, [0.0, 0.0, 0.0, 1.0]);
+        return out;
+    }
     for y in 0..layer[1] {
         for x in 0..layer[0] {
             let at = [x as f32 + 0.5, y as f32 + 0.5];

@@ -369,7 +369,9 @@ pub fn splat_cpu(
     let (mut dir_u, mut wsum_u, mut fsum_u) = (Vec3::ZERO, 0.0f32, 0.0f32);
     for (i, l) in lights.iter().enumerate() {
         let glow = l.glow();
+        let inside = glow.as_ref().is_some_and(|g| g.contains(p.to_array()));
         let lp = match &glow {
+            Some(_) if inside => p,
             Some(g) => Vec3::from(g.closest_point(p.to_array())),
             None => Vec3::from_slice(&l.position_radius[..3]),
         };
@@ -379,7 +381,7 @@ pub fn splat_cpu(
             let d = lp - p;
             let dir = match &glow {
                 // inside the glowing shape: toward its centre
-                Some(g) if d.length() <= 0.0 => (Vec3::from(g.centre) - p).normalize_or_zero(),
+                Some(g) if inside => (Vec3::from(g.centre) - p).normalize_or_zero(),
                 _ => d.normalize_or_zero(),
             };
             (l.falloff_at(knots, d.length()), dir)

@@ -336,6 +336,22 @@ fn glows_splat_their_shapes() {
     let knots = gpu::falloff_knots(&scene);
     let (sh0, sh1, placement, size) = splat(&device, &scene);
     let (max_rel, lit) = against_cpu(&sh0, &sh1, &placement, size, &gpu_lights, &knots);
+    // voxels inside a glowing shape, where the glow points toward the shape's centre
+    let inside = (0..size.iter().product::<u32>())
+        .filter(|&i| {
+            let id = [
+                i % size[0],
+                (i / size[0]) % size[1],
+                i / (size[0] * size[1]),
+            ];
+            let p = voxel_centre(&placement, size, id).to_array();
+            scene.glows().iter().any(|g| g.contains(p))
+        })
+        .count();
+    assert!(
+        inside >= 2,
+        "{inside} voxel centres inside the glowing shapes"
+    );
     // the glows alone: the point light's own share is far smaller than what is lit
     let point_only = scene_with(scene.lights.clone());
     let point_lights = gpu::lights(&point_only);
@@ -356,7 +372,7 @@ fn glows_splat_their_shapes() {
         })
         .count();
     println!(
-        "glows: {lit} voxels lit ({point_lit} by the point light alone), max relative SH0 error vs CPU {max_rel:e}"
+        "glows: {lit} voxels lit ({point_lit} by the point light alone, {inside} inside a glowing shape), max relative SH0 error vs CPU {max_rel:e}"
     );
     assert!(max_rel < 5e-3, "{max_rel}");
     assert!(

@@ -106,6 +106,25 @@ fn model_hash(scene: &Scene) -> u64 {
     if let Some(sun) = &scene.sun {
         put(&sun.direction_normalized().to_array());
     }
+    // each glow as the scene crate builds it, and its nearest points from a few probes
+    for g in scene.glows() {
+        put(&g.centre);
+        for a in &g.axes {
+            put(a);
+        }
+        put(&g.half);
+        put(&[g.radius, g.reach(), g.shape as u8 as f32]);
+        let c = glam::Vec3::from(g.centre);
+        for probe in [
+            glam::Vec3::X,
+            glam::Vec3::NEG_Y,
+            glam::Vec3::new(0.5, 0.7, -0.9),
+        ] {
+            let p = c + probe * g.reach();
+            put(&g.closest_point(p.to_array()));
+            put(&[g.contains(p.to_array()) as u8 as f32]);
+        }
+    }
     let camera = &scene.camera;
     put(&camera.view_matrix().to_cols_array());
     put(&camera

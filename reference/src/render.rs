@@ -748,10 +748,16 @@ fn particle_tiles(camera: &Camera, w: u32, h: u32, lit: &[(Particle, Vec3)]) -> 
         let right = hint.cross(f).normalize() * p.radius;
         let up = f.cross(right.normalize()) * p.radius;
         let (mut lo, mut hi) = ([f32::MAX; 2], [f32::MIN; 2]);
+        let corners = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+            .map(|(a, b)| vp * (c + right * a + up * b).extend(1.0));
+        // wholly behind the eye: no camera ray meets it
+        if corners.iter().all(|q| q.w <= 0.0) {
+            continue;
+        }
         let mut everywhere = false;
-        for (a, b) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
-            let q = vp * (c + right * a + up * b).extend(1.0);
+        for q in corners {
             if q.w <= 1e-6 {
+                // across the eye's plane: in every tile
                 everywhere = true;
                 break;
             }

@@ -561,6 +561,20 @@ impl Glow {
         (Vec3::from(self.centre) + a[0] * l.x + a[1] * l.y + a[2] * l.z).to_array()
     }
 
+    /// Whether `p` lies inside (or on) the shape, tested in the shape's own axes (so
+    /// not by the rounding of [`Glow::closest_point`]'s way back to world space).
+    pub fn contains(&self, p: [f32; 3]) -> bool {
+        let d = Vec3::from(p) - Vec3::from(self.centre);
+        let a = self.axes.map(Vec3::from);
+        let l = Vec3::new(d.dot(a[0]), d.dot(a[1]), d.dot(a[2]));
+        let h = Vec3::from(self.half);
+        match self.shape {
+            GlowShape::Box => l.abs().cmple(h).all(),
+            GlowShape::Sphere => l.length() <= h.x,
+            GlowShape::Cylinder => glam::Vec2::new(l.x, l.z).length() <= h.x && l.y.abs() <= h.y,
+        }
+    }
+
     /// The farthest from the centre the light reaches: the shape's bounding radius
     /// plus the glow's radius.
     pub fn reach(&self) -> f32 {

@@ -102,7 +102,10 @@ fn the_closest_point_is_no_farther_than_any_surface_vertex_and_lies_on_the_shape
                 qq.distance(q) < 1e-4,
                 "{shape:?}: {q} is not on the shape ({qq})"
             );
-            if d == 0.0 {
+            // inside exactly where the nearest point is the point itself (up to the
+            // rounding of the way back to world space)
+            assert_eq!(g.contains(p.to_array()), d < 1e-5, "{shape:?}: {p} ({d})");
+            if g.contains(p.to_array()) {
                 inside += 1;
             } else {
                 outside += 1;

@@ -37,9 +37,11 @@ pub struct VolumeGpu {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub struct LightGpu {
-    /// Point: position and radius; sun: unit direction toward the sun, 0.
+    /// Point: position and radius; sun: unit direction toward the sun, 0; glow: the
+    /// shape's centre and the glow radius.
     pub position_radius: [f32; 4],
-    /// Colour * intensity, and kind (0 point, 1 sun).
+    /// Colour * intensity (a glow's: the emissive colour), and kind ([`KIND_POINT`],
+    /// [`KIND_SUN`] or [`KIND_GLOW`]).
     pub radiance_kind: [f32; 4],
     /// The point light's falloff: x its curve ([`FALLOFF_LINEAR`],
     /// [`FALLOFF_SMOOTH`] or [`FALLOFF_CURVE`]), for a curve y its first knot

@@ -75,8 +75,10 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         } else {
             // a point light, or a glow from the nearest point of its object's shape
             var lp = light.position_radius.xyz;
+            var inside = false;
             if (glow) {
-                lp = glow_closest_point(light, p);
+                inside = glow_contains(light, p);
+                lp = select(glow_closest_point(light, p), p, inside);
             }
             let d = lp - p;
             let dist = length(d);
@@ -86,7 +88,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             }
             to_light_world = d / max(dist, 1e-6);
             to_light_uvw = world_to_uvw(volume, lp) - uvw;
-            if (glow && dist <= 0.0) {
+            if (inside) {
                 // inside the glowing shape: toward its centre, as from just outside
                 // it, rather than no direction, which would dilute SH1 beside it
                 let c = light.position_radius.xyz - p;

@@ -23,9 +23,10 @@ struct Volume {
 };
 
 struct Light {
-    // point: xyz position, w radius; sun: xyz unit direction *toward* the sun, w 0
+    // point: xyz position, w radius; sun: xyz unit direction *toward* the sun, w 0;
+    // glow: xyz the shape's centre, w the glow radius
     position_radius: vec4<f32>,
-    // rgb colour * intensity, w: 0 point, 1 sun
+    // rgb colour * intensity (a glow's: the emissive colour), w: 0 point, 1 sun, 2 glow
     radiance_kind: vec4<f32>,
     // point light's falloff: x 0 linear, 1 smooth, 2 a curve of z knots from knot y of
     // the falloff buffer (FALLOFF_* in voxlight_voxel::gpu); w a glow's shape: 0 box,
@@ -46,6 +47,22 @@ fn light_is_sun(l: Light) -> bool {
 
 fn light_is_glow(l: Light) -> bool {
     return l.radiance_kind.w > 1.5;
+}
+
+// Whether `p` lies inside (or on) a glow's shape, tested in the shape's axes, as
+// voxlight_scene::Glow::contains does.
+fn glow_contains(l: Light, p: vec3<f32>) -> bool {
+    let d = p - l.position_radius.xyz;
+    let q = vec3<f32>(dot(d, l.axis_x.xyz), dot(d, l.axis_y.xyz), dot(d, l.axis_z.xyz));
+    let h = vec3<f32>(l.axis_x.w, l.axis_y.w, l.axis_z.w);
+    let shape = l.falloff.w;
+    if (shape == 1u) {
+        return length(q) <= h.x;
+    }
+    if (shape == 2u) {
+        return length(q.xz) <= h.x && abs(q.y) <= h.y;
+    }
+    return all(abs(q) <= h);
 }
 
 // The point of a glow's shape nearest `p` (`p` itself inside it), as
