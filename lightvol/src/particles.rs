@@ -7,7 +7,8 @@
 //! ("alpha *= 1-solidness of voxel scene at sprite pos"), and the result is upscaled
 //! and composited over the main scene. Here, in two passes:
 //!
-//! 1. **sprites** into [`PARTICLE_LAYER`] (RGBA16F, `resolution_scale` of the input's
+//! 1. **light**, a compute pass, lights each sprite once (as below) into a buffer its
+//!    square's vertices read; then **sprites** into [`PARTICLE_LAYER`] (RGBA16F, `resolution_scale` of the input's
 //!    size, cleared to nothing, `(0, 0, 0, 1)`): each sprite is a square facing the eye
 //!    with a disk of opacity `alpha * (1 - r^2)` (`r` in radii from the centre), lit
 //!    once at its centre as `albedo * (SH0 * SH1.w + sky * ambient)` (for one light,
@@ -271,6 +272,8 @@ pub fn particle_layer_cpu(
 }
 
 struct Prepared {
+    /// Lighting each sprite once (compute), then drawing them.
+    light: Option<(wgpu::ComputePipeline, wgpu::BindGroup)>,
     sprites: Option<(wgpu::RenderPipeline, wgpu::BindGroup)>,
     composite: (wgpu::RenderPipeline, wgpu::BindGroup),
     uniform: wgpu::Buffer,
@@ -467,15 +470,28 @@ impl Node for ParticlesNode {
             min_filter: wgpu::FilterMode::Linear,
             ..Default::default()
         });
-        let sprites = if self.sprites.is_empty() {
-            None
+        let (light, sprites) = if self.sprites.is_empty() {
+            (None, None)
         } else {
             let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("particles sprites"),
                 contents: bytemuck::cast_slice(&self.sprites),
                 usage: wgpu::BufferUsages::STORAGE,
             });
-            let p = sprite_pipeline(device, &module);
+            let lit = device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("particles lit"),
+                size: self.sprites.len() as u64 * 16,
+                usage: wgpu::BufferUsages::STORAGE,
+                mapped_at_creation: false,
+            });
+            let cp = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some("particles light"),
+                layout: None,
+                module: &module,
+                entry_point: Some("cs_light"),
+                compilation_options: Default::default(),
+                cache: None,
+            });
             let mut entries = vec![
                 (0, ctx.res.buffer(FRAME)?.as_entire_binding()),
                 (1, ctx.res.buffer(PLACEMENT)?.as_entire_binding()),
@@ -483,14 +499,30 @@ impl Node for ParticlesNode {
                 (3, R::TextureView(ctx.res.view(SH0)?)),
                 (4, R::TextureView(ctx.res.view(SH1)?)),
                 (5, R::Sampler(&sampler)),
-                (6, R::TextureView(ctx.res.view(DEPTH)?)),
                 (7, uniform.as_entire_binding()),
+                (11, lit.as_entire_binding()),
             ];
             if self.soft_z() {
                 entries.push((10, R::TextureView(ctx.res.view(PYRAMID)?)));
             }
+            let cg = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("particles light"),
+                layout: &cp.get_bind_group_layout(0),
+                entries: &entries
+                    .into_iter()
+                    .map(|(binding, resource)| wgpu::BindGroupEntry { binding, resource })
+                    .collect::<Vec<_>>(),
+            });
+            let p = sprite_pipeline(device, &module);
+            let entries = vec![
+                (0, ctx.res.buffer(FRAME)?.as_entire_binding()),
+                (2, buffer.as_entire_binding()),
+                (6, R::TextureView(ctx.res.view(DEPTH)?)),
+                (7, uniform.as_entire_binding()),
+                (12, lit.as_entire_binding()),
+            ];
             let g = bind_group(device, &p, "particles sprites", entries);
-            Some((p, g))
+            (Some((cp, cg)), Some((p, g)))
         };
         let p = fullscreen_pipeline(
             device,
@@ -509,6 +541,7 @@ impl Node for ParticlesNode {
             ],
         );
         self.prepared = Some(Prepared {
+            light,
             sprites,
             composite: (p, g),
             uniform,
@@ -526,6 +559,18 @@ impl Node for ParticlesNode {
         let u = self.uniform([layer.width(), layer.height()]);
         ctx.queue
             .write_buffer(&p.uniform, 0, bytemuck::cast_slice(&u));
+        if let Some((pipeline, bg)) = &p.light {
+            let ts = ctx.compute_timestamps();
+            let mut pass = ctx
+                .encoder
+                .begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("particles light"),
+                    timestamp_writes: ts,
+                });
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, bg, &[]);
+            pass.dispatch_workgroups(p.count.div_ceil(64), 1, 1);
+        }
         let ts = ctx.render_timestamps();
         let mut pass = ctx.encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("particles sprites"),

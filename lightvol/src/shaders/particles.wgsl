@@ -1,4 +1,5 @@
-// Particles: camera-facing sprites lit from the light volumes, composited front to
+// Particles: camera-facing sprites lit from the light volumes (once per sprite, in a
+// compute pass), composited front to
 // back into a reduced-resolution layer, then laid over the frame (the talk's gas cloud
 // particles: "Sample the lighting volumes in the sprite shader", "alpha *= 1-solidness
 // of voxel scene at sprite pos", "Upscale and comp it over the main scene"). The CPU
@@ -22,6 +23,11 @@ struct Sprite {
 @group(0) @binding(7) var<uniform> part: vec4<f32>;
 @group(0) @binding(8) var layer_tex: texture_2d<f32>;
 @group(0) @binding(9) var hdr_tex: texture_2d<f32>;
+// each sprite's lit colour (rgb) and opacity after soft Z (a), written once per sprite
+// by `cs_light` and read by every vertex of its square (one buffer, two bindings: a
+// vertex shader may not write storage)
+@group(0) @binding(11) var<storage, read_write> lit_out: array<vec4<f32>>;
+@group(0) @binding(12) var<storage, read> lit_in: array<vec4<f32>>;
 // `fn soft_z(uvw) -> f32` is appended: 1 minus the strength times the scene's coverage
 // at the sprite's centre (clamped to [0, 1]), or 1 with soft Z off.
 
@@ -40,6 +46,24 @@ fn corner(v: u32) -> vec2<f32> {
         vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, 1.0), vec2<f32>(-1.0, 1.0),
     );
     return c[v];
+}
+
+// Lights each sprite once at its centre, as a surface facing every light: SH0 times
+// the mean falloff (for one light `intensity * falloff^2`, what the forward pass gives
+// a surface turned to it), plus the sky ambient; and fades it by soft Z.
+@compute @workgroup_size(64)
+fn cs_light(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if (i >= arrayLength(&lit_out)) {
+        return;
+    }
+    let s = sprites[i];
+    let uvw = world_to_uvw(volume, s.position_radius.xyz);
+    let inside = f32(in_volume(uvw));
+    let sh0 = textureSampleLevel(sh0_tex, lin, uvw, 0.0).rgb * inside;
+    let sh1w = textureSampleLevel(sh1_tex, lin, uvw, 0.0).w;
+    let lit = s.albedo_alpha.rgb * (sh0 * sh1w + frame.sky.rgb * part.x);
+    lit_out[i] = vec4<f32>(min(lit, vec3<f32>(65504.0)), s.albedo_alpha.a * soft_z(uvw));
 }
 
 @vertex
@@ -70,16 +94,7 @@ fn vs_sprite(@builtin(vertex_index) v: u32, @builtin(instance_index) i: u32) -> 
     let world = c + (right * k.x + up * k.y) * r;
     out.clip = frame.view_proj * vec4<f32>(world, 1.0);
     out.disk = k;
-    // lit once per sprite at its centre, as a surface facing every light: SH0 times
-    // the mean falloff (for one light `intensity * falloff^2`, what the forward pass
-    // gives a surface turned to it), plus the sky ambient
-    let uvw = world_to_uvw(volume, c);
-    let inside = f32(in_volume(uvw));
-    let sh0 = textureSampleLevel(sh0_tex, lin, uvw, 0.0).rgb * inside;
-    let sh1w = textureSampleLevel(sh1_tex, lin, uvw, 0.0).w;
-    let albedo = s.albedo_alpha.rgb;
-    let lit = albedo * (sh0 * sh1w + frame.sky.rgb * part.x);
-    out.colour_alpha = vec4<f32>(min(lit, vec3<f32>(65504.0)), s.albedo_alpha.a * soft_z(uvw));
+    out.colour_alpha = lit_in[i];
     return out;
 }
 
