@@ -156,6 +156,7 @@ pub fn sprites_of(sim: &Sim) -> Vec<voxlight_lightvol::Sprite> {
                 radius,
                 albedo: [linear(r), linear(g), linear(b)],
                 alpha: 0.35 * a as f32 / 255.0,
+                heat: 0.0,
             }
         })
         .collect()

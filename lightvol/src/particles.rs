@@ -45,6 +45,9 @@ use voxlight_pyramid::PYRAMID;
 /// The sprites composited on their own at reduced resolution, RGBA16F: rgb the
 /// premultiplied colour, a the fraction of what is behind them that they let through.
 pub const PARTICLE_LAYER: TextureSlot = Slot::new("particle_layer");
+/// The particles' four heat layers (RGBA16F, the layer's size): hotness summed in each
+/// of four slices of the hot sprites' distances from the eye, near to far.
+pub const PARTICLE_HEAT: TextureSlot = Slot::new("particle_heat");
 /// The frame with the particles laid over it (RGBA16F, the input's size).
 pub const HDR_PARTICLES: TextureSlot = Slot::new("hdr_particles");
 
@@ -52,9 +55,8 @@ pub const HDR_PARTICLES: TextureSlot = Slot::new("hdr_particles");
 /// soft-Z term after it; [`particles_source`] assembles them).
 pub const PARTICLES_WGSL: &str = include_str!("shaders/particles.wgsl");
 
-/// One particle as the node draws it (32 bytes, the shader's `Sprite`).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+/// One particle as the node draws it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Sprite {
     /// World-space centre.
     pub position: [f32; 3],
@@ -64,6 +66,33 @@ pub struct Sprite {
     pub albedo: [f32; 3],
     /// Opacity at the centre, in [0, 1].
     pub alpha: f32,
+    /// Hotness at the centre (>= 0, at most [`MAX_HEAT`]): the emissive part of a fire
+    /// particle, splatted into the heat layers and shown through the blackbody palette
+    /// ([`blackbody`]). 0 for smoke and water.
+    pub heat: f32,
+}
+
+/// The largest [`Sprite::heat`].
+pub const MAX_HEAT: f32 = 1e4;
+
+/// The shader's `Sprite` (48 bytes).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+struct SpriteGpu {
+    position_radius: [f32; 4],
+    albedo_alpha: [f32; 4],
+    heat: [f32; 4],
+}
+
+impl From<&Sprite> for SpriteGpu {
+    fn from(s: &Sprite) -> Self {
+        let (p, a) = (s.position, s.albedo);
+        SpriteGpu {
+            position_radius: [p[0], p[1], p[2], s.radius],
+            albedo_alpha: [a[0], a[1], a[2], s.alpha],
+            heat: [s.heat, 0.0, 0.0, 0.0],
+        }
+    }
 }
 
 /// A sprite that cannot be drawn: its index in the list given and the field.
@@ -100,6 +129,9 @@ impl Sprite {
         if !(0.0..=1.0).contains(&self.alpha) {
             return err("alpha", "must be in [0, 1]");
         }
+        if !(0.0..=MAX_HEAT).contains(&self.heat) {
+            return err("heat", "must be in [0, 1e4]");
+        }
         Ok(())
     }
 }
@@ -133,6 +165,17 @@ pub struct ParticleParams {
     /// Scale of the sky ambient on the sprites, as `forward.ambient` on surfaces.
     /// Default 1; [0, 1000].
     pub ambient: f32,
+    /// The temperature, in kelvin, of hotness 1 in the blackbody palette ([`blackbody`]):
+    /// hotness `h` shows at `heat_kelvin * h^(1/4)`. Default 1800; [500, 50000].
+    pub heat_kelvin: f32,
+    /// Radiance of hotness 1 in the palette (its luminance; `h` gives `h` times it).
+    /// Default 1; [0, 1e4].
+    pub heat_intensity: f32,
+    /// Heat haze (talk: "Post FX uses the 'hotness' for heat haze effect strength"):
+    /// the frame behind the particles is sampled this many pixels off per unit of
+    /// total hotness, in a fixed ripple, at most 8 pixels. Default 2; 0 turns it off;
+    /// [0, 8].
+    pub haze: f32,
 }
 
 impl Default for ParticleParams {
@@ -141,6 +184,9 @@ impl Default for ParticleParams {
             resolution_scale: 0.5,
             soft_z: 1.0,
             ambient: 1.0,
+            heat_kelvin: 1800.0,
+            heat_intensity: 1.0,
+            haze: 2.0,
         }
     }
 }
@@ -156,6 +202,15 @@ impl Params for ParticleParams {
         if !(self.ambient >= 0.0 && self.ambient <= 1e3) {
             return Err("ambient must be in [0, 1000]".into());
         }
+        if !(self.heat_kelvin >= 500.0 && self.heat_kelvin <= 5e4) {
+            return Err("heat_kelvin must be in [500, 50000]".into());
+        }
+        if !(self.heat_intensity >= 0.0 && self.heat_intensity <= 1e4) {
+            return Err("heat_intensity must be in [0, 10000]".into());
+        }
+        if !(self.haze >= 0.0 && self.haze <= 8.0) {
+            return Err("haze must be in [0, 8]".into());
+        }
         Ok(())
     }
 }
@@ -164,7 +219,7 @@ const SOFT_Z_WGSL: &str = "
 @group(0) @binding(10) var coverage_tex: texture_3d<f32>;
 fn soft_z(uvw: vec3<f32>) -> f32 {
     let c = textureSampleLevel(coverage_tex, lin, uvw, 0.0).r * f32(in_volume(uvw));
-    return saturate(1.0 - part.y * c);
+    return saturate(1.0 - part[0].y * c);
 }
 ";
 const SOFT_Z_OFF_WGSL: &str = "
@@ -172,6 +227,43 @@ fn soft_z(uvw: vec3<f32>) -> f32 {
     return 1.0;
 }
 ";
+
+/// Wavelengths, in micrometres, that stand for the red, green and blue channels in
+/// [`blackbody`].
+pub const BLACKBODY_WAVELENGTHS: [f32; 3] = [0.61, 0.55, 0.465];
+
+/// The blackbody palette the composite shows hotness through: `h` (summed over one
+/// heat layer) shows at temperature `t = kelvin * h^(1/4)` (radiated power goes as
+/// `t^4`), with the colour of a blackbody's radiance at [`BLACKBODY_WAVELENGTHS`]
+/// (Wien's approximation of Planck's law, `lambda^-5 exp(-c2 / (lambda t))`, `c2 =
+/// 14388 um K`, within 1e-5 of Planck's below 10^4 K at these wavelengths) scaled
+/// to a Rec. 709 luminance of `intensity * h`. 0 for `h <= 0`.
+pub fn blackbody(h: f32, kelvin: f32, intensity: f32) -> [f32; 3] {
+    if !(h > 0.0) {
+        return [0.0; 3];
+    }
+    let t = kelvin * h.sqrt().sqrt();
+    let log_b = BLACKBODY_WAVELENGTHS.map(|l| -5.0 * l.ln() - 14388.0 / (l * t));
+    let top = log_b[0].max(log_b[1]).max(log_b[2]);
+    let c = log_b.map(|v| (v - top).exp());
+    let luma = c[0] * LUMA[0] + c[1] * LUMA[1] + c[2] * LUMA[2];
+    let scale = intensity * h / luma;
+    c.map(|v| v * scale)
+}
+
+const LUMA: [f32; 3] = [0.2126, 0.7152, 0.0722];
+
+/// The four heat layers' split: which layer a fragment at `distance` from the eye
+/// adds to, the layers splitting `[near, far]` (the hot sprites' nearest and farthest
+/// centres) evenly, from the near side (talk: "split on Z values").
+pub fn heat_layer(distance: f32, near: f32, far: f32) -> usize {
+    if !(far > near) {
+        return 0;
+    }
+    ((4.0 * (distance - near) / (far - near))
+        .floor()
+        .clamp(0.0, 3.0)) as usize
+}
 
 /// The particles shader as the node compiles it: the common WGSL, the body and the
 /// soft-Z term (the pyramid lookup, or a constant 1).
@@ -199,7 +291,35 @@ pub fn particle_layer_cpu(
     full: [u32; 2],
     depth: impl Fn(u32, u32) -> f32,
 ) -> Vec<[f32; 4]> {
+    particle_layers_cpu(sprites, shaded, eye, view_proj, layer, full, depth).0
+}
+
+/// Like [`particle_layer_cpu`], with the heat layers too ([`PARTICLE_HEAT`]): each
+/// sprite fragment in front of the opaque depth adds `heat * (1 - r^2)` to the channel
+/// [`heat_layer`] gives its centre's distance from the eye, over the hot sprites'
+/// range of distances ([`heat_range`]).
+#[allow(clippy::too_many_arguments)]
+pub fn particle_layers_cpu(
+    sprites: &[Sprite],
+    shaded: &[[f32; 4]],
+    eye: [f32; 3],
+    view_proj: [[f32; 4]; 4],
+    layer: [u32; 2],
+    full: [u32; 2],
+    depth: impl Fn(u32, u32) -> f32,
+) -> (Vec<[f32; 4]>, Vec<[f32; 4]>) {
     use glam::{Mat4, Vec3, Vec4};
+    let range = heat_range(sprites, eye);
+    let channel: Vec<usize> = sprites
+        .iter()
+        .map(|s| {
+            heat_layer(
+                Vec3::from(s.position).distance(Vec3::from(eye)),
+                range[0],
+                range[1],
+            )
+        })
+        .collect();
     let vp = Mat4::from_cols_array_2d(&view_proj);
     let inv = vp.inverse();
     let eye = Vec3::from(eye);
@@ -220,11 +340,12 @@ pub fn particle_layer_cpu(
         })
         .collect();
     let (lw, lh) = (layer[0] as f32, layer[1] as f32);
-    let mut out = Vec::with_capacity((layer[0] * layer[1]) as usize);
+    let n = (layer[0] * layer[1]) as usize;
+    let mut out = Vec::with_capacity(n);
+    let mut heat = Vec::with_capacity(n);
     if full.contains(&0) {
         // no frame: nothing to draw over (and no depth to read)
-        out.resize((layer[0] * layer[1]) as usize, [0.0, 0.0, 0.0, 1.0]);
-        return out;
+        return (vec![[0.0, 0.0, 0.0, 1.0]; n], vec![[0.0; 4]; n]);
     }
     for y in 0..layer[1] {
         for x in 0..layer[0] {
@@ -236,6 +357,7 @@ pub fn particle_layer_cpu(
             let fy = ((at[1] * full[1] as f32 / lh).floor() as u32).min(full[1] - 1);
             let opaque = depth(fx, fy);
             let (mut c, mut t) = (Vec3::ZERO, 1.0f32);
+            let mut h = [0.0f32; 4];
             for (i, s) in sprites.iter().enumerate() {
                 let Some((centre, f, right, up)) = frames[i] else {
                     continue;
@@ -264,17 +386,34 @@ pub fn particle_layer_cpu(
                 let a = shaded[i][3] * (1.0 - r2);
                 c += t * a * Vec3::new(shaded[i][0], shaded[i][1], shaded[i][2]);
                 t *= 1.0 - a;
+                h[channel[i]] += s.heat * (1.0 - r2);
             }
             out.push([c.x, c.y, c.z, t]);
+            heat.push(h);
         }
     }
-    out
+    (out, heat)
+}
+
+/// The nearest and farthest centre, from `eye`, of the sprites with heat (`[0, 0]`
+/// if none): the range the four heat layers split.
+pub fn heat_range(sprites: &[Sprite], eye: [f32; 3]) -> [f32; 2] {
+    let eye = glam::Vec3::from(eye);
+    sprites
+        .iter()
+        .filter(|s| s.heat > 0.0)
+        .map(|s| glam::Vec3::from(s.position).distance(eye))
+        .fold(None, |r: Option<[f32; 2]>, d| {
+            Some(r.map_or([d, d], |[a, b]| [a.min(d), b.max(d)]))
+        })
+        .unwrap_or([0.0; 2])
 }
 
 struct Prepared {
-    /// Lighting each sprite once (compute), then drawing them.
+    /// Lighting each sprite once (compute), then drawing them, and their heat.
     light: Option<(wgpu::ComputePipeline, wgpu::BindGroup)>,
     sprites: Option<(wgpu::RenderPipeline, wgpu::BindGroup)>,
+    heat: Option<(wgpu::RenderPipeline, wgpu::BindGroup)>,
     composite: (wgpu::RenderPipeline, wgpu::BindGroup),
     uniform: wgpu::Buffer,
     count: u32,
@@ -327,12 +466,22 @@ impl ParticlesNode {
         &self.sprites
     }
 
-    fn uniform(&self, layer: [u32; 2]) -> [f32; 4] {
+    fn uniform(&self, layer: [u32; 2]) -> [f32; 12] {
+        let p = &self.params;
+        let range = heat_range(&self.sprites, self.eye);
         [
-            self.params.ambient,
-            self.params.soft_z,
+            p.ambient,
+            p.soft_z,
             layer[0] as f32,
             layer[1] as f32,
+            range[0],
+            range[1],
+            p.heat_kelvin,
+            p.heat_intensity,
+            p.haze,
+            0.0,
+            0.0,
+            0.0,
         ]
     }
 
@@ -358,22 +507,44 @@ fn bind_group(
     })
 }
 
-fn sprite_pipeline(device: &wgpu::Device, module: &wgpu::ShaderModule) -> wgpu::RenderPipeline {
-    // under: colour += T * (a * colour), T *= 1 - a, with T in the target's alpha
-    let blend = wgpu::BlendState {
-        color: wgpu::BlendComponent {
-            src_factor: wgpu::BlendFactor::DstAlpha,
-            dst_factor: wgpu::BlendFactor::One,
-            operation: wgpu::BlendOperation::Add,
-        },
-        alpha: wgpu::BlendComponent {
-            src_factor: wgpu::BlendFactor::Zero,
-            dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
-            operation: wgpu::BlendOperation::Add,
-        },
+/// The sprites' pipeline: `heat` false lays each fragment under what the layer holds
+/// (`colour += T * (a * colour)`, `T *= 1 - a`, with `T` in the target's alpha); true
+/// adds each fragment's hotness into the heat layers.
+fn sprite_pipeline(
+    device: &wgpu::Device,
+    module: &wgpu::ShaderModule,
+    heat: bool,
+) -> wgpu::RenderPipeline {
+    let add = wgpu::BlendComponent {
+        src_factor: wgpu::BlendFactor::One,
+        dst_factor: wgpu::BlendFactor::One,
+        operation: wgpu::BlendOperation::Add,
+    };
+    let blend = if heat {
+        wgpu::BlendState {
+            color: add,
+            alpha: add,
+        }
+    } else {
+        wgpu::BlendState {
+            color: wgpu::BlendComponent {
+                src_factor: wgpu::BlendFactor::DstAlpha,
+                dst_factor: wgpu::BlendFactor::One,
+                operation: wgpu::BlendOperation::Add,
+            },
+            alpha: wgpu::BlendComponent {
+                src_factor: wgpu::BlendFactor::Zero,
+                dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
+                operation: wgpu::BlendOperation::Add,
+            },
+        }
     };
     device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-        label: Some("particles sprites"),
+        label: Some(if heat {
+            "particles heat"
+        } else {
+            "particles sprites"
+        }),
         layout: None,
         vertex: wgpu::VertexState {
             module,
@@ -389,7 +560,7 @@ fn sprite_pipeline(device: &wgpu::Device, module: &wgpu::ShaderModule) -> wgpu::
         multisample: Default::default(),
         fragment: Some(wgpu::FragmentState {
             module,
-            entry_point: Some("fs_sprite"),
+            entry_point: Some(if heat { "fs_heat" } else { "fs_sprite" }),
             compilation_options: Default::default(),
             targets: &[Some(wgpu::ColorTargetState {
                 format: wgpu::TextureFormat::Rgba16Float,
@@ -446,6 +617,7 @@ impl Node for ParticlesNode {
             mips_as_read: false,
         };
         d.write(PARTICLE_LAYER, desc(self.params.resolution_scale))
+            .write(PARTICLE_HEAT, desc(self.params.resolution_scale))
             .write(HDR_PARTICLES, desc(1.0));
     }
     fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
@@ -470,12 +642,13 @@ impl Node for ParticlesNode {
             min_filter: wgpu::FilterMode::Linear,
             ..Default::default()
         });
-        let (light, sprites) = if self.sprites.is_empty() {
-            (None, None)
+        let (light, sprites, heat) = if self.sprites.is_empty() {
+            (None, None, None)
         } else {
+            let gpu: Vec<SpriteGpu> = self.sprites.iter().map(SpriteGpu::from).collect();
             let buffer = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("particles sprites"),
-                contents: bytemuck::cast_slice(&self.sprites),
+                contents: bytemuck::cast_slice(&gpu),
                 usage: wgpu::BufferUsages::STORAGE,
             });
             let lit = device.create_buffer(&wgpu::BufferDescriptor {
@@ -513,16 +686,19 @@ impl Node for ParticlesNode {
                     .map(|(binding, resource)| wgpu::BindGroupEntry { binding, resource })
                     .collect::<Vec<_>>(),
             });
-            let p = sprite_pipeline(device, &module);
-            let entries = vec![
-                (0, ctx.res.buffer(FRAME)?.as_entire_binding()),
-                (2, buffer.as_entire_binding()),
-                (6, R::TextureView(ctx.res.view(DEPTH)?)),
-                (7, uniform.as_entire_binding()),
-                (12, lit.as_entire_binding()),
-            ];
-            let g = bind_group(device, &p, "particles sprites", entries);
-            (Some((cp, cg)), Some((p, g)))
+            let draw = |heat: bool| {
+                let p = sprite_pipeline(device, &module, heat);
+                let entries = vec![
+                    (0, ctx.res.buffer(FRAME)?.as_entire_binding()),
+                    (2, buffer.as_entire_binding()),
+                    (6, R::TextureView(ctx.res.view(DEPTH)?)),
+                    (7, uniform.as_entire_binding()),
+                    (12, lit.as_entire_binding()),
+                ];
+                let g = bind_group(device, &p, "particles sprites", entries);
+                Ok::<_, GraphError>((p, g))
+            };
+            (Some((cp, cg)), Some(draw(false)?), Some(draw(true)?))
         };
         let p = fullscreen_pipeline(
             device,
@@ -536,13 +712,16 @@ impl Node for ParticlesNode {
             "particles composite",
             vec![
                 (5, R::Sampler(&sampler)),
+                (7, uniform.as_entire_binding()),
                 (8, R::TextureView(ctx.res.view(PARTICLE_LAYER)?)),
                 (9, R::TextureView(ctx.res.view(self.input)?)),
+                (13, R::TextureView(ctx.res.view(PARTICLE_HEAT)?)),
             ],
         );
         self.prepared = Some(Prepared {
             light,
             sprites,
+            heat,
             composite: (p, g),
             uniform,
             count: self.sprites.len() as u32,
@@ -595,6 +774,31 @@ impl Node for ParticlesNode {
             multiview_mask: None,
         });
         if let Some((pipeline, bg)) = &p.sprites {
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, bg, &[]);
+            pass.draw(0..6, 0..p.count);
+        }
+        drop(pass);
+        // the heat layers: nothing, then each fragment's hotness added
+        let ts = ctx.render_timestamps();
+        let mut pass = ctx.encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("particles heat"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: ctx.res.view(PARTICLE_HEAT)?,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: ts,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        // only where some sprite is hot
+        if let (Some((pipeline, bg)), true) = (&p.heat, self.sprites.iter().any(|s| s.heat > 0.0)) {
             pass.set_pipeline(pipeline);
             pass.set_bind_group(0, bg, &[]);
             pass.draw(0..6, 0..p.count);

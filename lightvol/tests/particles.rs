@@ -53,6 +53,7 @@ fn sprite(p: [f32; 3], radius: f32, albedo: [f32; 3], alpha: f32) -> Sprite {
         radius,
         albedo,
         alpha,
+        heat: 0.0,
     }
 }
 

@@ -10,6 +10,8 @@ struct Sprite {
     position_radius: vec4<f32>,
     // rgb albedo (linear), a opacity at the centre
     albedo_alpha: vec4<f32>,
+    // x hotness at the centre
+    heat: vec4<f32>,
 };
 
 @group(0) @binding(0) var<uniform> frame: Frame;
@@ -19,8 +21,11 @@ struct Sprite {
 @group(0) @binding(4) var sh1_tex: texture_3d<f32>;
 @group(0) @binding(5) var lin: sampler;
 @group(0) @binding(6) var depth_tex: texture_depth_2d;
-// x: ambient scale, y: soft-Z strength (read by `soft_z`), zw: the layer's size
-@group(0) @binding(7) var<uniform> part: vec4<f32>;
+// [0] x: ambient scale, y: soft-Z strength (read by `soft_z`), zw: the layer's size;
+// [1] x, y: the hot sprites' nearest and farthest centre from the eye (the heat
+//     layers' split), z: kelvin of hotness 1, w: radiance of hotness 1;
+// [2] x: heat haze, pixels per unit hotness
+@group(0) @binding(7) var<uniform> part: array<vec4<f32>, 3>;
 @group(0) @binding(8) var layer_tex: texture_2d<f32>;
 @group(0) @binding(9) var hdr_tex: texture_2d<f32>;
 // each sprite's lit colour (rgb) and opacity after soft Z (a), written once per sprite
@@ -28,6 +33,8 @@ struct Sprite {
 // vertex shader may not write storage)
 @group(0) @binding(11) var<storage, read_write> lit_out: array<vec4<f32>>;
 @group(0) @binding(12) var<storage, read> lit_in: array<vec4<f32>>;
+// the four heat layers: hotness summed per layer (rgba: near to far)
+@group(0) @binding(13) var heat_tex: texture_2d<f32>;
 // `fn soft_z(uvw) -> f32` is appended: 1 minus the strength times the scene's coverage
 // at the sprite's centre (clamped to [0, 1]), or 1 with soft Z off.
 
@@ -37,6 +44,8 @@ struct SpriteOut {
     @location(0) disk: vec2<f32>,
     // rgb the lit colour, a the opacity at the centre after soft Z
     @location(1) @interpolate(flat) colour_alpha: vec4<f32>,
+    // the hotness in the channel of the sprite's heat layer
+    @location(2) @interpolate(flat) heat: vec4<f32>,
 };
 
 // The two triangles of a sprite's square, in radii.
@@ -62,7 +71,7 @@ fn cs_light(@builtin(global_invocation_id) id: vec3<u32>) {
     let inside = f32(in_volume(uvw));
     let sh0 = textureSampleLevel(sh0_tex, lin, uvw, 0.0).rgb * inside;
     let sh1w = textureSampleLevel(sh1_tex, lin, uvw, 0.0).w;
-    let lit = s.albedo_alpha.rgb * (sh0 * sh1w + frame.sky.rgb * part.x);
+    let lit = s.albedo_alpha.rgb * (sh0 * sh1w + frame.sky.rgb * part[0].x);
     lit_out[i] = vec4<f32>(min(lit, vec3<f32>(65504.0)), s.albedo_alpha.a * soft_z(uvw));
 }
 
@@ -79,6 +88,7 @@ fn vs_sprite(@builtin(vertex_index) v: u32, @builtin(instance_index) i: u32) -> 
         out.clip = vec4<f32>(0.0, 0.0, -1.0, 1.0);
         out.disk = vec2<f32>(2.0);
         out.colour_alpha = vec4<f32>(0.0);
+        out.heat = vec4<f32>(0.0);
         return out;
     }
     // the square faces the eye: right and up span the plane through the centre
@@ -95,6 +105,16 @@ fn vs_sprite(@builtin(vertex_index) v: u32, @builtin(instance_index) i: u32) -> 
     out.clip = frame.view_proj * vec4<f32>(world, 1.0);
     out.disk = k;
     out.colour_alpha = lit_in[i];
+    // the heat layer of the sprite's centre: the hot sprites' range split in four
+    var layer = 0u;
+    let near = part[1].x;
+    let far = part[1].y;
+    if (far > near) {
+        layer = u32(clamp(floor(4.0 * (dist - near) / (far - near)), 0.0, 3.0));
+    }
+    var heat = vec4<f32>(0.0);
+    heat[layer] = s.heat.x;
+    out.heat = heat;
     return out;
 }
 
@@ -108,13 +128,50 @@ fn fs_sprite(in: SpriteOut) -> @location(0) vec4<f32> {
     if (r2 >= 1.0) {
         discard;
     }
-    let full = vec2<f32>(textureDimensions(depth_tex));
-    let px = vec2<i32>(min(floor(in.clip.xy * full / part.zw), full - 1.0));
-    if (in.clip.z >= textureLoad(depth_tex, px, 0)) {
+    if (behind_opaque(in.clip)) {
         discard;
     }
     let a = in.colour_alpha.a * (1.0 - r2);
     return vec4<f32>(in.colour_alpha.rgb * a, a);
+}
+
+// Whether a sprite fragment lies behind the opaque surface under the layer pixel's
+// centre.
+fn behind_opaque(clip: vec4<f32>) -> bool {
+    let full = vec2<f32>(textureDimensions(depth_tex));
+    let px = vec2<i32>(min(floor(clip.xy * full / part[0].zw), full - 1.0));
+    return clip.z >= textureLoad(depth_tex, px, 0);
+}
+
+// The heat layers (talk: "Splat the emissive part of the particle into 4 channel
+// texture - split on Z values, additively accumulate grayscale 'hotness' for each of
+// 4 layers"): each fragment adds `heat * (1 - r^2)` to its sprite's layer.
+@fragment
+fn fs_heat(in: SpriteOut) -> @location(0) vec4<f32> {
+    let r2 = dot(in.disk, in.disk);
+    if (r2 >= 1.0 || behind_opaque(in.clip)) {
+        discard;
+    }
+    return in.heat * (1.0 - r2);
+}
+
+// The blackbody palette, as voxlight_lightvol::blackbody: hotness `h` at temperature
+// `kelvin * h^(1/4)`, Wien's law at 0.61, 0.55 and 0.465 um, luminance `intensity * h`.
+fn blackbody(h: f32, kelvin: f32, intensity: f32) -> vec3<f32> {
+    if (!(h > 0.0)) {
+        return vec3<f32>(0.0);
+    }
+    let t = kelvin * sqrt(sqrt(h));
+    let l = vec3<f32>(0.61, 0.55, 0.465);
+    let log_b = -5.0 * log(l) - 14388.0 / (l * t);
+    let c = exp(log_b - max(max(log_b.x, log_b.y), log_b.z));
+    return c * (intensity * h / dot(c, vec3<f32>(0.2126, 0.7152, 0.0722)));
+}
+
+// The heat haze's ripple: a unit direction per full-size pixel.
+fn haze_direction(p: vec2<f32>) -> vec2<f32> {
+    let a = 6.2831853 * (p.x * 0.11 + p.y * 0.07);
+    return vec2<f32>(sin(a), cos(a));
 }
 
 @vertex
@@ -123,11 +180,25 @@ fn vs_main(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
     return vec4<f32>(uv * 2.0 - 1.0, 0.0, 1.0);
 }
 
-// The layer upsampled (bilinear) over the frame: `hdr * T + C`.
+// The layers upsampled (bilinear) over the frame: `hdr * T + C`, plus each heat
+// layer through the blackbody palette ("adds it on top of smokey particles"); with
+// haze, the frame behind is read `haze * total hotness` pixels off (at most 8).
 @fragment
 fn fs_composite(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
-    let hdr = textureLoad(hdr_tex, vec2<i32>(pos.xy), 0);
-    let uv = pos.xy / vec2<f32>(textureDimensions(hdr_tex));
+    let size = vec2<f32>(textureDimensions(hdr_tex));
+    let uv = pos.xy / size;
     let layer = textureSampleLevel(layer_tex, lin, uv, 0.0);
-    return vec4<f32>(hdr.rgb * layer.a + layer.rgb, hdr.a);
+    let heat = textureSampleLevel(heat_tex, lin, uv, 0.0);
+    let total = heat.x + heat.y + heat.z + heat.w;
+    var hdr = textureLoad(hdr_tex, vec2<i32>(pos.xy), 0);
+    let shift = min(part[2].x * total, 8.0);
+    if (shift > 0.0) {
+        let q = pos.xy + shift * haze_direction(floor(pos.xy));
+        hdr = textureSampleLevel(hdr_tex, lin, q / size, 0.0);
+    }
+    var glow = vec3<f32>(0.0);
+    for (var k = 0; k < 4; k++) {
+        glow += blackbody(heat[k], part[1].z, part[1].w);
+    }
+    return vec4<f32>(hdr.rgb * layer.a + layer.rgb + min(glow, vec3<f32>(65504.0)), hdr.a);
 }
