@@ -235,15 +235,18 @@ pub const BLACKBODY_WAVELENGTHS: [f32; 3] = [0.61, 0.55, 0.465];
 /// The blackbody palette the composite shows hotness through: `h` (summed over one
 /// heat layer) shows at temperature `t = kelvin * h^(1/4)` (radiated power goes as
 /// `t^4`), with the colour of a blackbody's radiance at [`BLACKBODY_WAVELENGTHS`]
-/// (Wien's approximation of Planck's law, `lambda^-5 exp(-c2 / (lambda t))`, `c2 =
-/// 14388 um K`, within 1e-5 of Planck's below 10^4 K at these wavelengths) scaled
-/// to a Rec. 709 luminance of `intensity * h`. 0 for `h <= 0`.
+/// (Planck's law, `lambda^-5 / (exp(c2 / (lambda t)) - 1)`, `c2 = 14388 um K`,
+/// taken in logarithms so that no exponential overflows) scaled to a Rec. 709
+/// luminance of `intensity * h`. 0 for `h <= 0`.
 pub fn blackbody(h: f32, kelvin: f32, intensity: f32) -> [f32; 3] {
     if !(h > 0.0) {
         return [0.0; 3];
     }
     let t = kelvin * h.sqrt().sqrt();
-    let log_b = BLACKBODY_WAVELENGTHS.map(|l| -5.0 * l.ln() - 14388.0 / (l * t));
+    let log_b = BLACKBODY_WAVELENGTHS.map(|l| {
+        let x = 14388.0 / (l * t);
+        -5.0 * l.ln() - x - (1.0 - (-x).exp()).ln()
+    });
     let top = log_b[0].max(log_b[1]).max(log_b[2]);
     let c = log_b.map(|v| (v - top).exp());
     let luma = c[0] * LUMA[0] + c[1] * LUMA[1] + c[2] * LUMA[2];
@@ -817,5 +820,70 @@ impl Node for ParticlesNode {
     }
     fn set_param(&mut self, key: &str, value: &str) -> Result<(), ParamError> {
         params::set(&mut self.params, "particles", key, value)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn luma(c: [f32; 3]) -> f32 {
+        c[0] * LUMA[0] + c[1] * LUMA[1] + c[2] * LUMA[2]
+    }
+
+    /// The palette's luminance is the hotness times the intensity; it runs from red
+    /// towards white as the hotness (and so the temperature) rises; nothing is cold.
+    #[test]
+    fn blackbody_brightens_and_whitens_with_heat() {
+        assert_eq!(blackbody(0.0, 1800.0, 1.0), [0.0; 3]);
+        assert_eq!(blackbody(-1.0, 1800.0, 1.0), [0.0; 3]);
+        assert_eq!(blackbody(f32::NAN, 1800.0, 1.0), [0.0; 3]);
+        let mut last_blue = 0.0;
+        for h in [0.01f32, 0.1, 0.5, 1.0, 4.0, 16.0, 256.0, 1e4] {
+            let c = blackbody(h, 1800.0, 2.0);
+            assert!(c.iter().all(|v| v.is_finite() && *v >= 0.0), "{h}: {c:?}");
+            assert!(
+                (luma(c) - 2.0 * h).abs() <= 1e-4 * 2.0 * h,
+                "{h}: luminance {}",
+                luma(c)
+            );
+            let blue = c[2] / c[0];
+            assert!(blue > last_blue, "{h}: blue/red {blue} after {last_blue}");
+            last_blue = blue;
+        }
+        // 1800 K is red-orange; about 6500 K (hotness (6500/1800)^4 = 170) near white
+        let warm = blackbody(1.0, 1800.0, 1.0);
+        assert!(
+            warm[0] > 1.5 * warm[1] && warm[1] > 2.0 * warm[2],
+            "{warm:?}"
+        );
+        let white = blackbody((6500.0f32 / 1800.0).powi(4), 1800.0, 1.0);
+        let spread = white.iter().fold(0.0f32, |m, v| m.max(*v))
+            / white.iter().fold(f32::MAX, |m, v| m.min(*v));
+        assert!(spread < 1.35, "{white:?}");
+    }
+
+    #[test]
+    fn heat_layers_split_the_hot_range_in_four() {
+        assert_eq!(heat_layer(5.0, 5.0, 9.0), 0);
+        assert_eq!(heat_layer(6.1, 5.0, 9.0), 1);
+        assert_eq!(heat_layer(8.9, 5.0, 9.0), 3);
+        assert_eq!(heat_layer(9.0, 5.0, 9.0), 3);
+        assert_eq!(heat_layer(1.0, 5.0, 9.0), 0);
+        assert_eq!(heat_layer(3.0, 3.0, 3.0), 0);
+        let s = |z: f32, heat: f32| Sprite {
+            position: [0.0, 0.0, z],
+            radius: 0.1,
+            heat,
+            ..Default::default()
+        };
+        assert_eq!(
+            heat_range(
+                &[s(-1.0, 0.0), s(-2.0, 1.0), s(-6.0, 2.0), s(-9.0, 0.0)],
+                [0.0; 3]
+            ),
+            [2.0, 6.0]
+        );
+        assert_eq!(heat_range(&[s(-1.0, 0.0)], [0.0; 3]), [0.0, 0.0]);
     }
 }

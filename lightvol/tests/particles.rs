@@ -11,8 +11,8 @@ use common::{boxed, trilinear};
 use glam::Vec3;
 use voxlight_graph::{texel::decode_f16, Gpu, Graph};
 use voxlight_lightvol::{
-    particle_layer_cpu, ForwardNode, ParticlesNode, SplatNode, Sprite, DEPTH, HDR, HDR_PARTICLES,
-    PARTICLE_LAYER, SH0, SH1,
+    blackbody, particle_layer_cpu, particle_layers_cpu, ForwardNode, ParticlesNode, SplatNode,
+    Sprite, DEPTH, HDR, HDR_PARTICLES, PARTICLE_HEAT, PARTICLE_LAYER, SH0, SH1,
 };
 use voxlight_pyramid::{PyramidNode, PYRAMID};
 use voxlight_scene::{PointLight, Scene};
@@ -78,6 +78,7 @@ fn sprites() -> Vec<Sprite> {
 
 struct Run {
     layer: Vec<f32>,
+    heat: Vec<f32>,
     hdr: Vec<f32>,
     out: Vec<f32>,
     depth: Vec<f32>,
@@ -112,6 +113,7 @@ fn run(gpu: &Gpu, s: &Scene, sprites: Vec<Sprite>, set: &[(&str, &str)]) -> Run 
     let outputs = [
         HDR_PARTICLES.name(),
         PARTICLE_LAYER.name(),
+        PARTICLE_HEAT.name(),
         HDR.name(),
         DEPTH.name(),
         SH0.name(),
@@ -134,6 +136,7 @@ fn run(gpu: &Gpu, s: &Scene, sprites: Vec<Sprite>, set: &[(&str, &str)]) -> Run 
     };
     Run {
         layer: half(PARTICLE_LAYER),
+        heat: half(PARTICLE_HEAT),
         hdr: half(HDR),
         out: half(HDR_PARTICLES),
         depth: float(DEPTH),
@@ -354,4 +357,121 @@ fn bad_sprites_are_named() {
             "{e}"
         );
     }
+}
+
+/// Fire: hot sprites add their hotness to four heat layers split on their distance
+/// (against `particle_layers_cpu`), and the composite adds each layer through the
+/// blackbody palette and shifts the frame behind by the heat haze (against the same
+/// on the CPU: bilinear lookups of the layers, the ripple, the palette).
+#[test]
+fn hot_sprites_fill_the_heat_layers_and_glow_through_the_palette() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let s = scene();
+    let mut sprites = sprites();
+    for (i, sp) in sprites.iter_mut().enumerate() {
+        sp.heat = [0.0, 0.3, 1.5, 0.0, 0.8, 2.5, 0.0, 1.0, 0.4, 0.0][i];
+    }
+    let (kelvin, intensity, haze) = (1600.0, 0.8, 1.5);
+    let r = run(
+        &gpu,
+        &s,
+        sprites,
+        &[
+            ("particles.heat_kelvin", "1600"),
+            ("particles.heat_intensity", "0.8"),
+            ("particles.haze", "1.5"),
+        ],
+    );
+    let (shaded, _) = shade(&r, &s, 1.0, 1.0);
+    let lsize = r.sizes[PARTICLE_LAYER.name()];
+    let layer = [lsize[0], lsize[1]];
+    let f = frame(&s, W as f32 / H as f32, 1);
+    let (_, heat) = particle_layers_cpu(
+        &r.node_sprites,
+        &shaded,
+        s.camera.position,
+        f.view_proj,
+        layer,
+        [W, H],
+        |x, y| r.depth[(y * W + x) as usize],
+    );
+    let (mut worst, mut hot) = (0.0f32, [0usize; 4]);
+    for (i, want) in heat.iter().enumerate() {
+        for c in 0..4 {
+            let got = r.heat[i * 4 + c];
+            let err = (got - want[c]).abs() / (want[c].abs() + 0.02);
+            worst = worst.max(err);
+            assert!(
+                err <= 0.02,
+                "heat pixel {i} layer {c}: GPU {got} != CPU {}",
+                want[c]
+            );
+            hot[c] += usize::from(want[c] > 0.05);
+        }
+    }
+    println!("heat: layers within {worst:.2e} of the CPU; hot pixels per layer {hot:?}");
+    assert!(
+        hot.iter().filter(|&&n| n > 10).count() >= 3,
+        "the heat spread over the layers: {hot:?}"
+    );
+
+    // the composite on the CPU from the layers read back
+    let sample = |img: &[f32], w: u32, h: u32, u: f32, v: f32, c: usize| {
+        let (x, y) = (u * w as f32 - 0.5, v * h as f32 - 0.5);
+        let (x0, y0) = (x.floor(), y.floor());
+        let (fx, fy) = (x - x0, y - y0);
+        let at = |x: f32, y: f32| {
+            let x = (x as i64).clamp(0, w as i64 - 1) as u32;
+            let y = (y as i64).clamp(0, h as i64 - 1) as u32;
+            img[((y * w + x) * 4) as usize + c]
+        };
+        let top = at(x0, y0) * (1.0 - fx) + at(x0 + 1.0, y0) * fx;
+        let bottom = at(x0, y0 + 1.0) * (1.0 - fx) + at(x0 + 1.0, y0 + 1.0) * fx;
+        top * (1.0 - fy) + bottom * fy
+    };
+    let (mut worst, mut glowing, mut shifted) = (0.0f32, 0, 0);
+    for y in 0..H {
+        for x in 0..W {
+            let (u, v) = ((x as f32 + 0.5) / W as f32, (y as f32 + 0.5) / H as f32);
+            let hk: [f32; 4] =
+                std::array::from_fn(|c| sample(&r.heat, layer[0], layer[1], u, v, c));
+            let total: f32 = hk.iter().sum();
+            let shift = (haze * total).min(8.0);
+            let i = ((y * W + x) * 4) as usize;
+            let behind: [f32; 3] = if shift > 0.0 {
+                let a = std::f32::consts::TAU * (x as f32 * 0.11 + y as f32 * 0.07);
+                let (qx, qy) = (
+                    x as f32 + 0.5 + shift * a.sin(),
+                    y as f32 + 0.5 + shift * a.cos(),
+                );
+                std::array::from_fn(|c| sample(&r.hdr, W, H, qx / W as f32, qy / H as f32, c))
+            } else {
+                std::array::from_fn(|c| r.hdr[i + c])
+            };
+            shifted += usize::from(shift > 0.5);
+            let t = sample(&r.layer, layer[0], layer[1], u, v, 3);
+            let mut glow = [0.0f32; 3];
+            for h in hk {
+                let b = blackbody(h, kelvin, intensity);
+                for c in 0..3 {
+                    glow[c] += b[c];
+                }
+            }
+            glowing += usize::from(glow[0] > 0.1);
+            for c in 0..3 {
+                let want = behind[c] * t + sample(&r.layer, layer[0], layer[1], u, v, c) + glow[c];
+                let got = r.out[i + c];
+                let err = (got - want).abs() / (want.abs() + 0.02);
+                worst = worst.max(err);
+                assert!(
+                    err <= 0.03,
+                    "pixel ({x}, {y}) channel {c}: GPU {got} != CPU {want}"
+                );
+            }
+        }
+    }
+    println!(
+        "heat: composite within {worst:.2e} of the CPU; {glowing} pixels glowing, {shifted} shifted by haze over half a pixel"
+    );
+    assert!(glowing > 200 && shifted > 100, "{glowing} {shifted}");
 }

@@ -156,14 +156,16 @@ fn fs_heat(in: SpriteOut) -> @location(0) vec4<f32> {
 }
 
 // The blackbody palette, as voxlight_lightvol::blackbody: hotness `h` at temperature
-// `kelvin * h^(1/4)`, Wien's law at 0.61, 0.55 and 0.465 um, luminance `intensity * h`.
+// `kelvin * h^(1/4)`, Planck's law (in logarithms) at 0.61, 0.55 and 0.465 um,
+// luminance `intensity * h`.
 fn blackbody(h: f32, kelvin: f32, intensity: f32) -> vec3<f32> {
     if (!(h > 0.0)) {
         return vec3<f32>(0.0);
     }
     let t = kelvin * sqrt(sqrt(h));
     let l = vec3<f32>(0.61, 0.55, 0.465);
-    let log_b = -5.0 * log(l) - 14388.0 / (l * t);
+    let x = 14388.0 / (l * t);
+    let log_b = -5.0 * log(l) - x - log(1.0 - exp(-x));
     let c = exp(log_b - max(max(log_b.x, log_b.y), log_b.z));
     return c * (intensity * h / dot(c, vec3<f32>(0.2126, 0.7152, 0.0722)));
 }
