@@ -67,6 +67,53 @@ pub fn solid_scene(scene: &Scene) -> Result<SolidScene, Error> {
 /// air above the centre pouring 8192 particles per second downwards, up to
 /// 16384.
 pub fn scene_pour(scene: &Scene) -> Result<Sim, Error> {
+    let mut sim = scene_sim(scene, SimParams::water())?;
+    let h = sim.params().cell_size;
+    let c = glam::Vec3::from(sim.params().centre);
+    let top = sim.frame().max_corner()[1];
+    let mut emitter = Emitter::new(EmitterShape::Box {
+        min: [c.x - 2.0 * h, top - 4.0 * h, c.z - 2.0 * h],
+        max: [c.x + 2.0 * h, top - 2.0 * h, c.z + 2.0 * h],
+    });
+    emitter.rate = 8192.0;
+    emitter.velocity = [0.0, -4.0 * h, 0.0];
+    sim.add_emitter(emitter)?;
+    Ok(sim)
+}
+
+/// A fire on a scene: the grid of [`scene_pour`] running the gas sim, and a hot
+/// source a few cells wide on the scene's floor below the grid's centre (the first
+/// solid cell down from the middle of the grid), emitting 1500 particles per second
+/// of temperature 10, living 0.8-1.4 s, rising at 3 cells per second.
+pub fn scene_fire(scene: &Scene) -> Result<Sim, Error> {
+    let mut sim = scene_sim(scene, SimParams::gas())?;
+    let h = sim.params().cell_size;
+    let f = *sim.frame();
+    let d = f.dims;
+    // the floor under the middle: the top of the highest solid cell in the middle column
+    let (i, k) = (d[0] / 2, d[2] / 2);
+    let solid = sim.solid();
+    let floor_j = (0..d[1] / 2)
+        .rev()
+        .find(|&j| solid.get(i, j, k))
+        .map_or(1, |j| j + 1);
+    let base = f.to_world([i as f32, floor_j as f32 + 0.5, k as f32]);
+    let mut emitter = Emitter::new(EmitterShape::Box {
+        min: [base[0] - 1.5 * h, base[1], base[2] - 1.5 * h],
+        max: [base[0] + 1.5 * h, base[1] + 1.5 * h, base[2] + 1.5 * h],
+    });
+    emitter.rate = 1500.0;
+    emitter.velocity = [0.0, 3.0 * h, 0.0];
+    emitter.temperature = 10.0;
+    emitter.lifetime = [0.8, 1.4];
+    emitter.colour = [40, 36, 34, 255];
+    sim.add_emitter(emitter)?;
+    Ok(sim)
+}
+
+/// A sim of `params`' kind on `scene`'s grid ([`scene_pour`]'s), its objects as
+/// collision.
+fn scene_sim(scene: &Scene, mut params: SimParams) -> Result<Sim, Error> {
     let b = scene.bounds();
     if b.is_empty() {
         return Err(Error::Arg {
@@ -74,7 +121,6 @@ pub fn scene_pour(scene: &Scene) -> Result<Sim, Error> {
             reason: "the scene has no geometry to pour onto".into(),
         });
     }
-    let mut params = SimParams::water();
     // the grid spans the scene's bounds with a margin of a twentieth at the sides
     // and half the scene's height of open air above, where the water starts: a grid
     // fitted to the bounds alone would start it inside whatever reaches the top
@@ -104,15 +150,6 @@ pub fn scene_pour(scene: &Scene) -> Result<Sim, Error> {
         ),
     })?;
     sim.set_solid_scene(solid_scene(scene)?)?;
-    let h = params.cell_size;
-    let top = sim.frame().max_corner()[1];
-    let mut emitter = Emitter::new(EmitterShape::Box {
-        min: [c.x - 2.0 * h, top - 4.0 * h, c.z - 2.0 * h],
-        max: [c.x + 2.0 * h, top - 2.0 * h, c.z + 2.0 * h],
-    });
-    emitter.rate = 8192.0;
-    emitter.velocity = [0.0, -4.0 * h, 0.0];
-    sim.add_emitter(emitter)?;
     Ok(sim)
 }
 
@@ -136,9 +173,31 @@ pub fn pour_sprites(scene: &Scene, seconds: f32) -> Result<Vec<voxlight_lightvol
     Ok(sprites_of(&sim))
 }
 
-/// Every particle of `sim` as a sprite (see [`pour_sprites`]).
+/// The fire of [`scene_fire`] after `seconds` (stepped at 60 Hz), as sprites: smoke
+/// of the particles' colour, faded in and out over each one's life, whose hotness
+/// follows its temperature above the ambient (0.2 at the source's temperature, 10: the
+/// disks of some 8 particles a cell overlap, so a flame's core sums to a few).
+pub fn fire_sprites(scene: &Scene, seconds: f32) -> Result<Vec<voxlight_lightvol::Sprite>, Error> {
+    if !(seconds.is_finite() && (0.0..=60.0).contains(&seconds)) {
+        return Err(Error::Arg {
+            name: "--fire",
+            reason: format!("{seconds} must be in [0, 60] seconds"),
+        });
+    }
+    let mut sim = scene_fire(scene)?;
+    let dt = 1.0 / 60.0;
+    for _ in 0..(seconds / dt).round() as usize {
+        sim.step(dt)?;
+    }
+    Ok(sprites_of(&sim))
+}
+
+/// Every particle of `sim` as a sprite (see [`pour_sprites`]; a gas's, see
+/// [`fire_sprites`]).
 pub fn sprites_of(sim: &Sim) -> Vec<voxlight_lightvol::Sprite> {
     let p = sim.particles();
+    let gas = &sim.params().gas;
+    let is_gas = sim.params().kind == SimKind::Gas;
     let radius = 0.75 * sim.params().cell_size;
     let linear = |c: u8| {
         let c = c as f32 / 255.0;
@@ -151,12 +210,23 @@ pub fn sprites_of(sim: &Sim) -> Vec<voxlight_lightvol::Sprite> {
     (0..p.len())
         .map(|i| {
             let [r, g, b, a] = p.colour[i].to_le_bytes();
+            let (alpha, heat) = if is_gas {
+                let fade =
+                    voxlight_flip::fade_alpha(p.age[i], p.lifetime[i], gas.fade_in, gas.fade_out);
+                let heat = 0.02 * (p.temperature[i] - gas.ambient_temperature);
+                (
+                    0.25 * fade * a as f32 / 255.0,
+                    (fade * heat).clamp(0.0, voxlight_lightvol::MAX_HEAT),
+                )
+            } else {
+                (0.35 * a as f32 / 255.0, 0.0)
+            };
             voxlight_lightvol::Sprite {
                 position: [p.px[i], p.py[i], p.pz[i]],
                 radius,
                 albedo: [linear(r), linear(g), linear(b)],
-                alpha: 0.35 * a as f32 / 255.0,
-                heat: 0.0,
+                alpha: alpha.clamp(0.0, 1.0),
+                heat,
             }
         })
         .collect()

@@ -50,6 +50,10 @@ enum Command {
         /// particles into the frame, lit by the light volumes (the `particles` node).
         #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
         fluid: Option<f32>,
+        /// Burn a fire (the FLIP gas sim from a hot source on the floor) for this many
+        /// seconds (0 to 60) and draw its smoke and heat into the frame.
+        #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+        fire: Option<f32>,
     },
     /// Print the compiled frame graph (`--dot` for Graphviz).
     Graph {
@@ -86,6 +90,9 @@ enum Command {
         /// --fluid` does (the pour is simulated once, before the frames are timed).
         #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
         fluid: Option<f32>,
+        /// Draw this many seconds of fire, as `render --fire` does.
+        #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+        fire: Option<f32>,
     },
     /// Render the CPU ground truth: linear HDR EXR plus a tonemapped PNG beside it.
     Reference {
@@ -239,28 +246,46 @@ struct FrameArgs {
 
 impl FrameArgs {
     fn graph(&self) -> Result<(Scene, voxlight::graph::Graph), Error> {
-        self.graph_with_fluid(None)
+        self.graph_with_particles(None, None)
     }
-    /// The frame, with `fluid` seconds of water poured onto the scene drawn in it.
-    fn graph_with_fluid(
+    /// The frame, with `fluid` seconds of water poured onto the scene and `fire`
+    /// seconds of fire drawn in it.
+    fn graph_with_particles(
         &self,
         fluid: Option<f32>,
+        fire: Option<f32>,
     ) -> Result<(Scene, voxlight::graph::Graph), Error> {
         let scene = Scene::open(&self.scene)?;
         let mut g = standard_graph(&scene, self.width, self.height)?;
+        let mut sprites = Vec::new();
         if let Some(seconds) = fluid {
-            let sprites = voxlight::fluid::pour_sprites(&scene, seconds)?;
+            let water = voxlight::fluid::pour_sprites(&scene, seconds)?;
             eprintln!(
                 "voxlight: {} particles of water after {seconds} s of pouring",
-                sprites.len()
+                water.len()
             );
+            sprites.extend(water);
+        }
+        if let Some(seconds) = fire {
+            let smoke = voxlight::fluid::fire_sprites(&scene, seconds)?;
+            eprintln!(
+                "voxlight: {} particles of fire after {seconds} s of burning",
+                smoke.len()
+            );
+            sprites.extend(smoke);
+        }
+        if fluid.is_some() || fire.is_some() {
             voxlight::with_particles(&mut g, &scene, sprites)?;
         }
         apply_settings(&mut g, &self.set)?;
         Ok((scene, g))
     }
-    fn renderer_with_fluid(&self, fluid: Option<f32>) -> Result<Renderer, Error> {
-        let (_, g) = self.graph_with_fluid(fluid)?;
+    fn renderer_with_particles(
+        &self,
+        fluid: Option<f32>,
+        fire: Option<f32>,
+    ) -> Result<Renderer, Error> {
+        let (_, g) = self.graph_with_particles(fluid, fire)?;
         let gpu = voxlight::graph::Gpu::new().map_err(voxlight::graph::GraphError::from)?;
         Renderer::new(gpu, g, [self.width, self.height])
     }
@@ -277,6 +302,7 @@ fn run(cli: Cli) -> Result<(), Error> {
         output: "voxlight.png".into(),
         force: false,
         fluid: None,
+        fire: None,
     });
     match command {
         Command::Render {
@@ -284,9 +310,10 @@ fn run(cli: Cli) -> Result<(), Error> {
             output,
             force,
             fluid,
+            fire,
         } => {
             check_output("--output", &output, Some("png"), force)?;
-            let mut r = frame.renderer_with_fluid(fluid)?;
+            let mut r = frame.renderer_with_particles(fluid, fire)?;
             probe_writable(&output)?;
             let t = r.frame()?;
             let px = r.read_output()?;
@@ -402,13 +429,14 @@ fn run(cli: Cli) -> Result<(), Error> {
             json,
             force,
             fluid,
+            fire,
         } => {
             count("--frames", frames, 1)?;
             count("--warmup", warmup, 0)?;
             if let Some(path) = &json {
                 check_output("--json", path, Some("json"), force)?;
             }
-            let mut r = frame.renderer_with_fluid(fluid)?;
+            let mut r = frame.renderer_with_particles(fluid, fire)?;
             if let Some(path) = &json {
                 probe_writable(path)?;
             }

@@ -1268,6 +1268,15 @@ fn render_fluid_out_of_range_is_named_and_writes_nothing() {
                 "{} --fluid {bad}: {err}",
                 args[0]
             );
+            if matches!(args[0], "render" | "bench") {
+                let (ok, _, err) = voxlight(&[&args[..], &["--fire", bad]].concat());
+                assert!(
+                    !ok && err.contains("invalid --fire:")
+                        && err.contains("must be in [0, 60] seconds"),
+                    "{} --fire {bad}: {err}",
+                    args[0]
+                );
+            }
             assert!(
                 !out.exists() && !json.exists(),
                 "{} --fluid {bad} wrote a file",

@@ -137,3 +137,33 @@ fn poured_water_changes_the_frame_as_it_changes_the_reference() {
         "mean change {mf} in the frame, {mt} in the reference"
     );
 }
+
+/// A fire on `diorama` (`render --fire`): the gas sim's particles carry heat while hot,
+/// and the frame glows where they are: brighter, and redder than it is blue.
+#[test]
+fn a_fire_glows_in_the_frame() {
+    let scene = Scene::builtin("diorama").unwrap();
+    let sprites = voxlight::fluid::fire_sprites(&scene, 1.0).unwrap_or_else(|e| panic!("{e}"));
+    let hot = sprites.iter().filter(|s| s.heat > 0.05).count();
+    assert!(
+        sprites.len() > 500 && hot > 100,
+        "{} particles, {hot} hot",
+        sprites.len()
+    );
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let (cold, gpu) = hdr(gpu, &scene, None);
+    let (lit, _) = hdr(gpu, &scene, Some(sprites));
+    let (mut brighter, mut warm) = (0, 0);
+    for i in 0..(W * H) as usize {
+        let d: [f32; 3] = std::array::from_fn(|c| lit[i * 4 + c] - cold[i * 4 + c]);
+        if d[0] > 0.1 {
+            brighter += 1;
+            warm += usize::from(d[0] > d[2]);
+        }
+    }
+    println!("fire: {brighter} pixels brighter by 0.1 in red, {warm} of them redder than blue");
+    assert!(
+        brighter > 30 && warm as f32 > 0.9 * brighter as f32,
+        "{brighter} {warm}"
+    );
+}

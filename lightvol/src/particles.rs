@@ -239,7 +239,8 @@ pub const BLACKBODY_WAVELENGTHS: [f32; 3] = [0.61, 0.55, 0.465];
 /// taken in logarithms so that no exponential overflows) scaled to a Rec. 709
 /// luminance of `intensity * h`. 0 for `h <= 0`.
 pub fn blackbody(h: f32, kelvin: f32, intensity: f32) -> [f32; 3] {
-    if !(h > 0.0) {
+    // NaN and negative hotness count as none
+    if h.is_nan() || h <= 0.0 {
         return [0.0; 3];
     }
     let t = kelvin * h.sqrt().sqrt();
@@ -260,7 +261,7 @@ const LUMA: [f32; 3] = [0.2126, 0.7152, 0.0722];
 /// adds to, the layers splitting `[near, far]` (the hot sprites' nearest and farthest
 /// centres) evenly, from the near side (talk: "split on Z values").
 pub fn heat_layer(distance: f32, near: f32, far: f32) -> usize {
-    if !(far > near) {
+    if far.is_nan() || near.is_nan() || far <= near {
         return 0;
     }
     ((4.0 * (distance - near) / (far - near))
