@@ -416,7 +416,7 @@ pub fn size_keys(slot: &str) -> Option<&'static str> {
         "sh0" | "sh1" => "shadow.resolution_scale (of voxelize.width, voxelize.height)",
         "skylight" => "sky.resolution_scale (of voxelize.width, voxelize.height)",
         "scatter" | "scatter_blur" => "fog.height",
-        "particle_layer" => "particles.resolution_scale (of --width, --height)",
+        "particle_layer" | "particle_heat" => "particles.resolution_scale (of --width, --height)",
         "hdr"
         | "depth"
         | "transparent"
