@@ -159,37 +159,39 @@ fn scene_sim(scene: &Scene, mut params: SimParams) -> Result<Sim, Error> {
 /// overlap), its albedo the particle's colour (sRGB decoded) and opacity 0.35 times
 /// its alpha.
 pub fn pour_sprites(scene: &Scene, seconds: f32) -> Result<Vec<voxlight_lightvol::Sprite>, Error> {
-    if !(seconds.is_finite() && (0.0..=60.0).contains(&seconds)) {
-        return Err(Error::Arg {
-            name: "--fluid",
-            reason: format!("{seconds} must be in [0, 60] seconds"),
-        });
-    }
-    let mut sim = scene_pour(scene)?;
-    let dt = 1.0 / 60.0;
-    for _ in 0..(seconds / dt).round() as usize {
-        sim.step(dt)?;
-    }
+    let sim = simulated("--fluid", seconds, || scene_pour(scene))?;
     Ok(sprites_of(&sim))
 }
 
 /// The fire of [`scene_fire`] after `seconds` (stepped at 60 Hz), as sprites: smoke
 /// of the particles' colour, faded in and out over each one's life, whose hotness
 /// follows its temperature above the ambient (0.2 at the source's temperature, 10: the
-/// disks of some 8 particles a cell overlap, so a flame's core sums to a few).
+/// disks of the particles near the source overlap many deep, so a flame's core sums
+/// to a few).
 pub fn fire_sprites(scene: &Scene, seconds: f32) -> Result<Vec<voxlight_lightvol::Sprite>, Error> {
+    let sim = simulated("--fire", seconds, || scene_fire(scene))?;
+    Ok(sprites_of(&sim))
+}
+
+/// The sim `build` makes, stepped at 60 Hz for `seconds` (0 to 60; out of range an
+/// error naming the argument `name`).
+fn simulated(
+    name: &'static str,
+    seconds: f32,
+    build: impl FnOnce() -> Result<Sim, Error>,
+) -> Result<Sim, Error> {
     if !(seconds.is_finite() && (0.0..=60.0).contains(&seconds)) {
         return Err(Error::Arg {
-            name: "--fire",
+            name,
             reason: format!("{seconds} must be in [0, 60] seconds"),
         });
     }
-    let mut sim = scene_fire(scene)?;
+    let mut sim = build()?;
     let dt = 1.0 / 60.0;
     for _ in 0..(seconds / dt).round() as usize {
         sim.step(dt)?;
     }
-    Ok(sprites_of(&sim))
+    Ok(sim)
 }
 
 /// Every particle of `sim` as a sprite (see [`pour_sprites`]; a gas's, see

@@ -28,8 +28,9 @@
 //! * [`ParticlesNode`] lays particles over an HDR slot into [`HDR_PARTICLES`] (the
 //!   talk's gas cloud particles): camera-facing sprites lit from SH0/SH1 at their
 //!   centres, faded by soft Z against the coverage pyramid, composited front to back at
-//!   half resolution and upsampled; with none it copies. The layer on the CPU:
-//!   [`particle_layer_cpu`].
+//!   half resolution and upsampled; hot sprites (fire) add their hotness into four
+//!   heat layers the composite shows through a [`blackbody`] palette, with heat haze;
+//!   with none it copies. The layers on the CPU: [`particle_layers_cpu`].
 //! * [`TonemapNode`] maps HDR to the sRGB output: [`HDR`] by default,
 //!   [`HDR_AA`] in the standard frame ([`TonemapNode::reading`]).
 //!
