@@ -158,18 +158,7 @@ fn bind_group(
     pipeline: &wgpu::RenderPipeline,
     entries: &[(u32, wgpu::BindingResource)],
 ) -> wgpu::BindGroup {
-    let entries: Vec<_> = entries
-        .iter()
-        .map(|(binding, resource)| wgpu::BindGroupEntry {
-            binding: *binding,
-            resource: resource.clone(),
-        })
-        .collect();
-    device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some(label),
-        layout: &pipeline.get_bind_group_layout(0),
-        entries: &entries,
-    })
+    crate::fullscreen::bind_group(device, &pipeline.get_bind_group_layout(0), label, entries)
 }
 
 impl Node for FogNode {

@@ -316,18 +316,7 @@ fn bind_group(
     label: &str,
     entries: &[(u32, wgpu::BindingResource)],
 ) -> wgpu::BindGroup {
-    let entries: Vec<wgpu::BindGroupEntry> = entries
-        .iter()
-        .map(|(binding, resource)| wgpu::BindGroupEntry {
-            binding: *binding,
-            resource: resource.clone(),
-        })
-        .collect();
-    device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some(label),
-        layout: &pipeline.get_bind_group_layout(0),
-        entries: &entries,
-    })
+    crate::fullscreen::bind_group(device, &pipeline.get_bind_group_layout(0), label, entries)
 }
 
 impl Node for MlaaNode {

@@ -500,15 +500,7 @@ fn bind_group(
     label: &str,
     entries: Vec<(u32, wgpu::BindingResource)>,
 ) -> wgpu::BindGroup {
-    let entries: Vec<wgpu::BindGroupEntry> = entries
-        .into_iter()
-        .map(|(binding, resource)| wgpu::BindGroupEntry { binding, resource })
-        .collect();
-    device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some(label),
-        layout: &pipeline.get_bind_group_layout(0),
-        entries: &entries,
-    })
+    crate::fullscreen::bind_group(device, &pipeline.get_bind_group_layout(0), label, &entries)
 }
 
 /// The sprites' pipeline: `heat` false lays each fragment under what the layer holds
@@ -682,14 +674,12 @@ impl Node for ParticlesNode {
             if self.soft_z() {
                 entries.push((10, R::TextureView(ctx.res.view(PYRAMID)?)));
             }
-            let cg = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("particles light"),
-                layout: &cp.get_bind_group_layout(0),
-                entries: &entries
-                    .into_iter()
-                    .map(|(binding, resource)| wgpu::BindGroupEntry { binding, resource })
-                    .collect::<Vec<_>>(),
-            });
+            let cg = crate::fullscreen::bind_group(
+                device,
+                &cp.get_bind_group_layout(0),
+                "particles light",
+                &entries,
+            );
             let draw = |heat: bool| {
                 let p = sprite_pipeline(device, &module, heat);
                 let entries = vec![
