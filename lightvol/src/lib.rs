@@ -56,9 +56,9 @@ pub use mlaa::{
     HDR_AA,
 };
 pub use particles::{
-    blackbody, heat_layer, heat_range, particle_layer_cpu, particle_layers_cpu, particles_source,
-    sort_front_to_back, ParticleParams, ParticlesNode, Sprite, SpriteError, BLACKBODY_WAVELENGTHS,
-    HDR_PARTICLES, MAX_HEAT, MAX_SPRITES, PARTICLES_WGSL, PARTICLE_HEAT, PARTICLE_LAYER,
+    blackbody, heat_layer, heat_range, particle_layers_cpu, particles_source, sort_front_to_back,
+    ParticleParams, ParticlesNode, Sprite, SpriteError, BLACKBODY_WAVELENGTHS, HDR_PARTICLES,
+    MAX_HEAT, MAX_SPRITES, PARTICLES_WGSL, PARTICLE_HEAT, PARTICLE_LAYER,
 };
 pub use splat::{
     slot_group, splat_cpu, splat_source, volume_desc, voxel_centre, SplatNode, SplatParams,

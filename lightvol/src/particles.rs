@@ -22,7 +22,7 @@
 //! 2. **composite** into [`HDR_PARTICLES`] at the input's size: the layer sampled
 //!    bilinearly, `hdr * T + C`. With no sprites this is an exact copy.
 //!
-//! The same layer on the CPU: [`particle_layer_cpu`]. The sprites are fixed when the
+//! The same layers on the CPU: [`particle_layers_cpu`]. The sprites are fixed when the
 //! node is built ([`ParticlesNode::with_sprites`]), like the scene node's camera: a new
 //! set of particles needs a new node.
 
@@ -276,32 +276,17 @@ pub fn particles_source(soft_z: bool) -> String {
     voxlight_voxel::with_common(&format!("{PARTICLES_WGSL}\n{term}"))
 }
 
-/// The sprites' layer on the CPU, as the node's first pass computes it: `sprites` in
-/// draw order (see [`sort_front_to_back`]) with their lit colour and soft-Z-faded
-/// opacity at the centre in `shaded` (`[r, g, b, alpha]`), seen from `eye` through
-/// `view_proj` (world to clip, depth 0 to 1), into a `layer` of pixels (x fastest, y
-/// down) over a frame of `full` pixels whose opaque depth at full-size pixel `(x, y)`
-/// is `depth(x, y)`. Each layer pixel's centre is one sample: the eye ray through it
-/// meets each sprite's plane, and a point on its disk in front of the opaque depth
-/// (at the full-size pixel `floor(centre * full / layer)`) is laid under the ones
-/// before it.
-#[allow(clippy::too_many_arguments)]
-pub fn particle_layer_cpu(
-    sprites: &[Sprite],
-    shaded: &[[f32; 4]],
-    eye: [f32; 3],
-    view_proj: [[f32; 4]; 4],
-    layer: [u32; 2],
-    full: [u32; 2],
-    depth: impl Fn(u32, u32) -> f32,
-) -> Vec<[f32; 4]> {
-    particle_layers_cpu(sprites, shaded, eye, view_proj, layer, full, depth).0
-}
-
-/// Like [`particle_layer_cpu`], with the heat layers too ([`PARTICLE_HEAT`]): each
-/// sprite fragment in front of the opaque depth adds `heat * (1 - r^2)` to the channel
-/// [`heat_layer`] gives its centre's distance from the eye, over the hot sprites'
-/// range of distances ([`heat_range`]).
+/// The sprites' layers on the CPU, as the node's two sprite passes compute them:
+/// `sprites` in draw order (see [`sort_front_to_back`]) with their lit colour and
+/// soft-Z-faded opacity at the centre in `shaded` (`[r, g, b, alpha]`), seen from `eye`
+/// through `view_proj` (world to clip, depth 0 to 1), into layers of `layer` pixels (x
+/// fastest, y down) over a frame of `full` pixels whose opaque depth at full-size
+/// pixel `(x, y)` is `depth(x, y)`. Each layer pixel's centre is one sample: the eye
+/// ray through it meets each sprite's plane, and a point on its disk in front of the
+/// opaque depth (at the full-size pixel `floor(centre * full / layer)`) is laid under
+/// the ones before it in the first layer ([`PARTICLE_LAYER`]) and adds `heat * (1 -
+/// r^2)` to the channel of the second ([`PARTICLE_HEAT`]) that [`heat_layer`] gives
+/// its centre's distance from the eye, over the hot sprites' range ([`heat_range`]).
 #[allow(clippy::too_many_arguments)]
 pub fn particle_layers_cpu(
     sprites: &[Sprite],

@@ -1,5 +1,5 @@
 //! GPU tests of the particles node: the sprites' half-resolution layer against
-//! [`particle_layer_cpu`] over the light volumes, pyramid and depth read back from
+//! [`particle_layers_cpu`] over the light volumes, pyramid and depth read back from
 //! the GPU (each sprite lit at its centre, `albedo * (SH0 * SH1.w + sky * ambient)`,
 //! faded by soft Z, `1 - coverage`, and laid front to back under the ones before it),
 //! the bilinear composite `hdr * T + C` against the same on the CPU, the copy with no
@@ -11,8 +11,8 @@ use common::{boxed, trilinear};
 use glam::Vec3;
 use voxlight_graph::{texel::decode_f16, Gpu, Graph};
 use voxlight_lightvol::{
-    blackbody, particle_layer_cpu, particle_layers_cpu, ForwardNode, ParticlesNode, SplatNode,
-    Sprite, DEPTH, HDR, HDR_PARTICLES, PARTICLE_HEAT, PARTICLE_LAYER, SH0, SH1,
+    blackbody, particle_layers_cpu, ForwardNode, ParticlesNode, SplatNode, Sprite, DEPTH, HDR,
+    HDR_PARTICLES, PARTICLE_HEAT, PARTICLE_LAYER, SH0, SH1,
 };
 use voxlight_pyramid::{PyramidNode, PYRAMID};
 use voxlight_scene::{PointLight, Scene};
@@ -180,7 +180,7 @@ fn cpu_layer(r: &Run, s: &Scene, shaded: &[[f32; 4]]) -> (Vec<[f32; 4]>, [u32; 2
     let lsize = r.sizes[PARTICLE_LAYER.name()];
     let layer = [lsize[0], lsize[1]];
     let f = frame(s, W as f32 / H as f32, 1);
-    let cpu = particle_layer_cpu(
+    let (cpu, _) = particle_layers_cpu(
         &r.node_sprites,
         shaded,
         s.camera.position,

@@ -3,7 +3,7 @@
 // back into a reduced-resolution layer, then laid over the frame (the talk's gas cloud
 // particles: "Sample the lighting volumes in the sprite shader", "alpha *= 1-solidness
 // of voxel scene at sprite pos", "Upscale and comp it over the main scene"). The CPU
-// version is voxlight_lightvol::particle_layer_cpu; see src/particles.rs.
+// version is voxlight_lightvol::particle_layers_cpu; see src/particles.rs.
 
 struct Sprite {
     // xyz world centre, w world radius
