@@ -343,6 +343,15 @@ pub fn compare(
             ),
         });
     }
+    // one reference for every run: its particles move over one exposure
+    if !cfg.particles.is_empty() && cfg.vary.iter().any(|(k, _)| k == "particles.shutter") {
+        return Err(Error::Arg {
+            name: "--vary",
+            reason: "`particles.shutter` cannot be varied: the reference's particles move \
+                     over one exposure; set it with --set"
+                .into(),
+        });
+    }
     std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
 
     let mut rs = cfg.reference.clone();
@@ -366,7 +375,12 @@ pub fn compare(
     let (full_ref, direct_ref) = if cfg.particles.is_empty() {
         (full_ref, direct_ref)
     } else {
-        let parts = crate::fluid::reference_particles(&cfg.particles);
+        // the exposure the base settings give the frame's particles
+        let (g, _) = build(scene, cfg, &[])?;
+        let shutter = g.params()["particles"]["shutter"]
+            .as_f64()
+            .unwrap_or(crate::lightvol::ParticleParams::default().shutter as f64);
+        let parts = crate::fluid::reference_particles(&cfg.particles, shutter as f32);
         (
             reference::composite_particles(scene, &rs, &full_ref, &parts)?,
             reference::composite_particles(scene, &direct_settings, &direct_ref, &parts)?,

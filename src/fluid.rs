@@ -229,14 +229,19 @@ pub fn sprites_of(sim: &Sim) -> Vec<voxlight_lightvol::Sprite> {
                 albedo: [linear(r), linear(g), linear(b)],
                 alpha: alpha.clamp(0.0, 1.0),
                 heat,
+                velocity: [p.vx[i], p.vy[i], p.vz[i]]
+                    .map(|v| v.clamp(-voxlight_lightvol::MAX_SPEED, voxlight_lightvol::MAX_SPEED)),
             }
         })
         .collect()
 }
 
-/// The reference's form of `sprites` ([`voxlight_reference::composite_particles`]).
+/// The reference's form of `sprites` ([`voxlight_reference::composite_particles`]),
+/// each moving over an exposure of `shutter` seconds (the particles node's
+/// `particles.shutter`) as far as its velocity carries it.
 pub fn reference_particles(
     sprites: &[voxlight_lightvol::Sprite],
+    shutter: f32,
 ) -> Vec<voxlight_reference::Particle> {
     sprites
         .iter()
@@ -245,6 +250,7 @@ pub fn reference_particles(
             radius: s.radius,
             albedo: s.albedo,
             alpha: s.alpha,
+            motion: s.velocity.map(|v| v * shutter),
         })
         .collect()
 }

@@ -499,6 +499,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             let particles = match fluid {
                 Some(seconds) => voxlight::fluid::reference_particles(
                     &voxlight::fluid::pour_sprites(&s, seconds)?,
+                    voxlight::lightvol::ParticleParams::default().shutter,
                 ),
                 None => Vec::new(),
             };

@@ -1,7 +1,8 @@
 //! FLIP water in the frame: water poured onto the diorama (`voxlight render --fluid
 //! SECONDS`) drawn by the standard frame's `particles` node. The node's own math is
 //! tested against the CPU in `lightvol/tests/particles.rs`; here, the frame with the
-//! water changes where the particles' disks project and nowhere else, bit for bit,
+//! water changes where the particles' disks (smeared along their velocity) project
+//! and nowhere else, bit for bit,
 //! and changes as the reference's particles (`reference::composite_particles`:
 //! exact lighting at each centre, full resolution, exact depth) change the
 //! reference.
@@ -18,9 +19,21 @@ fn hdr(
     scene: &Scene,
     sprites: Option<Vec<voxlight::lightvol::Sprite>>,
 ) -> (Vec<f32>, Gpu) {
+    hdr_with(gpu, scene, sprites, &[])
+}
+
+fn hdr_with(
+    gpu: Gpu,
+    scene: &Scene,
+    sprites: Option<Vec<voxlight::lightvol::Sprite>>,
+    set: &[(&str, &str)],
+) -> (Vec<f32>, Gpu) {
     let mut g = voxlight::standard_graph(scene, W, H).unwrap();
     if let Some(s) = sprites {
         voxlight::with_particles(&mut g, scene, s).unwrap_or_else(|e| panic!("{e}"));
+    }
+    for (k, v) in set {
+        g.set_param(k, v).unwrap_or_else(|e| panic!("{e}"));
     }
     let mut r = voxlight::Renderer::new(gpu, g, [W, H]).unwrap();
     r.frame().unwrap();
@@ -39,24 +52,33 @@ fn poured_water_changes_the_frame_only_under_its_particles() {
 
     // where each disk can reach on the screen: its centre projected, padded by its
     // radius at the depth of its near side, and by two pixels for the half-size
-    // layer's bilinear upsampling
+    // layer's bilinear upsampling; with motion blur, at every point of its smear
+    // (the centre moved by velocity * shutter, centred on its position), taken at
+    // most a pixel apart
     let f = voxlight::voxel::gpu::frame(&scene, W as f32 / H as f32, 0);
     let vp = Mat4::from_cols_array_2d(&f.view_proj);
     let eye = Vec3::from(scene.camera.position);
+    let shutter = voxlight::lightvol::ParticleParams::default().shutter;
+    let focal = H as f32 * 0.5 / (scene.camera.fov.to_radians() * 0.5).tan();
     let mut reach = vec![false; (W * H) as usize];
+    let mut smeared = 0;
     for s in &sprites {
-        let c = Vec3::from(s.position);
-        let clip = vp * Vec4::from((c, 1.0));
-        let (x, y) = (
-            (clip.x / clip.w * 0.5 + 0.5) * W as f32,
-            (0.5 - clip.y / clip.w * 0.5) * H as f32,
-        );
-        let near = (c.distance(eye) - s.radius).max(1e-3);
-        let focal = H as f32 * 0.5 / (scene.camera.fov.to_radians() * 0.5).tan();
-        let r = s.radius * focal / near + 2.0;
-        for py in ((y - r).floor().max(0.0) as u32)..((y + r).ceil().min(H as f32) as u32) {
-            for px in ((x - r).floor().max(0.0) as u32)..((x + r).ceil().min(W as f32) as u32) {
-                reach[(py * W + px) as usize] = true;
+        let m = Vec3::from(s.velocity) * shutter;
+        let near = (Vec3::from(s.position).distance(eye) - s.radius - m.length()).max(1e-3);
+        let steps = (m.length() * focal / near).ceil().max(1.0) as u32;
+        smeared += usize::from(steps > 1);
+        for k in 0..=steps {
+            let c = Vec3::from(s.position) + m * (k as f32 / steps as f32 - 0.5);
+            let clip = vp * Vec4::from((c, 1.0));
+            let (x, y) = (
+                (clip.x / clip.w * 0.5 + 0.5) * W as f32,
+                (0.5 - clip.y / clip.w * 0.5) * H as f32,
+            );
+            let r = s.radius * focal / near + 2.0;
+            for py in ((y - r).floor().max(0.0) as u32)..((y + r).ceil().min(H as f32) as u32) {
+                for px in ((x - r).floor().max(0.0) as u32)..((x + r).ceil().min(W as f32) as u32) {
+                    reach[(py * W + px) as usize] = true;
+                }
             }
         }
     }
@@ -68,7 +90,7 @@ fn poured_water_changes_the_frame_only_under_its_particles() {
         outside_changed += usize::from(differs && !reach[i]);
     }
     println!(
-        "poured water: {} particles; {changed} of {} pixels changed, {reached} within their disks' reach, {outside_changed} outside it",
+        "poured water: {} particles ({smeared} smeared over a pixel or more); {changed} of {} pixels changed, {reached} within their disks' reach, {outside_changed} outside it",
         sprites.len(),
         W * H
     );
@@ -98,17 +120,38 @@ fn poured_water_changes_the_frame_as_it_changes_the_reference() {
     let (wet, _) = hdr(gpu, &scene, Some(sprites.clone()));
     let st = Settings::new(W, H);
     let base = reference::render(&scene, &st, None).unwrap_or_else(|e| panic!("{e}"));
-    let particles: Vec<Particle> = sprites
-        .iter()
-        .map(|s| Particle {
-            position: s.position,
-            radius: s.radius,
-            albedo: s.albedo,
-            alpha: s.alpha,
-        })
-        .collect();
+    let particles: Vec<Particle> = voxlight::fluid::reference_particles(
+        &sprites,
+        voxlight::lightvol::ParticleParams::default().shutter,
+    );
+    assert!(
+        particles.iter().any(|p| p.motion != [0.0; 3]),
+        "the water moves"
+    );
     let truth =
         composite_particles(&scene, &st, &base, &particles).unwrap_or_else(|e| panic!("{e}"));
+    let (ratio, mt, mf) = change_against_reference(&dry, &wet, &base, &truth, "poured water");
+    assert!(
+        ratio <= 0.5,
+        "the frame's change misses {ratio:.3} of the reference's"
+    );
+    assert!(
+        (mf - mt).abs() <= 0.25 * mt.abs(),
+        "mean change {mf} in the frame, {mt} in the reference"
+    );
+}
+
+/// How far the particles' change to the frame (`dry` to `wet`, RGBA) misses their
+/// change to the reference (`base` to `truth`), in grey: the RMS of the two changes'
+/// difference over the RMS of the reference's (a frame without the particles scores
+/// 1), and the mean changes, the reference's and the frame's (printed as `what`).
+fn change_against_reference(
+    dry: &[f32],
+    wet: &[f32],
+    base: &voxlight::reference::Image,
+    truth: &voxlight::reference::Image,
+    what: &str,
+) -> (f64, f64, f64) {
     let grey = |p: &[f32]| (p[0] + p[1] + p[2]) as f64 / 3.0;
     let n = (W * H) as usize;
     let d_truth: Vec<f64> = (0..n)
@@ -123,14 +166,119 @@ fn poured_water_changes_the_frame_as_it_changes_the_reference() {
     let ratio = rms(&miss) / rms(&d_truth);
     let (mt, mf) = (mean(&d_truth), mean(&d_frame));
     println!(
-        "poured water against the reference: change RMS {:.4} in the reference, {:.4} in the frame, missed {:.4} (ratio {ratio:.3}); mean change {mt:+.5} and {mf:+.5}",
+        "{what} against the reference: change RMS {:.4} in the reference, {:.4} in the frame, missed {:.4} (ratio {ratio:.3}); mean change {mt:+.5} and {mf:+.5}",
         rms(&d_truth),
         rms(&d_frame),
         rms(&miss)
     );
+    (ratio, mt, mf)
+}
+
+/// The frame and the reference (`reference_particles` over `shutter` seconds) with
+/// `sprites`, and the same frame with motion blur off: how far each frame's change
+/// misses the reference's ([`change_against_reference`]), the smeared one's means.
+fn smeared_against_reference(
+    sprites: Vec<voxlight::lightvol::Sprite>,
+    shutter: &str,
+    set: &[(&str, &str)],
+    what: &str,
+) -> (f64, f64, f64, f64) {
+    use voxlight::reference::{self, composite_particles, Settings};
+    let scene = Scene::builtin("diorama").unwrap();
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let (dry, gpu) = hdr(gpu, &scene, None);
+    let (smeared, gpu) = hdr_with(
+        gpu,
+        &scene,
+        Some(sprites.clone()),
+        &[&[("particles.shutter", shutter)], set].concat(),
+    );
+    let (still, _) = hdr_with(
+        gpu,
+        &scene,
+        Some(sprites.clone()),
+        &[&[("particles.shutter", "0")], set].concat(),
+    );
+    let st = Settings::new(W, H);
+    let base = reference::render(&scene, &st, None).unwrap_or_else(|e| panic!("{e}"));
+    let particles = voxlight::fluid::reference_particles(&sprites, shutter.parse().unwrap());
+    let truth =
+        composite_particles(&scene, &st, &base, &particles).unwrap_or_else(|e| panic!("{e}"));
+    let (blur, mt, mf) = change_against_reference(&dry, &smeared, &base, &truth, what);
+    let (no_blur, _, _) = change_against_reference(
+        &dry,
+        &still,
+        &base,
+        &truth,
+        &format!("{what}, motion blur off,"),
+    );
+    (blur, no_blur, mt, mf)
+}
+
+/// Motion blur against ground truth (the reference: the mean of the images at
+/// instants along each sweep), where the smears do not overlap: a spray of sprites in
+/// front of the diorama, each smeared 1.2 units over a 0.1 s exposure (2.4 radii), in
+/// rows 2.5 units apart, drawn at full resolution (a radius is 3.5 pixels). Each
+/// sprite alone, the frame's smear (opacity averaged over the sweep) is the
+/// reference's time average, so the frame follows the reference (ratio at most 0.15,
+/// measured 0.069) and misses it by under a quarter as much as the frame without
+/// motion blur does (measured 0.683).
+#[test]
+fn a_smeared_spray_follows_the_references_time_average() {
+    let mut sprites = Vec::new();
+    for j in 0..5 {
+        for i in 0..8 {
+            sprites.push(voxlight::lightvol::Sprite {
+                position: [-8.75 + 2.5 * i as f32, 1.0 + 2.0 * j as f32, 4.0],
+                radius: 0.5,
+                albedo: [0.8, 0.8, 0.7],
+                alpha: 0.8,
+                heat: 0.0,
+                velocity: [
+                    if j % 2 == 0 { 12.0 } else { -12.0 },
+                    2.0 * (i % 3) as f32 - 2.0,
+                    0.0,
+                ],
+            });
+        }
+    }
+    let (blur, no_blur, mt, mf) = smeared_against_reference(
+        sprites,
+        "0.1",
+        &[("particles.resolution_scale", "1")],
+        "smeared spray",
+    );
     assert!(
-        ratio <= 0.5,
-        "the frame's change misses {ratio:.3} of the reference's"
+        blur <= 0.15,
+        "the smeared frame's change misses {blur:.3} of the reference's"
+    );
+    assert!(
+        blur < 0.25 * no_blur,
+        "motion blur brought the frame no nearer the reference: {blur:.3} against {no_blur:.3}"
+    );
+    assert!(
+        (mf - mt).abs() <= 0.05 * mt.abs(),
+        "mean change {mf} in the frame, {mt} in the reference"
+    );
+}
+
+/// Motion blur where the smears overlap many deep: the poured water over a 0.1 s
+/// exposure. Smearing each sprite on its own and laying the smears under one
+/// another lets through less than the mean of the instants does (each instant's
+/// overlapping disks hide one another; their smears, fainter and longer, hide less),
+/// so the frame's change runs ahead of the reference's (mean change 15% over,
+/// measured). Asserted: it still follows it (ratio at most 0.5, measured 0.157; mean
+/// change within 25%); printed: the frame without motion blur, which here misses the
+/// reference by less (0.114).
+#[test]
+fn smeared_water_follows_the_references_time_average_less_closely() {
+    let scene = Scene::builtin("diorama").unwrap();
+    let sprites = voxlight::fluid::pour_sprites(&scene, 0.5).unwrap_or_else(|e| panic!("{e}"));
+    let (blur, no_blur, mt, mf) = smeared_against_reference(sprites, "0.1", &[], "smeared water");
+    println!("smeared water: ratio {blur:.3} smeared, {no_blur:.3} still");
+    assert!(
+        blur <= 0.5,
+        "the smeared frame's change misses {blur:.3} of the reference's"
     );
     assert!(
         (mf - mt).abs() <= 0.25 * mt.abs(),

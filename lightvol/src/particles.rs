@@ -10,7 +10,10 @@
 //! 1. **light**, a compute pass, lights each sprite once (as below) into a buffer its
 //!    square's vertices read; then **sprites** into [`PARTICLE_LAYER`] (RGBA16F, `resolution_scale` of the input's
 //!    size, cleared to nothing, `(0, 0, 0, 1)`): each sprite is a square facing the eye
-//!    with a disk of opacity `alpha * (1 - r^2)` (`r` in radii from the centre), lit
+//!    with a disk of opacity `alpha * (1 - r^2)` (`r` in radii from the centre),
+//!    stretched along its velocity and smeared over the exposure when it moves
+//!    ([`sprite_coverage`]; talk: "extrude particle along velocity to do motion
+//!    blur/hide strobing"), lit
 //!    once at its centre as `albedo * (SH0 * SH1.w + sky * ambient)` (for one light,
 //!    what the forward pass gives a surface turned towards it) and faded by soft Z,
 //!    `saturate(1 - soft_z * coverage)` of the coverage pyramid's level 0 at the centre.
@@ -70,10 +73,18 @@ pub struct Sprite {
     /// particle, splatted into the heat layers and shown through the blackbody palette
     /// ([`blackbody`]). 0 for smoke and water.
     pub heat: f32,
+    /// World-space velocity, units per second (each component's size at most
+    /// [`MAX_SPEED`]): over the exposure ([`ParticleParams::shutter`]) the sprite is
+    /// smeared along it (talk: "extrude particle along velocity to do motion
+    /// blur/hide strobing"; see [`sprite_coverage`]).
+    pub velocity: [f32; 3],
 }
 
 /// The largest [`Sprite::heat`].
 pub const MAX_HEAT: f32 = 1e4;
+
+/// The largest size of each component of [`Sprite::velocity`], world units per second.
+pub const MAX_SPEED: f32 = 1e4;
 
 /// The shader's `Sprite` (48 bytes).
 #[repr(C)]
@@ -81,16 +92,16 @@ pub const MAX_HEAT: f32 = 1e4;
 struct SpriteGpu {
     position_radius: [f32; 4],
     albedo_alpha: [f32; 4],
-    heat: [f32; 4],
+    heat_velocity: [f32; 4],
 }
 
 impl From<&Sprite> for SpriteGpu {
     fn from(s: &Sprite) -> Self {
-        let (p, a) = (s.position, s.albedo);
+        let (p, a, v) = (s.position, s.albedo, s.velocity);
         SpriteGpu {
             position_radius: [p[0], p[1], p[2], s.radius],
             albedo_alpha: [a[0], a[1], a[2], s.alpha],
-            heat: [s.heat, 0.0, 0.0, 0.0],
+            heat_velocity: [s.heat, v[0], v[1], v[2]],
         }
     }
 }
@@ -131,6 +142,9 @@ impl Sprite {
         }
         if !(0.0..=MAX_HEAT).contains(&self.heat) {
             return err("heat", "must be in [0, 1e4]");
+        }
+        if !self.velocity.iter().all(|v| v.abs() <= MAX_SPEED) {
+            return err("velocity", "each component must be finite and within 1e4");
         }
         Ok(())
     }
@@ -176,6 +190,12 @@ pub struct ParticleParams {
     /// total hotness, in a fixed ripple, at most 8 pixels. Default 2; 0 turns it off;
     /// [0, 8].
     pub haze: f32,
+    /// Motion blur (talk: "extrude particle along velocity to do motion blur/hide
+    /// strobing"): the exposure in seconds. Each sprite is smeared over the distance
+    /// its velocity carries it in this time, centred on its position (see
+    /// [`sprite_coverage`]). Default 1/60 (a half-open shutter at 30 frames a
+    /// second); 0 turns it off; [0, 1].
+    pub shutter: f32,
 }
 
 impl Default for ParticleParams {
@@ -187,6 +207,7 @@ impl Default for ParticleParams {
             heat_kelvin: 1800.0,
             heat_intensity: 1.0,
             haze: 2.0,
+            shutter: 1.0 / 60.0,
         }
     }
 }
@@ -210,6 +231,9 @@ impl Params for ParticleParams {
         }
         if !(self.haze >= 0.0 && self.haze <= 8.0) {
             return Err("haze must be in [0, 8]".into());
+        }
+        if !(self.shutter >= 0.0 && self.shutter <= 1.0) {
+            return Err("shutter must be in [0, 1] seconds".into());
         }
         Ok(())
     }
@@ -276,21 +300,94 @@ pub fn particles_source(soft_z: bool) -> String {
     voxlight_voxel::with_common(&format!("{PARTICLES_WGSL}\n{term}"))
 }
 
+/// A sprite's opacity (and hotness) over its plane, as a fraction of its centre's: at
+/// `p`, in radii from the centre with `p[0]` along the sprite's motion on the plane,
+/// the mean over the exposure of the still disk's `max(0, 1 - r^2)` while the centre
+/// sweeps from `-half` to `+half` radii along `p[0]` (the motion blur of
+/// [`ParticleParams::shutter`]). In closed form: across the chord at height `p[1]`,
+/// `w^2 = 1 - p[1]^2`, the mean of `w^2 - x^2` over `x` in `[p[0] - half, p[0] + half]`
+/// clipped to `[-w, w]`. With `half` 0 this is the still disk, `1 - r^2`; for any
+/// `half` its integral over the plane is the still disk's, `pi / 2`.
+pub fn sprite_coverage(p: [f32; 2], half: f32) -> f32 {
+    let w2 = 1.0 - p[1] * p[1];
+    if w2 <= 0.0 {
+        return 0.0;
+    }
+    let w = w2.sqrt();
+    let (a, b) = (p[0] - half, p[0] + half);
+    if a >= -w && b <= w {
+        // the whole sweep on the chord: the mean of x^2 is p^2 + half^2 / 3
+        return w2 - p[0] * p[0] - half * half / 3.0;
+    }
+    let (lo, hi) = (a.max(-w), b.min(w));
+    if hi <= lo {
+        return 0.0;
+    }
+    // (F(hi) - F(lo)) / (2 half) with F(x) = w^2 x - x^3 / 3, factored so that it
+    // does not cancel
+    (hi - lo) / (2.0 * half) * (w2 - (hi * hi + hi * lo + lo * lo) / 3.0)
+}
+
+/// A sprite's plane as the vertex shader builds it, seen from `eye`: the unit
+/// direction from the centre to the eye, the unit axes `u` (along the part of
+/// `motion`, the world-space distance the sprite moves over the exposure, that lies on
+/// the plane; any axis on the plane when none does) and `w = f x u`, and the sweep's
+/// half length in radii. `None` with the eye within a radius of the centre.
+fn sprite_plane(s: &Sprite, eye: glam::Vec3, shutter: f32) -> Option<SpritePlane> {
+    use glam::Vec3;
+    let c = Vec3::from(s.position);
+    let to_eye = eye - c;
+    let dist = to_eye.length();
+    if dist <= s.radius {
+        return None;
+    }
+    let f = to_eye / dist;
+    let hint = if f.y.abs() > 0.999 { Vec3::X } else { Vec3::Y };
+    let right = hint.cross(f).normalize();
+    let m = Vec3::from(s.velocity) * shutter;
+    let mp = m - f * m.dot(f);
+    let len = mp.length();
+    let (u, half) = if len > 1e-6 * s.radius {
+        (mp / len, 0.5 * len / s.radius)
+    } else {
+        (right, 0.0)
+    };
+    Some(SpritePlane {
+        centre: c,
+        f,
+        u,
+        w: f.cross(u),
+        half,
+    })
+}
+
+#[derive(Clone, Copy)]
+struct SpritePlane {
+    centre: glam::Vec3,
+    f: glam::Vec3,
+    u: glam::Vec3,
+    w: glam::Vec3,
+    half: f32,
+}
+
 /// The sprites' layers on the CPU, as the node's two sprite passes compute them:
 /// `sprites` in draw order (see [`sort_front_to_back`]) with their lit colour and
-/// soft-Z-faded opacity at the centre in `shaded` (`[r, g, b, alpha]`), seen from `eye`
+/// soft-Z-faded opacity at the centre in `shaded` (`[r, g, b, alpha]`), smeared over
+/// an exposure of `shutter` seconds ([`ParticleParams::shutter`]), seen from `eye`
 /// through `view_proj` (world to clip, depth 0 to 1), into layers of `layer` pixels (x
 /// fastest, y down) over a frame of `full` pixels whose opaque depth at full-size
 /// pixel `(x, y)` is `depth(x, y)`. Each layer pixel's centre is one sample: the eye
-/// ray through it meets each sprite's plane, and a point on its disk in front of the
-/// opaque depth (at the full-size pixel `floor(centre * full / layer)`) is laid under
-/// the ones before it in the first layer ([`PARTICLE_LAYER`]) and adds `heat * (1 -
-/// r^2)` to the channel of the second ([`PARTICLE_HEAT`]) that [`heat_layer`] gives
-/// its centre's distance from the eye, over the hot sprites' range ([`heat_range`]).
+/// ray through it meets each sprite's plane, and a point of it with a coverage `k`
+/// ([`sprite_coverage`]) above 0 in front of the opaque depth (at the full-size pixel
+/// `floor(centre * full / layer)`) is laid under the ones before it with opacity
+/// `alpha * k` in the first layer ([`PARTICLE_LAYER`]) and adds `heat * k` to the
+/// channel of the second ([`PARTICLE_HEAT`]) that [`heat_layer`] gives its centre's
+/// distance from the eye, over the hot sprites' range ([`heat_range`]).
 #[allow(clippy::too_many_arguments)]
 pub fn particle_layers_cpu(
     sprites: &[Sprite],
     shaded: &[[f32; 4]],
+    shutter: f32,
     eye: [f32; 3],
     view_proj: [[f32; 4]; 4],
     layer: [u32; 2],
@@ -312,21 +409,9 @@ pub fn particle_layers_cpu(
     let vp = Mat4::from_cols_array_2d(&view_proj);
     let inv = vp.inverse();
     let eye = Vec3::from(eye);
-    // each sprite's plane: centre, the unit direction to the eye, right and up
-    let frames: Vec<Option<(Vec3, Vec3, Vec3, Vec3)>> = sprites
+    let planes: Vec<Option<SpritePlane>> = sprites
         .iter()
-        .map(|s| {
-            let c = Vec3::from(s.position);
-            let to_eye = eye - c;
-            let dist = to_eye.length();
-            if dist <= s.radius {
-                return None;
-            }
-            let f = to_eye / dist;
-            let hint = if f.y.abs() > 0.999 { Vec3::X } else { Vec3::Y };
-            let right = hint.cross(f).normalize();
-            Some((c, f, right, f.cross(right)))
-        })
+        .map(|s| sprite_plane(s, eye, shutter))
         .collect();
     let (lw, lh) = (layer[0] as f32, layer[1] as f32);
     let n = (layer[0] * layer[1]) as usize;
@@ -348,22 +433,22 @@ pub fn particle_layers_cpu(
             let (mut c, mut t) = (Vec3::ZERO, 1.0f32);
             let mut h = [0.0f32; 4];
             for (i, s) in sprites.iter().enumerate() {
-                let Some((centre, f, right, up)) = frames[i] else {
+                let Some(pl) = planes[i] else {
                     continue;
                 };
-                let denom = dir.dot(f);
+                let denom = dir.dot(pl.f);
                 if denom.abs() < 1e-12 {
                     continue;
                 }
-                let along = (centre - eye).dot(f) / denom;
+                let along = (pl.centre - eye).dot(pl.f) / denom;
                 if along <= 0.0 {
                     continue;
                 }
                 let q = eye + dir * along;
-                let d = q - centre;
-                let disk = [d.dot(right) / s.radius, d.dot(up) / s.radius];
-                let r2 = disk[0] * disk[0] + disk[1] * disk[1];
-                if r2 >= 1.0 {
+                let d = q - pl.centre;
+                let disk = [d.dot(pl.u) / s.radius, d.dot(pl.w) / s.radius];
+                let k = sprite_coverage(disk, pl.half);
+                if k <= 0.0 {
                     continue;
                 }
                 let clip = vp * q.extend(1.0);
@@ -372,10 +457,10 @@ pub fn particle_layers_cpu(
                 if !(0.0..opaque).contains(&z) {
                     continue;
                 }
-                let a = shaded[i][3] * (1.0 - r2);
+                let a = shaded[i][3] * k;
                 c += t * a * Vec3::new(shaded[i][0], shaded[i][1], shaded[i][2]);
                 t *= 1.0 - a;
-                h[channel[i]] += s.heat * (1.0 - r2);
+                h[channel[i]] += s.heat * k;
             }
             out.push([c.x, c.y, c.z, t]);
             heat.push(h);
@@ -468,7 +553,7 @@ impl ParticlesNode {
             p.heat_kelvin,
             p.heat_intensity,
             p.haze,
-            0.0,
+            p.shutter,
             0.0,
             0.0,
         ]
@@ -837,6 +922,54 @@ mod tests {
         let spread = white.iter().fold(0.0f32, |m, v| m.max(*v))
             / white.iter().fold(f32::MAX, |m, v| m.min(*v));
         assert!(spread < 1.35, "{white:?}");
+    }
+
+    /// The closed form is the still disk's profile averaged over the sweep (against a
+    /// 2000-step midpoint rule in time), it is the still disk with no motion, and
+    /// its integral over the plane stays the still disk's, pi / 2, however long the
+    /// sweep.
+    #[test]
+    fn the_smear_is_the_still_disk_averaged_over_the_exposure() {
+        let still = |x: f32, y: f32| (1.0 - x * x - y * y).max(0.0);
+        let n = 2000;
+        let mut worst = 0.0f32;
+        for half in [0.0f32, 1e-4, 0.01, 0.3, 1.0, 2.5] {
+            for iy in -11..=11 {
+                for ix in -40..=40 {
+                    let p = [ix as f32 * 0.09, iy as f32 * 0.09];
+                    let mean = (0..n)
+                        .map(|k| {
+                            let t = (k as f32 + 0.5) / n as f32 - 0.5;
+                            still(p[0] - 2.0 * half * t, p[1]) as f64
+                        })
+                        .sum::<f64>()
+                        / n as f64;
+                    let got = sprite_coverage(p, half);
+                    let err = (got as f64 - mean).abs() as f32;
+                    worst = worst.max(err);
+                    assert!(err < 2e-5, "half {half}, p {p:?}: {got} != {mean}");
+                }
+            }
+            // the integral over the plane, on a fine grid
+            let step = 0.005f32;
+            let (nx, ny) = (((1.0 + half) / step) as i32 + 2, (1.0 / step) as i32 + 2);
+            let mut area = 0.0f64;
+            for iy in -ny..=ny {
+                for ix in -nx..=nx {
+                    let p = [(ix as f32 + 0.5) * step, (iy as f32 + 0.5) * step];
+                    area += sprite_coverage(p, half) as f64;
+                }
+            }
+            area *= (step * step) as f64;
+            assert!(
+                (area - std::f64::consts::FRAC_PI_2).abs() < 1e-4,
+                "half {half}: integral {area}"
+            );
+        }
+        assert_eq!(sprite_coverage([0.3, 0.4], 0.0), 1.0 - 0.09 - 0.16);
+        assert_eq!(sprite_coverage([0.0, 1.0], 0.5), 0.0);
+        assert_eq!(sprite_coverage([3.0, 0.0], 1.0), 0.0);
+        println!("sprite_coverage within {worst:.1e} of the time average");
     }
 
     #[test]

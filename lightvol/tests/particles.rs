@@ -54,6 +54,7 @@ fn sprite(p: [f32; 3], radius: f32, albedo: [f32; 3], alpha: f32) -> Sprite {
         albedo,
         alpha,
         heat: 0.0,
+        velocity: [0.0; 3],
     }
 }
 
@@ -177,19 +178,31 @@ fn shade(r: &Run, s: &Scene, ambient: f32, soft_z: f32) -> (Vec<[f32; 4]>, Vec<f
 }
 
 fn cpu_layer(r: &Run, s: &Scene, shaded: &[[f32; 4]]) -> (Vec<[f32; 4]>, [u32; 2]) {
+    let (cpu, _, layer) = cpu_layers(r, s, shaded, 1.0 / 60.0);
+    (cpu, layer)
+}
+
+/// Both layers on the CPU with an exposure of `shutter` seconds.
+fn cpu_layers(
+    r: &Run,
+    s: &Scene,
+    shaded: &[[f32; 4]],
+    shutter: f32,
+) -> (Vec<[f32; 4]>, Vec<[f32; 4]>, [u32; 2]) {
     let lsize = r.sizes[PARTICLE_LAYER.name()];
     let layer = [lsize[0], lsize[1]];
     let f = frame(s, W as f32 / H as f32, 1);
-    let (cpu, _) = particle_layers_cpu(
+    let (cpu, heat) = particle_layers_cpu(
         &r.node_sprites,
         shaded,
+        shutter,
         s.camera.position,
         f.view_proj,
         layer,
         [W, H],
         |x, y| r.depth[(y * W + x) as usize],
     );
-    (cpu, layer)
+    (cpu, heat, layer)
 }
 
 #[test]
@@ -346,6 +359,20 @@ fn bad_sprites_are_named() {
             },
             "alpha",
         ),
+        (
+            Sprite {
+                velocity: [0.0, 0.0, f32::INFINITY],
+                ..ok
+            },
+            "velocity",
+        ),
+        (
+            Sprite {
+                velocity: [2e4, 0.0, 0.0],
+                ..ok
+            },
+            "velocity",
+        ),
     ] {
         let e = ParticlesNode::reading(&s, HDR)
             .with_sprites(vec![ok, ok, bad])
@@ -383,18 +410,7 @@ fn hot_sprites_fill_the_heat_layers_and_glow_through_the_palette() {
         ],
     );
     let (shaded, _) = shade(&r, &s, 1.0, 1.0);
-    let lsize = r.sizes[PARTICLE_LAYER.name()];
-    let layer = [lsize[0], lsize[1]];
-    let f = frame(&s, W as f32 / H as f32, 1);
-    let (_, heat) = particle_layers_cpu(
-        &r.node_sprites,
-        &shaded,
-        s.camera.position,
-        f.view_proj,
-        layer,
-        [W, H],
-        |x, y| r.depth[(y * W + x) as usize],
-    );
+    let (_, heat, layer) = cpu_layers(&r, &s, &shaded, 1.0 / 60.0);
     let (mut worst, mut hot) = (0.0f32, [0usize; 4]);
     for (i, want) in heat.iter().enumerate() {
         for c in 0..4 {
@@ -474,4 +490,112 @@ fn hot_sprites_fill_the_heat_layers_and_glow_through_the_palette() {
         "heat: composite within {worst:.2e} of the CPU; {glowing} pixels glowing, {shifted} shifted by haze over half a pixel"
     );
     assert!(glowing > 200 && shifted > 100, "{glowing} {shifted}");
+}
+
+/// Motion blur: moving sprites (across the view, along it, slow and fast, hot and
+/// not) are smeared along their velocity over the exposure, against
+/// `particle_layers_cpu` in both layers; and smearing keeps a faint sprite's total
+/// opacity while stretching it along its motion on the screen.
+#[test]
+fn moving_sprites_are_smeared_along_their_velocity() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let s = scene();
+    let mut sprites = sprites();
+    let velocities = [
+        [4.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0],
+        [0.0, 3.0, 0.0],
+        [-2.0, -2.0, 6.0],
+        [0.0, 0.0, -8.0],
+        [6.0, 1.0, 0.0],
+        [0.3, -0.2, 0.0],
+        [-3.0, 4.0, 1.0],
+        [0.0, -6.0, 0.0],
+        [1.0, 1.0, 1.0],
+    ];
+    for (i, sp) in sprites.iter_mut().enumerate() {
+        sp.velocity = velocities[i];
+        sp.heat = [0.0, 0.3, 1.5, 0.0, 0.8, 2.5, 0.0, 1.0, 0.4, 0.0][i];
+    }
+    let r = run(&gpu, &s, sprites.clone(), &[("particles.shutter", "0.25")]);
+    let (shaded, _) = shade(&r, &s, 1.0, 1.0);
+    let (cpu, heat, layer) = cpu_layers(&r, &s, &shaded, 0.25);
+    let still = particle_layers_cpu(
+        &r.node_sprites,
+        &shaded,
+        0.0,
+        s.camera.position,
+        frame(&s, W as f32 / H as f32, 1).view_proj,
+        layer,
+        [W, H],
+        |x, y| r.depth[(y * W + x) as usize],
+    );
+    let (mut worst, mut moved) = (0.0f32, 0);
+    for (i, (want, want_heat)) in cpu.iter().zip(&heat).enumerate() {
+        for c in 0..4 {
+            for (got, want) in [
+                (r.layer[i * 4 + c], want[c]),
+                (r.heat[i * 4 + c], want_heat[c]),
+            ] {
+                let err = (got - want).abs() / (want.abs() + 0.02);
+                worst = worst.max(err);
+                assert!(
+                    err <= 0.02,
+                    "layer pixel ({}, {}) channel {c}: GPU {got} != CPU {want}",
+                    i as u32 % layer[0],
+                    i as u32 / layer[0]
+                );
+            }
+        }
+        moved += usize::from((want[3] - still.0[i][3]).abs() > 0.05);
+    }
+    println!(
+        "motion blur: layers within {worst:.2e} of the CPU; {moved} pixels changed by the smear"
+    );
+    assert!(moved > 200, "the smear changed {moved} pixels");
+
+    // one sprite in front of the wall, still and moving across the view: alone, it
+    // lets through `T = 1 - a`, so `1 - T` sums its opacity
+    let faint = |v: [f32; 3]| Sprite {
+        velocity: v,
+        ..sprite([0.0, 0.0, 2.0], 0.8, [1.0; 3], 1.0)
+    };
+    let measure = |v: [f32; 3]| {
+        let r = run(
+            &gpu,
+            &s,
+            vec![faint(v)],
+            &[
+                ("particles.shutter", "0.25"),
+                ("particles.resolution_scale", "1"),
+            ],
+        );
+        let (mut opacity, mut cols) = (0.0f64, Vec::new());
+        for (i, px) in r.layer.chunks(4).enumerate() {
+            let a = 1.0 - px[3] as f64;
+            opacity += a;
+            if a > 1e-3 {
+                cols.push(i as u32 % W);
+            }
+        }
+        let width = cols.iter().max().unwrap() - cols.iter().min().unwrap() + 1;
+        (opacity, width)
+    };
+    let (still_opacity, still_width) = measure([0.0; 3]);
+    let (moving_opacity, moving_width) = measure([12.0, 0.0, 0.0]);
+    println!(
+        "motion blur: a sprite's summed opacity {still_opacity:.3} still, {moving_opacity:.3} moving 3 units over the exposure; {still_width} -> {moving_width} pixels wide"
+    );
+    // a smear keeps the coverage's integral (sampled on the pixels: within 0.1% for
+    // either, see `sprite_coverage`'s unit test for the continuum)
+    assert!(
+        (moving_opacity / still_opacity - 1.0).abs() < 0.01,
+        "{moving_opacity} vs {still_opacity}"
+    );
+    // 3 units of motion on a 1.6-unit disk (the smear's faint ends cut at 1e-3 of
+    // the centre's opacity, as the still disk's rim): about 2.8 times as wide
+    assert!(
+        moving_width as f64 > 2.0 * still_width as f64,
+        "{still_width} -> {moving_width}"
+    );
 }

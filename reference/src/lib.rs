@@ -115,6 +115,6 @@ pub use output::{
 };
 pub use render::{
     camera_ray, composite_particles, render, render_sky_visibility, Image, Particle, Report,
-    SPECULAR_POWER,
+    MAX_MOTION_SAMPLES, SPECULAR_POWER,
 };
 pub use settings::{Settings, Terms};

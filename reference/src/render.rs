@@ -146,6 +146,27 @@ pub struct Particle {
     pub albedo: [f32; 3],
     /// Opacity at the centre, in [0, 1]; it falls off over the disk as `1 - r^2`.
     pub alpha: f32,
+    /// World-space distance the centre moves over the exposure (each component
+    /// finite): the particle sweeps from `position - motion / 2` to `position +
+    /// motion / 2`, and the composite is the mean of the images at instants along
+    /// the sweep (motion blur with a box shutter). Zero for a still particle.
+    pub motion: [f32; 3],
+}
+
+/// The instants [`composite_particles`] takes over a moving particle's sweep: enough
+/// that successive disks lie at most a sixteenth of a radius apart, at most this many.
+pub const MAX_MOTION_SAMPLES: u32 = 256;
+
+impl Particle {
+    /// The instants its sweep is sampled at (1 when still).
+    fn motion_samples(&self) -> u32 {
+        let len = Vec3::from(self.motion).length();
+        if len == 0.0 {
+            1
+        } else {
+            ((16.0 * len / self.radius).ceil() as u32).clamp(1, MAX_MOTION_SAMPLES)
+        }
+    }
 }
 
 /// A pixel's result.
@@ -730,7 +751,8 @@ const TILE: u32 = 8;
 
 /// For each `TILE`-pixel tile of a `w x h` image (row by row), the particles (indices
 /// into `lit`, in its front-to-back order) whose disk's square facing the eye
-/// projects onto it; a particle with a corner behind the eye is in every tile.
+/// projects onto it (for a moving particle, the box around its sweep, a radius wider
+/// each way); a particle with a corner behind the eye is in every tile.
 fn particle_tiles(camera: &Camera, w: u32, h: u32, lit: &[(Particle, Vec3)]) -> Vec<Vec<u32>> {
     let (tx, ty) = (w.div_ceil(TILE), h.div_ceil(TILE));
     let mut tiles = vec![Vec::new(); (tx * ty) as usize];
@@ -738,24 +760,43 @@ fn particle_tiles(camera: &Camera, w: u32, h: u32, lit: &[(Particle, Vec3)]) -> 
     let eye = Vec3::from(camera.position);
     for (k, (p, _)) in lit.iter().enumerate() {
         let c = Vec3::from(p.position);
-        let to_eye = eye - c;
-        let len = to_eye.length();
-        if len <= p.radius {
-            continue;
-        }
-        let f = to_eye / len;
-        let hint = if f.y.abs() > 0.999 { Vec3::X } else { Vec3::Y };
-        let right = hint.cross(f).normalize() * p.radius;
-        let up = f.cross(right.normalize()) * p.radius;
+        let m = Vec3::from(p.motion);
+        let corners: Vec<glam::Vec4> = if m == Vec3::ZERO {
+            let to_eye = eye - c;
+            let len = to_eye.length();
+            if len <= p.radius {
+                continue;
+            }
+            let f = to_eye / len;
+            let hint = if f.y.abs() > 0.999 { Vec3::X } else { Vec3::Y };
+            let right = hint.cross(f).normalize() * p.radius;
+            let up = f.cross(right.normalize()) * p.radius;
+            [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+                .map(|(a, b)| vp * (c + right * a + up * b).extend(1.0))
+                .to_vec()
+        } else {
+            // every disk of the sweep lies in the box around it a radius wider
+            let lo = (c - 0.5 * m).min(c + 0.5 * m) - Vec3::splat(p.radius);
+            let hi = (c - 0.5 * m).max(c + 0.5 * m) + Vec3::splat(p.radius);
+            (0..8)
+                .map(|i| {
+                    let pick = |bit: usize, a: f32, b: f32| if i & bit == 0 { a } else { b };
+                    let q = Vec3::new(
+                        pick(1, lo.x, hi.x),
+                        pick(2, lo.y, hi.y),
+                        pick(4, lo.z, hi.z),
+                    );
+                    vp * q.extend(1.0)
+                })
+                .collect()
+        };
         let (mut lo, mut hi) = ([f32::MAX; 2], [f32::MIN; 2]);
-        let corners = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
-            .map(|(a, b)| vp * (c + right * a + up * b).extend(1.0));
         // wholly behind the eye: no camera ray meets it
         if corners.iter().all(|q| q.w <= 0.0) {
             continue;
         }
         let mut everywhere = false;
-        for q in corners {
+        for q in corners.iter() {
             if q.w <= 1e-6 {
                 // across the eye's plane: in every tile
                 everywhere = true;
@@ -798,7 +839,10 @@ fn particle_tiles(camera: &Camera, w: u32, h: u32, lit: &[(Particle, Vec3)]) -> 
 /// (`albedo * (sum c f^2 v + sky)`, see the crate docs' direct term), composited front
 /// to back over the pixel along each camera ray and cut by the first opaque surface
 /// (no soft Z). With `settings.supersample` at `s`, each pixel averages `s x s`
-/// sub-pixel rays' particle layers over its colour. The particles are laid over the
+/// sub-pixel rays' particle layers over its colour. A moving particle
+/// ([`Particle::motion`]) is lit at its position (mid-exposure) and composited at
+/// instants spread evenly over its sweep, at most a sixteenth of its radius apart (at
+/// most [`MAX_MOTION_SAMPLES`]), the layers of every instant averaged. The particles are laid over the
 /// pixel unfogged and in front of any transparent surface, as the frame does.
 /// Errors name the first particle out of range (`particles[i].field`).
 pub fn composite_particles(
@@ -835,6 +879,9 @@ pub fn composite_particles(
         if !(0.0..=1.0).contains(&p.alpha) {
             return bad("alpha", "must be in [0, 1]");
         }
+        if !p.motion.iter().all(|v| v.is_finite()) {
+            return bad("motion", "must be finite");
+        }
     }
     let ctx = Ctx::new(scene, settings)?;
     let eye = Vec3::from(scene.camera.position);
@@ -860,6 +907,12 @@ pub fn composite_particles(
         .map(|i| {
             let (x, y) = (i % w, i / w);
             let tile = &tiles[((y / TILE) * tiles_x + x / TILE) as usize];
+            // the instants: enough for the tile's fastest particle
+            let instants = tile
+                .iter()
+                .map(|&k| lit[k as usize].0.motion_samples())
+                .max()
+                .unwrap_or(1);
             let (mut c, mut t) = (Vec3::ZERO, 0.0f32);
             for sy in 0..s {
                 for sx in 0..s {
@@ -867,34 +920,43 @@ pub fn composite_particles(
                     let (o, d) =
                         camera_ray(&scene.camera, w, h, x as f32 + at(sx), y as f32 + at(sy));
                     let far = ctx.opaque_distance(o, d);
-                    let (mut sc, mut st) = (Vec3::ZERO, 1.0f32);
-                    for &k in tile {
-                        let (p, colour) = &lit[k as usize];
-                        let centre = Vec3::from(p.position);
-                        let to_eye = eye - centre;
-                        let len = to_eye.length();
-                        if len <= p.radius {
-                            continue;
+                    // summed over the instants, then divided (a still pixel stays
+                    // exactly itself)
+                    let (mut rc, mut rt) = (Vec3::ZERO, 0.0f32);
+                    for j in 0..instants {
+                        let time = (j as f32 + 0.5) / instants as f32 - 0.5;
+                        let (mut sc, mut st) = (Vec3::ZERO, 1.0f32);
+                        for &k in tile {
+                            let (p, colour) = &lit[k as usize];
+                            let centre = Vec3::from(p.position) + Vec3::from(p.motion) * time;
+                            let to_eye = eye - centre;
+                            let len = to_eye.length();
+                            if len <= p.radius {
+                                continue;
+                            }
+                            let n = to_eye / len;
+                            let denom = d.dot(n);
+                            if denom.abs() < 1e-12 {
+                                continue;
+                            }
+                            let along = (centre - o).dot(n) / denom;
+                            if !(along > 0.0 && along < far) {
+                                continue;
+                            }
+                            let r2 =
+                                (o + d * along - centre).length_squared() / (p.radius * p.radius);
+                            if r2 >= 1.0 {
+                                continue;
+                            }
+                            let a = p.alpha * (1.0 - r2);
+                            sc += st * a * *colour;
+                            st *= 1.0 - a;
                         }
-                        let n = to_eye / len;
-                        let denom = d.dot(n);
-                        if denom.abs() < 1e-12 {
-                            continue;
-                        }
-                        let along = (centre - o).dot(n) / denom;
-                        if !(along > 0.0 && along < far) {
-                            continue;
-                        }
-                        let r2 = (o + d * along - centre).length_squared() / (p.radius * p.radius);
-                        if r2 >= 1.0 {
-                            continue;
-                        }
-                        let a = p.alpha * (1.0 - r2);
-                        sc += st * a * *colour;
-                        st *= 1.0 - a;
+                        rc += sc;
+                        rt += st;
                     }
-                    c += sc;
-                    t += st;
+                    c += rc / instants as f32;
+                    t += rt / instants as f32;
                 }
             }
             let n = (s * s) as f32;

@@ -919,6 +919,7 @@ fn particles_over_a_plane() {
         radius: 0.5,
         albedo: [0.8, 0.8, 0.8],
         alpha,
+        motion: [0.0; 3],
     };
     // one lit; one on the line from the light through the box's centre, beyond it
     let lit = particle([-1.5, 1.0, 1.0], 0.6);
@@ -976,4 +977,82 @@ fn particles_over_a_plane() {
     )
     .unwrap_err();
     assert!(e.to_string().starts_with("particles[1].radius: "), "{e}");
+    let e = composite_particles(
+        &sc,
+        &st,
+        &base,
+        &[Particle {
+            motion: [0.0, f32::NAN, 0.0],
+            ..lit
+        }],
+    )
+    .unwrap_err();
+    assert!(e.to_string().starts_with("particles[0].motion: "), "{e}");
+}
+
+/// (p) A moving black particle, seen from above against a lit floor, is smeared over its
+/// sweep: a pixel's change is the particle's opacity averaged over the exposure. Under
+/// the centre of a disk of radius 0.5 swept 2 units, that is the mean of `1 - r^2`
+/// over the sweep, `(2/3 * 2 * 0.5) / 2 = 1/3` of its opacity; past the still disk's
+/// rim, within the sweep, the pixel still changes, and past the sweep it does not.
+#[test]
+fn a_moving_particle_is_averaged_over_its_sweep() {
+    use voxlight_reference::{composite_particles, Particle};
+    let sc = scene(
+        r#"(
+        camera: (position: (0, 8, 0), target: (0, 0, 0), up: (0, 0, -1), fov: 60),
+        sky: (intensity: 0),
+        lights: [(position: (0, 6, 0), colour: (1, 1, 1), intensity: 2, radius: 30)],
+        objects: [
+            (shape: Box(size: (40, 1, 40)), transform: (translation: (0, -0.5, 0)),
+             material: (albedo: (0.5, 0.5, 0.5), specular: 0)),
+        ],
+    )"#,
+    );
+    let st = settings(65, 65, Terms::DIRECT);
+    let base = render(&sc, &st, None).unwrap();
+    let p = Particle {
+        position: [0.0, 1.0, 0.0],
+        radius: 0.5,
+        albedo: [0.0; 3],
+        alpha: 0.6,
+        motion: [2.0, 0.0, 0.0],
+    };
+    let out = composite_particles(&sc, &st, &base, &[p]).unwrap();
+    let still = composite_particles(
+        &sc,
+        &st,
+        &base,
+        &[Particle {
+            motion: [0.0; 3],
+            ..p
+        }],
+    )
+    .unwrap();
+    // the pixel whose ray passes through world x at the particle's depth (7 below
+    // the eye), on the row through its centre
+    let pixel = |x: f32| {
+        let ndc = x / (7.0 * 30.0f32.to_radians().tan());
+        let px = ((ndc * 0.5 + 0.5) * 65.0) as u32;
+        (32 * 65 + px) as usize
+    };
+    // the fraction of the particle's opacity a pixel shows: a black particle leaves
+    // base (1 - a)
+    let shown = |img: &voxlight_reference::Image, i: usize| {
+        let (b, got) = (base.pixels[i][1], img.pixels[i][1]);
+        assert!(b > 0.01, "a lit floor: {b}");
+        (1.0 - got / b) / 0.6
+    };
+    let centre = shown(&out, pixel(0.0));
+    let still_centre = shown(&still, pixel(0.0));
+    println!(
+        "moving particle: {centre:.4} of its opacity under its centre (1/3 wanted), {still_centre:.4} still (1)"
+    );
+    assert!((still_centre - 1.0).abs() < 0.01, "{still_centre}");
+    assert!((centre - 1.0 / 3.0).abs() < 0.01, "{centre}");
+    // 0.8 from the centre: past the still rim, inside the sweep (1.5); 1.8: past it
+    let (inside, outside) = (pixel(0.8), pixel(1.8));
+    assert_eq!(still.pixels[inside], base.pixels[inside]);
+    assert!(shown(&out, inside) > 0.1, "{}", shown(&out, inside));
+    assert_eq!(out.pixels[outside], base.pixels[outside]);
 }

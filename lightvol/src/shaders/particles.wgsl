@@ -10,8 +10,8 @@ struct Sprite {
     position_radius: vec4<f32>,
     // rgb albedo (linear), a opacity at the centre
     albedo_alpha: vec4<f32>,
-    // x hotness at the centre
-    heat: vec4<f32>,
+    // x hotness at the centre, yzw world velocity (units per second)
+    heat_velocity: vec4<f32>,
 };
 
 @group(0) @binding(0) var<uniform> frame: Frame;
@@ -24,7 +24,7 @@ struct Sprite {
 // [0] x: ambient scale, y: soft-Z strength (read by `soft_z`), zw: the layer's size;
 // [1] x, y: the hot sprites' nearest and farthest centre from the eye (the heat
 //     layers' split), z: kelvin of hotness 1, w: radiance of hotness 1;
-// [2] x: heat haze, pixels per unit hotness
+// [2] x: heat haze, pixels per unit hotness, y: the exposure in seconds (motion blur)
 @group(0) @binding(7) var<uniform> part: array<vec4<f32>, 3>;
 @group(0) @binding(8) var layer_tex: texture_2d<f32>;
 @group(0) @binding(9) var hdr_tex: texture_2d<f32>;
@@ -40,13 +40,37 @@ struct Sprite {
 
 struct SpriteOut {
     @builtin(position) clip: vec4<f32>,
-    // position on the sprite's disk, in radii from its centre
+    // position on the sprite's plane, in radii from its centre, x along its motion
     @location(0) disk: vec2<f32>,
     // rgb the lit colour, a the opacity at the centre after soft Z
     @location(1) @interpolate(flat) colour_alpha: vec4<f32>,
     // the hotness in the channel of the sprite's heat layer
     @location(2) @interpolate(flat) heat: vec4<f32>,
+    // half the distance the sprite moves on its plane over the exposure, in radii
+    @location(3) @interpolate(flat) half: f32,
 };
+
+// The sprite's opacity over its plane as a fraction of its centre's, as
+// voxlight_lightvol::sprite_coverage: the mean over the exposure of the still disk's
+// `1 - r^2` while the centre sweeps from -half to +half radii along x.
+fn coverage(p: vec2<f32>, half: f32) -> f32 {
+    let w2 = 1.0 - p.y * p.y;
+    if (w2 <= 0.0) {
+        return 0.0;
+    }
+    let w = sqrt(w2);
+    let a = p.x - half;
+    let b = p.x + half;
+    if (a >= -w && b <= w) {
+        return w2 - p.x * p.x - half * half / 3.0;
+    }
+    let lo = max(a, -w);
+    let hi = min(b, w);
+    if (hi <= lo) {
+        return 0.0;
+    }
+    return (hi - lo) / (2.0 * half) * (w2 - (hi * hi + hi * lo + lo * lo) / 3.0);
+}
 
 // The two triangles of a sprite's square, in radii.
 fn corner(v: u32) -> vec2<f32> {
@@ -89,6 +113,7 @@ fn vs_sprite(@builtin(vertex_index) v: u32, @builtin(instance_index) i: u32) -> 
         out.disk = vec2<f32>(2.0);
         out.colour_alpha = vec4<f32>(0.0);
         out.heat = vec4<f32>(0.0);
+        out.half = 0.0;
         return out;
     }
     // the square faces the eye: right and up span the plane through the centre
@@ -99,11 +124,24 @@ fn vs_sprite(@builtin(vertex_index) v: u32, @builtin(instance_index) i: u32) -> 
         hint = vec3<f32>(1.0, 0.0, 0.0);
     }
     let right = normalize(cross(hint, f));
-    let up = cross(f, right);
+    // motion blur ("extrude particle along velocity"): the square stretched along the
+    // part of the exposure's motion that lies on the plane
+    let m = s.heat_velocity.yzw * part[2].y;
+    let mp = m - f * dot(m, f);
+    let len = length(mp);
+    var u = right;
+    var half = 0.0;
+    if (len > 1e-6 * r) {
+        u = mp / len;
+        half = 0.5 * len / r;
+    }
+    let w = cross(f, u);
     let k = corner(v);
-    let world = c + (right * k.x + up * k.y) * r;
+    let disk = vec2<f32>(k.x * (1.0 + half), k.y);
+    let world = c + (u * disk.x + w * disk.y) * r;
     out.clip = frame.view_proj * vec4<f32>(world, 1.0);
-    out.disk = k;
+    out.disk = disk;
+    out.half = half;
     out.colour_alpha = lit_in[i];
     // the heat layer of the sprite's centre: the hot sprites' range split in four
     var layer = 0u;
@@ -113,25 +151,26 @@ fn vs_sprite(@builtin(vertex_index) v: u32, @builtin(instance_index) i: u32) -> 
         layer = u32(clamp(floor(4.0 * (dist - near) / (far - near)), 0.0, 3.0));
     }
     var heat = vec4<f32>(0.0);
-    heat[layer] = s.heat.x;
+    heat[layer] = s.heat_velocity.x;
     out.heat = heat;
     return out;
 }
 
 // One sprite fragment, laid under what the layer holds (the sprites are drawn front
 // to back): the blend adds `rgb * T` and multiplies the layer's transmittance `T` by
-// `1 - a`. Opacity falls off over the disk as `1 - r^2`; fragments behind the opaque
-// surface under the layer pixel's centre are dropped.
+// `1 - a`. Opacity falls off over the plane as `coverage` (the disk's `1 - r^2` when
+// still); fragments behind the opaque surface under the layer pixel's centre are
+// dropped.
 @fragment
 fn fs_sprite(in: SpriteOut) -> @location(0) vec4<f32> {
-    let r2 = dot(in.disk, in.disk);
-    if (r2 >= 1.0) {
+    let k = coverage(in.disk, in.half);
+    if (k <= 0.0) {
         discard;
     }
     if (behind_opaque(in.clip)) {
         discard;
     }
-    let a = in.colour_alpha.a * (1.0 - r2);
+    let a = in.colour_alpha.a * k;
     return vec4<f32>(in.colour_alpha.rgb * a, a);
 }
 
@@ -145,14 +184,14 @@ fn behind_opaque(clip: vec4<f32>) -> bool {
 
 // The heat layers (talk: "Splat the emissive part of the particle into 4 channel
 // texture - split on Z values, additively accumulate grayscale 'hotness' for each of
-// 4 layers"): each fragment adds `heat * (1 - r^2)` to its sprite's layer.
+// 4 layers"): each fragment adds `heat * coverage` to its sprite's layer.
 @fragment
 fn fs_heat(in: SpriteOut) -> @location(0) vec4<f32> {
-    let r2 = dot(in.disk, in.disk);
-    if (r2 >= 1.0 || behind_opaque(in.clip)) {
+    let k = coverage(in.disk, in.half);
+    if (k <= 0.0 || behind_opaque(in.clip)) {
         discard;
     }
-    return in.heat * (1.0 - r2);
+    return in.heat * k;
 }
 
 // The blackbody palette, as voxlight_lightvol::blackbody: hotness `h` at temperature
