@@ -234,3 +234,28 @@ fn a_sweep_with_particles_draws_them_and_varies_their_node() {
         "{json}"
     );
 }
+
+/// One reference serves every run, so with particles their exposure cannot be varied
+/// (the reference's particles move over one): refused before anything is rendered or
+/// written, naming `--vary`.
+#[test]
+fn a_sweep_refuses_to_vary_the_particles_exposure() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let scene = Scene::builtin("slab").unwrap();
+    let out = fresh_dir("compare-shutter");
+    let mut cfg = slab_sweep(
+        &out,
+        1,
+        vec![("particles.shutter".into(), vec!["0".into(), "0.05".into()])],
+    );
+    cfg.particles = voxlight::fluid::pour_sprites(&scene, 0.3).unwrap_or_else(|e| panic!("{e}"));
+    let e = compare(&scene, &cfg, gpu, |_| {})
+        .err()
+        .expect("a varied particles.shutter accepted");
+    let msg = e.to_string();
+    assert!(
+        msg.contains("--vary") && msg.contains("particles.shutter"),
+        "{msg}"
+    );
+    assert!(!out.exists(), "the report directory was created");
+}
