@@ -343,13 +343,17 @@ pub fn compare(
             ),
         });
     }
-    // one reference for every run: its particles move over one exposure
-    if !cfg.particles.is_empty() && cfg.vary.iter().any(|(k, _)| k == "particles.shutter") {
+    // one reference for every run: its particles move over one exposure and cast
+    // shadows of one opacity
+    if let Some((k, _)) = cfg.vary.iter().find(|(k, _)| {
+        !cfg.particles.is_empty() && (k == "particles.shutter" || k == "particle_volume.opacity")
+    }) {
         return Err(Error::Arg {
             name: "--vary",
-            reason: "`particles.shutter` cannot be varied: the reference's particles move \
-                     over one exposure; set it with --set"
-                .into(),
+            reason: format!(
+                "`{k}` cannot be varied: one reference serves every run, its particles \
+                 moving over one exposure and casting shadows of one opacity; set it with --set"
+            ),
         });
     }
     std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
@@ -362,28 +366,54 @@ pub fn compare(
         fog: scene.fog_density > 0.0,
         ..reference::Terms::ALL
     };
-    let full_ref = reference::render_cached(scene, &rs, &cfg.cache)?;
     let mut direct_settings = rs.clone();
     direct_settings.terms = reference::Terms {
         direct: true,
         emissive: true,
         ..reference::Terms::NONE
     };
-    let direct_ref = reference::render_cached(scene, &direct_settings, &cfg.cache)?;
+    // the particles' exposure and shadow opacity as the base settings give the frame
+    let (shutter, opacity) = if cfg.particles.is_empty() {
+        (0.0, 0.0)
+    } else {
+        let (g, _) = build(scene, cfg, &[])?;
+        let p = g.params();
+        (
+            p["particles"]["shutter"]
+                .as_f64()
+                .unwrap_or(crate::lightvol::ParticleParams::default().shutter as f64)
+                as f32,
+            p["particle_volume"]["opacity"]
+                .as_f64()
+                .unwrap_or(crate::lightvol::ParticleVolumeParams::default().opacity as f64)
+                as f32,
+        )
+    };
+    let occluders = crate::fluid::reference_occluders(&cfg.particles, opacity)?;
+    let full_ref =
+        reference::render_cached_with_occluders(scene, &rs, Some(&occluders), &cfg.cache, None)?;
+    let direct_ref = reference::render_cached_with_occluders(
+        scene,
+        &direct_settings,
+        Some(&occluders),
+        &cfg.cache,
+        None,
+    )?;
     // the particles over both, lit as each reference lights them (the direct one
-    // without the sky)
+    // without the sky), shadowed by one another
     let (full_ref, direct_ref) = if cfg.particles.is_empty() {
         (full_ref, direct_ref)
     } else {
-        // the exposure the base settings give the frame's particles
-        let (g, _) = build(scene, cfg, &[])?;
-        let shutter = g.params()["particles"]["shutter"]
-            .as_f64()
-            .unwrap_or(crate::lightvol::ParticleParams::default().shutter as f64);
-        let parts = crate::fluid::reference_particles(&cfg.particles, shutter as f32);
+        let parts = crate::fluid::reference_particles(&cfg.particles, shutter);
         (
-            reference::composite_particles(scene, &rs, &full_ref, &parts)?,
-            reference::composite_particles(scene, &direct_settings, &direct_ref, &parts)?,
+            reference::composite_particles(scene, &rs, &full_ref, &parts, Some(&occluders))?,
+            reference::composite_particles(
+                scene,
+                &direct_settings,
+                &direct_ref,
+                &parts,
+                Some(&occluders),
+            )?,
         )
     };
     reference::write_png(&out.join("reference.png"), &full_ref, exposure)?;

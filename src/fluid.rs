@@ -255,6 +255,18 @@ pub fn reference_particles(
         .collect()
 }
 
+/// The shadows `sprites` cast in the reference ([`voxlight_reference::Occluders`]) at
+/// the particle volume's `opacity` (`particle_volume.opacity`), from their positions.
+pub fn reference_occluders(
+    sprites: &[voxlight_lightvol::Sprite],
+    opacity: f32,
+) -> Result<voxlight_reference::Occluders, Error> {
+    Ok(voxlight_reference::Occluders::new(
+        &reference_particles(sprites, 0.0),
+        opacity,
+    )?)
+}
+
 /// Simulates `frames` frames of `dt` seconds (the dam break, the gas plume or both,
 /// or with `scene` water poured onto it, see [`scene_pour`]) and writes `frame_NNNN.png` (an
 /// orthographic particle plot) per frame and `front.csv` to `out` (with

@@ -140,7 +140,10 @@ pub fn standard_graph(scene: &Scene, width: u32, height: u32) -> Result<Graph, E
     g.add(voxel::SceneNode::new(scene, width as f32 / height as f32)?)?;
     g.add(voxel::VoxelizeNode::new(scene))?;
     g.add(pyramid::PyramidNode::new())?;
-    g.add(shadow::gather_node(Default::default())?)?;
+    // the particles' shadows: none (an empty volume, no march) unless given
+    // ([`with_particles`])
+    g.add(lightvol::ParticleVolumeNode::new())?;
+    g.add(shadow::gather_node(Default::default())?.with_particle_shadows())?;
     // read only with forward.skylight=true, and culled otherwise
     g.add(shadow::SkyNode::new())?;
     g.add(lightvol::ForwardNode::new(width, height))?;
@@ -154,16 +157,19 @@ pub fn standard_graph(scene: &Scene, width: u32, height: u32) -> Result<Graph, E
     Ok(g)
 }
 
-/// Puts `sprites` into the standard frame's `particles` node (replacing it: call
-/// this before [`apply_settings`], or `particles.*` settings are lost), seen from
-/// `scene`'s camera.
+/// Puts `sprites` into the standard frame's `particles` node and its
+/// `particle_volume` (their shadows), replacing both: call this before
+/// [`apply_settings`], or `particles.*` and `particle_volume.*` settings are lost. Seen
+/// from `scene`'s camera.
 pub fn with_particles(
     g: &mut Graph,
     scene: &Scene,
     sprites: Vec<lightvol::Sprite>,
 ) -> Result<(), Error> {
+    let shadows = lightvol::ParticleVolumeNode::new().with_sprites(sprites.clone())?;
     let node = lightvol::ParticlesNode::reading(scene, lightvol::FOGGED).with_sprites(sprites)?;
     g.replace_boxed("particles", Box::new(node))?;
+    g.replace_boxed("particle_volume", Box::new(shadows))?;
     Ok(())
 }
 
@@ -180,10 +186,10 @@ pub fn technique_node(label: &str, name: &str) -> Option<Box<dyn graph::Node>> {
     match (label, name) {
         ("shadow", "gather") => shadow::gather_node(Default::default())
             .ok()
-            .map(|n| Box::new(n) as Box<dyn graph::Node>),
+            .map(|n| Box::new(n.with_particle_shadows()) as Box<dyn graph::Node>),
         ("shadow", "smear") => shadow::smear_node(Default::default())
             .ok()
-            .map(|n| Box::new(n) as Box<dyn graph::Node>),
+            .map(|n| Box::new(n.with_particle_shadows()) as Box<dyn graph::Node>),
         ("shadow", "unshadowed") => Some(Box::new(lightvol::SplatNode::unshadowed())),
         ("aa", "none") => Some(Box::new(lightvol::AaOff::reading(lightvol::HDR_PARTICLES))),
         ("aa", "mlaa") => Some(Box::new(lightvol::MlaaNode::reading(

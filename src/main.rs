@@ -512,9 +512,15 @@ fn run(cli: Cli) -> Result<(), Error> {
             );
             bar.set_message(format!("reference {scene}"));
             let progress = |f: f32| bar.set_position((f.clamp(0.0, 1.0) * 1000.0) as u64);
-            let img = voxlight::reference::render_cached_with_progress(
+            // the particles' shadows at the frame's default opacity
+            let occluders = voxlight::reference::Occluders::new(
+                &particles,
+                voxlight::lightvol::ParticleVolumeParams::default().opacity,
+            )?;
+            let img = voxlight::reference::render_cached_with_occluders(
                 &s,
                 &settings,
+                Some(&occluders),
                 &cache,
                 Some(&progress),
             )?;
@@ -522,7 +528,13 @@ fn run(cli: Cli) -> Result<(), Error> {
             let img = if particles.is_empty() {
                 img
             } else {
-                voxlight::reference::composite_particles(&s, &settings, &img, &particles)?
+                voxlight::reference::composite_particles(
+                    &s,
+                    &settings,
+                    &img,
+                    &particles,
+                    Some(&occluders),
+                )?
             };
             // checked again: the render may have taken minutes
             for p in [&output, &png] {

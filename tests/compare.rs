@@ -249,9 +249,9 @@ fn a_sweep_refuses_to_vary_the_particles_exposure() {
         vec![("particles.shutter".into(), vec!["0".into(), "0.05".into()])],
     );
     cfg.particles = voxlight::fluid::pour_sprites(&scene, 0.3).unwrap_or_else(|e| panic!("{e}"));
-    let e = compare(&scene, &cfg, gpu, |_| {})
-        .err()
-        .expect("a varied particles.shutter accepted");
+    let Err(e) = compare(&scene, &cfg, gpu, |_| {}) else {
+        panic!("a varied particles.shutter accepted");
+    };
     let msg = e.to_string();
     assert!(
         msg.contains("--vary") && msg.contains("particles.shutter"),

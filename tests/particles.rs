@@ -1,8 +1,8 @@
 //! FLIP water in the frame: water poured onto the diorama (`voxlight render --fluid
 //! SECONDS`) drawn by the standard frame's `particles` node. The node's own math is
 //! tested against the CPU in `lightvol/tests/particles.rs`; here, the frame with the
-//! water changes where the particles' disks (smeared along their velocity) project
-//! and nowhere else, bit for bit,
+//! water (casting no shadows) changes where the particles' disks (smeared along their
+//! velocity) project and nowhere else, bit for bit,
 //! and changes as the reference's particles (`reference::composite_particles`:
 //! exact lighting at each centre, full resolution, exact depth) change the
 //! reference.
@@ -47,7 +47,13 @@ fn poured_water_changes_the_frame_only_under_its_particles() {
     assert!(sprites.len() > 1000, "{} particles poured", sprites.len());
     let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
     let (dry, gpu) = hdr(gpu, &scene, None);
-    let (wet, _) = hdr(gpu, &scene, Some(sprites.clone()));
+    // without their shadows (which fall outside their disks; tested below)
+    let (wet, _) = hdr_with(
+        gpu,
+        &scene,
+        Some(sprites.clone()),
+        &[("particle_volume.opacity", "0")],
+    );
     assert!(wet.iter().all(|v| v.is_finite()), "non-finite pixels");
 
     // where each disk can reach on the screen: its centre projected, padded by its
@@ -119,7 +125,14 @@ fn poured_water_changes_the_frame_as_it_changes_the_reference() {
     let (dry, gpu) = hdr(gpu, &scene, None);
     let (wet, _) = hdr(gpu, &scene, Some(sprites.clone()));
     let st = Settings::new(W, H);
-    let base = reference::render(&scene, &st, None).unwrap_or_else(|e| panic!("{e}"));
+    // the reference with the particles' shadows (at the frame's default opacity)
+    let occluders = voxlight::fluid::reference_occluders(
+        &sprites,
+        voxlight::lightvol::ParticleVolumeParams::default().opacity,
+    )
+    .unwrap();
+    let base = reference::render_with_occluders(&scene, &st, Some(&occluders), None)
+        .unwrap_or_else(|e| panic!("{e}"));
     let particles: Vec<Particle> = voxlight::fluid::reference_particles(
         &sprites,
         voxlight::lightvol::ParticleParams::default().shutter,
@@ -128,9 +141,10 @@ fn poured_water_changes_the_frame_as_it_changes_the_reference() {
         particles.iter().any(|p| p.motion != [0.0; 3]),
         "the water moves"
     );
-    let truth =
-        composite_particles(&scene, &st, &base, &particles).unwrap_or_else(|e| panic!("{e}"));
-    let (ratio, mt, mf) = change_against_reference(&dry, &wet, &base, &truth, "poured water");
+    let truth = composite_particles(&scene, &st, &base, &particles, Some(&occluders))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let dry_truth = reference::render(&scene, &st, None).unwrap_or_else(|e| panic!("{e}"));
+    let (ratio, mt, mf) = change_against_reference(&dry, &wet, &dry_truth, &truth, "poured water");
     assert!(
         ratio <= 0.5,
         "the frame's change misses {ratio:.3} of the reference's"
@@ -177,6 +191,8 @@ fn change_against_reference(
 /// The frame and the reference (`reference_particles` over `shutter` seconds) with
 /// `sprites`, and the same frame with motion blur off: how far each frame's change
 /// misses the reference's ([`change_against_reference`]), the smeared one's means.
+/// The particles cast no shadows in either (`particle_volume.opacity=0`): this
+/// measures the smear alone.
 fn smeared_against_reference(
     sprites: Vec<voxlight::lightvol::Sprite>,
     shutter: &str,
@@ -191,19 +207,30 @@ fn smeared_against_reference(
         gpu,
         &scene,
         Some(sprites.clone()),
-        &[&[("particles.shutter", shutter)], set].concat(),
+        &[
+            &[
+                ("particles.shutter", shutter),
+                ("particle_volume.opacity", "0"),
+            ],
+            set,
+        ]
+        .concat(),
     );
     let (still, _) = hdr_with(
         gpu,
         &scene,
         Some(sprites.clone()),
-        &[&[("particles.shutter", "0")], set].concat(),
+        &[
+            &[("particles.shutter", "0"), ("particle_volume.opacity", "0")],
+            set,
+        ]
+        .concat(),
     );
     let st = Settings::new(W, H);
     let base = reference::render(&scene, &st, None).unwrap_or_else(|e| panic!("{e}"));
     let particles = voxlight::fluid::reference_particles(&sprites, shutter.parse().unwrap());
     let truth =
-        composite_particles(&scene, &st, &base, &particles).unwrap_or_else(|e| panic!("{e}"));
+        composite_particles(&scene, &st, &base, &particles, None).unwrap_or_else(|e| panic!("{e}"));
     let (blur, mt, mf) = change_against_reference(&dry, &smeared, &base, &truth, what);
     let (no_blur, _, _) = change_against_reference(
         &dry,
@@ -282,6 +309,52 @@ fn smeared_water_follows_the_references_time_average_less_closely() {
     );
     assert!(
         (mf - mt).abs() <= 0.25 * mt.abs(),
+        "mean change {mf} in the frame, {mt} in the reference"
+    );
+}
+
+/// Particle shadows against ground truth: the poured water casting shadows (at the
+/// default `particle_volume.opacity`, 0.5) against the same without, in the frame
+/// and in the reference (`Occluders`: exact extinction balls on every shadow ray, the
+/// particles' lighting included). The shadows darken both, and their change to the
+/// frame follows their change to the reference.
+#[test]
+fn the_waters_shadows_change_the_frame_as_they_change_the_reference() {
+    use voxlight::reference::{self, composite_particles, Settings};
+    let scene = Scene::builtin("diorama").unwrap();
+    let sprites = voxlight::fluid::pour_sprites(&scene, 0.5).unwrap_or_else(|e| panic!("{e}"));
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let (shadowed, gpu) = hdr(gpu, &scene, Some(sprites.clone()));
+    let (open, _) = hdr_with(
+        gpu,
+        &scene,
+        Some(sprites.clone()),
+        &[("particle_volume.opacity", "0")],
+    );
+    let st = Settings::new(W, H);
+    let shutter = voxlight::lightvol::ParticleParams::default().shutter;
+    let particles = voxlight::fluid::reference_particles(&sprites, shutter);
+    let occluders = voxlight::fluid::reference_occluders(
+        &sprites,
+        voxlight::lightvol::ParticleVolumeParams::default().opacity,
+    )
+    .unwrap();
+    let lit = reference::render(&scene, &st, None).unwrap_or_else(|e| panic!("{e}"));
+    let dark = reference::render_with_occluders(&scene, &st, Some(&occluders), None)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let truth_open =
+        composite_particles(&scene, &st, &lit, &particles, None).unwrap_or_else(|e| panic!("{e}"));
+    let truth = composite_particles(&scene, &st, &dark, &particles, Some(&occluders))
+        .unwrap_or_else(|e| panic!("{e}"));
+    let (ratio, mt, mf) =
+        change_against_reference(&open, &shadowed, &truth_open, &truth, "the water's shadows");
+    assert!(mt < 0.0 && mf < 0.0, "the shadows darken: {mt} {mf}");
+    assert!(
+        ratio <= 0.6,
+        "the frame's shadows miss {ratio:.3} of the reference's"
+    );
+    assert!(
+        (mf - mt).abs() <= 0.5 * mt.abs(),
         "mean change {mf} in the frame, {mt} in the reference"
     );
 }

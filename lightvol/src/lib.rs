@@ -42,6 +42,7 @@ mod fog;
 mod forward;
 mod fullscreen;
 mod mlaa;
+mod particle_volume;
 mod particles;
 mod splat;
 mod tonemap;
@@ -54,6 +55,10 @@ pub use forward::{
 pub use mlaa::{
     edge_area, mlaa_cpu, perceptual_luma, AaOff, Mlaa, MlaaNode, MlaaParams, AA_EDGES, AA_WEIGHTS,
     HDR_AA,
+};
+pub use particle_volume::{
+    particle_bounds, particle_density_cpu, particle_transmittance_cpu, ParticleVolumeNode,
+    ParticleVolumeParams, MAX_TAU, PARTICLE_BOUNDS, PARTICLE_DENSITY, PARTICLE_VOLUME_WGSL,
 };
 pub use particles::{
     blackbody, heat_layer, heat_range, particle_layers_cpu, particles_source, sort_front_to_back,

@@ -89,7 +89,7 @@ pub const MAX_SPEED: f32 = 1e4;
 /// The shader's `Sprite` (48 bytes).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
-struct SpriteGpu {
+pub(crate) struct SpriteGpu {
     position_radius: [f32; 4],
     albedo_alpha: [f32; 4],
     heat_velocity: [f32; 4],

@@ -19,11 +19,70 @@ pub const SH0: TextureSlot = Slot::new("sh0");
 /// fp16 3D (talk: "'SH1' light direction").
 pub const SH1: TextureSlot = Slot::new("sh1");
 
-/// The splat shader as the node compiles it: the shared voxel helpers, the splat body
-/// and `visibility`'s `fn visibility`.
-pub fn splat_source(visibility: &dyn Visibility) -> String {
-    voxlight_voxel::with_common(&format!("{}\n{}", crate::SPLAT_WGSL, visibility.wgsl()))
+/// The splat shader as the node compiles it: the shared voxel helpers, the splat body,
+/// `visibility`'s `fn visibility`, and the particle shadows' march (or, without them, a
+/// transmittance of 1).
+pub fn splat_source(visibility: &dyn Visibility, particle_shadows: bool) -> String {
+    let particles = if particle_shadows {
+        PARTICLE_MARCH_WGSL
+    } else {
+        "fn particle_transmittance(pos: vec3<f32>, to_light: vec3<f32>) -> f32 {\n    return 1.0;\n}\n"
+    };
+    voxlight_voxel::with_common(&format!(
+        "{}\n{}\n{particles}",
+        crate::SPLAT_WGSL,
+        visibility.wgsl()
+    ))
 }
+
+/// The particle shadows' march ([`SplatNode::with_particle_shadows`]); the CPU form is
+/// [`crate::particle_transmittance_cpu`].
+const PARTICLE_MARCH_WGSL: &str = "
+@group(0) @binding(7) var particle_tex: texture_3d<f32>;
+@group(0) @binding(8) var particle_sampler: sampler;
+// [0].xyz, [1].xyz: the particles' world box; [0].w: steps (0: no particles)
+@group(0) @binding(9) var<uniform> particle_bounds: array<vec4<f32>, 2>;
+
+// exp(-tau) along pos -> pos + to_light (texture space), through the particles' box
+// (padded by 2.5 voxel sides of the particle volume) in equal steps, each sampled at
+// its middle
+fn particle_transmittance(pos: vec3<f32>, to_light: vec3<f32>) -> f32 {
+    let steps = u32(particle_bounds[0].w);
+    if (steps == 0u) {
+        return 1.0;
+    }
+    let pad = 2.5 * volume.extent.xyz / vec3<f32>(textureDimensions(particle_tex));
+    let lo = (particle_bounds[0].xyz - pad - volume.origin.xyz) / volume.extent.xyz;
+    let hi = (particle_bounds[1].xyz + pad - volume.origin.xyz) / volume.extent.xyz;
+    var t0 = 0.0;
+    var t1 = 1.0;
+    for (var a = 0; a < 3; a++) {
+        if (abs(to_light[a]) < 1e-12) {
+            if (pos[a] < lo[a] || pos[a] > hi[a]) {
+                return 1.0;
+            }
+        } else {
+            let ta = (lo[a] - pos[a]) / to_light[a];
+            let tb = (hi[a] - pos[a]) / to_light[a];
+            t0 = max(t0, min(ta, tb));
+            t1 = min(t1, max(ta, tb));
+        }
+    }
+    if (t1 <= t0) {
+        return 1.0;
+    }
+    let len = length(to_light * (t1 - t0) * volume.extent.xyz);
+    var tau = 0.0;
+    for (var k = 0u; k < steps; k++) {
+        let t = t0 + (t1 - t0) * (f32(k) + 0.5) / f32(steps);
+        let p = pos + to_light * t;
+        if (in_volume(p)) {
+            tau += textureSampleLevel(particle_tex, particle_sampler, p, 0.0).r;
+        }
+    }
+    return exp(-tau * len / f32(steps));
+}
+";
 
 /// How much of a light reaches a voxel: the pluggable part of the splat.
 ///
@@ -173,12 +232,14 @@ struct Prepared {
     vis_uniform: wgpu::Buffer,
 }
 
-/// Writes [`SH0`] and [`SH1`] from every light, each attenuated by its [`Visibility`].
+/// Writes [`SH0`] and [`SH1`] from every light, each attenuated by its [`Visibility`]
+/// (and, [`SplatNode::with_particle_shadows`], by the particles between).
 pub struct SplatNode {
     label: String,
     technique: String,
     params: SplatParams,
     visibility: Box<dyn Visibility>,
+    particle_shadows: bool,
     prepared: Option<Prepared>,
 }
 
@@ -191,8 +252,19 @@ impl SplatNode {
             technique,
             params: SplatParams::default(),
             visibility: Box::new(visibility),
+            particle_shadows: false,
             prepared: None,
         }
+    }
+
+    /// Also shadows the lights by the particles: each light's visibility (not a
+    /// glow's) times the transmittance of a march toward it through
+    /// [`crate::PARTICLE_DENSITY`], across the particles' box
+    /// ([`crate::PARTICLE_BOUNDS`]); both written by [`crate::ParticleVolumeNode`],
+    /// which the graph must then hold.
+    pub fn with_particle_shadows(mut self) -> Self {
+        self.particle_shadows = true;
+        self
     }
 
     /// The unshadowed splat, labelled `shadow` so it can stand in for the gather.
@@ -218,28 +290,44 @@ impl Node for SplatNode {
             // the coverage pyramid: R32F, or RGBA16F where R32F cannot be filtered
             d.read_texture(slot, T::TEXTURE_BINDING, self.visibility.needs());
         }
+        if self.particle_shadows {
+            d.read_texture(
+                crate::PARTICLE_DENSITY,
+                T::TEXTURE_BINDING,
+                TextureNeeds::dimension(wgpu::TextureDimension::D3),
+            )
+            .read(crate::PARTICLE_BOUNDS, B::UNIFORM);
+        }
         let desc = volume_desc(self.params.resolution_scale);
         d.write(SH0, desc.clone()).write(SH1, desc);
     }
     fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
         let device = ctx.device;
-        let src = splat_source(self.visibility.as_ref());
+        let src = splat_source(self.visibility.as_ref(), self.particle_shadows);
         let module = create_shader(device, &self.label, "splat.wgsl", &src)?;
         use voxlight_graph::layout;
         use wgpu::{ShaderStages as S, TextureViewDimension as D};
         let f16 = wgpu::TextureFormat::Rgba16Float;
         // explicit layouts: a visibility term may leave `vis_params` unused
+        let mut entries = vec![
+            layout::uniform(0, S::COMPUTE),
+            layout::uniform(1, S::COMPUTE),
+            layout::storage_read(2, S::COMPUTE),
+            layout::storage_texture(3, S::COMPUTE, f16, D::D3),
+            layout::storage_texture(4, S::COMPUTE, f16, D::D3),
+            layout::uniform(5, S::COMPUTE),
+            layout::storage_read(6, S::COMPUTE),
+        ];
+        if self.particle_shadows {
+            entries.extend([
+                layout::texture(7, S::COMPUTE, D::D3),
+                layout::sampler(8, S::COMPUTE),
+                layout::uniform(9, S::COMPUTE),
+            ]);
+        }
         let l0 = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("splat"),
-            entries: &[
-                layout::uniform(0, S::COMPUTE),
-                layout::uniform(1, S::COMPUTE),
-                layout::storage_read(2, S::COMPUTE),
-                layout::storage_texture(3, S::COMPUTE, f16, D::D3),
-                layout::storage_texture(4, S::COMPUTE, f16, D::D3),
-                layout::uniform(5, S::COMPUTE),
-                layout::storage_read(6, S::COMPUTE),
-            ],
+            entries: &entries,
         });
         let s = ctx.res.texture(SH0)?.size();
         let vis_group = self
@@ -262,18 +350,27 @@ impl Node for SplatNode {
         });
         let sh0_view = ctx.res.view(SH0)?;
         let sh1_view = ctx.res.view(SH1)?;
+        let sampler = layout::trilinear_sampler(device, "particle density trilinear");
+        let mut resources = vec![
+            ctx.res.buffer(PLACEMENT)?.as_entire_binding(),
+            ctx.res.buffer(FRAME)?.as_entire_binding(),
+            ctx.res.buffer(LIGHTS)?.as_entire_binding(),
+            wgpu::BindingResource::TextureView(sh0_view),
+            wgpu::BindingResource::TextureView(sh1_view),
+            vis_uniform.as_entire_binding(),
+            ctx.res.buffer(FALLOFF)?.as_entire_binding(),
+        ];
+        if self.particle_shadows {
+            resources.extend([
+                wgpu::BindingResource::TextureView(ctx.res.view(crate::PARTICLE_DENSITY)?),
+                wgpu::BindingResource::Sampler(&sampler),
+                ctx.res.buffer(crate::PARTICLE_BOUNDS)?.as_entire_binding(),
+            ]);
+        }
         let g0 = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("splat"),
             layout: &l0,
-            entries: &voxlight_graph::layout::entries([
-                ctx.res.buffer(PLACEMENT)?.as_entire_binding(),
-                ctx.res.buffer(FRAME)?.as_entire_binding(),
-                ctx.res.buffer(LIGHTS)?.as_entire_binding(),
-                wgpu::BindingResource::TextureView(sh0_view),
-                wgpu::BindingResource::TextureView(sh1_view),
-                vis_uniform.as_entire_binding(),
-                ctx.res.buffer(FALLOFF)?.as_entire_binding(),
-            ]),
+            entries: &voxlight_graph::layout::entries(resources),
         });
         let mut groups = vec![g0];
         groups.extend(vis_group.map(|(_, g)| g));

@@ -1,16 +1,22 @@
 //! Every WGSL file of this crate, assembled as at runtime, validated by naga on the CPU.
 
 use voxlight_lightvol::{
-    forward_source, particles_source, splat_source, Unshadowed, FOG_WGSL, MLAA_WGSL, TONEMAP_WGSL,
+    forward_source, particles_source, splat_source, Unshadowed, FOG_WGSL, MLAA_WGSL,
+    PARTICLE_VOLUME_WGSL, TONEMAP_WGSL,
 };
 use voxlight_voxel::with_common;
 
 #[test]
 fn lightvol_shaders_validate() {
     // the splat through the function the node itself compiles
-    let splat = splat_source(&Unshadowed);
+    let splat = splat_source(&Unshadowed, false);
     for (name, src) in [
         ("splat.wgsl", splat),
+        (
+            "splat.wgsl with particle shadows",
+            splat_source(&Unshadowed, true),
+        ),
+        ("particle_volume.wgsl", with_common(PARTICLE_VOLUME_WGSL)),
         ("forward.wgsl + ao.wgsl", forward_source(true, false)),
         ("forward.wgsl + ao_off.wgsl", forward_source(false, false)),
         (

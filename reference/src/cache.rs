@@ -40,7 +40,7 @@ const SOURCE_HASH: u64 = {
     h
 };
 
-const fn fnv1a(bytes: &[u8], basis: u64) -> u64 {
+pub(crate) const fn fnv1a(bytes: &[u8], basis: u64) -> u64 {
     let mut h = basis;
     let mut i = 0;
     while i < bytes.len() {
@@ -174,8 +174,25 @@ pub fn render_cached_with_progress(
     cache_dir: &Path,
     progress: Option<&dyn Fn(f32)>,
 ) -> Result<Image, RefError> {
+    render_cached_with_occluders(scene, settings, None, cache_dir, progress)
+}
+
+/// [`render_cached_with_progress`] of [`crate::render_with_occluders`]: the cache key
+/// also holds a hash of the particles' shadows (none for `None` or no particles, so
+/// such a render shares [`render_cached`]'s file).
+pub fn render_cached_with_occluders(
+    scene: &Scene,
+    settings: &Settings,
+    occluders: Option<&crate::Occluders>,
+    cache_dir: &Path,
+    progress: Option<&dyn Fn(f32)>,
+) -> Result<Image, RefError> {
     settings.validate()?;
-    let key = cache_key(scene, settings)?;
+    let occluders = occluders.filter(|o| !o.is_empty());
+    let mut key = cache_key(scene, settings)?;
+    if let Some(o) = occluders {
+        key.push_str(&format!("\nparticle shadows: {:016x}", o.hash()));
+    }
     let path = cache_dir.join(key_file(&key));
     if path.exists() {
         if let Ok((stored, image)) = read_file(&path) {
@@ -184,7 +201,7 @@ pub fn render_cached_with_progress(
             }
         }
     }
-    let image = render(scene, settings, progress)?;
+    let image = crate::render_with_occluders(scene, settings, occluders, progress)?;
     // a render that cannot be stored is still returned: the cache only saves time
     if let Err(e) = store(cache_dir, &path, &key, &image) {
         let _ = writeln!(

@@ -101,20 +101,23 @@ mod bvh;
 mod cache;
 mod error;
 pub mod metrics;
+mod occluders;
 mod output;
 mod render;
 mod sampling;
 mod settings;
 
 pub use cache::{
-    cache_key, cache_path, read_image, render_cached, render_cached_with_progress, write_image,
+    cache_key, cache_path, read_image, render_cached, render_cached_with_occluders,
+    render_cached_with_progress, write_image,
 };
 pub use error::RefError;
+pub use occluders::{Occluders, MAX_TAU};
 pub use output::{
     encode_rgba8_png, filmic, srgb_encode, tonemap, write_exr, write_file, write_png, write_rgb8,
 };
 pub use render::{
-    camera_ray, composite_particles, render, render_sky_visibility, Image, Particle, Report,
-    MAX_MOTION_SAMPLES, SPECULAR_POWER,
+    camera_ray, composite_particles, render, render_sky_visibility, render_with_occluders, Image,
+    Particle, Report, MAX_MOTION_SAMPLES, SPECULAR_POWER,
 };
 pub use settings::{Settings, Terms};

@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use voxlight_scene::{Camera, Material, Scene};
 
 use crate::bvh::Bvh;
+use crate::occluders::Occluders;
 use crate::sampling::{cosine_hemisphere, pixel_seed, Rng};
 use crate::{RefError, Settings};
 
@@ -133,6 +134,8 @@ struct Ctx<'a> {
     sky: Vec3,
     /// The emissive objects' glow lights ([`Scene::glows`]).
     glows: Vec<voxlight_scene::Glow>,
+    /// The particles' shadows, if any.
+    occluders: Option<&'a Occluders>,
 }
 
 /// A particle for [`composite_particles`]: a disk facing the eye.
@@ -169,6 +172,35 @@ impl Particle {
     }
 }
 
+/// Checks `particles`' fields: the first out of range is named (`particles[i].field`).
+pub(crate) fn validate_particles(particles: &[Particle]) -> Result<(), RefError> {
+    for (i, p) in particles.iter().enumerate() {
+        let bad = |field: &'static str, reason: &str| {
+            Err(RefError::InvalidParticle {
+                index: i,
+                field,
+                reason: reason.to_string(),
+            })
+        };
+        if !p.position.iter().all(|v| v.is_finite()) {
+            return bad("position", "must be finite");
+        }
+        if !(p.radius.is_finite() && p.radius > 0.0) {
+            return bad("radius", "must be finite and above 0");
+        }
+        if !p.albedo.iter().all(|v| v.is_finite() && *v >= 0.0) {
+            return bad("albedo", "must be finite and at least 0");
+        }
+        if !(0.0..=1.0).contains(&p.alpha) {
+            return bad("alpha", "must be in [0, 1]");
+        }
+        if !p.motion.iter().all(|v| v.is_finite()) {
+            return bad("motion", "must be finite");
+        }
+    }
+    Ok(())
+}
+
 /// A pixel's result.
 struct PixelOut {
     mean: [f32; 3],
@@ -198,7 +230,11 @@ fn offset_eps(p: Vec3) -> f32 {
 }
 
 impl<'a> Ctx<'a> {
-    fn new(scene: &'a Scene, settings: &'a Settings) -> Result<Self, RefError> {
+    fn new(
+        scene: &'a Scene,
+        settings: &'a Settings,
+        occluders: Option<&'a Occluders>,
+    ) -> Result<Self, RefError> {
         let mesh = scene.mesh()?;
         let sky = if settings.terms.sky {
             Vec3::from(scene.sky.colour) * scene.sky.intensity
@@ -219,16 +255,34 @@ impl<'a> Ctx<'a> {
             fog: settings.terms.fog && scene.fog_density > 0.0,
             sky,
             glows: scene.glows(),
+            occluders: occluders.filter(|o| !o.is_empty()),
         })
     }
 
+    /// The transmittance from `from` to a point light at `to`: the surfaces', and the
+    /// particles' when they cast shadows.
     fn visibility(&self, from: Vec3, to: Vec3) -> f32 {
         let d = to - from;
         let len = d.length();
         if len <= 0.0 {
             return 1.0;
         }
-        self.bvh.transmittance(from, d / len, 0.0, len, &self.alpha)
+        let v = self.bvh.transmittance(from, d / len, 0.0, len, &self.alpha);
+        match self.occluders {
+            Some(o) if v > 0.0 => v * o.transmittance(from, d / len, 0.0, len),
+            _ => v,
+        }
+    }
+
+    /// The transmittance from `o` toward the sun along `l` (unit).
+    fn sun_visibility(&self, o: Vec3, l: Vec3) -> f32 {
+        let v = self
+            .bvh
+            .transmittance(o, l, 0.0, f32::INFINITY, &self.alpha);
+        match self.occluders {
+            Some(occ) if v > 0.0 => v * occ.transmittance(o, l, 0.0, f32::INFINITY),
+            _ => v,
+        }
     }
 
     /// The nearest surface on `o + t d` with `t > tmin` that `accept(object,
@@ -274,10 +328,7 @@ impl<'a> Ctx<'a> {
                 }
                 let vis = match target {
                     Some(Some(t)) => self.visibility(s.origin, t),
-                    Some(None) => {
-                        self.bvh
-                            .transmittance(s.origin, l, 0.0, f32::INFINITY, &self.alpha)
-                    }
+                    Some(None) => self.sun_visibility(s.origin, l),
                     None => 1.0,
                 };
                 if vis <= 0.0 {
@@ -611,6 +662,7 @@ pub fn render_sky_visibility(
 fn supersampled(
     scene: &Scene,
     settings: &Settings,
+    occluders: Option<&Occluders>,
     progress: Option<&dyn Fn(f32)>,
 ) -> Result<Image, RefError> {
     let s = settings.supersample;
@@ -622,7 +674,7 @@ fn supersampled(
         target_rel_error: (settings.target_rel_error * s as f32).min(1.0),
         ..settings.clone()
     };
-    let img = render(scene, &fine, progress)?;
+    let img = render_with_occluders(scene, &fine, occluders, progress)?;
     let (w, h) = (settings.width, settings.height);
     let n = (s * s) as f32;
     let mut pixels = vec![[0.0f32; 3]; (w * h) as usize];
@@ -659,12 +711,25 @@ pub fn render(
     settings: &Settings,
     progress: Option<&dyn Fn(f32)>,
 ) -> Result<Image, RefError> {
+    render_with_occluders(scene, settings, None, progress)
+}
+
+/// [`render`] with particles casting shadows ([`Occluders`]): every shadow ray (to
+/// point lights and the sun, from surfaces and through the fog) is also attenuated by
+/// the particles it crosses. The particles themselves are not drawn: lay them over
+/// the result with [`composite_particles`].
+pub fn render_with_occluders(
+    scene: &Scene,
+    settings: &Settings,
+    occluders: Option<&Occluders>,
+    progress: Option<&dyn Fn(f32)>,
+) -> Result<Image, RefError> {
     settings.validate()?;
     scene.validate_values()?;
     if settings.supersample > 1 {
-        return supersampled(scene, settings, progress);
+        return supersampled(scene, settings, occluders, progress);
     }
-    let ctx = Ctx::new(scene, settings)?;
+    let ctx = Ctx::new(scene, settings, occluders)?;
     let (w, h) = (settings.width, settings.height);
     let rows_per_chunk = (h / 32).max(1);
     let mut outs: Vec<PixelOut> = Vec::with_capacity((w * h) as usize);
@@ -723,9 +788,7 @@ impl Ctx<'_> {
         }
         if let Some(sun) = &self.scene.sun {
             let l = -sun.direction_normalized();
-            let v = self
-                .bvh
-                .transmittance(p, l, 0.0, f32::INFINITY, &self.alpha);
+            let v = self.sun_visibility(p, l);
             out += Vec3::from(sun.colour) * sun.intensity * v;
         }
         for g in &self.glows {
@@ -850,6 +913,7 @@ pub fn composite_particles(
     settings: &Settings,
     image: &Image,
     particles: &[Particle],
+    occluders: Option<&Occluders>,
 ) -> Result<Image, RefError> {
     settings.validate()?;
     scene.validate_values()?;
@@ -859,31 +923,8 @@ pub fn composite_particles(
             image.width, image.height, settings.width, settings.height
         )));
     }
-    for (i, p) in particles.iter().enumerate() {
-        let bad = |field: &'static str, reason: &str| {
-            Err(RefError::InvalidParticle {
-                index: i,
-                field,
-                reason: reason.to_string(),
-            })
-        };
-        if !p.position.iter().all(|v| v.is_finite()) {
-            return bad("position", "must be finite");
-        }
-        if !(p.radius.is_finite() && p.radius > 0.0) {
-            return bad("radius", "must be finite and above 0");
-        }
-        if !p.albedo.iter().all(|v| v.is_finite() && *v >= 0.0) {
-            return bad("albedo", "must be finite and at least 0");
-        }
-        if !(0.0..=1.0).contains(&p.alpha) {
-            return bad("alpha", "must be in [0, 1]");
-        }
-        if !p.motion.iter().all(|v| v.is_finite()) {
-            return bad("motion", "must be finite");
-        }
-    }
-    let ctx = Ctx::new(scene, settings)?;
+    validate_particles(particles)?;
+    let ctx = Ctx::new(scene, settings, occluders)?;
     let eye = Vec3::from(scene.camera.position);
     // front to back from the eye, lit at their centres
     let mut order: Vec<usize> = (0..particles.len()).collect();

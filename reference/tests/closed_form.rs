@@ -925,7 +925,7 @@ fn particles_over_a_plane() {
     let lit = particle([-1.5, 1.0, 1.0], 0.6);
     let shaded = particle([2.0, 4.2, 0.0], 1.0);
     let buried = particle([1.5, -0.8, -1.5], 1.0);
-    let out = composite_particles(&sc, &st, &base, &[lit, shaded, buried]).unwrap();
+    let out = composite_particles(&sc, &st, &base, &[lit, shaded, buried], None).unwrap();
     let centre_pixel = |p: [f32; 3]| {
         // the camera looks down -y with up -z: x to the right, z down the image
         let (o, _) = (Vec3::from(sc.camera.position), ());
@@ -974,6 +974,7 @@ fn particles_over_a_plane() {
                 ..lit
             },
         ],
+        None,
     )
     .unwrap_err();
     assert!(e.to_string().starts_with("particles[1].radius: "), "{e}");
@@ -985,6 +986,7 @@ fn particles_over_a_plane() {
             motion: [0.0, f32::NAN, 0.0],
             ..lit
         }],
+        None,
     )
     .unwrap_err();
     assert!(e.to_string().starts_with("particles[0].motion: "), "{e}");
@@ -1018,7 +1020,7 @@ fn a_moving_particle_is_averaged_over_its_sweep() {
         alpha: 0.6,
         motion: [2.0, 0.0, 0.0],
     };
-    let out = composite_particles(&sc, &st, &base, &[p]).unwrap();
+    let out = composite_particles(&sc, &st, &base, &[p], None).unwrap();
     let still = composite_particles(
         &sc,
         &st,
@@ -1027,6 +1029,7 @@ fn a_moving_particle_is_averaged_over_its_sweep() {
             motion: [0.0; 3],
             ..p
         }],
+        None,
     )
     .unwrap();
     // the pixel whose ray passes through world x at the particle's depth (7 below

@@ -1,7 +1,9 @@
 // Splat: every light (points, the sun, and the glows of emissive objects) into SH0
 // (rgb intensity x falloff x visibility; glows are not shadowed) and SH1
 // (monochrome direction), one thread per light-volume voxel. The visibility term
-// `fn visibility(pos_uvw, to_light_uvw, light_index) -> f32` is appended by the technique.
+// `fn visibility(pos_uvw, to_light_uvw, light_index) -> f32` is appended by the technique,
+// and `fn particle_transmittance(pos_uvw, to_light_uvw) -> f32`, the particles' shadow
+// (1 without particle shadows).
 
 @group(0) @binding(0) var<uniform> volume: Volume;
 @group(0) @binding(1) var<uniform> frame: Frame;
@@ -98,7 +100,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         // glows are local and not shadowed
         var vis = 1.0;
         if (!glow) {
-            vis = visibility(uvw, to_light_uvw, i);
+            vis = visibility(uvw, to_light_uvw, i) * particle_transmittance(uvw, to_light_uvw);
         }
         let a = falloff * vis;
         let radiance = light.radiance_kind.rgb;
