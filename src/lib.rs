@@ -421,6 +421,9 @@ pub fn size_keys(slot: &str) -> Option<&'static str> {
         "coverage_mrt" | "coverage" | "pyramid" => "voxelize.width, voxelize.height",
         "sh0" | "sh1" => "shadow.resolution_scale (of voxelize.width, voxelize.height)",
         "skylight" => "sky.resolution_scale (of voxelize.width, voxelize.height)",
+        "particle_density" => {
+            "particle_volume.resolution_scale (of voxelize.width, voxelize.height)"
+        }
         "scatter" | "scatter_blur" => "fog.height",
         "particle_layer" | "particle_heat" => "particles.resolution_scale (of --width, --height)",
         "hdr"

@@ -367,6 +367,7 @@ fn bench_writes_json_with_per_node_times() {
         [
             "scene",
             "voxelize",
+            "particle_volume",
             "pyramid",
             "shadow",
             "forward",
@@ -848,7 +849,8 @@ fn ao_keeps_the_pyramid_when_the_shadow_node_no_longer_reads_it() {
         "forward.ao_strength=2",
     ]);
     assert!(ok, "{err}");
-    assert!(out.contains("culled: sky\n"), "{out}");
+    // the unshadowed splat reads no particle shadows either
+    assert!(out.contains("culled: particle_volume, sky\n"), "{out}");
     assert!(out.contains("pyramid "), "{out}");
 }
 

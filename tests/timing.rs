@@ -30,6 +30,7 @@ fn every_node_is_timed_within_the_frames_wall_clock() {
             [
                 "scene",
                 "voxelize",
+                "particle_volume",
                 "pyramid",
                 "shadow",
                 "forward",
