@@ -144,15 +144,8 @@ fn poured_water_changes_the_frame_as_it_changes_the_reference() {
     let truth = composite_particles(&scene, &st, &base, &particles, Some(&occluders))
         .unwrap_or_else(|e| panic!("{e}"));
     let dry_truth = reference::render(&scene, &st, None).unwrap_or_else(|e| panic!("{e}"));
-    let (ratio, mt, mf) = change_against_reference(&dry, &wet, &dry_truth, &truth, "poured water");
-    assert!(
-        ratio <= 0.5,
-        "the frame's change misses {ratio:.3} of the reference's"
-    );
-    assert!(
-        (mf - mt).abs() <= 0.25 * mt.abs(),
-        "mean change {mf} in the frame, {mt} in the reference"
-    );
+    let change = change_against_reference(&dry, &wet, &dry_truth, &truth, "poured water");
+    assert_follows("poured water", change, 0.5, 0.25);
 }
 
 /// How far the particles' change to the frame (`dry` to `wet`, RGBA) misses their
@@ -242,6 +235,20 @@ fn smeared_against_reference(
     (blur, no_blur, mt, mf)
 }
 
+/// Asserts that a frame's change follows the reference's: the ratio of
+/// [`change_against_reference`] at most `max_ratio`, the mean changes within
+/// `mean_tol` of the reference's.
+fn assert_follows(what: &str, (ratio, mt, mf): (f64, f64, f64), max_ratio: f64, mean_tol: f64) {
+    assert!(
+        ratio <= max_ratio,
+        "{what}: the frame's change misses {ratio:.3} of the reference's"
+    );
+    assert!(
+        (mf - mt).abs() <= mean_tol * mt.abs(),
+        "{what}: mean change {mf} in the frame, {mt} in the reference"
+    );
+}
+
 /// Motion blur against ground truth (the reference: the mean of the images at
 /// instants along each sweep), where the smears do not overlap: a spray of sprites in
 /// front of the diorama, each smeared 1.2 units over a 0.1 s exposure (2.4 radii), in
@@ -275,17 +282,10 @@ fn a_smeared_spray_follows_the_references_time_average() {
         &[("particles.resolution_scale", "1")],
         "smeared spray",
     );
-    assert!(
-        blur <= 0.15,
-        "the smeared frame's change misses {blur:.3} of the reference's"
-    );
+    assert_follows("smeared spray", (blur, mt, mf), 0.15, 0.05);
     assert!(
         blur < 0.25 * no_blur,
         "motion blur brought the frame no nearer the reference: {blur:.3} against {no_blur:.3}"
-    );
-    assert!(
-        (mf - mt).abs() <= 0.05 * mt.abs(),
-        "mean change {mf} in the frame, {mt} in the reference"
     );
 }
 
@@ -303,14 +303,7 @@ fn smeared_water_follows_the_references_time_average_less_closely() {
     let sprites = voxlight::fluid::pour_sprites(&scene, 0.5).unwrap_or_else(|e| panic!("{e}"));
     let (blur, no_blur, mt, mf) = smeared_against_reference(sprites, "0.1", &[], "smeared water");
     println!("smeared water: ratio {blur:.3} smeared, {no_blur:.3} still");
-    assert!(
-        blur <= 0.5,
-        "the smeared frame's change misses {blur:.3} of the reference's"
-    );
-    assert!(
-        (mf - mt).abs() <= 0.25 * mt.abs(),
-        "mean change {mf} in the frame, {mt} in the reference"
-    );
+    assert_follows("smeared water", (blur, mt, mf), 0.5, 0.25);
 }
 
 /// Particle shadows against ground truth: the poured water casting shadows (at the
@@ -346,17 +339,13 @@ fn the_waters_shadows_change_the_frame_as_they_change_the_reference() {
         composite_particles(&scene, &st, &lit, &particles, None).unwrap_or_else(|e| panic!("{e}"));
     let truth = composite_particles(&scene, &st, &dark, &particles, Some(&occluders))
         .unwrap_or_else(|e| panic!("{e}"));
-    let (ratio, mt, mf) =
+    let change =
         change_against_reference(&open, &shadowed, &truth_open, &truth, "the water's shadows");
-    assert!(mt < 0.0 && mf < 0.0, "the shadows darken: {mt} {mf}");
     assert!(
-        ratio <= 0.6,
-        "the frame's shadows miss {ratio:.3} of the reference's"
+        change.1 < 0.0 && change.2 < 0.0,
+        "the shadows darken: {change:?}"
     );
-    assert!(
-        (mf - mt).abs() <= 0.5 * mt.abs(),
-        "mean change {mf} in the frame, {mt} in the reference"
-    );
+    assert_follows("the water's shadows", change, 0.6, 0.5);
 }
 
 /// A fire on `diorama` (`render --fire`): the gas sim's particles carry heat while hot,

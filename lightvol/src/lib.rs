@@ -62,8 +62,9 @@ pub use particle_volume::{
 };
 pub use particles::{
     blackbody, heat_layer, heat_range, particle_layers_cpu, particles_source, sort_front_to_back,
-    sprite_coverage, ParticleParams, ParticlesNode, Sprite, SpriteError, BLACKBODY_WAVELENGTHS,
-    HDR_PARTICLES, MAX_HEAT, MAX_SPEED, MAX_SPRITES, PARTICLES_WGSL, PARTICLE_HEAT, PARTICLE_LAYER,
+    sprite_coverage, validate_sprites, ParticleParams, ParticlesNode, Sprite, SpriteError,
+    BLACKBODY_WAVELENGTHS, HDR_PARTICLES, MAX_HEAT, MAX_SPEED, MAX_SPRITES, PARTICLES_WGSL,
+    PARTICLE_HEAT, PARTICLE_LAYER,
 };
 pub use splat::{
     slot_group, splat_cpu, splat_source, volume_desc, voxel_centre, SplatNode, SplatParams,

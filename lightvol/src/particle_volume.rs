@@ -27,7 +27,7 @@ use voxlight_graph::{
 };
 use voxlight_voxel::slots::PLACEMENT;
 
-use crate::particles::{Sprite, SpriteError, SpriteGpu, MAX_SPRITES};
+use crate::particles::{validate_sprites, Sprite, SpriteError, SpriteGpu};
 
 /// The particles' extinction per world unit (3D RGBA16F, red; over the light volume's
 /// box at `particle_volume.resolution_scale` of the coverage; 1 x 1 x 1 and 0 with no
@@ -241,18 +241,9 @@ impl ParticleVolumeNode {
     }
 
     /// Casts the shadows of `sprites`. Errors name the first sprite out of range, or
-    /// the count past [`MAX_SPRITES`].
+    /// the count past [`crate::MAX_SPRITES`].
     pub fn with_sprites(mut self, sprites: Vec<Sprite>) -> Result<Self, SpriteError> {
-        if sprites.len() > MAX_SPRITES {
-            return Err(SpriteError {
-                index: MAX_SPRITES,
-                field: "len",
-                reason: format!("{} sprites, at most {MAX_SPRITES}", sprites.len()),
-            });
-        }
-        for (i, s) in sprites.iter().enumerate() {
-            s.validate(i)?;
-        }
+        validate_sprites(&sprites)?;
         self.sprites = sprites;
         Ok(self)
     }

@@ -150,6 +150,22 @@ impl Sprite {
     }
 }
 
+/// Checks every sprite ([`Sprite::validate`]) and their count: the first out of range
+/// is named, or the count past [`MAX_SPRITES`] (as `sprites[MAX_SPRITES].len`).
+pub fn validate_sprites(sprites: &[Sprite]) -> Result<(), SpriteError> {
+    if sprites.len() > MAX_SPRITES {
+        return Err(SpriteError {
+            index: MAX_SPRITES,
+            field: "len",
+            reason: format!("{} sprites, at most {MAX_SPRITES}", sprites.len()),
+        });
+    }
+    for (i, s) in sprites.iter().enumerate() {
+        s.validate(i)?;
+    }
+    Ok(())
+}
+
 /// Most sprites one node draws (32 MiB of sprites, within every device's storage
 /// buffer binding limit of 128 MiB).
 pub const MAX_SPRITES: usize = 1 << 20;
@@ -520,16 +536,7 @@ impl ParticlesNode {
     /// Draws `sprites`, sorted here front to back from the camera. Errors name the
     /// first sprite out of range, or the count past [`MAX_SPRITES`].
     pub fn with_sprites(mut self, mut sprites: Vec<Sprite>) -> Result<Self, SpriteError> {
-        if sprites.len() > MAX_SPRITES {
-            return Err(SpriteError {
-                index: MAX_SPRITES,
-                field: "len",
-                reason: format!("{} sprites, at most {MAX_SPRITES}", sprites.len()),
-            });
-        }
-        for (i, s) in sprites.iter().enumerate() {
-            s.validate(i)?;
-        }
+        validate_sprites(&sprites)?;
         sort_front_to_back(&mut sprites, self.eye);
         self.sprites = sprites;
         Ok(self)
