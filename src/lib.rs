@@ -153,7 +153,9 @@ pub fn standard_graph(scene: &Scene, width: u32, height: u32) -> Result<Graph, E
     g.add(lightvol::ParticlesNode::reading(scene, lightvol::FOGGED))?;
     // anti-aliasing, off by default (a copy); `--set aa.technique=mlaa` swaps MLAA in
     g.add(lightvol::AaOff::reading(lightvol::HDR_PARTICLES))?;
-    g.add(lightvol::TonemapNode::reading(lightvol::HDR_AA))?;
+    // depth of field through the scene camera's lens: a copy for a pinhole camera
+    g.add(lightvol::DofNode::reading(scene, lightvol::HDR_AA))?;
+    g.add(lightvol::TonemapNode::reading(lightvol::HDR_DOF))?;
     Ok(g)
 }
 
@@ -369,8 +371,9 @@ impl Renderer {
         self.gpu
     }
 
-    /// Reads the linear HDR image (RGBA f32 per pixel): [`lightvol::HDR_AA`] where a
-    /// running node writes it (the `aa` node of the standard frame), else
+    /// Reads the linear HDR image (RGBA f32 per pixel): [`lightvol::HDR_DOF`] where a
+    /// running node writes it (the `dof` node of the standard frame), else
+    /// [`lightvol::HDR_AA`] (the `aa` node), else
     /// [`lightvol::HDR_PARTICLES`] (the particles node), else
     /// [`lightvol::FOGGED`] (the fog node, whatever its label), else the forward pass's
     /// [`lightvol::HDR`]. Either must be
@@ -386,7 +389,9 @@ impl Renderer {
                     .map(|w| (i, &w.desc))
             })
         };
-        let slot = if written(lightvol::HDR_AA.name()).is_some() {
+        let slot = if written(lightvol::HDR_DOF.name()).is_some() {
+            lightvol::HDR_DOF
+        } else if written(lightvol::HDR_AA.name()).is_some() {
             lightvol::HDR_AA
         } else if written(lightvol::HDR_PARTICLES.name()).is_some() {
             lightvol::HDR_PARTICLES
@@ -433,6 +438,7 @@ pub fn size_keys(slot: &str) -> Option<&'static str> {
         | "hdr_fog"
         | "hdr_particles"
         | "hdr_aa"
+        | "hdr_dof"
         | "aa_edges"
         | "aa_weights"
         | "ldr" => "--width, --height",

@@ -374,6 +374,7 @@ fn bench_writes_json_with_per_node_times() {
             "fog",
             "particles",
             "aa",
+            "dof",
             "tonemap"
         ]
     );

@@ -37,6 +37,7 @@ fn every_node_is_timed_within_the_frames_wall_clock() {
                 "fog",
                 "particles",
                 "aa",
+                "dof",
                 "tonemap"
             ]
         );

@@ -31,13 +31,18 @@
 //!   half resolution and upsampled; hot sprites (fire) add their hotness into four
 //!   heat layers the composite shows through a [`blackbody`] palette, with heat haze;
 //!   with none it copies. The layers on the CPU: [`particle_layers_cpu`].
+//! * [`DofNode`] blurs an HDR slot into [`HDR_DOF`] by the scene camera's thin lens
+//!   (depth of field, the talk's "heavy DOF"): each pixel's circle of confusion from
+//!   the depth buffer, and a scatter-as-gather blur; with a pinhole camera it copies.
+//!   The same on the CPU: [`dof_cpu`].
 //! * [`TonemapNode`] maps HDR to the sRGB output: [`HDR`] by default,
-//!   [`HDR_AA`] in the standard frame ([`TonemapNode::reading`]).
+//!   [`HDR_DOF`] in the standard frame ([`TonemapNode::reading`]).
 //!
 //! The light math on the CPU ([`splat_cpu`]) is what the GPU tests compare against.
 
 #![warn(missing_docs)]
 
+mod dof;
 mod fog;
 mod forward;
 mod fullscreen;
@@ -47,6 +52,7 @@ mod particles;
 mod splat;
 mod tonemap;
 
+pub use dof::{dof_cpu, dof_tap, DofNode, DofParams, Lens, DOF_WGSL, HDR_DOF};
 pub use fog::{FogNode, FogParams, FOGGED, SCATTER, SCATTER_BLUR};
 pub use forward::{
     forward_source, ForwardNode, ForwardParams, AO_STRENGTH, DEPTH, DISTANCE_FORMAT, HDR, SKYLIGHT,

@@ -117,6 +117,62 @@ pub fn camera_ray(camera: &Camera, width: u32, height: u32, px: f32, py: f32) ->
     (Vec3::from(camera.position), dir)
 }
 
+/// A camera ray through the thin lens of `camera` (its `aperture` and
+/// `focus_distance`): the pinhole ray of [`camera_ray`] for pixel position `(px,
+/// py)` meets the focus plane (at the focus distance along the view axis), and the
+/// ray leaves the lens at `lens` (a point of the unit disk, in the camera's right and
+/// up, times the aperture) toward that point. With an aperture of 0, the pinhole ray.
+pub fn lens_ray(
+    camera: &Camera,
+    width: u32,
+    height: u32,
+    px: f32,
+    py: f32,
+    lens: [f32; 2],
+) -> (Vec3, Vec3) {
+    let (o, d) = camera_ray(camera, width, height, px, py);
+    if camera.aperture == 0.0 {
+        return (o, d);
+    }
+    let fwd = camera.forward();
+    let p = o + d * (camera.focus_distance() / d.dot(fwd));
+    let right = fwd.cross(Vec3::from(camera.up)).normalize();
+    let up = right.cross(fwd);
+    let o2 = o + (right * lens[0] + up * lens[1]) * camera.aperture;
+    (o2, (p - o2).normalize())
+}
+
+/// The lens point of stratum `(i, j)` of an `n x n` grid over the lens: the
+/// stratum's centre mapped to the unit disk by Shirley and Chiu's concentric map
+/// (which keeps strata of equal area).
+pub fn lens_point(i: u32, j: u32, n: u32) -> [f32; 2] {
+    let a = 2.0 * (i as f32 + 0.5) / n as f32 - 1.0;
+    let b = 2.0 * (j as f32 + 0.5) / n as f32 - 1.0;
+    if a == 0.0 && b == 0.0 {
+        return [0.0, 0.0];
+    }
+    let (r, phi) = if a.abs() > b.abs() {
+        (a, PI / 4.0 * (b / a))
+    } else {
+        (b, PI / 2.0 - PI / 4.0 * (a / b))
+    };
+    [r * phi.cos(), r * phi.sin()]
+}
+
+/// The lens grid of a render: with an aperture, at least [`LENS_GRID`] (or the
+/// supersampling's, if finer) strata a side; 1 for a pinhole.
+fn lens_grid(scene: &Scene, settings: &Settings) -> u32 {
+    if scene.camera.aperture > 0.0 {
+        settings.supersample.max(LENS_GRID)
+    } else {
+        1
+    }
+}
+
+/// The fewest lens strata a side of a render through a lens (`Camera::aperture` above
+/// 0): `LENS_GRID^2` rays a pixel, whatever `supersample` says, if it says fewer.
+pub const LENS_GRID: u32 = 4;
+
 /// Camera rays stop compositing once less than this fraction of them is left.
 const MIN_TRANSMITTANCE: f32 = 1e-4;
 /// The most surfaces one camera ray composites.
@@ -136,6 +192,9 @@ struct Ctx<'a> {
     glows: Vec<voxlight_scene::Glow>,
     /// The particles' shadows, if any.
     occluders: Option<&'a Occluders>,
+    /// Strata a side of the lens over which the pixels of this (supersampled) render
+    /// sample it: pixel `(x, y)` takes stratum `(x % n, y % n)`; 1 for a pinhole.
+    lens: u32,
 }
 
 /// A particle for [`composite_particles`]: a disk facing the eye.
@@ -256,6 +315,7 @@ impl<'a> Ctx<'a> {
             sky,
             glows: scene.glows(),
             occluders: occluders.filter(|o| !o.is_empty()),
+            lens: 1,
         })
     }
 
@@ -534,12 +594,14 @@ impl<'a> Ctx<'a> {
 
     fn pixel(&self, x: u32, y: u32) -> PixelOut {
         let st = self.settings;
-        let (o, d) = camera_ray(
+        let n = self.lens;
+        let (o, d) = lens_ray(
             &self.scene.camera,
             st.width,
             st.height,
             x as f32 + 0.5,
             y as f32 + 0.5,
+            lens_point(x % n, y % n, n),
         );
         let (layers, through) = self.layers(o, d);
         let cam_trans = |t: f32| {
@@ -663,9 +725,11 @@ fn supersampled(
     scene: &Scene,
     settings: &Settings,
     occluders: Option<&Occluders>,
+    lens: u32,
     progress: Option<&dyn Fn(f32)>,
 ) -> Result<Image, RefError> {
-    let s = settings.supersample;
+    // a lens's strata are the sub-pixels: as many as the finer of the two
+    let s = settings.supersample.max(lens);
     // the mean of s^2 sub-pixels has about 1/s of their relative error
     let fine = Settings {
         width: settings.width * s,
@@ -674,7 +738,13 @@ fn supersampled(
         target_rel_error: (settings.target_rel_error * s as f32).min(1.0),
         ..settings.clone()
     };
-    let img = render_with_occluders(scene, &fine, occluders, progress)?;
+    let img = render_pixels(
+        scene,
+        &fine,
+        occluders,
+        if lens > 1 { s } else { 1 },
+        progress,
+    )?;
     let (w, h) = (settings.width, settings.height);
     let n = (s * s) as f32;
     let mut pixels = vec![[0.0f32; 3]; (w * h) as usize];
@@ -726,10 +796,23 @@ pub fn render_with_occluders(
 ) -> Result<Image, RefError> {
     settings.validate()?;
     scene.validate_values()?;
-    if settings.supersample > 1 {
-        return supersampled(scene, settings, occluders, progress);
+    let lens = lens_grid(scene, settings);
+    if settings.supersample > 1 || lens > 1 {
+        return supersampled(scene, settings, occluders, lens, progress);
     }
-    let ctx = Ctx::new(scene, settings, occluders)?;
+    render_pixels(scene, settings, occluders, 1, progress)
+}
+
+/// The render itself, its pixels sampling a lens of `lens` strata a side.
+fn render_pixels(
+    scene: &Scene,
+    settings: &Settings,
+    occluders: Option<&Occluders>,
+    lens: u32,
+    progress: Option<&dyn Fn(f32)>,
+) -> Result<Image, RefError> {
+    let mut ctx = Ctx::new(scene, settings, occluders)?;
+    ctx.lens = lens;
     let (w, h) = (settings.width, settings.height);
     let rows_per_chunk = (h / 32).max(1);
     let mut outs: Vec<PixelOut> = Vec::with_capacity((w * h) as usize);
@@ -854,6 +937,17 @@ fn particle_tiles(camera: &Camera, w: u32, h: u32, lit: &[(Particle, Vec3)]) -> 
                 .collect()
         };
         let (mut lo, mut hi) = ([f32::MAX; 2], [f32::MIN; 2]);
+        // through a lens, a particle reaches as far again as its circle of confusion
+        // at its nearest (the pixels' lens rays spread over it)
+        let pad = if camera.aperture > 0.0 {
+            let fwd = camera.forward();
+            let z = ((c - eye).dot(fwd) - p.radius - m.length()).max(1e-3);
+            let f = camera.focus_distance();
+            let t = (camera.fov.to_radians() * 0.5).tan();
+            camera.aperture * (z - f).abs() / z * (h as f32 * 0.5) / (f * t) + 1.0
+        } else {
+            0.0
+        };
         // wholly behind the eye: no camera ray meets it
         if corners.iter().all(|q| q.w <= 0.0) {
             continue;
@@ -870,8 +964,8 @@ fn particle_tiles(camera: &Camera, w: u32, h: u32, lit: &[(Particle, Vec3)]) -> 
                 (0.5 - q.y / q.w * 0.5) * h as f32,
             ];
             for i in 0..2 {
-                lo[i] = lo[i].min(px[i]);
-                hi[i] = hi[i].max(px[i]);
+                lo[i] = lo[i].min(px[i] - pad);
+                hi[i] = hi[i].max(px[i] + pad);
             }
         }
         let span = |lo: f32, hi: f32, n: u32| -> (u32, u32) {
@@ -940,7 +1034,12 @@ pub fn composite_particles(
             )
         })
         .collect();
-    let (w, h, s) = (settings.width, settings.height, settings.supersample.max(1));
+    let lens = lens_grid(scene, settings);
+    let (w, h, s) = (
+        settings.width,
+        settings.height,
+        settings.supersample.max(lens),
+    );
     let tiles = particle_tiles(&scene.camera, w, h, &lit);
     let tiles_x = w.div_ceil(TILE);
     let pixels: Vec<[f32; 3]> = (0..w * h)
@@ -958,8 +1057,19 @@ pub fn composite_particles(
             for sy in 0..s {
                 for sx in 0..s {
                     let at = |k: u32| (k as f32 + 0.5) / s as f32;
-                    let (o, d) =
-                        camera_ray(&scene.camera, w, h, x as f32 + at(sx), y as f32 + at(sy));
+                    let lens_at = if lens > 1 {
+                        lens_point(sx, sy, s)
+                    } else {
+                        [0.0; 2]
+                    };
+                    let (o, d) = lens_ray(
+                        &scene.camera,
+                        w,
+                        h,
+                        x as f32 + at(sx),
+                        y as f32 + at(sy),
+                        lens_at,
+                    );
                     let far = ctx.opaque_distance(o, d);
                     // summed over the instants, then divided (a still pixel stays
                     // exactly itself)
@@ -1024,6 +1134,7 @@ mod tests {
             target: [-0.5, 1.0, 0.0],
             fov: 38.0,
             up: [0.0, 1.0, 0.0],
+            ..Default::default()
         };
         let (w, h) = (48u32, 27u32);
         let vp = camera.projection_matrix(w as f32 / h as f32, 0.1, 100.0) * camera.view_matrix();

@@ -83,7 +83,7 @@ fn default_up() -> [f32; 3] {
     [0.0, 1.0, 0.0]
 }
 
-/// A perspective pin-hole camera.
+/// A perspective camera: a pinhole, or a thin lens with an `aperture`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Camera {
@@ -97,6 +97,19 @@ pub struct Camera {
     /// Up hint; must not be parallel to the view direction. Default `+Y`.
     #[serde(default = "default_up")]
     pub up: [f32; 3],
+    /// The lens's radius in world units, for depth of field: a point off the focus
+    /// plane is spread over a circle of `aperture * |z - focus| / z` on it. Default 0
+    /// (a pinhole: everything sharp); at least 0, at most 1000.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub aperture: f32,
+    /// The distance in focus, along the view axis; above 0. Default `None`: the
+    /// distance to `target` along the view axis.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub focus: Option<f32>,
+}
+
+fn is_zero(v: &f32) -> bool {
+    *v == 0.0
 }
 
 impl Default for Camera {
@@ -107,11 +120,20 @@ impl Default for Camera {
             target: [0.0; 3],
             fov: default_fov(),
             up: default_up(),
+            aperture: 0.0,
+            focus: None,
         }
     }
 }
 
 impl Camera {
+    /// The distance in focus along the view axis: `focus`, or the distance to the
+    /// target.
+    pub fn focus_distance(&self) -> f32 {
+        self.focus
+            .unwrap_or_else(|| (Vec3::from(self.target) - Vec3::from(self.position)).length())
+    }
+
     /// Unit view direction (from position towards target).
     pub fn forward(&self) -> Vec3 {
         (Vec3::from(self.target) - Vec3::from(self.position)).normalize_or_zero()

@@ -193,6 +193,23 @@ fn check_camera(c: &Camera) -> Result {
             ),
         ));
     }
+    if !(c.aperture >= 0.0 && c.aperture <= 1e3) {
+        return Err(SceneError::invalid(
+            "camera.aperture",
+            format!(
+                "must be a lens radius in world units, at least 0 and at most 1000 (got {})",
+                c.aperture
+            ),
+        ));
+    }
+    if let Some(f) = c.focus {
+        if !(f.is_finite() && f > 0.0 && f <= 1e9) {
+            return Err(SceneError::invalid(
+                "camera.focus",
+                format!("must be a distance above 0 and at most 1e9 (got {f})"),
+            ));
+        }
+    }
     let up = direction("camera.up", &c.up)?;
     let dir = direction("camera.target", &dir.to_array())?;
     if dir.cross(up).length() < 1e-4 {
