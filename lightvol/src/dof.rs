@@ -6,8 +6,10 @@
 //! point at view depth `z` is spread over a circle of confusion of radius
 //! `aperture * |z - focus| / z` on the focus plane, in pixels `aperture * |z - focus| /
 //! z * (height / 2) / (focus * tan(fov / 2))`, at most `max_radius`. The blur gathers
-//! `samples` taps on a golden-angle spiral over a disk of `max_radius` pixels around
-//! each pixel (and the pixel itself); each tap adds its colour in proportion to how
+//! `samples` taps on a golden-angle spiral over a disk around each pixel (and the
+//! pixel itself), its radius the largest circle of the 8 x 8 blocks within
+//! `max_radius` of the pixel's (so small circles are sampled as densely as large
+//! ones, and a sharp pixel far from any blur is left as it is); each tap adds its colour in proportion to how
 //! far its own circle reaches this pixel (`saturate(c - r + 0.5)` at `r` pixels) over
 //! the circle's area (scatter as gather), and a tap behind the pixel is cut to the
 //! pixel's circle, so a sharp surface does not take the blur of what is behind it.
@@ -115,6 +117,10 @@ pub fn dof_tap(k: u32, n: u32) -> [f32; 2] {
     [r * a.cos(), r * a.sin()]
 }
 
+/// The side, in pixels, of the blocks whose largest circle of confusion sets the
+/// gather's search radius (the shader's `TILE`).
+pub const DOF_TILE: u32 = 8;
+
 /// The node's blur on the CPU: `hdr` (RGBA, x fastest, y down) and `depth` (the depth
 /// buffer) of `size` pixels through `lens` with `params`.
 pub fn dof_cpu(
@@ -125,11 +131,22 @@ pub fn dof_cpu(
     params: &DofParams,
 ) -> Vec<[f32; 4]> {
     let (w, h) = (size[0] as i64, size[1] as i64);
-    let big = params.max_radius;
+    let max_r = params.max_radius;
     let n = params.samples;
-    let area = std::f32::consts::PI * big * big / n as f32;
     let disk = |c: f32| std::f32::consts::PI * c.max(0.5) * c.max(0.5);
     let taps: Vec<[f32; 2]> = (0..n).map(|k| dof_tap(k, n)).collect();
+    // the largest circle of each block
+    let t = DOF_TILE as i64;
+    let (tw, th) = ((w + t - 1) / t, (h + t - 1) / t);
+    let mut tiles = vec![0.0f32; (tw * th) as usize];
+    for y in 0..h {
+        for x in 0..w {
+            let c = lens.coc(lens.view_depth(depth[(y * w + x) as usize]), max_r);
+            let k = ((y / t) * tw + x / t) as usize;
+            tiles[k] = tiles[k].max(c);
+        }
+    }
+    let reach = (max_r / DOF_TILE as f32).ceil() as i64;
     let mut out = Vec::with_capacity(hdr.len());
     for y in 0..h {
         for x in 0..w {
@@ -140,7 +157,20 @@ pub fn dof_cpu(
                 continue;
             }
             let zc = lens.view_depth(depth[i]);
-            let cc = lens.coc(zc, big);
+            let cc = lens.coc(zc, max_r);
+            let mut big = cc;
+            for ty in -reach..=reach {
+                for tx in -reach..=reach {
+                    let kx = (x / t + tx).clamp(0, tw - 1);
+                    let ky = (y / t + ty).clamp(0, th - 1);
+                    big = big.max(tiles[(ky * tw + kx) as usize]);
+                }
+            }
+            if big < 0.5 {
+                out.push(centre);
+                continue;
+            }
+            let area = std::f32::consts::PI * big * big / n as f32;
             let w0 = (cc + 0.5).clamp(0.0, 1.0) / disk(cc);
             let mut sum = [centre[0] * w0, centre[1] * w0, centre[2] * w0];
             let mut wsum = w0;
@@ -150,7 +180,7 @@ pub fn dof_cpu(
                 let qy = ((y as f32 + 0.5 + o[1]).floor() as i64).clamp(0, h - 1);
                 let q = (qy * w + qx) as usize;
                 let z = lens.view_depth(depth[q]);
-                let mut c = lens.coc(z, big);
+                let mut c = lens.coc(z, max_r);
                 if z > zc {
                     c = c.min(cc);
                 }
@@ -176,7 +206,14 @@ pub struct DofNode {
     input: TextureSlot,
     scene: Scene,
     params: DofParams,
-    prepared: Option<(wgpu::RenderPipeline, wgpu::BindGroup, wgpu::Buffer)>,
+    prepared: Option<Prepared>,
+}
+
+struct Prepared {
+    tiles: (wgpu::RenderPipeline, wgpu::BindGroup),
+    tile_view: wgpu::TextureView,
+    blur: (wgpu::RenderPipeline, wgpu::BindGroup),
+    uniform: wgpu::Buffer,
 }
 
 impl DofNode {
@@ -253,6 +290,33 @@ impl Node for DofNode {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         });
         let module = create_shader(device, "dof", "dof.wgsl", DOF_WGSL)?;
+        // the blocks' largest circles: R32F, so the search radius is the CPU's exactly
+        let tile_tex = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("dof tiles"),
+            size: wgpu::Extent3d {
+                width: t.width().div_ceil(DOF_TILE),
+                height: t.height().div_ceil(DOF_TILE),
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::R32Float,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        });
+        let tile_view = tile_tex.create_view(&Default::default());
+        let tp =
+            crate::fullscreen::pipeline(device, &module, "fs_tiles", wgpu::TextureFormat::R32Float);
+        let tg = crate::fullscreen::bind_group(
+            device,
+            &tp.get_bind_group_layout(0),
+            "dof tiles",
+            &[
+                (1, R::TextureView(ctx.res.view(DEPTH)?)),
+                (2, uniform.as_entire_binding()),
+            ],
+        );
         let p = crate::fullscreen::pipeline(
             device,
             &module,
@@ -267,19 +331,48 @@ impl Node for DofNode {
                 (0, R::TextureView(ctx.res.view(self.input)?)),
                 (1, R::TextureView(ctx.res.view(DEPTH)?)),
                 (2, uniform.as_entire_binding()),
+                (3, R::TextureView(&tile_view)),
             ],
         );
-        self.prepared = Some((p, g, uniform));
+        self.prepared = Some(Prepared {
+            tiles: (tp, tg),
+            tile_view,
+            blur: (p, g),
+            uniform,
+        });
         Ok(())
     }
     fn record(&mut self, ctx: &mut RecordCtx) -> Result<(), GraphError> {
-        let Some((p, g, u)) = &self.prepared else {
+        let Some(p) = &self.prepared else {
             return Err(GraphError::NotPrepared { node: "dof".into() });
         };
         let t = ctx.res.texture(HDR_DOF)?;
         let v = self.uniform([t.width(), t.height()]);
-        ctx.queue.write_buffer(u, 0, bytemuck::cast_slice(&v));
-        crate::fullscreen::pass(ctx, "dof", HDR_DOF, p, g)
+        ctx.queue
+            .write_buffer(&p.uniform, 0, bytemuck::cast_slice(&v));
+        if self.open() {
+            let ts = ctx.render_timestamps();
+            let mut pass = ctx.encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("dof tiles"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &p.tile_view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: None,
+                timestamp_writes: ts,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(&p.tiles.0);
+            pass.set_bind_group(0, &p.tiles.1, &[]);
+            pass.draw(0..3, 0..1);
+        }
+        crate::fullscreen::pass(ctx, "dof", HDR_DOF, &p.blur.0, &p.blur.1)
     }
     fn params(&self) -> serde_json::Value {
         params::to_value(&self.params)

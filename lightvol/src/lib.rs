@@ -52,7 +52,7 @@ mod particles;
 mod splat;
 mod tonemap;
 
-pub use dof::{dof_cpu, dof_tap, DofNode, DofParams, Lens, DOF_WGSL, HDR_DOF};
+pub use dof::{dof_cpu, dof_tap, DofNode, DofParams, Lens, DOF_TILE, DOF_WGSL, HDR_DOF};
 pub use fog::{FogNode, FogParams, FOGGED, SCATTER, SCATTER_BLUR};
 pub use forward::{
     forward_source, ForwardNode, ForwardParams, AO_STRENGTH, DEPTH, DISTANCE_FORMAT, HDR, SKYLIGHT,

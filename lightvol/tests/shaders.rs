@@ -1,7 +1,7 @@
 //! Every WGSL file of this crate, assembled as at runtime, validated by naga on the CPU.
 
 use voxlight_lightvol::{
-    forward_source, particles_source, splat_source, Unshadowed, FOG_WGSL, MLAA_WGSL,
+    forward_source, particles_source, splat_source, Unshadowed, DOF_WGSL, FOG_WGSL, MLAA_WGSL,
     PARTICLE_VOLUME_WGSL, TONEMAP_WGSL,
 };
 use voxlight_voxel::with_common;
@@ -29,6 +29,7 @@ fn lightvol_shaders_validate() {
         ),
         ("fog.wgsl", with_common(FOG_WGSL)),
         ("tonemap.wgsl", TONEMAP_WGSL.to_string()),
+        ("dof.wgsl", DOF_WGSL.to_string()),
         ("mlaa.wgsl", MLAA_WGSL.to_string()),
         ("particles.wgsl + soft Z", particles_source(true)),
         ("particles.wgsl, soft Z off", particles_source(false)),

@@ -8,6 +8,10 @@
 //     of `|z - focus| / z` (aperture * (height / 2) / (focus * tan(fov / 2)));
 // [1] x: the largest radius in pixels, y: gather taps, z: 1 to blur, 0 to copy
 @group(0) @binding(2) var<uniform> dof: array<vec4<f32>, 2>;
+// the largest circle of confusion in each TILE x TILE block of pixels
+@group(0) @binding(3) var tile_tex: texture_2d<f32>;
+
+const TILE = 8;
 
 @vertex
 fn vs_main(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
@@ -34,11 +38,28 @@ fn tap(k: u32, n: u32) -> vec2<f32> {
     return r * vec2<f32>(cos(a), sin(a));
 }
 
+// The largest circle of confusion of a block of TILE x TILE pixels.
+@fragment
+fn fs_tiles(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
+    let size = vec2<i32>(textureDimensions(depth_tex));
+    let t = vec2<i32>(pos.xy) * TILE;
+    var m = 0.0;
+    for (var y = 0; y < TILE; y++) {
+        for (var x = 0; x < TILE; x++) {
+            let p = min(t + vec2<i32>(x, y), size - 1);
+            m = max(m, coc(view_depth(textureLoad(depth_tex, p, 0))));
+        }
+    }
+    return vec4<f32>(m, 0.0, 0.0, 0.0);
+}
+
 // Each tap, at `r` pixels, spreads its colour over its own circle (radius `c`): it
 // reaches this pixel by `saturate(c - r + 0.5)`, over an area `pi max(c, 0.5)^2`, and
-// stands for `pi R^2 / n` pixels of the search disk (the pixel itself for 1). A tap
-// behind this pixel is cut to this pixel's circle, so a sharp foreground does not take
-// the blur of what lies behind it.
+// stands for `pi R^2 / n` pixels of the search disk (the pixel itself for 1). The
+// search radius R is the largest circle of the blocks within the largest radius of
+// this pixel's (no circle from farther reaches it), so small circles get the taps as
+// densely as large ones. A tap behind this pixel is cut to this pixel's circle, so a
+// sharp foreground does not take the blur of what lies behind it.
 @fragment
 fn fs_dof(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     let size = vec2<i32>(textureDimensions(hdr_tex));
@@ -49,7 +70,20 @@ fn fs_dof(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     }
     let zc = view_depth(textureLoad(depth_tex, p, 0));
     let cc = coc(zc);
-    let big = dof[1].x;
+    let tiles = vec2<i32>(textureDimensions(tile_tex));
+    let reach_tiles = i32(ceil(dof[1].x / f32(TILE)));
+    let here = p / TILE;
+    var big = cc;
+    for (var ty = -reach_tiles; ty <= reach_tiles; ty++) {
+        for (var tx = -reach_tiles; tx <= reach_tiles; tx++) {
+            let t = clamp(here + vec2<i32>(tx, ty), vec2<i32>(0), tiles - 1);
+            big = max(big, textureLoad(tile_tex, t, 0).r);
+        }
+    }
+    if (big < 0.5) {
+        // no circle reaches past this pixel
+        return centre;
+    }
     let n = u32(dof[1].y);
     let area = 3.14159265 * big * big / f32(n);
     var w = 1.0 / (3.14159265 * max(cc, 0.5) * max(cc, 0.5)) * saturate(cc + 0.5);
