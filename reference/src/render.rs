@@ -1125,6 +1125,55 @@ pub fn composite_particles(
 mod tests {
     use super::*;
 
+    /// Every lens ray of a pixel passes through the point its pinhole ray meets the
+    /// focus plane (at the focus distance along the view axis), and leaves the lens
+    /// within the aperture; the lens points fill the disk evenly (mean 0, mean
+    /// squared radius 1/2, as a uniform disk's).
+    #[test]
+    fn lens_rays_meet_on_the_focus_plane() {
+        let camera = Camera {
+            position: [1.0, 2.0, 9.0],
+            target: [0.0, 1.0, 0.0],
+            aperture: 0.4,
+            focus: Some(7.0),
+            ..Default::default()
+        };
+        let fwd = camera.forward();
+        let (mut mean, mut r2) = ([0.0f64; 2], 0.0f64);
+        let n = 8;
+        for (px, py) in [(3.5f32, 4.5f32), (40.2, 20.7), (0.5, 26.5)] {
+            let (o, d) = camera_ray(&camera, 48, 27, px, py);
+            let focus = o + d * (7.0 / d.dot(fwd));
+            for i in 0..n {
+                for j in 0..n {
+                    let l = lens_point(i, j, n);
+                    let (lo, ld) = lens_ray(&camera, 48, 27, px, py, l);
+                    assert!(lo.distance(o) <= 0.4 + 1e-5);
+                    let t = (focus - lo).dot(ld);
+                    assert!((lo + ld * t).distance(focus) < 1e-4, "{px} {py} {l:?}");
+                    mean[0] += l[0] as f64;
+                    mean[1] += l[1] as f64;
+                    r2 += (l[0] * l[0] + l[1] * l[1]) as f64;
+                }
+            }
+        }
+        let k = (3 * n * n) as f64;
+        assert!(
+            mean[0].abs() / k < 1e-6 && mean[1].abs() / k < 1e-6,
+            "{mean:?}"
+        );
+        assert!((r2 / k - 0.5).abs() < 0.02, "{}", r2 / k);
+        // a pinhole: the camera ray
+        let pin = Camera {
+            aperture: 0.0,
+            ..camera
+        };
+        assert_eq!(
+            lens_ray(&pin, 48, 27, 3.5, 4.5, [0.7, 0.1]),
+            camera_ray(&pin, 48, 27, 3.5, 4.5)
+        );
+    }
+
     /// `camera_ray` inverts the pipeline's view-projection: points along the
     /// ray of pixel `(x, y)` project to that pixel's centre.
     #[test]
