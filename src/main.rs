@@ -242,9 +242,40 @@ struct FrameArgs {
     /// Set a node parameter, e.g. `--set shadow.samples=16` (see `voxlight params`).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
+    /// Look through a thin lens of this radius, in world units, for depth of field
+    /// (the scene's `camera.aperture`; 0 is a pinhole). 0 to 1000.
+    #[arg(long, value_name = "RADIUS", allow_negative_numbers = true)]
+    aperture: Option<f32>,
+    /// The distance in focus along the view axis (the scene's `camera.focus`; by
+    /// default the distance to the camera's target). Above 0.
+    #[arg(long, value_name = "DISTANCE", allow_negative_numbers = true)]
+    focus: Option<f32>,
 }
 
 impl FrameArgs {
+    /// The scene, with `--aperture` and `--focus` applied to its camera.
+    fn scene(&self) -> Result<Scene, Error> {
+        let mut scene = Scene::open(&self.scene)?;
+        if let Some(a) = self.aperture {
+            if !(a.is_finite() && (0.0..=1e3).contains(&a)) {
+                return Err(Error::Arg {
+                    name: "--aperture",
+                    reason: format!("{a} must be a lens radius in [0, 1000] world units"),
+                });
+            }
+            scene.camera.aperture = a;
+        }
+        if let Some(f) = self.focus {
+            if !(f.is_finite() && f > 0.0 && f <= 1e9) {
+                return Err(Error::Arg {
+                    name: "--focus",
+                    reason: format!("{f} must be a distance above 0 (at most 1e9)"),
+                });
+            }
+            scene.camera.focus = Some(f);
+        }
+        Ok(scene)
+    }
     fn graph(&self) -> Result<(Scene, voxlight::graph::Graph), Error> {
         self.graph_with_particles(None, None)
     }
@@ -255,7 +286,7 @@ impl FrameArgs {
         fluid: Option<f32>,
         fire: Option<f32>,
     ) -> Result<(Scene, voxlight::graph::Graph), Error> {
-        let scene = Scene::open(&self.scene)?;
+        let scene = self.scene()?;
         let mut g = standard_graph(&scene, self.width, self.height)?;
         let mut sprites = Vec::new();
         if let Some(seconds) = fluid {
@@ -298,6 +329,8 @@ fn run(cli: Cli) -> Result<(), Error> {
             width: 640,
             height: 360,
             set: vec![],
+            aperture: None,
+            focus: None,
         },
         output: "voxlight.png".into(),
         force: false,
@@ -580,7 +613,7 @@ fn run(cli: Cli) -> Result<(), Error> {
                     reason: format!("{} exists and is not a directory", out.display()),
                 });
             }
-            let scene = Scene::open(&frame.scene)?;
+            let scene = frame.scene()?;
             let mut reference = voxlight::reference::Settings::new(frame.width, frame.height);
             reference.target_rel_error = target;
             reference.supersample = supersample;

@@ -74,7 +74,10 @@ fn graph_dot_shows_the_frame() {
         "\"forward\" -> \"fog\"",
         "\"fog\" -> \"particles\"",
         "\"particles\" -> \"aa\"",
-        "\"aa\" -> \"tonemap\"",
+        "\"aa\" -> \"dof\"",
+        "\"dof\" -> \"tonemap\"",
+        "\"voxelize\" -> \"particle_volume\"",
+        "\"particle_volume\" -> \"shadow\"",
         "\"tonemap\" -> \"output: ldr\"",
     ] {
         assert!(out.contains(edge), "missing {edge} in\n{out}");
@@ -1287,5 +1290,69 @@ fn render_fluid_out_of_range_is_named_and_writes_nothing() {
             );
         }
     }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `--aperture` and `--focus` look through a thin lens (the scene camera's): out of
+/// range they are named and nothing is written; in range the frame is blurred away
+/// from the focus and the same as a pinhole's with an aperture of 0.
+#[test]
+fn render_through_a_lens_and_bad_lens_flags_are_named() {
+    let dir = std::env::temp_dir().join(format!("voxlight-cli-lens-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("lens.png");
+    let json = dir.join("bench.json");
+    for (flag, bad, why) in [
+        ("--aperture", "-0.5", "must be a lens radius in [0, 1000]"),
+        ("--aperture", "nan", "must be a lens radius in [0, 1000]"),
+        ("--aperture", "2000", "must be a lens radius in [0, 1000]"),
+        ("--focus", "0", "must be a distance above 0"),
+        ("--focus", "inf", "must be a distance above 0"),
+    ] {
+        for args in [
+            vec!["render", "cornell", "-o", out.to_str().unwrap()],
+            vec!["bench", "cornell", "--json", json.to_str().unwrap()],
+        ] {
+            let (ok, _, err) = voxlight(&[&args[..], &[flag, bad]].concat());
+            assert!(
+                !ok && err.contains(&format!("invalid {flag}:")) && err.contains(why),
+                "{} {flag} {bad}: {err}",
+                args[0]
+            );
+            assert!(!out.exists() && !json.exists(), "{flag} {bad} wrote a file");
+        }
+    }
+    let png = |name: &str, extra: &[&str]| {
+        let p = dir.join(name);
+        let args = [
+            &[
+                "render",
+                "cornell",
+                "--width",
+                "96",
+                "--height",
+                "54",
+                "-o",
+                p.to_str().unwrap(),
+            ][..],
+            extra,
+        ]
+        .concat();
+        let (ok, _, err) = voxlight(&args);
+        assert!(ok, "{err}");
+        std::fs::read(&p).unwrap()
+    };
+    let pinhole = png("pin.png", &[]);
+    assert_eq!(png("zero.png", &["--aperture", "0"]), pinhole);
+    assert_ne!(
+        png("lens.png", &["--aperture", "1", "--focus", "8"]),
+        pinhole
+    );
+    let (ok, out, err) = voxlight(&["graph", "cornell", "--aperture", "1"]);
+    assert!(
+        ok && out.contains("thin lens, scatter-as-gather"),
+        "{out}{err}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
