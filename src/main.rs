@@ -247,7 +247,7 @@ struct FrameArgs {
     #[arg(long, value_name = "RADIUS", allow_negative_numbers = true)]
     aperture: Option<f32>,
     /// The distance in focus along the view axis (the scene's `camera.focus`; by
-    /// default the distance to the camera's target). Above 0.
+    /// default the distance to the camera's target). 1e-6 to 1e9.
     #[arg(long, value_name = "DISTANCE", allow_negative_numbers = true)]
     focus: Option<f32>,
 }
@@ -266,10 +266,10 @@ impl FrameArgs {
             scene.camera.aperture = a;
         }
         if let Some(f) = self.focus {
-            if !(f.is_finite() && f > 0.0 && f <= 1e9) {
+            if !(f.is_finite() && (1e-6..=1e9).contains(&f)) {
                 return Err(Error::Arg {
                     name: "--focus",
-                    reason: format!("{f} must be a distance above 0 (at most 1e9)"),
+                    reason: format!("{f} must be a distance in [1e-6, 1e9]"),
                 });
             }
             scene.camera.focus = Some(f);

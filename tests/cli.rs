@@ -1307,8 +1307,8 @@ fn render_through_a_lens_and_bad_lens_flags_are_named() {
         ("--aperture", "-0.5", "must be a lens radius in [0, 1000]"),
         ("--aperture", "nan", "must be a lens radius in [0, 1000]"),
         ("--aperture", "2000", "must be a lens radius in [0, 1000]"),
-        ("--focus", "0", "must be a distance above 0"),
-        ("--focus", "inf", "must be a distance above 0"),
+        ("--focus", "0", "must be a distance in [1e-6, 1e9]"),
+        ("--focus", "inf", "must be a distance in [1e-6, 1e9]"),
     ] {
         for args in [
             vec!["render", "cornell", "-o", out.to_str().unwrap()],

@@ -126,10 +126,10 @@ fn a_lens_changes_the_frame_as_it_changes_the_reference() {
         "the pinhole images differ by {}",
         rms(&base)
     );
-    // measured 0.605: the gather from one depth buffer cannot show what the true lens
+    // measured 0.471: the gather from one depth buffer cannot show what the true lens
     // sees around a near object's edge
     assert!(
-        ratio <= 0.75,
+        ratio <= 0.6,
         "the frame's blur misses {ratio:.3} of the reference's"
     );
     assert!(

@@ -7,9 +7,10 @@
 //! `aperture * |z - focus| / z` on the focus plane, in pixels `aperture * |z - focus| /
 //! z * (height / 2) / (focus * tan(fov / 2))`, at most `max_radius`. The blur gathers
 //! `samples` taps on a golden-angle spiral over a disk around each pixel (and the
-//! pixel itself), its radius the largest circle of the 8 x 8 blocks within
-//! `max_radius` of the pixel's (so small circles are sampled as densely as large
-//! ones, and a sharp pixel far from any blur is left as it is); each tap adds its colour in proportion to how
+//! pixel itself), its radius the largest circle of the 8 x 8 blocks in the square of
+//! blocks reaching `max_radius` around the pixel's (so small circles are sampled as
+//! densely as large ones, and a sharp pixel far from any blur is left as it is); each
+//! tap adds its colour in proportion to how
 //! far its own circle reaches this pixel (`saturate(c - r + 0.5)` at `r` pixels) over
 //! the circle's area (scatter as gather), and a tap behind the pixel is cut to the
 //! pixel's circle, so a sharp surface does not take the blur of what is behind it.

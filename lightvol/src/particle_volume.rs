@@ -57,8 +57,11 @@ pub struct ParticleVolumeParams {
     /// The volume's resolution relative to the coverage, as `shadow.resolution_scale`.
     /// Default 0.5 (the light volume's); (0, 1].
     pub resolution_scale: f32,
-    /// Samples of the march from a voxel toward a light across the particles' box.
-    /// Default 32; 1..=256.
+    /// Samples of the march from a voxel toward a light across the particles' box
+    /// (fewer where the path crosses fewer voxels of the particle volume: no more
+    /// than one a voxel). Default 32; 1..=256. A box much wider than `steps` voxels
+    /// is sampled more sparsely than its particles are spread (1.5 voxels at least),
+    /// and its shadows band.
     pub steps: u32,
 }
 
@@ -89,8 +92,9 @@ impl Params for ParticleVolumeParams {
 
 /// The extinction of `sprites` on the CPU, as the node splats it: per voxel of a
 /// volume of `size` voxels over the box at `origin` of `extent` (x fastest), in
-/// extinction per world unit (see the module docs; the GPU rounds each voxel's
-/// optical depth across its mean width to 1/65536).
+/// extinction per world unit (see the module docs; the GPU rounds each sprite's
+/// addition to a voxel's optical depth across its mean width to 1/65536, dropping
+/// additions under half of that).
 pub fn particle_density_cpu(
     sprites: &[Sprite],
     opacity: f32,
@@ -112,7 +116,8 @@ pub fn particle_density_cpu(
         if tau0 <= 0.0 {
             continue;
         }
-        let mass = 3.0 * tau0 / (4.0 * r) * (8.0 * std::f64::consts::PI / 15.0) * r * r * r;
+        // 3 tau0 / (4 r) * 8 pi r^3 / 15, without the r^3 that overflows for tiny radii
+        let mass = tau0 * 0.4 * std::f64::consts::PI * r * r;
         let c: [f64; 3] =
             std::array::from_fn(|k| (s.position[k] - origin[k]) as f64 / vox[k] - 0.5);
         let lo: [i64; 3] = std::array::from_fn(|k| (c[k] - ext[k]).ceil() as i64);
@@ -152,7 +157,8 @@ pub fn particle_density_cpu(
 /// The march the splat takes toward a light on the CPU: from `pos` along `to_light`
 /// (texture space of the box at `origin` of `extent`, as the splat's `visibility`
 /// gets them), the part inside `bounds` (the world box of [`PARTICLE_BOUNDS`], padded
-/// by 2.5 voxel sides of a volume of `size`) in `steps` equal pieces,
+/// by 2.5 voxel sides of a volume of `size`) in equal pieces, `steps` of them or as
+/// many as the voxels the part crosses if fewer,
 /// each sampling `density(uvw)` (extinction per world unit, trilinear as the GPU's
 /// sampler, 0 outside the volume) at its middle: `exp(-tau)`.
 #[allow(clippy::too_many_arguments)]
@@ -190,15 +196,19 @@ pub fn particle_transmittance_cpu(
     }
     let seg: [f32; 3] = std::array::from_fn(|a| to_light[a] * (t1 - t0) * extent[a]);
     let len = (seg[0] * seg[0] + seg[1] * seg[1] + seg[2] * seg[2]).sqrt();
+    // no more steps than voxels crossed
+    let vox: [f32; 3] = std::array::from_fn(|a| to_light[a] * (t1 - t0) * size[a] as f32);
+    let crossed = (vox[0] * vox[0] + vox[1] * vox[1] + vox[2] * vox[2]).sqrt();
+    let n = (crossed.ceil() as u32).clamp(1, steps);
     let mut tau = 0.0f32;
-    for k in 0..steps {
-        let t = t0 + (t1 - t0) * (k as f32 + 0.5) / steps as f32;
+    for k in 0..n {
+        let t = t0 + (t1 - t0) * (k as f32 + 0.5) / n as f32;
         let p: [f32; 3] = std::array::from_fn(|a| pos[a] + to_light[a] * t);
         if p.iter().all(|v| (0.0..=1.0).contains(v)) {
             tau += density(p);
         }
     }
-    (-tau * len / steps as f32).exp()
+    (-tau * len / n as f32).exp()
 }
 
 /// The world box of `sprites` (centres padded by their radii), as [`PARTICLE_BOUNDS`]

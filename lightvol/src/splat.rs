@@ -44,8 +44,8 @@ const PARTICLE_MARCH_WGSL: &str = "
 @group(0) @binding(9) var<uniform> particle_bounds: array<vec4<f32>, 2>;
 
 // exp(-tau) along pos -> pos + to_light (texture space), through the particles' box
-// (padded by 2.5 voxel sides of the particle volume) in equal steps, each sampled at
-// its middle
+// (padded by 2.5 voxel sides of the particle volume) in equal steps (`steps`, or the
+// voxels crossed if fewer), each sampled at its middle
 fn particle_transmittance(pos: vec3<f32>, to_light: vec3<f32>) -> f32 {
     let steps = u32(particle_bounds[0].w);
     if (steps == 0u) {
@@ -72,15 +72,18 @@ fn particle_transmittance(pos: vec3<f32>, to_light: vec3<f32>) -> f32 {
         return 1.0;
     }
     let len = length(to_light * (t1 - t0) * volume.extent.xyz);
+    // no more steps than voxels crossed
+    let crossed = length(to_light * (t1 - t0) * vec3<f32>(textureDimensions(particle_tex)));
+    let n = clamp(u32(ceil(crossed)), 1u, steps);
     var tau = 0.0;
-    for (var k = 0u; k < steps; k++) {
-        let t = t0 + (t1 - t0) * (f32(k) + 0.5) / f32(steps);
+    for (var k = 0u; k < n; k++) {
+        let t = t0 + (t1 - t0) * (f32(k) + 0.5) / f32(n);
         let p = pos + to_light * t;
         if (in_volume(p)) {
             tau += textureSampleLevel(particle_tex, particle_sampler, p, 0.0).r;
         }
     }
-    return exp(-tau * len / f32(steps));
+    return exp(-tau * len / f32(n));
 }
 ";
 

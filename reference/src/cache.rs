@@ -17,16 +17,17 @@ const MAGIC: &[u8; 8] = b"VXREF\x01\0\0";
 /// Bump when the renderer's output changes for a reason neither this crate's
 /// renderer sources nor the evaluated scene model (see [`cache_key`]) capture,
 /// so old cache files miss.
-const RENDERER_VERSION: &str = "voxlight-reference render v2";
+const RENDERER_VERSION: &str = "voxlight-reference render v3";
 
 /// A hash of the sources that decide what a reference image holds, taken at
 /// compile time: any change to them gives new keys, so a cache file written by
 /// an older renderer is never returned as the truth (a hand-kept version alone
 /// was once left unbumped across two changes to transparency).
 const SOURCE_HASH: u64 = {
-    let sources: [&[u8]; 5] = [
+    let sources: [&[u8]; 6] = [
         include_bytes!("render.rs"),
         include_bytes!("bvh.rs"),
+        include_bytes!("occluders.rs"),
         include_bytes!("sampling.rs"),
         include_bytes!("settings.rs"),
         include_bytes!("lib.rs"),

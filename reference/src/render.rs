@@ -159,6 +159,18 @@ pub fn lens_point(i: u32, j: u32, n: u32) -> [f32; 2] {
     [r * phi.cos(), r * phi.sin()]
 }
 
+/// The lens point pixel `(px, py)` takes for stratum `(i, j)` of `n x n`:
+/// [`lens_point`] turned by an angle hashed from the pixel, so neighbouring pixels
+/// sample the lens at different points and a strongly defocused edge is spread as
+/// noise, not as `n^2` copies of itself.
+pub fn pixel_lens_point(px: u32, py: u32, i: u32, j: u32, n: u32) -> [f32; 2] {
+    let [x, y] = lens_point(i, j, n);
+    let h = (px.wrapping_mul(0x9E37_79B9) ^ py.wrapping_mul(0x85EB_CA6B)).wrapping_mul(0xC2B2_AE35);
+    let a = (h >> 8) as f32 / (1u32 << 24) as f32 * 2.0 * PI;
+    let (s, c) = a.sin_cos();
+    [x * c - y * s, x * s + y * c]
+}
+
 /// The lens grid of a render: with an aperture, at least [`LENS_GRID`] (or the
 /// supersampling's, if finer) strata a side; 1 for a pinhole.
 fn lens_grid(scene: &Scene, settings: &Settings) -> u32 {
@@ -167,6 +179,23 @@ fn lens_grid(scene: &Scene, settings: &Settings) -> u32 {
     } else {
         1
     }
+}
+
+/// A typed error where `settings`' image at `s x s` rays a pixel (a lens's strata
+/// included) passes 2^28 rays, as [`Settings::validate`] bounds `supersample`.
+fn check_rays(settings: &Settings, s: u32) -> Result<(), RefError> {
+    let rays = settings.width as u64 * settings.height as u64 * (s as u64).pow(2);
+    if rays > 1 << 28 {
+        return Err(RefError::setting(
+            "supersample",
+            format!(
+                "width * height * {s}^2 rays (a lens takes at least {LENS_GRID}^2 a pixel) \
+                 exceeds 2^28 ({} x {})",
+                settings.width, settings.height
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// The fewest lens strata a side of a render through a lens (`Camera::aperture` above
@@ -582,11 +611,7 @@ impl<'a> Ctx<'a> {
             let c = Vec3::from(sun.colour) * sun.intensity;
             if c != Vec3::ZERO {
                 let l = -sun.direction_normalized();
-                march(t_start, t_end, &mut |x: Vec3| {
-                    c * self
-                        .bvh
-                        .transmittance(x, l, 0.0, f32::INFINITY, &self.alpha)
-                });
+                march(t_start, t_end, &mut |x: Vec3| c * self.sun_visibility(x, l));
             }
         }
         out
@@ -601,7 +626,7 @@ impl<'a> Ctx<'a> {
             st.height,
             x as f32 + 0.5,
             y as f32 + 0.5,
-            lens_point(x % n, y % n, n),
+            pixel_lens_point(x / n, y / n, x % n, y % n, n),
         );
         let (layers, through) = self.layers(o, d);
         let cam_trans = |t: f32| {
@@ -728,8 +753,10 @@ fn supersampled(
     lens: u32,
     progress: Option<&dyn Fn(f32)>,
 ) -> Result<Image, RefError> {
-    // a lens's strata are the sub-pixels: as many as the finer of the two
+    // a lens's strata are the sub-pixels: as many as the finer of the two, within
+    // the rays a render may take
     let s = settings.supersample.max(lens);
+    check_rays(settings, s)?;
     // the mean of s^2 sub-pixels has about 1/s of their relative error
     let fine = Settings {
         width: settings.width * s,
@@ -941,10 +968,16 @@ fn particle_tiles(camera: &Camera, w: u32, h: u32, lit: &[(Particle, Vec3)]) -> 
         // at its nearest (the pixels' lens rays spread over it)
         let pad = if camera.aperture > 0.0 {
             let fwd = camera.forward();
-            let z = ((c - eye).dot(fwd) - p.radius - m.length()).max(1e-3);
+            let mid = (c - eye).dot(fwd);
             let f = camera.focus_distance();
             let t = (camera.fov.to_radians() * 0.5).tan();
-            camera.aperture * (z - f).abs() / z * (h as f32 * 0.5) / (f * t) + 1.0
+            let coc = |z: f32| {
+                let z = z.max(1e-3);
+                camera.aperture * (z - f).abs() / z * (h as f32 * 0.5) / (f * t)
+            };
+            // the circle at the particle's nearest and its farthest
+            let reach = p.radius + m.length();
+            coc(mid - reach).max(coc(mid + reach)) + 1.0
         } else {
             0.0
         };
@@ -1040,6 +1073,7 @@ pub fn composite_particles(
         settings.height,
         settings.supersample.max(lens),
     );
+    check_rays(settings, s)?;
     let tiles = particle_tiles(&scene.camera, w, h, &lit);
     let tiles_x = w.div_ceil(TILE);
     let pixels: Vec<[f32; 3]> = (0..w * h)
@@ -1058,7 +1092,7 @@ pub fn composite_particles(
                 for sx in 0..s {
                     let at = |k: u32| (k as f32 + 0.5) / s as f32;
                     let lens_at = if lens > 1 {
-                        lens_point(sx, sy, s)
+                        pixel_lens_point(x, y, sx, sy, s)
                     } else {
                         [0.0; 2]
                     };

@@ -347,3 +347,25 @@ fn supersampling_box_filters_the_finer_render() {
     }
     assert!(edge >= 4, "only {edge} pixels on the silhouette");
 }
+
+/// A lens takes at least `LENS_GRID^2` rays a pixel, and those count toward the 2^28
+/// rays a render may take: a size `Settings::validate` accepts for a pinhole is
+/// refused through a lens, naming `supersample`, before anything is traced; the
+/// particles' composite refuses it too.
+#[test]
+fn a_lens_counts_its_rays_against_the_limit() {
+    let mut scene = Scene::builtin("single_box").unwrap();
+    scene.camera.aperture = 0.1;
+    let st = Settings::new(16384, 16384);
+    st.validate().unwrap();
+    let e = render(&scene, &st, None).unwrap_err();
+    assert!(e.to_string().contains("a lens takes at least"), "{e}");
+    assert_eq!(field_of(e), "supersample");
+    let image = voxlight_reference::Image::exact(1, 1, vec![[0.0; 3]]);
+    let small = Settings::new(1, 1);
+    let ok = voxlight_reference::composite_particles(&scene, &small, &image, &[], None);
+    assert!(ok.is_ok(), "{:?}", ok.err());
+    let big = voxlight_reference::Image::exact(16384, 16384, Vec::new());
+    let e = voxlight_reference::composite_particles(&scene, &st, &big, &[], None).unwrap_err();
+    assert_eq!(field_of(e), "supersample");
+}

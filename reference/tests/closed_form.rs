@@ -544,6 +544,76 @@ fn seeds_agree_and_threads_do_not_matter() {
     assert_eq!(a, c, "thread count must not change the image");
 }
 
+/// (p) Particle shadows in the sun and the fog: a dense ball of particles above the
+/// set shadows the floor under it and the fog below it (the sun's in-scattering on
+/// rays that miss every surface included); without occluders the render is the
+/// plain one, bit for bit.
+#[test]
+fn particle_shadows_dim_the_sun_on_surfaces_and_in_fog() {
+    use voxlight_reference::{render_with_occluders, Occluders, Particle};
+    let sc = scene(
+        r#"(
+        camera: (position: (0, 1.5, 8), target: (0, 1, 0), fov: 40),
+        sky: (intensity: 0),
+        sun: (direction: (0.3, -1, -0.4), colour: (1, 0.9, 0.8), intensity: 1.5),
+        fog_density: 0.2,
+        objects: [(shape: Box(size: (400, 1, 400)), transform: (translation: (0, -0.5, 0)),
+                   material: (albedo: (0.6, 0.6, 0.6), specular: 0.5))],
+    )"#,
+    );
+    let st = Settings {
+        target_rel_error: 0.01,
+        ..settings(
+            24,
+            16,
+            Terms {
+                direct: true,
+                fog: true,
+                ..Terms::NONE
+            },
+        )
+    };
+    let plain = render(&sc, &st, None).unwrap();
+    assert_eq!(
+        render_with_occluders(&sc, &st, None, None).unwrap().pixels,
+        plain.pixels
+    );
+    let ball = Particle {
+        position: [0.0, 4.0, 0.0],
+        radius: 2.5,
+        albedo: [1.0; 3],
+        alpha: 1.0,
+        motion: [0.0; 3],
+    };
+    let occ = Occluders::new(&[ball], 1.0).unwrap();
+    let shaded = render_with_occluders(&sc, &st, Some(&occ), None).unwrap();
+    let (mut darker, mut sky_darker) = (0, 0);
+    for y in 0..st.height {
+        for x in 0..st.width {
+            let i = (y * st.width + x) as usize;
+            let (a, b) = (plain.pixels[i][0], shaded.pixels[i][0]);
+            assert!(
+                b <= a * (1.0 + 1e-5),
+                "pixel ({x}, {y}) brighter: {b} > {a}"
+            );
+            let (_, d) = camera_ray(
+                &sc.camera,
+                st.width,
+                st.height,
+                x as f32 + 0.5,
+                y as f32 + 0.5,
+            );
+            if b < 0.9 * a {
+                darker += 1;
+                // a ray that meets no surface: only its fog is shadowed
+                sky_darker += usize::from(d.y >= 0.0);
+            }
+        }
+    }
+    println!("particle shadows: {darker} of 384 pixels darkened by over 10%, {sky_darker} of them fog alone");
+    assert!(darker > 20 && sky_darker > 5, "{darker} {sky_darker}");
+}
+
 /// (f) The sun: direct `c cos` on a plane (plus its specular lobe), and in
 /// fog with nothing above the camera ray the in-scattering has the closed
 /// form `c / (4π) (1 - exp(-sigma t))` (`c / 4π` for rays that miss).

@@ -102,8 +102,8 @@ pub struct Camera {
     /// (a pinhole: everything sharp); at least 0, at most 1000.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub aperture: f32,
-    /// The distance in focus, along the view axis; above 0. Default `None`: the
-    /// distance to `target` along the view axis.
+    /// The distance in focus, along the view axis; 1e-6 to 1e9. Default `None`: the
+    /// distance to `target`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub focus: Option<f32>,
 }

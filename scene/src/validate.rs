@@ -203,10 +203,10 @@ fn check_camera(c: &Camera) -> Result {
         ));
     }
     if let Some(f) = c.focus {
-        if !(f.is_finite() && f > 0.0 && f <= 1e9) {
+        if !(f.is_finite() && (1e-6..=1e9).contains(&f)) {
             return Err(SceneError::invalid(
                 "camera.focus",
-                format!("must be a distance above 0 and at most 1e9 (got {f})"),
+                format!("must be a distance in [1e-6, 1e9] (got {f})"),
             ));
         }
     }

@@ -48,7 +48,8 @@ fn cs_splat(@builtin(global_invocation_id) id: vec3<u32>) {
     if (tau0 <= 0.0) {
         return;
     }
-    let mass = 3.0 * tau0 / (4.0 * r) * (8.0 * PI / 15.0) * r * r * r;
+    // 3 tau0 / (4 r) * 8 pi r^3 / 15, without the r^3 that overflows for tiny radii
+    let mass = tau0 * 0.4 * PI * r * r;
     // the centre in continuous voxel indices (voxel k's centre at k)
     let c = (s.position_radius.xyz - volume.origin.xyz) / vox - 0.5;
     let ext = re / vox;
