@@ -352,26 +352,7 @@ impl Node for DofNode {
         ctx.queue
             .write_buffer(&p.uniform, 0, bytemuck::cast_slice(&v));
         if self.open() {
-            let ts = ctx.render_timestamps();
-            let mut pass = ctx.encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("dof tiles"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &p.tile_view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
-                        store: wgpu::StoreOp::Store,
-                    },
-                })],
-                depth_stencil_attachment: None,
-                timestamp_writes: ts,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            pass.set_pipeline(&p.tiles.0);
-            pass.set_bind_group(0, &p.tiles.1, &[]);
-            pass.draw(0..3, 0..1);
+            crate::fullscreen::pass_into(ctx, "dof tiles", &p.tile_view, &p.tiles.0, &p.tiles.1);
         }
         crate::fullscreen::pass(ctx, "dof", HDR_DOF, &p.blur.0, &p.blur.1)
     }

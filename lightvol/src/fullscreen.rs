@@ -50,10 +50,35 @@ pub(crate) fn pass(
     bg: &wgpu::BindGroup,
 ) -> Result<(), GraphError> {
     let ts = ctx.render_timestamps();
-    let mut pass = ctx.encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+    let view = ctx.res.view(target)?;
+    draw(ctx.encoder, ts, label, view, pipeline, bg);
+    Ok(())
+}
+
+/// [`pass`] into `view`, a texture of the node's own.
+pub(crate) fn pass_into(
+    ctx: &mut RecordCtx,
+    label: &str,
+    view: &wgpu::TextureView,
+    pipeline: &wgpu::RenderPipeline,
+    bg: &wgpu::BindGroup,
+) {
+    let ts = ctx.render_timestamps();
+    draw(ctx.encoder, ts, label, view, pipeline, bg)
+}
+
+fn draw(
+    encoder: &mut wgpu::CommandEncoder,
+    ts: Option<wgpu::RenderPassTimestampWrites>,
+    label: &str,
+    view: &wgpu::TextureView,
+    pipeline: &wgpu::RenderPipeline,
+    bg: &wgpu::BindGroup,
+) {
+    let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
         label: Some(label),
         color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-            view: ctx.res.view(target)?,
+            view,
             depth_slice: None,
             resolve_target: None,
             ops: wgpu::Operations {
@@ -69,7 +94,6 @@ pub(crate) fn pass(
     pass.set_pipeline(pipeline);
     pass.set_bind_group(0, bg, &[]);
     pass.draw(0..3, 0..1);
-    Ok(())
 }
 
 /// A bind group of `layout` from `(binding, resource)` pairs.

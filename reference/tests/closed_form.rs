@@ -544,6 +544,16 @@ fn seeds_agree_and_threads_do_not_matter() {
     assert_eq!(a, c, "thread count must not change the image");
 }
 
+/// A sunlit floor in fog, nothing above it.
+const SUN_IN_FOG: &str = r#"(
+    camera: (position: (0, 1.5, 8), target: (0, 1, 0), fov: 40),
+    sky: (intensity: 0),
+    sun: (direction: (0.3, -1, -0.4), colour: (1, 0.9, 0.8), intensity: 1.5),
+    fog_density: 0.2,
+    objects: [(shape: Box(size: (400, 1, 400)), transform: (translation: (0, -0.5, 0)),
+               material: (albedo: (0.6, 0.6, 0.6), specular: 0.5))],
+)"#;
+
 /// (p) Particle shadows in the sun and the fog: a dense ball of particles above the
 /// set shadows the floor under it and the fog below it (the sun's in-scattering on
 /// rays that miss every surface included); without occluders the render is the
@@ -551,16 +561,7 @@ fn seeds_agree_and_threads_do_not_matter() {
 #[test]
 fn particle_shadows_dim_the_sun_on_surfaces_and_in_fog() {
     use voxlight_reference::{render_with_occluders, Occluders, Particle};
-    let sc = scene(
-        r#"(
-        camera: (position: (0, 1.5, 8), target: (0, 1, 0), fov: 40),
-        sky: (intensity: 0),
-        sun: (direction: (0.3, -1, -0.4), colour: (1, 0.9, 0.8), intensity: 1.5),
-        fog_density: 0.2,
-        objects: [(shape: Box(size: (400, 1, 400)), transform: (translation: (0, -0.5, 0)),
-                   material: (albedo: (0.6, 0.6, 0.6), specular: 0.5))],
-    )"#,
-    );
+    let sc = scene(SUN_IN_FOG);
     let st = Settings {
         target_rel_error: 0.01,
         ..settings(
@@ -619,16 +620,7 @@ fn particle_shadows_dim_the_sun_on_surfaces_and_in_fog() {
 /// form `c / (4π) (1 - exp(-sigma t))` (`c / 4π` for rays that miss).
 #[test]
 fn sun_direct_and_fog() {
-    let sc = scene(
-        r#"(
-        camera: (position: (0, 1.5, 8), target: (0, 1, 0), fov: 40),
-        sky: (intensity: 0),
-        sun: (direction: (0.3, -1, -0.4), colour: (1, 0.9, 0.8), intensity: 1.5),
-        fog_density: 0.2,
-        objects: [(shape: Box(size: (400, 1, 400)), transform: (translation: (0, -0.5, 0)),
-                   material: (albedo: (0.6, 0.6, 0.6), specular: 0.5))],
-    )"#,
-    );
+    let sc = scene(SUN_IN_FOG);
     let sun = sc.sun.unwrap();
     let c = Vec3::from(sun.colour) * sun.intensity;
     let l = -sun.direction_normalized();
