@@ -31,6 +31,10 @@
 //!   half resolution and upsampled; hot sprites (fire) add their hotness into four
 //!   heat layers the composite shows through a [`blackbody`] palette, with heat haze;
 //!   with none it copies. The layers on the CPU: [`particle_layers_cpu`].
+//! * [`ParticleVolumeNode`] casts the particles' shadows: their extinction splatted
+//!   into [`PARTICLE_DENSITY`], which a splat built
+//!   [`SplatNode::with_particle_shadows`] marches toward each light. The same on the
+//!   CPU: [`particle_density_cpu`], [`particle_transmittance_cpu`].
 //! * [`DofNode`] blurs an HDR slot into [`HDR_DOF`] by the scene camera's thin lens
 //!   (depth of field, the talk's "heavy DOF"): each pixel's circle of confusion from
 //!   the depth buffer, and a scatter-as-gather blur; with a pinhole camera it copies.
