@@ -159,6 +159,22 @@ pub fn standard_graph(scene: &Scene, width: u32, height: u32) -> Result<Graph, E
     Ok(g)
 }
 
+/// The standard frame's nodes ([`standard_graph`]) that run by default, in the order
+/// the graph runs them (the `sky` node is culled unless `forward.skylight=true`).
+pub const STANDARD_NODES: &[&str] = &[
+    "scene",
+    "voxelize",
+    "particle_volume",
+    "pyramid",
+    "shadow",
+    "forward",
+    "fog",
+    "particles",
+    "aa",
+    "dof",
+    "tonemap",
+];
+
 /// Puts `sprites` into the standard frame's `particles` node and its
 /// `particle_volume` (their shadows), replacing both: call this before
 /// [`apply_settings`], or `particles.*` and `particle_volume.*` settings are lost. Seen

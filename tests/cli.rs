@@ -365,22 +365,7 @@ fn bench_writes_json_with_per_node_times() {
         .iter()
         .map(|n| n["label"].as_str().unwrap())
         .collect();
-    assert_eq!(
-        labels,
-        [
-            "scene",
-            "voxelize",
-            "particle_volume",
-            "pyramid",
-            "shadow",
-            "forward",
-            "fog",
-            "particles",
-            "aa",
-            "dof",
-            "tonemap"
-        ]
-    );
+    assert_eq!(labels, voxlight::STANDARD_NODES);
     // lavapipe and the GPUs voxlight runs on have timestamp queries: every node has
     // GPU times
     assert_eq!(v["gpu_timestamps"], true, "{v}");

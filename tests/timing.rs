@@ -25,22 +25,7 @@ fn every_node_is_timed_within_the_frames_wall_clock() {
     for frame in 0..3 {
         let t = r.frame().unwrap();
         let labels: Vec<&str> = t.nodes.iter().map(|n| n.label.as_str()).collect();
-        assert_eq!(
-            labels,
-            [
-                "scene",
-                "voxelize",
-                "particle_volume",
-                "pyramid",
-                "shadow",
-                "forward",
-                "fog",
-                "particles",
-                "aa",
-                "dof",
-                "tonemap"
-            ]
-        );
+        assert_eq!(labels, voxlight::STANDARD_NODES);
         let total = t.gpu_ms.expect("the frame's GPU time");
         let nodes: Vec<f64> = t
             .nodes
