@@ -59,7 +59,8 @@ pub struct ParticleVolumeParams {
     pub resolution_scale: f32,
     /// Samples of the march from a voxel toward a light across the particles' box
     /// (fewer where the path crosses fewer voxels of the particle volume: no more
-    /// than one a voxel). Default 32; 1..=256. A box much wider than `steps` voxels
+    /// than one a voxel). Default 16 (on the poured water, 4 to 32 steps follow the
+    /// reference alike); 1..=256. A box much wider than `steps` voxels
     /// is sampled more sparsely than its particles are spread (1.5 voxels at least),
     /// and its shadows band.
     pub steps: u32,
@@ -70,7 +71,7 @@ impl Default for ParticleVolumeParams {
         ParticleVolumeParams {
             opacity: 0.5,
             resolution_scale: 0.5,
-            steps: 32,
+            steps: 16,
         }
     }
 }

@@ -9,7 +9,7 @@ use glam::Vec3;
 use voxlight_graph::{texel::decode_f16, Gpu, Graph};
 use voxlight_lightvol::{
     particle_bounds, particle_density_cpu, particle_transmittance_cpu, splat_cpu, voxel_centre,
-    ParticleVolumeNode, SplatNode, Sprite, PARTICLE_DENSITY, SH0,
+    ParticleVolumeNode, ParticleVolumeParams, SplatNode, Sprite, PARTICLE_DENSITY, SH0,
 };
 use voxlight_scene::{PointLight, Scene};
 use voxlight_voxel::{gpu, SceneNode, VoxelizeNode};
@@ -173,7 +173,7 @@ fn the_particles_extinction_and_shadows_match_the_cpu() {
                         e,
                         r.density_size,
                         bounds,
-                        32,
+                        ParticleVolumeParams::default().steps,
                         density,
                     )
                 };
