@@ -211,6 +211,9 @@ pub struct DofNode {
 }
 
 struct Prepared {
+    /// The lens for the output's size, taken once (the scene's bounds decide its clip
+    /// planes, and an OBJ object's bounds are read from its file).
+    lens: Lens,
     tiles: (wgpu::RenderPipeline, wgpu::BindGroup),
     tile_view: wgpu::TextureView,
     blur: (wgpu::RenderPipeline, wgpu::BindGroup),
@@ -232,8 +235,7 @@ impl DofNode {
         self.scene.camera.aperture > 0.0
     }
 
-    fn uniform(&self, size: [u32; 2]) -> [f32; 8] {
-        let l = Lens::of(&self.scene, size);
+    fn uniform(&self, l: &Lens) -> [f32; 8] {
         [
             l.near,
             l.far,
@@ -285,9 +287,10 @@ impl Node for DofNode {
         use wgpu::BindingResource as R;
         let device = ctx.device;
         let t = ctx.res.texture(HDR_DOF)?;
+        let lens = Lens::of(&self.scene, [t.width(), t.height()]);
         let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("dof params"),
-            contents: bytemuck::cast_slice(&self.uniform([t.width(), t.height()])),
+            contents: bytemuck::cast_slice(&self.uniform(&lens)),
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         });
         let module = create_shader(device, "dof", "dof.wgsl", DOF_WGSL)?;
@@ -336,6 +339,7 @@ impl Node for DofNode {
             ],
         );
         self.prepared = Some(Prepared {
+            lens,
             tiles: (tp, tg),
             tile_view,
             blur: (p, g),
@@ -347,8 +351,8 @@ impl Node for DofNode {
         let Some(p) = &self.prepared else {
             return Err(GraphError::NotPrepared { node: "dof".into() });
         };
-        let t = ctx.res.texture(HDR_DOF)?;
-        let v = self.uniform([t.width(), t.height()]);
+        // the parameters may change between frames; the lens does not
+        let v = self.uniform(&p.lens);
         ctx.queue
             .write_buffer(&p.uniform, 0, bytemuck::cast_slice(&v));
         if self.open() {

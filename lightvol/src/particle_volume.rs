@@ -241,6 +241,8 @@ struct Prepared {
 #[derive(Default)]
 pub struct ParticleVolumeNode {
     sprites: Vec<Sprite>,
+    /// The sprites' box ([`particle_bounds`]), taken when they are given.
+    bounds: Option<[[f32; 3]; 2]>,
     params: ParticleVolumeParams,
     prepared: Option<Prepared>,
 }
@@ -255,6 +257,7 @@ impl ParticleVolumeNode {
     /// the count past [`crate::MAX_SPRITES`].
     pub fn with_sprites(mut self, sprites: Vec<Sprite>) -> Result<Self, SpriteError> {
         validate_sprites(&sprites)?;
+        self.bounds = particle_bounds(&sprites);
         self.sprites = sprites;
         Ok(self)
     }
@@ -265,7 +268,7 @@ impl ParticleVolumeNode {
     }
 
     fn bounds(&self) -> [f32; 8] {
-        match particle_bounds(&self.sprites) {
+        match self.bounds {
             Some([lo, hi]) if self.params.opacity > 0.0 => [
                 lo[0],
                 lo[1],

@@ -516,6 +516,8 @@ pub struct ParticlesNode {
     input: TextureSlot,
     eye: [f32; 3],
     sprites: Vec<Sprite>,
+    /// The hot sprites' range from the eye ([`heat_range`]), taken when they are given.
+    heat_range: [f32; 2],
     params: ParticleParams,
     prepared: Option<Prepared>,
 }
@@ -528,6 +530,7 @@ impl ParticlesNode {
             input,
             eye: scene.camera.position,
             sprites: Vec::new(),
+            heat_range: [0.0; 2],
             params: ParticleParams::default(),
             prepared: None,
         }
@@ -538,6 +541,7 @@ impl ParticlesNode {
     pub fn with_sprites(mut self, mut sprites: Vec<Sprite>) -> Result<Self, SpriteError> {
         validate_sprites(&sprites)?;
         sort_front_to_back(&mut sprites, self.eye);
+        self.heat_range = heat_range(&sprites, self.eye);
         self.sprites = sprites;
         Ok(self)
     }
@@ -549,7 +553,7 @@ impl ParticlesNode {
 
     fn uniform(&self, layer: [u32; 2]) -> [f32; 12] {
         let p = &self.params;
-        let range = heat_range(&self.sprites, self.eye);
+        let range = self.heat_range;
         [
             p.ambient,
             p.soft_z,
