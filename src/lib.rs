@@ -155,7 +155,9 @@ pub fn standard_graph(scene: &Scene, width: u32, height: u32) -> Result<Graph, E
     g.add(lightvol::AaOff::reading(lightvol::HDR_PARTICLES))?;
     // depth of field through the scene camera's lens: a copy for a pinhole camera
     g.add(lightvol::DofNode::reading(scene, lightvol::HDR_AA))?;
-    g.add(lightvol::TonemapNode::reading(lightvol::HDR_DOF))?;
+    // motion blur of the scene camera's motion over its shutter: a copy for a still one
+    g.add(lightvol::MotionBlurNode::reading(scene, lightvol::HDR_DOF))?;
+    g.add(lightvol::TonemapNode::reading(lightvol::HDR_MOTION))?;
     Ok(g)
 }
 
@@ -172,6 +174,7 @@ pub const STANDARD_NODES: &[&str] = &[
     "particles",
     "aa",
     "dof",
+    "motion_blur",
     "tonemap",
 ];
 
@@ -387,8 +390,9 @@ impl Renderer {
         self.gpu
     }
 
-    /// Reads the linear HDR image (RGBA f32 per pixel): [`lightvol::HDR_DOF`] where a
-    /// running node writes it (the `dof` node of the standard frame), else
+    /// Reads the linear HDR image (RGBA f32 per pixel): [`lightvol::HDR_MOTION`] where
+    /// a running node writes it (the `motion_blur` node of the standard frame), else
+    /// [`lightvol::HDR_DOF`] (the `dof` node), else
     /// [`lightvol::HDR_AA`] (the `aa` node), else
     /// [`lightvol::HDR_PARTICLES`] (the particles node), else
     /// [`lightvol::FOGGED`] (the fog node, whatever its label), else the forward pass's
@@ -405,7 +409,9 @@ impl Renderer {
                     .map(|w| (i, &w.desc))
             })
         };
-        let slot = if written(lightvol::HDR_DOF.name()).is_some() {
+        let slot = if written(lightvol::HDR_MOTION.name()).is_some() {
+            lightvol::HDR_MOTION
+        } else if written(lightvol::HDR_DOF.name()).is_some() {
             lightvol::HDR_DOF
         } else if written(lightvol::HDR_AA.name()).is_some() {
             lightvol::HDR_AA

@@ -250,10 +250,20 @@ struct FrameArgs {
     /// default the distance to the camera's target). 1e-6 to 1e9.
     #[arg(long, value_name = "DISTANCE", allow_negative_numbers = true)]
     focus: Option<f32>,
+    /// Move the camera at this velocity, in world units per second, while the shutter
+    /// is open, for motion blur (the scene's `camera.velocity`), e.g. `--velocity
+    /// 8,0,0`. Each component at most 1e6 in magnitude.
+    #[arg(long, value_name = "X,Y,Z", allow_negative_numbers = true)]
+    velocity: Option<String>,
+    /// How long the shutter is open, in seconds (the scene's `camera.shutter`, 1/60 by
+    /// default). 0 to 1.
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
+    shutter: Option<f32>,
 }
 
 impl FrameArgs {
-    /// The scene, with `--aperture` and `--focus` applied to its camera.
+    /// The scene, with `--aperture`, `--focus`, `--velocity` and `--shutter` applied to
+    /// its camera.
     fn scene(&self) -> Result<Scene, Error> {
         let mut scene = Scene::open(&self.scene)?;
         if let Some(a) = self.aperture {
@@ -273,6 +283,37 @@ impl FrameArgs {
                 });
             }
             scene.camera.focus = Some(f);
+        }
+        if let Some(v) = &self.velocity {
+            let bad = |why: String| Error::Arg {
+                name: "--velocity",
+                reason: format!("{v:?} {why}"),
+            };
+            let parts: Vec<&str> = v.split(',').map(str::trim).collect();
+            if parts.len() != 3 {
+                return Err(bad("must be three numbers X,Y,Z".into()));
+            }
+            let mut out = [0.0f32; 3];
+            for (o, p) in out.iter_mut().zip(&parts) {
+                *o = p
+                    .parse::<f32>()
+                    .map_err(|e| bad(format!("has {p:?}, not a number ({e})")))?;
+                if !(o.is_finite() && o.abs() <= 1e6) {
+                    return Err(bad(format!(
+                        "has {p}; each component must be finite and at most 1e6"
+                    )));
+                }
+            }
+            scene.camera.velocity = out;
+        }
+        if let Some(t) = self.shutter {
+            if !(t.is_finite() && (0.0..=1.0).contains(&t)) {
+                return Err(Error::Arg {
+                    name: "--shutter",
+                    reason: format!("{t} must be an exposure in [0, 1] seconds"),
+                });
+            }
+            scene.camera.shutter = t;
         }
         Ok(scene)
     }
@@ -331,6 +372,8 @@ fn run(cli: Cli) -> Result<(), Error> {
             set: vec![],
             aperture: None,
             focus: None,
+            velocity: None,
+            shutter: None,
         },
         output: "voxlight.png".into(),
         force: false,

@@ -39,8 +39,12 @@
 //!   (depth of field, the talk's "heavy DOF"): each pixel's circle of confusion from
 //!   the depth buffer, and a scatter-as-gather blur; with a pinhole camera it copies.
 //!   The same on the CPU: [`dof_cpu`].
+//! * [`MotionBlurNode`] smears an HDR slot into [`HDR_MOTION`] by the scene camera's
+//!   motion over the shutter (the talk's "motion blur"): each pixel's motion from the
+//!   depth buffer and the camera's displacement, and a scatter-as-gather blur along it;
+//!   with a still camera it copies. The same on the CPU: [`motion_blur_cpu`].
 //! * [`TonemapNode`] maps HDR to the sRGB output: [`HDR`] by default,
-//!   [`HDR_DOF`] in the standard frame ([`TonemapNode::reading`]).
+//!   [`HDR_MOTION`] in the standard frame ([`TonemapNode::reading`]).
 //!
 //! The light math on the CPU ([`splat_cpu`]) is what the GPU tests compare against.
 
@@ -51,6 +55,7 @@ mod fog;
 mod forward;
 mod fullscreen;
 mod mlaa;
+mod motion_blur;
 mod particle_volume;
 mod particles;
 mod splat;
@@ -65,6 +70,10 @@ pub use forward::{
 pub use mlaa::{
     edge_area, mlaa_cpu, perceptual_luma, AaOff, Mlaa, MlaaNode, MlaaParams, AA_EDGES, AA_WEIGHTS,
     HDR_AA,
+};
+pub use motion_blur::{
+    motion_blur_cpu, motion_jitter, Motion, MotionBlurNode, MotionBlurParams, HDR_MOTION,
+    MOTION_BLUR_WGSL, MOTION_TILE,
 };
 pub use particle_volume::{
     particle_bounds, particle_density_cpu, particle_transmittance_cpu, ParticleVolumeNode,

@@ -128,6 +128,11 @@ fn model_hash(scene: &Scene) -> u64 {
     }
     let camera = &scene.camera;
     put(&camera.view_matrix().to_cols_array());
+    // the camera at the shutter's close
+    put(&camera
+        .moved(camera.shutter * 0.5)
+        .view_matrix()
+        .to_cols_array());
     put(&camera
         .projection_matrix(16.0 / 9.0, 0.1, 100.0)
         .to_cols_array());

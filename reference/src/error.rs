@@ -57,6 +57,15 @@ pub enum RefError {
         /// Why it is rejected.
         reason: String,
     },
+    /// The scene asks for something this function does not model (the field says
+    /// what).
+    #[error("`{field}` is not supported here: {reason}")]
+    Unsupported {
+        /// The scene's field at fault, e.g. `camera.velocity`.
+        field: &'static str,
+        /// What is not modelled.
+        reason: String,
+    },
     /// Two images (or an image and its declared size) do not match.
     #[error("image size mismatch: {0}")]
     SizeMismatch(String),

@@ -171,13 +171,65 @@ pub fn pixel_lens_point(px: u32, py: u32, i: u32, j: u32, n: u32) -> [f32; 2] {
     [x * c - y * s, x * s + y * c]
 }
 
-/// The lens grid of a render: with an aperture, at least [`LENS_GRID`] (or the
-/// supersampling's, if finer) strata a side; 1 for a pinhole.
-fn lens_grid(scene: &Scene, settings: &Settings) -> u32 {
-    if scene.camera.aperture > 0.0 {
-        settings.supersample.max(LENS_GRID)
+/// The strata a side of each pixel of a render: with an aperture, at least
+/// [`LENS_GRID`], with a moving camera at least [`MOTION_GRID`] (or the
+/// supersampling's, if finer); 1 for a still pinhole camera (and then the
+/// supersampling's sub-pixels do not sample a lens or the exposure).
+fn sample_grid(scene: &Scene, settings: &Settings) -> u32 {
+    let c = &scene.camera;
+    let mut n = 1;
+    if c.aperture > 0.0 {
+        n = n.max(settings.supersample.max(LENS_GRID));
+    }
+    if c.is_moving() {
+        n = n.max(settings.supersample.max(MOTION_GRID));
+    }
+    n
+}
+
+/// The instant of the exposure that stratum `(i, j)` of `n x n` of pixel `(px, py)`
+/// takes, as a fraction of the shutter from its middle, in `[-0.5, 0.5)`: the
+/// `n^2` strata take the `n^2` equal parts of the exposure, each once, in an order
+/// shuffled by a permutation keyed by the pixel, each part at an offset within it
+/// also hashed from the pixel. So an instant is not tied to where in the pixel its
+/// ray passes (which would bias a smear along the motion), and neighbouring pixels
+/// sample different instants, spreading a long smear as noise rather than as `n^2`
+/// copies.
+pub fn pixel_time(px: u32, py: u32, i: u32, j: u32, n: u32) -> f32 {
+    let parts = n * n;
+    let key =
+        (px.wrapping_mul(0x2C1B_3C6D) ^ py.wrapping_mul(0x297A_2D39)).wrapping_mul(0x9E37_79B9);
+    let part = shuffle(j * n + i, parts, key);
+    // within [0.001, 0.999] of the part, clear of its ends in f32
+    let u = 0.001 + 0.998 * (key.rotate_left(11) & 0xFFFF) as f32 / 65536.0;
+    (part as f32 + u) / parts as f32 - 0.5
+}
+
+/// A permutation of `0..len` keyed by `key`: a bijection of the smallest power of two
+/// at least `len` (odd multiplies, xors and right xor-shifts, each invertible there),
+/// applied again until the value falls below `len` (cycle walking, which keeps it a
+/// bijection of `0..len`).
+fn shuffle(k: u32, len: u32, key: u32) -> u32 {
+    if len <= 1 {
+        return 0;
+    }
+    let bits = 32 - (len - 1).leading_zeros();
+    let mask = if bits == 32 {
+        u32::MAX
     } else {
-        1
+        (1 << bits) - 1
+    };
+    let shift = bits.div_ceil(2);
+    let mut v = k;
+    loop {
+        v = (v ^ key) & mask;
+        v = v.wrapping_mul(0x9E37_79B1) & mask;
+        v ^= v >> shift;
+        v = v.wrapping_add(key >> 8).wrapping_mul(0x85EB_CA6B | 1) & mask;
+        v ^= v >> shift;
+        if v < len {
+            return v;
+        }
     }
 }
 
@@ -189,8 +241,8 @@ fn check_rays(settings: &Settings, s: u32) -> Result<(), RefError> {
         return Err(RefError::setting(
             "supersample",
             format!(
-                "width * height * {s}^2 rays (a lens takes at least {LENS_GRID}^2 a pixel) \
-                 exceeds 2^28 ({} x {})",
+                "width * height * {s}^2 rays (a lens takes at least {LENS_GRID}^2 a pixel, a \
+                 moving camera {MOTION_GRID}^2) exceeds 2^28 ({} x {})",
                 settings.width, settings.height
             ),
         ));
@@ -201,6 +253,11 @@ fn check_rays(settings: &Settings, s: u32) -> Result<(), RefError> {
 /// The fewest lens strata a side of a render through a lens (`Camera::aperture` above
 /// 0): `LENS_GRID^2` rays a pixel, whatever `supersample` says, if it says fewer.
 pub const LENS_GRID: u32 = 4;
+
+/// The fewest strata a side of a render with a moving camera (`Camera::velocity`
+/// and `Camera::shutter` above 0): `MOTION_GRID^2` instants of the exposure a pixel,
+/// whatever `supersample` says, if it says fewer.
+pub const MOTION_GRID: u32 = 4;
 
 /// Camera rays stop compositing once less than this fraction of them is left.
 const MIN_TRANSMITTANCE: f32 = 1e-4;
@@ -221,8 +278,9 @@ struct Ctx<'a> {
     glows: Vec<voxlight_scene::Glow>,
     /// The particles' shadows, if any.
     occluders: Option<&'a Occluders>,
-    /// Strata a side of the lens over which the pixels of this (supersampled) render
-    /// sample it: pixel `(x, y)` takes stratum `(x % n, y % n)`; 1 for a pinhole.
+    /// Strata a side over which the pixels of this (supersampled) render sample the
+    /// lens and the exposure: pixel `(x, y)` takes stratum `(x % n, y % n)` of pixel
+    /// `(x / n, y / n)`; 1 for a still pinhole camera.
     lens: u32,
 }
 
@@ -620,8 +678,14 @@ impl<'a> Ctx<'a> {
     fn pixel(&self, x: u32, y: u32) -> PixelOut {
         let st = self.settings;
         let n = self.lens;
+        let still = &self.scene.camera;
+        let camera = if still.is_moving() {
+            still.moved(pixel_time(x / n, y / n, x % n, y % n, n) * still.shutter)
+        } else {
+            *still
+        };
         let (o, d) = lens_ray(
-            &self.scene.camera,
+            &camera,
             st.width,
             st.height,
             x as f32 + 0.5,
@@ -823,14 +887,15 @@ pub fn render_with_occluders(
 ) -> Result<Image, RefError> {
     settings.validate()?;
     scene.validate_values()?;
-    let lens = lens_grid(scene, settings);
+    let lens = sample_grid(scene, settings);
     if settings.supersample > 1 || lens > 1 {
         return supersampled(scene, settings, occluders, lens, progress);
     }
     render_pixels(scene, settings, occluders, 1, progress)
 }
 
-/// The render itself, its pixels sampling a lens of `lens` strata a side.
+/// The render itself, its pixels sampling the lens and the exposure in `lens` strata
+/// a side.
 fn render_pixels(
     scene: &Scene,
     settings: &Settings,
@@ -1051,6 +1116,14 @@ pub fn composite_particles(
         )));
     }
     validate_particles(particles)?;
+    if scene.camera.is_moving() && !particles.is_empty() {
+        return Err(RefError::Unsupported {
+            field: "camera.velocity",
+            reason: "particles are composited for a still camera only (the frame smears them \
+                     as the surface behind them)"
+                .into(),
+        });
+    }
     let ctx = Ctx::new(scene, settings, occluders)?;
     let eye = Vec3::from(scene.camera.position);
     // front to back from the eye, lit at their centres
@@ -1067,7 +1140,7 @@ pub fn composite_particles(
             )
         })
         .collect();
-    let lens = lens_grid(scene, settings);
+    let lens = sample_grid(scene, settings);
     let (w, h, s) = (
         settings.width,
         settings.height,
@@ -1158,6 +1231,32 @@ pub fn composite_particles(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Each pixel's strata take each of the `n^2` equal parts of the exposure once,
+    /// in `[-0.5, 0.5)`, and neighbouring pixels take them in different orders.
+    #[test]
+    fn a_pixels_instants_cover_the_exposure_once() {
+        for n in [1u32, 2, 4, 5] {
+            for (px, py) in [(0u32, 0u32), (1, 0), (17, 33), (1000, 7)] {
+                let mut seen = vec![false; (n * n) as usize];
+                for j in 0..n {
+                    for i in 0..n {
+                        let t = pixel_time(px, py, i, j, n);
+                        assert!((-0.5..0.5).contains(&t), "{t}");
+                        let part = ((t + 0.5) * (n * n) as f32).floor() as usize;
+                        assert!(!seen[part], "n {n}: part {part} twice");
+                        seen[part] = true;
+                    }
+                }
+            }
+        }
+        let order = |px| {
+            (0..16)
+                .map(|k| pixel_time(px, 3, k % 4, k / 4, 4))
+                .collect::<Vec<_>>()
+        };
+        assert_ne!(order(0), order(1));
+    }
 
     /// Every lens ray of a pixel passes through the point its pinhole ray meets the
     /// focus plane (at the focus distance along the view axis), and leaves the lens

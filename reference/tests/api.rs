@@ -369,3 +369,37 @@ fn a_lens_counts_its_rays_against_the_limit() {
     let e = voxlight_reference::composite_particles(&scene, &st, &big, &[], None).unwrap_err();
     assert_eq!(field_of(e), "supersample");
 }
+
+/// A moving camera takes at least `MOTION_GRID^2` rays a pixel, counted toward the
+/// 2^28 limit; the particles' composite, which models a still camera only, refuses
+/// one with particles, naming `camera.velocity`, and a still camera's shutter alone
+/// changes nothing.
+#[test]
+fn a_moving_camera_counts_its_rays_and_the_particles_refuse_it() {
+    let mut scene = Scene::builtin("single_box").unwrap();
+    scene.camera.velocity = [1.0, 0.0, 0.0];
+    let st = Settings::new(16384, 16384);
+    let e = render(&scene, &st, None).unwrap_err();
+    assert!(e.to_string().contains("a moving camera"), "{e}");
+    assert_eq!(field_of(e), "supersample");
+    let small = Settings::new(2, 2);
+    let image = voxlight_reference::Image::exact(2, 2, vec![[0.0; 3]; 4]);
+    let p = voxlight_reference::Particle {
+        position: [0.0, 0.0, 0.0],
+        radius: 0.5,
+        albedo: [1.0; 3],
+        alpha: 0.5,
+        motion: [0.0; 3],
+    };
+    match voxlight_reference::composite_particles(&scene, &small, &image, &[p], None) {
+        Err(RefError::Unsupported { field, .. }) => assert_eq!(field, "camera.velocity"),
+        other => panic!("expected Unsupported, got {other:?}"),
+    }
+    assert!(voxlight_reference::composite_particles(&scene, &small, &image, &[], None).is_ok());
+    // a still camera with a long shutter is the still render
+    let mut still = Scene::builtin("single_box").unwrap();
+    let a = render(&still, &Settings::new(8, 6), None).unwrap();
+    still.camera.shutter = 0.5;
+    let b = render(&still, &Settings::new(8, 6), None).unwrap();
+    assert_eq!(a.pixels, b.pixels);
+}

@@ -1121,3 +1121,73 @@ fn a_moving_particle_is_averaged_over_its_sweep() {
     assert!(shown(&out, inside) > 0.1, "{}", shown(&out, inside));
     assert_eq!(out.pixels[outside], base.pixels[outside]);
 }
+
+/// (m) A moving camera: each pixel is the mean over the exposure of the camera moved
+/// by `velocity * t`, `t` in `[-shutter / 2, shutter / 2]`. The camera slides along x
+/// at 30 units/s for 0.2 s in front of a wall lit by its own emission, red for x < 0
+/// and green for x > 0: the pixel whose ray meets the wall at `x` (at mid-exposure)
+/// sees red for `clamp(0.5 - x / 6, 0, 1)` of the exposure, averaged over the
+/// pixel's 4 x 4 sub-pixels, each taking one of 16 instants (so a pixel is off by
+/// about a 16th at most: its sub-pixels' own offsets blur the strata). Over the
+/// ramp the errors average out (no bias), and red and green sum to 1.
+/// Measured: worst pixel 0.078 off, mean 0.0275, bias 0.0025, over 14 pixels a row.
+#[test]
+fn a_moving_camera_averages_the_exposure() {
+    let sc = scene(
+        r#"(
+        camera: (position: (0, 0, 10), target: (0, 0, 0), fov: 40,
+                 velocity: (30, 0, 0), shutter: 0.2),
+        sky: (intensity: 0),
+        objects: [
+            (shape: Box(size: (12, 20, 1)), transform: (translation: (-6, 0, -0.5)),
+             material: (albedo: (0, 0, 0), specular: 0, emissive: (1, 0, 0))),
+            (shape: Box(size: (12, 20, 1)), transform: (translation: (6, 0, -0.5)),
+             material: (albedo: (0, 0, 0), specular: 0, emissive: (0, 1, 0))),
+        ],
+    )"#,
+    );
+    let st = settings(32, 16, Terms::ALL);
+    let img = render(&sc, &st, None).unwrap();
+    let n = voxlight_reference::MOTION_GRID;
+    let (mut worst, mut sum, mut bias, mut ramp) = (0.0f32, 0.0f32, 0.0f32, 0usize);
+    for y in 0..st.height {
+        for x in 0..st.width {
+            // the wall point of each sub-pixel's ray at mid-exposure
+            let mut want = 0.0f32;
+            for i in 0..n {
+                for j in 0..n {
+                    let (o, d) = camera_ray(
+                        &sc.camera,
+                        st.width * n,
+                        st.height * n,
+                        (x * n + i) as f32 + 0.5,
+                        (y * n + j) as f32 + 0.5,
+                    );
+                    let wx = o.x + d.x * (-o.z / d.z);
+                    want += (0.5 - wx / 6.0).clamp(0.0, 1.0) / (n * n) as f32;
+                }
+            }
+            let got = img.pixel(x, y).unwrap();
+            assert!((got[0] + got[1] - 1.0).abs() < 1e-4, "{got:?}");
+            let err = (got[0] - want).abs();
+            worst = worst.max(err);
+            if want > 0.0 && want < 1.0 {
+                ramp += 1;
+                sum += err;
+                bias += got[0] - want;
+            }
+        }
+    }
+    let (mean, bias) = (sum / ramp as f32, bias / ramp as f32);
+    println!(
+        "moving camera: worst pixel {worst:.3} off, mean {mean:.4}, bias {bias:.4}, over {} ramp pixels a row",
+        ramp as u32 / st.height
+    );
+    assert!(
+        ramp as u32 / st.height >= 10,
+        "the smear spans {ramp} pixels"
+    );
+    assert!(worst < 0.12, "{worst}");
+    assert!(mean < 0.04, "{mean}");
+    assert!(bias.abs() < 0.01, "{bias}");
+}

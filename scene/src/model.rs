@@ -106,10 +106,36 @@ pub struct Camera {
     /// distance to `target`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub focus: Option<f32>,
+    /// The camera's velocity in world units per second while the shutter is open, for
+    /// motion blur: over the exposure the camera (its position and target together)
+    /// moves by `velocity * t` for `t` from `-shutter / 2` to `shutter / 2`, so the
+    /// unblurred frame is the one at `t = 0`. Default `(0, 0, 0)` (still); each
+    /// component at most 1e6 in magnitude.
+    #[serde(default, skip_serializing_if = "is_zero3")]
+    pub velocity: [f32; 3],
+    /// How long the shutter is open, in seconds, for the camera's motion blur.
+    /// Default 1/60; 0 to 1 (0: no blur).
+    #[serde(
+        default = "default_shutter",
+        skip_serializing_if = "is_default_shutter"
+    )]
+    pub shutter: f32,
 }
 
 fn is_zero(v: &f32) -> bool {
     *v == 0.0
+}
+
+fn is_zero3(v: &[f32; 3]) -> bool {
+    *v == [0.0; 3]
+}
+
+fn default_shutter() -> f32 {
+    1.0 / 60.0
+}
+
+fn is_default_shutter(v: &f32) -> bool {
+    *v == default_shutter()
 }
 
 impl Default for Camera {
@@ -122,6 +148,8 @@ impl Default for Camera {
             up: default_up(),
             aperture: 0.0,
             focus: None,
+            velocity: [0.0; 3],
+            shutter: default_shutter(),
         }
     }
 }
@@ -132,6 +160,23 @@ impl Camera {
     pub fn focus_distance(&self) -> f32 {
         self.focus
             .unwrap_or_else(|| (Vec3::from(self.target) - Vec3::from(self.position)).length())
+    }
+
+    /// Whether the camera moves while the shutter is open (a velocity and a shutter
+    /// above 0), so the frame is motion blurred.
+    pub fn is_moving(&self) -> bool {
+        self.velocity != [0.0; 3] && self.shutter > 0.0
+    }
+
+    /// The camera `t` seconds from the middle of the exposure: its position and
+    /// target moved by `velocity * t` (the same camera for a still one).
+    pub fn moved(&self, t: f32) -> Camera {
+        let d = Vec3::from(self.velocity) * t;
+        Camera {
+            position: (Vec3::from(self.position) + d).to_array(),
+            target: (Vec3::from(self.target) + d).to_array(),
+            ..*self
+        }
     }
 
     /// Unit view direction (from position towards target).

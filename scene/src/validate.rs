@@ -210,6 +210,25 @@ fn check_camera(c: &Camera) -> Result {
             ));
         }
     }
+    finite_n("camera.velocity", &c.velocity)?;
+    if let Some(i) = (0..3).find(|&i| c.velocity[i].abs() > 1e6) {
+        return Err(SceneError::invalid(
+            "camera.velocity",
+            format!(
+                "component {} is {:e}; at most 1e6 world units per second",
+                AXES[i], c.velocity[i]
+            ),
+        ));
+    }
+    if !(c.shutter >= 0.0 && c.shutter <= 1.0) {
+        return Err(SceneError::invalid(
+            "camera.shutter",
+            format!(
+                "must be an exposure in seconds, at least 0 and at most 1 (got {})",
+                c.shutter
+            ),
+        ));
+    }
     let up = direction("camera.up", &c.up)?;
     let dir = direction("camera.target", &dir.to_array())?;
     if dir.cross(up).length() < 1e-4 {

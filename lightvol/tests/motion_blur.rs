@@ -1,0 +1,160 @@
+//! GPU tests of the camera's motion blur: the blur against `motion_blur_cpu` over the
+//! frame and depth read back, a still camera's exact copy, and named bad settings.
+
+mod common;
+
+use common::boxed;
+use voxlight_graph::{texel::decode_f16, Gpu, Graph};
+use voxlight_lightvol::{
+    motion_blur_cpu, ForwardNode, Motion, MotionBlurNode, MotionBlurParams, SplatNode, DEPTH, HDR,
+    HDR_MOTION,
+};
+use voxlight_scene::{PointLight, Scene};
+use voxlight_voxel::{SceneNode, VoxelizeNode};
+
+const W: u32 = 120;
+const H: u32 = 68;
+
+/// Boxes at several depths in front of a wall, under one light, the camera moving at
+/// `velocity` over a shutter of 1/30 s.
+fn scene(velocity: [f32; 3]) -> Scene {
+    let mut wall = boxed([20.0, 12.0, 0.2], [0.0, 0.0, -3.0]);
+    wall.material.albedo = [0.7, 0.7, 0.7];
+    let mut near = boxed([1.0, 1.0, 1.0], [-1.5, -0.5, 4.0]);
+    near.material.albedo = [0.9, 0.2, 0.1];
+    let mut mid = boxed([1.2, 2.0, 1.2], [0.8, 0.0, 0.0]);
+    mid.material.albedo = [0.1, 0.8, 0.2];
+    let mut s = Scene {
+        objects: vec![wall, near, mid],
+        lights: vec![PointLight {
+            position: [0.0, 2.5, 5.0],
+            colour: [1.0, 0.9, 0.8],
+            intensity: 3.0,
+            radius: 14.0,
+            falloff: Default::default(),
+        }],
+        ..Default::default()
+    };
+    s.sky.intensity = 0.3;
+    s.camera.position = [0.0, 0.0, 10.0];
+    s.camera.target = [0.0, 0.0, 0.0];
+    s.camera.velocity = velocity;
+    s.camera.shutter = 1.0 / 30.0;
+    s.validate().unwrap_or_else(|e| panic!("{e}"));
+    s
+}
+
+struct Run {
+    hdr: Vec<[f32; 4]>,
+    depth: Vec<f32>,
+    out: Vec<[f32; 4]>,
+}
+
+fn run(gpu: &Gpu, s: &Scene, set: &[(&str, &str)]) -> Run {
+    let mut g = Graph::new();
+    g.add(SceneNode::new(s, W as f32 / H as f32).unwrap())
+        .unwrap();
+    g.add(VoxelizeNode::new(s)).unwrap();
+    g.add(SplatNode::unshadowed()).unwrap();
+    g.add(ForwardNode::new(W, H)).unwrap();
+    g.add(MotionBlurNode::reading(s, HDR)).unwrap();
+    for (k, v) in [("voxelize.width", "96"), ("voxelize.height", "54")]
+        .iter()
+        .chain(set)
+    {
+        g.set_param(k, v).unwrap_or_else(|e| panic!("{e}"));
+    }
+    let outputs = [HDR_MOTION.name(), HDR.name(), DEPTH.name()];
+    let mut cg = g.compile(gpu, &outputs).unwrap_or_else(|e| panic!("{e}"));
+    cg.run(gpu).unwrap();
+    let rgba = |v: Vec<f32>| v.chunks(4).map(|c| [c[0], c[1], c[2], c[3]]).collect();
+    Run {
+        hdr: rgba(decode_f16(&cg.read_texture(gpu, HDR, 0).unwrap())),
+        depth: bytemuck::cast_slice(&cg.read_texture(gpu, DEPTH, 0).unwrap()).to_vec(),
+        out: rgba(decode_f16(&cg.read_texture(gpu, HDR_MOTION, 0).unwrap())),
+    }
+}
+
+/// Sideways and toward the scene at once: the GPU's blur equals the CPU's (a tap
+/// whose position rounds the other way in f32 may land one pixel over, so a handful
+/// of pixels may differ by more), and a still camera copies bit for bit.
+#[test]
+fn the_blur_matches_the_cpu_and_a_still_camera_copies() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let s = scene([60.0, 12.0, -45.0]);
+    let params = MotionBlurParams {
+        max_radius: 10.0,
+        samples: 20,
+    };
+    let r = run(
+        &gpu,
+        &s,
+        &[
+            ("motion_blur.max_radius", "10"),
+            ("motion_blur.samples", "20"),
+        ],
+    );
+    let motion = Motion::of(&s, [W, H]);
+    let cpu = motion_blur_cpu(&r.hdr, &r.depth, &motion, &params);
+    let (mut worst, mut off, mut blurred) = (0.0f32, 0usize, 0usize);
+    for (i, (got, want)) in r.out.iter().zip(&cpu).enumerate() {
+        let err = (0..4)
+            .map(|c| (got[c] - want[c]).abs() / (want[c].abs() + 0.01))
+            .fold(0.0, f32::max);
+        if err > 5e-3 {
+            off += 1;
+        } else {
+            worst = worst.max(err);
+        }
+        blurred += usize::from((want[1] - r.hdr[i][1]).abs() > 0.01);
+    }
+    let c = (H / 2 * W + W / 2) as usize;
+    let v = motion.velocity(
+        [W as f32 / 2.0 + 0.5, H as f32 / 2.0 + 0.5],
+        motion.view_depth(r.depth[c]),
+        10.0,
+    );
+    println!(
+        "motion blur: {} of {} pixels within {worst:.1e} of the CPU, {off} farther; {blurred} changed by more than 0.01; half motion at the centre {:.2} px",
+        cpu.len() - off,
+        cpu.len(),
+        v[0].hypot(v[1])
+    );
+    assert!(
+        off * 200 <= cpu.len(),
+        "{off} of {} pixels differ from the CPU by more than 0.5%",
+        cpu.len()
+    );
+    assert!(blurred > 600, "{blurred} pixels blurred");
+    assert!(v[0].hypot(v[1]) > 2.0);
+
+    // a still camera: the input bit for bit
+    let still = run(&gpu, &scene([0.0; 3]), &[]);
+    assert_eq!(still.out, still.hdr, "a still camera copies");
+}
+
+#[test]
+fn bad_motion_blur_settings_are_named() {
+    use voxlight_graph::Node;
+    let mut n = MotionBlurNode::reading(&scene([1.0, 0.0, 0.0]), HDR);
+    for (k, v) in [
+        ("max_radius", "0.5"),
+        ("max_radius", "65"),
+        ("samples", "0"),
+        ("samples", "257"),
+    ] {
+        let e = n
+            .set_param(k, v)
+            .err()
+            .unwrap_or_else(|| panic!("{k}={v} accepted"));
+        assert!(e.to_string().contains(&format!("motion_blur.{k}")), "{e}");
+    }
+    let mut bad = scene([0.0; 3]);
+    bad.camera.shutter = -0.01;
+    let e = bad.validate().unwrap_err();
+    assert!(e.to_string().contains("camera.shutter"), "{e}");
+    bad.camera.shutter = 0.01;
+    bad.camera.velocity = [0.0, f32::NAN, 0.0];
+    let e = bad.validate().unwrap_err();
+    assert!(e.to_string().contains("camera.velocity"), "{e}");
+}
