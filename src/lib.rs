@@ -461,6 +461,7 @@ pub fn size_keys(slot: &str) -> Option<&'static str> {
         | "hdr_particles"
         | "hdr_aa"
         | "hdr_dof"
+        | "hdr_motion"
         | "aa_edges"
         | "aa_weights"
         | "ldr" => "--width, --height",

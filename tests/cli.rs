@@ -75,7 +75,8 @@ fn graph_dot_shows_the_frame() {
         "\"fog\" -> \"particles\"",
         "\"particles\" -> \"aa\"",
         "\"aa\" -> \"dof\"",
-        "\"dof\" -> \"tonemap\"",
+        "\"dof\" -> \"motion_blur\"",
+        "\"motion_blur\" -> \"tonemap\"",
         "\"voxelize\" -> \"particle_volume\"",
         "\"particle_volume\" -> \"shadow\"",
         "\"tonemap\" -> \"output: ldr\"",
@@ -1337,6 +1338,67 @@ fn render_through_a_lens_and_bad_lens_flags_are_named() {
     let (ok, out, err) = voxlight(&["graph", "cornell", "--aperture", "1"]);
     assert!(
         ok && out.contains("thin lens, scatter-as-gather"),
+        "{out}{err}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `--velocity` and `--shutter` move the scene camera while the shutter is open: bad
+/// values are named and nothing is written; a moving camera changes the frame, a
+/// shutter of 0 (or no velocity) leaves it as the still camera's.
+#[test]
+fn render_a_moving_camera_and_bad_motion_flags_are_named() {
+    let dir = std::env::temp_dir().join(format!("voxlight-cli-motion-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("motion.png");
+    for (flag, bad, why) in [
+        ("--velocity", "1,2", "must be three numbers X,Y,Z"),
+        ("--velocity", "1,x,2", "not a number"),
+        ("--velocity", "0,0,1e7", "at most 1e6"),
+        ("--velocity", "0,nan,0", "at most 1e6"),
+        ("--shutter", "-0.1", "must be an exposure in [0, 1] seconds"),
+        ("--shutter", "2", "must be an exposure in [0, 1] seconds"),
+    ] {
+        let (ok, _, err) = voxlight(&["render", "cornell", "-o", out.to_str().unwrap(), flag, bad]);
+        assert!(
+            !ok && err.contains(&format!("invalid {flag}:")) && err.contains(why),
+            "{flag} {bad}: {err}"
+        );
+        assert!(!out.exists(), "{flag} {bad} wrote a file");
+    }
+    let png = |name: &str, extra: &[&str]| {
+        let p = dir.join(name);
+        let args = [
+            &[
+                "render",
+                "cornell",
+                "--width",
+                "96",
+                "--height",
+                "54",
+                "-o",
+                p.to_str().unwrap(),
+            ][..],
+            extra,
+        ]
+        .concat();
+        let (ok, _, err) = voxlight(&args);
+        assert!(ok, "{err}");
+        std::fs::read(&p).unwrap()
+    };
+    let still = png("still.png", &[]);
+    assert_eq!(
+        png("closed.png", &["--velocity", "40,0,0", "--shutter", "0"]),
+        still
+    );
+    assert_ne!(
+        png("moving.png", &["--velocity", "40,0,0", "--shutter", "0.05"]),
+        still
+    );
+    let (ok, out, err) = voxlight(&["graph", "cornell", "--velocity", "1,0,0"]);
+    assert!(
+        ok && out.contains("camera motion, scatter-as-gather"),
         "{out}{err}"
     );
     std::fs::remove_dir_all(&dir).ok();
