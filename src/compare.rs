@@ -500,6 +500,22 @@ fn measure_run(
     {
         let (g, _) = build(scene, cfg, run)?;
         let technique = run_technique(&g)?;
+        // a run with bloom is scored against the references with the full-resolution
+        // bloom its node approximates (bloom is a look the reference does not render)
+        let bloom: Option<crate::lightvol::BloomParams> = g
+            .params()
+            .get("bloom")
+            .and_then(|b| serde_json::from_value(b.clone()).ok())
+            .filter(|b: &crate::lightvol::BloomParams| b.strength > 0.0);
+        let bloomed = |img: &reference::Image| {
+            bloom.as_ref().map(|b| reference::Image {
+                pixels: crate::lightvol::bloom_exact(&img.pixels, [img.width, img.height], b),
+                ..img.clone()
+            })
+        };
+        let (full_bloom, direct_bloom) = (bloomed(full_ref), bloomed(direct_ref));
+        let full_ref = full_bloom.as_ref().unwrap_or(full_ref);
+        let direct_ref = direct_bloom.as_ref().unwrap_or(direct_ref);
         let reference_exposure = exposure;
         // both images are scored as this run shows them: at its own exposure
         // (`--set` or `--vary tonemap.exposure`), where the graph has a tonemap
@@ -548,9 +564,10 @@ fn measure_run(
             1.0,
         )?;
         images.insert("heatmap".into(), heat_name);
-        // reference.png is at the reference's exposure: a run at another one gets
-        // the reference as it was scored against, beside its render
-        if exposure != reference_exposure {
+        // reference.png is at the reference's exposure and without bloom: a run at
+        // another one, or with bloom, gets the reference as it was scored against,
+        // beside its render
+        if exposure != reference_exposure || bloom.is_some() {
             let name = format!("run{id:03}-reference.png");
             reference::write_png(&out.join(&name), full_ref, exposure)?;
             images.insert("reference".into(), name);

@@ -157,7 +157,9 @@ pub fn standard_graph(scene: &Scene, width: u32, height: u32) -> Result<Graph, E
     g.add(lightvol::DofNode::reading(scene, lightvol::HDR_AA))?;
     // motion blur of the scene camera's motion over its shutter: a copy for a still one
     g.add(lightvol::MotionBlurNode::reading(scene, lightvol::HDR_DOF))?;
-    g.add(lightvol::TonemapNode::reading(lightvol::HDR_MOTION))?;
+    // bloom, off by default (a copy): `--set bloom.strength=0.3` turns it on
+    g.add(lightvol::BloomNode::reading(lightvol::HDR_MOTION))?;
+    g.add(lightvol::TonemapNode::reading(lightvol::HDR_BLOOM))?;
     Ok(g)
 }
 
@@ -175,6 +177,7 @@ pub const STANDARD_NODES: &[&str] = &[
     "aa",
     "dof",
     "motion_blur",
+    "bloom",
     "tonemap",
 ];
 
@@ -390,8 +393,9 @@ impl Renderer {
         self.gpu
     }
 
-    /// Reads the linear HDR image (RGBA f32 per pixel): [`lightvol::HDR_MOTION`] where
-    /// a running node writes it (the `motion_blur` node of the standard frame), else
+    /// Reads the linear HDR image (RGBA f32 per pixel): [`lightvol::HDR_BLOOM`] where
+    /// a running node writes it (the `bloom` node of the standard frame), else
+    /// [`lightvol::HDR_MOTION`] (the `motion_blur` node), else
     /// [`lightvol::HDR_DOF`] (the `dof` node), else
     /// [`lightvol::HDR_AA`] (the `aa` node), else
     /// [`lightvol::HDR_PARTICLES`] (the particles node), else
@@ -409,7 +413,9 @@ impl Renderer {
                     .map(|w| (i, &w.desc))
             })
         };
-        let slot = if written(lightvol::HDR_MOTION.name()).is_some() {
+        let slot = if written(lightvol::HDR_BLOOM.name()).is_some() {
+            lightvol::HDR_BLOOM
+        } else if written(lightvol::HDR_MOTION.name()).is_some() {
             lightvol::HDR_MOTION
         } else if written(lightvol::HDR_DOF.name()).is_some() {
             lightvol::HDR_DOF
@@ -462,6 +468,7 @@ pub fn size_keys(slot: &str) -> Option<&'static str> {
         | "hdr_aa"
         | "hdr_dof"
         | "hdr_motion"
+        | "hdr_bloom"
         | "aa_edges"
         | "aa_weights"
         | "ldr" => "--width, --height",

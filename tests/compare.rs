@@ -259,3 +259,35 @@ fn a_sweep_refuses_to_vary_the_particles_exposure() {
     );
     assert!(!out.exists(), "the report directory was created");
 }
+
+/// A run with bloom is scored against the reference with the full-resolution bloom
+/// the node approximates (`bloom_exact`), written beside it as its own reference: with
+/// everything above 0 blooming at strength 1 (the frame about twice as bright), the
+/// run's error stays within 1.5 times the run's without bloom (measured RMSE 0.0236
+/// against 0.0198).
+#[test]
+fn a_run_with_bloom_is_scored_against_the_bloomed_reference() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let scene = Scene::builtin("slab").unwrap();
+    let out = fresh_dir("compare-bloom");
+    let mut cfg = slab_sweep(
+        &out,
+        1,
+        vec![("bloom.strength".into(), vec!["0".into(), "1".into()])],
+    );
+    cfg.base.push("bloom.threshold=0".into());
+    let results = compare(&scene, &cfg, gpu, |_| {}).unwrap_or_else(|e| panic!("{e}"));
+    let [a, b] = [&results.runs[0].errors.full, &results.runs[1].errors.full];
+    println!(
+        "slab: without bloom RMSE {:.4} FLIP {:.4}; with bloom (against the bloomed reference) RMSE {:.4} FLIP {:.4}",
+        a.rmse, a.flip_mean, b.rmse, b.flip_mean
+    );
+    assert!(b.rmse < 1.5 * a.rmse, "{} against {}", b.rmse, a.rmse);
+    assert!(!results.runs[0].images.contains_key("reference"));
+    let own = &results.runs[1].images["reference"];
+    assert_ne!(
+        std::fs::read(out.join(own)).unwrap(),
+        std::fs::read(out.join("reference.png")).unwrap()
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -43,13 +43,18 @@
 //!   motion over the shutter (the talk's "motion blur"): each pixel's motion from the
 //!   depth buffer and the camera's displacement, and a scatter-as-gather blur along it;
 //!   with a still camera it copies. The same on the CPU: [`motion_blur_cpu`].
+//! * [`BloomNode`] adds the frame's brightest light, spread by a gaussian, into
+//!   [`HDR_BLOOM`] (the talk's bloom, blurred at 160p like the fog): off by default,
+//!   a copy. The same on the CPU: [`bloom_cpu`]; the full-resolution gaussian it
+//!   approximates: [`bloom_exact`].
 //! * [`TonemapNode`] maps HDR to the sRGB output: [`HDR`] by default,
-//!   [`HDR_MOTION`] in the standard frame ([`TonemapNode::reading`]).
+//!   [`HDR_BLOOM`] in the standard frame ([`TonemapNode::reading`]).
 //!
 //! The light math on the CPU ([`splat_cpu`]) is what the GPU tests compare against.
 
 #![warn(missing_docs)]
 
+mod bloom;
 mod dof;
 mod fog;
 mod forward;
@@ -61,6 +66,9 @@ mod particles;
 mod splat;
 mod tonemap;
 
+pub use bloom::{
+    bloom_cpu, bloom_exact, bloom_kernel, bloom_size, BloomNode, BloomParams, BLOOM_WGSL, HDR_BLOOM,
+};
 pub use dof::{dof_cpu, dof_tap, DofNode, DofParams, Lens, DOF_TILE, DOF_WGSL, HDR_DOF};
 pub use fog::{FogNode, FogParams, FOGGED, SCATTER, SCATTER_BLUR};
 pub use forward::{
