@@ -88,6 +88,9 @@ pub struct ReferenceRecord {
     pub direct_report: reference::Report,
     /// Image files, relative to the output directory.
     pub images: BTreeMap<String, String>,
+    /// Camera rays a pixel along each axis: `supersample`, or more through a lens or
+    /// for a moving camera ([`reference::rays_a_side`]).
+    pub rays_a_side: u32,
 }
 
 /// results.json.
@@ -390,6 +393,11 @@ pub fn compare(
         )
     };
     let occluders = crate::fluid::reference_occluders(&cfg.particles, opacity)?;
+    // refused before the references render, which may take minutes
+    reference::check_particles_camera(
+        scene,
+        &crate::fluid::reference_particles(&cfg.particles, 0.0),
+    )?;
     let full_ref =
         reference::render_cached_with_occluders(scene, &rs, Some(&occluders), &cfg.cache, None)?;
     let direct_ref = reference::render_cached_with_occluders(
@@ -432,6 +440,7 @@ pub fn compare(
         frames: cfg.frames,
         particles: cfg.particles.len(),
         reference: ReferenceRecord {
+            rays_a_side: reference::rays_a_side(scene, &rs),
             settings: rs,
             report: full_ref.report.clone(),
             direct_report: direct_ref.report.clone(),
@@ -753,7 +762,7 @@ document.querySelectorAll('#runs th').forEach((th, col) => th.addEventListener('
         frames = r.frames,
         rel = r.reference.report.mean_rel_error,
         terms = reference_terms(&r.reference.settings.terms),
-        rays = match r.reference.settings.supersample {
+        rays = match r.reference.rays_a_side {
             1 => "one ray through each pixel centre".to_string(),
             s => format!("{s}x{s} rays per pixel, box-filtered"),
         },

@@ -253,7 +253,7 @@ struct FrameArgs {
     /// Move the camera at this velocity, in world units per second, while the shutter
     /// is open, for motion blur (the scene's `camera.velocity`), e.g. `--velocity
     /// 8,0,0`. Each component at most 1e6 in magnitude.
-    #[arg(long, value_name = "X,Y,Z", allow_negative_numbers = true)]
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
     velocity: Option<String>,
     /// How long the shutter is open, in seconds (the scene's `camera.shutter`, 1/60 by
     /// default). 0 to 1.
@@ -575,10 +575,13 @@ fn run(cli: Cli) -> Result<(), Error> {
             let particles = match fluid {
                 Some(seconds) => voxlight::fluid::reference_particles(
                     &voxlight::fluid::pour_sprites(&s, seconds)?,
-                    voxlight::lightvol::ParticleParams::default().shutter,
+                    // the particles node's exposure: the camera's shutter
+                    s.camera.shutter,
                 ),
                 None => Vec::new(),
             };
+            // refused before the render, which may take minutes
+            voxlight::reference::check_particles_camera(&s, &particles)?;
             probe_writable(&output)?;
             probe_writable(&png)?;
             let bar = indicatif::ProgressBar::new(1000);
@@ -621,9 +624,11 @@ fn run(cli: Cli) -> Result<(), Error> {
             voxlight::reference::write_exr(&output, &img)?;
             voxlight::reference::write_png(&png, &img, settings.exposure)?;
             let r = &img.report;
-            // a supersampled render reports its sub-pixels
-            let what = if supersample > 1 {
-                format!("{supersample}x{supersample} rays per pixel; Monte Carlo sub-pixels")
+            // a supersampled render (or one through a lens, or of a moving camera)
+            // reports its sub-pixels
+            let side = voxlight::reference::rays_a_side(&s, &settings);
+            let what = if side > 1 {
+                format!("{side}x{side} rays per pixel; Monte Carlo sub-pixels")
             } else {
                 "Monte Carlo pixels".to_string()
             };
@@ -686,7 +691,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             let aa_varied = cfg.vary.iter().any(|(k, v)| {
                 k.starts_with("aa.") && (k != "aa.technique" || v.iter().any(|t| t != "none"))
             });
-            if aa_varied && cfg.reference.supersample == 1 {
+            if aa_varied && voxlight::reference::rays_a_side(&scene, &cfg.reference) == 1 {
                 let _ = writeln!(
                     std::io::stderr(),
                     "warning: the reference shoots one ray through each pixel centre, so it is \

@@ -1393,10 +1393,12 @@ fn render_a_moving_camera_and_bad_motion_flags_are_named() {
         png("closed.png", &["--velocity", "40,0,0", "--shutter", "0"]),
         still
     );
-    assert_ne!(
-        png("moving.png", &["--velocity", "40,0,0", "--shutter", "0.05"]),
-        still
-    );
+    let moving = png("moving.png", &["--velocity", "40,0,0", "--shutter", "0.05"]);
+    assert_ne!(moving, still);
+    // a negative first component is a value, not a flag
+    let back = png("back.png", &["--velocity", "-40,0,0", "--shutter", "0.05"]);
+    assert_ne!(back, still);
+    assert_ne!(back, moving);
     let (ok, out, err) = voxlight(&["graph", "cornell", "--velocity", "1,0,0"]);
     assert!(
         ok && out.contains("camera motion, scatter-as-gather"),

@@ -291,3 +291,28 @@ fn a_run_with_bloom_is_scored_against_the_bloomed_reference() {
     );
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// The reference lays particles over a still camera's image only: with a moving
+/// camera a sweep with particles is refused, naming `camera.velocity`, before any
+/// reference is rendered (none is cached).
+#[test]
+fn a_sweep_with_particles_refuses_a_moving_camera_before_rendering() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let mut scene = Scene::builtin("slab").unwrap();
+    let out = fresh_dir("compare-moving-particles");
+    let mut cfg = slab_sweep(
+        &out,
+        1,
+        vec![("particles.resolution_scale".into(), vec!["0.5".into()])],
+    );
+    cfg.particles = voxlight::fluid::pour_sprites(&scene, 0.3).unwrap_or_else(|e| panic!("{e}"));
+    scene.camera.velocity = [2.0, 0.0, 0.0];
+    let Err(e) = compare(&scene, &cfg, gpu, |_| {}) else {
+        panic!("a moving camera with particles accepted");
+    };
+    let msg = e.to_string();
+    assert!(msg.contains("camera.velocity"), "{msg}");
+    let cached = std::fs::read_dir(out.join("cache")).map_or(0, |d| d.count());
+    assert_eq!(cached, 0, "a reference was rendered first");
+    let _ = std::fs::remove_dir_all(&out);
+}

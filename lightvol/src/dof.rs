@@ -101,7 +101,9 @@ impl Lens {
 
     /// The distance along the view axis of depth-buffer value `d`.
     pub fn view_depth(&self, d: f32) -> f32 {
-        self.far * self.near / (self.far - d * (self.far - self.near))
+        // f n / (f - d (f - n)), without the product f n (past f32's range for a
+        // scene 1e19 away)
+        self.near / (1.0 - d * (1.0 - self.near / self.far))
     }
 
     /// The circle of confusion's radius in pixels at view depth `z`, at most

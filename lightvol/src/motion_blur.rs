@@ -17,9 +17,10 @@
 //! the uncovered rest is the mean of the pixel and those taps. So a moving edge is
 //! half see-through at its middle, and a still surface over a moving one stays sharp.
 //! Depths come from the opaque depth buffer alone: transparent layers and particles
-//! are smeared as the surface behind them. The motion is a straight line between the
-//! two ends (a point the camera moves toward curves slightly in between). With a
-//! still camera (the default) the node copies its input exactly. [`motion_blur_cpu`]
+//! are smeared as the surface behind them. The smear is centred on the pixel: where
+//! the camera moves along its view, a point's image moves along a straight line but
+//! at an uneven speed, and its mid-exposure position is not halfway between the two
+//! ends, so such a smear is centred slightly off. With a still camera (the default) the node copies its input exactly. [`motion_blur_cpu`]
 //! is the same on the CPU.
 
 use serde::{Deserialize, Serialize};
@@ -123,7 +124,9 @@ impl Motion {
 
     /// The distance along the view axis of depth-buffer value `d`.
     pub fn view_depth(&self, d: f32) -> f32 {
-        self.far * self.near / (self.far - d * (self.far - self.near))
+        // f n / (f - d (f - n)), without the product f n (past f32's range for a
+        // scene 1e19 away)
+        self.near / (1.0 - d * (1.0 - self.near / self.far))
     }
 
     /// The pixel position of view-space point `q` (its depth kept at least `near`).
@@ -153,7 +156,11 @@ impl Motion {
         let s = self.shift;
         let a = self.project([p[0] - s[0], p[1] - s[1], p[2] - s[2]]);
         let b = self.project([p[0] + s[0], p[1] + s[1], p[2] + s[2]]);
-        let v = [(a[0] - b[0]) * 0.5, (a[1] - b[1]) * 0.5];
+        let mut v = [(a[0] - b[0]) * 0.5, (a[1] - b[1]) * 0.5];
+        // a point at an infinite or NaN depth does not move (the shader's test)
+        if !(v[0].abs() <= 1e30 && v[1].abs() <= 1e30) {
+            v = [0.0; 2];
+        }
         let l = (v[0] * v[0] + v[1] * v[1]).sqrt();
         if l > max_radius {
             [v[0] * (max_radius / l), v[1] * (max_radius / l)]
@@ -249,7 +256,7 @@ pub fn motion_blur_cpu(
             let mut back_w = w0;
             let (mut front, mut front_w) = ([0.0f32; 3], 0.0f32);
             for k in 0..n {
-                let tk = -1.0 + (2.0 * k as f32 + j) / n as f32;
+                let tk = -1.0 + 2.0 * (k as f32 + j) / n as f32;
                 let d = if k & 1 == 1 { dp } else { dn };
                 let o = [d[0] * (tk * len), d[1] * (tk * len)];
                 let qx = ((x as f32 + 0.5 + o[0]).floor() as i64).clamp(0, w - 1);
@@ -380,6 +387,20 @@ impl Node for MotionBlurNode {
         use wgpu::BindingResource as R;
         let device = ctx.device;
         let t = ctx.res.texture(HDR_MOTION)?;
+        let d = ctx.res.texture(DEPTH)?;
+        if (d.width(), d.height()) != (t.width(), t.height()) {
+            return Err(GraphError::Pipeline {
+                node: "motion_blur".into(),
+                message: format!(
+                    "reads `{}` ({}x{}) and `depth` ({}x{}) at the same pixels: they must be one size",
+                    self.input.name(),
+                    t.width(),
+                    t.height(),
+                    d.width(),
+                    d.height()
+                ),
+            });
+        }
         let motion = Motion::of(&self.scene, [t.width(), t.height()]);
         let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("motion blur params"),
@@ -561,6 +582,27 @@ mod tests {
                 (got - want).abs() < 0.12,
                 "x {x}: {got} vs the box's {want} (half motion {l})"
             );
+        }
+        // with few taps each is jittered over its whole share of the line: over the
+        // rows the ramp is still centred (no bias to either side)
+        for n in [2u32, 4, 7] {
+            let few = MotionBlurParams {
+                max_radius: 64.0,
+                samples: n,
+            };
+            let out = motion_blur_cpu(&hdr, &depth, &m, &few);
+            let (mut bias, mut count) = (0.0f32, 0);
+            for y in 0..h {
+                for x in 0..w {
+                    let d = x as f32 + 0.5 - 48.0;
+                    if d.abs() < l {
+                        bias += out[(y * w + x) as usize][0] - (d + l) / (2.0 * l);
+                        count += 1;
+                    }
+                }
+            }
+            let bias = bias / count as f32;
+            assert!(bias.abs() < 0.03, "{n} taps: the ramp is off by {bias}");
         }
     }
 }

@@ -210,7 +210,8 @@ pub struct ParticleParams {
     /// strobing"): the exposure in seconds. Each sprite is smeared over the distance
     /// its velocity carries it in this time, centred on its position (see
     /// [`sprite_coverage`]). Default 1/60 (a half-open shutter at 30 frames a
-    /// second); 0 turns it off; [0, 1].
+    /// second), or the scene camera's `shutter` for [`ParticlesNode::reading`]; 0 turns
+    /// it off; [0, 1].
     pub shutter: f32,
 }
 
@@ -531,7 +532,11 @@ impl ParticlesNode {
             eye: scene.camera.position,
             sprites: Vec::new(),
             heat_range: [0.0; 2],
-            params: ParticleParams::default(),
+            // the camera's exposure, unless `particles.shutter` says otherwise
+            params: ParticleParams {
+                shutter: scene.camera.shutter,
+                ..ParticleParams::default()
+            },
             prepared: None,
         }
     }

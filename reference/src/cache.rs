@@ -87,7 +87,8 @@ pub fn cache_key(scene: &Scene, settings: &Settings) -> Result<String, RefError>
 /// falloff at eight fractions of its radius (between a curve's knots for most
 /// knot counts, so a change to the interpolation misses too) and at eight fixed
 /// distances, the sun's direction, and the camera's view and
-/// projection matrices and its rays through the image corners.
+/// projection matrices, its rays through the image corners, whether it moves and
+/// its views at the shutter's opening and close.
 fn model_hash(scene: &Scene) -> u64 {
     let mut h = 0x6C62_272E_07BB_0142u64;
     let mut put = |values: &[f32]| {
@@ -128,11 +129,14 @@ fn model_hash(scene: &Scene) -> u64 {
     }
     let camera = &scene.camera;
     put(&camera.view_matrix().to_cols_array());
-    // the camera at the shutter's close
-    put(&camera
-        .moved(camera.shutter * 0.5)
-        .view_matrix()
-        .to_cols_array());
+    // whether it moves, and the camera at the shutter's opening and close
+    put(&[camera.is_moving() as u8 as f32]);
+    for t in [-0.5, 0.5] {
+        put(&camera
+            .moved(camera.shutter * t)
+            .view_matrix()
+            .to_cols_array());
+    }
     put(&camera
         .projection_matrix(16.0 / 9.0, 0.1, 100.0)
         .to_cols_array());

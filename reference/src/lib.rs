@@ -117,8 +117,8 @@ pub use output::{
     encode_rgba8_png, filmic, srgb_encode, tonemap, write_exr, write_file, write_png, write_rgb8,
 };
 pub use render::{
-    camera_ray, composite_particles, lens_point, lens_ray, pixel_time, render,
-    render_sky_visibility, render_with_occluders, Image, Particle, Report, LENS_GRID,
-    MAX_MOTION_SAMPLES, MOTION_GRID, SPECULAR_POWER,
+    camera_ray, check_particles_camera, composite_particles, lens_point, lens_ray, pixel_time,
+    rays_a_side, render, render_sky_visibility, render_with_occluders, Image, Particle, Report,
+    LENS_GRID, MAX_MOTION_SAMPLES, MOTION_GRID, SPECULAR_POWER,
 };
 pub use settings::{Settings, Terms};

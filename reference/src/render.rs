@@ -250,6 +250,28 @@ fn check_rays(settings: &Settings, s: u32) -> Result<(), RefError> {
     Ok(())
 }
 
+/// Camera rays a pixel along each axis of a render of `scene` with `settings`:
+/// `supersample`, or more through a lens ([`LENS_GRID`]) or for a moving camera
+/// ([`MOTION_GRID`]).
+pub fn rays_a_side(scene: &Scene, settings: &Settings) -> u32 {
+    settings.supersample.max(sample_grid(scene, settings))
+}
+
+/// A typed error ([`RefError::Unsupported`], naming `camera.velocity`) where
+/// `particles` are to be laid over a moving camera's image, which
+/// [`composite_particles`] does not model; callers check before rendering.
+pub fn check_particles_camera(scene: &Scene, particles: &[Particle]) -> Result<(), RefError> {
+    if scene.camera.is_moving() && !particles.is_empty() {
+        return Err(RefError::Unsupported {
+            field: "camera.velocity",
+            reason: "particles are composited for a still camera only (the frame smears them \
+                     as the surface behind them)"
+                .into(),
+        });
+    }
+    Ok(())
+}
+
 /// The fewest lens strata a side of a render through a lens (`Camera::aperture` above
 /// 0): `LENS_GRID^2` rays a pixel, whatever `supersample` says, if it says fewer.
 pub const LENS_GRID: u32 = 4;
@@ -678,20 +700,24 @@ impl<'a> Ctx<'a> {
     fn pixel(&self, x: u32, y: u32) -> PixelOut {
         let st = self.settings;
         let n = self.lens;
-        let still = &self.scene.camera;
-        let camera = if still.is_moving() {
-            still.moved(pixel_time(x / n, y / n, x % n, y % n, n) * still.shutter)
-        } else {
-            *still
-        };
+        let camera = &self.scene.camera;
         let (o, d) = lens_ray(
-            &camera,
+            camera,
             st.width,
             st.height,
             x as f32 + 0.5,
             y as f32 + 0.5,
             pixel_lens_point(x / n, y / n, x % n, y % n, n),
         );
+        // a moving camera only translates: its ray at an instant is the still one's
+        // moved by `velocity * t` (added to the origin, not to the camera's position,
+        // so a small motion far from the origin is not rounded away)
+        let o = if camera.is_moving() {
+            let t = pixel_time(x / n, y / n, x % n, y % n, n) * camera.shutter;
+            o + Vec3::from(camera.velocity) * t
+        } else {
+            o
+        };
         let (layers, through) = self.layers(o, d);
         let cam_trans = |t: f32| {
             if self.fog {
@@ -1116,14 +1142,7 @@ pub fn composite_particles(
         )));
     }
     validate_particles(particles)?;
-    if scene.camera.is_moving() && !particles.is_empty() {
-        return Err(RefError::Unsupported {
-            field: "camera.velocity",
-            reason: "particles are composited for a still camera only (the frame smears them \
-                     as the surface behind them)"
-                .into(),
-        });
-    }
+    check_particles_camera(scene, particles)?;
     let ctx = Ctx::new(scene, settings, occluders)?;
     let eye = Vec3::from(scene.camera.position);
     // front to back from the eye, lit at their centres
@@ -1147,6 +1166,9 @@ pub fn composite_particles(
         settings.supersample.max(lens),
     );
     check_rays(settings, s)?;
+    if particles.is_empty() {
+        return Ok(image.clone());
+    }
     let tiles = particle_tiles(&scene.camera, w, h, &lit);
     let tiles_x = w.div_ceil(TILE);
     let pixels: Vec<[f32; 3]> = (0..w * h)

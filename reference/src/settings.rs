@@ -107,7 +107,8 @@ pub struct Settings {
     /// image an anti-aliasing node aims at. Each sub-pixel samples to
     /// `supersample` times `target_rel_error` (at most 1), so that the pixel, their
     /// mean, meets about the target: the Monte Carlo work stays about that of one
-    /// ray per pixel. Default 1, one ray through the pixel centre.
+    /// ray per pixel. Default 1, one ray through the pixel centre (a lens or a moving
+    /// camera takes more, [`rays_a_side`](crate::rays_a_side)).
     pub supersample: u32,
     /// Exposure multiplier (`> 0`) for the tonemapped 8-bit images; not applied
     /// to the linear data, and not read by [`write_png`](crate::write_png) or

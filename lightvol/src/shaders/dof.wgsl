@@ -21,9 +21,9 @@ fn vs_main(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
 
 // Distance along the view axis of a depth-buffer value (glam's perspective_rh, [0, 1]).
 fn view_depth(d: f32) -> f32 {
-    let n = dof[0].x;
-    let f = dof[0].y;
-    return f * n / (f - d * (f - n));
+    // f n / (f - d (f - n)), without the product f n (past f32's range for a scene
+    // 1e19 away)
+    return dof[0].x / (1.0 - d * (1.0 - dof[0].x / dof[0].y));
 }
 
 // The circle of confusion's radius in pixels at view depth z, at most the largest.

@@ -22,9 +22,9 @@ fn vs_main(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
 
 // Distance along the view axis of a depth-buffer value (glam's perspective_rh, [0, 1]).
 fn view_depth(d: f32) -> f32 {
-    let n = mb[0].x;
-    let f = mb[0].y;
-    return f * n / (f - d * (f - n));
+    // f n / (f - d (f - n)), without the product f n (past f32's range for a scene
+    // 1e19 away)
+    return mb[0].x / (1.0 - d * (1.0 - mb[0].x / mb[0].y));
 }
 
 // The pixel position of view-space point q (its depth kept at least the near plane's).
@@ -40,7 +40,12 @@ fn project(q: vec3<f32>, size: vec2<f32>) -> vec2<f32> {
 fn velocity(c: vec2<f32>, z: f32, size: vec2<f32>) -> vec2<f32> {
     let ndc = vec2<f32>(2.0 * c.x / size.x - 1.0, 1.0 - 2.0 * c.y / size.y);
     let p = vec3<f32>(ndc.x * mb[0].z * mb[0].w * z, ndc.y * mb[0].z * z, -z);
-    let v = (project(p - mb[1].xyz, size) - project(p + mb[1].xyz, size)) * 0.5;
+    var v = (project(p - mb[1].xyz, size) - project(p + mb[1].xyz, size)) * 0.5;
+    // a point at an infinite or NaN depth does not move (and takes no NaN into the
+    // tiles' maxima)
+    if (!(abs(v.x) <= 1e30 && abs(v.y) <= 1e30)) {
+        v = vec2<f32>(0.0);
+    }
     let l = length(v);
     if (l > mb[2].x) {
         return v * (mb[2].x / l);
@@ -128,7 +133,7 @@ fn fs_blur(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     var front = vec3<f32>(0.0);
     var front_w = 0.0;
     for (var k = 0u; k < n; k++) {
-        let t = -1.0 + (2.0 * f32(k) + j) / f32(n);
+        let t = -1.0 + 2.0 * (f32(k) + j) / f32(n);
         var d = dn;
         if ((k & 1u) == 1u) {
             d = dp;
