@@ -469,6 +469,7 @@ pub fn size_keys(slot: &str) -> Option<&'static str> {
         | "hdr_dof"
         | "hdr_motion"
         | "hdr_bloom"
+        | "velocity"
         | "aa_edges"
         | "aa_weights"
         | "ldr" => "--width, --height",

@@ -1,9 +1,10 @@
 //! Motion blur against ground truth: a scene lit by its own emission alone (so the
 //! frame and the reference agree on every pixel's colour, and differ in how the
-//! camera's motion smears it), seen by a camera moving sideways and toward the scene
-//! while the shutter is open, in the standard frame (the `motion_blur` node's smear
-//! from the depth buffer) and in the reference (16 instants of the exposure a pixel,
-//! `pixel_time`). The motion's change to the frame (against the same camera standing
+//! motion smears it), seen by a camera moving sideways and toward the scene while the
+//! shutter is open, or with a box moving across the view, in the standard frame (the
+//! `motion_blur` node's smear from the depth buffer and the forward pass's object
+//! motion) and in the reference (16 instants of the exposure a pixel, `pixel_time`;
+//! for a moving object the scene at 16 instants, `pixel_part`). The motion's change to the frame (against the same camera standing
 //! still) follows its change to the reference, which a frame without the blur would
 //! miss entirely (ratio 1). Both are rendered 4 x 4 times over and averaged, so their
 //! still images agree.
@@ -28,8 +29,9 @@ fn glowing(size: [f32; 3], at: [f32; 3], emissive: [f32; 3]) -> Object {
 }
 
 /// A dim wall with bright tiles on it 16 units away, a box 10 away and one 6 away,
-/// the camera moving at `velocity` for a tenth of a second.
-fn scene(velocity: [f32; 3]) -> Scene {
+/// the camera moving at `velocity` and the near box at `box_velocity` for a tenth of
+/// a second.
+fn scene(velocity: [f32; 3], box_velocity: [f32; 3]) -> Scene {
     let mut objects = vec![glowing([20.0, 12.0, 0.2], [0.0, 0.0, -6.1], [0.05; 3])];
     for (i, x) in [-5.0f32, -2.5, 0.0, 2.5, 5.0].iter().enumerate() {
         for (j, y) in [-2.0f32, 0.5, 3.0].iter().enumerate() {
@@ -39,6 +41,7 @@ fn scene(velocity: [f32; 3]) -> Scene {
     }
     objects.push(glowing([1.5, 1.5, 1.5], [1.0, -0.5, 0.0], [0.2, 0.9, 0.3]));
     objects.push(glowing([1.0, 1.0, 1.0], [-1.5, 0.8, 4.0], [0.9, 0.2, 0.1]));
+    objects.last_mut().unwrap().velocity = box_velocity;
     let mut s = Scene {
         objects,
         ..Default::default()
@@ -86,10 +89,12 @@ fn frame(gpu: Gpu, scene: &Scene) -> (Vec<f32>, Gpu) {
     (out, r.into_gpu())
 }
 
-#[test]
-fn the_cameras_motion_changes_the_frame_as_it_changes_the_reference() {
+/// The motion's change to the frame against its change to the reference: (ratio of
+/// the RMS missed to the reference's RMS change, frame's RMS change over the
+/// reference's).
+fn motion_against_the_reference(what: &str, camera: [f32; 3], object: [f32; 3]) -> (f64, f64) {
     let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
-    let (moving, still) = (scene([12.0, 3.0, -8.0]), scene([0.0; 3]));
+    let (moving, still) = (scene(camera, object), scene([0.0; 3], [0.0; 3]));
     let (smeared, gpu) = frame(gpu, &moving);
     let (sharp, _) = frame(gpu, &still);
     // emission alone, 4 x 4 rays a pixel in both: the same sub-pixel positions, the
@@ -121,7 +126,7 @@ fn the_cameras_motion_changes_the_frame_as_it_changes_the_reference() {
         .map(|i| grey(&sharp[i * 4..i * 4 + 3]) - grey(&truth_still.pixels[i]))
         .collect();
     println!(
-        "moving camera (12, 3, -8) over 0.1 s: change RMS {:.4} in the reference ({changed} pixels by more than 0.01), {:.4} in the frame, missed {:.4} (ratio {ratio:.3}); the still images differ by {:.4} RMS",
+        "{what}: change RMS {:.4} in the reference ({changed} pixels by more than 0.01), {:.4} in the frame, missed {:.4} (ratio {ratio:.3}); the still images differ by {:.4} RMS",
         rms(&d_ref),
         rms(&d_frame),
         rms(&miss),
@@ -138,16 +143,44 @@ fn the_cameras_motion_changes_the_frame_as_it_changes_the_reference() {
         "the still images differ by {}",
         rms(&base)
     );
-    // measured 0.342: the gather from one depth buffer cannot show what the moving
+    (ratio, rms(&d_frame) / rms(&d_ref))
+}
+
+#[test]
+fn the_cameras_motion_changes_the_frame_as_it_changes_the_reference() {
+    let (ratio, scale) = motion_against_the_reference(
+        "moving camera (12, 3, -8) over 0.1 s",
+        [12.0, 3.0, -8.0],
+        [0.0; 3],
+    );
+    // measured 0.341: the gather from one depth buffer cannot show what the moving
     // camera sees behind a near object's edge
     assert!(
         ratio <= 0.45,
         "the frame's smear misses {ratio:.3} of the reference's"
     );
     assert!(
-        (rms(&d_frame) / rms(&d_ref) - 1.0).abs() <= 0.25,
-        "the smear changes the frame by {:.4} RMS, the reference by {:.4}",
-        rms(&d_frame),
-        rms(&d_ref)
+        (scale - 1.0).abs() <= 0.25,
+        "the smear changes the frame {scale:.3} times as much as the reference"
+    );
+}
+
+/// The near box moving across the still camera's view (the frame: its pixels'
+/// object motion from the forward pass; the reference: the scene at 16 instants).
+#[test]
+fn an_objects_motion_changes_the_frame_as_it_changes_the_reference() {
+    let (ratio, scale) = motion_against_the_reference(
+        "moving box (-15, 10, 5) over 0.1 s",
+        [0.0; 3],
+        [-15.0, 10.0, 5.0],
+    );
+    // measured 0.507: the background the box uncovers is guessed from its edges
+    assert!(
+        ratio <= 0.6,
+        "the frame's smear misses {ratio:.3} of the reference's"
+    );
+    assert!(
+        (scale - 1.0).abs() <= 0.25,
+        "the smear changes the frame {scale:.3} times as much as the reference"
     );
 }

@@ -26,6 +26,10 @@ use voxlight_pyramid::PYRAMID;
 pub const HDR: TextureSlot = Slot::new("hdr");
 /// Depth of the forward pass, Depth32Float.
 pub const DEPTH: TextureSlot = Slot::new("depth");
+/// Each opaque pixel's object motion, RGBA16F: xyz how far its object moves in world
+/// units from mid-exposure to the shutter's close (`velocity * shutter / 2`), 0 where
+/// nothing is drawn or nothing moves; read by the motion blur.
+pub const VELOCITY: TextureSlot = Slot::new("velocity");
 /// The transparent surfaces, composited back to front on their own, RGBA16F: rgb the
 /// premultiplied colour `sum of alpha_i colour_i prod_(j in front) (1 - alpha_j)`, a the
 /// fraction of what is behind them that they let through, `prod (1 - alpha_i)`. The
@@ -167,7 +171,8 @@ struct ForwardPipeline {
     draw: SceneDraw,
 }
 
-/// The forward pipeline. Opaque: into [`HDR`], depth test and write, no blending.
+/// The forward pipeline. Opaque: into [`HDR`] and [`VELOCITY`], depth test and write,
+/// no blending.
 /// Transparent (objects with alpha < 1, drawn back to front after the opaque ones):
 /// into [`TRANSPARENT`] and [`TRANSPARENT_DISTANCE`], depth-tested against the opaque
 /// surfaces without writing depth, each fragment laid over the ones behind it.
@@ -205,7 +210,10 @@ fn forward_pipeline(
             target(DISTANCE_FORMAT, Some(b)),
         ]
     } else {
-        vec![target(wgpu::TextureFormat::Rgba16Float, None)]
+        vec![
+            target(wgpu::TextureFormat::Rgba16Float, None),
+            target(wgpu::TextureFormat::Rgba16Float, None),
+        ]
     };
     device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
         label: Some(if transparent {
@@ -341,6 +349,15 @@ impl Node for ForwardNode {
                 T::RENDER_ATTACHMENT,
             ),
         );
+        d.write(
+            VELOCITY,
+            TextureDesc::d2(
+                w,
+                h,
+                wgpu::TextureFormat::Rgba16Float,
+                T::RENDER_ATTACHMENT | T::TEXTURE_BINDING,
+            ),
+        );
         for (slot, format) in [
             (TRANSPARENT, wgpu::TextureFormat::Rgba16Float),
             (TRANSPARENT_DISTANCE, DISTANCE_FORMAT),
@@ -460,7 +477,10 @@ impl Node for ForwardNode {
         let ts = ctx.render_timestamps();
         let mut pass = ctx.encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("forward"),
-            color_attachments: &[colour(ctx.res.view(HDR)?, wgpu::Color::BLACK)],
+            color_attachments: &[
+                colour(ctx.res.view(HDR)?, wgpu::Color::BLACK),
+                colour(ctx.res.view(VELOCITY)?, wgpu::Color::TRANSPARENT),
+            ],
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                 view: &p.depth_view,
                 depth_ops: Some(wgpu::Operations {

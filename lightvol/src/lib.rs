@@ -73,7 +73,7 @@ pub use dof::{dof_cpu, dof_tap, DofNode, DofParams, Lens, DOF_TILE, DOF_WGSL, HD
 pub use fog::{FogNode, FogParams, FOGGED, SCATTER, SCATTER_BLUR};
 pub use forward::{
     forward_source, ForwardNode, ForwardParams, AO_STRENGTH, DEPTH, DISTANCE_FORMAT, HDR, SKYLIGHT,
-    TRANSPARENT, TRANSPARENT_DISTANCE,
+    TRANSPARENT, TRANSPARENT_DISTANCE, VELOCITY,
 };
 pub use mlaa::{
     edge_area, mlaa_cpu, perceptual_luma, AaOff, Mlaa, MlaaNode, MlaaParams, AA_EDGES, AA_WEIGHTS,

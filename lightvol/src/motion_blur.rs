@@ -32,7 +32,7 @@ use voxlight_graph::{
 };
 use voxlight_scene::Scene;
 
-use crate::forward::DEPTH;
+use crate::forward::{DEPTH, VELOCITY};
 
 /// The frame smeared by the camera's motion (RGBA16F, the input's size).
 pub const HDR_MOTION: TextureSlot = Slot::new("hdr_motion");
@@ -90,6 +90,11 @@ pub struct Motion {
     /// The camera's displacement in view space from mid-exposure to the shutter's
     /// close: the view rotation of `velocity * shutter / 2` (0 for a still camera).
     pub shift: [f32; 3],
+    /// The view rotation's rows (world to view), which turn an object's motion
+    /// ([`VELOCITY`]) into view space.
+    pub rotation: [[f32; 3]; 3],
+    /// Whether the camera or an object moves ([`Scene::has_motion`]).
+    pub moving: bool,
     /// The output's size in pixels.
     pub size: [u32; 2],
 }
@@ -100,26 +105,33 @@ impl Motion {
         let aspect = size[0] as f32 / size[1].max(1) as f32;
         let (near, far) = voxlight_voxel::gpu::clip_planes(scene, aspect);
         let c = &scene.camera;
+        let view = c.view_matrix();
         let shift = if c.is_moving() {
-            c.view_matrix()
-                .transform_vector3(glam::Vec3::from(c.velocity) * (c.shutter * 0.5))
+            view.transform_vector3(glam::Vec3::from(c.velocity) * (c.shutter * 0.5))
                 .to_array()
         } else {
             [0.0; 3]
         };
+        let m = glam::Mat3::from_mat4(view).transpose();
         Motion {
             near,
             far,
             tan_half: (c.fov.to_radians() * 0.5).tan(),
             aspect,
             shift,
+            rotation: [
+                m.x_axis.to_array(),
+                m.y_axis.to_array(),
+                m.z_axis.to_array(),
+            ],
+            moving: scene.has_motion(),
             size,
         }
     }
 
     /// Whether anything moves.
     pub fn moving(&self) -> bool {
-        self.shift != [0.0; 3]
+        self.moving
     }
 
     /// The distance along the view axis of depth-buffer value `d`.
@@ -141,10 +153,11 @@ impl Motion {
     }
 
     /// Half the motion over the shutter, in pixels, of the point at view depth `z`
-    /// seen at pixel position `c` (`(x + 0.5, y + 0.5)` is pixel `(x, y)`'s centre):
-    /// where it is seen at the close less where at the opening, over 2, at most
-    /// `max_radius` long.
-    pub fn velocity(&self, c: [f32; 2], z: f32, max_radius: f32) -> [f32; 2] {
+    /// seen at pixel position `c` (`(x + 0.5, y + 0.5)` is pixel `(x, y)`'s centre)
+    /// on an object moving by `object` world units from mid-exposure to the close
+    /// ([`VELOCITY`]; 0 for a still one): where it is seen at the close less where at
+    /// the opening, over 2, at most `max_radius` long.
+    pub fn velocity(&self, c: [f32; 2], z: f32, object: [f32; 3], max_radius: f32) -> [f32; 2] {
         let (w, h) = (self.size[0] as f32, self.size[1] as f32);
         let nx = 2.0 * c[0] / w - 1.0;
         let ny = 1.0 - 2.0 * c[1] / h;
@@ -153,9 +166,17 @@ impl Motion {
             ny * self.tan_half * z,
             -z,
         ];
-        let s = self.shift;
-        let a = self.project([p[0] - s[0], p[1] - s[1], p[2] - s[2]]);
-        let b = self.project([p[0] + s[0], p[1] + s[1], p[2] + s[2]]);
+        // the point's displacement from the camera's, in view space
+        let r = &self.rotation;
+        let dot = |a: &[f32; 3]| a[0] * object[0] + a[1] * object[1] + a[2] * object[2];
+        let o = [dot(&r[0]), dot(&r[1]), dot(&r[2])];
+        let s = [
+            o[0] - self.shift[0],
+            o[1] - self.shift[1],
+            o[2] - self.shift[2],
+        ];
+        let a = self.project([p[0] + s[0], p[1] + s[1], p[2] + s[2]]);
+        let b = self.project([p[0] - s[0], p[1] - s[1], p[2] - s[2]]);
         let mut v = [(a[0] - b[0]) * 0.5, (a[1] - b[1]) * 0.5];
         // a point at an infinite or NaN depth does not move (the shader's test)
         if !(v[0].abs() <= 1e30 && v[1].abs() <= 1e30) {
@@ -180,11 +201,13 @@ fn len2(v: [f32; 2]) -> f32 {
     v[0] * v[0] + v[1] * v[1]
 }
 
-/// The node's blur on the CPU: `hdr` (RGBA, x fastest, y down) and `depth` (the depth
-/// buffer) of `motion.size` pixels smeared by `motion` with `params`.
+/// The node's blur on the CPU: `hdr` (RGBA, x fastest, y down), `depth` (the depth
+/// buffer) and `objects` (each pixel's object motion, [`VELOCITY`]'s xyz) of
+/// `motion.size` pixels smeared by `motion` with `params`.
 pub fn motion_blur_cpu(
     hdr: &[[f32; 4]],
     depth: &[f32],
+    objects: &[[f32; 4]],
     motion: &Motion,
     params: &MotionBlurParams,
 ) -> Vec<[f32; 4]> {
@@ -193,11 +216,13 @@ pub fn motion_blur_cpu(
         return hdr.to_vec();
     }
     let max_r = params.max_radius;
+    let obj = |i: usize| [objects[i][0], objects[i][1], objects[i][2]];
     let vel = |x: i64, y: i64| {
-        let z = motion.view_depth(depth[(y * w + x) as usize]);
+        let i = (y * w + x) as usize;
+        let z = motion.view_depth(depth[i]);
         (
             z,
-            motion.velocity([x as f32 + 0.5, y as f32 + 0.5], z, max_r),
+            motion.velocity([x as f32 + 0.5, y as f32 + 0.5], z, obj(i), max_r),
         )
     };
     // the longest motion of each block
@@ -265,7 +290,7 @@ pub fn motion_blur_cpu(
                 let zq = motion.view_depth(depth[q]);
                 let is_front = zq < zp;
                 let v = if is_front {
-                    let vq = motion.velocity([qx as f32 + 0.5, qy as f32 + 0.5], zq, max_r);
+                    let vq = motion.velocity([qx as f32 + 0.5, qy as f32 + 0.5], zq, obj(q), max_r);
                     len2(vq).sqrt()
                 } else {
                     lp
@@ -330,8 +355,9 @@ impl MotionBlurNode {
         }
     }
 
-    fn uniform(&self, m: &Motion) -> [f32; 12] {
+    fn uniform(&self, m: &Motion) -> [f32; 24] {
         let s = m.shift;
+        let r = &m.rotation;
         [
             m.near,
             m.far,
@@ -345,6 +371,18 @@ impl MotionBlurNode {
             self.params.samples as f32,
             0.0,
             0.0,
+            r[0][0],
+            r[0][1],
+            r[0][2],
+            0.0,
+            r[1][0],
+            r[1][1],
+            r[1][2],
+            0.0,
+            r[2][0],
+            r[2][1],
+            r[2][2],
+            0.0,
         ]
     }
 }
@@ -354,10 +392,10 @@ impl Node for MotionBlurNode {
         "motion_blur"
     }
     fn technique(&self) -> &str {
-        if self.scene.camera.is_moving() {
-            "camera motion, scatter-as-gather"
+        if self.scene.has_motion() {
+            "camera and object motion, scatter-as-gather"
         } else {
-            "still camera, a copy"
+            "nothing moves, a copy"
         }
     }
     fn declare(&self, d: &mut Declare) {
@@ -367,6 +405,11 @@ impl Node for MotionBlurNode {
                 DEPTH,
                 T::TEXTURE_BINDING,
                 TextureNeeds::d2(wgpu::TextureFormat::Depth32Float),
+            )
+            .read_texture(
+                VELOCITY,
+                T::TEXTURE_BINDING,
+                TextureNeeds::d2(wgpu::TextureFormat::Rgba16Float),
             )
             .write(
                 HDR_MOTION,
@@ -437,6 +480,7 @@ impl Node for MotionBlurNode {
             &[
                 (1, R::TextureView(ctx.res.view(DEPTH)?)),
                 (2, uniform.as_entire_binding()),
+                (4, R::TextureView(ctx.res.view(VELOCITY)?)),
             ],
         );
         let p = crate::fullscreen::pipeline(
@@ -454,6 +498,7 @@ impl Node for MotionBlurNode {
                 (1, R::TextureView(ctx.res.view(DEPTH)?)),
                 (2, uniform.as_entire_binding()),
                 (3, R::TextureView(&tile_view)),
+                (4, R::TextureView(ctx.res.view(VELOCITY)?)),
             ],
         );
         self.prepared = Some(Prepared {
@@ -511,7 +556,7 @@ mod tests {
         // half-height's 10 tan(22.5 deg) ... = 3 / (10 tan) * 45 pixels left
         let f = 45.0 / (22.5f32).to_radians().tan();
         for z in [5.0f32, 10.0, 20.0] {
-            let v = m.velocity([80.0, 45.0], z, 64.0);
+            let v = m.velocity([80.0, 45.0], z, [0.0; 3], 64.0);
             let want = -3.0 / z * f * 0.5;
             assert!(
                 (v[0] - want).abs() < 1e-3 * want.abs(),
@@ -520,18 +565,37 @@ mod tests {
             assert!(v[1].abs() < 1e-4);
         }
         // at most max_radius long
-        let v = m.velocity([80.0, 45.0], 1.0, 4.0);
+        let v = m.velocity([80.0, 45.0], 1.0, [0.0; 3], 4.0);
         assert!((len2(v).sqrt() - 4.0).abs() < 1e-4);
         // forward: the centre is still, a pixel right of it moves right (outward)
         s.camera.velocity = [0.0, 0.0, -4.0];
         let m = Motion::of(&s, [160, 90]);
-        let c = m.velocity([80.0, 45.0], 10.0, 64.0);
+        let c = m.velocity([80.0, 45.0], 10.0, [0.0; 3], 64.0);
         assert!(len2(c).sqrt() < 1e-4, "{c:?}");
-        let r = m.velocity([150.0, 45.0], 10.0, 64.0);
+        let r = m.velocity([150.0, 45.0], 10.0, [0.0; 3], 64.0);
         assert!(r[0] > 1.0 && r[1].abs() < 1e-3, "{r:?}");
         // still
         s.camera.velocity = [0.0; 3];
         assert!(!Motion::of(&s, [160, 90]).moving());
+        // an object moving right before a still camera moves on screen as the camera
+        // moving left would make it
+        s.objects
+            .push(voxlight_scene::Object::new(voxlight_scene::Shape::Box {
+                size: [1.0; 3],
+            }));
+        s.objects[0].velocity = [6.0, 0.0, 0.0];
+        s.camera.shutter = 0.5;
+        let m = Motion::of(&s, [160, 90]);
+        assert!(m.moving());
+        let o = m.velocity([60.0, 30.0], 8.0, [1.5, 0.0, 0.0], 64.0);
+        s.objects[0].velocity = [0.0; 3];
+        s.camera.velocity = [-6.0, 0.0, 0.0];
+        let c = Motion::of(&s, [160, 90]).velocity([60.0, 30.0], 8.0, [0.0; 3], 64.0);
+        assert!(
+            (o[0] - c[0]).abs() < 1e-4 && (o[1] - c[1]).abs() < 1e-4,
+            "{o:?} {c:?}"
+        );
+        assert!(o[0] > 1.0, "{o:?}");
         // the jitter is a fraction
         for (x, y) in [(0, 0), (5, 7), (1000, 3)] {
             assert!((0.0..1.0).contains(&motion_jitter(x, y)));
@@ -553,6 +617,7 @@ mod tests {
         let d = (m.far * (10.0 - m.near)) / (10.0 * (m.far - m.near));
         assert!((m.view_depth(d) - 10.0).abs() < 1e-3);
         let depth = vec![d; (w * h) as usize];
+        let still = vec![[0.0f32; 4]; (w * h) as usize];
         let hdr: Vec<[f32; 4]> = (0..w * h)
             .map(|i| {
                 if i % w < w / 2 {
@@ -566,10 +631,10 @@ mod tests {
             max_radius: 64.0,
             samples: 64,
         };
-        let v = m.velocity([48.0, 4.0], 10.0, 64.0);
+        let v = m.velocity([48.0, 4.0], 10.0, [0.0; 3], 64.0);
         let l = len2(v).sqrt();
         assert!(l > 3.0 && l < 64.0, "{l}");
-        let out = motion_blur_cpu(&hdr, &depth, &m, &params);
+        let out = motion_blur_cpu(&hdr, &depth, &still, &m, &params);
         let row = &out[(4 * w) as usize..(5 * w) as usize];
         // far from the edge: untouched; across it, the box's ramp
         assert_eq!(row[2][0], 0.0);
@@ -590,7 +655,7 @@ mod tests {
                 max_radius: 64.0,
                 samples: n,
             };
-            let out = motion_blur_cpu(&hdr, &depth, &m, &few);
+            let out = motion_blur_cpu(&hdr, &depth, &still, &m, &few);
             let (mut bias, mut count) = (0.0f32, 0);
             for y in 0..h {
                 for x in 0..w {

@@ -1,5 +1,6 @@
-//! GPU tests of the camera's motion blur: the blur against `motion_blur_cpu` over the
-//! frame and depth read back, a still camera's exact copy, and named bad settings.
+//! GPU tests of the motion blur: the blur of a moving camera and a moving object
+//! against `motion_blur_cpu` over the frame, depth and object motion read back, a
+//! still scene's exact copy, and named bad settings.
 
 mod common;
 
@@ -7,7 +8,7 @@ use common::boxed;
 use voxlight_graph::{texel::decode_f16, Gpu, Graph};
 use voxlight_lightvol::{
     motion_blur_cpu, ForwardNode, Motion, MotionBlurNode, MotionBlurParams, SplatNode, DEPTH, HDR,
-    HDR_MOTION,
+    HDR_MOTION, VELOCITY,
 };
 use voxlight_scene::{PointLight, Scene};
 use voxlight_voxel::{SceneNode, VoxelizeNode};
@@ -16,14 +17,15 @@ const W: u32 = 120;
 const H: u32 = 68;
 
 /// Boxes at several depths in front of a wall, under one light, the camera moving at
-/// `velocity` over a shutter of 1/30 s.
-fn scene(velocity: [f32; 3]) -> Scene {
+/// `velocity` over a shutter of 1/30 s and the middle box at `box_velocity`.
+fn scene(velocity: [f32; 3], box_velocity: [f32; 3]) -> Scene {
     let mut wall = boxed([20.0, 12.0, 0.2], [0.0, 0.0, -3.0]);
     wall.material.albedo = [0.7, 0.7, 0.7];
     let mut near = boxed([1.0, 1.0, 1.0], [-1.5, -0.5, 4.0]);
     near.material.albedo = [0.9, 0.2, 0.1];
     let mut mid = boxed([1.2, 2.0, 1.2], [0.8, 0.0, 0.0]);
     mid.material.albedo = [0.1, 0.8, 0.2];
+    mid.velocity = box_velocity;
     let mut s = Scene {
         objects: vec![wall, near, mid],
         lights: vec![PointLight {
@@ -47,6 +49,7 @@ fn scene(velocity: [f32; 3]) -> Scene {
 struct Run {
     hdr: Vec<[f32; 4]>,
     depth: Vec<f32>,
+    objects: Vec<[f32; 4]>,
     out: Vec<[f32; 4]>,
 }
 
@@ -64,24 +67,26 @@ fn run(gpu: &Gpu, s: &Scene, set: &[(&str, &str)]) -> Run {
     {
         g.set_param(k, v).unwrap_or_else(|e| panic!("{e}"));
     }
-    let outputs = [HDR_MOTION.name(), HDR.name(), DEPTH.name()];
+    let outputs = [HDR_MOTION.name(), HDR.name(), DEPTH.name(), VELOCITY.name()];
     let mut cg = g.compile(gpu, &outputs).unwrap_or_else(|e| panic!("{e}"));
     cg.run(gpu).unwrap();
     let rgba = |v: Vec<f32>| v.chunks(4).map(|c| [c[0], c[1], c[2], c[3]]).collect();
     Run {
         hdr: rgba(decode_f16(&cg.read_texture(gpu, HDR, 0).unwrap())),
         depth: bytemuck::cast_slice(&cg.read_texture(gpu, DEPTH, 0).unwrap()).to_vec(),
+        objects: rgba(decode_f16(&cg.read_texture(gpu, VELOCITY, 0).unwrap())),
         out: rgba(decode_f16(&cg.read_texture(gpu, HDR_MOTION, 0).unwrap())),
     }
 }
 
-/// Sideways and toward the scene at once: the GPU's blur equals the CPU's (a tap
+/// The camera moving sideways and toward the scene at once, and the middle box moving
+/// up and away across it: the GPU's blur equals the CPU's (a tap
 /// whose position rounds the other way in f32 may land one pixel over, so a handful
 /// of pixels may differ by more), and a still camera copies bit for bit.
 #[test]
 fn the_blur_matches_the_cpu_and_a_still_camera_copies() {
     let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
-    let s = scene([60.0, 12.0, -45.0]);
+    let s = scene([60.0, 12.0, -45.0], [-30.0, 45.0, -20.0]);
     let params = MotionBlurParams {
         max_radius: 10.0,
         samples: 20,
@@ -95,7 +100,15 @@ fn the_blur_matches_the_cpu_and_a_still_camera_copies() {
         ],
     );
     let motion = Motion::of(&s, [W, H]);
-    let cpu = motion_blur_cpu(&r.hdr, &r.depth, &motion, &params);
+    let cpu = motion_blur_cpu(&r.hdr, &r.depth, &r.objects, &motion, &params);
+    // the box's pixels carry its motion, velocity * shutter / 2
+    let want = [-0.5f32, 0.75, -1.0 / 3.0];
+    let on_box = r
+        .objects
+        .iter()
+        .filter(|o| (0..3).all(|c| (o[c] - want[c]).abs() < 2e-3))
+        .count();
+    assert!(on_box > 100, "{on_box} pixels carry the box's motion");
     let (mut worst, mut off, mut blurred) = (0.0f32, 0usize, 0usize);
     for (i, (got, want)) in r.out.iter().zip(&cpu).enumerate() {
         let err = (0..4)
@@ -112,6 +125,7 @@ fn the_blur_matches_the_cpu_and_a_still_camera_copies() {
     let v = motion.velocity(
         [W as f32 / 2.0 + 0.5, H as f32 / 2.0 + 0.5],
         motion.view_depth(r.depth[c]),
+        [r.objects[c][0], r.objects[c][1], r.objects[c][2]],
         10.0,
     );
     println!(
@@ -128,15 +142,16 @@ fn the_blur_matches_the_cpu_and_a_still_camera_copies() {
     assert!(blurred > 600, "{blurred} pixels blurred");
     assert!(v[0].hypot(v[1]) > 2.0);
 
-    // a still camera: the input bit for bit
-    let still = run(&gpu, &scene([0.0; 3]), &[]);
-    assert_eq!(still.out, still.hdr, "a still camera copies");
+    // nothing moving: the input bit for bit
+    let still = run(&gpu, &scene([0.0; 3], [0.0; 3]), &[]);
+    assert_eq!(still.out, still.hdr, "a still scene copies");
+    assert!(still.objects.iter().all(|o| o[..3] == [0.0; 3]));
 }
 
 #[test]
 fn bad_motion_blur_settings_are_named() {
     use voxlight_graph::Node;
-    let mut n = MotionBlurNode::reading(&scene([1.0, 0.0, 0.0]), HDR);
+    let mut n = MotionBlurNode::reading(&scene([1.0, 0.0, 0.0], [0.0; 3]), HDR);
     for (k, v) in [
         ("max_radius", "0.5"),
         ("max_radius", "65"),
@@ -149,7 +164,7 @@ fn bad_motion_blur_settings_are_named() {
             .unwrap_or_else(|| panic!("{k}={v} accepted"));
         assert!(e.to_string().contains(&format!("motion_blur.{k}")), "{e}");
     }
-    let mut bad = scene([0.0; 3]);
+    let mut bad = scene([0.0; 3], [0.0; 3]);
     bad.camera.shutter = -0.01;
     let e = bad.validate().unwrap_err();
     assert!(e.to_string().contains("camera.shutter"), "{e}");

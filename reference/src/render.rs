@@ -181,7 +181,7 @@ fn sample_grid(scene: &Scene, settings: &Settings) -> u32 {
     if c.aperture > 0.0 {
         n = n.max(settings.supersample.max(LENS_GRID));
     }
-    if c.is_moving() {
+    if scene.has_motion() {
         n = n.max(settings.supersample.max(MOTION_GRID));
     }
     n
@@ -197,12 +197,21 @@ fn sample_grid(scene: &Scene, settings: &Settings) -> u32 {
 /// copies.
 pub fn pixel_time(px: u32, py: u32, i: u32, j: u32, n: u32) -> f32 {
     let parts = n * n;
-    let key =
-        (px.wrapping_mul(0x2C1B_3C6D) ^ py.wrapping_mul(0x297A_2D39)).wrapping_mul(0x9E37_79B9);
+    let key = pixel_key(px, py);
     let part = shuffle(j * n + i, parts, key);
     // within [0.001, 0.999] of the part, clear of its ends in f32
     let u = 0.001 + 0.998 * (key.rotate_left(11) & 0xFFFF) as f32 / 65536.0;
     (part as f32 + u) / parts as f32 - 0.5
+}
+
+/// The part of the exposure (of `n^2`) that [`pixel_time`] gives stratum `(i, j)` of
+/// pixel `(px, py)`: `floor((t + 0.5) n^2)` of its instant `t`.
+pub fn pixel_part(px: u32, py: u32, i: u32, j: u32, n: u32) -> u32 {
+    shuffle(j * n + i, n * n, pixel_key(px, py))
+}
+
+fn pixel_key(px: u32, py: u32) -> u32 {
+    (px.wrapping_mul(0x2C1B_3C6D) ^ py.wrapping_mul(0x297A_2D39)).wrapping_mul(0x9E37_79B9)
 }
 
 /// A permutation of `0..len` keyed by `key`: a bijection of the smallest power of two
@@ -257,11 +266,28 @@ pub fn rays_a_side(scene: &Scene, settings: &Settings) -> u32 {
     settings.supersample.max(sample_grid(scene, settings))
 }
 
-/// A typed error ([`RefError::Unsupported`], naming `camera.velocity`) where
-/// `particles` are to be laid over a moving camera's image, which
+/// A typed error ([`RefError::Unsupported`], naming `camera.velocity` or
+/// `objects[].velocity`) where `particles` are to be laid over the image of a moving
+/// camera or moving objects, which
 /// [`composite_particles`] does not model; callers check before rendering.
 pub fn check_particles_camera(scene: &Scene, particles: &[Particle]) -> Result<(), RefError> {
-    if scene.camera.is_moving() && !particles.is_empty() {
+    if particles.is_empty() {
+        return Ok(());
+    }
+    if scene.has_moving_objects() {
+        let i = scene
+            .objects
+            .iter()
+            .position(|o| o.velocity != [0.0; 3])
+            .unwrap_or(0);
+        return Err(RefError::Unsupported {
+            field: "objects[].velocity",
+            reason: format!(
+                "particles are composited over still objects only (objects[{i}] moves)"
+            ),
+        });
+    }
+    if scene.camera.is_moving() {
         return Err(RefError::Unsupported {
             field: "camera.velocity",
             reason: "particles are composited for a still camera only (the frame smears them \
@@ -929,18 +955,46 @@ fn render_pixels(
     lens: u32,
     progress: Option<&dyn Fn(f32)>,
 ) -> Result<Image, RefError> {
-    let mut ctx = Ctx::new(scene, settings, occluders)?;
-    ctx.lens = lens;
     let (w, h) = (settings.width, settings.height);
+    // moving objects: the scene at the middle of each of the n^2 parts of the
+    // exposure, standing still, each pixel's ray traced through the one of its part
+    // (`pixel_part`); else the scene itself
+    let n = lens;
+    let scenes: Vec<Scene> = if scene.has_moving_objects() && n > 1 {
+        let parts = n * n;
+        (0..parts)
+            .map(|k| {
+                scene.at_instant(((k as f32 + 0.5) / parts as f32 - 0.5) * scene.camera.shutter)
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let mut ctxs = Vec::with_capacity(scenes.len().max(1));
+    if scenes.is_empty() {
+        ctxs.push(Ctx::new(scene, settings, occluders)?);
+    }
+    for s in &scenes {
+        ctxs.push(Ctx::new(s, settings, occluders)?);
+    }
+    for c in &mut ctxs {
+        c.lens = lens;
+    }
+    let pixel = |i: u32| {
+        let (x, y) = (i % w, i / w);
+        let k = if ctxs.len() > 1 {
+            pixel_part(x / n, y / n, x % n, y % n, n) as usize
+        } else {
+            0
+        };
+        ctxs[k].pixel(x, y)
+    };
     let rows_per_chunk = (h / 32).max(1);
     let mut outs: Vec<PixelOut> = Vec::with_capacity((w * h) as usize);
     let mut row = 0;
     while row < h {
         let end = (row + rows_per_chunk).min(h);
-        let chunk: Vec<PixelOut> = (row * w..end * w)
-            .into_par_iter()
-            .map(|i| ctx.pixel(i % w, i / w))
-            .collect();
+        let chunk: Vec<PixelOut> = (row * w..end * w).into_par_iter().map(pixel).collect();
         outs.extend(chunk);
         row = end;
         if let Some(p) = progress {
@@ -958,7 +1012,7 @@ fn render_pixels(
         mc_pixels: rels.len() as u32,
         unconverged_pixels: outs.iter().filter(|o| !o.converged).count() as u32,
         total_samples: outs.iter().map(|o| o.samples as u64).sum(),
-        triangles: ctx.bvh.tris.len() as u32,
+        triangles: ctxs[0].bvh.tris.len() as u32,
     };
     Ok(Image {
         width: w,

@@ -1191,3 +1191,75 @@ fn a_moving_camera_averages_the_exposure() {
     assert!(mean < 0.04, "{mean}");
     assert!(bias.abs() < 0.01, "{bias}");
 }
+
+/// (m, objects) A moving object: each pixel is the mean over the exposure of the
+/// scene with the object moved by `velocity * t`. A thin red block, lit by its own
+/// emission, slides along x at 20 units/s for 0.2 s (4 units, twice its width) before
+/// a green wall, the camera still: the pixel whose ray meets the block's plane at `x`
+/// sees red while `|x - 20 t| < 1`, for `clamp(...)` of the exposure, averaged over its
+/// 4 x 4 sub-pixels, each taking the middle of one of 16 parts of the exposure. Red
+/// and green sum to 1. Measured: worst pixel 0.110 off, mean 0.0301, bias 0.0046.
+#[test]
+fn a_moving_object_averages_the_exposure() {
+    let sc = scene(
+        r#"(
+        camera: (position: (0, 0, 10), target: (0, 0, 0), fov: 40, shutter: 0.2),
+        sky: (intensity: 0),
+        objects: [
+            (shape: Box(size: (2, 20, 0.1)), transform: (translation: (0, 0, 1)),
+             material: (albedo: (0, 0, 0), specular: 0, emissive: (1, 0, 0)),
+             velocity: (20, 0, 0)),
+            (shape: Box(size: (40, 40, 1)), transform: (translation: (0, 0, -0.5)),
+             material: (albedo: (0, 0, 0), specular: 0, emissive: (0, 1, 0))),
+        ],
+    )"#,
+    );
+    let st = settings(32, 16, Terms::ALL);
+    let img = render(&sc, &st, None).unwrap();
+    let n = voxlight_reference::MOTION_GRID;
+    // the fraction of t in [-0.1, 0.1] with |x - 20 t| < 1
+    let covered = |x: f32| {
+        let (lo, hi) = (((x - 1.0) / 20.0).max(-0.1), ((x + 1.0) / 20.0).min(0.1));
+        ((hi - lo) / 0.2).clamp(0.0, 1.0)
+    };
+    let (mut worst, mut sum, mut bias, mut ramp) = (0.0f32, 0.0f32, 0.0f32, 0usize);
+    for y in 0..st.height {
+        for x in 0..st.width {
+            let mut want = 0.0f32;
+            for i in 0..n {
+                for j in 0..n {
+                    let (o, d) = camera_ray(
+                        &sc.camera,
+                        st.width * n,
+                        st.height * n,
+                        (x * n + i) as f32 + 0.5,
+                        (y * n + j) as f32 + 0.5,
+                    );
+                    // the block's front face
+                    let bx = o.x + d.x * ((1.05 - o.z) / d.z);
+                    want += covered(bx) / (n * n) as f32;
+                }
+            }
+            let got = img.pixel(x, y).unwrap();
+            assert!((got[0] + got[1] - 1.0).abs() < 1e-4, "{got:?}");
+            let err = (got[0] - want).abs();
+            worst = worst.max(err);
+            if want > 0.0 && want < 1.0 {
+                ramp += 1;
+                sum += err;
+                bias += got[0] - want;
+            }
+        }
+    }
+    let (mean, bias) = (sum / ramp as f32, bias / ramp as f32);
+    println!(
+        "moving object: worst pixel {worst:.3} off, mean {mean:.4}, bias {bias:.4}, over {ramp} pixels"
+    );
+    assert!(
+        ramp as u32 / st.height >= 10,
+        "the smear spans {ramp} pixels"
+    );
+    assert!(worst < 0.15, "{worst}");
+    assert!(mean < 0.05, "{mean}");
+    assert!(bias.abs() < 0.015, "{bias}");
+}

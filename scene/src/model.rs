@@ -405,6 +405,12 @@ pub struct Object {
     /// [`Object::thickness`]. Must be `> 0` if given.
     #[serde(default)]
     pub thickness: Option<f32>,
+    /// World-space velocity in units per second while the camera's shutter is open,
+    /// for motion blur: over the exposure the object moves by `velocity * t`, `t` from
+    /// `-shutter / 2` to `shutter / 2` (the scene is drawn at `t = 0`). Default `(0, 0,
+    /// 0)`; each component at most 1e6 in magnitude.
+    #[serde(default, skip_serializing_if = "is_zero3")]
+    pub velocity: [f32; 3],
 }
 
 impl Object {
@@ -417,6 +423,7 @@ impl Object {
             transform: Transform::default(),
             material: Material::default(),
             thickness: None,
+            velocity: [0.0; 3],
         }
     }
 }
@@ -656,6 +663,35 @@ impl Glow {
 }
 
 impl Scene {
+    /// Whether anything moves while the shutter is open (the camera or an object has
+    /// a velocity, and `camera.shutter` is above 0), so the frame is motion blurred.
+    pub fn has_motion(&self) -> bool {
+        self.camera.shutter > 0.0
+            && (self.camera.velocity != [0.0; 3]
+                || self.objects.iter().any(|o| o.velocity != [0.0; 3]))
+    }
+
+    /// Whether an object moves while the shutter is open.
+    pub fn has_moving_objects(&self) -> bool {
+        self.camera.shutter > 0.0 && self.objects.iter().any(|o| o.velocity != [0.0; 3])
+    }
+
+    /// The scene `t` seconds from the middle of the exposure, standing still: the
+    /// camera ([`Camera::moved`]) and each object (its translation) moved by its
+    /// velocity times `t`, and every velocity 0.
+    pub fn at_instant(&self, t: f32) -> Scene {
+        let mut s = self.clone();
+        s.camera = self.camera.moved(t);
+        s.camera.velocity = [0.0; 3];
+        for o in &mut s.objects {
+            for (c, v) in o.transform.translation.iter_mut().zip(o.velocity) {
+                *c += v * t;
+            }
+            o.velocity = [0.0; 3];
+        }
+        s
+    }
+
     /// The glow lights of the objects with a `glow` radius and an emissive colour,
     /// in object order.
     pub fn glows(&self) -> Vec<Glow> {

@@ -148,6 +148,9 @@ pub struct ObjectGpu {
     /// Voxel thickness (x); 1 in y for an open, single-sided surface (a `Quad`),
     /// which the voxelizer fills behind from either side.
     pub thickness: [f32; 4],
+    /// How far the object moves in world units from mid-exposure to the shutter's
+    /// close: `velocity * shutter / 2` (xyz; 0 with the shutter closed).
+    pub motion: [f32; 4],
 }
 
 /// The scene's lights in GPU form: point lights, then the sun if any, then the
@@ -239,6 +242,12 @@ pub fn objects(scene: &Scene) -> Vec<ObjectGpu> {
                     0.0,
                     0.0,
                 ],
+                motion: if scene.camera.shutter > 0.0 {
+                    let h = scene.camera.shutter * 0.5;
+                    [o.velocity[0] * h, o.velocity[1] * h, o.velocity[2] * h, 0.0]
+                } else {
+                    [0.0; 4]
+                },
             }
         })
         .collect()

@@ -72,10 +72,20 @@ fn shade(in: VsOut, front: bool) -> vec4<f32> {
     return vec4<f32>(min(colour, vec3<f32>(65504.0)), o.albedo_alpha.a);
 }
 
-// The opaque draw: the target's alpha is 1.
+struct OpaqueOut {
+    // the shaded colour; alpha 1
+    @location(0) colour: vec4<f32>,
+    // the object's motion from mid-exposure to the shutter's close, in world units
+    @location(1) motion: vec4<f32>,
+};
+
+// The opaque draw.
 @fragment
-fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> @location(0) vec4<f32> {
-    return vec4<f32>(shade(in, front).rgb, 1.0);
+fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> OpaqueOut {
+    var out: OpaqueOut;
+    out.colour = vec4<f32>(shade(in, front).rgb, 1.0);
+    out.motion = vec4<f32>(objects[in.object].motion.xyz, 1.0);
+    return out;
 }
 
 struct TransparentOut {

@@ -7,10 +7,13 @@
 // [0] x: near, y: far, z: tan(fov / 2), w: aspect (width / height);
 // [1] xyz: the camera's view-space displacement from mid-exposure to the shutter's
 //     close, w: 1 to blur, 0 to copy;
-// [2] x: the longest half motion in pixels, y: gather taps
-@group(0) @binding(2) var<uniform> mb: array<vec4<f32>, 3>;
+// [2] x: the longest half motion in pixels, y: gather taps;
+// [3], [4], [5] xyz: the view rotation's rows (world to view)
+@group(0) @binding(2) var<uniform> mb: array<vec4<f32>, 6>;
 // the longest half motion (xy, pixels) in each TILE x TILE block of pixels
 @group(0) @binding(3) var tile_tex: texture_2d<f32>;
+// each pixel's object motion from mid-exposure to the shutter's close, world units
+@group(0) @binding(4) var velocity_tex: texture_2d<f32>;
 
 const TILE = 8;
 
@@ -35,12 +38,16 @@ fn project(q: vec3<f32>, size: vec2<f32>) -> vec2<f32> {
 }
 
 // Half the motion over the shutter, in pixels, of the point at view depth z seen at
-// pixel position c: where it is seen at the shutter's close less where at its opening,
-// over 2, at most the longest.
-fn velocity(c: vec2<f32>, z: f32, size: vec2<f32>) -> vec2<f32> {
+// pixel position c on an object moving `object` world units from mid-exposure to the
+// close: where it is seen at the shutter's close less where at its opening, over 2, at
+// most the longest.
+fn velocity(c: vec2<f32>, z: f32, object: vec3<f32>, size: vec2<f32>) -> vec2<f32> {
     let ndc = vec2<f32>(2.0 * c.x / size.x - 1.0, 1.0 - 2.0 * c.y / size.y);
     let p = vec3<f32>(ndc.x * mb[0].z * mb[0].w * z, ndc.y * mb[0].z * z, -z);
-    var v = (project(p - mb[1].xyz, size) - project(p + mb[1].xyz, size)) * 0.5;
+    // the point's displacement from the camera's, in view space
+    let o = vec3<f32>(dot(mb[3].xyz, object), dot(mb[4].xyz, object), dot(mb[5].xyz, object));
+    let s = o - mb[1].xyz;
+    var v = (project(p + s, size) - project(p - s, size)) * 0.5;
     // a point at an infinite or NaN depth does not move (and takes no NaN into the
     // tiles' maxima)
     if (!(abs(v.x) <= 1e30 && abs(v.y) <= 1e30)) {
@@ -54,7 +61,8 @@ fn velocity(c: vec2<f32>, z: f32, size: vec2<f32>) -> vec2<f32> {
 }
 
 fn velocity_at(p: vec2<i32>, size: vec2<f32>) -> vec2<f32> {
-    return velocity(vec2<f32>(p) + 0.5, view_depth(textureLoad(depth_tex, p, 0)), size);
+    let z = view_depth(textureLoad(depth_tex, p, 0));
+    return velocity(vec2<f32>(p) + 0.5, z, textureLoad(velocity_tex, p, 0).xyz, size);
 }
 
 // The longest half motion of a block of TILE x TILE pixels (the first of equals).
@@ -99,7 +107,7 @@ fn fs_blur(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
         return centre;
     }
     let zp = view_depth(textureLoad(depth_tex, p, 0));
-    let vp = velocity(pos.xy, zp, size);
+    let vp = velocity(pos.xy, zp, textureLoad(velocity_tex, p, 0).xyz, size);
     let lp = length(vp);
     let tiles = vec2<i32>(textureDimensions(tile_tex));
     let reach_tiles = i32(ceil(mb[2].x / f32(TILE)));
@@ -144,7 +152,7 @@ fn fs_blur(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
         let is_front = zq < zp;
         var v = lp;
         if (is_front) {
-            v = length(velocity(vec2<f32>(q) + 0.5, zq, size));
+            v = length(velocity(vec2<f32>(q) + 0.5, zq, textureLoad(velocity_tex, q, 0).xyz, size));
         }
         let reach = saturate(v - abs(t) * len + 0.5);
         if (reach <= 0.0) {

@@ -97,6 +97,9 @@ struct ObjectData {
     // x: voxel thickness in world units; y: 1 for an open, single-sided surface (a
     // quad), whose thickness lies behind whichever side faces the voxelizing camera
     thickness: vec4<f32>,
+    // xyz: how far the object moves in world units from mid-exposure to the shutter's
+    // close (velocity * shutter / 2; 0 with the shutter closed)
+    motion: vec4<f32>,
 };
 
 fn world_to_uvw(vol: Volume, p: vec3<f32>) -> vec3<f32> {
