@@ -1401,7 +1401,7 @@ fn render_a_moving_camera_and_bad_motion_flags_are_named() {
     assert_ne!(back, moving);
     let (ok, out, err) = voxlight(&["graph", "cornell", "--velocity", "1,0,0"]);
     assert!(
-        ok && out.contains("camera and object motion, scatter-as-gather"),
+        ok && out.contains("camera motion, scatter-as-gather"),
         "{out}{err}"
     );
     std::fs::remove_dir_all(&dir).ok();

@@ -314,5 +314,15 @@ fn a_sweep_with_particles_refuses_a_moving_camera_before_rendering() {
     assert!(msg.contains("camera.velocity"), "{msg}");
     let cached = std::fs::read_dir(out.join("cache")).map_or(0, |d| d.count());
     assert_eq!(cached, 0, "a reference was rendered first");
+    // a still camera, a moving object: refused as well
+    scene.camera.velocity = [0.0; 3];
+    scene.objects[0].velocity = [0.0, 1.0, 0.0];
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let Err(e) = compare(&scene, &cfg, gpu, |_| {}) else {
+        panic!("a moving object with particles accepted");
+    };
+    assert!(e.to_string().contains("objects[].velocity"), "{e}");
+    let cached = std::fs::read_dir(out.join("cache")).map_or(0, |d| d.count());
+    assert_eq!(cached, 0, "a reference was rendered first");
     let _ = std::fs::remove_dir_all(&out);
 }

@@ -10,7 +10,10 @@
 //! and `(s^2 - 1) / 6` of variance beyond the frame's own pixels, `s` frame pixels to
 //! a low pixel), so the blur at low resolution has the standard deviation
 //! `sqrt(sigma^2 - (s^2 - 1) / 4)` frame pixels (at least `s / 2`), and the whole
-//! spreads about as far as a gaussian of `sigma` frame pixels would. That gaussian at
+//! spreads about as far as a gaussian of `sigma` frame pixels would, where `sigma` is
+//! at least about `0.7 s` (a smaller spread cannot be had from so coarse a buffer: a
+//! 2160-row frame's default 160 rows spread at least 9.5 frame pixels; raise
+//! `height` for a narrower bloom). That gaussian at
 //! full resolution is [`bloom_exact`], the ground truth the node's approximation is
 //! measured against; [`bloom_cpu`] is the node itself on the CPU. With `strength` 0
 //! (the default: bloom is a look, not light the reference renders) the node copies.
@@ -39,8 +42,8 @@ pub struct BloomParams {
     pub threshold: f32,
     /// The spread's standard deviation in frame pixels. Default 8; [1, 64].
     pub sigma: f32,
-    /// Rows of the low-resolution buffer (at most the frame's). Default 160 (the
-    /// talk's 160p); 1..=8192.
+    /// Rows of the low-resolution buffer (at most the frame's, at least a 32nd of
+    /// them). Default 160 (the talk's 160p); 1..=8192.
     pub height: u32,
 }
 
@@ -74,10 +77,12 @@ impl Params for BloomParams {
 }
 
 /// The low-resolution buffer of a frame of `size` pixels: `height` rows (at most the
-/// frame's) and as many columns as keep the frame's aspect (at least 1).
+/// frame's, and at least a 32nd of them, so that a low pixel averages at most 32 x 32
+/// of the frame's) and as many columns as keep the frame's aspect (at least 1).
 pub fn bloom_size(size: [u32; 2], params: &BloomParams) -> [u32; 2] {
-    let h = params.height.min(size[1]).max(1);
-    let w = ((size[0] as f64 * h as f64 / size[1].max(1) as f64).round() as u32).clamp(1, size[0]);
+    let rows = size[1].max(1);
+    let h = params.height.clamp(rows.div_ceil(32), rows);
+    let w = ((size[0] as f64 * h as f64 / rows as f64).round() as u32).clamp(1, size[0].max(1));
     [w, h]
 }
 
@@ -103,6 +108,10 @@ fn bright(c: [f32; 4], threshold: f32) -> [f32; 3] {
 /// A separable gaussian of standard deviation `sigma` and radius `r` taps over
 /// `img` (`w x h`), its weights renormalised over the taps inside.
 fn gaussian(img: &[[f32; 3]], w: usize, h: usize, sigma: f32, r: i64) -> Vec<[f32; 3]> {
+    // the weights, as the shader computes each
+    let weights: Vec<f32> = (-r..=r)
+        .map(|k| (-((k * k) as f32) / (2.0 * sigma * sigma)).exp())
+        .collect();
     let pass = |src: &[[f32; 3]], dx: i64, dy: i64| -> Vec<[f32; 3]> {
         let mut out = vec![[0.0f32; 3]; w * h];
         for y in 0..h as i64 {
@@ -113,7 +122,7 @@ fn gaussian(img: &[[f32; 3]], w: usize, h: usize, sigma: f32, r: i64) -> Vec<[f3
                     if qx < 0 || qy < 0 || qx >= w as i64 || qy >= h as i64 {
                         continue;
                     }
-                    let wk = (-((k * k) as f32) / (2.0 * sigma * sigma)).exp();
+                    let wk = weights[(k + r) as usize];
                     let c = src[qy as usize * w + qx as usize];
                     for ch in 0..3 {
                         sum[ch] += c[ch] * wk;
@@ -129,7 +138,8 @@ fn gaussian(img: &[[f32; 3]], w: usize, h: usize, sigma: f32, r: i64) -> Vec<[f3
     pass(&xs, 0, 1)
 }
 
-/// The node's bloom on the CPU: `hdr` (RGBA, x fastest, y down) of `size` pixels.
+/// The node's bloom on the CPU: `hdr` (RGBA, x fastest, y down) of `size` pixels
+/// (`hdr.len()` must be `width * height`).
 pub fn bloom_cpu(hdr: &[[f32; 4]], size: [u32; 2], params: &BloomParams) -> Vec<[f32; 4]> {
     if params.strength == 0.0 {
         return hdr.to_vec();
@@ -200,7 +210,8 @@ pub fn bloom_cpu(hdr: &[[f32; 4]], size: [u32; 2], params: &BloomParams) -> Vec<
 
 /// The bloom the node approximates, at full resolution: `hdr + strength * G(sigma) *
 /// max(hdr - threshold, 0)`, `G` the gaussian of `sigma` frame pixels out to 3 sigma,
-/// renormalised at the frame's edges. `hdr` is RGB, x fastest, y down.
+/// renormalised at the frame's edges. `hdr` is RGB, x fastest, y down, `width *
+/// height` of them.
 pub fn bloom_exact(hdr: &[[f32; 3]], size: [u32; 2], params: &BloomParams) -> Vec<[f32; 3]> {
     if params.strength == 0.0 {
         return hdr.to_vec();

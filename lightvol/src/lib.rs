@@ -42,7 +42,7 @@
 //! * [`MotionBlurNode`] smears an HDR slot into [`HDR_MOTION`] by the scene camera's
 //!   motion over the shutter (the talk's "motion blur"): each pixel's motion from the
 //!   depth buffer and the camera's displacement, and a scatter-as-gather blur along it;
-//!   with a still camera it copies. The same on the CPU: [`motion_blur_cpu`].
+//!   with nothing moving it copies. The same on the CPU: [`motion_blur_cpu`].
 //! * [`BloomNode`] adds the frame's brightest light, spread by a gaussian, into
 //!   [`HDR_BLOOM`] (the talk's bloom, blurred at 160p like the fog): off by default,
 //!   a copy. The same on the CPU: [`bloom_cpu`]; the full-resolution gaussian it

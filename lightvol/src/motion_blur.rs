@@ -1,10 +1,12 @@
-//! The `motion_blur` node: motion blur of a camera moving while the shutter is open.
+//! The `motion_blur` node: motion blur of the camera and objects moving while the
+//! shutter is open.
 //!
 //! The talk names "heavy DOF & motion blur" as "the most important techniques to
-//! achieve that 'real world mini' look". The scene's camera gives the motion
-//! (`Camera::velocity` over `Camera::shutter` seconds, the frame at mid-exposure); the
-//! scene itself stands still. Each pixel's point, from the depth buffer, is projected
-//! with the camera at the shutter's opening and at its close; half the difference is
+//! achieve that 'real world mini' look". The scene gives the motion
+//! (`Camera::velocity` and each `Object::velocity` over `Camera::shutter` seconds, the
+//! frame at mid-exposure; both translate). Each pixel's point, from the depth buffer,
+//! is moved by its object's motion ([`VELOCITY`], which the forward pass writes) and
+//! projected with the camera at the shutter's opening and at its close; half the difference is
 //! the pixel's half motion `v` in pixels (at most `max_radius`), so near things smear
 //! more than far ones. The blur takes `samples` taps on a line through the pixel as
 //! long as the longest motion of the 8 x 8 blocks within reach (odd taps along the
@@ -20,8 +22,10 @@
 //! are smeared as the surface behind them. The smear is centred on the pixel: where
 //! the camera moves along its view, a point's image moves along a straight line but
 //! at an uneven speed, and its mid-exposure position is not halfway between the two
-//! ends, so such a smear is centred slightly off. With a still camera (the default) the node copies its input exactly. [`motion_blur_cpu`]
-//! is the same on the CPU.
+//! ends, so such a smear is centred slightly off. Transparent objects write no motion,
+//! so a moving one is smeared as the opaque surface behind it. With nothing moving
+//! (the default) the node copies its input exactly. [`motion_blur_cpu`] is the same on
+//! the CPU.
 
 use serde::{Deserialize, Serialize};
 use voxlight_graph::params::{self, Params};
@@ -34,7 +38,7 @@ use voxlight_scene::Scene;
 
 use crate::forward::{DEPTH, VELOCITY};
 
-/// The frame smeared by the camera's motion (RGBA16F, the input's size).
+/// The frame smeared by the camera's and objects' motion (RGBA16F, the input's size).
 pub const HDR_MOTION: TextureSlot = Slot::new("hdr_motion");
 
 /// The shader (needs nothing before it).
@@ -76,7 +80,7 @@ impl Params for MotionBlurParams {
     }
 }
 
-/// The camera's motion as the node sees it, for an output of `size` pixels.
+/// The scene's motion as the node sees it, for an output of `size` pixels.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Motion {
     /// The depth buffer's near plane.
@@ -326,7 +330,7 @@ pub fn motion_blur_cpu(
 }
 
 /// Smears an HDR slot (RGBA16F; the frame through the lens in the standard one) by
-/// the scene camera's motion into [`HDR_MOTION`]. Labelled `motion_blur`.
+/// the scene camera's and objects' motion into [`HDR_MOTION`]. Labelled `motion_blur`.
 pub struct MotionBlurNode {
     input: TextureSlot,
     scene: Scene,
@@ -392,8 +396,10 @@ impl Node for MotionBlurNode {
         "motion_blur"
     }
     fn technique(&self) -> &str {
-        if self.scene.has_motion() {
+        if self.scene.has_moving_objects() {
             "camera and object motion, scatter-as-gather"
+        } else if self.scene.has_motion() {
+            "camera motion, scatter-as-gather"
         } else {
             "nothing moves, a copy"
         }
@@ -596,6 +602,13 @@ mod tests {
             "{o:?} {c:?}"
         );
         assert!(o[0] > 1.0, "{o:?}");
+        // the object moving with the camera stands still on screen (its motion as
+        // the scene's GPU objects give it)
+        s.objects[0].velocity = [-6.0, 0.0, 0.0];
+        let m = Motion::of(&s, [160, 90]);
+        let g = voxlight_voxel::gpu::objects(&s)[0].motion;
+        let v = m.velocity([60.0, 30.0], 8.0, [g[0], g[1], g[2]], 64.0);
+        assert!(v[0].abs() < 1e-4 && v[1].abs() < 1e-4, "{v:?}");
         // the jitter is a fraction
         for (x, y) in [(0, 0), (5, 7), (1000, 3)] {
             assert!((0.0..1.0).contains(&motion_jitter(x, y)));

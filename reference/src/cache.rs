@@ -88,7 +88,8 @@ pub fn cache_key(scene: &Scene, settings: &Settings) -> Result<String, RefError>
 /// knot counts, so a change to the interpolation misses too) and at eight fixed
 /// distances, the sun's direction, and the camera's view and
 /// projection matrices, its rays through the image corners, whether it moves and
-/// its views at the shutter's opening and close.
+/// its views at the shutter's opening and close, and whether anything moves and the
+/// scene ([`Scene::at_instant`]) at both ends of the exposure.
 fn model_hash(scene: &Scene) -> u64 {
     let mut h = 0x6C62_272E_07BB_0142u64;
     let mut put = |values: &[f32]| {
@@ -136,6 +137,22 @@ fn model_hash(scene: &Scene) -> u64 {
             .moved(camera.shutter * t)
             .view_matrix()
             .to_cols_array());
+    }
+    // whether anything moves, and the scene at both ends of the exposure: each
+    // object's placement, its glow's centre and the camera
+    put(&[
+        scene.has_motion() as u8 as f32,
+        scene.has_moving_objects() as u8 as f32,
+    ]);
+    for t in [-0.5, 0.5] {
+        let s = scene.at_instant(camera.shutter * t);
+        for o in &s.objects {
+            put(&o.transform.translation);
+        }
+        for g in s.glows() {
+            put(&g.centre);
+        }
+        put(&s.camera.view_matrix().to_cols_array());
     }
     put(&camera
         .projection_matrix(16.0 / 9.0, 0.1, 100.0)

@@ -330,6 +330,10 @@ struct Ctx<'a> {
     /// lens and the exposure: pixel `(x, y)` takes stratum `(x % n, y % n)` of pixel
     /// `(x / n, y / n)`; 1 for a still pinhole camera.
     lens: u32,
+    /// The instant of the exposure this context's scene stands at (its moving objects
+    /// moved there), which the moving camera's rays take too; `None`: each ray's own
+    /// ([`pixel_time`]).
+    instant: Option<f32>,
 }
 
 /// A particle for [`composite_particles`]: a disk facing the eye.
@@ -451,6 +455,7 @@ impl<'a> Ctx<'a> {
             glows: scene.glows(),
             occluders: occluders.filter(|o| !o.is_empty()),
             lens: 1,
+            instant: None,
         })
     }
 
@@ -739,7 +744,9 @@ impl<'a> Ctx<'a> {
         // moved by `velocity * t` (added to the origin, not to the camera's position,
         // so a small motion far from the origin is not rounded away)
         let o = if camera.is_moving() {
-            let t = pixel_time(x / n, y / n, x % n, y % n, n) * camera.shutter;
+            let t = self
+                .instant
+                .unwrap_or_else(|| pixel_time(x / n, y / n, x % n, y % n, n) * camera.shutter);
             o + Vec3::from(camera.velocity) * t
         } else {
             o
@@ -957,32 +964,45 @@ fn render_pixels(
 ) -> Result<Image, RefError> {
     let (w, h) = (settings.width, settings.height);
     // moving objects: the scene at the middle of each of the n^2 parts of the
-    // exposure, standing still, each pixel's ray traced through the one of its part
-    // (`pixel_part`); else the scene itself
+    // exposure, its objects standing still there (the camera keeps moving: its rays'
+    // origins are offset by the same instant), each pixel's ray traced through the
+    // one of its part (`pixel_part`); else the scene itself. So n^2 scenes are built,
+    // their triangles and BVHs (16 by default, 64 at `supersample` 8)
     let n = lens;
-    let scenes: Vec<Scene> = if scene.has_moving_objects() && n > 1 {
-        let parts = n * n;
-        (0..parts)
+    let slices = if scene.has_moving_objects() && n > 1 {
+        n * n
+    } else {
+        1
+    };
+    let instant = |k: u32| ((k as f32 + 0.5) / slices as f32 - 0.5) * scene.camera.shutter;
+    let scenes: Vec<Scene> = if slices > 1 {
+        (0..slices)
             .map(|k| {
-                scene.at_instant(((k as f32 + 0.5) / parts as f32 - 0.5) * scene.camera.shutter)
+                let mut s = scene.at_instant(instant(k));
+                s.camera = scene.camera;
+                s
             })
             .collect()
     } else {
         Vec::new()
     };
-    let mut ctxs = Vec::with_capacity(scenes.len().max(1));
-    if scenes.is_empty() {
-        ctxs.push(Ctx::new(scene, settings, occluders)?);
-    }
-    for s in &scenes {
-        ctxs.push(Ctx::new(s, settings, occluders)?);
-    }
-    for c in &mut ctxs {
+    let mut ctxs: Vec<Ctx> = if scenes.is_empty() {
+        vec![Ctx::new(scene, settings, occluders)?]
+    } else {
+        scenes
+            .par_iter()
+            .map(|s| Ctx::new(s, settings, occluders))
+            .collect::<Result<_, _>>()?
+    };
+    for (k, c) in ctxs.iter_mut().enumerate() {
         c.lens = lens;
+        if slices > 1 {
+            c.instant = Some(instant(k as u32));
+        }
     }
     let pixel = |i: u32| {
         let (x, y) = (i % w, i / w);
-        let k = if ctxs.len() > 1 {
+        let k = if slices > 1 {
             pixel_part(x / n, y / n, x % n, y % n, n) as usize
         } else {
             0

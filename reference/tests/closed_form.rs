@@ -1263,3 +1263,46 @@ fn a_moving_object_averages_the_exposure() {
     assert!(mean < 0.05, "{mean}");
     assert!(bias.abs() < 0.015, "{bias}");
 }
+
+/// (m, together) The camera and an object moving at the same velocity: the object
+/// stands still on screen, sharp, while the wall behind it (uniform, so unchanged)
+/// slides. The block's pixels are red throughout the exposure and only its edge
+/// pixels are partly red (measured: 32, two a row). A sign error between the camera's
+/// motion and the object's would smear the block over twice its motion.
+#[test]
+fn an_object_moving_with_the_camera_stays_sharp() {
+    let ron = |v: &str| {
+        format!(
+            r#"(
+        camera: (position: (0, 0, 10), target: (0, 0, 0), fov: 40, velocity: {v}, shutter: 0.2),
+        sky: (intensity: 0),
+        objects: [
+            (shape: Box(size: (2, 20, 0.1)), transform: (translation: (0, 0, 1)),
+             material: (albedo: (0, 0, 0), specular: 0, emissive: (1, 0, 0)),
+             velocity: {v}),
+            (shape: Box(size: (60, 40, 1)), transform: (translation: (0, 0, -0.5)),
+             material: (albedo: (0, 0, 0), specular: 0, emissive: (0, 1, 0))),
+        ],
+    )"#
+        )
+    };
+    let st = settings(32, 16, Terms::ALL);
+    let partial = |img: &Image| {
+        (0..st.height)
+            .flat_map(|y| (0..st.width).map(move |x| (x, y)))
+            .filter(|&(x, y)| {
+                let r = img.pixel(x, y).unwrap()[0];
+                r > 0.02 && r < 0.98
+            })
+            .count()
+    };
+    let moving = render(&scene(&ron("(20, 0, 0)")), &st, None).unwrap();
+    let still = render(&scene(&ron("(0, 0, 0)")), &st, None).unwrap();
+    let (pm, ps) = (partial(&moving), partial(&still));
+    println!("moving together: {pm} partly red pixels, {ps} with nothing moving");
+    // the block's two edges, about a pixel each a row (the still render, one ray a
+    // pixel, has none); a block smeared by twice its motion would have about 35 a row
+    assert!(pm <= 3 * st.height as usize, "{pm} partly red pixels");
+    let centre = moving.pixel(st.width / 2, st.height / 2).unwrap();
+    assert!(centre[0] > 0.999, "{centre:?}");
+}

@@ -84,7 +84,9 @@ struct OpaqueOut {
 fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> OpaqueOut {
     var out: OpaqueOut;
     out.colour = vec4<f32>(shade(in, front).rgb, 1.0);
-    out.motion = vec4<f32>(objects[in.object].motion.xyz, 1.0);
+    // kept within fp16's range (past 65504 the target would hold inf), its direction kept
+    let m = objects[in.object].motion.xyz;
+    out.motion = vec4<f32>(m * min(1.0, 60000.0 / max(length(m), 1e-30)), 1.0);
     return out;
 }
 
