@@ -7,44 +7,19 @@
 //! (ratio 1). Both are rendered 4 x 4 times over and averaged, so their pinhole images
 //! agree.
 
+mod common;
+
 use voxlight::graph::Gpu;
-use voxlight::reference::{self, Settings, Terms};
-use voxlight::scene::{Object, Scene, Shape, Transform};
+use voxlight::reference;
+use voxlight::scene::Scene;
 
 const W: u32 = 96;
 const H: u32 = 54;
 
-fn glowing(size: [f32; 3], at: [f32; 3], emissive: [f32; 3]) -> Object {
-    let mut o = Object::new(Shape::Box { size });
-    o.transform = Transform {
-        translation: at,
-        ..Default::default()
-    };
-    o.material.albedo = [0.0; 3];
-    o.material.specular = 0.0;
-    o.material.emissive = emissive;
-    o
-}
-
-/// A dim wall with bright tiles on it (6 units behind the focus), a box in focus and
-/// one 4 units in front of it, seen through a lens of `aperture`, in focus at 10.
+/// [`common::glowing_stage`] (its tiles 6 units behind the focus, a box in focus and
+/// one 4 units in front of it) through a lens of `aperture`, in focus at 10.
 fn scene(aperture: f32) -> Scene {
-    let mut objects = vec![glowing([20.0, 12.0, 0.2], [0.0, 0.0, -6.1], [0.05; 3])];
-    for (i, x) in [-5.0f32, -2.5, 0.0, 2.5, 5.0].iter().enumerate() {
-        for (j, y) in [-2.0f32, 0.5, 3.0].iter().enumerate() {
-            let c = [0.3 + 0.2 * (i % 3) as f32, 0.5, 0.3 + 0.3 * (j % 2) as f32];
-            objects.push(glowing([1.0, 1.0, 0.2], [*x, *y, -5.9], c));
-        }
-    }
-    objects.push(glowing([1.5, 1.5, 1.5], [1.0, -0.5, 0.0], [0.2, 0.9, 0.3]));
-    objects.push(glowing([1.0, 1.0, 1.0], [-1.5, 0.8, 4.0], [0.9, 0.2, 0.1]));
-    let mut s = Scene {
-        objects,
-        ..Default::default()
-    };
-    s.sky.intensity = 0.0;
-    s.camera.position = [0.0, 0.0, 10.0];
-    s.camera.target = [0.0, 0.0, 0.0];
+    let mut s = common::glowing_stage();
     s.camera.aperture = aperture;
     s.validate().unwrap_or_else(|e| panic!("{e}"));
     s
@@ -55,77 +30,32 @@ fn scene(aperture: f32) -> Scene {
 /// (the circles of confusion, in pixels of the larger frame, 4 times as wide).
 const SS: u32 = 4;
 
-fn frame(gpu: Gpu, scene: &Scene) -> (Vec<f32>, Gpu) {
-    let (w, h) = (W * SS, H * SS);
-    let mut g = voxlight::standard_graph(scene, w, h).unwrap();
-    voxlight::apply_settings(&mut g, &["dof.max_radius=40".into()]).unwrap();
-    let mut r = voxlight::Renderer::new(gpu, g, [w, h]).unwrap();
-    r.frame().unwrap();
-    let big = r.read_hdr().unwrap();
-    let mut out = vec![0.0f32; (W * H * 4) as usize];
-    for y in 0..h {
-        for x in 0..w {
-            let (i, o) = (
-                ((y * w + x) * 4) as usize,
-                (((y / SS) * W + x / SS) * 4) as usize,
-            );
-            for c in 0..4 {
-                out[o + c] += big[i + c] / (SS * SS) as f32;
-            }
-        }
-    }
-    (out, r.into_gpu())
-}
-
 #[test]
 fn a_lens_changes_the_frame_as_it_changes_the_reference() {
     let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
     let (lens, pin) = (scene(0.6), scene(0.0));
-    let (blurred, gpu) = frame(gpu, &lens);
-    let (sharp, _) = frame(gpu, &pin);
+    let set = ["dof.max_radius=40".to_string()];
+    let (blurred, gpu) = common::supersampled_frame(gpu, &lens, [W, H], SS, &set);
+    let (sharp, _) = common::supersampled_frame(gpu, &pin, [W, H], SS, &set);
     // emission alone, 4 x 4 rays a pixel in both: the same sub-pixel positions, the
     // lens's taking 16 points of the lens
-    let st = Settings {
-        terms: Terms {
-            emissive: true,
-            ..Terms::NONE
-        },
-        supersample: reference::LENS_GRID,
-        ..Settings::new(W, H)
-    };
+    let st = common::emission_only(W, H, reference::LENS_GRID);
     let truth = reference::render(&lens, &st, None).unwrap_or_else(|e| panic!("{e}"));
     let truth_pin = reference::render(&pin, &st, None).unwrap_or_else(|e| panic!("{e}"));
-    let grey = |p: &[f32]| (p[0] + p[1] + p[2]) as f64 / 3.0;
-    let n = (W * H) as usize;
-    let d_ref: Vec<f64> = (0..n)
-        .map(|i| grey(&truth.pixels[i]) - grey(&truth_pin.pixels[i]))
-        .collect();
-    let d_frame: Vec<f64> = (0..n)
-        .map(|i| grey(&blurred[i * 4..i * 4 + 3]) - grey(&sharp[i * 4..i * 4 + 3]))
-        .collect();
-    let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
-    let miss: Vec<f64> = d_ref.iter().zip(&d_frame).map(|(a, b)| a - b).collect();
-    let ratio = rms(&miss) / rms(&d_ref);
-    let changed = d_ref.iter().filter(|d| d.abs() > 0.01).count();
-    // the pinhole images themselves: the frame's emission against the reference's
-    let base: Vec<f64> = (0..n)
-        .map(|i| grey(&sharp[i * 4..i * 4 + 3]) - grey(&truth_pin.pixels[i]))
-        .collect();
+    let c = common::change(&blurred, &sharp, &truth, &truth_pin);
+    let ratio = c.ratio();
     println!(
-        "through a lens (aperture 0.6, focus 10): change RMS {:.4} in the reference ({changed} pixels by more than 0.01), {:.4} in the frame, missed {:.4} (ratio {ratio:.3}); the pinhole images differ by {:.4} RMS",
-        rms(&d_ref),
-        rms(&d_frame),
-        rms(&miss),
-        rms(&base)
+        "through a lens (aperture 0.6, focus 10): change RMS {:.4} in the reference ({} pixels by more than 0.01), {:.4} in the frame, missed {:.4} (ratio {ratio:.3}); the pinhole images differ by {:.4} RMS",
+        c.reference, c.changed, c.frame, c.missed, c.base
     );
-    assert!(changed > 300, "the lens changed {changed} reference pixels");
+    assert!(
+        c.changed > 300,
+        "the lens changed {} reference pixels",
+        c.changed
+    );
     // the pinhole frame is the reference's pinhole image (emission, both 4 x 4
     // supersampled): what differs below is the lens alone
-    assert!(
-        rms(&base) < 1e-3,
-        "the pinhole images differ by {}",
-        rms(&base)
-    );
+    assert!(c.base < 1e-3, "the pinhole images differ by {}", c.base);
     // measured 0.471: the gather from one depth buffer cannot show what the true lens
     // sees around a near object's edge
     assert!(
@@ -133,9 +63,9 @@ fn a_lens_changes_the_frame_as_it_changes_the_reference() {
         "the frame's blur misses {ratio:.3} of the reference's"
     );
     assert!(
-        (rms(&d_frame) / rms(&d_ref) - 1.0).abs() <= 0.25,
+        (c.frame / c.reference - 1.0).abs() <= 0.25,
         "the blur changes the frame by {:.4} RMS, the reference by {:.4}",
-        rms(&d_frame),
-        rms(&d_ref)
+        c.frame,
+        c.reference
     );
 }

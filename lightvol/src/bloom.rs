@@ -22,8 +22,7 @@ use serde::{Deserialize, Serialize};
 use voxlight_graph::params::{self, Params};
 use voxlight_graph::wgpu::{self, util::DeviceExt};
 use voxlight_graph::{
-    create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Size, Slot,
-    TextureDesc, TextureSlot,
+    create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Slot, TextureSlot,
 };
 
 /// The frame with its bloom (RGBA16F, the input's size).
@@ -295,17 +294,7 @@ impl Node for BloomNode {
         d.read_texture(self.input, T::TEXTURE_BINDING, crate::HDR_TARGET)
             .write(
                 HDR_BLOOM,
-                TextureDesc {
-                    size: Size::Relative {
-                        of: self.input.name(),
-                        scale: [1.0; 3],
-                    },
-                    format: wgpu::TextureFormat::Rgba16Float,
-                    dimension: wgpu::TextureDimension::D2,
-                    mip_level_count: 1,
-                    usage: T::RENDER_ATTACHMENT | T::TEXTURE_BINDING,
-                    mips_as_read: false,
-                },
+                crate::fullscreen::same_size(self.input, wgpu::TextureFormat::Rgba16Float),
             );
     }
     fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
@@ -322,23 +311,7 @@ impl Node for BloomNode {
         let module = create_shader(device, "bloom", "bloom.wgsl", BLOOM_WGSL)?;
         // the low-resolution buffers: RGBA32F, so they hold the CPU's sums exactly
         let buffer = |label: &str| {
-            device
-                .create_texture(&wgpu::TextureDescriptor {
-                    label: Some(label),
-                    size: wgpu::Extent3d {
-                        width: low[0],
-                        height: low[1],
-                        depth_or_array_layers: 1,
-                    },
-                    mip_level_count: 1,
-                    sample_count: 1,
-                    dimension: wgpu::TextureDimension::D2,
-                    format: wgpu::TextureFormat::Rgba32Float,
-                    usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                        | wgpu::TextureUsages::TEXTURE_BINDING,
-                    view_formats: &[],
-                })
-                .create_view(&Default::default())
+            crate::fullscreen::own_target(device, label, low, wgpu::TextureFormat::Rgba32Float)
         };
         let (a, b) = (buffer("bloom a"), buffer("bloom b"));
         let low_fmt = wgpu::TextureFormat::Rgba32Float;

@@ -23,8 +23,8 @@ use serde::{Deserialize, Serialize};
 use voxlight_graph::params::{self, Params};
 use voxlight_graph::wgpu::{self, util::DeviceExt};
 use voxlight_graph::{
-    create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Size, Slot,
-    TextureDesc, TextureNeeds, TextureSlot,
+    create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Slot,
+    TextureNeeds, TextureSlot,
 };
 use voxlight_scene::Scene;
 
@@ -101,9 +101,7 @@ impl Lens {
 
     /// The distance along the view axis of depth-buffer value `d`.
     pub fn view_depth(&self, d: f32) -> f32 {
-        // f n / (f - d (f - n)), without the product f n (past f32's range for a
-        // scene 1e19 away)
-        self.near / (1.0 - d * (1.0 - self.near / self.far))
+        crate::fullscreen::view_depth(self.near, self.far, d)
     }
 
     /// The circle of confusion's radius in pixels at view depth `z`, at most
@@ -272,17 +270,7 @@ impl Node for DofNode {
             )
             .write(
                 HDR_DOF,
-                TextureDesc {
-                    size: Size::Relative {
-                        of: self.input.name(),
-                        scale: [1.0; 3],
-                    },
-                    format: wgpu::TextureFormat::Rgba16Float,
-                    dimension: wgpu::TextureDimension::D2,
-                    mip_level_count: 1,
-                    usage: T::RENDER_ATTACHMENT | T::TEXTURE_BINDING,
-                    mips_as_read: false,
-                },
+                crate::fullscreen::same_size(self.input, wgpu::TextureFormat::Rgba16Float),
             );
     }
     fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
@@ -297,21 +285,12 @@ impl Node for DofNode {
         });
         let module = create_shader(device, "dof", "dof.wgsl", DOF_WGSL)?;
         // the blocks' largest circles: R32F, so the search radius is the CPU's exactly
-        let tile_tex = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("dof tiles"),
-            size: wgpu::Extent3d {
-                width: t.width().div_ceil(DOF_TILE),
-                height: t.height().div_ceil(DOF_TILE),
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::R32Float,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        });
-        let tile_view = tile_tex.create_view(&Default::default());
+        let tile_view = crate::fullscreen::own_target(
+            device,
+            "dof tiles",
+            [t.width().div_ceil(DOF_TILE), t.height().div_ceil(DOF_TILE)],
+            wgpu::TextureFormat::R32Float,
+        );
         let tp =
             crate::fullscreen::pipeline(device, &module, "fs_tiles", wgpu::TextureFormat::R32Float);
         let tg = crate::fullscreen::bind_group(

@@ -116,3 +116,55 @@ pub(crate) fn bind_group(
         entries: &entries,
     })
 }
+
+/// A 2D target of `format` the size of slot `input`, rendered into and sampled (the
+/// output of a full-screen pass over `input`).
+pub(crate) fn same_size(
+    input: TextureSlot,
+    format: wgpu::TextureFormat,
+) -> voxlight_graph::TextureDesc {
+    voxlight_graph::TextureDesc {
+        size: voxlight_graph::Size::Relative {
+            of: input.name(),
+            scale: [1.0; 3],
+        },
+        format,
+        dimension: wgpu::TextureDimension::D2,
+        mip_level_count: 1,
+        usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+        mips_as_read: false,
+    }
+}
+
+/// A texture of the node's own, `size` pixels of `format`, rendered into and sampled
+/// (the tile maxima of the depth of field and the motion blur, the bloom's buffers).
+pub(crate) fn own_target(
+    device: &wgpu::Device,
+    label: &str,
+    size: [u32; 2],
+    format: wgpu::TextureFormat,
+) -> wgpu::TextureView {
+    device
+        .create_texture(&wgpu::TextureDescriptor {
+            label: Some(label),
+            size: wgpu::Extent3d {
+                width: size[0],
+                height: size[1],
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        })
+        .create_view(&Default::default())
+}
+
+/// The distance along the view axis of depth-buffer value `d` (glam's
+/// `perspective_rh`, depth in [0, 1]) between clip planes `near` and `far`: `f n / (f
+/// - d (f - n))`, without the product `f n` (past f32's range for a scene 1e19 away).
+pub(crate) fn view_depth(near: f32, far: f32, d: f32) -> f32 {
+    near / (1.0 - d * (1.0 - near / far))
+}

@@ -34,8 +34,8 @@ use serde::{Deserialize, Serialize};
 use voxlight_graph::params::{self, Params};
 use voxlight_graph::wgpu::{self, util::DeviceExt};
 use voxlight_graph::{
-    create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Size, Slot,
-    TextureDesc, TextureSlot,
+    create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Slot, TextureDesc,
+    TextureSlot,
 };
 
 use crate::fullscreen::{pass, pipeline};
@@ -261,17 +261,7 @@ pub fn mlaa_cpu(image: &[[f32; 4]], width: u32, height: u32, params: &MlaaParams
 use crate::MLAA_WGSL;
 
 fn hdr_aa_desc(input: TextureSlot, format: wgpu::TextureFormat) -> TextureDesc {
-    TextureDesc {
-        size: Size::Relative {
-            of: input.name(),
-            scale: [1.0; 3],
-        },
-        format,
-        dimension: wgpu::TextureDimension::D2,
-        mip_level_count: 1,
-        usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
-        mips_as_read: false,
-    }
+    crate::fullscreen::same_size(input, format)
 }
 
 struct MlaaPrepared {

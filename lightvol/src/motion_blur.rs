@@ -31,8 +31,8 @@ use serde::{Deserialize, Serialize};
 use voxlight_graph::params::{self, Params};
 use voxlight_graph::wgpu::{self, util::DeviceExt};
 use voxlight_graph::{
-    create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Size, Slot,
-    TextureDesc, TextureNeeds, TextureSlot,
+    create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Slot,
+    TextureNeeds, TextureSlot,
 };
 use voxlight_scene::Scene;
 
@@ -140,9 +140,7 @@ impl Motion {
 
     /// The distance along the view axis of depth-buffer value `d`.
     pub fn view_depth(&self, d: f32) -> f32 {
-        // f n / (f - d (f - n)), without the product f n (past f32's range for a
-        // scene 1e19 away)
-        self.near / (1.0 - d * (1.0 - self.near / self.far))
+        crate::fullscreen::view_depth(self.near, self.far, d)
     }
 
     /// The pixel position of view-space point `q` (its depth kept at least `near`).
@@ -419,17 +417,7 @@ impl Node for MotionBlurNode {
             )
             .write(
                 HDR_MOTION,
-                TextureDesc {
-                    size: Size::Relative {
-                        of: self.input.name(),
-                        scale: [1.0; 3],
-                    },
-                    format: wgpu::TextureFormat::Rgba16Float,
-                    dimension: wgpu::TextureDimension::D2,
-                    mip_level_count: 1,
-                    usage: T::RENDER_ATTACHMENT | T::TEXTURE_BINDING,
-                    mips_as_read: false,
-                },
+                crate::fullscreen::same_size(self.input, wgpu::TextureFormat::Rgba16Float),
             );
     }
     fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
@@ -458,21 +446,15 @@ impl Node for MotionBlurNode {
         });
         let module = create_shader(device, "motion_blur", "motion_blur.wgsl", MOTION_BLUR_WGSL)?;
         // the blocks' longest motions: RG32F, so the gather's line is the CPU's exactly
-        let tile_tex = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("motion blur tiles"),
-            size: wgpu::Extent3d {
-                width: t.width().div_ceil(MOTION_TILE),
-                height: t.height().div_ceil(MOTION_TILE),
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::Rg32Float,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        });
-        let tile_view = tile_tex.create_view(&Default::default());
+        let tile_view = crate::fullscreen::own_target(
+            device,
+            "motion blur tiles",
+            [
+                t.width().div_ceil(MOTION_TILE),
+                t.height().div_ceil(MOTION_TILE),
+            ],
+            wgpu::TextureFormat::Rg32Float,
+        );
         let tp = crate::fullscreen::pipeline(
             device,
             &module,

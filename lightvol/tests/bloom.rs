@@ -3,64 +3,28 @@
 
 mod common;
 
-use common::boxed;
-use voxlight_graph::{texel::decode_f16, Gpu, Graph};
-use voxlight_lightvol::{
-    bloom_cpu, BloomNode, BloomParams, ForwardNode, SplatNode, HDR, HDR_BLOOM,
-};
-use voxlight_scene::{PointLight, Scene};
-use voxlight_voxel::{SceneNode, VoxelizeNode};
+use voxlight_graph::Gpu;
+use voxlight_lightvol::{bloom_cpu, BloomNode, BloomParams, HDR, HDR_BLOOM};
+use voxlight_scene::Scene;
 
 const W: u32 = 120;
 const H: u32 = 68;
 
-/// A lit wall with two small blocks glowing far past white in front of it.
+/// [`common::boxes_before_wall`], its boxes glowing far past white.
 fn scene() -> Scene {
-    let mut wall = boxed([20.0, 12.0, 0.2], [0.0, 0.0, -3.0]);
-    wall.material.albedo = [0.7, 0.7, 0.7];
-    let mut hot = boxed([0.4, 0.4, 0.4], [-1.5, -0.5, 2.0]);
-    hot.material.emissive = [30.0, 12.0, 4.0];
-    let mut warm = boxed([0.6, 0.3, 0.3], [2.0, 1.0, 0.0]);
-    warm.material.emissive = [2.0, 6.0, 9.0];
-    let mut s = Scene {
-        objects: vec![wall, hot, warm],
-        lights: vec![PointLight {
-            position: [0.0, 2.5, 5.0],
-            colour: [1.0, 0.9, 0.8],
-            intensity: 3.0,
-            radius: 14.0,
-            falloff: Default::default(),
-        }],
-        ..Default::default()
-    };
-    s.sky.intensity = 0.3;
-    s.camera.position = [0.0, 0.0, 10.0];
-    s.camera.target = [0.0, 0.0, 0.0];
+    let mut s = common::boxes_before_wall();
+    s.objects[1].material.emissive = [30.0, 12.0, 4.0];
+    s.objects[2].material.emissive = [2.0, 6.0, 9.0];
     s.validate().unwrap_or_else(|e| panic!("{e}"));
     s
 }
 
 fn run(gpu: &Gpu, s: &Scene, set: &[(&str, &str)]) -> (Vec<[f32; 4]>, Vec<[f32; 4]>) {
-    let mut g = Graph::new();
-    g.add(SceneNode::new(s, W as f32 / H as f32).unwrap())
-        .unwrap();
-    g.add(VoxelizeNode::new(s)).unwrap();
-    g.add(SplatNode::unshadowed()).unwrap();
-    g.add(ForwardNode::new(W, H)).unwrap();
-    g.add(BloomNode::reading(HDR)).unwrap();
-    for (k, v) in [("voxelize.width", "96"), ("voxelize.height", "54")]
-        .iter()
-        .chain(set)
-    {
-        g.set_param(k, v).unwrap_or_else(|e| panic!("{e}"));
-    }
     let outputs = [HDR_BLOOM.name(), HDR.name()];
-    let mut cg = g.compile(gpu, &outputs).unwrap_or_else(|e| panic!("{e}"));
-    cg.run(gpu).unwrap();
-    let rgba = |v: Vec<f32>| v.chunks(4).map(|c| [c[0], c[1], c[2], c[3]]).collect();
+    let cg = common::run_post(gpu, s, [W, H], BloomNode::reading(HDR), set, &outputs);
     (
-        rgba(decode_f16(&cg.read_texture(gpu, HDR, 0).unwrap())),
-        rgba(decode_f16(&cg.read_texture(gpu, HDR_BLOOM, 0).unwrap())),
+        common::read_rgba(gpu, &cg, HDR),
+        common::read_rgba(gpu, &cg, HDR_BLOOM),
     )
 }
 

@@ -3,40 +3,16 @@
 
 mod common;
 
-use common::boxed;
-use voxlight_graph::{texel::decode_f16, Gpu, Graph};
-use voxlight_lightvol::{
-    dof_cpu, DofNode, DofParams, ForwardNode, Lens, SplatNode, DEPTH, HDR, HDR_DOF,
-};
-use voxlight_scene::{PointLight, Scene};
-use voxlight_voxel::{SceneNode, VoxelizeNode};
+use voxlight_graph::Gpu;
+use voxlight_lightvol::{dof_cpu, DofNode, DofParams, Lens, DEPTH, HDR, HDR_DOF};
+use voxlight_scene::Scene;
 
 const W: u32 = 120;
 const H: u32 = 68;
 
-/// Boxes at several depths in front of a wall, under one light, through a lens of
-/// `aperture` in focus at `focus`.
+/// [`common::boxes_before_wall`] through a lens of `aperture` in focus at `focus`.
 fn scene(aperture: f32, focus: Option<f32>) -> Scene {
-    let mut wall = boxed([20.0, 12.0, 0.2], [0.0, 0.0, -3.0]);
-    wall.material.albedo = [0.7, 0.7, 0.7];
-    let mut near = boxed([1.0, 1.0, 1.0], [-1.5, -0.5, 4.0]);
-    near.material.albedo = [0.9, 0.2, 0.1];
-    let mut mid = boxed([1.2, 2.0, 1.2], [0.8, 0.0, 0.0]);
-    mid.material.albedo = [0.1, 0.8, 0.2];
-    let mut s = Scene {
-        objects: vec![wall, near, mid],
-        lights: vec![PointLight {
-            position: [0.0, 2.5, 5.0],
-            colour: [1.0, 0.9, 0.8],
-            intensity: 3.0,
-            radius: 14.0,
-            falloff: Default::default(),
-        }],
-        ..Default::default()
-    };
-    s.sky.intensity = 0.3;
-    s.camera.position = [0.0, 0.0, 10.0];
-    s.camera.target = [0.0, 0.0, 0.0];
+    let mut s = common::boxes_before_wall();
     s.camera.aperture = aperture;
     s.camera.focus = focus;
     s.validate().unwrap_or_else(|e| panic!("{e}"));
@@ -50,27 +26,12 @@ struct Run {
 }
 
 fn run(gpu: &Gpu, s: &Scene, set: &[(&str, &str)]) -> Run {
-    let mut g = Graph::new();
-    g.add(SceneNode::new(s, W as f32 / H as f32).unwrap())
-        .unwrap();
-    g.add(VoxelizeNode::new(s)).unwrap();
-    g.add(SplatNode::unshadowed()).unwrap();
-    g.add(ForwardNode::new(W, H)).unwrap();
-    g.add(DofNode::reading(s, HDR)).unwrap();
-    for (k, v) in [("voxelize.width", "96"), ("voxelize.height", "54")]
-        .iter()
-        .chain(set)
-    {
-        g.set_param(k, v).unwrap_or_else(|e| panic!("{e}"));
-    }
     let outputs = [HDR_DOF.name(), HDR.name(), DEPTH.name()];
-    let mut cg = g.compile(gpu, &outputs).unwrap_or_else(|e| panic!("{e}"));
-    cg.run(gpu).unwrap();
-    let rgba = |v: Vec<f32>| v.chunks(4).map(|c| [c[0], c[1], c[2], c[3]]).collect();
+    let cg = common::run_post(gpu, s, [W, H], DofNode::reading(s, HDR), set, &outputs);
     Run {
-        hdr: rgba(decode_f16(&cg.read_texture(gpu, HDR, 0).unwrap())),
+        hdr: common::read_rgba(gpu, &cg, HDR),
         depth: bytemuck::cast_slice(&cg.read_texture(gpu, DEPTH, 0).unwrap()).to_vec(),
-        out: rgba(decode_f16(&cg.read_texture(gpu, HDR_DOF, 0).unwrap())),
+        out: common::read_rgba(gpu, &cg, HDR_DOF),
     }
 }
 

@@ -4,42 +4,20 @@
 
 mod common;
 
-use common::boxed;
-use voxlight_graph::{texel::decode_f16, Gpu, Graph};
+use voxlight_graph::Gpu;
 use voxlight_lightvol::{
-    motion_blur_cpu, ForwardNode, Motion, MotionBlurNode, MotionBlurParams, SplatNode, DEPTH, HDR,
-    HDR_MOTION, VELOCITY,
+    motion_blur_cpu, Motion, MotionBlurNode, MotionBlurParams, DEPTH, HDR, HDR_MOTION, VELOCITY,
 };
-use voxlight_scene::{PointLight, Scene};
-use voxlight_voxel::{SceneNode, VoxelizeNode};
+use voxlight_scene::Scene;
 
 const W: u32 = 120;
 const H: u32 = 68;
 
-/// Boxes at several depths in front of a wall, under one light, the camera moving at
-/// `velocity` over a shutter of 1/30 s and the middle box at `box_velocity`.
+/// [`common::boxes_before_wall`], the camera moving at `velocity` over a shutter of
+/// 1/30 s and the middle box at `box_velocity`.
 fn scene(velocity: [f32; 3], box_velocity: [f32; 3]) -> Scene {
-    let mut wall = boxed([20.0, 12.0, 0.2], [0.0, 0.0, -3.0]);
-    wall.material.albedo = [0.7, 0.7, 0.7];
-    let mut near = boxed([1.0, 1.0, 1.0], [-1.5, -0.5, 4.0]);
-    near.material.albedo = [0.9, 0.2, 0.1];
-    let mut mid = boxed([1.2, 2.0, 1.2], [0.8, 0.0, 0.0]);
-    mid.material.albedo = [0.1, 0.8, 0.2];
-    mid.velocity = box_velocity;
-    let mut s = Scene {
-        objects: vec![wall, near, mid],
-        lights: vec![PointLight {
-            position: [0.0, 2.5, 5.0],
-            colour: [1.0, 0.9, 0.8],
-            intensity: 3.0,
-            radius: 14.0,
-            falloff: Default::default(),
-        }],
-        ..Default::default()
-    };
-    s.sky.intensity = 0.3;
-    s.camera.position = [0.0, 0.0, 10.0];
-    s.camera.target = [0.0, 0.0, 0.0];
+    let mut s = common::boxes_before_wall();
+    s.objects[2].velocity = box_velocity;
     s.camera.velocity = velocity;
     s.camera.shutter = 1.0 / 30.0;
     s.validate().unwrap_or_else(|e| panic!("{e}"));
@@ -54,28 +32,14 @@ struct Run {
 }
 
 fn run(gpu: &Gpu, s: &Scene, set: &[(&str, &str)]) -> Run {
-    let mut g = Graph::new();
-    g.add(SceneNode::new(s, W as f32 / H as f32).unwrap())
-        .unwrap();
-    g.add(VoxelizeNode::new(s)).unwrap();
-    g.add(SplatNode::unshadowed()).unwrap();
-    g.add(ForwardNode::new(W, H)).unwrap();
-    g.add(MotionBlurNode::reading(s, HDR)).unwrap();
-    for (k, v) in [("voxelize.width", "96"), ("voxelize.height", "54")]
-        .iter()
-        .chain(set)
-    {
-        g.set_param(k, v).unwrap_or_else(|e| panic!("{e}"));
-    }
     let outputs = [HDR_MOTION.name(), HDR.name(), DEPTH.name(), VELOCITY.name()];
-    let mut cg = g.compile(gpu, &outputs).unwrap_or_else(|e| panic!("{e}"));
-    cg.run(gpu).unwrap();
-    let rgba = |v: Vec<f32>| v.chunks(4).map(|c| [c[0], c[1], c[2], c[3]]).collect();
+    let node = MotionBlurNode::reading(s, HDR);
+    let cg = common::run_post(gpu, s, [W, H], node, set, &outputs);
     Run {
-        hdr: rgba(decode_f16(&cg.read_texture(gpu, HDR, 0).unwrap())),
+        hdr: common::read_rgba(gpu, &cg, HDR),
         depth: bytemuck::cast_slice(&cg.read_texture(gpu, DEPTH, 0).unwrap()).to_vec(),
-        objects: rgba(decode_f16(&cg.read_texture(gpu, VELOCITY, 0).unwrap())),
-        out: rgba(decode_f16(&cg.read_texture(gpu, HDR_MOTION, 0).unwrap())),
+        objects: common::read_rgba(gpu, &cg, VELOCITY),
+        out: common::read_rgba(gpu, &cg, HDR_MOTION),
     }
 }
 

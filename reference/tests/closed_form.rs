@@ -1122,6 +1122,48 @@ fn a_moving_particle_is_averaged_over_its_sweep() {
     assert_eq!(out.pixels[outside], base.pixels[outside]);
 }
 
+/// How a red/green render `img` of `sc` with `st` follows `red`, the exposure's
+/// fraction of red along a sub-pixel ray at mid-exposure (`origin, direction`),
+/// averaged over each pixel's `MOTION_GRID^2` sub-pixels: (worst pixel's error, mean
+/// error and bias over the pixels partly red, pixels partly red). Red and green must
+/// sum to 1 in every pixel.
+fn exposure_errors(
+    sc: &Scene,
+    st: &Settings,
+    img: &Image,
+    red: impl Fn(Vec3, Vec3) -> f32,
+) -> (f32, f32, f32, usize) {
+    let n = voxlight_reference::MOTION_GRID;
+    let (mut worst, mut sum, mut bias, mut ramp) = (0.0f32, 0.0f32, 0.0f32, 0usize);
+    for y in 0..st.height {
+        for x in 0..st.width {
+            let mut want = 0.0f32;
+            for i in 0..n {
+                for j in 0..n {
+                    let (o, d) = camera_ray(
+                        &sc.camera,
+                        st.width * n,
+                        st.height * n,
+                        (x * n + i) as f32 + 0.5,
+                        (y * n + j) as f32 + 0.5,
+                    );
+                    want += red(o, d) / (n * n) as f32;
+                }
+            }
+            let got = img.pixel(x, y).unwrap();
+            assert!((got[0] + got[1] - 1.0).abs() < 1e-4, "{got:?}");
+            let err = (got[0] - want).abs();
+            worst = worst.max(err);
+            if want > 0.0 && want < 1.0 {
+                ramp += 1;
+                sum += err;
+                bias += got[0] - want;
+            }
+        }
+    }
+    (worst, sum / ramp as f32, bias / ramp as f32, ramp)
+}
+
 /// (m) A moving camera: each pixel is the mean over the exposure of the camera moved
 /// by `velocity * t`, `t` in `[-shutter / 2, shutter / 2]`. The camera slides along x
 /// at 30 units/s for 0.2 s in front of a wall lit by its own emission, red for x < 0
@@ -1148,37 +1190,11 @@ fn a_moving_camera_averages_the_exposure() {
     );
     let st = settings(32, 16, Terms::ALL);
     let img = render(&sc, &st, None).unwrap();
-    let n = voxlight_reference::MOTION_GRID;
-    let (mut worst, mut sum, mut bias, mut ramp) = (0.0f32, 0.0f32, 0.0f32, 0usize);
-    for y in 0..st.height {
-        for x in 0..st.width {
-            // the wall point of each sub-pixel's ray at mid-exposure
-            let mut want = 0.0f32;
-            for i in 0..n {
-                for j in 0..n {
-                    let (o, d) = camera_ray(
-                        &sc.camera,
-                        st.width * n,
-                        st.height * n,
-                        (x * n + i) as f32 + 0.5,
-                        (y * n + j) as f32 + 0.5,
-                    );
-                    let wx = o.x + d.x * (-o.z / d.z);
-                    want += (0.5 - wx / 6.0).clamp(0.0, 1.0) / (n * n) as f32;
-                }
-            }
-            let got = img.pixel(x, y).unwrap();
-            assert!((got[0] + got[1] - 1.0).abs() < 1e-4, "{got:?}");
-            let err = (got[0] - want).abs();
-            worst = worst.max(err);
-            if want > 0.0 && want < 1.0 {
-                ramp += 1;
-                sum += err;
-                bias += got[0] - want;
-            }
-        }
-    }
-    let (mean, bias) = (sum / ramp as f32, bias / ramp as f32);
+    // the wall point of each sub-pixel's ray at mid-exposure
+    let (worst, mean, bias, ramp) = exposure_errors(&sc, &st, &img, |o, d| {
+        let wx = o.x + d.x * (-o.z / d.z);
+        (0.5 - wx / 6.0).clamp(0.0, 1.0)
+    });
     println!(
         "moving camera: worst pixel {worst:.3} off, mean {mean:.4}, bias {bias:.4}, over {} ramp pixels a row",
         ramp as u32 / st.height
@@ -1216,42 +1232,14 @@ fn a_moving_object_averages_the_exposure() {
     );
     let st = settings(32, 16, Terms::ALL);
     let img = render(&sc, &st, None).unwrap();
-    let n = voxlight_reference::MOTION_GRID;
-    // the fraction of t in [-0.1, 0.1] with |x - 20 t| < 1
+    // the fraction of t in [-0.1, 0.1] with |x - 20 t| < 1, x on the block's front face
     let covered = |x: f32| {
         let (lo, hi) = (((x - 1.0) / 20.0).max(-0.1), ((x + 1.0) / 20.0).min(0.1));
         ((hi - lo) / 0.2).clamp(0.0, 1.0)
     };
-    let (mut worst, mut sum, mut bias, mut ramp) = (0.0f32, 0.0f32, 0.0f32, 0usize);
-    for y in 0..st.height {
-        for x in 0..st.width {
-            let mut want = 0.0f32;
-            for i in 0..n {
-                for j in 0..n {
-                    let (o, d) = camera_ray(
-                        &sc.camera,
-                        st.width * n,
-                        st.height * n,
-                        (x * n + i) as f32 + 0.5,
-                        (y * n + j) as f32 + 0.5,
-                    );
-                    // the block's front face
-                    let bx = o.x + d.x * ((1.05 - o.z) / d.z);
-                    want += covered(bx) / (n * n) as f32;
-                }
-            }
-            let got = img.pixel(x, y).unwrap();
-            assert!((got[0] + got[1] - 1.0).abs() < 1e-4, "{got:?}");
-            let err = (got[0] - want).abs();
-            worst = worst.max(err);
-            if want > 0.0 && want < 1.0 {
-                ramp += 1;
-                sum += err;
-                bias += got[0] - want;
-            }
-        }
-    }
-    let (mean, bias) = (sum / ramp as f32, bias / ramp as f32);
+    let (worst, mean, bias, ramp) = exposure_errors(&sc, &st, &img, |o, d| {
+        covered(o.x + d.x * ((1.05 - o.z) / d.z))
+    });
     println!(
         "moving object: worst pixel {worst:.3} off, mean {mean:.4}, bias {bias:.4}, over {ramp} pixels"
     );

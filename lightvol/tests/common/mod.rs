@@ -145,3 +145,71 @@ pub fn placement(g: &Graph, scene: &Scene) -> Placement {
         .unwrap()
         .placement()
 }
+
+/// A grey wall 13 units before a camera at `(0, 0, 10)`, a red box 6 units before it
+/// and a green one 10 (the objects in that order), under one warm light and a sky of
+/// 0.3: the scene of the post-processing tests (depth of field, motion blur, bloom).
+pub fn boxes_before_wall() -> Scene {
+    let mut wall = boxed([20.0, 12.0, 0.2], [0.0, 0.0, -3.0]);
+    wall.material.albedo = [0.7, 0.7, 0.7];
+    let mut near = boxed([1.0, 1.0, 1.0], [-1.5, -0.5, 4.0]);
+    near.material.albedo = [0.9, 0.2, 0.1];
+    let mut mid = boxed([1.2, 2.0, 1.2], [0.8, 0.0, 0.0]);
+    mid.material.albedo = [0.1, 0.8, 0.2];
+    let mut s = Scene {
+        objects: vec![wall, near, mid],
+        lights: vec![voxlight_scene::PointLight {
+            position: [0.0, 2.5, 5.0],
+            colour: [1.0, 0.9, 0.8],
+            intensity: 3.0,
+            radius: 14.0,
+            falloff: Default::default(),
+        }],
+        ..Default::default()
+    };
+    s.sky.intensity = 0.3;
+    s.camera.position = [0.0, 0.0, 10.0];
+    s.camera.target = [0.0, 0.0, 0.0];
+    s
+}
+
+/// `scene` through the forward pass (unshadowed light volume, coverage at 96x54) into
+/// `post`, the node under test, at `w` x `h`, with `set` applied (`label.key`,
+/// value), run once, `outputs` kept for reading back.
+pub fn run_post(
+    gpu: &Gpu,
+    scene: &Scene,
+    [w, h]: [u32; 2],
+    post: impl voxlight_graph::Node + 'static,
+    set: &[(&str, &str)],
+    outputs: &[&'static str],
+) -> CompiledGraph {
+    let mut g = Graph::new();
+    g.add(SceneNode::new(scene, w as f32 / h as f32).unwrap())
+        .unwrap();
+    g.add(VoxelizeNode::new(scene)).unwrap();
+    g.add(SplatNode::unshadowed()).unwrap();
+    g.add(ForwardNode::new(w, h)).unwrap();
+    g.add(post).unwrap();
+    for (k, v) in [("voxelize.width", "96"), ("voxelize.height", "54")]
+        .iter()
+        .chain(set)
+    {
+        g.set_param(k, v).unwrap_or_else(|e| panic!("{e}"));
+    }
+    let mut cg = g.compile(gpu, outputs).unwrap_or_else(|e| panic!("{e}"));
+    cg.run(gpu).unwrap();
+    cg
+}
+
+/// An RGBA16F texture read back as RGBA f32 per pixel.
+pub fn read_rgba(
+    gpu: &Gpu,
+    cg: &CompiledGraph,
+    slot: voxlight_graph::TextureSlot,
+) -> Vec<[f32; 4]> {
+    voxlight_graph::texel::decode_f16(&cg.read_texture(gpu, slot, 0).unwrap())
+        .chunks(4)
+        .map(|c| [c[0], c[1], c[2], c[3]])
+        .collect()
+}
