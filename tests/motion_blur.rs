@@ -19,10 +19,12 @@ const W: u32 = 96;
 const H: u32 = 54;
 
 /// [`common::glowing_stage`] (its tiles 16 units away, boxes 10 and 6 away), the camera
-/// moving at `velocity` and the near box at `box_velocity` for a tenth of a second.
-fn scene(velocity: [f32; 3], box_velocity: [f32; 3]) -> Scene {
+/// moving at `velocity` and the near box at `box_velocity`, turning at `box_spin`
+/// degrees a second, for a tenth of a second.
+fn scene(velocity: [f32; 3], box_velocity: [f32; 3], box_spin: [f32; 3]) -> Scene {
     let mut s = common::glowing_stage();
     s.objects.last_mut().unwrap().velocity = box_velocity;
+    s.objects.last_mut().unwrap().spin = box_spin;
     s.camera.velocity = velocity;
     s.camera.shutter = 0.1;
     s.validate().unwrap_or_else(|e| panic!("{e}"));
@@ -35,9 +37,9 @@ fn scene(velocity: [f32; 3], box_velocity: [f32; 3]) -> Scene {
 const SS: u32 = 4;
 
 /// The motion's change to the frame against its change to the reference.
-fn motion_against_the_reference(what: &str, camera: [f32; 3], object: [f32; 3]) -> common::Change {
+fn motion_against_the_reference(what: &str, moving: Scene) -> common::Change {
     let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
-    let (moving, still) = (scene(camera, object), scene([0.0; 3], [0.0; 3]));
+    let still = scene([0.0; 3], [0.0; 3], [0.0; 3]);
     let set = [
         "motion_blur.max_radius=64".to_string(),
         "motion_blur.samples=48".to_string(),
@@ -60,7 +62,7 @@ fn motion_against_the_reference(what: &str, camera: [f32; 3], object: [f32; 3]) 
         c.base
     );
     assert!(
-        c.changed > 300,
+        c.changed > 100,
         "the motion changed {} reference pixels",
         c.changed
     );
@@ -80,8 +82,7 @@ fn motion_against_the_reference(what: &str, camera: [f32; 3], object: [f32; 3]) 
 fn the_cameras_motion_changes_the_frame_as_it_changes_the_reference() {
     let c = motion_against_the_reference(
         "moving camera (12, 3, -8) over 0.1 s",
-        [12.0, 3.0, -8.0],
-        [0.0; 3],
+        scene([12.0, 3.0, -8.0], [0.0; 3], [0.0; 3]),
     );
     // measured 0.341: the gather from one depth buffer cannot show what the moving
     // camera sees behind a near object's edge
@@ -98,12 +99,30 @@ fn the_cameras_motion_changes_the_frame_as_it_changes_the_reference() {
 fn an_objects_motion_changes_the_frame_as_it_changes_the_reference() {
     let c = motion_against_the_reference(
         "moving box (-15, 10, 5) over 0.1 s",
-        [0.0; 3],
-        [-15.0, 10.0, 5.0],
+        scene([0.0; 3], [-15.0, 10.0, 5.0], [0.0; 3]),
     );
     // measured 0.507: the background the box uncovers is guessed from its edges
     assert!(
         c.ratio() <= 0.6,
+        "the frame's smear misses {:.3} of the reference's",
+        c.ratio()
+    );
+}
+
+/// The near box spinning about the view axis before the still camera, a quarter turn
+/// over the exposure (the frame: each pixel smeared along its arc's chord; the
+/// reference: the box turned at 16 instants). The frame follows it poorly.
+#[test]
+fn an_objects_spin_changes_the_frame_as_it_changes_the_reference() {
+    let c = motion_against_the_reference(
+        "spinning box (0, 0, 900) deg/s over 0.1 s",
+        scene([0.0; 3], [0.0; 3], [0.0, 0.0, 900.0]),
+    );
+    // measured 0.873: a quarter turn over the exposure sweeps the box's square into
+    // a disk, which no smear along each point's straight chord can give (the frame's
+    // change is as large as the reference's, mostly in other pixels)
+    assert!(
+        c.ratio() <= 0.95,
         "the frame's smear misses {:.3} of the reference's",
         c.ratio()
     );

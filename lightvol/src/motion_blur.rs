@@ -3,9 +3,10 @@
 //!
 //! The talk names "heavy DOF & motion blur" as "the most important techniques to
 //! achieve that 'real world mini' look". The scene gives the motion
-//! (`Camera::velocity` and each `Object::velocity` over `Camera::shutter` seconds, the
-//! frame at mid-exposure; both translate). Each pixel's point, from the depth buffer,
-//! is moved by its object's motion ([`VELOCITY`], which the forward pass writes) and
+//! (`Camera::velocity`, and each object's `velocity` and `spin`, over
+//! `Camera::shutter` seconds, the frame at mid-exposure). Each pixel's point, from the
+//! depth buffer, is moved by its object's motion ([`VELOCITY`], which the forward pass
+//! writes: the half chord of the point's path, straight or along an arc) and
 //! projected with the camera at the shutter's opening and at its close; half the difference is
 //! the pixel's half motion `v` in pixels (at most `max_radius`), so near things smear
 //! more than far ones. The blur takes `samples` taps on a line through the pixel as

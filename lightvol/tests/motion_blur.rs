@@ -137,3 +137,56 @@ fn bad_motion_blur_settings_are_named() {
     let e = bad.validate().unwrap_err();
     assert!(e.to_string().contains("camera.velocity"), "{e}");
 }
+
+/// A spinning box writes each of its pixels' own motion: the spin's half chord
+/// crossed with the point's offset from the box's centre (the point found from the
+/// depth buffer along the pixel's eye ray), so its edges move and its centre stays.
+#[test]
+fn a_spinning_box_writes_each_points_motion() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let mut s = scene([0.0; 3], [0.0; 3]);
+    s.objects[2].spin = [0.0, 0.0, 600.0];
+    let r = run(&gpu, &s, &[]);
+    let motion = Motion::of(&s, [W, H]);
+    let o = voxlight_voxel::gpu::objects(&s)[2];
+    let (spin, centre) = (
+        glam::Vec3::from_slice(&o.spin[..3]),
+        glam::Vec3::from_slice(&o.centre[..3]),
+    );
+    let fwd = s.camera.forward();
+    let (mut seen, mut worst, mut largest) = (0, 0.0f32, 0.0f32);
+    for y in 0..H {
+        for x in 0..W {
+            let i = (y * W + x) as usize;
+            let got = glam::Vec3::from_slice(&r.objects[i][..3]);
+            if got == glam::Vec3::ZERO {
+                continue;
+            }
+            let (eye, dir) = common::eye_ray(&s, [W, H], x, y);
+            let p = eye + dir * (motion.view_depth(r.depth[i]) / dir.dot(fwd));
+            let want = spin.cross(p - centre);
+            worst = worst.max((got - want).length());
+            largest = largest.max(want.length());
+            seen += 1;
+        }
+    }
+    println!("spinning box: {seen} pixels, motion up to {largest:.3}, off by at most {worst:.1e}");
+    assert!(seen > 100, "{seen} pixels carry a motion");
+    assert!(largest > 0.05, "{largest}");
+    assert!(worst < 0.02 * largest, "{worst} against {largest}");
+    // and the smear follows the CPU's
+    let cpu = motion_blur_cpu(
+        &r.hdr,
+        &r.depth,
+        &r.objects,
+        &motion,
+        &MotionBlurParams::default(),
+    );
+    let off = r
+        .out
+        .iter()
+        .zip(&cpu)
+        .filter(|(g, c)| (0..3).any(|k| (g[k] - c[k]).abs() > 5e-3 * (c[k].abs() + 0.01)))
+        .count();
+    assert!(off * 200 <= cpu.len(), "{off} pixels differ from the CPU");
+}

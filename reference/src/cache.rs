@@ -148,6 +148,7 @@ fn model_hash(scene: &Scene) -> u64 {
         let s = scene.at_instant(camera.shutter * t);
         for o in &s.objects {
             put(&o.transform.translation);
+            put(&o.transform.rotation);
         }
         for g in s.glows() {
             put(&g.centre);

@@ -278,7 +278,7 @@ pub fn check_particles_camera(scene: &Scene, particles: &[Particle]) -> Result<(
         let i = scene
             .objects
             .iter()
-            .position(|o| o.velocity != [0.0; 3])
+            .position(|o| o.is_moving())
             .unwrap_or(0);
         return Err(RefError::Unsupported {
             field: "objects[].velocity",

@@ -411,9 +411,37 @@ pub struct Object {
     /// 0)`; each component at most 1e6 in magnitude.
     #[serde(default, skip_serializing_if = "is_zero3")]
     pub velocity: [f32; 3],
+    /// World-space angular velocity in degrees per second while the camera's shutter
+    /// is open, for motion blur: over the exposure the object turns by `|spin| * t`
+    /// degrees about the axis `spin` through its `translation` (after its own
+    /// rotation). Default `(0, 0, 0)`; each component at most 1e6 in magnitude.
+    #[serde(default, skip_serializing_if = "is_zero3")]
+    pub spin: [f32; 3],
 }
 
 impl Object {
+    /// Whether the object moves (a velocity or a spin) while the shutter is open.
+    pub fn is_moving(&self) -> bool {
+        self.velocity != [0.0; 3] || self.spin != [0.0; 3]
+    }
+
+    /// The object's placement `t` seconds from mid-exposure: its translation moved by
+    /// `velocity * t`, its rotation turned by `spin * t` about world axes.
+    pub fn transform_at(&self, t: f32) -> Transform {
+        let mut tr = self.transform;
+        for (c, v) in tr.translation.iter_mut().zip(self.velocity) {
+            *c += v * t;
+        }
+        let w = Vec3::from(self.spin) * t;
+        if w != Vec3::ZERO {
+            let turned = Mat3::from_axis_angle(w.normalize(), w.length().to_radians())
+                * tr.rotation_matrix();
+            let (z, y, x) = glam::Quat::from_mat3(&turned).to_euler(glam::EulerRot::ZYX);
+            tr.rotation = [x.to_degrees(), y.to_degrees(), z.to_degrees()];
+        }
+        tr
+    }
+
     /// An object with the given shape, identity transform, default material
     /// and derived thickness.
     pub fn new(shape: Shape) -> Self {
@@ -424,6 +452,7 @@ impl Object {
             material: Material::default(),
             thickness: None,
             velocity: [0.0; 3],
+            spin: [0.0; 3],
         }
     }
 }
@@ -667,27 +696,25 @@ impl Scene {
     /// a velocity, and `camera.shutter` is above 0), so the frame is motion blurred.
     pub fn has_motion(&self) -> bool {
         self.camera.shutter > 0.0
-            && (self.camera.velocity != [0.0; 3]
-                || self.objects.iter().any(|o| o.velocity != [0.0; 3]))
+            && (self.camera.velocity != [0.0; 3] || self.objects.iter().any(Object::is_moving))
     }
 
-    /// Whether an object moves while the shutter is open.
+    /// Whether an object moves (or spins) while the shutter is open.
     pub fn has_moving_objects(&self) -> bool {
-        self.camera.shutter > 0.0 && self.objects.iter().any(|o| o.velocity != [0.0; 3])
+        self.camera.shutter > 0.0 && self.objects.iter().any(Object::is_moving)
     }
 
     /// The scene `t` seconds from the middle of the exposure, standing still: the
-    /// camera ([`Camera::moved`]) and each object (its translation) moved by its
-    /// velocity times `t`, and every velocity 0.
+    /// camera ([`Camera::moved`]) and each object ([`Object::transform_at`]) moved by
+    /// its velocity (and turned by its spin) times `t`, and every velocity and spin 0.
     pub fn at_instant(&self, t: f32) -> Scene {
         let mut s = self.clone();
         s.camera = self.camera.moved(t);
         s.camera.velocity = [0.0; 3];
         for o in &mut s.objects {
-            for (c, v) in o.transform.translation.iter_mut().zip(o.velocity) {
-                *c += v * t;
-            }
+            o.transform = o.transform_at(t);
             o.velocity = [0.0; 3];
+            o.spin = [0.0; 3];
         }
         s
     }

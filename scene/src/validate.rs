@@ -327,16 +327,21 @@ fn check_object(i: usize, o: &Object) -> Result {
     check_shape(&format!("{prefix}.shape"), &o.shape)?;
     check_transform(&format!("{prefix}.transform"), &o.transform)?;
     check_material(&format!("{prefix}.material"), &o.material)?;
-    let field = format!("{prefix}.velocity");
-    finite_n(&field, &o.velocity)?;
-    if let Some(k) = (0..3).find(|&k| o.velocity[k].abs() > 1e6) {
-        return Err(SceneError::invalid(
-            &field,
-            format!(
-                "component {} is {:e}; at most 1e6 world units per second",
-                AXES[k], o.velocity[k]
-            ),
-        ));
+    for (name, v, unit) in [
+        ("velocity", &o.velocity, "world units"),
+        ("spin", &o.spin, "degrees"),
+    ] {
+        let field = format!("{prefix}.{name}");
+        finite_n(&field, v)?;
+        if let Some(k) = (0..3).find(|&k| v[k].abs() > 1e6) {
+            return Err(SceneError::invalid(
+                &field,
+                format!(
+                    "component {} is {:e}; at most 1e6 {unit} per second",
+                    AXES[k], v[k]
+                ),
+            ));
+        }
     }
     let glow = o.material.glow;
     let field = format!("{prefix}.material.glow");

@@ -19,7 +19,7 @@ fn broken_scenes_fail_with_useful_errors() {
     files.sort();
     assert_eq!(
         files.len(),
-        52,
+        53,
         "broken scenes found (update the count with the README)"
     );
 

@@ -180,3 +180,41 @@ fn light_falloff_curves_read_evaluate_and_round_trip() {
     assert_eq!(Falloff::Curve(vec![0.0, 0.7, 0.0]).eval(0.5), 0.7);
     assert_eq!(Falloff::Linear.eval(f32::NAN), 0.0);
 }
+
+/// A moving object's placement over the exposure: its translation moves by `velocity
+/// * t`; its spin turns it about world axes through its translation, after its own
+/// rotation; `at_instant` stands the scene still there; the RON fields round-trip.
+#[test]
+fn moving_and_spinning_objects_are_placed_at_an_instant() {
+    let s = Scene::from_ron(
+        r#"(
+        camera: (position: (0, 0, 10), target: (0, 0, 0), shutter: 0.5),
+        objects: [
+            (shape: Box(size: (1, 1, 1)), transform: (translation: (1, 2, 3), rotation: (90, 0, 0)),
+             velocity: (2, 0, 0), spin: (0, 0, 90)),
+        ],
+    )"#,
+        None,
+    )
+    .unwrap();
+    assert!(s.has_motion() && s.has_moving_objects());
+    let o = &s.objects[0];
+    let tr = o.transform_at(1.0);
+    assert_eq!(tr.translation, [3.0, 2.0, 3.0]);
+    // local +Y: turned to +Z by the object's own rotation (90 about X), then about
+    // world Z by the spin (which leaves +Z alone); local +Z: to -Y, then to +X
+    let m = tr.rotation_matrix();
+    let y = m * glam::Vec3::Y;
+    let z = m * glam::Vec3::Z;
+    assert!((y - glam::Vec3::Z).length() < 1e-5, "{y}");
+    assert!((z - glam::Vec3::X).length() < 1e-5, "{z}");
+    // the still scene at that instant
+    let still = s.at_instant(1.0);
+    assert!(!still.has_motion());
+    assert_eq!(still.objects[0].transform, tr);
+    // no motion at t = 0
+    assert_eq!(o.transform_at(0.0), o.transform);
+    let back = Scene::from_ron(&s.to_ron(), None).unwrap();
+    assert_eq!(back.objects[0].spin, [0.0, 0.0, 90.0]);
+    assert_eq!(back.objects[0].velocity, [2.0, 0.0, 0.0]);
+}

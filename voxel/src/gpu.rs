@@ -151,6 +151,12 @@ pub struct ObjectGpu {
     /// How far the object moves in world units from mid-exposure to the shutter's
     /// close: `velocity * shutter / 2` (xyz; 0 with the shutter closed).
     pub motion: [f32; 4],
+    /// The spin's half chord (xyz): the unit axis times `sin` of half the angle the
+    /// object turns over the exposure, so a point `p` moves by `motion + spin x (p -
+    /// centre)` from the middle of its arc's chord to its end (0 without a spin).
+    pub spin: [f32; 4],
+    /// The point the object spins about: its translation (xyz).
+    pub centre: [f32; 4],
 }
 
 /// The scene's lights in GPU form: point lights, then the sun if any, then the
@@ -248,6 +254,23 @@ pub fn objects(scene: &Scene) -> Vec<ObjectGpu> {
                 } else {
                     [0.0; 4]
                 },
+                spin: {
+                    // half the angle turned over the exposure
+                    let w = glam::Vec3::from(o.spin) * (scene.camera.shutter * 0.5);
+                    if w == glam::Vec3::ZERO {
+                        [0.0; 4]
+                    } else {
+                        (w.normalize() * w.length().to_radians().sin())
+                            .extend(0.0)
+                            .to_array()
+                    }
+                },
+                centre: [
+                    o.transform.translation[0],
+                    o.transform.translation[1],
+                    o.transform.translation[2],
+                    0.0,
+                ],
             }
         })
         .collect()

@@ -85,7 +85,8 @@ fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> OpaqueOut {
     var out: OpaqueOut;
     out.colour = vec4<f32>(shade(in, front).rgb, 1.0);
     // kept within fp16's range (past 65504 the target would hold inf), its direction kept
-    let m = objects[in.object].motion.xyz;
+    let o = objects[in.object];
+    let m = o.motion.xyz + cross(o.spin.xyz, in.world - o.centre.xyz);
     out.motion = vec4<f32>(m * min(1.0, 60000.0 / max(length(m), 1e-30)), 1.0);
     return out;
 }

@@ -100,6 +100,12 @@ struct ObjectData {
     // xyz: how far the object moves in world units from mid-exposure to the shutter's
     // close (velocity * shutter / 2; 0 with the shutter closed)
     motion: vec4<f32>,
+    // xyz: the spin's half chord, the unit axis times sin(half the angle turned over
+    // the exposure), so a point p moves by motion + cross(spin, p - centre) from the
+    // chord's middle to its end; 0 for an object that does not spin
+    spin: vec4<f32>,
+    // xyz: the point the object spins about (its translation)
+    centre: vec4<f32>,
 };
 
 fn world_to_uvw(vol: Volume, p: vec3<f32>) -> vec3<f32> {
