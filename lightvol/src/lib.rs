@@ -18,7 +18,8 @@
 //!   sky ambient is darkened by the talk's world-space AO from the coverage pyramid,
 //!   and with `skylight = true` by the sky sweep's [`SKYLIGHT`] volume. Transparent
 //!   objects are drawn after the opaque ones, back to front, into [`TRANSPARENT`] and
-//!   [`TRANSPARENT_DISTANCE`], which the fog node lays over the frame.
+//!   [`TRANSPARENT_DISTANCE`], which the fog node lays over the frame. Each opaque
+//!   pixel's object motion over the shutter goes into [`VELOCITY`] (for the motion blur).
 //! * [`FogNode`] adds the talk's single scattering: eye rays marched through SH0 at
 //!   160p with 2x2 stratified jitter, a separable gaussian blur, and the composite
 //!   `hdr * exp(-sigma t) + scattered` into [`FOGGED`].
