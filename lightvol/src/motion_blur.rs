@@ -9,7 +9,8 @@
 //! writes: the half chord of the point's path, straight or along an arc) and
 //! projected with the camera at the shutter's opening and at its close; half the difference is
 //! the pixel's half motion `v` in pixels (at most `max_radius`), so near things smear
-//! more than far ones. The blur takes `samples` taps on a line through the pixel as
+//! more than far ones; a first pass writes it for every pixel, which the tiles and the
+//! taps read. The blur takes `samples` taps on a line through the pixel as
 //! long as the longest motion of the 8 x 8 blocks within reach (odd taps along the
 //! pixel's own motion where it has one), each tap offset by a hashed fraction of the
 //! spacing so that a long smear shows as fine noise rather than as copies. Scatter as
@@ -341,6 +342,8 @@ struct Prepared {
     /// The motion for the output's size, taken once (the scene's bounds decide its
     /// clip planes, and an OBJ object's bounds are read from its file).
     motion: Motion,
+    velocity: (wgpu::RenderPipeline, wgpu::BindGroup),
+    motion_view: wgpu::TextureView,
     tiles: (wgpu::RenderPipeline, wgpu::BindGroup),
     tile_view: wgpu::TextureView,
     blur: (wgpu::RenderPipeline, wgpu::BindGroup),
@@ -447,6 +450,14 @@ impl Node for MotionBlurNode {
         });
         let module = create_shader(device, "motion_blur", "motion_blur.wgsl", MOTION_BLUR_WGSL)?;
         // the blocks' longest motions: RG32F, so the gather's line is the CPU's exactly
+        // each pixel's half motion, and the blocks' longest: RG32F, so the gather's
+        // line is the CPU's exactly
+        let motion_view = crate::fullscreen::own_target(
+            device,
+            "motion blur motion",
+            [t.width(), t.height()],
+            wgpu::TextureFormat::Rg32Float,
+        );
         let tile_view = crate::fullscreen::own_target(
             device,
             "motion blur tiles",
@@ -456,45 +467,41 @@ impl Node for MotionBlurNode {
             ],
             wgpu::TextureFormat::Rg32Float,
         );
-        let tp = crate::fullscreen::pipeline(
-            device,
-            &module,
-            "fs_tiles",
-            wgpu::TextureFormat::Rg32Float,
-        );
-        let tg = crate::fullscreen::bind_group(
-            device,
-            &tp.get_bind_group_layout(0),
-            "motion blur tiles",
+        let make = |entry: &str, format, entries: &[(u32, R)]| {
+            let p = crate::fullscreen::pipeline(device, &module, entry, format);
+            let g =
+                crate::fullscreen::bind_group(device, &p.get_bind_group_layout(0), entry, entries);
+            (p, g)
+        };
+        let rg = wgpu::TextureFormat::Rg32Float;
+        let velocity = make(
+            "fs_velocity",
+            rg,
             &[
                 (1, R::TextureView(ctx.res.view(DEPTH)?)),
                 (2, uniform.as_entire_binding()),
                 (4, R::TextureView(ctx.res.view(VELOCITY)?)),
             ],
         );
-        let p = crate::fullscreen::pipeline(
-            device,
-            &module,
+        let tiles = make("fs_tiles", rg, &[(5, R::TextureView(&motion_view))]);
+        let blur = make(
             "fs_blur",
             wgpu::TextureFormat::Rgba16Float,
-        );
-        let g = crate::fullscreen::bind_group(
-            device,
-            &p.get_bind_group_layout(0),
-            "motion blur",
             &[
                 (0, R::TextureView(ctx.res.view(self.input)?)),
                 (1, R::TextureView(ctx.res.view(DEPTH)?)),
                 (2, uniform.as_entire_binding()),
                 (3, R::TextureView(&tile_view)),
-                (4, R::TextureView(ctx.res.view(VELOCITY)?)),
+                (5, R::TextureView(&motion_view)),
             ],
         );
         self.prepared = Some(Prepared {
             motion,
-            tiles: (tp, tg),
+            velocity,
+            motion_view,
+            tiles,
             tile_view,
-            blur: (p, g),
+            blur,
             uniform,
         });
         Ok(())
@@ -510,6 +517,13 @@ impl Node for MotionBlurNode {
         ctx.queue
             .write_buffer(&p.uniform, 0, bytemuck::cast_slice(&v));
         if p.motion.moving() {
+            crate::fullscreen::pass_into(
+                ctx,
+                "motion blur motion",
+                &p.motion_view,
+                &p.velocity.0,
+                &p.velocity.1,
+            );
             crate::fullscreen::pass_into(
                 ctx,
                 "motion blur tiles",

@@ -14,6 +14,8 @@
 @group(0) @binding(3) var tile_tex: texture_2d<f32>;
 // each pixel's object motion from mid-exposure to the shutter's close, world units
 @group(0) @binding(4) var velocity_tex: texture_2d<f32>;
+// each pixel's half motion in pixels (xy), computed once by fs_velocity
+@group(0) @binding(5) var motion_tex: texture_2d<f32>;
 
 const TILE = 8;
 
@@ -65,16 +67,23 @@ fn velocity_at(p: vec2<i32>, size: vec2<f32>) -> vec2<f32> {
     return velocity(vec2<f32>(p) + 0.5, z, textureLoad(velocity_tex, p, 0).xyz, size);
 }
 
+// Each pixel's half motion in pixels, once, for the passes below.
+@fragment
+fn fs_velocity(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
+    let size = vec2<f32>(textureDimensions(depth_tex));
+    return vec4<f32>(velocity_at(vec2<i32>(pos.xy), size), 0.0, 0.0);
+}
+
 // The longest half motion of a block of TILE x TILE pixels (the first of equals).
 @fragment
 fn fs_tiles(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
-    let size = vec2<i32>(textureDimensions(depth_tex));
+    let size = vec2<i32>(textureDimensions(motion_tex));
     let t = vec2<i32>(pos.xy) * TILE;
     var m = vec2<f32>(0.0);
     for (var y = 0; y < TILE; y++) {
         for (var x = 0; x < TILE; x++) {
             let p = min(t + vec2<i32>(x, y), size - 1);
-            let v = velocity_at(p, vec2<f32>(size));
+            let v = textureLoad(motion_tex, p, 0).xy;
             if (dot(v, v) > dot(m, m)) {
                 m = v;
             }
@@ -107,7 +116,7 @@ fn fs_blur(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
         return centre;
     }
     let zp = view_depth(textureLoad(depth_tex, p, 0));
-    let vp = velocity(pos.xy, zp, textureLoad(velocity_tex, p, 0).xyz, size);
+    let vp = textureLoad(motion_tex, p, 0).xy;
     let lp = length(vp);
     let tiles = vec2<i32>(textureDimensions(tile_tex));
     let reach_tiles = i32(ceil(mb[2].x / f32(TILE)));
@@ -152,7 +161,7 @@ fn fs_blur(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
         let is_front = zq < zp;
         var v = lp;
         if (is_front) {
-            v = length(velocity(vec2<f32>(q) + 0.5, zq, textureLoad(velocity_tex, q, 0).xyz, size));
+            v = length(textureLoad(motion_tex, q, 0).xy);
         }
         let reach = saturate(v - abs(t) * len + 0.5);
         if (reach <= 0.0) {
