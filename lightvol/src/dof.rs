@@ -58,13 +58,7 @@ impl Default for DofParams {
 
 impl Params for DofParams {
     fn validate(&self) -> Result<(), String> {
-        if !(self.max_radius >= 1.0 && self.max_radius <= 64.0) {
-            return Err("max_radius must be in [1, 64] pixels".into());
-        }
-        if !(1..=512).contains(&self.samples) {
-            return Err("samples must be in 1..=512".into());
-        }
-        Ok(())
+        crate::fullscreen::check_gather(self.max_radius, self.samples, 512)
     }
 }
 

@@ -168,3 +168,15 @@ pub(crate) fn own_target(
 pub(crate) fn view_depth(near: f32, far: f32, d: f32) -> f32 {
     near / (1.0 - d * (1.0 - near / far))
 }
+
+/// The range check of a gather's parameters (the depth of field's and the motion
+/// blur's): `max_radius` in [1, 64] pixels, `samples` in `1..=max_samples`.
+pub(crate) fn check_gather(max_radius: f32, samples: u32, max_samples: u32) -> Result<(), String> {
+    if !(1.0..=64.0).contains(&max_radius) {
+        return Err("max_radius must be in [1, 64] pixels".into());
+    }
+    if !(1..=max_samples).contains(&samples) {
+        return Err(format!("samples must be in 1..={max_samples}"));
+    }
+    Ok(())
+}

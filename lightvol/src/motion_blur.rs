@@ -72,13 +72,7 @@ impl Default for MotionBlurParams {
 
 impl Params for MotionBlurParams {
     fn validate(&self) -> Result<(), String> {
-        if !(self.max_radius >= 1.0 && self.max_radius <= 64.0) {
-            return Err("max_radius must be in [1, 64] pixels".into());
-        }
-        if !(1..=256).contains(&self.samples) {
-            return Err("samples must be in 1..=256".into());
-        }
-        Ok(())
+        crate::fullscreen::check_gather(self.max_radius, self.samples, 256)
     }
 }
 

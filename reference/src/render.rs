@@ -329,7 +329,7 @@ struct Ctx<'a> {
     /// Strata a side over which the pixels of this (supersampled) render sample the
     /// lens and the exposure: pixel `(x, y)` takes stratum `(x % n, y % n)` of pixel
     /// `(x / n, y / n)`; 1 for a still pinhole camera.
-    lens: u32,
+    strata: u32,
     /// The instant of the exposure this context's scene stands at (its moving objects
     /// moved there), which the moving camera's rays take too; `None`: each ray's own
     /// ([`pixel_time`]).
@@ -454,7 +454,7 @@ impl<'a> Ctx<'a> {
             sky,
             glows: scene.glows(),
             occluders: occluders.filter(|o| !o.is_empty()),
-            lens: 1,
+            strata: 1,
             instant: None,
         })
     }
@@ -730,7 +730,7 @@ impl<'a> Ctx<'a> {
 
     fn pixel(&self, x: u32, y: u32) -> PixelOut {
         let st = self.settings;
-        let n = self.lens;
+        let n = self.strata;
         let camera = &self.scene.camera;
         let (o, d) = lens_ray(
             camera,
@@ -873,12 +873,12 @@ fn supersampled(
     scene: &Scene,
     settings: &Settings,
     occluders: Option<&Occluders>,
-    lens: u32,
+    strata: u32,
     progress: Option<&dyn Fn(f32)>,
 ) -> Result<Image, RefError> {
-    // a lens's strata are the sub-pixels: as many as the finer of the two, within
+    // the lens's and the exposure's strata are the sub-pixels: as many as the finer of the two, within
     // the rays a render may take
-    let s = settings.supersample.max(lens);
+    let s = settings.supersample.max(strata);
     check_rays(settings, s)?;
     // the mean of s^2 sub-pixels has about 1/s of their relative error
     let fine = Settings {
@@ -892,7 +892,7 @@ fn supersampled(
         scene,
         &fine,
         occluders,
-        if lens > 1 { s } else { 1 },
+        if strata > 1 { s } else { 1 },
         progress,
     )?;
     let (w, h) = (settings.width, settings.height);
@@ -946,20 +946,20 @@ pub fn render_with_occluders(
 ) -> Result<Image, RefError> {
     settings.validate()?;
     scene.validate_values()?;
-    let lens = sample_grid(scene, settings);
-    if settings.supersample > 1 || lens > 1 {
-        return supersampled(scene, settings, occluders, lens, progress);
+    let strata = sample_grid(scene, settings);
+    if settings.supersample > 1 || strata > 1 {
+        return supersampled(scene, settings, occluders, strata, progress);
     }
     render_pixels(scene, settings, occluders, 1, progress)
 }
 
-/// The render itself, its pixels sampling the lens and the exposure in `lens` strata
+/// The render itself, its pixels sampling the lens and the exposure in `strata`
 /// a side.
 fn render_pixels(
     scene: &Scene,
     settings: &Settings,
     occluders: Option<&Occluders>,
-    lens: u32,
+    strata: u32,
     progress: Option<&dyn Fn(f32)>,
 ) -> Result<Image, RefError> {
     let (w, h) = (settings.width, settings.height);
@@ -968,7 +968,7 @@ fn render_pixels(
     // origins are offset by the same instant), each pixel's ray traced through the
     // one of its part (`pixel_part`); else the scene itself. So n^2 scenes are built,
     // their triangles and BVHs (16 by default, 64 at `supersample` 8)
-    let n = lens;
+    let n = strata;
     let slices = if scene.has_moving_objects() && n > 1 {
         n * n
     } else {
@@ -995,7 +995,7 @@ fn render_pixels(
             .collect::<Result<_, _>>()?
     };
     for (k, c) in ctxs.iter_mut().enumerate() {
-        c.lens = lens;
+        c.strata = strata;
         if slices > 1 {
             c.instant = Some(instant(k as u32));
         }
@@ -1233,11 +1233,11 @@ pub fn composite_particles(
             )
         })
         .collect();
-    let lens = sample_grid(scene, settings);
+    let strata = sample_grid(scene, settings);
     let (w, h, s) = (
         settings.width,
         settings.height,
-        settings.supersample.max(lens),
+        settings.supersample.max(strata),
     );
     check_rays(settings, s)?;
     if particles.is_empty() {
@@ -1260,7 +1260,7 @@ pub fn composite_particles(
             for sy in 0..s {
                 for sx in 0..s {
                     let at = |k: u32| (k as f32 + 0.5) / s as f32;
-                    let lens_at = if lens > 1 {
+                    let lens_at = if strata > 1 {
                         pixel_lens_point(x, y, sx, sy, s)
                     } else {
                         [0.0; 2]
