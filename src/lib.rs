@@ -153,8 +153,9 @@ pub fn standard_graph(scene: &Scene, width: u32, height: u32) -> Result<Graph, E
     g.add(lightvol::ParticlesNode::reading(scene, lightvol::FOGGED))?;
     // anti-aliasing, off by default (a copy); `--set aa.technique=mlaa` swaps MLAA in
     g.add(lightvol::AaOff::reading(lightvol::HDR_PARTICLES))?;
-    // depth of field through the scene camera's lens: a copy for a pinhole camera
-    g.add(lightvol::DofNode::reading(scene, lightvol::HDR_AA))?;
+    // depth of field through the scene camera's lens: a copy for a pinhole camera;
+    // the transparent layers blurred apart from the surface behind them
+    g.add(lightvol::DofNode::reading(scene, lightvol::HDR_AA).with_layers())?;
     // motion blur of the scene camera's motion over its shutter: a copy for a still one
     g.add(lightvol::MotionBlurNode::reading(scene, lightvol::HDR_DOF))?;
     // bloom, off by default (a copy): `--set bloom.strength=0.3` turns it on

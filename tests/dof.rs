@@ -69,3 +69,62 @@ fn a_lens_changes_the_frame_as_it_changes_the_reference() {
         c.reference
     );
 }
+
+/// [`scene`] with two glowing glass panes (alpha 0.5, two faces each): a blue one 4.5
+/// units from the camera (out of focus, before the wall and the red box) and an amber
+/// one at the focus distance before the tiles (in focus, the tiles behind it not).
+fn panes(aperture: f32) -> Scene {
+    let mut s = scene(aperture);
+    let mut near = common::glowing([2.5, 2.0, 0.05], [-3.0, -1.2, 5.5], [0.1, 0.2, 0.8]);
+    near.material.alpha = 0.5;
+    let mut focused = common::glowing([3.0, 2.5, 0.05], [3.6, 1.6, 0.0], [0.8, 0.6, 0.1]);
+    focused.material.alpha = 0.5;
+    s.objects.extend([near, focused]);
+    s.validate().unwrap_or_else(|e| panic!("{e}"));
+    s
+}
+
+/// The talk's "dual layer transparency": with the transparent layers blurred apart
+/// from the surface behind them (`dof.layers=2`, the default), the lens's change to
+/// the frame follows the reference's more closely than when the frame is blurred as
+/// one layer by the depth buffer (`dof.layers=1`), which leaves the near pane sharp
+/// and blurs the focused pane with the tiles behind it.
+#[test]
+fn transparent_panes_are_blurred_at_their_own_depth() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let (lens, pin) = (panes(0.6), panes(0.0));
+    let set = |layers: u32| {
+        vec![
+            "dof.max_radius=40".to_string(),
+            format!("dof.layers={layers}"),
+        ]
+    };
+    let (two, gpu) = common::supersampled_frame(gpu, &lens, [W, H], SS, &set(2));
+    let (one, gpu) = common::supersampled_frame(gpu, &lens, [W, H], SS, &set(1));
+    let (sharp, _) = common::supersampled_frame(gpu, &pin, [W, H], SS, &set(2));
+    let st = common::emission_only(W, H, reference::LENS_GRID);
+    let truth = reference::render(&lens, &st, None).unwrap_or_else(|e| panic!("{e}"));
+    let truth_pin = reference::render(&pin, &st, None).unwrap_or_else(|e| panic!("{e}"));
+    let c2 = common::change(&two, &sharp, &truth, &truth_pin);
+    let c1 = common::change(&one, &sharp, &truth, &truth_pin);
+    println!(
+        "panes through a lens (aperture 0.6, focus 10): change RMS {:.4} in the reference; two layers {:.4}, missed {:.4} (ratio {:.3}); one layer {:.4}, missed {:.4} (ratio {:.3}); the pinhole images differ by {:.4} RMS",
+        c2.reference,
+        c2.frame,
+        c2.missed,
+        c2.ratio(),
+        c1.frame,
+        c1.missed,
+        c1.ratio(),
+        c2.base
+    );
+    assert!(c2.base < 1e-3, "the pinhole images differ by {}", c2.base);
+    // measured 0.417 with two layers, 0.590 with one
+    assert!(c2.ratio() <= 0.5, "two layers miss {:.3}", c2.ratio());
+    assert!(
+        c2.ratio() <= 0.8 * c1.ratio(),
+        "two layers miss {:.3}, one {:.3}",
+        c2.ratio(),
+        c1.ratio()
+    );
+}

@@ -14,10 +14,28 @@
 //! far its own circle reaches this pixel (`saturate(c - r + 0.5)` at `r` pixels) over
 //! the circle's area (scatter as gather), and a tap behind the pixel is cut to the
 //! pixel's circle, so a sharp surface does not take the blur of what is behind it.
-//! Depths come from the opaque depth buffer alone: transparent layers and particles
-//! are blurred as the surface behind them (the talk's "any technique that reads back
-//! the z buffer has issues with transparency"). With an aperture of 0 (a pinhole, the
-//! default) the node copies its input exactly. [`dof_cpu`] is the same on the CPU.
+//!
+//! **Two layers.** The talk's "dual layer transparency" made LittleBigPlanet 2's DOF
+//! "correct ... for the very-common-in-LBP case of a single semi-transparent object in
+//! front of solid objects". A node built [`DofNode::with_layers`] (the standard frame's)
+//! does the same for a scene with transparent objects: the fog node hands it the
+//! transparent layers apart ([`HDR_FRONT`], what they add and let through, and
+//! [`HDR_BEHIND`], the opaque surface), and a first pass splits its input into those
+//! two layers. Whatever the nodes between the fog and this one added to the frame
+//! (particles, anti-aliasing) goes with the surface behind where the front lets at
+//! least [`LAYER_SPLIT`] through, and with the front layer elsewhere, so that the two
+//! layers still make up the input exactly. The surface behind is blurred as above, by
+//! the depth buffer; the front layer (premultiplied colour and coverage) by the
+//! circles of its own mean distance ([`TRANSPARENT_DISTANCE`]), every pixel of it one
+//! surface (where it covers nothing, a surface at the largest circle of the front
+//! layer in reach); and the blurred front is laid over the blurred surface behind.
+//! Particles are blurred with the layer they are split into, and several transparent
+//! surfaces over one pixel as one at their mean distance. `dof.layers=1` blurs the
+//! input as one layer by the depth buffer alone (the talk's "any technique that reads
+//! back the z buffer has issues with transparency"), as a node built without the
+//! layers always does. With an aperture of 0 (a pinhole, the default) the node
+//! copies its input exactly. [`dof_cpu`] and [`dof_layers_cpu`] are the same on the
+//! CPU.
 
 use serde::{Deserialize, Serialize};
 use voxlight_graph::params::{self, Params};
@@ -28,7 +46,8 @@ use voxlight_graph::{
 };
 use voxlight_scene::Scene;
 
-use crate::forward::DEPTH;
+use crate::fog::{HDR_BEHIND, HDR_FRONT};
+use crate::forward::{DEPTH, DISTANCE_FORMAT, TRANSPARENT_DISTANCE};
 
 /// The frame through the lens (RGBA16F, the input's size).
 pub const HDR_DOF: TextureSlot = Slot::new("hdr_dof");
@@ -43,8 +62,12 @@ pub struct DofParams {
     /// The largest circle of confusion, and the gather's radius, in pixels of the
     /// output. Default 12; [1, 64].
     pub max_radius: f32,
-    /// Taps of the gather. Default 64; 1..=512.
+    /// Taps of the gather (of each layer). Default 64; 1..=512.
     pub samples: u32,
+    /// 2: the transparent layers are blurred apart from the surface behind them
+    /// (for a node built [`DofNode::with_layers`], in a scene with transparent
+    /// objects); 1: the frame is blurred as one layer by the depth buffer. Default 2.
+    pub layers: u32,
 }
 
 impl Default for DofParams {
@@ -52,15 +75,29 @@ impl Default for DofParams {
         DofParams {
             max_radius: 12.0,
             samples: 64,
+            layers: 2,
         }
     }
 }
 
 impl Params for DofParams {
     fn validate(&self) -> Result<(), String> {
-        crate::fullscreen::check_gather(self.max_radius, self.samples, 512)
+        crate::fullscreen::check_gather(self.max_radius, self.samples, 512)?;
+        if !(1..=2).contains(&self.layers) {
+            return Err("layers must be 1 or 2".into());
+        }
+        Ok(())
     }
 }
+
+/// The least the front layer must let through for what the nodes after the fog
+/// added to a pixel to go with the surface behind it (below, it goes with the front
+/// layer; the split divides by what the front lets through).
+pub const LAYER_SPLIT: f32 = 0.25;
+
+/// The front layer's coverage (`1 - ` what it lets through) below which a pixel has
+/// no front layer.
+pub const COVERED: f32 = 1e-4;
 
 /// The lens as the node sees it: near and far clip distances of the depth buffer, the
 /// focus distance, and the circle of confusion in pixels per unit of `|z - focus| / z`
@@ -75,6 +112,10 @@ pub struct Lens {
     pub focus: f32,
     /// `aperture * (height / 2) / (focus * tan(fov / 2))`.
     pub coc_scale: f32,
+    /// `tan(fov / 2)` of the vertical field of view.
+    pub tan_half_fov: f32,
+    /// The output's width over its height.
+    pub aspect: f32,
 }
 
 impl Lens {
@@ -90,7 +131,23 @@ impl Lens {
             far,
             focus,
             coc_scale: c.aperture * (size[1] as f32 * 0.5) / (focus * t),
+            tan_half_fov: t,
+            aspect,
         }
+    }
+
+    /// The distance along the view axis of a point `distance` from the eye on the
+    /// ray through the centre of pixel `p` of an output of `size`.
+    pub fn axis_depth(&self, distance: f32, p: [u32; 2], size: [u32; 2]) -> f32 {
+        let ndc = [
+            (p[0] as f32 + 0.5) / size[0] as f32 * 2.0 - 1.0,
+            1.0 - (p[1] as f32 + 0.5) / size[1] as f32 * 2.0,
+        ];
+        let s = [
+            ndc[0] * self.tan_half_fov * self.aspect,
+            ndc[1] * self.tan_half_fov,
+        ];
+        distance / (1.0 + s[0] * s[0] + s[1] * s[1]).sqrt()
     }
 
     /// The distance along the view axis of depth-buffer value `d`.
@@ -116,8 +173,127 @@ pub fn dof_tap(k: u32, n: u32) -> [f32; 2] {
 /// gather's search radius (the shader's `TILE`).
 pub const DOF_TILE: u32 = 8;
 
-/// The node's blur on the CPU: `hdr` (RGBA, x fastest, y down) and `depth` (the depth
-/// buffer) of `size` pixels through `lens` with `params`.
+/// The area a circle of confusion of radius `c` pixels spreads a pixel over (at
+/// least a pixel's own circle).
+fn disk(c: f32) -> f32 {
+    std::f32::consts::PI * c.max(0.5) * c.max(0.5)
+}
+
+/// The gather's search radius at each pixel: the largest of `circle` over the
+/// [`DOF_TILE`]-pixel blocks in reach of `max_r` around the pixel's block (and its
+/// own `own`).
+struct Tiles {
+    size: [i64; 2],
+    max: Vec<f32>,
+    reach: i64,
+}
+
+impl Tiles {
+    fn new(size: [u32; 2], max_r: f32, circle: impl Fn(usize) -> f32) -> Tiles {
+        let (w, h, t) = (size[0] as i64, size[1] as i64, DOF_TILE as i64);
+        let (tw, th) = ((w + t - 1) / t, (h + t - 1) / t);
+        let mut max = vec![0.0f32; (tw * th) as usize];
+        for y in 0..h {
+            for x in 0..w {
+                let k = ((y / t) * tw + x / t) as usize;
+                max[k] = max[k].max(circle((y * w + x) as usize));
+            }
+        }
+        Tiles {
+            size: [tw, th],
+            max,
+            reach: (max_r / DOF_TILE as f32).ceil() as i64,
+        }
+    }
+
+    fn search(&self, x: i64, y: i64, own: f32) -> f32 {
+        let (t, [tw, th]) = (DOF_TILE as i64, self.size);
+        let mut big = own;
+        for ty in -self.reach..=self.reach {
+            for tx in -self.reach..=self.reach {
+                let kx = (x / t + tx).clamp(0, tw - 1);
+                let ky = (y / t + ty).clamp(0, th - 1);
+                big = big.max(self.max[(ky * tw + kx) as usize]);
+            }
+        }
+        big
+    }
+}
+
+/// One gather of the blur at pixel `(x, y)` over a disk of radius `big`: the pixel
+/// with its circle `own` and `taps` scaled by `big`, each tap `q` spread over the
+/// circle `circle(q)` and weighted by how far that reaches the pixel over its area.
+/// The weighted mean of `value` (all four channels).
+fn gather(
+    [x, y]: [i64; 2],
+    [w, h]: [i64; 2],
+    taps: &[[f32; 2]],
+    big: f32,
+    own: f32,
+    value: impl Fn(usize) -> [f32; 4],
+    circle: impl Fn(usize) -> f32,
+) -> [f32; 4] {
+    let area = std::f32::consts::PI * big * big / taps.len() as f32;
+    let w0 = (own + 0.5).clamp(0.0, 1.0) / disk(own);
+    let v0 = value((y * w + x) as usize);
+    let mut sum = v0.map(|v| v * w0);
+    let mut wsum = w0;
+    for t in taps {
+        let o = [t[0] * big, t[1] * big];
+        let qx = ((x as f32 + 0.5 + o[0]).floor() as i64).clamp(0, w - 1);
+        let qy = ((y as f32 + 0.5 + o[1]).floor() as i64).clamp(0, h - 1);
+        let q = (qy * w + qx) as usize;
+        let c = circle(q);
+        let reach = (c - (o[0] * o[0] + o[1] * o[1]).sqrt() + 0.5).clamp(0.0, 1.0);
+        if reach <= 0.0 {
+            continue;
+        }
+        let wk = area * reach / disk(c);
+        let v = value(q);
+        for ch in 0..4 {
+            sum[ch] += v[ch] * wk;
+        }
+        wsum += wk;
+    }
+    sum.map(|v| v / wsum)
+}
+
+/// The opaque layer's gather at pixel `i` (`x`, `y`) of `hdr`: circles from the depth
+/// buffer, a tap behind the pixel cut to the pixel's circle. `None` where no circle
+/// reaches past the pixel.
+#[allow(clippy::too_many_arguments)]
+fn gather_opaque(
+    hdr: &[[f32; 4]],
+    depth: &[f32],
+    size: [i64; 2],
+    lens: &Lens,
+    max_r: f32,
+    taps: &[[f32; 2]],
+    tiles: &Tiles,
+    [x, y]: [i64; 2],
+) -> Option<[f32; 3]> {
+    let i = (y * size[0] + x) as usize;
+    let zc = lens.view_depth(depth[i]);
+    let cc = lens.coc(zc, max_r);
+    let big = tiles.search(x, y, cc);
+    if big < 0.5 {
+        return None;
+    }
+    let circle = |q: usize| {
+        let z = lens.view_depth(depth[q]);
+        let c = lens.coc(z, max_r);
+        if z > zc {
+            c.min(cc)
+        } else {
+            c
+        }
+    };
+    let s = gather([x, y], size, taps, big, cc, |q| hdr[q], circle);
+    Some([s[0], s[1], s[2]])
+}
+
+/// The node's blur on the CPU, one layer: `hdr` (RGBA, x fastest, y down) and `depth`
+/// (the depth buffer) of `size` pixels through `lens` with `params`.
 pub fn dof_cpu(
     hdr: &[[f32; 4]],
     depth: &[f32],
@@ -127,69 +303,112 @@ pub fn dof_cpu(
 ) -> Vec<[f32; 4]> {
     let (w, h) = (size[0] as i64, size[1] as i64);
     let max_r = params.max_radius;
-    let n = params.samples;
-    let disk = |c: f32| std::f32::consts::PI * c.max(0.5) * c.max(0.5);
-    let taps: Vec<[f32; 2]> = (0..n).map(|k| dof_tap(k, n)).collect();
-    // the largest circle of each block
-    let t = DOF_TILE as i64;
-    let (tw, th) = ((w + t - 1) / t, (h + t - 1) / t);
-    let mut tiles = vec![0.0f32; (tw * th) as usize];
-    for y in 0..h {
-        for x in 0..w {
-            let c = lens.coc(lens.view_depth(depth[(y * w + x) as usize]), max_r);
-            let k = ((y / t) * tw + x / t) as usize;
-            tiles[k] = tiles[k].max(c);
-        }
-    }
-    let reach = (max_r / DOF_TILE as f32).ceil() as i64;
+    let taps: Vec<[f32; 2]> = (0..params.samples)
+        .map(|k| dof_tap(k, params.samples))
+        .collect();
+    let tiles = Tiles::new(size, max_r, |i| lens.coc(lens.view_depth(depth[i]), max_r));
     let mut out = Vec::with_capacity(hdr.len());
     for y in 0..h {
         for x in 0..w {
-            let i = (y * w + x) as usize;
-            let centre = hdr[i];
+            let centre = hdr[(y * w + x) as usize];
             if lens.coc_scale == 0.0 {
                 out.push(centre);
                 continue;
             }
-            let zc = lens.view_depth(depth[i]);
-            let cc = lens.coc(zc, max_r);
-            let mut big = cc;
-            for ty in -reach..=reach {
-                for tx in -reach..=reach {
-                    let kx = (x / t + tx).clamp(0, tw - 1);
-                    let ky = (y / t + ty).clamp(0, th - 1);
-                    big = big.max(tiles[(ky * tw + kx) as usize]);
-                }
+            match gather_opaque(hdr, depth, [w, h], lens, max_r, &taps, &tiles, [x, y]) {
+                Some(c) => out.push([c[0], c[1], c[2], centre[3]]),
+                None => out.push(centre),
             }
-            if big < 0.5 {
-                out.push(centre);
+        }
+    }
+    out
+}
+
+/// The two layers of a frame as the node splits them: `hdr`, the node's input, over
+/// the fog's [`HDR_FRONT`] (`front`) and [`HDR_BEHIND`] (`behind`). The surface
+/// behind (RGB, the input's alpha) and the front layer (premultiplied RGB, coverage
+/// in alpha), so that `behind * (1 - front.a) + front.rgb` is the input.
+pub fn dof_split(
+    hdr: &[[f32; 4]],
+    front: &[[f32; 4]],
+    behind: &[[f32; 4]],
+) -> (Vec<[f32; 4]>, Vec<[f32; 4]>) {
+    hdr.iter()
+        .zip(front)
+        .zip(behind)
+        .map(|((x, f), b)| {
+            let through = f[3];
+            if 1.0 - through <= COVERED {
+                return (*x, [0.0; 4]);
+            }
+            let r = [0, 1, 2].map(|c| x[c] - (b[c] * through + f[c]));
+            let cover = 1.0 - through;
+            if through >= LAYER_SPLIT {
+                let bh = [0, 1, 2].map(|c| b[c] + r[c] / through);
+                ([bh[0], bh[1], bh[2], x[3]], [f[0], f[1], f[2], cover])
+            } else {
+                let c = [0, 1, 2].map(|c| f[c] + r[c]);
+                ([b[0], b[1], b[2], x[3]], [c[0], c[1], c[2], cover])
+            }
+        })
+        .unzip()
+}
+
+/// The node's blur on the CPU with the two layers ([`DofNode::with_layers`]): `hdr`,
+/// `depth` as [`dof_cpu`] takes them, and the fog's [`HDR_FRONT`] (`front`),
+/// [`HDR_BEHIND`] (`behind`) and the forward pass's [`TRANSPARENT_DISTANCE`]
+/// (`distance`, channel 0). The surface behind and the front layer are split
+/// ([`dof_split`]) and their GPU targets' half floats are not modelled.
+#[allow(clippy::too_many_arguments)]
+pub fn dof_layers_cpu(
+    hdr: &[[f32; 4]],
+    depth: &[f32],
+    front: &[[f32; 4]],
+    behind: &[[f32; 4]],
+    distance: &[f32],
+    size: [u32; 2],
+    lens: &Lens,
+    params: &DofParams,
+) -> Vec<[f32; 4]> {
+    let (w, h) = (size[0] as i64, size[1] as i64);
+    let max_r = params.max_radius;
+    let taps: Vec<[f32; 2]> = (0..params.samples)
+        .map(|k| dof_tap(k, params.samples))
+        .collect();
+    let (back, near) = dof_split(hdr, front, behind);
+    // the front layer's circle where it covers the pixel
+    let front_coc = |i: usize| -> Option<f32> {
+        let cover = 1.0 - front[i][3];
+        (cover > COVERED).then(|| {
+            let p = [(i as i64 % w) as u32, (i as i64 / w) as u32];
+            lens.coc(lens.axis_depth(distance[i] / cover, p, size), max_r)
+        })
+    };
+    let tiles = Tiles::new(size, max_r, |i| lens.coc(lens.view_depth(depth[i]), max_r));
+    let front_tiles = Tiles::new(size, max_r, |i| front_coc(i).unwrap_or(0.0));
+    let mut out = Vec::with_capacity(hdr.len());
+    for y in 0..h {
+        for x in 0..w {
+            let i = (y * w + x) as usize;
+            if lens.coc_scale == 0.0 {
+                out.push(hdr[i]);
                 continue;
             }
-            let area = std::f32::consts::PI * big * big / n as f32;
-            let w0 = (cc + 0.5).clamp(0.0, 1.0) / disk(cc);
-            let mut sum = [centre[0] * w0, centre[1] * w0, centre[2] * w0];
-            let mut wsum = w0;
-            for t in &taps {
-                let o = [t[0] * big, t[1] * big];
-                let qx = ((x as f32 + 0.5 + o[0]).floor() as i64).clamp(0, w - 1);
-                let qy = ((y as f32 + 0.5 + o[1]).floor() as i64).clamp(0, h - 1);
-                let q = (qy * w + qx) as usize;
-                let z = lens.view_depth(depth[q]);
-                let mut c = lens.coc(z, max_r);
-                if z > zc {
-                    c = c.min(cc);
-                }
-                let reach = (c - (o[0] * o[0] + o[1] * o[1]).sqrt() + 0.5).clamp(0.0, 1.0);
-                if reach <= 0.0 {
-                    continue;
-                }
-                let wk = area * reach / disk(c);
-                for ch in 0..3 {
-                    sum[ch] += hdr[q][ch] * wk;
-                }
-                wsum += wk;
+            let opaque = gather_opaque(&back, depth, [w, h], lens, max_r, &taps, &tiles, [x, y]);
+            let big_f = front_tiles.search(x, y, 0.0);
+            if opaque.is_none() && big_f < 0.5 {
+                out.push(hdr[i]);
+                continue;
             }
-            out.push([sum[0] / wsum, sum[1] / wsum, sum[2] / wsum, centre[3]]);
+            let b = opaque.unwrap_or([back[i][0], back[i][1], back[i][2]]);
+            let f = if big_f < 0.5 {
+                near[i]
+            } else {
+                let circle = |q: usize| front_coc(q).unwrap_or(big_f);
+                gather([x, y], [w, h], &taps, big_f, circle(i), |q| near[q], circle)
+            };
+            let c = [0, 1, 2].map(|c| b[c] * (1.0 - f[3]) + f[c]);
+            out.push([c[0], c[1], c[2], hdr[i][3]]);
         }
     }
     out
@@ -200,6 +419,8 @@ pub fn dof_cpu(
 pub struct DofNode {
     input: TextureSlot,
     scene: Scene,
+    /// Built [`DofNode::with_layers`].
+    layered: bool,
     params: DofParams,
     prepared: Option<Prepared>,
 }
@@ -208,28 +429,59 @@ struct Prepared {
     /// The lens for the output's size, taken once (the scene's bounds decide its clip
     /// planes, and an OBJ object's bounds are read from its file).
     lens: Lens,
-    tiles: (wgpu::RenderPipeline, wgpu::BindGroup),
+    /// The two layers' split (with the layers).
+    split: Option<(wgpu::RenderPipeline, wgpu::BindGroup)>,
+    /// The split's targets: the surface behind and the front layer (1 x 1 and never
+    /// written without the layers).
+    layer_views: [wgpu::TextureView; 2],
+    /// The tile maxima and the blur, of one layer and (with the layers) of two.
+    passes: [Option<Passes>; 2],
     tile_view: wgpu::TextureView,
-    blur: (wgpu::RenderPipeline, wgpu::BindGroup),
     uniform: wgpu::Buffer,
 }
 
+struct Passes {
+    tiles: (wgpu::RenderPipeline, wgpu::BindGroup),
+    blur: (wgpu::RenderPipeline, wgpu::BindGroup),
+}
+
 impl DofNode {
-    /// Depth of field of `scene`'s camera over `input`.
+    /// Depth of field of `scene`'s camera over `input`, one layer.
     pub fn reading(scene: &Scene, input: TextureSlot) -> Self {
         DofNode {
             input,
             scene: scene.clone(),
+            layered: false,
             params: DofParams::default(),
             prepared: None,
         }
+    }
+
+    /// With the transparent layers blurred apart from the surface behind them, when
+    /// the scene has transparent objects: the node also reads the fog node's
+    /// [`HDR_FRONT`] and [`HDR_BEHIND`] and the forward pass's
+    /// [`TRANSPARENT_DISTANCE`] (all at the input's size).
+    pub fn with_layers(mut self) -> Self {
+        self.layered = true;
+        self
     }
 
     fn open(&self) -> bool {
         self.scene.camera.aperture > 0.0
     }
 
-    fn uniform(&self, l: &Lens) -> [f32; 8] {
+    /// Whether the node reads the two layers: built with them, for a scene with
+    /// transparent objects.
+    fn reads_layers(&self) -> bool {
+        self.layered && self.scene.has_transparency()
+    }
+
+    /// Whether this frame blurs two layers.
+    fn two_layers(&self) -> bool {
+        self.open() && self.reads_layers() && self.params.layers == 2
+    }
+
+    fn uniform(&self, l: &Lens) -> [f32; 12] {
         [
             l.near,
             l.far,
@@ -238,6 +490,10 @@ impl DofNode {
             self.params.max_radius,
             self.params.samples as f32,
             if self.open() { 1.0 } else { 0.0 },
+            0.0,
+            l.tan_half_fov,
+            l.aspect,
+            0.0,
             0.0,
         ]
     }
@@ -248,10 +504,10 @@ impl Node for DofNode {
         "dof"
     }
     fn technique(&self) -> &str {
-        if self.open() {
-            "thin lens, scatter-as-gather"
-        } else {
-            "pinhole, a copy"
+        match (self.open(), self.two_layers()) {
+            (false, _) => "pinhole, a copy",
+            (true, false) => "thin lens, scatter-as-gather",
+            (true, true) => "thin lens, scatter-as-gather, two layers",
         }
     }
     fn declare(&self, d: &mut Declare) {
@@ -266,58 +522,118 @@ impl Node for DofNode {
                 HDR_DOF,
                 crate::fullscreen::same_size(self.input, wgpu::TextureFormat::Rgba16Float),
             );
+        if self.reads_layers() {
+            d.read_texture(HDR_FRONT, T::TEXTURE_BINDING, crate::HDR_TARGET)
+                .read_texture(HDR_BEHIND, T::TEXTURE_BINDING, crate::HDR_TARGET)
+                .read_texture(
+                    TRANSPARENT_DISTANCE,
+                    T::TEXTURE_BINDING,
+                    TextureNeeds::d2(DISTANCE_FORMAT),
+                );
+        }
     }
     fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
         use wgpu::BindingResource as R;
         let device = ctx.device;
-        let t = ctx.res.texture(HDR_DOF)?;
-        let lens = Lens::of(&self.scene, [t.width(), t.height()]);
+        let mut reads = vec![self.input, DEPTH];
+        if self.reads_layers() {
+            reads.extend([HDR_FRONT, HDR_BEHIND, TRANSPARENT_DISTANCE]);
+        }
+        let size = crate::fullscreen::one_size(ctx, "dof", &reads)?;
+        let lens = Lens::of(&self.scene, size);
         let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("dof params"),
             contents: bytemuck::cast_slice(&self.uniform(&lens)),
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         });
         let module = create_shader(device, "dof", "dof.wgsl", DOF_WGSL)?;
-        // the blocks' largest circles: R32F, so the search radius is the CPU's exactly
+        let hdr = wgpu::TextureFormat::Rgba16Float;
+        let layers = self.reads_layers();
+        let layer_size = if layers { size } else { [1, 1] };
+        let layer_views = ["dof behind", "dof front"]
+            .map(|l| crate::fullscreen::own_target(device, l, layer_size, hdr));
+        let input = ctx.res.view(self.input)?;
+        let split = if layers {
+            let p = crate::fullscreen::pipeline_targets(device, &module, "fs_split", &[hdr, hdr]);
+            let g = crate::fullscreen::bind_group(
+                device,
+                &p.get_bind_group_layout(0),
+                "dof split",
+                &[
+                    (0, R::TextureView(input)),
+                    (4, R::TextureView(ctx.res.view(HDR_FRONT)?)),
+                    (5, R::TextureView(ctx.res.view(HDR_BEHIND)?)),
+                ],
+            );
+            Some((p, g))
+        } else {
+            None
+        };
+        // the front layer's coverage and distance where the layers are read; a
+        // 1 x 1 stand-in (never read) otherwise
+        let (front, distance) = if layers {
+            (
+                ctx.res.view(HDR_FRONT)?,
+                ctx.res.view(TRANSPARENT_DISTANCE)?,
+            )
+        } else {
+            (&layer_views[1], &layer_views[0])
+        };
+        // the blocks' largest circles, of the opaque surface and of the front layer:
+        // f32, so the search radius is the CPU's exactly
         let tile_view = crate::fullscreen::own_target(
             device,
             "dof tiles",
-            [t.width().div_ceil(DOF_TILE), t.height().div_ceil(DOF_TILE)],
-            wgpu::TextureFormat::R32Float,
+            [size[0].div_ceil(DOF_TILE), size[1].div_ceil(DOF_TILE)],
+            wgpu::TextureFormat::Rg32Float,
         );
-        let tp =
-            crate::fullscreen::pipeline(device, &module, "fs_tiles", wgpu::TextureFormat::R32Float);
-        let tg = crate::fullscreen::bind_group(
-            device,
-            &tp.get_bind_group_layout(0),
-            "dof tiles",
-            &[
-                (1, R::TextureView(ctx.res.view(DEPTH)?)),
-                (2, uniform.as_entire_binding()),
-            ],
-        );
-        let p = crate::fullscreen::pipeline(
-            device,
-            &module,
-            "fs_dof",
-            wgpu::TextureFormat::Rgba16Float,
-        );
-        let g = crate::fullscreen::bind_group(
-            device,
-            &p.get_bind_group_layout(0),
-            "dof",
-            &[
-                (0, R::TextureView(ctx.res.view(self.input)?)),
-                (1, R::TextureView(ctx.res.view(DEPTH)?)),
-                (2, uniform.as_entire_binding()),
-                (3, R::TextureView(&tile_view)),
-            ],
-        );
+        // one layer, and (where the layers are read) two: pipelines specialised by
+        // the shader's TWO_LAYERS
+        let depth = ctx.res.view(DEPTH)?;
+        let make = |two: bool| {
+            let constants = [("TWO_LAYERS", if two { 1.0 } else { 0.0 })];
+            let pipeline = |entry: &str, format: wgpu::TextureFormat| {
+                crate::fullscreen::pipeline_with(device, &module, entry, &[format], &constants)
+            };
+            let tp = pipeline("fs_tiles", wgpu::TextureFormat::Rg32Float);
+            let tg = crate::fullscreen::bind_group(
+                device,
+                &tp.get_bind_group_layout(0),
+                "dof tiles",
+                &[
+                    (1, R::TextureView(depth)),
+                    (2, uniform.as_entire_binding()),
+                    (4, R::TextureView(front)),
+                    (6, R::TextureView(distance)),
+                ],
+            );
+            let p = pipeline("fs_dof", hdr);
+            let g = crate::fullscreen::bind_group(
+                device,
+                &p.get_bind_group_layout(0),
+                "dof",
+                &[
+                    (0, R::TextureView(input)),
+                    (1, R::TextureView(depth)),
+                    (2, uniform.as_entire_binding()),
+                    (3, R::TextureView(&tile_view)),
+                    (6, R::TextureView(distance)),
+                    (7, R::TextureView(&layer_views[0])),
+                    (8, R::TextureView(&layer_views[1])),
+                ],
+            );
+            Passes {
+                tiles: (tp, tg),
+                blur: (p, g),
+            }
+        };
+        let passes = [Some(make(false)), layers.then(|| make(true))];
         self.prepared = Some(Prepared {
             lens,
-            tiles: (tp, tg),
+            split,
+            layer_views,
+            passes,
             tile_view,
-            blur: (p, g),
             uniform,
         });
         Ok(())
@@ -330,10 +646,19 @@ impl Node for DofNode {
         let v = self.uniform(&p.lens);
         ctx.queue
             .write_buffer(&p.uniform, 0, bytemuck::cast_slice(&v));
+        let two = self.two_layers();
+        let Some(passes) = &p.passes[usize::from(two)] else {
+            return Err(GraphError::NotPrepared { node: "dof".into() });
+        };
         if self.open() {
-            crate::fullscreen::pass_into(ctx, "dof tiles", &p.tile_view, &p.tiles.0, &p.tiles.1);
+            if let (true, Some((sp, sg))) = (two, &p.split) {
+                let views = [&p.layer_views[0], &p.layer_views[1]];
+                crate::fullscreen::pass_into_targets(ctx, "dof split", &views, sp, sg);
+            }
+            let (tp, tg) = &passes.tiles;
+            crate::fullscreen::pass_into(ctx, "dof tiles", &p.tile_view, tp, tg);
         }
-        crate::fullscreen::pass(ctx, "dof", HDR_DOF, &p.blur.0, &p.blur.1)
+        crate::fullscreen::pass(ctx, "dof", HDR_DOF, &passes.blur.0, &passes.blur.1)
     }
     fn params(&self) -> serde_json::Value {
         params::to_value(&self.params)
@@ -376,5 +701,72 @@ mod tests {
             let t = dof_tap(k, 64);
             assert!(t[0].hypot(t[1]) <= 1.0);
         }
+    }
+
+    /// The split gives back the input laid together: what came after the fog goes
+    /// with the surface behind where the front lets a quarter through, else with the
+    /// front; uncovered pixels are the surface alone.
+    #[test]
+    fn the_split_makes_up_the_input() {
+        let behind = [[0.5, 0.25, 1.0, 1.0]; 3];
+        let front = [
+            [0.0, 0.0, 0.0, 1.0],
+            [0.2, 0.1, 0.3, 0.5],
+            [0.6, 0.5, 0.4, 0.1],
+        ];
+        // the fog's layers laid together, then particles added 0.05
+        let input: Vec<[f32; 4]> = (0..3)
+            .map(|i| {
+                let c = [0, 1, 2].map(|c| behind[i][c] * front[i][3] + front[i][c] + 0.05);
+                [c[0], c[1], c[2], 1.0]
+            })
+            .collect();
+        let (b, f) = dof_split(&input, &front, &behind);
+        for i in 0..3 {
+            for c in 0..3 {
+                let made = b[i][c] * (1.0 - f[i][3]) + f[i][c];
+                assert!(
+                    (made - input[i][c]).abs() < 1e-6,
+                    "{i}: {made} != {}",
+                    input[i][c]
+                );
+            }
+        }
+        // uncovered: the input itself; half through: the addition behind (0.05 / 0.5);
+        // a tenth through: with the front
+        assert_eq!(b[0], input[0]);
+        assert_eq!(f[0], [0.0; 4]);
+        assert!(
+            (b[1][0] - 0.6).abs() < 1e-6 && f[1][0] == 0.2,
+            "{:?} {:?}",
+            b[1],
+            f[1]
+        );
+        assert!(
+            b[2][0] == 0.5 && (f[2][0] - 0.65).abs() < 1e-6,
+            "{:?} {:?}",
+            b[2],
+            f[2]
+        );
+        assert!((f[2][3] - 0.9).abs() < 1e-6);
+    }
+
+    /// The distance along a pixel's ray is its view depth over the ray's cosine.
+    #[test]
+    fn axis_depth_follows_the_ray() {
+        let mut s = Scene::default();
+        s.camera.aperture = 0.1;
+        let size = [160, 90];
+        let lens = Lens::of(&s, size);
+        // the centre pixels look almost along the axis
+        assert!((lens.axis_depth(10.0, [80, 45], size) - 10.0).abs() < 1e-3);
+        // a corner pixel's ray
+        let (x, y) = (
+            (0.5 / 160.0 * 2.0 - 1.0) * lens.tan_half_fov * lens.aspect,
+            (1.0 - 0.5 / 90.0 * 2.0) * lens.tan_half_fov,
+        );
+        let want = 10.0 / (1.0f32 + x * x + y * y).sqrt();
+        assert!((lens.axis_depth(10.0, [0, 0], size) - want).abs() < 1e-5);
+        assert!(want < 9.5);
     }
 }

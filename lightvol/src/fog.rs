@@ -6,8 +6,8 @@ use serde::{Deserialize, Serialize};
 use voxlight_graph::params::{self, Params};
 use voxlight_graph::wgpu::{self, util::DeviceExt};
 use voxlight_graph::{
-    create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Size, Slot,
-    TextureDesc, TextureNeeds, TextureSlot,
+    create_shader, Declare, GraphError, Node, ParamError, PrepareCtx, RecordCtx, Slot, TextureDesc,
+    TextureNeeds, TextureSlot,
 };
 use voxlight_scene::Scene;
 use voxlight_voxel::slots::{FRAME, PLACEMENT};
@@ -19,6 +19,15 @@ use crate::{HDR_TARGET, LIGHT_VOLUME};
 
 /// The shaded frame seen through the fog: linear HDR, RGBA16F, the size of [`HDR`].
 pub const FOGGED: TextureSlot = Slot::new("hdr_fog");
+/// The fogged frame's front layer, for the nodes that treat it apart from the surface
+/// behind it (the depth of field's two layers): the forward pass's transparent layers
+/// as [`FOGGED`] lays them over the surface (premultiplied colour, dimmed by the fog
+/// and with the light scattered in front of them, in RGB; in alpha what they let
+/// through), RGBA16F, the size of [`HDR`]. `FOGGED = HDR_BEHIND * a + rgb`.
+pub const HDR_FRONT: TextureSlot = Slot::new("hdr_front");
+/// The opaque surface seen through the fog without the transparent layers over it
+/// (RGBA16F, the size of [`HDR`]): [`FOGGED`] where no transparent surface is.
+pub const HDR_BEHIND: TextureSlot = Slot::new("hdr_behind");
 /// The in-scattered light at the march resolution (blurred), RGBA16F.
 pub const SCATTER: TextureSlot = Slot::new("scatter");
 /// The blur's intermediate (after the horizontal pass).
@@ -107,12 +116,16 @@ struct Prepared {
 /// scattered in front of them (the march's, times the fraction of its extinction
 /// integral before that distance). With no fog (density or foginess 0) only the
 /// composite runs: [`HDR`] with the transparent layers over it, and a copy of
-/// [`HDR`] where there are none. Light outside the volume does not scatter.
+/// [`HDR`] where there are none. Light outside the volume does not scatter. For a scene
+/// with transparent objects the same pass writes the two layers it composites apart,
+/// [`HDR_FRONT`] and [`HDR_BEHIND`] (for other scenes they are not written).
 pub struct FogNode {
     size: [u32; 2],
     /// The scene's `fog_density`. The shader reads it from the `frame` uniform
     /// (`sky.w`); the node keeps it only to skip the march when there is no fog.
     density: f32,
+    /// The scene has transparent objects: the composite also writes the layers.
+    layers: bool,
     params: FogParams,
     prepared: Option<Prepared>,
 }
@@ -127,8 +140,19 @@ impl FogNode {
         FogNode {
             size: [width, height],
             density: scene.fog_density,
+            layers: scene.has_transparency(),
             params: FogParams::default(),
             prepared: None,
+        }
+    }
+
+    /// The composite's targets: the frame, and for a scene with transparent objects
+    /// its two layers.
+    fn outputs(&self) -> &'static [TextureSlot] {
+        if self.layers {
+            &[FOGGED, HDR_FRONT, HDR_BEHIND]
+        } else {
+            &[FOGGED]
         }
     }
 
@@ -194,20 +218,9 @@ impl Node for FogNode {
         let f = wgpu::TextureFormat::Rgba16Float;
         d.write(SCATTER, TextureDesc::d2(lo[0], lo[1], f, low));
         d.write(SCATTER_BLUR, TextureDesc::d2(lo[0], lo[1], f, low));
-        d.write(
-            FOGGED,
-            TextureDesc {
-                size: Size::Relative {
-                    of: HDR.name(),
-                    scale: [1.0; 3],
-                },
-                format: f,
-                dimension: wgpu::TextureDimension::D2,
-                mip_level_count: 1,
-                usage: T::RENDER_ATTACHMENT | T::TEXTURE_BINDING,
-                mips_as_read: false,
-            },
-        );
+        for slot in self.outputs() {
+            d.write(*slot, crate::fullscreen::same_size(HDR, f));
+        }
     }
     fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
         let device = ctx.device;
@@ -217,7 +230,11 @@ impl Node for FogNode {
         let march = pipeline(device, &module, "fs_march", hdr);
         let blur_x = pipeline(device, &module, "fs_blur_x", hdr);
         let blur_y = pipeline(device, &module, "fs_blur_y", hdr);
-        let composite = pipeline(device, &module, "fs_composite", hdr);
+        let composite = if self.layers {
+            crate::fullscreen::pipeline_targets(device, &module, "fs_composite", &[hdr; 3])
+        } else {
+            pipeline(device, &module, "fs_composite_frame", hdr)
+        };
         let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("fog params"),
             contents: bytemuck::cast_slice(&self.uniform()),
@@ -299,7 +316,13 @@ impl Node for FogNode {
             pass(ctx, "fog blur x", SCATTER_BLUR, &p.blur_x, &p.blur_x_bg)?;
             pass(ctx, "fog blur y", SCATTER, &p.blur_y, &p.blur_y_bg)?;
         }
-        pass(ctx, "fog composite", FOGGED, &p.composite, &p.composite_bg)
+        crate::fullscreen::pass_targets(
+            ctx,
+            "fog composite",
+            self.outputs(),
+            &p.composite,
+            &p.composite_bg,
+        )
     }
     fn params(&self) -> serde_json::Value {
         params::to_value(&self.params)

@@ -13,6 +13,39 @@ pub(crate) fn pipeline(
     entry: &str,
     format: wgpu::TextureFormat,
 ) -> wgpu::RenderPipeline {
+    pipeline_targets(device, module, entry, &[format])
+}
+
+/// [`pipeline`] writing one target of each of `formats`, in order (its
+/// `@location`s).
+pub(crate) fn pipeline_targets(
+    device: &wgpu::Device,
+    module: &wgpu::ShaderModule,
+    entry: &str,
+    formats: &[wgpu::TextureFormat],
+) -> wgpu::RenderPipeline {
+    pipeline_with(device, module, entry, formats, &[])
+}
+
+/// [`pipeline_targets`] with the shader's `override` constants set to `constants`
+/// (name, value).
+pub(crate) fn pipeline_with(
+    device: &wgpu::Device,
+    module: &wgpu::ShaderModule,
+    entry: &str,
+    formats: &[wgpu::TextureFormat],
+    constants: &[(&str, f64)],
+) -> wgpu::RenderPipeline {
+    let targets: Vec<Option<wgpu::ColorTargetState>> = formats
+        .iter()
+        .map(|&format| {
+            Some(wgpu::ColorTargetState {
+                format,
+                blend: None,
+                write_mask: wgpu::ColorWrites::ALL,
+            })
+        })
+        .collect();
     device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
         label: Some(entry),
         layout: None,
@@ -28,12 +61,11 @@ pub(crate) fn pipeline(
         fragment: Some(wgpu::FragmentState {
             module,
             entry_point: Some(entry),
-            compilation_options: Default::default(),
-            targets: &[Some(wgpu::ColorTargetState {
-                format,
-                blend: None,
-                write_mask: wgpu::ColorWrites::ALL,
-            })],
+            compilation_options: wgpu::PipelineCompilationOptions {
+                constants,
+                ..Default::default()
+            },
+            targets: &targets,
         }),
         multiview_mask: None,
         cache: None,
@@ -51,7 +83,25 @@ pub(crate) fn pass(
 ) -> Result<(), GraphError> {
     let ts = ctx.render_timestamps();
     let view = ctx.res.view(target)?;
-    draw(ctx.encoder, ts, label, view, pipeline, bg);
+    draw(ctx.encoder, ts, label, &[view], pipeline, bg);
+    Ok(())
+}
+
+/// [`pass`] into the textures of `targets`, one for each of the pipeline's
+/// `@location`s.
+pub(crate) fn pass_targets(
+    ctx: &mut RecordCtx,
+    label: &str,
+    targets: &[TextureSlot],
+    pipeline: &wgpu::RenderPipeline,
+    bg: &wgpu::BindGroup,
+) -> Result<(), GraphError> {
+    let ts = ctx.render_timestamps();
+    let views = targets
+        .iter()
+        .map(|t| ctx.res.view(*t))
+        .collect::<Result<Vec<_>, _>>()?;
+    draw(ctx.encoder, ts, label, &views, pipeline, bg);
     Ok(())
 }
 
@@ -64,28 +114,47 @@ pub(crate) fn pass_into(
     bg: &wgpu::BindGroup,
 ) {
     let ts = ctx.render_timestamps();
-    draw(ctx.encoder, ts, label, view, pipeline, bg)
+    draw(ctx.encoder, ts, label, &[view], pipeline, bg)
+}
+
+/// [`pass_into`] several textures of the node's own, one for each of the pipeline's
+/// `@location`s.
+pub(crate) fn pass_into_targets(
+    ctx: &mut RecordCtx,
+    label: &str,
+    views: &[&wgpu::TextureView],
+    pipeline: &wgpu::RenderPipeline,
+    bg: &wgpu::BindGroup,
+) {
+    let ts = ctx.render_timestamps();
+    draw(ctx.encoder, ts, label, views, pipeline, bg)
 }
 
 fn draw(
     encoder: &mut wgpu::CommandEncoder,
     ts: Option<wgpu::RenderPassTimestampWrites>,
     label: &str,
-    view: &wgpu::TextureView,
+    views: &[&wgpu::TextureView],
     pipeline: &wgpu::RenderPipeline,
     bg: &wgpu::BindGroup,
 ) {
+    let attachments: Vec<Option<wgpu::RenderPassColorAttachment>> = views
+        .iter()
+        .map(|view| {
+            Some(wgpu::RenderPassColorAttachment {
+                view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                    store: wgpu::StoreOp::Store,
+                },
+            })
+        })
+        .collect();
     let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
         label: Some(label),
-        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-            view,
-            depth_slice: None,
-            resolve_target: None,
-            ops: wgpu::Operations {
-                load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
-                store: wgpu::StoreOp::Store,
-            },
-        })],
+        color_attachments: &attachments,
         depth_stencil_attachment: None,
         timestamp_writes: ts,
         occlusion_query_set: None,
@@ -160,6 +229,39 @@ pub(crate) fn own_target(
             view_formats: &[],
         })
         .create_view(&Default::default())
+}
+
+/// The size of the textures in `slots`, which a node named `node` reads at the same
+/// pixels: an error naming the first two that differ.
+pub(crate) fn one_size(
+    ctx: &voxlight_graph::PrepareCtx,
+    node: &str,
+    slots: &[TextureSlot],
+) -> Result<[u32; 2], GraphError> {
+    let mut first: Option<(TextureSlot, [u32; 2])> = None;
+    for &slot in slots {
+        let t = ctx.res.texture(slot)?;
+        let size = [t.width(), t.height()];
+        match first {
+            None => first = Some((slot, size)),
+            Some((a, sa)) if sa != size => {
+                return Err(GraphError::Pipeline {
+                    node: node.into(),
+                    message: format!(
+                        "reads `{}` ({}x{}) and `{}` ({}x{}) at the same pixels: they must be one size",
+                        a.name(),
+                        sa[0],
+                        sa[1],
+                        slot.name(),
+                        size[0],
+                        size[1]
+                    ),
+                });
+            }
+            Some(_) => {}
+        }
+    }
+    Ok(first.map_or([0, 0], |(_, s)| s))
 }
 
 /// The distance along the view axis of depth-buffer value `d` (glam's

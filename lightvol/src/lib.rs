@@ -70,8 +70,11 @@ mod tonemap;
 pub use bloom::{
     bloom_cpu, bloom_exact, bloom_kernel, bloom_size, BloomNode, BloomParams, BLOOM_WGSL, HDR_BLOOM,
 };
-pub use dof::{dof_cpu, dof_tap, DofNode, DofParams, Lens, DOF_TILE, DOF_WGSL, HDR_DOF};
-pub use fog::{FogNode, FogParams, FOGGED, SCATTER, SCATTER_BLUR};
+pub use dof::{
+    dof_cpu, dof_layers_cpu, dof_split, dof_tap, DofNode, DofParams, Lens, COVERED, DOF_TILE,
+    DOF_WGSL, HDR_DOF, LAYER_SPLIT,
+};
+pub use fog::{FogNode, FogParams, FOGGED, HDR_BEHIND, HDR_FRONT, SCATTER, SCATTER_BLUR};
 pub use forward::{
     forward_source, ForwardNode, ForwardParams, AO_STRENGTH, DEPTH, DISTANCE_FORMAT, HDR, SKYLIGHT,
     TRANSPARENT, TRANSPARENT_DISTANCE, VELOCITY,

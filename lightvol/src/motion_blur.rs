@@ -421,21 +421,8 @@ impl Node for MotionBlurNode {
     fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
         use wgpu::BindingResource as R;
         let device = ctx.device;
+        crate::fullscreen::one_size(ctx, "motion_blur", &[self.input, DEPTH])?;
         let t = ctx.res.texture(HDR_MOTION)?;
-        let d = ctx.res.texture(DEPTH)?;
-        if (d.width(), d.height()) != (t.width(), t.height()) {
-            return Err(GraphError::Pipeline {
-                node: "motion_blur".into(),
-                message: format!(
-                    "reads `{}` ({}x{}) and `depth` ({}x{}) at the same pixels: they must be one size",
-                    self.input.name(),
-                    t.width(),
-                    t.height(),
-                    d.width(),
-                    d.height()
-                ),
-            });
-        }
         let motion = Motion::of(&self.scene, [t.width(), t.height()]);
         let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("motion blur params"),

@@ -1,10 +1,14 @@
 //! GPU tests of the depth of field: the blur against `dof_cpu` over the frame and
-//! depth read back, a pinhole camera's exact copy, and a wall in focus kept sharp.
+//! depth read back, a pinhole camera's exact copy, a wall in focus kept sharp, and
+//! the two layers (a pane before the boxes) against `dof_layers_cpu`.
 
 mod common;
 
 use voxlight_graph::Gpu;
-use voxlight_lightvol::{dof_cpu, DofNode, DofParams, Lens, DEPTH, HDR, HDR_DOF};
+use voxlight_lightvol::{
+    dof_cpu, dof_layers_cpu, DofNode, DofParams, FogNode, Lens, DEPTH, FOGGED, HDR, HDR_BEHIND,
+    HDR_DOF, HDR_FRONT, TRANSPARENT_DISTANCE,
+};
 use voxlight_scene::Scene;
 
 const W: u32 = 120;
@@ -42,6 +46,7 @@ fn the_blur_matches_the_cpu_and_a_pinhole_copies() {
     let params = DofParams {
         max_radius: 8.0,
         samples: 48,
+        ..Default::default()
     };
     let r = run(&gpu, &s, &[("dof.max_radius", "8"), ("dof.samples", "48")]);
     let lens = Lens::of(&s, [W, H]);
@@ -93,6 +98,116 @@ fn a_wall_in_focus_stays_sharp() {
     assert!(worst <= 2e-3, "{worst}");
 }
 
+/// [`scene`] with a glass pane (alpha 0.5, blue) 3.5 units from the camera, before
+/// the near box's left half and the wall: out of focus (focus 10, the mid box).
+fn pane_scene() -> Scene {
+    let mut s = scene(1.0, Some(10.0));
+    let mut pane = common::boxed([2.0, 1.6, 0.05], [-2.2, 0.2, 6.5]);
+    pane.material.albedo = [0.2, 0.3, 0.9];
+    pane.material.alpha = 0.5;
+    s.objects.push(pane);
+    s.validate().unwrap_or_else(|e| panic!("{e}"));
+    s
+}
+
+/// The forward pass, the fog node's composite and a `dof` node with the two layers:
+/// the blur of the fogged frame against `dof_layers_cpu` over the layers read back,
+/// and `dof.layers=1` against `dof_cpu` (the pane blurred as the surface behind it).
+#[test]
+fn two_layers_match_the_cpu() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let s = pane_scene();
+    let outputs = [
+        HDR_DOF.name(),
+        FOGGED.name(),
+        HDR_FRONT.name(),
+        HDR_BEHIND.name(),
+        DEPTH.name(),
+        TRANSPARENT_DISTANCE.name(),
+    ];
+    let lens = Lens::of(&s, [W, H]);
+    let mut results = Vec::new();
+    for layers in [2, 1] {
+        let nodes: Vec<Box<dyn voxlight_graph::Node>> = vec![
+            Box::new(FogNode::new(&s, W, H)),
+            Box::new(DofNode::reading(&s, FOGGED).with_layers()),
+        ];
+        let l = layers.to_string();
+        let set = [
+            ("dof.max_radius", "10"),
+            ("dof.samples", "48"),
+            ("dof.layers", l.as_str()),
+        ];
+        let cg = common::run_chain(&gpu, &s, [W, H], nodes, &set, &outputs);
+        let fogged = common::read_rgba(&gpu, &cg, FOGGED);
+        let depth: Vec<f32> =
+            bytemuck::cast_slice(&cg.read_texture(&gpu, DEPTH, 0).unwrap()).to_vec();
+        let params = DofParams {
+            max_radius: 10.0,
+            samples: 48,
+            layers,
+        };
+        let want = if layers == 2 {
+            let distance = voxlight_graph::texel::decode_f16(
+                &cg.read_texture(&gpu, TRANSPARENT_DISTANCE, 0).unwrap(),
+            );
+            let front = common::read_rgba(&gpu, &cg, HDR_FRONT);
+            let behind = common::read_rgba(&gpu, &cg, HDR_BEHIND);
+            // the fog's two layers make up its frame
+            let mut covered = 0;
+            for ((x, f), b) in fogged.iter().zip(&front).zip(&behind) {
+                for c in 0..3 {
+                    let made = b[c] * f[3] + f[c];
+                    assert!(
+                        (made - x[c]).abs() <= 2e-3 * (x[c].abs() + 0.01),
+                        "{x:?} != {b:?} under {f:?}"
+                    );
+                }
+                covered += usize::from(f[3] < 0.9);
+            }
+            assert!(covered > 200, "the pane covers {covered} pixels");
+            dof_layers_cpu(
+                &fogged,
+                &depth,
+                &front,
+                &behind,
+                &distance,
+                [W, H],
+                &lens,
+                &params,
+            )
+        } else {
+            dof_cpu(&fogged, &depth, [W, H], &lens, &params)
+        };
+        let got = common::read_rgba(&gpu, &cg, HDR_DOF);
+        let mut worst = 0.0f32;
+        for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+            for c in 0..4 {
+                let err = (g[c] - w[c]).abs() / (w[c].abs() + 0.01);
+                worst = worst.max(err);
+                assert!(
+                    err <= 5e-3,
+                    "{layers} layers, pixel ({}, {}) channel {c}: GPU {g:?} != CPU {w:?}",
+                    i as u32 % W,
+                    i as u32 / W
+                );
+            }
+        }
+        println!("dof, {layers} layer(s): within {worst:.1e} of the CPU");
+        results.push((got, fogged));
+    }
+    // the pane, 3.5 units away, is blurred over circles of about 7 pixels with two
+    // layers; with one it takes the circles of the boxes and the wall behind it
+    let (two, one) = (&results[0].0, &results[1].0);
+    let differ = two
+        .iter()
+        .zip(one)
+        .filter(|(a, b)| (0..3).any(|c| (a[c] - b[c]).abs() > 0.02))
+        .count();
+    println!("dof: {differ} pixels differ by more than 0.02 between two layers and one; front circle {:.2} px", lens.coc(3.5, 10.0));
+    assert!(differ > 100, "{differ} pixels differ");
+}
+
 #[test]
 fn bad_dof_settings_are_named() {
     use voxlight_graph::Node;
@@ -101,6 +216,7 @@ fn bad_dof_settings_are_named() {
         ("max_radius", "0.5"),
         ("max_radius", "100"),
         ("samples", "0"),
+        ("layers", "3"),
     ] {
         let e = n
             .set_param(k, v)

@@ -699,6 +699,12 @@ impl Scene {
             && (self.camera.velocity != [0.0; 3] || self.objects.iter().any(Object::is_moving))
     }
 
+    /// Whether an object is transparent (`material.alpha` below 1): the frame then has
+    /// a layer of transparent surfaces over the opaque ones.
+    pub fn has_transparency(&self) -> bool {
+        self.objects.iter().any(|o| o.material.alpha < 1.0)
+    }
+
     /// Whether an object moves (or spins) while the shutter is open.
     pub fn has_moving_objects(&self) -> bool {
         self.camera.shutter > 0.0 && self.objects.iter().any(Object::is_moving)

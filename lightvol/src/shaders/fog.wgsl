@@ -173,14 +173,31 @@ fn fs_blur_y(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
 // by the fog to their mean distance `t`, with the light scattered in front of them,
 // which is the march's times the fraction of its extinction integral before `t`
 // (exact where the scattered light is uniform along the ray).
-@fragment
-fn fs_composite(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
+// The frame, and the two layers it is made of (for the nodes that treat them apart):
+// `frame = behind * front.a + front.rgb`.
+struct Composite {
+    @location(0) frame: vec4<f32>,
+    // the transparent layers, fogged: premultiplied colour, and what they let through
+    @location(1) front: vec4<f32>,
+    // the opaque surface, fogged
+    @location(2) behind: vec4<f32>,
+}
+
+fn layers(behind: vec3<f32>, front: vec4<f32>, a: f32) -> Composite {
+    var out: Composite;
+    out.frame = vec4<f32>(behind * front.a + front.rgb, a);
+    out.front = front;
+    out.behind = vec4<f32>(behind, a);
+    return out;
+}
+
+fn composite(pos: vec4<f32>) -> Composite {
     let p = vec2<i32>(pos.xy);
     let c = textureLoad(hdr_tex, p, 0);
     let tr = textureLoad(transparent_tex, p, 0);
     let s = sigma();
     if (s <= 0.0) {
-        return vec4<f32>(c.rgb * tr.a + tr.rgb, c.a);
+        return layers(c.rgb, tr, c.a);
     }
     let t_surface = surface_distance(p);
     let transmittance = select(exp(-s * t_surface), 0.0, t_surface >= FAR);
@@ -188,7 +205,7 @@ fn fs_composite(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     let opaque = c.rgb * transmittance + scattered;
     let cover = 1.0 - tr.a;
     if (cover <= 0.0) {
-        return vec4<f32>(opaque, c.a);
+        return layers(opaque, vec4<f32>(0.0, 0.0, 0.0, 1.0), c.a);
     }
     let t = textureLoad(transparent_distance_tex, p, 0).r / cover;
     let ab = march_interval(p);
@@ -197,5 +214,16 @@ fn fs_composite(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     let et = exp(-s * clamp(t, ab.x, max(ab.y, ab.x)));
     let before = select(0.0, (ea - et) / (ea - eb), ea - eb > 1e-6);
     let front = tr.rgb * exp(-s * t) + cover * scattered * before;
-    return vec4<f32>(opaque * tr.a + front, c.a);
+    return layers(opaque, vec4<f32>(front, tr.a), c.a);
+}
+
+@fragment
+fn fs_composite(@builtin(position) pos: vec4<f32>) -> Composite {
+    return composite(pos);
+}
+
+// The frame alone (a scene without transparent objects: no layers to hand on).
+@fragment
+fn fs_composite_frame(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
+    return composite(pos).frame;
 }

@@ -179,8 +179,20 @@ pub fn boxes_before_wall() -> Scene {
 pub fn run_post(
     gpu: &Gpu,
     scene: &Scene,
-    [w, h]: [u32; 2],
+    size: [u32; 2],
     post: impl voxlight_graph::Node + 'static,
+    set: &[(&str, &str)],
+    outputs: &[&'static str],
+) -> CompiledGraph {
+    run_chain(gpu, scene, size, vec![Box::new(post)], set, outputs)
+}
+
+/// [`run_post`] with the nodes of `post` after the forward pass, in order.
+pub fn run_chain(
+    gpu: &Gpu,
+    scene: &Scene,
+    [w, h]: [u32; 2],
+    post: Vec<Box<dyn voxlight_graph::Node>>,
     set: &[(&str, &str)],
     outputs: &[&'static str],
 ) -> CompiledGraph {
@@ -190,7 +202,9 @@ pub fn run_post(
     g.add(VoxelizeNode::new(scene)).unwrap();
     g.add(SplatNode::unshadowed()).unwrap();
     g.add(ForwardNode::new(w, h)).unwrap();
-    g.add(post).unwrap();
+    for node in post {
+        g.add_boxed(node).unwrap();
+    }
     for (k, v) in [("voxelize.width", "96"), ("voxelize.height", "54")]
         .iter()
         .chain(set)
