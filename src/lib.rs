@@ -156,8 +156,9 @@ pub fn standard_graph(scene: &Scene, width: u32, height: u32) -> Result<Graph, E
     // depth of field through the scene camera's lens: a copy for a pinhole camera;
     // the transparent layers blurred apart from the surface behind them
     g.add(lightvol::DofNode::reading(scene, lightvol::HDR_AA).with_layers())?;
-    // motion blur of the scene camera's motion over its shutter: a copy for a still one
-    g.add(lightvol::MotionBlurNode::reading(scene, lightvol::HDR_DOF))?;
+    // motion blur of the scene camera's and objects' motion over its shutter: a copy
+    // for a still scene; the transparent layers smeared by their own motion
+    g.add(lightvol::MotionBlurNode::reading(scene, lightvol::HDR_DOF).with_layers())?;
     // bloom, off by default (a copy): `--set bloom.strength=0.3` turns it on
     g.add(lightvol::BloomNode::reading(lightvol::HDR_MOTION))?;
     g.add(lightvol::TonemapNode::reading(lightvol::HDR_BLOOM))?;
@@ -464,7 +465,10 @@ pub fn size_keys(slot: &str) -> Option<&'static str> {
         | "depth"
         | "transparent"
         | "transparent_distance"
+        | "transparent_velocity"
         | "hdr_fog"
+        | "hdr_front"
+        | "hdr_behind"
         | "hdr_particles"
         | "hdr_aa"
         | "hdr_dof"
@@ -587,20 +591,30 @@ mod tests {
              this device's max_texture_dimension_3d (4096) (it is sized by \
              shadow.resolution_scale (of voxelize.width, voxelize.height))"
         );
-        // every texture slot of the standard frame has its keys
-        let scene = Scene::builtin("fog").unwrap();
-        let mut g = standard_graph(&scene, 64, 36).unwrap();
-        apply_settings(
-            &mut g,
-            &[
-                "forward.skylight=true".to_string(),
-                "aa.technique=mlaa".to_string(),
-            ],
-        )
-        .unwrap();
-        let plan = g.plan(&[OUTPUT.name()]).unwrap();
-        for slot in plan.sizes.keys() {
-            assert!(size_keys(slot).is_some(), "{slot} has no keys");
+        // every texture slot of the standard frame has its keys (glass: with the
+        // transparent layers the dof and motion_blur nodes read)
+        for name in ["fog", "glass"] {
+            let mut scene = Scene::builtin(name).unwrap();
+            scene.camera.aperture = 0.5;
+            scene.camera.velocity = [1.0, 0.0, 0.0];
+            let mut g = standard_graph(&scene, 64, 36).unwrap();
+            apply_settings(
+                &mut g,
+                &[
+                    "forward.skylight=true".to_string(),
+                    "aa.technique=mlaa".to_string(),
+                ],
+            )
+            .unwrap();
+            let plan = g.plan(&[OUTPUT.name()]).unwrap();
+            for slot in plan.sizes.keys() {
+                assert!(size_keys(slot).is_some(), "{slot} has no keys");
+            }
+            assert_eq!(
+                plan.sizes.contains_key("hdr_front"),
+                name == "glass",
+                "{name}"
+            );
         }
         // a slot of another graph keeps its message
         let other = GraphError::BadSize {

@@ -127,3 +127,98 @@ fn an_objects_spin_changes_the_frame_as_it_changes_the_reference() {
         c.ratio()
     );
 }
+
+/// [`scene`] with the camera moving at `velocity`, and a glowing glass pane (alpha
+/// 0.5, two faces) 4.5 units from the camera, before the wall's tiles and the red box,
+/// moving at `pane_velocity`.
+fn pane_scene(velocity: [f32; 3], pane_velocity: [f32; 3]) -> Scene {
+    let mut s = scene(velocity, [0.0; 3], [0.0; 3]);
+    let mut pane = common::glowing([2.5, 2.0, 0.05], [-1.0, 0.5, 5.5], [0.1, 0.2, 0.8]);
+    pane.material.alpha = 0.5;
+    pane.velocity = pane_velocity;
+    s.objects.push(pane);
+    s.validate().unwrap_or_else(|e| panic!("{e}"));
+    s
+}
+
+/// Two layers' and one layer's change to the frame, against the reference's, for
+/// `moving` over `still`.
+fn layers_against_the_reference(what: &str, moving: &Scene, still: &Scene) -> [common::Change; 2] {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let set = |layers: u32| {
+        vec![
+            "motion_blur.max_radius=64".to_string(),
+            "motion_blur.samples=48".to_string(),
+            format!("motion_blur.layers={layers}"),
+        ]
+    };
+    let (two, gpu) = common::supersampled_frame(gpu, moving, [W, H], SS, &set(2));
+    let (one, gpu) = common::supersampled_frame(gpu, moving, [W, H], SS, &set(1));
+    let (sharp, _) = common::supersampled_frame(gpu, still, [W, H], SS, &set(2));
+    let st = common::emission_only(W, H, reference::MOTION_GRID);
+    let truth = reference::render(moving, &st, None).unwrap_or_else(|e| panic!("{e}"));
+    let truth_still = reference::render(still, &st, None).unwrap_or_else(|e| panic!("{e}"));
+    let c2 = common::change(&two, &sharp, &truth, &truth_still);
+    let c1 = common::change(&one, &sharp, &truth, &truth_still);
+    println!(
+        "{what}: change RMS {:.4} in the reference ({} pixels by more than 0.01); two layers {:.4}, missed {:.4} (ratio {:.3}); one layer {:.4}, missed {:.4} (ratio {:.3}); the still images differ by {:.4} RMS",
+        c2.reference,
+        c2.changed,
+        c2.frame,
+        c2.missed,
+        c2.ratio(),
+        c1.frame,
+        c1.missed,
+        c1.ratio(),
+        c2.base
+    );
+    assert!(
+        c2.changed > 100,
+        "the motion changed {} reference pixels",
+        c2.changed
+    );
+    assert!(c2.base < 1e-3, "the still images differ by {}", c2.base);
+    assert!(
+        (c2.frame / c2.reference - 1.0).abs() <= 0.25,
+        "two layers change the frame by {:.4} RMS, the reference by {:.4}",
+        c2.frame,
+        c2.reference
+    );
+    [c2, c1]
+}
+
+/// The talk's "dual layer transparency" for motion blur: a glass pane sliding across
+/// the view. With the transparent layers smeared by their own motion
+/// (`motion_blur.layers=2`, the default) the frame's change follows the reference's;
+/// smeared as one layer (`motion_blur.layers=1`) the pane writes no motion and stays
+/// sharp, so the frame misses all of it.
+#[test]
+fn a_moving_pane_is_smeared_by_its_own_motion() {
+    let [c2, c1] = layers_against_the_reference(
+        "moving pane (15, 0, 0) over 0.1 s",
+        &pane_scene([0.0; 3], [15.0, 0.0, 0.0]),
+        &pane_scene([0.0; 3], [0.0; 3]),
+    );
+    // measured 0.108 and 1.000
+    assert!(c2.ratio() <= 0.2, "two layers miss {:.3}", c2.ratio());
+    assert!(c1.ratio() >= 0.9, "one layer misses only {:.3}", c1.ratio());
+}
+
+/// A camera moving past a still pane: with two layers the pane is smeared by its own
+/// depth's parallax, with one by that of the surface behind it.
+#[test]
+fn a_pane_seen_by_a_moving_camera_is_smeared_at_its_own_depth() {
+    let [c2, c1] = layers_against_the_reference(
+        "still pane, moving camera (8, 0, 0) over 0.1 s",
+        &pane_scene([8.0, 0.0, 0.0], [0.0; 3]),
+        &pane_scene([0.0; 3], [0.0; 3]),
+    );
+    // measured 0.273 and 0.620
+    assert!(c2.ratio() <= 0.35, "two layers miss {:.3}", c2.ratio());
+    assert!(
+        c2.ratio() <= 0.8 * c1.ratio(),
+        "two layers miss {:.3}, one {:.3}",
+        c2.ratio(),
+        c1.ratio()
+    );
+}

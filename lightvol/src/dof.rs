@@ -46,8 +46,8 @@ use voxlight_graph::{
 };
 use voxlight_scene::Scene;
 
-use crate::fog::{HDR_BEHIND, HDR_FRONT};
 use crate::forward::{DEPTH, DISTANCE_FORMAT, TRANSPARENT_DISTANCE};
+use crate::layers::{split_layers, Split, COVERED, HDR_BEHIND, HDR_FRONT};
 
 /// The frame through the lens (RGBA16F, the input's size).
 pub const HDR_DOF: TextureSlot = Slot::new("hdr_dof");
@@ -89,15 +89,6 @@ impl Params for DofParams {
         Ok(())
     }
 }
-
-/// The least the front layer must let through for what the nodes after the fog
-/// added to a pixel to go with the surface behind it (below, it goes with the front
-/// layer; the split divides by what the front lets through).
-pub const LAYER_SPLIT: f32 = 0.25;
-
-/// The front layer's coverage (`1 - ` what it lets through) below which a pixel has
-/// no front layer.
-pub const COVERED: f32 = 1e-4;
 
 /// The lens as the node sees it: near and far clip distances of the depth buffer, the
 /// focus distance, and the circle of confusion in pixels per unit of `|z - focus| / z`
@@ -324,41 +315,11 @@ pub fn dof_cpu(
     out
 }
 
-/// The two layers of a frame as the node splits them: `hdr`, the node's input, over
-/// the fog's [`HDR_FRONT`] (`front`) and [`HDR_BEHIND`] (`behind`). The surface
-/// behind (RGB, the input's alpha) and the front layer (premultiplied RGB, coverage
-/// in alpha), so that `behind * (1 - front.a) + front.rgb` is the input.
-pub fn dof_split(
-    hdr: &[[f32; 4]],
-    front: &[[f32; 4]],
-    behind: &[[f32; 4]],
-) -> (Vec<[f32; 4]>, Vec<[f32; 4]>) {
-    hdr.iter()
-        .zip(front)
-        .zip(behind)
-        .map(|((x, f), b)| {
-            let through = f[3];
-            if 1.0 - through <= COVERED {
-                return (*x, [0.0; 4]);
-            }
-            let r = [0, 1, 2].map(|c| x[c] - (b[c] * through + f[c]));
-            let cover = 1.0 - through;
-            if through >= LAYER_SPLIT {
-                let bh = [0, 1, 2].map(|c| b[c] + r[c] / through);
-                ([bh[0], bh[1], bh[2], x[3]], [f[0], f[1], f[2], cover])
-            } else {
-                let c = [0, 1, 2].map(|c| f[c] + r[c]);
-                ([b[0], b[1], b[2], x[3]], [c[0], c[1], c[2], cover])
-            }
-        })
-        .unzip()
-}
-
 /// The node's blur on the CPU with the two layers ([`DofNode::with_layers`]): `hdr`,
 /// `depth` as [`dof_cpu`] takes them, and the fog's [`HDR_FRONT`] (`front`),
 /// [`HDR_BEHIND`] (`behind`) and the forward pass's [`TRANSPARENT_DISTANCE`]
 /// (`distance`, channel 0). The surface behind and the front layer are split
-/// ([`dof_split`]) and their GPU targets' half floats are not modelled.
+/// ([`split_layers`]) and their GPU targets' half floats are not modelled.
 #[allow(clippy::too_many_arguments)]
 pub fn dof_layers_cpu(
     hdr: &[[f32; 4]],
@@ -375,7 +336,7 @@ pub fn dof_layers_cpu(
     let taps: Vec<[f32; 2]> = (0..params.samples)
         .map(|k| dof_tap(k, params.samples))
         .collect();
-    let (back, near) = dof_split(hdr, front, behind);
+    let (back, near) = split_layers(hdr, front, behind);
     // the front layer's circle where it covers the pixel
     let front_coc = |i: usize| -> Option<f32> {
         let cover = 1.0 - front[i][3];
@@ -430,10 +391,7 @@ struct Prepared {
     /// planes, and an OBJ object's bounds are read from its file).
     lens: Lens,
     /// The two layers' split (with the layers).
-    split: Option<(wgpu::RenderPipeline, wgpu::BindGroup)>,
-    /// The split's targets: the surface behind and the front layer (1 x 1 and never
-    /// written without the layers).
-    layer_views: [wgpu::TextureView; 2],
+    split: Option<Split>,
     /// The tile maxima and the blur, of one layer and (with the layers) of two.
     passes: [Option<Passes>; 2],
     tile_view: wgpu::TextureView,
@@ -549,35 +507,23 @@ impl Node for DofNode {
         let module = create_shader(device, "dof", "dof.wgsl", DOF_WGSL)?;
         let hdr = wgpu::TextureFormat::Rgba16Float;
         let layers = self.reads_layers();
-        let layer_size = if layers { size } else { [1, 1] };
-        let layer_views = ["dof behind", "dof front"]
-            .map(|l| crate::fullscreen::own_target(device, l, layer_size, hdr));
+        let stand_in = crate::fullscreen::own_target(device, "dof stand-in", [1, 1], hdr);
         let input = ctx.res.view(self.input)?;
         let split = if layers {
-            let p = crate::fullscreen::pipeline_targets(device, &module, "fs_split", &[hdr, hdr]);
-            let g = crate::fullscreen::bind_group(
-                device,
-                &p.get_bind_group_layout(0),
-                "dof split",
-                &[
-                    (0, R::TextureView(input)),
-                    (4, R::TextureView(ctx.res.view(HDR_FRONT)?)),
-                    (5, R::TextureView(ctx.res.view(HDR_BEHIND)?)),
-                ],
-            );
-            Some((p, g))
+            Some(Split::new(ctx, "dof", self.input, size)?)
         } else {
             None
         };
-        // the front layer's coverage and distance where the layers are read; a
-        // 1 x 1 stand-in (never read) otherwise
-        let (front, distance) = if layers {
-            (
+        // the split layers, the front layer's coverage and its distance where the
+        // layers are read; 1 x 1 stand-ins (never read) otherwise
+        let (front, distance, split_behind, split_front) = match &split {
+            Some(sp) => (
                 ctx.res.view(HDR_FRONT)?,
                 ctx.res.view(TRANSPARENT_DISTANCE)?,
-            )
-        } else {
-            (&layer_views[1], &layer_views[0])
+                sp.behind(),
+                sp.front(),
+            ),
+            None => (&stand_in, &stand_in, &stand_in, &stand_in),
         };
         // the blocks' largest circles, of the opaque surface and of the front layer:
         // f32, so the search radius is the CPU's exactly
@@ -618,8 +564,8 @@ impl Node for DofNode {
                     (2, uniform.as_entire_binding()),
                     (3, R::TextureView(&tile_view)),
                     (6, R::TextureView(distance)),
-                    (7, R::TextureView(&layer_views[0])),
-                    (8, R::TextureView(&layer_views[1])),
+                    (7, R::TextureView(split_behind)),
+                    (8, R::TextureView(split_front)),
                 ],
             );
             Passes {
@@ -631,7 +577,6 @@ impl Node for DofNode {
         self.prepared = Some(Prepared {
             lens,
             split,
-            layer_views,
             passes,
             tile_view,
             uniform,
@@ -651,9 +596,8 @@ impl Node for DofNode {
             return Err(GraphError::NotPrepared { node: "dof".into() });
         };
         if self.open() {
-            if let (true, Some((sp, sg))) = (two, &p.split) {
-                let views = [&p.layer_views[0], &p.layer_views[1]];
-                crate::fullscreen::pass_into_targets(ctx, "dof split", &views, sp, sg);
+            if let (true, Some(split)) = (two, &p.split) {
+                split.record(ctx);
             }
             let (tp, tg) = &passes.tiles;
             crate::fullscreen::pass_into(ctx, "dof tiles", &p.tile_view, tp, tg);
@@ -701,54 +645,6 @@ mod tests {
             let t = dof_tap(k, 64);
             assert!(t[0].hypot(t[1]) <= 1.0);
         }
-    }
-
-    /// The split gives back the input laid together: what came after the fog goes
-    /// with the surface behind where the front lets a quarter through, else with the
-    /// front; uncovered pixels are the surface alone.
-    #[test]
-    fn the_split_makes_up_the_input() {
-        let behind = [[0.5, 0.25, 1.0, 1.0]; 3];
-        let front = [
-            [0.0, 0.0, 0.0, 1.0],
-            [0.2, 0.1, 0.3, 0.5],
-            [0.6, 0.5, 0.4, 0.1],
-        ];
-        // the fog's layers laid together, then particles added 0.05
-        let input: Vec<[f32; 4]> = (0..3)
-            .map(|i| {
-                let c = [0, 1, 2].map(|c| behind[i][c] * front[i][3] + front[i][c] + 0.05);
-                [c[0], c[1], c[2], 1.0]
-            })
-            .collect();
-        let (b, f) = dof_split(&input, &front, &behind);
-        for i in 0..3 {
-            for c in 0..3 {
-                let made = b[i][c] * (1.0 - f[i][3]) + f[i][c];
-                assert!(
-                    (made - input[i][c]).abs() < 1e-6,
-                    "{i}: {made} != {}",
-                    input[i][c]
-                );
-            }
-        }
-        // uncovered: the input itself; half through: the addition behind (0.05 / 0.5);
-        // a tenth through: with the front
-        assert_eq!(b[0], input[0]);
-        assert_eq!(f[0], [0.0; 4]);
-        assert!(
-            (b[1][0] - 0.6).abs() < 1e-6 && f[1][0] == 0.2,
-            "{:?} {:?}",
-            b[1],
-            f[1]
-        );
-        assert!(
-            b[2][0] == 0.5 && (f[2][0] - 0.65).abs() < 1e-6,
-            "{:?} {:?}",
-            b[2],
-            f[2]
-        );
-        assert!((f[2][3] - 0.9).abs() < 1e-6);
     }
 
     /// The distance along a pixel's ray is its view depth over the ray's cosine.

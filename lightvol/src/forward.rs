@@ -39,6 +39,10 @@ pub const TRANSPARENT: TextureSlot = Slot::new("transparent");
 /// [`TRANSPARENT`] (channel 0); divided by `1 - TRANSPARENT.a` it is their mean
 /// distance, which the fog node dims them to.
 pub const TRANSPARENT_DISTANCE: TextureSlot = Slot::new("transparent_distance");
+/// The transparent surfaces' object motion (as [`VELOCITY`]'s), weighted like their
+/// colours in [`TRANSPARENT`] (RGBA16F, xyz); divided by `1 - TRANSPARENT.a` it is
+/// their mean motion, which the motion blur smears the front layer by.
+pub const TRANSPARENT_VELOCITY: TextureSlot = Slot::new("transparent_velocity");
 /// The format of [`TRANSPARENT_DISTANCE`]: one channel (the blend still takes its
 /// weights from the fragment's alpha).
 pub const DISTANCE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R16Float;
@@ -174,7 +178,7 @@ struct ForwardPipeline {
 /// The forward pipeline. Opaque: into [`HDR`] and [`VELOCITY`], depth test and write,
 /// no blending.
 /// Transparent (objects with alpha < 1, drawn back to front after the opaque ones):
-/// into [`TRANSPARENT`] and [`TRANSPARENT_DISTANCE`], depth-tested against the opaque
+/// into [`TRANSPARENT`], [`TRANSPARENT_DISTANCE`] and [`TRANSPARENT_VELOCITY`], depth-tested against the opaque
 /// surfaces without writing depth, each fragment laid over the ones behind it.
 fn forward_pipeline(
     device: &wgpu::Device,
@@ -208,6 +212,7 @@ fn forward_pipeline(
         vec![
             target(wgpu::TextureFormat::Rgba16Float, Some(b)),
             target(DISTANCE_FORMAT, Some(b)),
+            target(wgpu::TextureFormat::Rgba16Float, Some(b)),
         ]
     } else {
         vec![
@@ -361,6 +366,7 @@ impl Node for ForwardNode {
         for (slot, format) in [
             (TRANSPARENT, wgpu::TextureFormat::Rgba16Float),
             (TRANSPARENT_DISTANCE, DISTANCE_FORMAT),
+            (TRANSPARENT_VELOCITY, wgpu::TextureFormat::Rgba16Float),
         ] {
             d.write(
                 slot,
@@ -504,6 +510,10 @@ impl Node for ForwardNode {
                 colour(ctx.res.view(TRANSPARENT)?, wgpu::Color::BLACK),
                 colour(
                     ctx.res.view(TRANSPARENT_DISTANCE)?,
+                    wgpu::Color::TRANSPARENT,
+                ),
+                colour(
+                    ctx.res.view(TRANSPARENT_VELOCITY)?,
                     wgpu::Color::TRANSPARENT,
                 ),
             ],

@@ -60,6 +60,7 @@ mod dof;
 mod fog;
 mod forward;
 mod fullscreen;
+pub mod layers;
 mod mlaa;
 mod motion_blur;
 mod particle_volume;
@@ -71,21 +72,21 @@ pub use bloom::{
     bloom_cpu, bloom_exact, bloom_kernel, bloom_size, BloomNode, BloomParams, BLOOM_WGSL, HDR_BLOOM,
 };
 pub use dof::{
-    dof_cpu, dof_layers_cpu, dof_split, dof_tap, DofNode, DofParams, Lens, COVERED, DOF_TILE,
-    DOF_WGSL, HDR_DOF, LAYER_SPLIT,
+    dof_cpu, dof_layers_cpu, dof_tap, DofNode, DofParams, Lens, DOF_TILE, DOF_WGSL, HDR_DOF,
 };
 pub use fog::{FogNode, FogParams, FOGGED, HDR_BEHIND, HDR_FRONT, SCATTER, SCATTER_BLUR};
 pub use forward::{
     forward_source, ForwardNode, ForwardParams, AO_STRENGTH, DEPTH, DISTANCE_FORMAT, HDR, SKYLIGHT,
-    TRANSPARENT, TRANSPARENT_DISTANCE, VELOCITY,
+    TRANSPARENT, TRANSPARENT_DISTANCE, TRANSPARENT_VELOCITY, VELOCITY,
 };
+pub use layers::{split_layers, COVERED, LAYER_SPLIT, SPLIT_WGSL};
 pub use mlaa::{
     edge_area, mlaa_cpu, perceptual_luma, AaOff, Mlaa, MlaaNode, MlaaParams, AA_EDGES, AA_WEIGHTS,
     HDR_AA,
 };
 pub use motion_blur::{
-    motion_blur_cpu, motion_jitter, Motion, MotionBlurNode, MotionBlurParams, HDR_MOTION,
-    MOTION_BLUR_WGSL, MOTION_TILE,
+    motion_blur_cpu, motion_blur_layers_cpu, motion_jitter, FrontLayer, Motion, MotionBlurNode,
+    MotionBlurParams, HDR_MOTION, MOTION_BLUR_WGSL, MOTION_TILE,
 };
 pub use particle_volume::{
     particle_bounds, particle_density_cpu, particle_transmittance_cpu, ParticleVolumeNode,

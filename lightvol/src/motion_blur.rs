@@ -20,14 +20,25 @@
 //! reaches it through the pixel's own smear (`|v_pixel|` in place of `|v_tap|`), and
 //! the uncovered rest is the mean of the pixel and those taps. So a moving edge is
 //! half see-through at its middle, and a still surface over a moving one stays sharp.
-//! Depths come from the opaque depth buffer alone: transparent layers and particles
-//! are smeared as the surface behind them. The smear is centred on the pixel: where
-//! the camera moves along its view, a point's image moves along a straight line but
-//! at an uneven speed, and its mid-exposure position is not halfway between the two
-//! ends, so such a smear is centred slightly off. Transparent objects write no motion,
-//! so a moving one is smeared as the opaque surface behind it. With nothing moving
-//! (the default) the node copies its input exactly. [`motion_blur_cpu`] is the same on
-//! the CPU.
+//! The smear is centred on the pixel: where the camera moves along its view, a
+//! point's image moves along a straight line but at an uneven speed, and its
+//! mid-exposure position is not halfway between the two ends, so such a smear is
+//! centred slightly off.
+//!
+//! **Two layers.** A node built [`MotionBlurNode::with_layers`] (the standard frame's),
+//! in a scene with transparent objects, splits its input into the opaque surface and
+//! the front layer as the `dof` node does ([`crate::layers`]), smears the surface as
+//! above, and the front layer (premultiplied colour and coverage) by its own motion:
+//! each pixel's point at the layer's mean distance ([`TRANSPARENT_DISTANCE`]) moved
+//! by its mean object motion ([`TRANSPARENT_VELOCITY`], which the forward pass writes
+//! for the transparent surfaces), projected at the shutter's opening and close as
+//! the opaque points are; the layer is one surface (no depth order within it, and
+//! where it covers nothing it moves with the longest front motion in reach), laid
+//! over the smeared surface. `motion_blur.layers=1`, and a node built without the
+//! layers, smear the whole frame by the opaque surface's motion, so a moving
+//! transparent object is smeared as what is behind it. With nothing moving (the
+//! default) the node copies its input exactly. [`motion_blur_cpu`] and
+//! [`motion_blur_layers_cpu`] are the same on the CPU.
 
 use serde::{Deserialize, Serialize};
 use voxlight_graph::params::{self, Params};
@@ -38,7 +49,10 @@ use voxlight_graph::{
 };
 use voxlight_scene::Scene;
 
-use crate::forward::{DEPTH, VELOCITY};
+use crate::forward::{
+    DEPTH, DISTANCE_FORMAT, TRANSPARENT_DISTANCE, TRANSPARENT_VELOCITY, VELOCITY,
+};
+use crate::layers::{split_layers, Split, COVERED, HDR_BEHIND, HDR_FRONT};
 
 /// The frame smeared by the camera's and objects' motion (RGBA16F, the input's size).
 pub const HDR_MOTION: TextureSlot = Slot::new("hdr_motion");
@@ -57,8 +71,13 @@ pub struct MotionBlurParams {
     /// The longest half motion (and half the gather's line), in pixels of the output.
     /// Default 24; [1, 64].
     pub max_radius: f32,
-    /// Taps of the gather. Default 24; 1..=256.
+    /// Taps of the gather (of each layer). Default 24; 1..=256.
     pub samples: u32,
+    /// 2: the transparent layers are smeared by their own motion apart from the
+    /// surface behind them (for a node built [`MotionBlurNode::with_layers`], in a
+    /// scene with transparent objects); 1: the frame is smeared as one layer by the
+    /// opaque surface's motion. Default 2.
+    pub layers: u32,
 }
 
 impl Default for MotionBlurParams {
@@ -66,13 +85,18 @@ impl Default for MotionBlurParams {
         MotionBlurParams {
             max_radius: 24.0,
             samples: 24,
+            layers: 2,
         }
     }
 }
 
 impl Params for MotionBlurParams {
     fn validate(&self) -> Result<(), String> {
-        crate::fullscreen::check_gather(self.max_radius, self.samples, 256)
+        crate::fullscreen::check_gather(self.max_radius, self.samples, 256)?;
+        if !(1..=2).contains(&self.layers) {
+            return Err("layers must be 1 or 2".into());
+        }
+        Ok(())
     }
 }
 
@@ -139,6 +163,16 @@ impl Motion {
         crate::fullscreen::view_depth(self.near, self.far, d)
     }
 
+    /// The distance along the view axis of a point `distance` from the eye on the
+    /// ray through the centre of pixel `p`.
+    pub fn axis_depth(&self, distance: f32, p: [u32; 2]) -> f32 {
+        let s = [
+            ((p[0] as f32 + 0.5) / self.size[0] as f32 * 2.0 - 1.0) * self.tan_half * self.aspect,
+            (1.0 - (p[1] as f32 + 0.5) / self.size[1] as f32 * 2.0) * self.tan_half,
+        ];
+        distance / (1.0 + s[0] * s[0] + s[1] * s[1]).sqrt()
+    }
+
     /// The pixel position of view-space point `q` (its depth kept at least `near`).
     fn project(&self, q: [f32; 3]) -> [f32; 2] {
         let z = (-q[2]).max(self.near);
@@ -199,6 +233,191 @@ fn len2(v: [f32; 2]) -> f32 {
     v[0] * v[0] + v[1] * v[1]
 }
 
+/// Each pixel's half motion in pixels and the longest of each block, on the CPU (the
+/// shader's motion and tile targets).
+struct Field {
+    size: [i64; 2],
+    v: Vec<[f32; 2]>,
+    tiles: Vec<[f32; 2]>,
+    tile_size: [i64; 2],
+    reach: i64,
+}
+
+impl Field {
+    fn new(size: [u32; 2], max_r: f32, v: Vec<[f32; 2]>) -> Field {
+        let (w, h, t) = (size[0] as i64, size[1] as i64, MOTION_TILE as i64);
+        let (tw, th) = ((w + t - 1) / t, (h + t - 1) / t);
+        let mut tiles = vec![[0.0f32; 2]; (tw * th) as usize];
+        for ty in 0..th {
+            for tx in 0..tw {
+                let mut m = [0.0f32; 2];
+                for y in 0..t {
+                    for x in 0..t {
+                        let (px, py) = ((tx * t + x).min(w - 1), (ty * t + y).min(h - 1));
+                        let vq = v[(py * w + px) as usize];
+                        if len2(vq) > len2(m) {
+                            m = vq;
+                        }
+                    }
+                }
+                tiles[(ty * tw + tx) as usize] = m;
+            }
+        }
+        Field {
+            size: [w, h],
+            v,
+            tiles,
+            tile_size: [tw, th],
+            reach: (max_r / MOTION_TILE as f32).ceil() as i64,
+        }
+    }
+
+    /// The longest motion of the blocks in reach of pixel (x, y) (at least `own`).
+    fn longest(&self, x: i64, y: i64, own: [f32; 2]) -> [f32; 2] {
+        let (t, [tw, th]) = (MOTION_TILE as i64, self.tile_size);
+        let mut vn = own;
+        for ty in -self.reach..=self.reach {
+            for tx in -self.reach..=self.reach {
+                let kx = (x / t + tx).clamp(0, tw - 1);
+                let ky = (y / t + ty).clamp(0, th - 1);
+                let v = self.tiles[(ky * tw + kx) as usize];
+                if len2(v) > len2(vn) {
+                    vn = v;
+                }
+            }
+        }
+        vn
+    }
+
+    /// The pixel tap `k` of `n` lands on, along `d` (unit) at `tk` of `len`, and `tk`.
+    fn tap(&self, [x, y]: [i64; 2], k: u32, n: u32, j: f32, d: [f32; 2], len: f32) -> (usize, f32) {
+        let [w, h] = self.size;
+        let tk = -1.0 + 2.0 * (k as f32 + j) / n as f32;
+        let o = [d[0] * (tk * len), d[1] * (tk * len)];
+        let qx = ((x as f32 + 0.5 + o[0]).floor() as i64).clamp(0, w - 1);
+        let qy = ((y as f32 + 0.5 + o[1]).floor() as i64).clamp(0, h - 1);
+        ((qy * w + qx) as usize, tk)
+    }
+}
+
+/// The unit directions of a smear: `vn`'s (the longest, `len` long) and the pixel's
+/// own `vp` where it moves half a pixel (else `vn`'s).
+fn directions(vn: [f32; 2], len: f32, vp: [f32; 2]) -> ([f32; 2], [f32; 2]) {
+    let dn = [vn[0] / len, vn[1] / len];
+    let lp = len2(vp).sqrt();
+    let dp = if lp >= 0.5 {
+        [vp[0] / lp, vp[1] / lp]
+    } else {
+        dn
+    };
+    (dn, dp)
+}
+
+/// The opaque smear of `src` at pixel (x, y) along the longest motion `vn` in reach
+/// (at least half a pixel long): the shader's `smear_opaque`.
+fn smear_opaque(
+    src: &[[f32; 4]],
+    depth: &[f32],
+    motion: &Motion,
+    f: &Field,
+    [x, y]: [i64; 2],
+    vn: [f32; 2],
+    n: u32,
+) -> [f32; 3] {
+    let i = (y * f.size[0] + x) as usize;
+    let zp = motion.view_depth(depth[i]);
+    let vp = f.v[i];
+    let lp = len2(vp).sqrt();
+    let len = len2(vn).sqrt();
+    let (dn, dp) = directions(vn, len, vp);
+    let spacing = 2.0 * len / n as f32;
+    let j = motion_jitter(x as u32, y as u32);
+    let w0 = 1.0 / (2.0 * lp).max(1.0);
+    let mut back = [src[i][0] * w0, src[i][1] * w0, src[i][2] * w0];
+    let mut back_w = w0;
+    let (mut front, mut front_w) = ([0.0f32; 3], 0.0f32);
+    for k in 0..n {
+        let d = if k & 1 == 1 { dp } else { dn };
+        let (q, tk) = f.tap([x, y], k, n, j, d, len);
+        let is_front = motion.view_depth(depth[q]) < zp;
+        let v = if is_front { len2(f.v[q]).sqrt() } else { lp };
+        let r = (v - tk.abs() * len + 0.5).clamp(0.0, 1.0);
+        if r <= 0.0 {
+            continue;
+        }
+        let wk = spacing * r / (2.0 * v).max(1.0);
+        let (sum, sw) = if is_front {
+            (&mut front, &mut front_w)
+        } else {
+            (&mut back, &mut back_w)
+        };
+        for c in 0..3 {
+            sum[c] += src[q][c] * wk;
+        }
+        *sw += wk;
+    }
+    let a = front_w.min(1.0);
+    [0, 1, 2].map(|c| {
+        let mut px = back[c] / back_w * (1.0 - a);
+        if front_w > 0.0 {
+            px += front[c] / front_w * a;
+        }
+        px
+    })
+}
+
+/// The front layer's smear (premultiplied colour, coverage) at pixel (x, y) along
+/// its longest motion `vn` in reach (at least half a pixel long): one surface, each
+/// tap smeared over its own motion, where it covers nothing over `vn`'s. The
+/// shader's `smear_front`.
+fn smear_front(near: &[[f32; 4]], f: &Field, [x, y]: [i64; 2], vn: [f32; 2], n: u32) -> [f32; 4] {
+    let i = (y * f.size[0] + x) as usize;
+    let len = len2(vn).sqrt();
+    let own = |q: usize| if near[q][3] > COVERED { f.v[q] } else { vn };
+    let vp = own(i);
+    let lp = len2(vp).sqrt();
+    let (dn, dp) = directions(vn, len, vp);
+    let spacing = 2.0 * len / n as f32;
+    let j = motion_jitter(x as u32, y as u32);
+    let w0 = 1.0 / (2.0 * lp).max(1.0);
+    let mut sum = near[i].map(|v| v * w0);
+    let mut wsum = w0;
+    for k in 0..n {
+        let d = if k & 1 == 1 { dp } else { dn };
+        let (q, tk) = f.tap([x, y], k, n, j, d, len);
+        let v = len2(own(q)).sqrt();
+        let r = (v - tk.abs() * len + 0.5).clamp(0.0, 1.0);
+        if r <= 0.0 {
+            continue;
+        }
+        let wk = spacing * r / (2.0 * v).max(1.0);
+        for c in 0..4 {
+            sum[c] += near[q][c] * wk;
+        }
+        wsum += wk;
+    }
+    sum.map(|v| v / wsum)
+}
+
+/// Each pixel's half motion (the opaque surface's) from the depth buffer and the
+/// object motion.
+fn opaque_motion(
+    depth: &[f32],
+    objects: &[[f32; 4]],
+    motion: &Motion,
+    max_r: f32,
+) -> Vec<[f32; 2]> {
+    let w = motion.size[0] as usize;
+    (0..depth.len())
+        .map(|i| {
+            let z = motion.view_depth(depth[i]);
+            let c = [(i % w) as f32 + 0.5, (i / w) as f32 + 0.5];
+            let o = objects[i];
+            motion.velocity(c, z, [o[0], o[1], o[2]], max_r)
+        })
+        .collect()
+}
+
 /// The node's blur on the CPU: `hdr` (RGBA, x fastest, y down), `depth` (the depth
 /// buffer) and `objects` (each pixel's object motion, [`VELOCITY`]'s xyz) of
 /// `motion.size` pixels smeared by `motion` with `params`.
@@ -209,115 +428,106 @@ pub fn motion_blur_cpu(
     motion: &Motion,
     params: &MotionBlurParams,
 ) -> Vec<[f32; 4]> {
-    let (w, h) = (motion.size[0] as i64, motion.size[1] as i64);
     if !motion.moving() {
         return hdr.to_vec();
     }
+    let (w, h) = (motion.size[0] as i64, motion.size[1] as i64);
     let max_r = params.max_radius;
-    let obj = |i: usize| [objects[i][0], objects[i][1], objects[i][2]];
-    let vel = |x: i64, y: i64| {
-        let i = (y * w + x) as usize;
-        let z = motion.view_depth(depth[i]);
-        (
-            z,
-            motion.velocity([x as f32 + 0.5, y as f32 + 0.5], z, obj(i), max_r),
-        )
-    };
-    // the longest motion of each block
-    let t = MOTION_TILE as i64;
-    let (tw, th) = ((w + t - 1) / t, (h + t - 1) / t);
-    let mut tiles = vec![[0.0f32; 2]; (tw * th) as usize];
-    for ty in 0..th {
-        for tx in 0..tw {
-            let mut m = [0.0f32; 2];
-            for y in 0..t {
-                for x in 0..t {
-                    let v = vel((tx * t + x).min(w - 1), (ty * t + y).min(h - 1)).1;
-                    if len2(v) > len2(m) {
-                        m = v;
-                    }
-                }
-            }
-            tiles[(ty * tw + tx) as usize] = m;
-        }
-    }
-    let reach = (max_r / MOTION_TILE as f32).ceil() as i64;
-    let n = params.samples;
+    let f = Field::new(
+        motion.size,
+        max_r,
+        opaque_motion(depth, objects, motion, max_r),
+    );
     let mut out = Vec::with_capacity(hdr.len());
     for y in 0..h {
         for x in 0..w {
             let i = (y * w + x) as usize;
-            let centre = hdr[i];
-            let (zp, vp) = vel(x, y);
-            let lp = len2(vp).sqrt();
-            let mut vn = vp;
-            for ty in -reach..=reach {
-                for tx in -reach..=reach {
-                    let kx = (x / t + tx).clamp(0, tw - 1);
-                    let ky = (y / t + ty).clamp(0, th - 1);
-                    let v = tiles[(ky * tw + kx) as usize];
-                    if len2(v) > len2(vn) {
-                        vn = v;
-                    }
-                }
-            }
-            let len = len2(vn).sqrt();
-            if len < 0.5 {
-                out.push(centre);
+            let vn = f.longest(x, y, f.v[i]);
+            if len2(vn).sqrt() < 0.5 {
+                out.push(hdr[i]);
                 continue;
             }
-            let dn = [vn[0] / len, vn[1] / len];
-            let dp = if lp >= 0.5 {
-                [vp[0] / lp, vp[1] / lp]
+            let c = smear_opaque(hdr, depth, motion, &f, [x, y], vn, params.samples);
+            out.push([c[0], c[1], c[2], hdr[i][3]]);
+        }
+    }
+    out
+}
+
+/// The layers [`motion_blur_layers_cpu`] reads besides the frame: the fog's
+/// [`HDR_FRONT`] and [`HDR_BEHIND`] and the forward pass's [`TRANSPARENT_DISTANCE`]
+/// (channel 0) and [`TRANSPARENT_VELOCITY`] (xyz), per pixel.
+pub struct FrontLayer<'a> {
+    /// [`HDR_FRONT`].
+    pub front: &'a [[f32; 4]],
+    /// [`HDR_BEHIND`].
+    pub behind: &'a [[f32; 4]],
+    /// [`TRANSPARENT_DISTANCE`].
+    pub distance: &'a [f32],
+    /// [`TRANSPARENT_VELOCITY`].
+    pub velocity: &'a [[f32; 4]],
+}
+
+/// The node's blur on the CPU with the two layers ([`MotionBlurNode::with_layers`]):
+/// as [`motion_blur_cpu`], the input split ([`split_layers`]) into the surface behind,
+/// smeared as above, and the front layer, smeared by its own motion (its mean distance
+/// and object motion), laid over it. The split targets' half floats are not modelled.
+pub fn motion_blur_layers_cpu(
+    hdr: &[[f32; 4]],
+    depth: &[f32],
+    objects: &[[f32; 4]],
+    layer: &FrontLayer,
+    motion: &Motion,
+    params: &MotionBlurParams,
+) -> Vec<[f32; 4]> {
+    if !motion.moving() {
+        return hdr.to_vec();
+    }
+    let (w, h) = (motion.size[0] as i64, motion.size[1] as i64);
+    let max_r = params.max_radius;
+    let (back, near) = split_layers(hdr, layer.front, layer.behind);
+    let f = Field::new(
+        motion.size,
+        max_r,
+        opaque_motion(depth, objects, motion, max_r),
+    );
+    let front_v: Vec<[f32; 2]> = (0..hdr.len())
+        .map(|i| {
+            let cover = near[i][3];
+            if cover <= COVERED {
+                return [0.0; 2];
+            }
+            let p = [(i as i64 % w) as u32, (i as i64 / w) as u32];
+            let z = motion.axis_depth(layer.distance[i] / cover, p);
+            let o = layer.velocity[i];
+            let c = [p[0] as f32 + 0.5, p[1] as f32 + 0.5];
+            motion.velocity(c, z, [o[0] / cover, o[1] / cover, o[2] / cover], max_r)
+        })
+        .collect();
+    let ff = Field::new(motion.size, max_r, front_v);
+    let mut out = Vec::with_capacity(hdr.len());
+    for y in 0..h {
+        for x in 0..w {
+            let i = (y * w + x) as usize;
+            let vn = f.longest(x, y, f.v[i]);
+            let vf = ff.longest(x, y, [0.0; 2]);
+            let (moves, front_moves) = (len2(vn).sqrt() >= 0.5, len2(vf).sqrt() >= 0.5);
+            if !moves && !front_moves {
+                out.push(hdr[i]);
+                continue;
+            }
+            let b = if moves {
+                smear_opaque(&back, depth, motion, &f, [x, y], vn, params.samples)
             } else {
-                dn
+                [back[i][0], back[i][1], back[i][2]]
             };
-            let spacing = 2.0 * len / n as f32;
-            let j = motion_jitter(x as u32, y as u32);
-            let w0 = 1.0 / (2.0 * lp).max(1.0);
-            let mut back = [centre[0] * w0, centre[1] * w0, centre[2] * w0];
-            let mut back_w = w0;
-            let (mut front, mut front_w) = ([0.0f32; 3], 0.0f32);
-            for k in 0..n {
-                let tk = -1.0 + 2.0 * (k as f32 + j) / n as f32;
-                let d = if k & 1 == 1 { dp } else { dn };
-                let o = [d[0] * (tk * len), d[1] * (tk * len)];
-                let qx = ((x as f32 + 0.5 + o[0]).floor() as i64).clamp(0, w - 1);
-                let qy = ((y as f32 + 0.5 + o[1]).floor() as i64).clamp(0, h - 1);
-                let q = (qy * w + qx) as usize;
-                let zq = motion.view_depth(depth[q]);
-                let is_front = zq < zp;
-                let v = if is_front {
-                    let vq = motion.velocity([qx as f32 + 0.5, qy as f32 + 0.5], zq, obj(q), max_r);
-                    len2(vq).sqrt()
-                } else {
-                    lp
-                };
-                let r = (v - tk.abs() * len + 0.5).clamp(0.0, 1.0);
-                if r <= 0.0 {
-                    continue;
-                }
-                let wk = spacing * r / (2.0 * v).max(1.0);
-                let (sum, sw) = if is_front {
-                    (&mut front, &mut front_w)
-                } else {
-                    (&mut back, &mut back_w)
-                };
-                for c in 0..3 {
-                    sum[c] += hdr[q][c] * wk;
-                }
-                *sw += wk;
-            }
-            let a = front_w.min(1.0);
-            let mut px = [0.0f32; 4];
-            for c in 0..3 {
-                px[c] = back[c] / back_w * (1.0 - a);
-                if front_w > 0.0 {
-                    px[c] += front[c] / front_w * a;
-                }
-            }
-            px[3] = centre[3];
-            out.push(px);
+            let fr = if front_moves {
+                smear_front(&near, &ff, [x, y], vf, params.samples)
+            } else {
+                near[i]
+            };
+            let c = [0, 1, 2].map(|c| b[c] * (1.0 - fr[3]) + fr[c]);
+            out.push([c[0], c[1], c[2], hdr[i][3]]);
         }
     }
     out
@@ -328,6 +538,8 @@ pub fn motion_blur_cpu(
 pub struct MotionBlurNode {
     input: TextureSlot,
     scene: Scene,
+    /// Built [`MotionBlurNode::with_layers`].
+    layered: bool,
     params: MotionBlurParams,
     prepared: Option<Prepared>,
 }
@@ -336,12 +548,20 @@ struct Prepared {
     /// The motion for the output's size, taken once (the scene's bounds decide its
     /// clip planes, and an OBJ object's bounds are read from its file).
     motion: Motion,
+    /// The two layers' split (with the layers).
+    split: Option<Split>,
+    /// The passes of one layer and (with the layers) of two.
+    passes: [Option<Passes>; 2],
+    uniform: wgpu::Buffer,
+}
+
+/// Each pixel's motion, the blocks' longest, and the blur, with their targets.
+struct Passes {
     velocity: (wgpu::RenderPipeline, wgpu::BindGroup),
     motion_view: wgpu::TextureView,
     tiles: (wgpu::RenderPipeline, wgpu::BindGroup),
     tile_view: wgpu::TextureView,
     blur: (wgpu::RenderPipeline, wgpu::BindGroup),
-    uniform: wgpu::Buffer,
 }
 
 impl MotionBlurNode {
@@ -350,9 +570,30 @@ impl MotionBlurNode {
         MotionBlurNode {
             input,
             scene: scene.clone(),
+            layered: false,
             params: MotionBlurParams::default(),
             prepared: None,
         }
+    }
+
+    /// With the transparent layers smeared by their own motion apart from the
+    /// surface behind them, when the scene has transparent objects: the node also
+    /// reads the fog node's [`HDR_FRONT`] and [`HDR_BEHIND`] and the forward pass's
+    /// [`TRANSPARENT_DISTANCE`] and [`TRANSPARENT_VELOCITY`] (all at the input's size).
+    pub fn with_layers(mut self) -> Self {
+        self.layered = true;
+        self
+    }
+
+    /// Whether the node reads the two layers: built with them, for a scene with
+    /// transparent objects.
+    fn reads_layers(&self) -> bool {
+        self.layered && self.scene.has_transparency()
+    }
+
+    /// Whether this frame smears two layers.
+    fn two_layers(&self) -> bool {
+        self.reads_layers() && self.params.layers == 2
     }
 
     fn uniform(&self, m: &Motion) -> [f32; 24] {
@@ -392,12 +633,16 @@ impl Node for MotionBlurNode {
         "motion_blur"
     }
     fn technique(&self) -> &str {
-        if self.scene.has_moving_objects() {
-            "camera and object motion, scatter-as-gather"
-        } else if self.scene.has_motion() {
-            "camera motion, scatter-as-gather"
-        } else {
-            "nothing moves, a copy"
+        match (
+            self.scene.has_moving_objects(),
+            self.scene.has_motion(),
+            self.two_layers(),
+        ) {
+            (_, false, _) => "nothing moves, a copy",
+            (true, _, false) => "camera and object motion, scatter-as-gather",
+            (true, _, true) => "camera and object motion, scatter-as-gather, two layers",
+            (false, _, false) => "camera motion, scatter-as-gather",
+            (false, _, true) => "camera motion, scatter-as-gather, two layers",
         }
     }
     fn declare(&self, d: &mut Declare) {
@@ -417,72 +662,131 @@ impl Node for MotionBlurNode {
                 HDR_MOTION,
                 crate::fullscreen::same_size(self.input, wgpu::TextureFormat::Rgba16Float),
             );
+        if self.reads_layers() {
+            d.read_texture(HDR_FRONT, T::TEXTURE_BINDING, crate::HDR_TARGET)
+                .read_texture(HDR_BEHIND, T::TEXTURE_BINDING, crate::HDR_TARGET)
+                .read_texture(
+                    TRANSPARENT_DISTANCE,
+                    T::TEXTURE_BINDING,
+                    TextureNeeds::d2(DISTANCE_FORMAT),
+                )
+                .read_texture(
+                    TRANSPARENT_VELOCITY,
+                    T::TEXTURE_BINDING,
+                    TextureNeeds::d2(wgpu::TextureFormat::Rgba16Float),
+                );
+        }
     }
     fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
         use wgpu::BindingResource as R;
         let device = ctx.device;
-        crate::fullscreen::one_size(ctx, "motion_blur", &[self.input, DEPTH])?;
-        let t = ctx.res.texture(HDR_MOTION)?;
-        let motion = Motion::of(&self.scene, [t.width(), t.height()]);
+        let layers = self.reads_layers();
+        let mut reads = vec![self.input, DEPTH, VELOCITY];
+        if layers {
+            reads.extend([
+                HDR_FRONT,
+                HDR_BEHIND,
+                TRANSPARENT_DISTANCE,
+                TRANSPARENT_VELOCITY,
+            ]);
+        }
+        let size = crate::fullscreen::one_size(ctx, "motion_blur", &reads)?;
+        let motion = Motion::of(&self.scene, size);
         let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("motion blur params"),
             contents: bytemuck::cast_slice(&self.uniform(&motion)),
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         });
         let module = create_shader(device, "motion_blur", "motion_blur.wgsl", MOTION_BLUR_WGSL)?;
-        // the blocks' longest motions: RG32F, so the gather's line is the CPU's exactly
-        // each pixel's half motion, and the blocks' longest: RG32F, so the gather's
-        // line is the CPU's exactly
-        let motion_view = crate::fullscreen::own_target(
-            device,
-            "motion blur motion",
-            [t.width(), t.height()],
-            wgpu::TextureFormat::Rg32Float,
-        );
-        let tile_view = crate::fullscreen::own_target(
-            device,
-            "motion blur tiles",
-            [
-                t.width().div_ceil(MOTION_TILE),
-                t.height().div_ceil(MOTION_TILE),
-            ],
-            wgpu::TextureFormat::Rg32Float,
-        );
-        let make = |entry: &str, format, entries: &[(u32, R)]| {
-            let p = crate::fullscreen::pipeline(device, &module, entry, format);
-            let g =
-                crate::fullscreen::bind_group(device, &p.get_bind_group_layout(0), entry, entries);
-            (p, g)
+        let split = if layers {
+            Some(Split::new(ctx, "motion_blur", self.input, size)?)
+        } else {
+            None
         };
-        let rg = wgpu::TextureFormat::Rg32Float;
-        let velocity = make(
-            "fs_velocity",
-            rg,
-            &[
-                (1, R::TextureView(ctx.res.view(DEPTH)?)),
-                (2, uniform.as_entire_binding()),
-                (4, R::TextureView(ctx.res.view(VELOCITY)?)),
-            ],
-        );
-        let tiles = make("fs_tiles", rg, &[(5, R::TextureView(&motion_view))]);
-        let blur = make(
-            "fs_blur",
-            wgpu::TextureFormat::Rgba16Float,
-            &[
-                (0, R::TextureView(ctx.res.view(self.input)?)),
-                (1, R::TextureView(ctx.res.view(DEPTH)?)),
-                (2, uniform.as_entire_binding()),
-                (3, R::TextureView(&tile_view)),
-                (5, R::TextureView(&motion_view)),
-            ],
-        );
+        // the split layers and the front layer's distance and motion where the layers
+        // are read; a 1 x 1 stand-in (never read) otherwise
+        let hdr = wgpu::TextureFormat::Rgba16Float;
+        let stand_in = crate::fullscreen::own_target(device, "motion blur stand-in", [1, 1], hdr);
+        let (split_behind, split_front, distance, front_velocity) = match &split {
+            Some(sp) => (
+                sp.behind(),
+                sp.front(),
+                ctx.res.view(TRANSPARENT_DISTANCE)?,
+                ctx.res.view(TRANSPARENT_VELOCITY)?,
+            ),
+            None => (&stand_in, &stand_in, &stand_in, &stand_in),
+        };
+        let (depth, input) = (ctx.res.view(DEPTH)?, ctx.res.view(self.input)?);
+        let velocity_in = ctx.res.view(VELOCITY)?;
+        // one layer, and (where the layers are read) two: pipelines specialised by the
+        // shader's TWO_LAYERS
+        let make_passes = |two: bool| {
+            let constants = [("TWO_LAYERS", if two { 1.0 } else { 0.0 })];
+            // each pixel's half motion, and the blocks' longest: f32, so the gather's
+            // line is the CPU's exactly; with two layers the front layer's in zw
+            let format = if two {
+                wgpu::TextureFormat::Rgba32Float
+            } else {
+                wgpu::TextureFormat::Rg32Float
+            };
+            let motion_view =
+                crate::fullscreen::own_target(device, "motion blur motion", size, format);
+            let tile_view = crate::fullscreen::own_target(
+                device,
+                "motion blur tiles",
+                [size[0].div_ceil(MOTION_TILE), size[1].div_ceil(MOTION_TILE)],
+                format,
+            );
+            let make = |entry: &str, format, entries: &[(u32, R)]| {
+                let p =
+                    crate::fullscreen::pipeline_with(device, &module, entry, &[format], &constants);
+                let g = crate::fullscreen::bind_group(
+                    device,
+                    &p.get_bind_group_layout(0),
+                    entry,
+                    entries,
+                );
+                (p, g)
+            };
+            let velocity = make(
+                "fs_velocity",
+                format,
+                &[
+                    (1, R::TextureView(depth)),
+                    (2, uniform.as_entire_binding()),
+                    (4, R::TextureView(velocity_in)),
+                    (7, R::TextureView(split_front)),
+                    (8, R::TextureView(distance)),
+                    (9, R::TextureView(front_velocity)),
+                ],
+            );
+            let tiles = make("fs_tiles", format, &[(5, R::TextureView(&motion_view))]);
+            let blur = make(
+                "fs_blur",
+                hdr,
+                &[
+                    (0, R::TextureView(input)),
+                    (1, R::TextureView(depth)),
+                    (2, uniform.as_entire_binding()),
+                    (3, R::TextureView(&tile_view)),
+                    (5, R::TextureView(&motion_view)),
+                    (6, R::TextureView(split_behind)),
+                    (7, R::TextureView(split_front)),
+                ],
+            );
+            Passes {
+                velocity,
+                motion_view,
+                tiles,
+                tile_view,
+                blur,
+            }
+        };
+        let passes = [Some(make_passes(false)), layers.then(|| make_passes(true))];
         self.prepared = Some(Prepared {
             motion,
-            velocity,
-            motion_view,
-            tiles,
-            tile_view,
-            blur,
+            split,
+            passes,
             uniform,
         });
         Ok(())
@@ -497,23 +801,23 @@ impl Node for MotionBlurNode {
         let v = self.uniform(&p.motion);
         ctx.queue
             .write_buffer(&p.uniform, 0, bytemuck::cast_slice(&v));
+        let two = self.two_layers();
+        let Some(passes) = &p.passes[usize::from(two)] else {
+            return Err(GraphError::NotPrepared {
+                node: "motion_blur".into(),
+            });
+        };
         if p.motion.moving() {
-            crate::fullscreen::pass_into(
-                ctx,
-                "motion blur motion",
-                &p.motion_view,
-                &p.velocity.0,
-                &p.velocity.1,
-            );
-            crate::fullscreen::pass_into(
-                ctx,
-                "motion blur tiles",
-                &p.tile_view,
-                &p.tiles.0,
-                &p.tiles.1,
-            );
+            if let (true, Some(split)) = (two, &p.split) {
+                split.record(ctx);
+            }
+            let (vp, vg) = &passes.velocity;
+            crate::fullscreen::pass_into(ctx, "motion blur motion", &passes.motion_view, vp, vg);
+            let (tp, tg) = &passes.tiles;
+            crate::fullscreen::pass_into(ctx, "motion blur tiles", &passes.tile_view, tp, tg);
         }
-        crate::fullscreen::pass(ctx, "motion blur", HDR_MOTION, &p.blur.0, &p.blur.1)
+        let (bp, bg) = &passes.blur;
+        crate::fullscreen::pass(ctx, "motion blur", HDR_MOTION, bp, bg)
     }
     fn params(&self) -> serde_json::Value {
         params::to_value(&self.params)
@@ -621,6 +925,7 @@ mod tests {
         let params = MotionBlurParams {
             max_radius: 64.0,
             samples: 64,
+            ..Default::default()
         };
         let v = m.velocity([48.0, 4.0], 10.0, [0.0; 3], 64.0);
         let l = len2(v).sqrt();
@@ -645,6 +950,7 @@ mod tests {
             let few = MotionBlurParams {
                 max_radius: 64.0,
                 samples: n,
+                ..Default::default()
             };
             let out = motion_blur_cpu(&hdr, &depth, &still, &m, &few);
             let (mut bias, mut count) = (0.0f32, 0);

@@ -6,7 +6,9 @@ mod common;
 
 use voxlight_graph::Gpu;
 use voxlight_lightvol::{
-    motion_blur_cpu, Motion, MotionBlurNode, MotionBlurParams, DEPTH, HDR, HDR_MOTION, VELOCITY,
+    motion_blur_cpu, motion_blur_layers_cpu, FogNode, FrontLayer, Motion, MotionBlurNode,
+    MotionBlurParams, DEPTH, FOGGED, HDR, HDR_BEHIND, HDR_FRONT, HDR_MOTION, TRANSPARENT_DISTANCE,
+    TRANSPARENT_VELOCITY, VELOCITY,
 };
 use voxlight_scene::Scene;
 
@@ -54,6 +56,7 @@ fn the_blur_matches_the_cpu_and_a_still_camera_copies() {
     let params = MotionBlurParams {
         max_radius: 10.0,
         samples: 20,
+        ..Default::default()
     };
     let r = run(
         &gpu,
@@ -121,6 +124,7 @@ fn bad_motion_blur_settings_are_named() {
         ("max_radius", "65"),
         ("samples", "0"),
         ("samples", "257"),
+        ("layers", "0"),
     ] {
         let e = n
             .set_param(k, v)
@@ -189,4 +193,123 @@ fn a_spinning_box_writes_each_points_motion() {
         .filter(|(g, c)| (0..3).any(|k| (g[k] - c[k]).abs() > 5e-3 * (c[k].abs() + 0.01)))
         .count();
     assert!(off * 200 <= cpu.len(), "{off} pixels differ from the CPU");
+}
+
+/// [`scene`] with a glass pane (alpha 0.5, blue) 3.5 units from the camera, before
+/// the near box's left half and the wall, moving at `pane_velocity`.
+fn pane_scene(velocity: [f32; 3], pane_velocity: [f32; 3]) -> Scene {
+    let mut s = scene(velocity, [0.0; 3]);
+    let mut pane = common::boxed([2.0, 1.6, 0.05], [-2.2, 0.2, 6.5]);
+    pane.material.albedo = [0.2, 0.3, 0.9];
+    pane.material.alpha = 0.5;
+    pane.velocity = pane_velocity;
+    s.objects.push(pane);
+    s.validate().unwrap_or_else(|e| panic!("{e}"));
+    s
+}
+
+/// The forward pass, the fog's composite and a `motion_blur` node with the two
+/// layers: a pane moving sideways before a still scene (and, second, a camera moving
+/// past both), the blur of the fogged frame against `motion_blur_layers_cpu` over the
+/// layers read back, and `motion_blur.layers=1` against `motion_blur_cpu`, which
+/// leaves the moving pane sharp (it writes no opaque motion).
+#[test]
+fn two_layers_match_the_cpu() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let outputs = [
+        HDR_MOTION.name(),
+        FOGGED.name(),
+        HDR_FRONT.name(),
+        HDR_BEHIND.name(),
+        DEPTH.name(),
+        VELOCITY.name(),
+        TRANSPARENT_DISTANCE.name(),
+        TRANSPARENT_VELOCITY.name(),
+    ];
+    for (name, camera) in [
+        ("a moving pane", [0.0; 3]),
+        ("and a moving camera", [20.0, 0.0, 0.0]),
+    ] {
+        let s = pane_scene(camera, [60.0, 0.0, 0.0]);
+        let motion = Motion::of(&s, [W, H]);
+        let mut results = Vec::new();
+        for layers in [2, 1] {
+            let nodes: Vec<Box<dyn voxlight_graph::Node>> = vec![
+                Box::new(FogNode::new(&s, W, H)),
+                Box::new(MotionBlurNode::reading(&s, FOGGED).with_layers()),
+            ];
+            let l = layers.to_string();
+            let set = [
+                ("motion_blur.max_radius", "12"),
+                ("motion_blur.samples", "24"),
+                ("motion_blur.layers", l.as_str()),
+            ];
+            let cg = common::run_chain(&gpu, &s, [W, H], nodes, &set, &outputs);
+            let fogged = common::read_rgba(&gpu, &cg, FOGGED);
+            let depth: Vec<f32> =
+                bytemuck::cast_slice(&cg.read_texture(&gpu, DEPTH, 0).unwrap()).to_vec();
+            let objects = common::read_rgba(&gpu, &cg, VELOCITY);
+            let params = MotionBlurParams {
+                max_radius: 12.0,
+                samples: 24,
+                layers,
+            };
+            let want = if layers == 2 {
+                let distance = voxlight_graph::texel::decode_f16(
+                    &cg.read_texture(&gpu, TRANSPARENT_DISTANCE, 0).unwrap(),
+                );
+                let front = common::read_rgba(&gpu, &cg, HDR_FRONT);
+                let behind = common::read_rgba(&gpu, &cg, HDR_BEHIND);
+                let velocity = common::read_rgba(&gpu, &cg, TRANSPARENT_VELOCITY);
+                // the pane's pixels carry its motion (velocity * shutter / 2), weighted
+                let on_pane = velocity
+                    .iter()
+                    .zip(&front)
+                    .filter(|(v, f)| f[3] < 0.9 && (v[0] / (1.0 - f[3]) - 1.0).abs() < 2e-3)
+                    .count();
+                assert!(on_pane > 200, "{on_pane} pixels carry the pane's motion");
+                let layer = FrontLayer {
+                    front: &front,
+                    behind: &behind,
+                    distance: &distance,
+                    velocity: &velocity,
+                };
+                motion_blur_layers_cpu(&fogged, &depth, &objects, &layer, &motion, &params)
+            } else {
+                motion_blur_cpu(&fogged, &depth, &objects, &motion, &params)
+            };
+            let got = common::read_rgba(&gpu, &cg, HDR_MOTION);
+            let (mut worst, mut off) = (0.0f32, 0usize);
+            for (g, w) in got.iter().zip(&want) {
+                let err = (0..4)
+                    .map(|c| (g[c] - w[c]).abs() / (w[c].abs() + 0.01))
+                    .fold(0.0, f32::max);
+                if err > 5e-3 {
+                    off += 1;
+                } else {
+                    worst = worst.max(err);
+                }
+            }
+            println!(
+                "motion blur, {name}, {layers} layer(s): {} of {} pixels within {worst:.1e} of the CPU, {off} farther",
+                want.len() - off,
+                want.len()
+            );
+            assert!(
+                off * 200 <= want.len(),
+                "{off} pixels differ from the CPU by more than 0.5%"
+            );
+            results.push((got, fogged));
+        }
+        // the pane moves 2 units over the shutter (about 30 pixels at its depth): two
+        // layers smear it, one does not
+        let (two, one) = (&results[0].0, &results[1].0);
+        let differ = two
+            .iter()
+            .zip(one)
+            .filter(|(a, b)| (0..3).any(|c| (a[c] - b[c]).abs() > 0.02))
+            .count();
+        println!("motion blur, {name}: {differ} pixels differ by more than 0.02 between two layers and one");
+        assert!(differ > 100, "{differ} pixels differ");
+    }
 }

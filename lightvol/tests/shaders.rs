@@ -1,8 +1,8 @@
 //! Every WGSL file of this crate, assembled as at runtime, validated by naga on the CPU.
 
 use voxlight_lightvol::{
-    forward_source, particles_source, splat_source, Unshadowed, DOF_WGSL, FOG_WGSL, MLAA_WGSL,
-    PARTICLE_VOLUME_WGSL, TONEMAP_WGSL,
+    forward_source, particles_source, splat_source, Unshadowed, BLOOM_WGSL, DOF_WGSL, FOG_WGSL,
+    MLAA_WGSL, MOTION_BLUR_WGSL, PARTICLE_VOLUME_WGSL, SPLIT_WGSL, TONEMAP_WGSL,
 };
 use voxlight_voxel::with_common;
 
@@ -30,6 +30,9 @@ fn lightvol_shaders_validate() {
         ("fog.wgsl", with_common(FOG_WGSL)),
         ("tonemap.wgsl", TONEMAP_WGSL.to_string()),
         ("dof.wgsl", DOF_WGSL.to_string()),
+        ("split.wgsl", SPLIT_WGSL.to_string()),
+        ("motion_blur.wgsl", MOTION_BLUR_WGSL.to_string()),
+        ("bloom.wgsl", BLOOM_WGSL.to_string()),
         ("mlaa.wgsl", MLAA_WGSL.to_string()),
         ("particles.wgsl + soft Z", particles_source(true)),
         ("particles.wgsl, soft Z off", particles_source(false)),

@@ -13,14 +13,12 @@
 // the largest circle of confusion in each TILE x TILE block of pixels: of the opaque
 // surface (r) and of the front layer (g)
 @group(0) @binding(3) var tile_tex: texture_2d<f32>;
-// the fog's front layer (premultiplied colour, what it lets through) and the opaque
-// surface behind it
+// the fog's front layer (premultiplied colour, what it lets through)
 @group(0) @binding(4) var front_tex: texture_2d<f32>;
-@group(0) @binding(5) var behind_tex: texture_2d<f32>;
 // the forward pass's transparent distances, weighted by their coverage
 @group(0) @binding(6) var distance_tex: texture_2d<f32>;
-// the split's two layers: the surface behind (rgb) and the front layer (premultiplied
-// colour, coverage)
+// the split's two layers (split.wgsl): the surface behind (rgb) and the front layer
+// (premultiplied colour, coverage)
 @group(0) @binding(7) var split_behind: texture_2d<f32>;
 @group(0) @binding(8) var split_front: texture_2d<f32>;
 
@@ -29,8 +27,7 @@ override TWO_LAYERS: bool = false;
 
 const TILE = 8;
 const PI = 3.14159265;
-// see LAYER_SPLIT and COVERED in src/dof.rs
-const LAYER_SPLIT = 0.25;
+// see COVERED in src/layers.rs
 const COVERED = 1e-4;
 
 @vertex
@@ -71,38 +68,6 @@ fn tap(k: u32, n: u32) -> vec2<f32> {
     let r = sqrt((f32(k) + 0.5) / f32(n));
     let a = f32(k) * 2.39996323;
     return r * vec2<f32>(cos(a), sin(a));
-}
-
-// The two layers of the input: the surface behind, and the front layer. What the
-// nodes after the fog added (the input less the fog's layers laid together) goes
-// with the surface behind where the front lets LAYER_SPLIT through, and with the
-// front elsewhere, so `behind * (1 - front.a) + front.rgb` is the input.
-struct Split {
-    @location(0) behind: vec4<f32>,
-    @location(1) front: vec4<f32>,
-}
-
-@fragment
-fn fs_split(@builtin(position) pos: vec4<f32>) -> Split {
-    let p = vec2<i32>(pos.xy);
-    let x = textureLoad(hdr_tex, p, 0);
-    let f = textureLoad(front_tex, p, 0);
-    var out: Split;
-    if (1.0 - f.a <= COVERED) {
-        out.behind = x;
-        out.front = vec4<f32>(0.0);
-        return out;
-    }
-    let b = textureLoad(behind_tex, p, 0).rgb;
-    let r = x.rgb - (b * f.a + f.rgb);
-    if (f.a >= LAYER_SPLIT) {
-        out.behind = vec4<f32>(b + r / f.a, x.a);
-        out.front = vec4<f32>(f.rgb, 1.0 - f.a);
-    } else {
-        out.behind = vec4<f32>(b, x.a);
-        out.front = vec4<f32>(f.rgb + r, 1.0 - f.a);
-    }
-    return out;
 }
 
 // The largest circles of confusion of a block of TILE x TILE pixels: the opaque

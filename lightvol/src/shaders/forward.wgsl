@@ -72,6 +72,14 @@ fn shade(in: VsOut, front: bool) -> vec4<f32> {
     return vec4<f32>(min(colour, vec3<f32>(65504.0)), o.albedo_alpha.a);
 }
 
+// The object's motion at the fragment from mid-exposure to the shutter's close, kept
+// within fp16's range (past 65504 the target would hold inf), its direction kept.
+fn motion(in: VsOut) -> vec3<f32> {
+    let o = objects[in.object];
+    let m = o.motion.xyz + cross(o.spin.xyz, in.world - o.centre.xyz);
+    return m * min(1.0, 60000.0 / max(length(m), 1e-30));
+}
+
 struct OpaqueOut {
     // the shaded colour; alpha 1
     @location(0) colour: vec4<f32>,
@@ -84,10 +92,7 @@ struct OpaqueOut {
 fn fs_main(in: VsOut, @builtin(front_facing) front: bool) -> OpaqueOut {
     var out: OpaqueOut;
     out.colour = vec4<f32>(shade(in, front).rgb, 1.0);
-    // kept within fp16's range (past 65504 the target would hold inf), its direction kept
-    let o = objects[in.object];
-    let m = o.motion.xyz + cross(o.spin.xyz, in.world - o.centre.xyz);
-    out.motion = vec4<f32>(m * min(1.0, 60000.0 / max(length(m), 1e-30)), 1.0);
+    out.motion = vec4<f32>(motion(in), 1.0);
     return out;
 }
 
@@ -96,6 +101,8 @@ struct TransparentOut {
     @location(0) colour: vec4<f32>,
     // the distance from the eye, weighted the same way
     @location(1) distance: vec4<f32>,
+    // the object's motion, weighted the same way
+    @location(2) motion: vec4<f32>,
 };
 
 // The transparent draw: alpha is the blend weight.
@@ -105,5 +112,6 @@ fn fs_transparent(in: VsOut, @builtin(front_facing) front: bool) -> TransparentO
     var out: TransparentOut;
     out.colour = c;
     out.distance = vec4<f32>(distance(in.world, frame.camera_pos.xyz), 0.0, 0.0, c.a);
+    out.motion = vec4<f32>(motion(in), c.a);
     return out;
 }
