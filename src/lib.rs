@@ -148,9 +148,11 @@ pub fn standard_graph(scene: &Scene, width: u32, height: u32) -> Result<Graph, E
     g.add(shadow::SkyNode::new())?;
     g.add(lightvol::ForwardNode::new(width, height))?;
     g.add(lightvol::FogNode::new(scene, width, height))?;
-    // particles laid over the fogged frame: none (a copy) unless given
-    // ([`with_particles`])
-    g.add(lightvol::ParticlesNode::reading(scene, lightvol::FOGGED))?;
+    // water drawn as a liquid surface over the fogged frame: none (a copy) unless
+    // given ([`with_fluids`])
+    g.add(lightvol::GloopNode::reading(scene, lightvol::FOGGED))?;
+    // particles laid over it: none (a copy) unless given ([`with_particles`])
+    g.add(lightvol::ParticlesNode::reading(scene, lightvol::HDR_GLOOP))?;
     // anti-aliasing, off by default (a copy); `--set aa.technique=mlaa` swaps MLAA in
     g.add(lightvol::AaOff::reading(lightvol::HDR_PARTICLES))?;
     // depth of field through the scene camera's lens: a copy for a pinhole camera;
@@ -175,6 +177,7 @@ pub const STANDARD_NODES: &[&str] = &[
     "shadow",
     "forward",
     "fog",
+    "gloop",
     "particles",
     "aa",
     "dof",
@@ -192,8 +195,26 @@ pub fn with_particles(
     scene: &Scene,
     sprites: Vec<lightvol::Sprite>,
 ) -> Result<(), Error> {
-    let shadows = lightvol::ParticleVolumeNode::new().with_sprites(sprites.clone())?;
-    let node = lightvol::ParticlesNode::reading(scene, lightvol::FOGGED).with_sprites(sprites)?;
+    with_fluids(g, scene, Vec::new(), sprites)
+}
+
+/// Puts `water` into the standard frame's `gloop` node (drawn as a liquid surface)
+/// and `sprites` into its `particles` node (lit alpha sprites), and both into its
+/// `particle_volume` (their shadows), replacing the three: call this before
+/// [`apply_settings`], or the settings of those nodes are lost. Seen from `scene`'s
+/// camera.
+pub fn with_fluids(
+    g: &mut Graph,
+    scene: &Scene,
+    water: Vec<lightvol::Sprite>,
+    sprites: Vec<lightvol::Sprite>,
+) -> Result<(), Error> {
+    let all: Vec<lightvol::Sprite> = water.iter().chain(&sprites).copied().collect();
+    let shadows = lightvol::ParticleVolumeNode::new().with_sprites(all)?;
+    let gloop = lightvol::GloopNode::reading(scene, lightvol::FOGGED).with_sprites(water)?;
+    let node =
+        lightvol::ParticlesNode::reading(scene, lightvol::HDR_GLOOP).with_sprites(sprites)?;
+    g.replace_boxed("gloop", Box::new(gloop))?;
     g.replace_boxed("particles", Box::new(node))?;
     g.replace_boxed("particle_volume", Box::new(shadows))?;
     Ok(())
@@ -461,12 +482,14 @@ pub fn size_keys(slot: &str) -> Option<&'static str> {
         }
         "scatter" | "scatter_blur" => "fog.height",
         "particle_layer" | "particle_heat" => "particles.resolution_scale (of --width, --height)",
+        "gloop_surface" | "gloop_colour" => "gloop.resolution_scale (of --width, --height)",
         "hdr"
         | "depth"
         | "transparent"
         | "transparent_distance"
         | "transparent_velocity"
         | "hdr_fog"
+        | "hdr_gloop"
         | "hdr_front"
         | "hdr_behind"
         | "hdr_particles"

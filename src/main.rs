@@ -46,10 +46,16 @@ enum Command {
         /// Overwrite the output if it exists.
         #[arg(short, long)]
         force: bool,
-        /// Pour FLIP water onto the scene for this many seconds (0 to 60) and draw its
-        /// particles into the frame, lit by the light volumes (the `particles` node).
+        /// Pour FLIP water onto the scene for this many seconds (0 to 60) and draw it
+        /// into the frame, lit by the light volumes (as a liquid surface, the `gloop`
+        /// node; see `--water`).
         #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
         fluid: Option<f32>,
+        /// How `--fluid` water is drawn: `gloop`, a liquid surface from splatted
+        /// normals (the `gloop` node), or `sprites`, lit alpha sprites (the `particles`
+        /// node, as the reference composites them).
+        #[arg(long, value_enum, default_value_t = WaterArg::Gloop)]
+        water: WaterArg,
         /// Burn a fire (the FLIP gas sim from a hot source on the floor) for this many
         /// seconds (0 to 60) and draw its smoke and heat into the frame.
         #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
@@ -90,6 +96,9 @@ enum Command {
         /// --fluid` does (the pour is simulated once, before the frames are timed).
         #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
         fluid: Option<f32>,
+        /// How `--fluid` water is drawn, as `render --water`.
+        #[arg(long, value_enum, default_value_t = WaterArg::Gloop)]
+        water: WaterArg,
         /// Draw this many seconds of fire, as `render --fire` does.
         #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
         fire: Option<f32>,
@@ -216,6 +225,14 @@ enum Command {
     },
 }
 
+#[derive(Clone, Copy, PartialEq, clap::ValueEnum)]
+enum WaterArg {
+    /// A liquid surface: splatted normals, thresholded, lit (the `gloop` node).
+    Gloop,
+    /// Lit alpha sprites (the `particles` node).
+    Sprites,
+}
+
 #[derive(Clone, Copy, clap::ValueEnum)]
 enum SimArg {
     /// The Martin & Moyce dam break (water type).
@@ -318,25 +335,29 @@ impl FrameArgs {
         Ok(scene)
     }
     fn graph(&self) -> Result<(Scene, voxlight::graph::Graph), Error> {
-        self.graph_with_particles(None, None)
+        self.graph_with_particles(None, None, WaterArg::Gloop)
     }
-    /// The frame, with `fluid` seconds of water poured onto the scene and `fire`
-    /// seconds of fire drawn in it.
+    /// The frame, with `fluid` seconds of water poured onto the scene (drawn as
+    /// `water` says) and `fire` seconds of fire drawn in it.
     fn graph_with_particles(
         &self,
         fluid: Option<f32>,
         fire: Option<f32>,
+        style: WaterArg,
     ) -> Result<(Scene, voxlight::graph::Graph), Error> {
         let scene = self.scene()?;
         let mut g = standard_graph(&scene, self.width, self.height)?;
-        let mut sprites = Vec::new();
+        let (mut water, mut sprites) = (Vec::new(), Vec::new());
         if let Some(seconds) = fluid {
-            let water = voxlight::fluid::pour_sprites(&scene, seconds)?;
+            let poured = voxlight::fluid::pour_sprites(&scene, seconds)?;
             eprintln!(
                 "voxlight: {} particles of water after {seconds} s of pouring",
-                water.len()
+                poured.len()
             );
-            sprites.extend(water);
+            match style {
+                WaterArg::Gloop => water.extend(poured),
+                WaterArg::Sprites => sprites.extend(poured),
+            }
         }
         if let Some(seconds) = fire {
             let smoke = voxlight::fluid::fire_sprites(&scene, seconds)?;
@@ -347,7 +368,7 @@ impl FrameArgs {
             sprites.extend(smoke);
         }
         if fluid.is_some() || fire.is_some() {
-            voxlight::with_particles(&mut g, &scene, sprites)?;
+            voxlight::with_fluids(&mut g, &scene, water, sprites)?;
         }
         apply_settings(&mut g, &self.set)?;
         Ok((scene, g))
@@ -356,8 +377,9 @@ impl FrameArgs {
         &self,
         fluid: Option<f32>,
         fire: Option<f32>,
+        water: WaterArg,
     ) -> Result<Renderer, Error> {
-        let (_, g) = self.graph_with_particles(fluid, fire)?;
+        let (_, g) = self.graph_with_particles(fluid, fire, water)?;
         let gpu = voxlight::graph::Gpu::new().map_err(voxlight::graph::GraphError::from)?;
         Renderer::new(gpu, g, [self.width, self.height])
     }
@@ -378,6 +400,7 @@ fn run(cli: Cli) -> Result<(), Error> {
         output: "voxlight.png".into(),
         force: false,
         fluid: None,
+        water: WaterArg::Gloop,
         fire: None,
     });
     match command {
@@ -386,10 +409,11 @@ fn run(cli: Cli) -> Result<(), Error> {
             output,
             force,
             fluid,
+            water,
             fire,
         } => {
             check_output("--output", &output, Some("png"), force)?;
-            let mut r = frame.renderer_with_particles(fluid, fire)?;
+            let mut r = frame.renderer_with_particles(fluid, fire, water)?;
             probe_writable(&output)?;
             let t = r.frame()?;
             let px = r.read_output()?;
@@ -505,6 +529,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             json,
             force,
             fluid,
+            water,
             fire,
         } => {
             count("--frames", frames, 1)?;
@@ -512,7 +537,7 @@ fn run(cli: Cli) -> Result<(), Error> {
             if let Some(path) = &json {
                 check_output("--json", path, Some("json"), force)?;
             }
-            let mut r = frame.renderer_with_particles(fluid, fire)?;
+            let mut r = frame.renderer_with_particles(fluid, fire, water)?;
             if let Some(path) = &json {
                 probe_writable(path)?;
             }

@@ -60,6 +60,7 @@ mod dof;
 mod fog;
 mod forward;
 mod fullscreen;
+mod gloop;
 pub mod layers;
 mod mlaa;
 mod motion_blur;
@@ -78,6 +79,10 @@ pub use fog::{FogNode, FogParams, FOGGED, HDR_BEHIND, HDR_FRONT, SCATTER, SCATTE
 pub use forward::{
     forward_source, ForwardNode, ForwardParams, AO_STRENGTH, DEPTH, DISTANCE_FORMAT, HDR, SKYLIGHT,
     TRANSPARENT, TRANSPARENT_DISTANCE, TRANSPARENT_VELOCITY, VELOCITY,
+};
+pub use gloop::{
+    gloop_basis, gloop_coverage, gloop_field, gloop_kernel, GloopNode, GloopParams, GLOOP_COLOUR,
+    GLOOP_SURFACE, GLOOP_WGSL, HDR_GLOOP,
 };
 pub use layers::{split_layers, COVERED, LAYER_SPLIT, SPLIT_WGSL};
 pub use mlaa::{
