@@ -159,8 +159,12 @@ pub fn standard_graph(scene: &Scene, width: u32, height: u32) -> Result<Graph, E
     // the transparent layers blurred apart from the surface behind them
     g.add(lightvol::DofNode::reading(scene, lightvol::HDR_AA).with_layers())?;
     // motion blur of the scene camera's and objects' motion over its shutter: a copy
-    // for a still scene; the transparent layers smeared by their own motion
-    g.add(lightvol::MotionBlurNode::reading(scene, lightvol::HDR_DOF).with_layers())?;
+    // for a still scene; the transparent layers smeared by their own motion, split as
+    // the depth of field hands them on
+    g.add(
+        lightvol::MotionBlurNode::reading(scene, lightvol::HDR_DOF)
+            .with_layers_of(lightvol::HDR_DOF_FRONT, lightvol::HDR_DOF_BEHIND),
+    )?;
     // bloom, off by default (a copy): `--set bloom.strength=0.3` turns it on
     g.add(lightvol::BloomNode::reading(lightvol::HDR_MOTION))?;
     g.add(lightvol::TonemapNode::reading(lightvol::HDR_BLOOM))?;
@@ -495,6 +499,8 @@ pub fn size_keys(slot: &str) -> Option<&'static str> {
         | "hdr_particles"
         | "hdr_aa"
         | "hdr_dof"
+        | "hdr_dof_front"
+        | "hdr_dof_behind"
         | "hdr_motion"
         | "hdr_bloom"
         | "velocity"

@@ -51,6 +51,13 @@ use crate::layers::{split_layers, Split, COVERED, HDR_BEHIND, HDR_FRONT};
 
 /// The frame through the lens (RGBA16F, the input's size).
 pub const HDR_DOF: TextureSlot = Slot::new("hdr_dof");
+/// With the two layers, the front layer through the lens, as the fog hands it on
+/// ([`HDR_FRONT`]: premultiplied colour, what it lets through); RGBA16F. A pinhole
+/// hands the fog's on, and one layer (`dof.layers=1`) none: `(0, 0, 0, 1)`.
+pub const HDR_DOF_FRONT: TextureSlot = Slot::new("hdr_dof_front");
+/// With the two layers, the surface behind through the lens (RGBA16F): a pinhole's
+/// is the fog's [`HDR_BEHIND`], one layer's the whole frame.
+pub const HDR_DOF_BEHIND: TextureSlot = Slot::new("hdr_dof_behind");
 
 /// The shader (needs nothing before it).
 pub const DOF_WGSL: &str = include_str!("shaders/dof.wgsl");
@@ -147,9 +154,9 @@ impl Lens {
     }
 
     /// The circle of confusion's radius in pixels at view depth `z`, at most
-    /// `max_radius`.
+    /// `max_radius` (`coc_scale * |1 - focus / z|`: finite at an infinite depth).
     pub fn coc(&self, z: f32, max_radius: f32) -> f32 {
-        (self.coc_scale * (z - self.focus).abs() / z).min(max_radius)
+        (self.coc_scale * (1.0 - self.focus / z).abs()).min(max_radius)
     }
 }
 
@@ -330,12 +337,20 @@ pub fn dof_layers_cpu(
     size: [u32; 2],
     lens: &Lens,
     params: &DofParams,
-) -> Vec<[f32; 4]> {
+) -> Layered {
     let (w, h) = (size[0] as i64, size[1] as i64);
     let max_r = params.max_radius;
     let taps: Vec<[f32; 2]> = (0..params.samples)
         .map(|k| dof_tap(k, params.samples))
         .collect();
+    if lens.coc_scale == 0.0 {
+        // a pinhole: the frame, and the fog's layers handed on
+        return Layered {
+            frame: hdr.to_vec(),
+            front: front.to_vec(),
+            behind: behind.to_vec(),
+        };
+    }
     let (back, near) = split_layers(hdr, front, behind);
     // the front layer's circle where it covers the pixel
     let front_coc = |i: usize| -> Option<f32> {
@@ -347,20 +362,16 @@ pub fn dof_layers_cpu(
     };
     let tiles = Tiles::new(size, max_r, |i| lens.coc(lens.view_depth(depth[i]), max_r));
     let front_tiles = Tiles::new(size, max_r, |i| front_coc(i).unwrap_or(0.0));
-    let mut out = Vec::with_capacity(hdr.len());
+    let mut out = Layered {
+        frame: Vec::with_capacity(hdr.len()),
+        front: Vec::with_capacity(hdr.len()),
+        behind: Vec::with_capacity(hdr.len()),
+    };
     for y in 0..h {
         for x in 0..w {
             let i = (y * w + x) as usize;
-            if lens.coc_scale == 0.0 {
-                out.push(hdr[i]);
-                continue;
-            }
             let opaque = gather_opaque(&back, depth, [w, h], lens, max_r, &taps, &tiles, [x, y]);
             let big_f = front_tiles.search(x, y, 0.0);
-            if opaque.is_none() && big_f < 0.5 {
-                out.push(hdr[i]);
-                continue;
-            }
             let b = opaque.unwrap_or([back[i][0], back[i][1], back[i][2]]);
             let f = if big_f < 0.5 {
                 near[i]
@@ -368,11 +379,31 @@ pub fn dof_layers_cpu(
                 let circle = |q: usize| front_coc(q).unwrap_or(big_f);
                 gather([x, y], [w, h], &taps, big_f, circle(i), |q| near[q], circle)
             };
-            let c = [0, 1, 2].map(|c| b[c] * (1.0 - f[3]) + f[c]);
-            out.push([c[0], c[1], c[2], hdr[i][3]]);
+            if opaque.is_none() && big_f < 0.5 {
+                out.frame.push(hdr[i]);
+            } else {
+                let c = [0, 1, 2].map(|c| b[c] * (1.0 - f[3]) + f[c]);
+                out.frame.push([c[0], c[1], c[2], hdr[i][3]]);
+            }
+            out.front.push([f[0], f[1], f[2], 1.0 - f[3]]);
+            out.behind.push([b[0], b[1], b[2], hdr[i][3]]);
         }
     }
     out
+}
+
+/// The depth of field's output with the two layers: the frame, and its layers
+/// blurred, in the form the fog hands them on ([`HDR_FRONT`]: premultiplied colour,
+/// what the layer lets through; [`HDR_BEHIND`]), which the node writes to
+/// [`HDR_DOF_FRONT`] and [`HDR_DOF_BEHIND`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Layered {
+    /// The frame through the lens ([`HDR_DOF`]).
+    pub frame: Vec<[f32; 4]>,
+    /// The front layer blurred ([`HDR_DOF_FRONT`]).
+    pub front: Vec<[f32; 4]>,
+    /// The surface behind blurred ([`HDR_DOF_BEHIND`]).
+    pub behind: Vec<[f32; 4]>,
 }
 
 /// Blurs an HDR slot (RGBA16F; the anti-aliased frame in the standard one) by the
@@ -481,6 +512,12 @@ impl Node for DofNode {
                 crate::fullscreen::same_size(self.input, wgpu::TextureFormat::Rgba16Float),
             );
         if self.reads_layers() {
+            for slot in [HDR_DOF_FRONT, HDR_DOF_BEHIND] {
+                d.write(
+                    slot,
+                    crate::fullscreen::same_size(self.input, wgpu::TextureFormat::Rgba16Float),
+                );
+            }
             d.read_texture(HDR_FRONT, T::TEXTURE_BINDING, crate::HDR_TARGET)
                 .read_texture(HDR_BEHIND, T::TEXTURE_BINDING, crate::HDR_TARGET)
                 .read_texture(
@@ -510,20 +547,27 @@ impl Node for DofNode {
         let stand_in = crate::fullscreen::own_target(device, "dof stand-in", [1, 1], hdr);
         let input = ctx.res.view(self.input)?;
         let split = if layers {
-            Some(Split::new(ctx, "dof", self.input, size)?)
+            Some(Split::new(
+                ctx,
+                "dof",
+                self.input,
+                [HDR_FRONT, HDR_BEHIND],
+                size,
+            )?)
         } else {
             None
         };
         // the split layers, the front layer's coverage and its distance where the
         // layers are read; 1 x 1 stand-ins (never read) otherwise
-        let (front, distance, split_behind, split_front) = match &split {
+        let (front, behind, distance, split_behind, split_front) = match &split {
             Some(sp) => (
                 ctx.res.view(HDR_FRONT)?,
+                ctx.res.view(HDR_BEHIND)?,
                 ctx.res.view(TRANSPARENT_DISTANCE)?,
                 sp.behind(),
                 sp.front(),
             ),
-            None => (&stand_in, &stand_in, &stand_in, &stand_in),
+            None => (&stand_in, &stand_in, &stand_in, &stand_in, &stand_in),
         };
         // the blocks' largest circles, of the opaque surface and of the front layer:
         // f32, so the search radius is the CPU's exactly
@@ -538,10 +582,10 @@ impl Node for DofNode {
         let depth = ctx.res.view(DEPTH)?;
         let make = |two: bool| {
             let constants = [("TWO_LAYERS", if two { 1.0 } else { 0.0 })];
-            let pipeline = |entry: &str, format: wgpu::TextureFormat| {
-                crate::fullscreen::pipeline_with(device, &module, entry, &[format], &constants)
+            let pipeline = |entry: &str, formats: &[wgpu::TextureFormat]| {
+                crate::fullscreen::pipeline_with(device, &module, entry, formats, &constants)
             };
-            let tp = pipeline("fs_tiles", wgpu::TextureFormat::Rg32Float);
+            let tp = pipeline("fs_tiles", &[wgpu::TextureFormat::Rg32Float]);
             let tg = crate::fullscreen::bind_group(
                 device,
                 &tp.get_bind_group_layout(0),
@@ -553,21 +597,24 @@ impl Node for DofNode {
                     (6, R::TextureView(distance)),
                 ],
             );
-            let p = pipeline("fs_dof", hdr);
-            let g = crate::fullscreen::bind_group(
-                device,
-                &p.get_bind_group_layout(0),
-                "dof",
-                &[
-                    (0, R::TextureView(input)),
-                    (1, R::TextureView(depth)),
-                    (2, uniform.as_entire_binding()),
-                    (3, R::TextureView(&tile_view)),
-                    (6, R::TextureView(distance)),
-                    (7, R::TextureView(split_behind)),
-                    (8, R::TextureView(split_front)),
-                ],
-            );
+            // with the layers the blur also writes them, for the motion blur after
+            let mut entries = vec![
+                (0, R::TextureView(input)),
+                (1, R::TextureView(depth)),
+                (2, uniform.as_entire_binding()),
+                (3, R::TextureView(&tile_view)),
+                (6, R::TextureView(distance)),
+                (7, R::TextureView(split_behind)),
+                (8, R::TextureView(split_front)),
+            ];
+            let p = if layers {
+                entries.extend([(4, R::TextureView(front)), (5, R::TextureView(behind))]);
+                pipeline("fs_dof_layers", &[hdr; 3])
+            } else {
+                pipeline("fs_dof", &[hdr])
+            };
+            let g =
+                crate::fullscreen::bind_group(device, &p.get_bind_group_layout(0), "dof", &entries);
             Passes {
                 tiles: (tp, tg),
                 blur: (p, g),
@@ -602,7 +649,12 @@ impl Node for DofNode {
             let (tp, tg) = &passes.tiles;
             crate::fullscreen::pass_into(ctx, "dof tiles", &p.tile_view, tp, tg);
         }
-        crate::fullscreen::pass(ctx, "dof", HDR_DOF, &passes.blur.0, &passes.blur.1)
+        let targets: &[TextureSlot] = if p.split.is_some() {
+            &[HDR_DOF, HDR_DOF_FRONT, HDR_DOF_BEHIND]
+        } else {
+            &[HDR_DOF]
+        };
+        crate::fullscreen::pass_targets(ctx, "dof", targets, &passes.blur.0, &passes.blur.1)
     }
     fn params(&self) -> serde_json::Value {
         params::to_value(&self.params)

@@ -20,7 +20,7 @@ use crate::{HDR_TARGET, LIGHT_VOLUME};
 /// The shaded frame seen through the fog: linear HDR, RGBA16F, the size of [`HDR`].
 pub const FOGGED: TextureSlot = Slot::new("hdr_fog");
 /// The fogged frame's front layer, for the nodes that treat it apart from the surface
-/// behind it (the depth of field's two layers): the forward pass's transparent layers
+/// behind it (the depth of field's and the motion blur's two layers): the forward pass's transparent layers
 /// as [`FOGGED`] lays them over the surface (premultiplied colour, dimmed by the fog
 /// and with the light scattered in front of them, in RGB; in alpha what they let
 /// through), RGBA16F, the size of [`HDR`]. `FOGGED = HDR_BEHIND * a + rgb`.

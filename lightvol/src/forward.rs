@@ -2,7 +2,7 @@
 //! the sky ambient by the talk's world-space AO from the coverage pyramid and, if
 //! asked, by a skylight volume ([`SKYLIGHT`]). Transparent objects (alpha < 1) are
 //! drawn after the opaque ones, back to front, into layers of their own
-//! ([`TRANSPARENT`], [`TRANSPARENT_DISTANCE`]), each surface laid over the ones behind
+//! ([`TRANSPARENT`], [`TRANSPARENT_DISTANCE`], [`TRANSPARENT_VELOCITY`]), each surface laid over the ones behind
 //! it with its alpha; the fog node lays them over the fogged frame. Transparent
 //! surfaces were the talk's reason for going "back to forward".
 

@@ -11,7 +11,11 @@
 //! over it, anti-aliasing), so it first splits its input into the two layers again
 //! ([`split_layers`], [`Split`]): what was added goes with the surface behind where
 //! the front lets at least [`LAYER_SPLIT`] through, else with the front layer, so that
-//! `behind * (1 - front.a) + front.rgb` is the input exactly.
+//! `behind * (1 - front.a) + front.rgb` is the input (to the half floats of the
+//! split's targets). The `dof` node hands on its blurred layers in the same form
+//! ([`crate::HDR_DOF_FRONT`], [`crate::HDR_DOF_BEHIND`]), which the `motion_blur` node
+//! after it splits its input against, so that the lens's blur of the front layer stays
+//! with that layer.
 
 use voxlight_graph::wgpu;
 use voxlight_graph::{create_shader, GraphError, PrepareCtx, RecordCtx, TextureSlot};
@@ -29,6 +33,10 @@ pub const LAYER_SPLIT: f32 = 0.25;
 /// The front layer's coverage (`1 - ` what it lets through) at or below which a
 /// pixel has no front layer.
 pub const COVERED: f32 = 1e-4;
+
+/// The largest finite half float: the split's surface behind is kept within it (it
+/// divides by what the front lets through, and an RGBA16F target would hold inf).
+const HALF_MAX: f32 = 65504.0;
 
 /// The two layers of `input` (RGBA per pixel) over the fog's [`HDR_FRONT`] (`front`)
 /// and [`HDR_BEHIND`] (`behind`): the surface behind (RGB, the input's alpha) and the
@@ -51,7 +59,8 @@ pub fn split_layers(
             let r = [0, 1, 2].map(|c| x[c] - (b[c] * through + f[c]));
             let cover = 1.0 - through;
             if through >= LAYER_SPLIT {
-                let bh = [0, 1, 2].map(|c| b[c] + r[c] / through);
+                // kept within fp16's range, as the GPU's target keeps it
+                let bh = [0, 1, 2].map(|c| (b[c] + r[c] / through).clamp(-HALF_MAX, HALF_MAX));
                 ([bh[0], bh[1], bh[2], x[3]], [f[0], f[1], f[2], cover])
             } else {
                 let c = [0, 1, 2].map(|c| f[c] + r[c]);
@@ -71,12 +80,14 @@ pub(crate) struct Split {
 }
 
 impl Split {
-    /// The split of slot `input` (`size` pixels) over [`HDR_FRONT`] and
-    /// [`HDR_BEHIND`], for the node `node`.
+    /// The split of slot `input` (`size` pixels) over the layers in `layers` (front,
+    /// behind: the fog's [`HDR_FRONT`] and [`HDR_BEHIND`], or the depth of field's
+    /// blurred ones), for the node `node`.
     pub(crate) fn new(
         ctx: &PrepareCtx,
         node: &str,
         input: TextureSlot,
+        layers: [TextureSlot; 2],
         size: [u32; 2],
     ) -> Result<Split, GraphError> {
         use wgpu::BindingResource as R;
@@ -91,8 +102,8 @@ impl Split {
             "split",
             &[
                 (0, R::TextureView(ctx.res.view(input)?)),
-                (1, R::TextureView(ctx.res.view(HDR_FRONT)?)),
-                (2, R::TextureView(ctx.res.view(HDR_BEHIND)?)),
+                (1, R::TextureView(ctx.res.view(layers[0])?)),
+                (2, R::TextureView(ctx.res.view(layers[1])?)),
             ],
         );
         let views = ["split behind", "split front"]
@@ -177,5 +188,20 @@ mod tests {
             f[2]
         );
         assert!((f[2][3] - 0.9).abs() < 1e-6);
+    }
+
+    /// The shaders' copies of the constants are the constants.
+    #[test]
+    fn the_shaders_constants_are_these() {
+        let split = format!("const LAYER_SPLIT = {LAYER_SPLIT:?};");
+        let covered = format!("const COVERED = {COVERED:e};");
+        assert!(SPLIT_WGSL.contains(&split), "split.wgsl lacks `{split}`");
+        for (name, src) in [
+            ("split.wgsl", SPLIT_WGSL),
+            ("dof.wgsl", crate::DOF_WGSL),
+            ("motion_blur.wgsl", crate::MOTION_BLUR_WGSL),
+        ] {
+            assert!(src.contains(&covered), "{name} lacks `{covered}`");
+        }
     }
 }

@@ -19,10 +19,17 @@
 //!   and with `skylight = true` by the sky sweep's [`SKYLIGHT`] volume. Transparent
 //!   objects are drawn after the opaque ones, back to front, into [`TRANSPARENT`] and
 //!   [`TRANSPARENT_DISTANCE`], which the fog node lays over the frame. Each opaque
-//!   pixel's object motion over the shutter goes into [`VELOCITY`] (for the motion blur).
+//!   pixel's object motion over the shutter goes into [`VELOCITY`] (for the motion
+//!   blur), the transparent surfaces' into [`TRANSPARENT_VELOCITY`].
 //! * [`FogNode`] adds the talk's single scattering: eye rays marched through SH0 at
 //!   160p with 2x2 stratified jitter, a separable gaussian blur, and the composite
-//!   `hdr * exp(-sigma t) + scattered` into [`FOGGED`].
+//!   `hdr * exp(-sigma t) + scattered` into [`FOGGED`]; for a scene with transparent
+//!   objects also the two layers it lays together, [`HDR_FRONT`] and [`HDR_BEHIND`]
+//!   (see [`layers`]).
+//! * [`GloopNode`] draws FLIP water as a liquid surface into [`HDR_GLOOP`] (the talk's
+//!   gloop): sphere normals and unlit colour splatted at half resolution, the summed
+//!   weight thresholded into coverage, lit from SH0/SH1 with a rim light; with none it
+//!   copies. The 3D field its coverage approximates: [`gloop_field`].
 //! * [`MlaaNode`] anti-aliases an HDR slot into [`HDR_AA`] (the talk's "no MSAA
 //!   (MLAA instead)"): morphological anti-aliasing in three full-screen passes, the same
 //!   on the CPU in [`mlaa_cpu`]; [`AaOff`], the standard frame's default, copies.
@@ -38,12 +45,16 @@
 //!   CPU: [`particle_density_cpu`], [`particle_transmittance_cpu`].
 //! * [`DofNode`] blurs an HDR slot into [`HDR_DOF`] by the scene camera's thin lens
 //!   (depth of field, the talk's "heavy DOF"): each pixel's circle of confusion from
-//!   the depth buffer, and a scatter-as-gather blur; with a pinhole camera it copies.
-//!   The same on the CPU: [`dof_cpu`].
+//!   the depth buffer, and a scatter-as-gather blur; built `with_layers`, the
+//!   transparent layers blurred apart from the surface behind them and handed on
+//!   ([`HDR_DOF_FRONT`], [`HDR_DOF_BEHIND`]); with a pinhole camera it copies. The
+//!   same on the CPU: [`dof_cpu`], [`dof_layers_cpu`].
 //! * [`MotionBlurNode`] smears an HDR slot into [`HDR_MOTION`] by the scene camera's
 //!   motion over the shutter (the talk's "motion blur"): each pixel's motion from the
 //!   depth buffer and the camera's displacement, and a scatter-as-gather blur along it;
-//!   with nothing moving it copies. The same on the CPU: [`motion_blur_cpu`].
+//!   built with the layers, the transparent ones smeared by their own motion; with
+//!   nothing moving it copies. The same on the CPU: [`motion_blur_cpu`],
+//!   [`motion_blur_layers_cpu`].
 //! * [`BloomNode`] adds the frame's brightest light, spread by a gaussian, into
 //!   [`HDR_BLOOM`] (the talk's bloom, blurred at 160p like the fog): off by default,
 //!   a copy. The same on the CPU: [`bloom_cpu`]; the full-resolution gaussian it
@@ -73,7 +84,8 @@ pub use bloom::{
     bloom_cpu, bloom_exact, bloom_kernel, bloom_size, BloomNode, BloomParams, BLOOM_WGSL, HDR_BLOOM,
 };
 pub use dof::{
-    dof_cpu, dof_layers_cpu, dof_tap, DofNode, DofParams, Lens, DOF_TILE, DOF_WGSL, HDR_DOF,
+    dof_cpu, dof_layers_cpu, dof_tap, DofNode, DofParams, Layered, Lens, DOF_TILE, DOF_WGSL,
+    HDR_DOF, HDR_DOF_BEHIND, HDR_DOF_FRONT,
 };
 pub use fog::{FogNode, FogParams, FOGGED, HDR_BEHIND, HDR_FRONT, SCATTER, SCATTER_BLUR};
 pub use forward::{

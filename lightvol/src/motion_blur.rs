@@ -370,10 +370,25 @@ fn smear_opaque(
 /// its longest motion `vn` in reach (at least half a pixel long): one surface, each
 /// tap smeared over its own motion, where it covers nothing over `vn`'s. The
 /// shader's `smear_front`.
-fn smear_front(near: &[[f32; 4]], f: &Field, [x, y]: [i64; 2], vn: [f32; 2], n: u32) -> [f32; 4] {
+fn smear_front(
+    near: &[[f32; 4]],
+    coverage: &[[f32; 4]],
+    f: &Field,
+    [x, y]: [i64; 2],
+    vn: [f32; 2],
+    n: u32,
+) -> [f32; 4] {
     let i = (y * f.size[0] + x) as usize;
     let len = len2(vn).sqrt();
-    let own = |q: usize| if near[q][3] > COVERED { f.v[q] } else { vn };
+    // the layer's own motion where the transparent surfaces cover a pixel, else (a
+    // hole, or only a blurred front's halo) the longest in reach
+    let own = |q: usize| {
+        if 1.0 - coverage[q][3] > COVERED {
+            f.v[q]
+        } else {
+            vn
+        }
+    };
     let vp = own(i);
     let lp = len2(vp).sqrt();
     let (dn, dp) = directions(vn, len, vp);
@@ -458,10 +473,13 @@ pub fn motion_blur_cpu(
 /// [`HDR_FRONT`] and [`HDR_BEHIND`] and the forward pass's [`TRANSPARENT_DISTANCE`]
 /// (channel 0) and [`TRANSPARENT_VELOCITY`] (xyz), per pixel.
 pub struct FrontLayer<'a> {
-    /// [`HDR_FRONT`].
+    /// The front layer the input is split against: the fog's [`HDR_FRONT`], or the
+    /// depth of field's [`crate::HDR_DOF_FRONT`] after it.
     pub front: &'a [[f32; 4]],
-    /// [`HDR_BEHIND`].
+    /// The surface behind it: [`HDR_BEHIND`], or [`crate::HDR_DOF_BEHIND`].
     pub behind: &'a [[f32; 4]],
+    /// The fog's [`HDR_FRONT`], whose coverage weights the distances and motions.
+    pub coverage: &'a [[f32; 4]],
     /// [`TRANSPARENT_DISTANCE`].
     pub distance: &'a [f32],
     /// [`TRANSPARENT_VELOCITY`].
@@ -493,7 +511,7 @@ pub fn motion_blur_layers_cpu(
     );
     let front_v: Vec<[f32; 2]> = (0..hdr.len())
         .map(|i| {
-            let cover = near[i][3];
+            let cover = 1.0 - layer.coverage[i][3];
             if cover <= COVERED {
                 return [0.0; 2];
             }
@@ -522,7 +540,7 @@ pub fn motion_blur_layers_cpu(
                 [back[i][0], back[i][1], back[i][2]]
             };
             let fr = if front_moves {
-                smear_front(&near, &ff, [x, y], vf, params.samples)
+                smear_front(&near, layer.coverage, &ff, [x, y], vf, params.samples)
             } else {
                 near[i]
             };
@@ -538,8 +556,9 @@ pub fn motion_blur_layers_cpu(
 pub struct MotionBlurNode {
     input: TextureSlot,
     scene: Scene,
-    /// Built [`MotionBlurNode::with_layers`].
-    layered: bool,
+    /// The layers its input is split against (built [`MotionBlurNode::with_layers`]
+    /// or [`MotionBlurNode::with_layers_of`]): front, behind.
+    layers_of: Option<[TextureSlot; 2]>,
     params: MotionBlurParams,
     prepared: Option<Prepared>,
 }
@@ -570,7 +589,7 @@ impl MotionBlurNode {
         MotionBlurNode {
             input,
             scene: scene.clone(),
-            layered: false,
+            layers_of: None,
             params: MotionBlurParams::default(),
             prepared: None,
         }
@@ -580,15 +599,25 @@ impl MotionBlurNode {
     /// surface behind them, when the scene has transparent objects: the node also
     /// reads the fog node's [`HDR_FRONT`] and [`HDR_BEHIND`] and the forward pass's
     /// [`TRANSPARENT_DISTANCE`] and [`TRANSPARENT_VELOCITY`] (all at the input's size).
-    pub fn with_layers(mut self) -> Self {
-        self.layered = true;
+    pub fn with_layers(self) -> Self {
+        self.with_layers_of(HDR_FRONT, HDR_BEHIND)
+    }
+
+    /// [`MotionBlurNode::with_layers`], its input split against the layers in slots
+    /// `front` and `behind` (in the form of [`HDR_FRONT`] and [`HDR_BEHIND`]) rather
+    /// than the fog's: the standard frame's motion blur splits the depth of field's
+    /// output against its blurred layers ([`crate::HDR_DOF_FRONT`],
+    /// [`crate::HDR_DOF_BEHIND`]). It still reads the fog's [`HDR_FRONT`], whose
+    /// coverage weights the forward pass's distances and motions.
+    pub fn with_layers_of(mut self, front: TextureSlot, behind: TextureSlot) -> Self {
+        self.layers_of = Some([front, behind]);
         self
     }
 
     /// Whether the node reads the two layers: built with them, for a scene with
     /// transparent objects.
     fn reads_layers(&self) -> bool {
-        self.layered && self.scene.has_transparency()
+        self.layers_of.is_some() && self.scene.has_transparency()
     }
 
     /// Whether this frame smears two layers.
@@ -662,9 +691,12 @@ impl Node for MotionBlurNode {
                 HDR_MOTION,
                 crate::fullscreen::same_size(self.input, wgpu::TextureFormat::Rgba16Float),
             );
-        if self.reads_layers() {
-            d.read_texture(HDR_FRONT, T::TEXTURE_BINDING, crate::HDR_TARGET)
-                .read_texture(HDR_BEHIND, T::TEXTURE_BINDING, crate::HDR_TARGET)
+        if let (true, Some([front, behind])) = (self.reads_layers(), self.layers_of) {
+            d.read_texture(HDR_FRONT, T::TEXTURE_BINDING, crate::HDR_TARGET);
+            if front.name() != HDR_FRONT.name() {
+                d.read_texture(front, T::TEXTURE_BINDING, crate::HDR_TARGET);
+            }
+            d.read_texture(behind, T::TEXTURE_BINDING, crate::HDR_TARGET)
                 .read_texture(
                     TRANSPARENT_DISTANCE,
                     T::TEXTURE_BINDING,
@@ -680,15 +712,12 @@ impl Node for MotionBlurNode {
     fn prepare(&mut self, ctx: &PrepareCtx) -> Result<(), GraphError> {
         use wgpu::BindingResource as R;
         let device = ctx.device;
-        let layers = self.reads_layers();
+        let layers_of = self.layers_of.filter(|_| self.reads_layers());
+        let layers = layers_of.is_some();
         let mut reads = vec![self.input, DEPTH, VELOCITY];
-        if layers {
-            reads.extend([
-                HDR_FRONT,
-                HDR_BEHIND,
-                TRANSPARENT_DISTANCE,
-                TRANSPARENT_VELOCITY,
-            ]);
+        if let Some(l) = layers_of {
+            reads.extend(l);
+            reads.extend([HDR_FRONT, TRANSPARENT_DISTANCE, TRANSPARENT_VELOCITY]);
         }
         let size = crate::fullscreen::one_size(ctx, "motion_blur", &reads)?;
         let motion = Motion::of(&self.scene, size);
@@ -698,23 +727,23 @@ impl Node for MotionBlurNode {
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         });
         let module = create_shader(device, "motion_blur", "motion_blur.wgsl", MOTION_BLUR_WGSL)?;
-        let split = if layers {
-            Some(Split::new(ctx, "motion_blur", self.input, size)?)
-        } else {
-            None
+        let split = match layers_of {
+            Some(l) => Some(Split::new(ctx, "motion_blur", self.input, l, size)?),
+            None => None,
         };
         // the split layers and the front layer's distance and motion where the layers
         // are read; a 1 x 1 stand-in (never read) otherwise
         let hdr = wgpu::TextureFormat::Rgba16Float;
         let stand_in = crate::fullscreen::own_target(device, "motion blur stand-in", [1, 1], hdr);
-        let (split_behind, split_front, distance, front_velocity) = match &split {
+        let (split_behind, split_front, distance, front_velocity, coverage) = match &split {
             Some(sp) => (
                 sp.behind(),
                 sp.front(),
                 ctx.res.view(TRANSPARENT_DISTANCE)?,
                 ctx.res.view(TRANSPARENT_VELOCITY)?,
+                ctx.res.view(HDR_FRONT)?,
             ),
-            None => (&stand_in, &stand_in, &stand_in, &stand_in),
+            None => (&stand_in, &stand_in, &stand_in, &stand_in, &stand_in),
         };
         let (depth, input) = (ctx.res.view(DEPTH)?, ctx.res.view(self.input)?);
         let velocity_in = ctx.res.view(VELOCITY)?;
@@ -755,9 +784,9 @@ impl Node for MotionBlurNode {
                     (1, R::TextureView(depth)),
                     (2, uniform.as_entire_binding()),
                     (4, R::TextureView(velocity_in)),
-                    (7, R::TextureView(split_front)),
                     (8, R::TextureView(distance)),
                     (9, R::TextureView(front_velocity)),
+                    (10, R::TextureView(coverage)),
                 ],
             );
             let tiles = make("fs_tiles", format, &[(5, R::TextureView(&motion_view))]);
@@ -772,6 +801,7 @@ impl Node for MotionBlurNode {
                     (5, R::TextureView(&motion_view)),
                     (6, R::TextureView(split_behind)),
                     (7, R::TextureView(split_front)),
+                    (10, R::TextureView(coverage)),
                 ],
             );
             Passes {

@@ -6,8 +6,9 @@ mod common;
 
 use voxlight_graph::Gpu;
 use voxlight_lightvol::{
-    dof_cpu, dof_layers_cpu, DofNode, DofParams, FogNode, Lens, DEPTH, FOGGED, HDR, HDR_BEHIND,
-    HDR_DOF, HDR_FRONT, TRANSPARENT_DISTANCE,
+    dof_cpu, dof_layers_cpu, DofNode, DofParams, FogNode, Lens, ParticlesNode, Sprite, DEPTH,
+    FOGGED, HDR, HDR_BEHIND, HDR_DOF, HDR_DOF_BEHIND, HDR_DOF_FRONT, HDR_FRONT, HDR_PARTICLES,
+    TRANSPARENT_DISTANCE,
 };
 use voxlight_scene::Scene;
 
@@ -110,15 +111,55 @@ fn pane_scene() -> Scene {
     s
 }
 
-/// The forward pass, the fog node's composite and a `dof` node with the two layers:
-/// the blur of the fogged frame against `dof_layers_cpu` over the layers read back,
-/// and `dof.layers=1` against `dof_cpu` (the pane blurred as the surface behind it).
+/// A few particles over the pane and the wall (light grey sprites, 4 to 7 units from
+/// the camera), so that the frame the depth of field reads differs from the fog's
+/// layers laid together and the split has something to share out.
+fn sprites() -> Vec<Sprite> {
+    (0..24)
+        .map(|i| {
+            let t = i as f32 / 23.0;
+            Sprite {
+                position: [-3.5 + 4.0 * t, 0.6 - 0.8 * t, 6.0 - 3.0 * t],
+                radius: 0.35,
+                albedo: [0.8, 0.8, 0.75],
+                alpha: 0.6,
+                ..Default::default()
+            }
+        })
+        .collect()
+}
+
+fn max_rel(got: &[[f32; 4]], want: &[[f32; 4]], channels: usize) -> (f32, usize) {
+    let mut worst = 0.0f32;
+    let mut off = 0;
+    for (g, w) in got.iter().zip(want) {
+        for c in 0..channels {
+            let err = (g[c] - w[c]).abs() / (w[c].abs() + 0.01);
+            // a NaN counts as off
+            if err.is_nan() || err > 5e-3 {
+                off += 1;
+            } else {
+                worst = worst.max(err);
+            }
+        }
+    }
+    (worst, off)
+}
+
+/// The forward pass, the fog node's composite (in fog), particles laid over it and a
+/// `dof` node with the two layers: the blur against `dof_layers_cpu` over the layers
+/// read back, the frame and the blurred layers it hands on, and `dof.layers=1`
+/// against `dof_cpu` (the pane blurred as the surface behind it).
 #[test]
 fn two_layers_match_the_cpu() {
     let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
-    let s = pane_scene();
+    let mut s = pane_scene();
+    s.fog_density = 0.03;
     let outputs = [
         HDR_DOF.name(),
+        HDR_DOF_FRONT.name(),
+        HDR_DOF_BEHIND.name(),
+        HDR_PARTICLES.name(),
         FOGGED.name(),
         HDR_FRONT.name(),
         HDR_BEHIND.name(),
@@ -128,34 +169,44 @@ fn two_layers_match_the_cpu() {
     let lens = Lens::of(&s, [W, H]);
     let mut results = Vec::new();
     for layers in [2, 1] {
+        let particles = ParticlesNode::reading(&s, FOGGED)
+            .with_sprites(sprites())
+            .unwrap_or_else(|e| panic!("{e}"));
         let nodes: Vec<Box<dyn voxlight_graph::Node>> = vec![
             Box::new(FogNode::new(&s, W, H)),
-            Box::new(DofNode::reading(&s, FOGGED).with_layers()),
+            Box::new(particles),
+            Box::new(DofNode::reading(&s, HDR_PARTICLES).with_layers()),
         ];
         let l = layers.to_string();
         let set = [
+            ("particles.soft_z", "0"),
             ("dof.max_radius", "10"),
             ("dof.samples", "48"),
             ("dof.layers", l.as_str()),
         ];
         let cg = common::run_chain(&gpu, &s, [W, H], nodes, &set, &outputs);
+        let input = common::read_rgba(&gpu, &cg, HDR_PARTICLES);
         let fogged = common::read_rgba(&gpu, &cg, FOGGED);
         let depth: Vec<f32> =
             bytemuck::cast_slice(&cg.read_texture(&gpu, DEPTH, 0).unwrap()).to_vec();
+        let front = common::read_rgba(&gpu, &cg, HDR_FRONT);
+        let behind = common::read_rgba(&gpu, &cg, HDR_BEHIND);
         let params = DofParams {
             max_radius: 10.0,
             samples: 48,
             layers,
         };
-        let want = if layers == 2 {
+        let got = common::read_rgba(&gpu, &cg, HDR_DOF);
+        let got_front = common::read_rgba(&gpu, &cg, HDR_DOF_FRONT);
+        let got_behind = common::read_rgba(&gpu, &cg, HDR_DOF_BEHIND);
+        if layers == 2 {
             let distance = voxlight_graph::texel::decode_f16(
                 &cg.read_texture(&gpu, TRANSPARENT_DISTANCE, 0).unwrap(),
             );
-            let front = common::read_rgba(&gpu, &cg, HDR_FRONT);
-            let behind = common::read_rgba(&gpu, &cg, HDR_BEHIND);
-            // the fog's two layers make up its frame
-            let mut covered = 0;
-            for ((x, f), b) in fogged.iter().zip(&front).zip(&behind) {
+            // the fog's two layers make up its frame; the particles changed it over
+            // the pane
+            let (mut covered, mut added) = (0, 0);
+            for (((x, f), b), i) in fogged.iter().zip(&front).zip(&behind).zip(&input) {
                 for c in 0..3 {
                     let made = b[c] * f[3] + f[c];
                     assert!(
@@ -164,10 +215,15 @@ fn two_layers_match_the_cpu() {
                     );
                 }
                 covered += usize::from(f[3] < 0.9);
+                added += usize::from(f[3] < 0.9 && (i[1] - x[1]).abs() > 0.01);
             }
             assert!(covered > 200, "the pane covers {covered} pixels");
-            dof_layers_cpu(
-                &fogged,
+            assert!(
+                added > 20,
+                "the particles change {added} of the pane's pixels"
+            );
+            let want = dof_layers_cpu(
+                &input,
                 &depth,
                 &front,
                 &behind,
@@ -175,36 +231,56 @@ fn two_layers_match_the_cpu() {
                 [W, H],
                 &lens,
                 &params,
-            )
-        } else {
-            dof_cpu(&fogged, &depth, [W, H], &lens, &params)
-        };
-        let got = common::read_rgba(&gpu, &cg, HDR_DOF);
-        let mut worst = 0.0f32;
-        for (i, (g, w)) in got.iter().zip(&want).enumerate() {
-            for c in 0..4 {
-                let err = (g[c] - w[c]).abs() / (w[c].abs() + 0.01);
-                worst = worst.max(err);
-                assert!(
-                    err <= 5e-3,
-                    "{layers} layers, pixel ({}, {}) channel {c}: GPU {g:?} != CPU {w:?}",
-                    i as u32 % W,
-                    i as u32 / W
+            );
+            for (name, g, w, ch) in [
+                ("frame", &got, &want.frame, 4),
+                ("front", &got_front, &want.front, 4),
+                ("behind", &got_behind, &want.behind, 3),
+            ] {
+                let (worst, off) = max_rel(g, w, ch);
+                println!(
+                    "dof, two layers, {name}: within {worst:.1e} of the CPU, {off} values farther"
+                );
+                assert_eq!(
+                    off, 0,
+                    "{off} values of the {name} differ from the CPU's by more than 0.5%"
                 );
             }
+            // laid together, the blurred layers are the frame
+            for ((g, f), b) in got.iter().zip(&got_front).zip(&got_behind) {
+                for c in 0..3 {
+                    let made = b[c] * f[3] + f[c];
+                    assert!(
+                        (made - g[c]).abs() <= 4e-3 * (g[c].abs() + 0.01),
+                        "{g:?} != {b:?} under {f:?}"
+                    );
+                }
+            }
+        } else {
+            let want = dof_cpu(&input, &depth, [W, H], &lens, &params);
+            let (worst, off) = max_rel(&got, &want, 4);
+            println!("dof, one layer: within {worst:.1e} of the CPU");
+            assert_eq!(
+                off, 0,
+                "{off} values differ from the CPU's by more than 0.5%"
+            );
+            // one layer from here on: no front, the frame behind
+            assert!(got_front.iter().all(|f| *f == [0.0, 0.0, 0.0, 1.0]));
+            assert_eq!(got_behind, got);
         }
-        println!("dof, {layers} layer(s): within {worst:.1e} of the CPU");
-        results.push((got, fogged));
+        results.push(got);
     }
-    // the pane, 3.5 units away, is blurred over circles of about 7 pixels with two
-    // layers; with one it takes the circles of the boxes and the wall behind it
-    let (two, one) = (&results[0].0, &results[1].0);
-    let differ = two
+    // the pane, 3.5 units away, is blurred over circles of 10 pixels with two layers;
+    // with one it takes the circles of the boxes and the wall behind it
+    let differ = results[0]
         .iter()
-        .zip(one)
+        .zip(&results[1])
         .filter(|(a, b)| (0..3).any(|c| (a[c] - b[c]).abs() > 0.02))
         .count();
-    println!("dof: {differ} pixels differ by more than 0.02 between two layers and one; front circle {:.2} px", lens.coc(3.5, 10.0));
+    println!(
+        "dof: {differ} pixels differ by more than 0.02 between two layers and one; front circle {:.2} px",
+        lens.coc(3.5, 10.0)
+    );
     assert!(differ > 100, "{differ} pixels differ");
 }
 

@@ -6,9 +6,9 @@ mod common;
 
 use voxlight_graph::Gpu;
 use voxlight_lightvol::{
-    motion_blur_cpu, motion_blur_layers_cpu, FogNode, FrontLayer, Motion, MotionBlurNode,
-    MotionBlurParams, DEPTH, FOGGED, HDR, HDR_BEHIND, HDR_FRONT, HDR_MOTION, TRANSPARENT_DISTANCE,
-    TRANSPARENT_VELOCITY, VELOCITY,
+    motion_blur_cpu, motion_blur_layers_cpu, DofNode, FogNode, FrontLayer, Motion, MotionBlurNode,
+    MotionBlurParams, DEPTH, FOGGED, HDR, HDR_BEHIND, HDR_DOF, HDR_DOF_BEHIND, HDR_DOF_FRONT,
+    HDR_FRONT, HDR_MOTION, TRANSPARENT_DISTANCE, TRANSPARENT_VELOCITY, VELOCITY,
 };
 use voxlight_scene::Scene;
 
@@ -80,7 +80,10 @@ fn the_blur_matches_the_cpu_and_a_still_camera_copies() {
     for (i, (got, want)) in r.out.iter().zip(&cpu).enumerate() {
         let err = (0..4)
             .map(|c| (got[c] - want[c]).abs() / (want[c].abs() + 0.01))
-            .fold(0.0, f32::max);
+            .fold(
+                0.0,
+                |a: f32, b: f32| if b.is_nan() || b > a { b } else { a },
+            );
         if err > 5e-3 {
             off += 1;
         } else {
@@ -271,6 +274,7 @@ fn two_layers_match_the_cpu() {
                 let layer = FrontLayer {
                     front: &front,
                     behind: &behind,
+                    coverage: &front,
                     distance: &distance,
                     velocity: &velocity,
                 };
@@ -283,7 +287,10 @@ fn two_layers_match_the_cpu() {
             for (g, w) in got.iter().zip(&want) {
                 let err = (0..4)
                     .map(|c| (g[c] - w[c]).abs() / (w[c].abs() + 0.01))
-                    .fold(0.0, f32::max);
+                    .fold(
+                        0.0,
+                        |a: f32, b: f32| if b.is_nan() || b > a { b } else { a },
+                    );
                 if err > 5e-3 {
                     off += 1;
                 } else {
@@ -312,4 +319,95 @@ fn two_layers_match_the_cpu() {
         println!("motion blur, {name}: {differ} pixels differ by more than 0.02 between two layers and one");
         assert!(differ > 100, "{differ} pixels differ");
     }
+}
+
+/// The standard frame's chain: the fog (in fog), the depth of field with the two
+/// layers (the lens open on the moving pane) and the motion blur splitting the depth
+/// of field's output against its blurred layers. The GPU's smear equals
+/// `motion_blur_layers_cpu` over what the depth of field handed on; the pane's blurred
+/// halo moves with it (pixels the blurred front covers beyond the pane's own smear
+/// differ from the depth of field's frame).
+#[test]
+fn after_the_depth_of_field_the_blurred_layers_are_smeared() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let mut s = pane_scene([0.0; 3], [60.0, 0.0, 0.0]);
+    s.camera.aperture = 0.6;
+    s.camera.focus = Some(10.0);
+    s.fog_density = 0.03;
+    let outputs = [
+        HDR_MOTION.name(),
+        HDR_DOF.name(),
+        HDR_DOF_FRONT.name(),
+        HDR_DOF_BEHIND.name(),
+        HDR_FRONT.name(),
+        DEPTH.name(),
+        VELOCITY.name(),
+        TRANSPARENT_DISTANCE.name(),
+        TRANSPARENT_VELOCITY.name(),
+    ];
+    let nodes: Vec<Box<dyn voxlight_graph::Node>> = vec![
+        Box::new(FogNode::new(&s, W, H)),
+        Box::new(DofNode::reading(&s, FOGGED).with_layers()),
+        Box::new(
+            MotionBlurNode::reading(&s, HDR_DOF).with_layers_of(HDR_DOF_FRONT, HDR_DOF_BEHIND),
+        ),
+    ];
+    let set = [
+        ("dof.max_radius", "8"),
+        ("motion_blur.max_radius", "12"),
+        ("motion_blur.samples", "24"),
+    ];
+    let cg = common::run_chain(&gpu, &s, [W, H], nodes, &set, &outputs);
+    let read = |slot| common::read_rgba(&gpu, &cg, slot);
+    let (dof, dof_front, dof_behind) = (read(HDR_DOF), read(HDR_DOF_FRONT), read(HDR_DOF_BEHIND));
+    let coverage = read(HDR_FRONT);
+    let depth: Vec<f32> = bytemuck::cast_slice(&cg.read_texture(&gpu, DEPTH, 0).unwrap()).to_vec();
+    let distance =
+        voxlight_graph::texel::decode_f16(&cg.read_texture(&gpu, TRANSPARENT_DISTANCE, 0).unwrap());
+    let velocity = read(TRANSPARENT_VELOCITY);
+    let layer = FrontLayer {
+        front: &dof_front,
+        behind: &dof_behind,
+        coverage: &coverage,
+        distance: &distance,
+        velocity: &velocity,
+    };
+    let params = MotionBlurParams {
+        max_radius: 12.0,
+        samples: 24,
+        layers: 2,
+    };
+    let motion = Motion::of(&s, [W, H]);
+    let want = motion_blur_layers_cpu(&dof, &depth, &read(VELOCITY), &layer, &motion, &params);
+    let got = read(HDR_MOTION);
+    let (mut worst, mut off) = (0.0f32, 0usize);
+    for (g, w) in got.iter().zip(&want) {
+        let err = (0..4)
+            .map(|c| (g[c] - w[c]).abs() / (w[c].abs() + 0.01))
+            .fold(
+                0.0,
+                |a: f32, b: f32| if b.is_nan() || b > a { b } else { a },
+            );
+        if err > 5e-3 {
+            off += 1;
+        } else {
+            worst = worst.max(err);
+        }
+    }
+    // the halo: pixels the blurred front covers but the pane itself does not
+    let halo = dof_front
+        .iter()
+        .zip(&coverage)
+        .filter(|(d, f)| d[3] < 0.95 && f[3] > 0.999)
+        .count();
+    println!(
+        "motion blur after the depth of field: {} of {} pixels within {worst:.1e} of the CPU, {off} farther; {halo} pixels of the pane's blurred halo",
+        want.len() - off,
+        want.len()
+    );
+    assert!(halo > 50, "{halo} halo pixels");
+    assert!(
+        off * 200 <= want.len(),
+        "{off} pixels differ from the CPU by more than 0.5%"
+    );
 }

@@ -13,8 +13,10 @@
 // the largest circle of confusion in each TILE x TILE block of pixels: of the opaque
 // surface (r) and of the front layer (g)
 @group(0) @binding(3) var tile_tex: texture_2d<f32>;
-// the fog's front layer (premultiplied colour, what it lets through)
+// the fog's front layer (premultiplied colour, what it lets through) and the opaque
+// surface behind it
 @group(0) @binding(4) var front_tex: texture_2d<f32>;
+@group(0) @binding(5) var behind_tex: texture_2d<f32>;
 // the forward pass's transparent distances, weighted by their coverage
 @group(0) @binding(6) var distance_tex: texture_2d<f32>;
 // the split's two layers (split.wgsl): the surface behind (rgb) and the front layer
@@ -45,7 +47,8 @@ fn view_depth(d: f32) -> f32 {
 
 // The circle of confusion's radius in pixels at view depth z, at most the largest.
 fn coc(z: f32) -> f32 {
-    return min(dof[0].w * abs(z - dof[0].z) / z, dof[1].x);
+    // |1 - focus / z|: finite at an infinite depth (a pane farther than fp16's range)
+    return min(dof[0].w * abs(1.0 - dof[0].z / z), dof[1].x);
 }
 
 // The area a circle of radius c spreads a pixel over (at least a pixel's circle).
@@ -179,25 +182,33 @@ fn gather_front(pos: vec2<f32>, big: f32) -> vec4<f32> {
     return sum / wsum;
 }
 
-@fragment
-fn fs_dof(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
+// The frame through the lens, and its two layers blurred (the front as the fog hands
+// it on: premultiplied colour, what it lets through).
+struct Blurred {
+    frame: vec4<f32>,
+    front: vec4<f32>,
+    behind: vec4<f32>,
+}
+
+// The blur proper (a lens, not a pinhole): one layer, or with TWO_LAYERS the split's
+// two, each blurred by its own circles and laid together.
+fn blur(pos: vec4<f32>) -> Blurred {
     let p = vec2<i32>(pos.xy);
     let centre = textureLoad(hdr_tex, p, 0);
-    if (dof[1].z == 0.0) {
-        return centre;
-    }
     let zc = view_depth(textureLoad(depth_tex, p, 0));
     let cc = coc(zc);
     let big = search(p, cc);
+    var out: Blurred;
     if (!TWO_LAYERS) {
-        if (big.x < 0.5) {
-            // no circle reaches past this pixel
-            return centre;
+        // no circle reaches past this pixel below half a pixel
+        out.frame = centre;
+        if (big.x >= 0.5) {
+            out.frame = vec4<f32>(gather_opaque(hdr_tex, pos.xy, zc, cc, big.x), centre.a);
         }
-        return vec4<f32>(gather_opaque(hdr_tex, pos.xy, zc, cc, big.x), centre.a);
-    }
-    if (big.x < 0.5 && big.y < 0.5) {
-        return centre;
+        // one layer from here on
+        out.front = vec4<f32>(0.0, 0.0, 0.0, 1.0);
+        out.behind = out.frame;
+        return out;
     }
     var behind = textureLoad(split_behind, p, 0).rgb;
     if (big.x >= 0.5) {
@@ -207,5 +218,44 @@ fn fs_dof(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     if (big.y >= 0.5) {
         front = gather_front(pos.xy, big.y);
     }
-    return vec4<f32>(behind * (1.0 - front.a) + front.rgb, centre.a);
+    out.frame = centre;
+    if (big.x >= 0.5 || big.y >= 0.5) {
+        out.frame = vec4<f32>(behind * (1.0 - front.a) + front.rgb, centre.a);
+    }
+    out.front = vec4<f32>(front.rgb, 1.0 - front.a);
+    out.behind = vec4<f32>(behind, centre.a);
+    return out;
+}
+
+@fragment
+fn fs_dof(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
+    if (dof[1].z == 0.0) {
+        return textureLoad(hdr_tex, vec2<i32>(pos.xy), 0);
+    }
+    return blur(pos).frame;
+}
+
+struct DofOut {
+    @location(0) frame: vec4<f32>,
+    @location(1) front: vec4<f32>,
+    @location(2) behind: vec4<f32>,
+}
+
+// The frame and its two layers, for the nodes after (the motion blur splits its
+// input against them). A pinhole hands the fog's layers on as they are.
+@fragment
+fn fs_dof_layers(@builtin(position) pos: vec4<f32>) -> DofOut {
+    let p = vec2<i32>(pos.xy);
+    var out: DofOut;
+    if (dof[1].z == 0.0) {
+        out.frame = textureLoad(hdr_tex, p, 0);
+        out.front = textureLoad(front_tex, p, 0);
+        out.behind = textureLoad(behind_tex, p, 0);
+        return out;
+    }
+    let b = blur(pos);
+    out.frame = b.frame;
+    out.front = b.front;
+    out.behind = b.behind;
+    return out;
 }

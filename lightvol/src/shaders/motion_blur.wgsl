@@ -27,6 +27,9 @@
 // the forward pass's transparent distances and object motion, weighted by coverage
 @group(0) @binding(8) var distance_tex: texture_2d<f32>;
 @group(0) @binding(9) var front_velocity_tex: texture_2d<f32>;
+// the fog's front layer (what it lets through in alpha): the coverage the forward
+// pass's distances and motions are weighted by, and where the layer has a motion
+@group(0) @binding(10) var coverage_tex: texture_2d<f32>;
 
 // Two layers (the pipelines of the split frame) or one.
 override TWO_LAYERS: bool = false;
@@ -101,7 +104,7 @@ fn fs_velocity(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     let p = vec2<i32>(pos.xy);
     var front = vec2<f32>(0.0);
     if (TWO_LAYERS) {
-        let cover = textureLoad(split_front, p, 0).a;
+        let cover = 1.0 - textureLoad(coverage_tex, p, 0).a;
         if (cover > COVERED) {
             front = front_velocity_at(p, cover, size);
         }
@@ -225,10 +228,11 @@ fn smear_opaque(src: texture_2d<f32>, pos: vec2<f32>, vp: vec2<f32>, vn: vec2<f3
     return out;
 }
 
-// The front layer's motion at q (its value v): its own where it covers q, else the
-// longest in reach `vn` (it moves with the layer around it).
-fn front_motion(q: vec2<i32>, v: vec4<f32>, vn: vec2<f32>) -> vec2<f32> {
-    if (v.a > COVERED) {
+// The front layer's motion at q: its own where the transparent surfaces cover q,
+// else (a hole, or only a blurred front's halo) the longest in reach `vn`: it moves
+// with the layer around it.
+fn front_motion(q: vec2<i32>, vn: vec2<f32>) -> vec2<f32> {
+    if (1.0 - textureLoad(coverage_tex, q, 0).a > COVERED) {
         return textureLoad(motion_tex, q, 0).zw;
     }
     return vn;
@@ -241,7 +245,7 @@ fn smear_front(pos: vec2<f32>, vn: vec2<f32>) -> vec4<f32> {
     let isize = vec2<i32>(textureDimensions(split_front));
     let p = vec2<i32>(pos);
     let own = textureLoad(split_front, p, 0);
-    let vp = front_motion(p, own, vn);
+    let vp = front_motion(p, vn);
     let lp = length(vp);
     let len = length(vn);
     let dn = vn / len;
@@ -263,7 +267,7 @@ fn smear_front(pos: vec2<f32>, vn: vec2<f32>) -> vec4<f32> {
         }
         let q = tap_at(pos, t, d, len, isize);
         let c = textureLoad(split_front, q, 0);
-        let v = length(front_motion(q, c, vn));
+        let v = length(front_motion(q, vn));
         let reach = saturate(v - abs(t) * len + 0.5);
         if (reach <= 0.0) {
             continue;

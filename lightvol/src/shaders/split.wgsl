@@ -6,8 +6,8 @@
 // the input.
 
 @group(0) @binding(0) var input_tex: texture_2d<f32>;
-// the fog's front layer (premultiplied colour, what it lets through) and the opaque
-// surface behind it
+// the front layer (premultiplied colour, what it lets through) and the opaque surface
+// behind it: the fog's, or the depth of field's blurred ones
 @group(0) @binding(1) var front_tex: texture_2d<f32>;
 @group(0) @binding(2) var behind_tex: texture_2d<f32>;
 
@@ -42,7 +42,8 @@ fn fs_split(@builtin(position) pos: vec4<f32>) -> Split {
     let b = textureLoad(behind_tex, p, 0).rgb;
     let r = x.rgb - (b * f.a + f.rgb);
     if (f.a >= LAYER_SPLIT) {
-        out.behind = vec4<f32>(b + r / f.a, x.a);
+        // kept within fp16's range (the target would hold inf)
+        out.behind = vec4<f32>(clamp(b + r / f.a, vec3<f32>(-65504.0), vec3<f32>(65504.0)), x.a);
         out.front = vec4<f32>(f.rgb, 1.0 - f.a);
     } else {
         out.behind = vec4<f32>(b, x.a);
