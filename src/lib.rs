@@ -2,11 +2,14 @@
 //! 2011) as a render graph of swappable nodes, on wgpu.
 //!
 //! The standard frame ([`standard_graph`]) is
-//! `scene -> voxelize -> pyramid -> shadow (splat + gather) -> forward -> fog -> particles -> aa -> tonemap`,
-//! with the `sky` sweep between `pyramid` and `forward` when `forward.skylight` is on.
+//! `scene -> voxelize -> pyramid -> shadow (splat + gather) -> forward -> fog -> gloop
+//! -> particles -> aa -> dof -> motion_blur -> bloom -> tonemap`, with the particles'
+//! shadow volume before `shadow` and the `sky` sweep between `pyramid` and `forward`
+//! when `forward.skylight` is on.
 //! Each technique's crate provides its nodes (`voxel`: scene and voxelize; `pyramid`;
 //! `shadow`: the gather, the smear and the sky sweep; `lightvol`: splat, forward, fog,
-//! particles, aa (MLAA, off by default) and tonemap), re-exported here; [`Renderer`] compiles the graph for a GPU and turns
+//! gloop, particles, aa (MLAA, off by default), dof, motion blur, bloom and tonemap),
+//! re-exported here; [`Renderer`] compiles the graph for a GPU and turns
 //! frames into images, and [`bench`](mod@bench) times them.
 
 #![warn(missing_docs)]
@@ -191,9 +194,10 @@ pub const STANDARD_NODES: &[&str] = &[
 ];
 
 /// Puts `sprites` into the standard frame's `particles` node and its
-/// `particle_volume` (their shadows), replacing both: call this before
-/// [`apply_settings`], or `particles.*` and `particle_volume.*` settings are lost. Seen
-/// from `scene`'s camera.
+/// `particle_volume` (their shadows): [`with_fluids`] with no water, so it also
+/// replaces the `gloop` node with one that draws nothing. Call this before
+/// [`apply_settings`], or `particles.*`, `particle_volume.*` and `gloop.*` settings
+/// are lost. Seen from `scene`'s camera.
 pub fn with_particles(
     g: &mut Graph,
     scene: &Scene,
@@ -426,6 +430,7 @@ impl Renderer {
     /// [`lightvol::HDR_DOF`] (the `dof` node), else
     /// [`lightvol::HDR_AA`] (the `aa` node), else
     /// [`lightvol::HDR_PARTICLES`] (the particles node), else
+    /// [`lightvol::HDR_GLOOP`] (the gloop node), else
     /// [`lightvol::FOGGED`] (the fog node, whatever its label), else the forward pass's
     /// [`lightvol::HDR`]. Either must be
     /// `rgba16float`, as the standard frame's are.
@@ -450,6 +455,8 @@ impl Renderer {
             lightvol::HDR_AA
         } else if written(lightvol::HDR_PARTICLES.name()).is_some() {
             lightvol::HDR_PARTICLES
+        } else if written(lightvol::HDR_GLOOP.name()).is_some() {
+            lightvol::HDR_GLOOP
         } else if written(lightvol::FOGGED.name()).is_some() {
             lightvol::FOGGED
         } else {

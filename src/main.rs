@@ -139,7 +139,7 @@ enum Command {
         #[arg(short, long)]
         force: bool,
         /// Pour FLIP water onto the scene for this many seconds (0 to 60) and lay its
-        /// particles over the image, lit exactly at their centres.
+        /// particles over the image as sprites, lit exactly at their centres.
         #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
         fluid: Option<f32>,
     },
@@ -175,7 +175,9 @@ enum Command {
         #[arg(short, long)]
         force: bool,
         /// Pour FLIP water onto the scene for this many seconds (0 to 60) and draw it
-        /// in every run and over the reference (its particles lit exactly there).
+        /// in every run, as lit sprites (the `particles` node: the reference's model,
+        /// `render --water sprites`), and over the reference (its particles lit
+        /// exactly there).
         #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
         fluid: Option<f32>,
     },

@@ -165,3 +165,41 @@ fn water_pours_onto_every_built_in_scene() {
         assert!(n > 1000, "{name}: only {n} particles poured");
     }
 }
+
+/// `with_fluids` hands the water to the `gloop` node and the sprites to the
+/// `particles` node, both to the particles' shadows, and settings applied after it
+/// keep them.
+#[test]
+fn with_fluids_gives_each_node_its_particles() {
+    use voxlight::lightvol::Sprite;
+    let scene = voxlight::scene::Scene::builtin("diorama").unwrap();
+    let mut g = voxlight::standard_graph(&scene, 64, 36).unwrap();
+    let drop = |x: f32| Sprite {
+        position: [x, 2.0, 0.0],
+        radius: 0.2,
+        albedo: [0.2, 0.4, 0.9],
+        alpha: 0.5,
+        ..Default::default()
+    };
+    voxlight::with_fluids(&mut g, &scene, vec![drop(0.0), drop(0.3)], vec![drop(1.0)]).unwrap();
+    voxlight::apply_settings(&mut g, &["gloop.threshold=0.4".to_string()]).unwrap();
+    let technique = |label: &str| g.node(label).unwrap().technique().to_string();
+    assert!(
+        technique("gloop").starts_with("splatted normals"),
+        "{}",
+        technique("gloop")
+    );
+    assert!(
+        technique("particles").starts_with("lit sprites"),
+        "{}",
+        technique("particles")
+    );
+    assert!(
+        !technique("particle_volume").contains("no particles"),
+        "{}",
+        technique("particle_volume")
+    );
+    // no water: the gloop node copies
+    voxlight::with_particles(&mut g, &scene, vec![drop(1.0)]).unwrap();
+    assert_eq!(g.node("gloop").unwrap().technique(), "no water, a copy");
+}

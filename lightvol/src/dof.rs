@@ -52,11 +52,12 @@ use crate::layers::{split_layers, Split, COVERED, HDR_BEHIND, HDR_FRONT};
 /// The frame through the lens (RGBA16F, the input's size).
 pub const HDR_DOF: TextureSlot = Slot::new("hdr_dof");
 /// With the two layers, the front layer through the lens, as the fog hands it on
-/// ([`HDR_FRONT`]: premultiplied colour, what it lets through); RGBA16F. A pinhole
-/// hands the fog's on, and one layer (`dof.layers=1`) none: `(0, 0, 0, 1)`.
+/// ([`HDR_FRONT`]: premultiplied colour, what it lets through); RGBA16F. A pinhole,
+/// and one layer (`dof.layers=1`), hand the fog's on (the motion blur's split then
+/// takes the one layer's blur as something added after the fog).
 pub const HDR_DOF_FRONT: TextureSlot = Slot::new("hdr_dof_front");
-/// With the two layers, the surface behind through the lens (RGBA16F): a pinhole's
-/// is the fog's [`HDR_BEHIND`], one layer's the whole frame.
+/// With the two layers, the surface behind through the lens (RGBA16F): a pinhole's,
+/// and one layer's, the fog's [`HDR_BEHIND`].
 pub const HDR_DOF_BEHIND: TextureSlot = Slot::new("hdr_dof_behind");
 
 /// The shader (needs nothing before it).

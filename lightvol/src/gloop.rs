@@ -44,7 +44,8 @@ use crate::LIGHT_VOLUME;
 /// weighted world normal, w the summed weight.
 pub const GLOOP_SURFACE: TextureSlot = Slot::new("gloop_surface");
 /// The splat's unlit colour (RGBA16F, the layer's size): rgb the summed weighted
-/// albedo, a the summed weighted distance from the eye.
+/// albedo, a the summed weighted distance from the eye over the farthest splat's
+/// (the distance from the eye to its centre plus its radius, at least 1).
 pub const GLOOP_COLOUR: TextureSlot = Slot::new("gloop_colour");
 /// The frame with the water's surface laid over it (RGBA16F, the input's size).
 pub const HDR_GLOOP: TextureSlot = Slot::new("hdr_gloop");
@@ -118,11 +119,11 @@ impl Params for GloopParams {
 }
 
 /// The coverage of a summed weight `w` (the shader's `coverage`): a smoothstep from
-/// `threshold - softness` to `threshold + softness`, a step at the threshold for no
-/// softness.
+/// `threshold - softness` (at least 0, so no water covers nothing) to `threshold +
+/// softness`, a step at the threshold for no softness.
 pub fn gloop_coverage(w: f32, params: &GloopParams) -> f32 {
     let (lo, hi) = (
-        params.threshold - params.softness,
+        (params.threshold - params.softness).max(0.0),
         params.threshold + params.softness,
     );
     if hi <= lo {
@@ -215,6 +216,14 @@ impl GloopNode {
 
     fn uniform(&self, layer: [u32; 2]) -> [f32; 12] {
         let p = &self.params;
+        // the splat sums distance x weight in half floats: stored over the farthest
+        // splat's reach, every sum stays within the weights' own range
+        let eye = glam::Vec3::from(self.eye);
+        let far = self
+            .sprites
+            .iter()
+            .map(|s| eye.distance(glam::Vec3::from(s.position)) + s.radius * p.radius_scale)
+            .fold(1.0f32, f32::max);
         [
             p.radius_scale,
             p.threshold,
@@ -223,7 +232,7 @@ impl GloopNode {
             p.rim,
             p.rim_power,
             p.specular_power,
-            0.0,
+            1.0 / far,
             layer[0] as f32,
             layer[1] as f32,
             0.0,

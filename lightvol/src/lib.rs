@@ -117,7 +117,7 @@ pub use particles::{
 };
 pub use splat::{
     slot_group, splat_cpu, splat_source, volume_desc, voxel_centre, SplatNode, SplatParams,
-    Unshadowed, Visibility, SH0, SH1,
+    Unshadowed, Visibility, GLOW_GAP, SH0, SH1,
 };
 pub use tonemap::{tonemap_cpu, TonemapNode, TonemapParams, LDR};
 

@@ -25,9 +25,10 @@
 //! mid-exposure position is not halfway between the two ends, so such a smear is
 //! centred slightly off.
 //!
-//! **Two layers.** A node built [`MotionBlurNode::with_layers`] (the standard frame's),
-//! in a scene with transparent objects, splits its input into the opaque surface and
-//! the front layer as the `dof` node does ([`crate::layers`]), smears the surface as
+//! **Two layers.** A node built [`MotionBlurNode::with_layers`] (against the fog's
+//! layers) or [`MotionBlurNode::with_layers_of`] (the standard frame's: against the
+//! `dof` node's blurred ones), in a scene with transparent objects, splits its input
+//! into the opaque surface and the front layer ([`crate::layers`]), smears the surface as
 //! above, and the front layer (premultiplied colour and coverage) by its own motion:
 //! each pixel's point at the layer's mean distance ([`TRANSPARENT_DISTANCE`]) moved
 //! by its mean object motion ([`TRANSPARENT_VELOCITY`], which the forward pass writes

@@ -209,15 +209,28 @@ impl Visibility for Unshadowed {
 pub struct SplatParams {
     /// Light-volume resolution relative to the coverage (talk: 360p x 16 -> 180p x 8).
     pub resolution_scale: f32,
+    /// Whether the glows of emissive objects are shadowed: their visibility from each
+    /// voxel toward the nearest point of the glowing shape, the march stopped
+    /// [`GLOW_GAP`] light-volume voxels short of it (so the shape's own blurred
+    /// coverage does not shadow it). The talk splats its glows unshadowed (false).
+    /// Read when the node is prepared. Default true.
+    pub glow_shadows: bool,
 }
 
 impl Default for SplatParams {
     fn default() -> Self {
         SplatParams {
             resolution_scale: 0.5,
+            glow_shadows: true,
         }
     }
 }
+
+/// How far short of a glowing shape, in light-volume voxels counted along the march
+/// (the march's texture-space offset times the volume's size), a glow's visibility
+/// march stops (the shader's `GLOW_GAP`): the pyramid's blur and the trilinear taps
+/// spread the shape's own coverage about that far out.
+pub const GLOW_GAP: f32 = 1.5;
 
 impl Params for SplatParams {
     fn validate(&self) -> Result<(), String> {
@@ -345,7 +358,12 @@ impl Node for SplatNode {
             bind_group_layouts: &layouts,
             immediate_size: 0,
         });
-        let pipeline = layout::compute_pipeline(device, "splat", Some(&pl), &module, "main");
+        let constants = [(
+            "GLOW_SHADOWS",
+            if self.params.glow_shadows { 1.0 } else { 0.0 },
+        )];
+        let pipeline =
+            layout::compute_pipeline_with(device, "splat", Some(&pl), &module, "main", &constants);
         let vis_uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("vis_params"),
             contents: bytemuck::cast_slice(&self.visibility.uniform()),

@@ -264,9 +264,9 @@ fn two_layers_match_the_cpu() {
                 off, 0,
                 "{off} values differ from the CPU's by more than 0.5%"
             );
-            // one layer from here on: no front, the frame behind
-            assert!(got_front.iter().all(|f| *f == [0.0, 0.0, 0.0, 1.0]));
-            assert_eq!(got_behind, got);
+            // one layer hands the fog's layers on
+            assert_eq!(got_front, front);
+            assert_eq!(got_behind, behind);
         }
         results.push(got);
     }

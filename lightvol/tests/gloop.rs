@@ -37,6 +37,7 @@ fn sprite(p: [f32; 3], radius: f32) -> Sprite {
 struct Run {
     hdr: Vec<[f32; 4]>,
     surface: Vec<[f32; 4]>,
+    colour: Vec<[f32; 4]>,
     out: Vec<[f32; 4]>,
 }
 
@@ -54,6 +55,7 @@ fn run(gpu: &Gpu, s: &Scene, sprites: Vec<Sprite>) -> Run {
     Run {
         hdr: common::read_rgba(gpu, &cg, HDR),
         surface: common::read_rgba(gpu, &cg, GLOOP_SURFACE),
+        colour: common::read_rgba(gpu, &cg, GLOOP_COLOUR),
         out: common::read_rgba(gpu, &cg, HDR_GLOOP),
     }
 }
@@ -77,9 +79,10 @@ fn no_water_copies() {
 }
 
 /// One particle 8 units from the camera: at each layer pixel whose ray crosses the
-/// splat's plane well inside the disk, the summed weight is `(1 - r^2)^2` and the
-/// blended normal the sphere's; outside the disk nothing; and far from it the frame
-/// is left as it was.
+/// splat's plane well inside the disk, the summed weight is `(1 - r^2)^2`, the
+/// blended normal the sphere's, the albedo the particle's and the mean distance the
+/// sphere's front's; outside the disk nothing; the composite is finite, and far from
+/// the splat the frame is left as it was.
 #[test]
 fn one_splat_matches_its_closed_form() {
     let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
@@ -90,7 +93,9 @@ fn one_splat_matches_its_closed_form() {
     let eye = Vec3::from(s.camera.position);
     let (right, up) = gloop_basis(c, eye);
     let f = right.cross(up);
-    let (mut inside, mut worst_w, mut worst_n) = (0, 0.0f32, 0.0f32);
+    let (mut inside, mut worst_w, mut worst_n, mut worst_d) = (0, 0.0f32, 0.0f32, 0.0f32);
+    // the splat's distances are stored over the farthest splat's reach
+    let far = (c - eye).length() + rs;
     for (i, (o, d)) in layer_rays(&s).into_iter().enumerate() {
         // the ray through the splat's plane
         let t = (c - o).dot(f) / d.dot(f);
@@ -104,13 +109,25 @@ fn one_splat_matches_its_closed_form() {
             let gn = Vec3::new(got[0], got[1], got[2]).normalize();
             worst_w = worst_w.max((got[3] - want).abs());
             worst_n = worst_n.max(gn.angle_between(n));
+            let col = r.colour[i];
+            let dist = (c + n * rs - eye).length();
+            worst_d = worst_d.max((col[3] * far / got[3] - dist).abs() / dist);
+            for k in 0..3 {
+                let albedo = [0.2, 0.4, 0.9][k];
+                assert!((col[k] / got[3] - albedo).abs() < 4e-3, "albedo {:?}", col);
+            }
             inside += 1;
         } else if r2 > 1.1 {
             assert_eq!(got, [0.0; 4], "layer pixel {i} outside the disk");
         }
     }
     println!(
-        "gloop, one splat: {inside} layer pixels inside; weight within {worst_w:.1e}, normal within {worst_n:.1e} rad"
+        "gloop, one splat: {inside} layer pixels inside; weight within {worst_w:.1e}, normal within {worst_n:.1e} rad, distance within {worst_d:.1e} (relative)"
+    );
+    assert!(worst_d <= 2e-3, "distance off by {worst_d} (relative)");
+    assert!(
+        r.out.iter().all(|p| p.iter().all(|v| v.is_finite())),
+        "a pixel is not finite"
     );
     assert!(inside > 50, "{inside} pixels inside the splat");
     assert!(worst_w <= 2e-3, "weight off by {worst_w}");
@@ -122,6 +139,52 @@ fn one_splat_matches_its_closed_form() {
     // the middle is covered: the water's colour, not the wall's
     let m = ((H / 2) * W + W / 2) as usize;
     assert_ne!(r.out[m], r.hdr[m]);
+}
+
+/// A particle half behind the wall (its centre 1 unit behind the wall's face):
+/// its sphere's front shows where it lies in front of the face, `sqrt(1 - r^2) >
+/// 1 / rs`, and its splat is dropped where the sphere lies behind.
+#[test]
+fn the_splat_is_dropped_behind_the_opaque_surface() {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let s = scene();
+    // the wall's face toward the camera
+    let face = -2.9f32;
+    let (c, radius) = (Vec3::new(0.3, -0.2, face - 1.0), 1.0);
+    let r = run(&gpu, &s, vec![sprite(c.to_array(), radius)]);
+    let rs = radius * GloopParams::default().radius_scale;
+    let eye = Vec3::from(s.camera.position);
+    let (right, up) = gloop_basis(c, eye);
+    let f = right.cross(up);
+    let (mut shown, mut hidden) = (0, 0);
+    for (i, (o, d)) in layer_rays(&s).into_iter().enumerate() {
+        let t = (c - o).dot(f) / d.dot(f);
+        let q = o + d * t - c;
+        let (x, y) = (q.dot(right) / rs, q.dot(up) / rs);
+        let r2 = x * x + y * y;
+        if r2 >= 0.98 {
+            continue;
+        }
+        let p = c + (right * x + up * y + f * (1.0 - r2).sqrt()) * rs;
+        let w = r.surface[i][3];
+        if p.z > face + 0.03 {
+            assert!(
+                w > 0.0,
+                "layer pixel {i}: the sphere's front at z {} shows",
+                p.z
+            );
+            shown += 1;
+        } else if p.z < face - 0.03 {
+            assert_eq!(
+                w, 0.0,
+                "layer pixel {i}: the sphere's front at z {} is hidden",
+                p.z
+            );
+            hidden += 1;
+        }
+    }
+    println!("gloop behind a wall: {shown} layer pixels shown, {hidden} dropped");
+    assert!(shown > 20 && hidden > 20, "{shown} shown, {hidden} dropped");
 }
 
 /// A blob of about 1400 particles (a jittered lattice in a ball 3 units across, 8

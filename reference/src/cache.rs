@@ -17,7 +17,7 @@ const MAGIC: &[u8; 8] = b"VXREF\x01\0\0";
 /// Bump when the renderer's output changes for a reason neither this crate's
 /// renderer sources nor the evaluated scene model (see [`cache_key`]) capture,
 /// so old cache files miss.
-const RENDERER_VERSION: &str = "voxlight-reference render v3";
+const RENDERER_VERSION: &str = "voxlight-reference render v4";
 
 /// A hash of the sources that decide what a reference image holds, taken at
 /// compile time: any change to them gives new keys, so a cache file written by

@@ -324,6 +324,9 @@ struct Ctx<'a> {
     sky: Vec3,
     /// The emissive objects' glow lights ([`Scene::glows`]).
     glows: Vec<voxlight_scene::Glow>,
+    /// For each glow, [`Ctx::alpha`] with its own object's 0: a glow's shadow rays
+    /// end on its shape, which does not shadow itself.
+    glow_alpha: Vec<Vec<f32>>,
     /// The particles' shadows, if any.
     occluders: Option<&'a Occluders>,
     /// Strata a side over which the pixels of this (supersampled) render sample the
@@ -452,11 +455,44 @@ impl<'a> Ctx<'a> {
             sigma: scene.fog_density,
             fog: settings.terms.fog && scene.fog_density > 0.0,
             sky,
+            glow_alpha: scene
+                .glows()
+                .iter()
+                .map(|g| {
+                    let mut a: Vec<f32> = scene
+                        .objects
+                        .iter()
+                        .map(|o| o.material.alpha.clamp(0.0, 1.0))
+                        .collect();
+                    a[g.object] = 0.0;
+                    a
+                })
+                .collect(),
             glows: scene.glows(),
             occluders: occluders.filter(|o| !o.is_empty()),
             strata: 1,
             instant: None,
         })
+    }
+
+    /// The transmittance from `from` to the point `to` on glow `k`'s shape: the
+    /// surfaces' but the glowing object's own, and the particles'.
+    fn glow_visibility(&self, from: Vec3, to: Vec3, k: usize) -> f32 {
+        let d = to - from;
+        let len = d.length();
+        // the ray stops short of the shape by the surfaces' offset: a shape standing
+        // on a floor has its nearest points in the floor's plane
+        let end = len - 2.0 * offset_eps(to);
+        if end <= 0.0 {
+            return 1.0;
+        }
+        let v = self
+            .bvh
+            .transmittance(from, d / len, 0.0, end, &self.glow_alpha[k]);
+        match self.occluders {
+            Some(o) if v > 0.0 => v * o.transmittance(from, d / len, 0.0, end),
+            _ => v,
+        }
     }
 
     /// The transmittance from `from` to a point light at `to`: the surfaces', and the
@@ -520,24 +556,26 @@ impl<'a> Ctx<'a> {
         let terms = self.settings.terms;
         if terms.direct {
             // toward a point light (`Some(Some(point))`), the sun (`Some(None)`) or a
-            // glow, which is not shadowed (`None`)
-            let mut shade = |l: Vec3, radiance: Vec3, f: f32, target: Option<Option<Vec3>>| {
-                let ndl = s.n.dot(l);
-                if ndl <= 0.0 || f <= 0.0 || radiance == Vec3::ZERO {
-                    return;
-                }
-                let vis = match target {
-                    Some(Some(t)) => self.visibility(s.origin, t),
-                    Some(None) => self.sun_visibility(s.origin, l),
-                    None => 1.0,
+            // glow (`None`: the caller's visibility, `vis`)
+            let mut shade =
+                |l: Vec3, radiance: Vec3, f: f32, target: Option<Option<Vec3>>, glow_vis: f32| {
+                    let ndl = s.n.dot(l);
+                    if ndl <= 0.0 || f <= 0.0 || radiance == Vec3::ZERO {
+                        return;
+                    }
+                    let vis = match target {
+                        Some(Some(t)) => self.visibility(s.origin, t),
+                        Some(None) => self.sun_visibility(s.origin, l),
+                        None => glow_vis,
+                    };
+                    if vis <= 0.0 {
+                        return;
+                    }
+                    let h = (l + v).normalize_or_zero();
+                    let spec = s.n.dot(h).max(0.0).powf(SPECULAR_POWER);
+                    out +=
+                        radiance * (f * f * vis) * (albedo * ndl + Vec3::splat(m.specular * spec));
                 };
-                if vis <= 0.0 {
-                    return;
-                }
-                let h = (l + v).normalize_or_zero();
-                let spec = s.n.dot(h).max(0.0).powf(SPECULAR_POWER);
-                out += radiance * (f * f * vis) * (albedo * ndl + Vec3::splat(m.specular * spec));
-            };
             for light in &self.scene.lights {
                 let lp = Vec3::from(light.position);
                 let to = lp - s.p;
@@ -547,21 +585,38 @@ impl<'a> Ctx<'a> {
                 }
                 let f = light.falloff(d).clamp(0.0, 1.0);
                 let c = Vec3::from(light.colour) * light.intensity;
-                shade(to / d, c, f, Some(Some(lp)));
+                shade(to / d, c, f, Some(Some(lp)), 1.0);
             }
             if let Some(sun) = &self.scene.sun {
                 let l = -sun.direction_normalized();
-                shade(l, Vec3::from(sun.colour) * sun.intensity, 1.0, Some(None));
+                shade(
+                    l,
+                    Vec3::from(sun.colour) * sun.intensity,
+                    1.0,
+                    Some(None),
+                    1.0,
+                );
             }
-            // each glow from its shape's nearest point; not on the glowing object itself
-            for g in self.glows.iter().filter(|g| g.object != s.object) {
-                let to = Vec3::from(g.closest_point(s.p.to_array())) - s.p;
+            // each glow from its shape's nearest point, shadowed by everything but the
+            // glowing object; not on the glowing object itself
+            for (k, g) in self
+                .glows
+                .iter()
+                .enumerate()
+                .filter(|(_, g)| g.object != s.object)
+            {
+                let q = Vec3::from(g.closest_point(s.p.to_array()));
+                let to = q - s.p;
                 let d = to.length();
                 if d <= 0.0 {
                     continue;
                 }
                 let f = voxlight_scene::falloff_linear(d / g.radius);
-                shade(to / d, Vec3::from(g.radiance), f, None);
+                if f <= 0.0 {
+                    continue;
+                }
+                let vis = self.glow_visibility(s.origin, q, k);
+                shade(to / d, Vec3::from(g.radiance), f, None, vis);
             }
         }
         if terms.emissive {
@@ -699,7 +754,7 @@ impl<'a> Ctx<'a> {
                 c * (f * f * self.visibility(x, lp))
             });
         }
-        for g in &self.glows {
+        for (k, g) in self.glows.iter().enumerate() {
             let c = Vec3::from(g.radiance);
             let centre = Vec3::from(g.centre);
             // the ray's interval inside the sphere the glow reaches
@@ -715,7 +770,10 @@ impl<'a> Ctx<'a> {
             march(t0, t1, &mut |x: Vec3| {
                 let q = Vec3::from(g.closest_point(x.to_array()));
                 let f = voxlight_scene::falloff_linear(q.distance(x) / g.radius);
-                c * (f * f)
+                if f <= 0.0 {
+                    return Vec3::ZERO;
+                }
+                c * (f * f * self.glow_visibility(x, q, k))
             });
         }
         if let Some(sun) = &self.scene.sun {
@@ -1047,7 +1105,8 @@ fn render_pixels(
 impl Ctx<'_> {
     /// The light reaching a particle's centre, as reaching a surface turned towards
     /// each light: `sum c f^2 v` over the point lights (shadow rays to each), the sun
-    /// (`f = 1`) and the glows (unshadowed), plus the sky, unoccluded.
+    /// (`f = 1`) and the glows (shadow rays to their shapes' nearest points), plus the
+    /// sky, unoccluded.
     fn particle_light(&self, p: Vec3) -> Vec3 {
         let mut out = self.sky;
         if !self.settings.terms.direct {
@@ -1066,10 +1125,12 @@ impl Ctx<'_> {
             let v = self.sun_visibility(p, l);
             out += Vec3::from(sun.colour) * sun.intensity * v;
         }
-        for g in &self.glows {
+        for (k, g) in self.glows.iter().enumerate() {
             let q = Vec3::from(g.closest_point(p.to_array()));
             let f = voxlight_scene::falloff_linear(q.distance(p) / g.radius);
-            out += Vec3::from(g.radiance) * (f * f);
+            if f > 0.0 {
+                out += Vec3::from(g.radiance) * (f * f * self.glow_visibility(p, q, k));
+            }
         }
         out
     }

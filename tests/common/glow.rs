@@ -23,11 +23,22 @@ pub struct GlowChange {
 /// Renders both scenes on the GPU and in the reference at 160x90 and compares the
 /// changes; prints what it measured under `name`.
 pub fn glow_change(gpu: Gpu, name: &str, plain: &Scene, glowing: &Scene) -> (GlowChange, Gpu) {
+    glow_change_with(gpu, name, plain, glowing, &[])
+}
+
+/// [`glow_change`] with `settings` (`--set` texts) applied to both frames.
+pub fn glow_change_with(
+    gpu: Gpu,
+    name: &str,
+    plain: &Scene,
+    glowing: &Scene,
+    settings: &[String],
+) -> (GlowChange, Gpu) {
     let grey = |a: &[f32; 3], b: &[f32; 3]| (a[0] + a[1] + a[2] - b[0] - b[1] - b[2]) as f64 / 3.0;
     let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
-    let (plain_frame, gpu) = super::hdr_frame(gpu, plain, W, H, &[]);
-    let (glow_frame, gpu) = super::hdr_frame(gpu, glowing, W, H, &[]);
+    let (plain_frame, gpu) = super::hdr_frame(gpu, plain, W, H, settings);
+    let (glow_frame, gpu) = super::hdr_frame(gpu, glowing, W, H, settings);
     let truth = |s: &Scene| {
         reference::render(s, &Settings::new(W, H), None).unwrap_or_else(|e| panic!("{e}"))
     };

@@ -205,7 +205,7 @@ fn blur(pos: vec4<f32>) -> Blurred {
         if (big.x >= 0.5) {
             out.frame = vec4<f32>(gather_opaque(hdr_tex, pos.xy, zc, cc, big.x), centre.a);
         }
-        // one layer from here on
+        // no layers of its own (fs_dof_layers hands the fog's on)
         out.front = vec4<f32>(0.0, 0.0, 0.0, 1.0);
         out.behind = out.frame;
         return out;
@@ -255,7 +255,14 @@ fn fs_dof_layers(@builtin(position) pos: vec4<f32>) -> DofOut {
     }
     let b = blur(pos);
     out.frame = b.frame;
-    out.front = b.front;
-    out.behind = b.behind;
+    if (TWO_LAYERS) {
+        out.front = b.front;
+        out.behind = b.behind;
+    } else {
+        // one layer: the fog's layers handed on, so the motion blur's split takes the
+        // blur as something added after them
+        out.front = textureLoad(front_tex, p, 0);
+        out.behind = textureLoad(behind_tex, p, 0);
+    }
     return out;
 }

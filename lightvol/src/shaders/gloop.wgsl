@@ -22,7 +22,8 @@ struct Sprite {
 @group(0) @binding(5) var lin: sampler;
 @group(0) @binding(6) var depth_tex: texture_depth_2d;
 // [0] x: the splat's radius over the sprite's, y: threshold, z: softness, w: ambient;
-// [1] x: rim strength, y: rim power, z: specular power;
+// [1] x: rim strength, y: rim power, z: specular power, w: the distance scale (the
+//     splat stores distance times it, so the sums stay well inside fp16's range);
 // [2] xy: the layer's size
 @group(0) @binding(7) var<uniform> gl: array<vec4<f32>, 3>;
 // the splat: xyz the summed weighted normal, w the summed weight
@@ -112,7 +113,7 @@ fn fs_splat(in: SplatOut) -> Splat {
     let w = (1.0 - r2) * (1.0 - r2);
     var out: Splat;
     out.surface = vec4<f32>(n * w, w);
-    out.colour = vec4<f32>(in.albedo_radius.rgb * w, distance(p, frame.camera_pos.xyz) * w);
+    out.colour = vec4<f32>(in.albedo_radius.rgb * w, distance(p, frame.camera_pos.xyz) * gl[1].w * w);
     return out;
 }
 
@@ -130,7 +131,13 @@ fn fs_copy(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
 
 // The surface's coverage from the summed weight (see gloop_coverage in src/gloop.rs).
 fn coverage(w: f32) -> f32 {
-    return smoothstep(gl[0].y - gl[0].z, gl[0].y + gl[0].z, w);
+    let lo = max(gl[0].y - gl[0].z, 0.0);
+    let hi = gl[0].y + gl[0].z;
+    if (hi <= lo) {
+        return select(0.0, 1.0, w >= gl[0].y);
+    }
+    let t = saturate((w - lo) / (hi - lo));
+    return t * t * (3.0 - 2.0 * t);
 }
 
 // The layer upsampled (bilinear) and laid over the frame: where the summed weight
@@ -145,7 +152,7 @@ fn fs_composite(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     let uv = pos.xy / size;
     let s = textureSampleLevel(surface_tex, lin, uv, 0.0);
     let a = coverage(s.w);
-    if (a <= 0.0) {
+    if (a <= 0.0 || s.w < 1e-6 || dot(s.xyz, s.xyz) < 1e-12) {
         return hdr;
     }
     let c = textureSampleLevel(colour_tex, lin, uv, 0.0);
@@ -156,17 +163,22 @@ fn fs_composite(@builtin(position) pos: vec4<f32>) -> @location(0) vec4<f32> {
     let far = frame.inv_view_proj * vec4<f32>(ndc, 1.0, 1.0);
     let eye = frame.camera_pos.xyz;
     let dir = normalize(far.xyz / far.w - eye);
-    let p = eye + dir * (c.a / s.w);
+    let p = eye + dir * (c.a / (s.w * gl[1].w));
     let uvw = world_to_uvw(volume, p);
     let inside = f32(in_volume(uvw));
     let sh0 = textureSampleLevel(sh0_tex, lin, uvw, 0.0).rgb * inside;
     let sh1 = textureSampleLevel(sh1_tex, lin, uvw, 0.0);
     let v = -dir;
     var colour = albedo * (sh0 * max(dot(sh1.xyz, n), 0.0) + frame.sky.rgb * gl[0].w);
+    // the specular lobe, as the forward pass's: none for a light behind the surface
     let len = length(sh1.xyz);
     if (len > 1e-6) {
-        let h = normalize(sh1.xyz / len + v);
-        colour += sh0 * sh1.w * pow(max(dot(n, h), 0.0), gl[1].z);
+        let l = sh1.xyz / len;
+        let hv = l + v;
+        let hl = length(hv);
+        if (hl > 1e-6 && dot(n, l) > 0.0) {
+            colour += sh0 * sh1.w * pow(max(dot(n, hv / hl), 0.0), gl[1].z);
+        }
     }
     let rim = gl[1].x * pow(1.0 - saturate(dot(n, v)), gl[1].y);
     colour += rim * (sh0 * sh1.w + frame.sky.rgb * gl[0].w);

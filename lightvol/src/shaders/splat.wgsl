@@ -1,5 +1,6 @@
 // Splat: every light (points, the sun, and the glows of emissive objects) into SH0
-// (rgb intensity x falloff x visibility; glows are not shadowed) and SH1
+// (rgb intensity x falloff x visibility; a glow's toward its shape's nearest point,
+// unless GLOW_SHADOWS is off) and SH1
 // (monochrome direction), one thread per light-volume voxel. The visibility term
 // `fn visibility(pos_uvw, to_light_uvw, light_index) -> f32` is appended by the technique,
 // and `fn particle_transmittance(pos_uvw, to_light_uvw) -> f32`, the particles' shadow
@@ -48,6 +49,11 @@ fn light_falloff(light: Light, x: f32) -> f32 {
     return min(1.0 - x, 1.0);
 }
 
+// Whether glows are shadowed (SplatParams::glow_shadows), and how far short of the
+// glowing shape their march stops, in light-volume voxels (GLOW_GAP).
+override GLOW_SHADOWS: bool = true;
+const GLOW_GAP = 1.5;
+
 @compute @workgroup_size(4, 4, 4)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let size = textureDimensions(sh0_out);
@@ -70,6 +76,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         var to_light_world: vec3<f32>;
         var to_light_uvw: vec3<f32>;
         let glow = light_is_glow(light);
+        var inside = false;
         if (light_is_sun(light)) {
             // sun: a direction; the march length is clamped by the technique
             to_light_world = light.position_radius.xyz;
@@ -77,7 +84,6 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         } else {
             // a point light, or a glow from the nearest point of its object's shape
             var lp = light.position_radius.xyz;
-            var inside = false;
             if (glow) {
                 inside = glow_contains(light, p);
                 lp = select(glow_closest_point(light, p), p, inside);
@@ -97,10 +103,20 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
                 to_light_world = c / max(length(c), 1e-6);
             }
         }
-        // glows are local and not shadowed
         var vis = 1.0;
         if (!glow) {
             vis = visibility(uvw, to_light_uvw, i) * particle_transmittance(uvw, to_light_uvw);
+        } else if (GLOW_SHADOWS && !inside) {
+            // a glow toward the nearest point of its shape, the march stopped GLOW_GAP
+            // voxels short of it: the shape's own blurred coverage lies about that far
+            // out (nothing can stand between in less)
+            // the march's length in light-volume voxels (the slices are much deeper
+            // than the voxels are wide: the gap is counted along the march)
+            let steps = length(to_light_uvw * vec3<f32>(size));
+            if (steps > GLOW_GAP) {
+                let short = to_light_uvw * (1.0 - GLOW_GAP / steps);
+                vis = visibility(uvw, short, i) * particle_transmittance(uvw, short);
+            }
         }
         let a = falloff * vis;
         let radiance = light.radiance_kind.rgb;
