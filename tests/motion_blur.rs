@@ -222,3 +222,28 @@ fn a_pane_seen_by_a_moving_camera_is_smeared_at_its_own_depth() {
         c1.ratio()
     );
 }
+
+/// The depth of field and the motion blur together: the pane sliding across the view
+/// seen through a lens focused on the stage behind it (the reference: lens rays at
+/// instants of the exposure). The motion blur splits the depth of field's output
+/// against its blurred layers, so the pane's lens blur is smeared with the pane.
+#[test]
+fn a_moving_pane_through_a_lens_is_blurred_and_smeared() {
+    let mut moving = pane_scene([0.0; 3], [15.0, 0.0, 0.0]);
+    moving.camera.aperture = 0.4;
+    let mut still = pane_scene([0.0; 3], [0.0; 3]);
+    still.camera.aperture = 0.0;
+    let [c2, c1] = layers_against_the_reference(
+        "moving pane (15, 0, 0) over 0.1 s through a lens of radius 0.4",
+        &moving,
+        &still,
+    );
+    // measured 0.337 and 0.728 (the motion blur's layers=1; the depth of field's 2)
+    assert!(c2.ratio() <= 0.45, "two layers miss {:.3}", c2.ratio());
+    assert!(
+        c2.ratio() <= 0.8 * c1.ratio(),
+        "two layers miss {:.3}, one {:.3}",
+        c2.ratio(),
+        c1.ratio()
+    );
+}
