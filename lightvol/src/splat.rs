@@ -472,8 +472,9 @@ pub fn volume_desc(scale: f32) -> TextureDesc {
 
 /// CPU version of the splat at world point `p`: returns (SH0 rgb, SH1 xyzw) given
 /// the falloff buffer's `knots` (`voxlight_voxel::gpu::falloff_knots`) and a
-/// visibility function `vis(light_index) -> [0, 1]` (not called for glows, which are
-/// not shadowed). SH1 blends in the same mean taken
+/// visibility function `vis(light_index) -> [0, 1]` (for a glow, its visibility
+/// toward the shape's nearest point; a point inside the shape is not shadowed). SH1
+/// blends in the same mean taken
 /// without visibility at 1e-4 of its weight, so that where every light's visibility is
 /// 0 it still points at the lights; SH0 saturates at 65504, the largest RGBA16F value.
 pub fn splat_cpu(
@@ -507,8 +508,8 @@ pub fn splat_cpu(
         if falloff <= 0.0 {
             continue;
         }
-        // glows are not shadowed
-        let a = falloff * if glow.is_some() { 1.0 } else { vis(i) };
+        // inside a glowing shape nothing shadows its glow
+        let a = falloff * if inside { 1.0 } else { vis(i) };
         let rad = Vec3::from_slice(&l.radiance_kind[..3]);
         sh0 += rad * a;
         let w = rad.dot(luma) * a;

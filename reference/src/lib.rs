@@ -30,7 +30,8 @@
 //!   `∫_0^t_hit exp(-sigma s) sigma / (4π) Σ c f(x(s))² v(x(s)) ds` is added
 //!   (to infinity for rays that miss). The light path from a light to a
 //!   scattering point (or a surface) is not attenuated: the falloff stands
-//!   in for it, as in the pipeline. Glows scatter too, unshadowed. The sky
+//!   in for it, as in the pipeline. Glows scatter too, shadowed by rays to their
+//!   shapes' nearest points. The sky
 //!   does not scatter into the fog.
 //! * The background is black.
 //!

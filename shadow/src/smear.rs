@@ -400,7 +400,7 @@ pub fn toward(
     let diagonal = len(std::array::from_fn(|a| {
         placement.extent[a] / size[a] as f32
     }));
-    // a glow is not shadowed: the splat never reads its occlusion
+    // the smear does not shadow a glow: its occlusion stays 0 (visibility 1)
     let lit = sun
         || (!light.is_glow()
             && len(std::array::from_fn(|a| v[a] * placement.extent[a])) < p[3] + diagonal);

@@ -58,7 +58,7 @@ fn toward(l: u32, uvw: vec3<f32>) -> Ray {
     } else {
         v = world_to_uvw(volume, light.position_radius.xyz) - uvw;
         let diagonal = length(volume.extent.xyz / vec3<f32>(smear.b.xyz));
-        // a glow is not shadowed: the splat never reads its occlusion
+        // the smear does not shadow a glow: its occlusion stays 0 (visibility 1)
         r.lit = length(v * volume.extent.xyz) < light.position_radius.w + diagonal
             && !light_is_glow(light);
     }
