@@ -50,8 +50,15 @@ pub const GLOOP_COLOUR: TextureSlot = Slot::new("gloop_colour");
 /// The frame with the water's surface laid over it (RGBA16F, the input's size).
 pub const HDR_GLOOP: TextureSlot = Slot::new("hdr_gloop");
 
-/// The shader (needs the common WGSL before it).
+/// The shader's body (needs the common WGSL and [`crate::SPRITE_WGSL`] before it;
+/// [`gloop_source`] assembles them).
 pub const GLOOP_WGSL: &str = include_str!("shaders/gloop.wgsl");
+
+/// The gloop shader as the node compiles it: the common WGSL, the sprite's struct and
+/// the body.
+pub fn gloop_source() -> String {
+    voxlight_voxel::with_common(&format!("{}\n{GLOOP_WGSL}", crate::particles::SPRITE_WGSL))
+}
 
 /// Parameters of the gloop node (`--set gloop.KEY=VALUE`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -256,30 +263,14 @@ fn splat_pipeline(device: &wgpu::Device, module: &wgpu::ShaderModule) -> wgpu::R
         }),
         write_mask: wgpu::ColorWrites::ALL,
     });
-    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-        label: Some("gloop splat"),
-        layout: None,
-        vertex: wgpu::VertexState {
-            module,
-            entry_point: Some("vs_splat"),
-            compilation_options: Default::default(),
-            buffers: &[],
-        },
-        primitive: wgpu::PrimitiveState {
-            cull_mode: None,
-            ..Default::default()
-        },
-        depth_stencil: None,
-        multisample: Default::default(),
-        fragment: Some(wgpu::FragmentState {
-            module,
-            entry_point: Some("fs_splat"),
-            compilation_options: Default::default(),
-            targets: &[target.clone(), target],
-        }),
-        multiview_mask: None,
-        cache: None,
-    })
+    let targets = [target.clone(), target];
+    crate::particles::instanced_sprites(
+        device,
+        module,
+        "gloop splat",
+        ["vs_splat", "fs_splat"],
+        &targets,
+    )
 }
 
 impl Node for GloopNode {
@@ -338,8 +329,7 @@ impl Node for GloopNode {
         let device = ctx.device;
         let layer = ctx.res.texture(GLOOP_SURFACE)?;
         let layer_size = [layer.width(), layer.height()];
-        let src = voxlight_voxel::with_common(GLOOP_WGSL);
-        let module = create_shader(device, "gloop", "gloop.wgsl", &src)?;
+        let module = create_shader(device, "gloop", "gloop.wgsl", &gloop_source())?;
         let uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("gloop params"),
             contents: bytemuck::cast_slice(&self.uniform(layer_size)),

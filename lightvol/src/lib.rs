@@ -93,8 +93,8 @@ pub use forward::{
     TRANSPARENT, TRANSPARENT_DISTANCE, TRANSPARENT_VELOCITY, VELOCITY,
 };
 pub use gloop::{
-    gloop_basis, gloop_coverage, gloop_field, gloop_kernel, GloopNode, GloopParams, GLOOP_COLOUR,
-    GLOOP_SURFACE, GLOOP_WGSL, HDR_GLOOP,
+    gloop_basis, gloop_coverage, gloop_field, gloop_kernel, gloop_source, GloopNode, GloopParams,
+    GLOOP_COLOUR, GLOOP_SURFACE, GLOOP_WGSL, HDR_GLOOP,
 };
 pub use layers::{split_layers, COVERED, LAYER_SPLIT, SPLIT_WGSL};
 pub use mlaa::{
@@ -113,7 +113,7 @@ pub use particles::{
     blackbody, heat_layer, heat_range, particle_layers_cpu, particles_source, sort_front_to_back,
     sprite_coverage, validate_sprites, ParticleParams, ParticlesNode, Sprite, SpriteError,
     BLACKBODY_WAVELENGTHS, HDR_PARTICLES, MAX_HEAT, MAX_SPEED, MAX_SPRITES, PARTICLES_WGSL,
-    PARTICLE_HEAT, PARTICLE_LAYER,
+    PARTICLE_HEAT, PARTICLE_LAYER, SPRITE_WGSL,
 };
 pub use splat::{
     slot_group, splat_cpu, splat_source, volume_desc, voxel_centre, SplatNode, SplatParams,

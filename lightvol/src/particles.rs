@@ -314,7 +314,47 @@ pub fn heat_layer(distance: f32, near: f32, far: f32) -> usize {
 /// soft-Z term (the pyramid lookup, or a constant 1).
 pub fn particles_source(soft_z: bool) -> String {
     let term = if soft_z { SOFT_Z_WGSL } else { SOFT_Z_OFF_WGSL };
-    voxlight_voxel::with_common(&format!("{PARTICLES_WGSL}\n{term}"))
+    voxlight_voxel::with_common(&format!("{SPRITE_WGSL}\n{PARTICLES_WGSL}\n{term}"))
+}
+
+/// The particle's struct and its square's corners, shared by the particles and gloop
+/// shaders (each assembled with it before its body).
+pub const SPRITE_WGSL: &str = include_str!("shaders/sprite.wgsl");
+
+/// A pipeline drawing each sprite as an instance of six vertices (two triangles, no
+/// culling, no depth buffer) from `vs_entry` and `fs_entry` of `module` into
+/// `targets` (the particles' layers and the gloop's splat).
+pub(crate) fn instanced_sprites(
+    device: &wgpu::Device,
+    module: &wgpu::ShaderModule,
+    label: &str,
+    [vs_entry, fs_entry]: [&str; 2],
+    targets: &[Option<wgpu::ColorTargetState>],
+) -> wgpu::RenderPipeline {
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(label),
+        layout: None,
+        vertex: wgpu::VertexState {
+            module,
+            entry_point: Some(vs_entry),
+            compilation_options: Default::default(),
+            buffers: &[],
+        },
+        primitive: wgpu::PrimitiveState {
+            cull_mode: None,
+            ..Default::default()
+        },
+        depth_stencil: None,
+        multisample: Default::default(),
+        fragment: Some(wgpu::FragmentState {
+            module,
+            entry_point: Some(fs_entry),
+            compilation_options: Default::default(),
+            targets,
+        }),
+        multiview_mask: None,
+        cache: None,
+    })
 }
 
 /// A sprite's opacity (and hotness) over its plane, as a fraction of its centre's: at
@@ -621,38 +661,18 @@ fn sprite_pipeline(
             },
         }
     };
-    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-        label: Some(if heat {
-            "particles heat"
-        } else {
-            "particles sprites"
-        }),
-        layout: None,
-        vertex: wgpu::VertexState {
-            module,
-            entry_point: Some("vs_sprite"),
-            compilation_options: Default::default(),
-            buffers: &[],
-        },
-        primitive: wgpu::PrimitiveState {
-            cull_mode: None,
-            ..Default::default()
-        },
-        depth_stencil: None,
-        multisample: Default::default(),
-        fragment: Some(wgpu::FragmentState {
-            module,
-            entry_point: Some(if heat { "fs_heat" } else { "fs_sprite" }),
-            compilation_options: Default::default(),
-            targets: &[Some(wgpu::ColorTargetState {
-                format: wgpu::TextureFormat::Rgba16Float,
-                blend: Some(blend),
-                write_mask: wgpu::ColorWrites::ALL,
-            })],
-        }),
-        multiview_mask: None,
-        cache: None,
-    })
+    let label = if heat {
+        "particles heat"
+    } else {
+        "particles sprites"
+    };
+    let fs = if heat { "fs_heat" } else { "fs_sprite" };
+    let target = Some(wgpu::ColorTargetState {
+        format: wgpu::TextureFormat::Rgba16Float,
+        blend: Some(blend),
+        write_mask: wgpu::ColorWrites::ALL,
+    });
+    instanced_sprites(device, module, label, ["vs_sprite", fs], &[target])
 }
 
 impl Node for ParticlesNode {

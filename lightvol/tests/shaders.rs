@@ -1,8 +1,8 @@
 //! Every WGSL file of this crate, assembled as at runtime, validated by naga on the CPU.
 
 use voxlight_lightvol::{
-    forward_source, particles_source, splat_source, Unshadowed, BLOOM_WGSL, DOF_WGSL, FOG_WGSL,
-    GLOOP_WGSL, MLAA_WGSL, MOTION_BLUR_WGSL, PARTICLE_VOLUME_WGSL, SPLIT_WGSL, TONEMAP_WGSL,
+    forward_source, gloop_source, particles_source, splat_source, Unshadowed, BLOOM_WGSL, DOF_WGSL,
+    FOG_WGSL, MLAA_WGSL, MOTION_BLUR_WGSL, PARTICLE_VOLUME_WGSL, SPLIT_WGSL, TONEMAP_WGSL,
 };
 use voxlight_voxel::with_common;
 
@@ -28,7 +28,7 @@ fn lightvol_shaders_validate() {
             forward_source(false, true),
         ),
         ("fog.wgsl", with_common(FOG_WGSL)),
-        ("gloop.wgsl", with_common(GLOOP_WGSL)),
+        ("gloop.wgsl", gloop_source()),
         ("tonemap.wgsl", TONEMAP_WGSL.to_string()),
         ("dof.wgsl", DOF_WGSL.to_string()),
         ("split.wgsl", SPLIT_WGSL.to_string()),

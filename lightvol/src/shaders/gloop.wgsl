@@ -5,15 +5,6 @@
 // reduced-resolution targets; the composite thresholds the summed weight into
 // coverage and lights the blended normal from the light volumes. See src/gloop.rs.
 
-struct Sprite {
-    // xyz world centre, w world radius
-    position_radius: vec4<f32>,
-    // rgb albedo (linear), a opacity at the centre
-    albedo_alpha: vec4<f32>,
-    // x hotness at the centre, yzw world velocity (units per second)
-    heat_velocity: vec4<f32>,
-};
-
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(0) @binding(1) var<uniform> volume: Volume;
 @group(0) @binding(2) var<storage, read> sprites: array<Sprite>;
@@ -41,15 +32,6 @@ struct SplatOut {
     @location(3) @interpolate(flat) up: vec3<f32>,
     @location(4) @interpolate(flat) albedo_radius: vec4<f32>,
 };
-
-// The two triangles of a square, in radii.
-fn corner(v: u32) -> vec2<f32> {
-    var c = array<vec2<f32>, 6>(
-        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, -1.0), vec2<f32>(1.0, 1.0),
-        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, 1.0), vec2<f32>(-1.0, 1.0),
-    );
-    return c[v];
-}
 
 // The basis of the plane through c facing the eye: right, up (see gloop_basis in
 // src/gloop.rs).

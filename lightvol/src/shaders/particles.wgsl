@@ -5,15 +5,6 @@
 // of voxel scene at sprite pos", "Upscale and comp it over the main scene"). The CPU
 // version is voxlight_lightvol::particle_layers_cpu; see src/particles.rs.
 
-struct Sprite {
-    // xyz world centre, w world radius
-    position_radius: vec4<f32>,
-    // rgb albedo (linear), a opacity at the centre
-    albedo_alpha: vec4<f32>,
-    // x hotness at the centre, yzw world velocity (units per second)
-    heat_velocity: vec4<f32>,
-};
-
 @group(0) @binding(0) var<uniform> frame: Frame;
 @group(0) @binding(1) var<uniform> volume: Volume;
 @group(0) @binding(2) var<storage, read> sprites: array<Sprite>;
@@ -70,15 +61,6 @@ fn coverage(p: vec2<f32>, half: f32) -> f32 {
         return 0.0;
     }
     return (hi - lo) / (2.0 * half) * (w2 - (hi * hi + hi * lo + lo * lo) / 3.0);
-}
-
-// The two triangles of a sprite's square, in radii.
-fn corner(v: u32) -> vec2<f32> {
-    var c = array<vec2<f32>, 6>(
-        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, -1.0), vec2<f32>(1.0, 1.0),
-        vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, 1.0), vec2<f32>(-1.0, 1.0),
-    );
-    return c[v];
 }
 
 // Lights each sprite once at its centre, as a surface facing every light: SH0 times
