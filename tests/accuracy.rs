@@ -236,7 +236,7 @@ fn custom_falloffs_change_the_frame_as_they_change_the_reference() {
 /// the glow makes to the frame must follow the change it makes to the reference, as
 /// the falloff curves' must: the RMS of the two changes' difference at most half the
 /// reference's change (a frame without the glow scores 1), the mean changes within
-/// half of each other. Measured at 160x90: ratio 0.483, mean change +0.0034 in the
+/// half of each other. Measured at 160x90: ratio 0.482, mean change +0.0034 in the
 /// frame against +0.0064 in the reference (0.392 and +0.0039 with the glow's
 /// shadows off, `shadow.glow_shadows=false`: the march toward the block from the
 /// voxels around it darkens them as a point light's does). The wall a world unit behind the block,

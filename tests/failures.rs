@@ -236,7 +236,7 @@ fn a_glow_against_a_wall_is_lost_in_the_light_volume() {
     sign.material.glow = 3.0;
     glowing.validate().unwrap_or_else(|e| panic!("{e}"));
     let (c, _) = glow::glow_change(gpu, "diorama, the sign's glow", &plain, &glowing);
-    // measured 0.974, mean changes +0.0013 (reference) and -0.0002 (frame); 0.925 and
+    // measured 0.964, mean changes +0.0013 (reference) and -0.0002 (frame); 0.925 and
     // -0.0000 with the glow's shadows off
     assert!(
         c.lit > 100,

@@ -94,7 +94,9 @@ fn particle_transmittance(pos: vec3<f32>, to_light: vec3<f32>) -> f32 {
 /// the voxel centre in the volume's [0, 1] texture space (`(p - origin) / extent`),
 /// `to_light` the unnormalised texture-space offset to the light (it reaches the
 /// light exactly; for a sun it is the direction over the extent times
-/// `voxlight_voxel::SUN_REACH`, 1000, far past the volume), `light` the index into the light buffer. It may read the
+/// `voxlight_voxel::SUN_REACH`, 1000, far past the volume; for a glow, kind 2, whose
+/// `position_radius` holds its shape's centre, it stops [`GLOW_GAP`] light-volume
+/// voxels short of the shape's nearest point), `light` the index into the light buffer. It may read the
 /// `vis_params` uniform ([`Visibility::uniform`]) and the splat's group-0 bindings
 /// (`volume`, `frame`, `lights`; the smear also reads `sh0_out`'s size), and must
 /// not reuse the splat's names (`main`, `LUMA`, `UNSHADOWED`, `sh0_out`, `sh1_out`,
@@ -211,7 +213,8 @@ pub struct SplatParams {
     pub resolution_scale: f32,
     /// Whether the glows of emissive objects are shadowed: their visibility from each
     /// voxel toward the nearest point of the glowing shape, the march stopped
-    /// [`GLOW_GAP`] light-volume voxels short of it (so the shape's own blurred
+    /// [`GLOW_GAP`] light-volume voxels short of it and the shadow faded in over as
+    /// far again (so the shape's own blurred
     /// coverage does not shadow it). The talk splats its glows unshadowed (false).
     /// Read when the node is prepared. Default true.
     pub glow_shadows: bool,
@@ -273,8 +276,8 @@ impl SplatNode {
         }
     }
 
-    /// Also shadows the lights by the particles: each light's visibility (not a
-    /// glow's) times the transmittance of a march toward it through
+    /// Also shadows the lights by the particles: each light's visibility (a glow's
+    /// too, with [`SplatParams::glow_shadows`]) times the transmittance of a march toward it through
     /// [`crate::PARTICLE_DENSITY`], across the particles' box
     /// ([`crate::PARTICLE_BOUNDS`]); both written by [`crate::ParticleVolumeNode`],
     /// which the graph must then hold.
@@ -358,10 +361,13 @@ impl Node for SplatNode {
             bind_group_layouts: &layouts,
             immediate_size: 0,
         });
-        let constants = [(
-            "GLOW_SHADOWS",
-            if self.params.glow_shadows { 1.0 } else { 0.0 },
-        )];
+        let constants = [
+            (
+                "GLOW_SHADOWS",
+                if self.params.glow_shadows { 1.0 } else { 0.0 },
+            ),
+            ("GLOW_GAP", GLOW_GAP as f64),
+        ];
         let pipeline =
             layout::compute_pipeline_with(device, "splat", Some(&pl), &module, "main", &constants);
         let vis_uniform = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {

@@ -19,7 +19,9 @@
 //!   is deterministic. Each glow light (an emissive object with a `glow`
 //!   radius, `Scene::glows`) likewise, with `c` its emissive colour, `L`
 //!   toward its shape's nearest point and `f = 1 - d / glow` of the distance
-//!   `d` to it, unshadowed (as the frame's splat), and not on its own object.
+//!   `d` to it, shadowed by a ray to that point through everything but its own
+//!   object (as the frame's splat shadows it by default, `shadow.glow_shadows`),
+//!   and not on its own object.
 //! * **sky**: `albedo * sky.colour * sky.intensity * S`, `S` the
 //!   cosine-weighted fraction of the hemisphere about `N` that reaches the
 //!   sky (Monte Carlo, stratified).

@@ -612,7 +612,8 @@ impl<'a> Ctx<'a> {
                     continue;
                 }
                 let f = voxlight_scene::falloff_linear(d / g.radius);
-                if f <= 0.0 {
+                // no shadow ray where the glow cannot light the surface anyway
+                if f <= 0.0 || s.n.dot(to / d) <= 0.0 {
                     continue;
                 }
                 let vis = self.glow_visibility(s.origin, q, k);

@@ -615,7 +615,8 @@ pub enum GlowShape {
 /// colour, falling off linearly, `1 - d / radius`, with the distance `d` from the
 /// object's shape (so the light takes the shape's form, as the talk's glow lights
 /// "splat their shape"), from the direction of the shape's closest point, and
-/// unshadowed. The shape is the object's, placed by its transform: a box (or quad)
+/// shadowed by the renderers (the frame's `shadow.glow_shadows`) but not by the object
+/// itself. The shape is the object's, placed by its transform: a box (or quad)
 /// exactly; a sphere or cylinder scaled unevenly is taken with its radius times the
 /// larger scale of its round axes.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -52,7 +52,7 @@ fn light_falloff(light: Light, x: f32) -> f32 {
 // Whether glows are shadowed (SplatParams::glow_shadows), and how far short of the
 // glowing shape their march stops, in light-volume voxels (GLOW_GAP).
 override GLOW_SHADOWS: bool = true;
-const GLOW_GAP = 1.5;
+override GLOW_GAP: f32 = 1.5;
 
 @compute @workgroup_size(4, 4, 4)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
@@ -115,7 +115,10 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             let steps = length(to_light_uvw * vec3<f32>(size));
             if (steps > GLOW_GAP) {
                 let short = to_light_uvw * (1.0 - GLOW_GAP / steps);
-                vis = visibility(uvw, short, i) * particle_transmittance(uvw, short);
+                let v = visibility(uvw, short, i) * particle_transmittance(uvw, short);
+                // faded in over a second gap: a short march's taps all lie by the
+                // voxel and would count its own coverage, with a step at the gap
+                vis = mix(1.0, v, saturate((steps - GLOW_GAP) / GLOW_GAP));
             }
         }
         let a = falloff * vis;
