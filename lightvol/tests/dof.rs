@@ -129,23 +129,6 @@ fn sprites() -> Vec<Sprite> {
         .collect()
 }
 
-fn max_rel(got: &[[f32; 4]], want: &[[f32; 4]], channels: usize) -> (f32, usize) {
-    let mut worst = 0.0f32;
-    let mut off = 0;
-    for (g, w) in got.iter().zip(want) {
-        for c in 0..channels {
-            let err = (g[c] - w[c]).abs() / (w[c].abs() + 0.01);
-            // a NaN counts as off
-            if err.is_nan() || err > 5e-3 {
-                off += 1;
-            } else {
-                worst = worst.max(err);
-            }
-        }
-    }
-    (worst, off)
-}
-
 /// The forward pass, the fog node's composite (in fog), particles laid over it and a
 /// `dof` node with the two layers: the blur against `dof_layers_cpu` over the layers
 /// read back, the frame and the blurred layers it hands on, and `dof.layers=1`
@@ -237,13 +220,13 @@ fn two_layers_match_the_cpu() {
                 ("front", &got_front, &want.front, 4),
                 ("behind", &got_behind, &want.behind, 3),
             ] {
-                let (worst, off) = max_rel(g, w, ch);
+                let (worst, off) = common::against(g, w, ch);
                 println!(
-                    "dof, two layers, {name}: within {worst:.1e} of the CPU, {off} values farther"
+                    "dof, two layers, {name}: within {worst:.1e} of the CPU, {off} pixels farther"
                 );
                 assert_eq!(
                     off, 0,
-                    "{off} values of the {name} differ from the CPU's by more than 0.5%"
+                    "{off} pixels of the {name} differ from the CPU's by more than 0.5%"
                 );
             }
             // laid together, the blurred layers are the frame
@@ -258,11 +241,11 @@ fn two_layers_match_the_cpu() {
             }
         } else {
             let want = dof_cpu(&input, &depth, [W, H], &lens, &params);
-            let (worst, off) = max_rel(&got, &want, 4);
+            let (worst, off) = common::against(&got, &want, 4);
             println!("dof, one layer: within {worst:.1e} of the CPU");
             assert_eq!(
                 off, 0,
-                "{off} values differ from the CPU's by more than 0.5%"
+                "{off} pixels differ from the CPU's by more than 0.5%"
             );
             // one layer hands the fog's layers on
             assert_eq!(got_front, front);

@@ -76,21 +76,12 @@ fn the_blur_matches_the_cpu_and_a_still_camera_copies() {
         .filter(|o| (0..3).all(|c| (o[c] - want[c]).abs() < 2e-3))
         .count();
     assert!(on_box > 100, "{on_box} pixels carry the box's motion");
-    let (mut worst, mut off, mut blurred) = (0.0f32, 0usize, 0usize);
-    for (i, (got, want)) in r.out.iter().zip(&cpu).enumerate() {
-        let err = (0..4)
-            .map(|c| (got[c] - want[c]).abs() / (want[c].abs() + 0.01))
-            .fold(
-                0.0,
-                |a: f32, b: f32| if b.is_nan() || b > a { b } else { a },
-            );
-        if err > 5e-3 {
-            off += 1;
-        } else {
-            worst = worst.max(err);
-        }
-        blurred += usize::from((want[1] - r.hdr[i][1]).abs() > 0.01);
-    }
+    let (worst, off) = common::against(&r.out, &cpu, 4);
+    let blurred = cpu
+        .iter()
+        .zip(&r.hdr)
+        .filter(|(want, was)| (want[1] - was[1]).abs() > 0.01)
+        .count();
     let c = (H / 2 * W + W / 2) as usize;
     let v = motion.velocity(
         [W as f32 / 2.0 + 0.5, H as f32 / 2.0 + 0.5],
@@ -283,20 +274,7 @@ fn two_layers_match_the_cpu() {
                 motion_blur_cpu(&fogged, &depth, &objects, &motion, &params)
             };
             let got = common::read_rgba(&gpu, &cg, HDR_MOTION);
-            let (mut worst, mut off) = (0.0f32, 0usize);
-            for (g, w) in got.iter().zip(&want) {
-                let err = (0..4)
-                    .map(|c| (g[c] - w[c]).abs() / (w[c].abs() + 0.01))
-                    .fold(
-                        0.0,
-                        |a: f32, b: f32| if b.is_nan() || b > a { b } else { a },
-                    );
-                if err > 5e-3 {
-                    off += 1;
-                } else {
-                    worst = worst.max(err);
-                }
-            }
+            let (worst, off) = common::against(&got, &want, 4);
             println!(
                 "motion blur, {name}, {layers} layer(s): {} of {} pixels within {worst:.1e} of the CPU, {off} farther",
                 want.len() - off,
@@ -380,20 +358,7 @@ fn after_the_depth_of_field_the_blurred_layers_are_smeared() {
     let motion = Motion::of(&s, [W, H]);
     let want = motion_blur_layers_cpu(&dof, &depth, &read(VELOCITY), &layer, &motion, &params);
     let got = read(HDR_MOTION);
-    let (mut worst, mut off) = (0.0f32, 0usize);
-    for (g, w) in got.iter().zip(&want) {
-        let err = (0..4)
-            .map(|c| (g[c] - w[c]).abs() / (w[c].abs() + 0.01))
-            .fold(
-                0.0,
-                |a: f32, b: f32| if b.is_nan() || b > a { b } else { a },
-            );
-        if err > 5e-3 {
-            off += 1;
-        } else {
-            worst = worst.max(err);
-        }
-    }
+    let (worst, off) = common::against(&got, &want, 4);
     // the halo: pixels the blurred front covers but the pane itself does not
     let halo = dof_front
         .iter()

@@ -227,3 +227,24 @@ pub fn read_rgba(
         .map(|c| [c[0], c[1], c[2], c[3]])
         .collect()
 }
+
+/// How `got` follows `want` (RGBA per pixel), in the first `channels` channels: the
+/// worst relative error `|got - want| / (|want| + 0.01)` among the pixels within 0.5%,
+/// and how many pixels are farther (a NaN counts as farther).
+pub fn against(got: &[[f32; 4]], want: &[[f32; 4]], channels: usize) -> (f32, usize) {
+    let (mut worst, mut off) = (0.0f32, 0usize);
+    for (g, w) in got.iter().zip(want) {
+        let err = (0..channels)
+            .map(|c| (g[c] - w[c]).abs() / (w[c].abs() + 0.01))
+            .fold(
+                0.0,
+                |a: f32, b: f32| if b.is_nan() || b > a { b } else { a },
+            );
+        if err > 5e-3 || err.is_nan() {
+            off += 1;
+        } else {
+            worst = worst.max(err);
+        }
+    }
+    (worst, off)
+}
