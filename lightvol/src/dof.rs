@@ -90,11 +90,7 @@ impl Default for DofParams {
 
 impl Params for DofParams {
     fn validate(&self) -> Result<(), String> {
-        crate::fullscreen::check_gather(self.max_radius, self.samples, 512)?;
-        if !(1..=2).contains(&self.layers) {
-            return Err("layers must be 1 or 2".into());
-        }
-        Ok(())
+        crate::fullscreen::check_gather(self.max_radius, self.samples, 512, self.layers)
     }
 }
 
@@ -138,15 +134,7 @@ impl Lens {
     /// The distance along the view axis of a point `distance` from the eye on the
     /// ray through the centre of pixel `p` of an output of `size`.
     pub fn axis_depth(&self, distance: f32, p: [u32; 2], size: [u32; 2]) -> f32 {
-        let ndc = [
-            (p[0] as f32 + 0.5) / size[0] as f32 * 2.0 - 1.0,
-            1.0 - (p[1] as f32 + 0.5) / size[1] as f32 * 2.0,
-        ];
-        let s = [
-            ndc[0] * self.tan_half_fov * self.aspect,
-            ndc[1] * self.tan_half_fov,
-        ];
-        distance / (1.0 + s[0] * s[0] + s[1] * s[1]).sqrt()
+        crate::fullscreen::axis_depth(distance, p, size, self.tan_half_fov, self.aspect)
     }
 
     /// The distance along the view axis of depth-buffer value `d`.

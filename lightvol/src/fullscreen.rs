@@ -271,9 +271,35 @@ pub(crate) fn view_depth(near: f32, far: f32, d: f32) -> f32 {
     near / (1.0 - d * (1.0 - near / far))
 }
 
+/// The distance along the view axis of a point `distance` from the eye on the ray
+/// through the centre of pixel `p` of an output of `size` pixels, for a camera of
+/// vertical `tan(fov / 2)` `tan_half` and width over height `aspect`.
+pub(crate) fn axis_depth(
+    distance: f32,
+    p: [u32; 2],
+    size: [u32; 2],
+    tan_half: f32,
+    aspect: f32,
+) -> f32 {
+    let s = [
+        ((p[0] as f32 + 0.5) / size[0] as f32 * 2.0 - 1.0) * tan_half * aspect,
+        (1.0 - (p[1] as f32 + 0.5) / size[1] as f32 * 2.0) * tan_half,
+    ];
+    distance / (1.0 + s[0] * s[0] + s[1] * s[1]).sqrt()
+}
+
 /// The range check of a gather's parameters (the depth of field's and the motion
-/// blur's): `max_radius` in [1, 64] pixels, `samples` in `1..=max_samples`.
-pub(crate) fn check_gather(max_radius: f32, samples: u32, max_samples: u32) -> Result<(), String> {
+/// blur's): `max_radius` in [1, 64] pixels, `samples` in `1..=max_samples`, `layers`
+/// 1 or 2.
+pub(crate) fn check_gather(
+    max_radius: f32,
+    samples: u32,
+    max_samples: u32,
+    layers: u32,
+) -> Result<(), String> {
+    if !(1..=2).contains(&layers) {
+        return Err("layers must be 1 or 2".into());
+    }
     if !(1.0..=64.0).contains(&max_radius) {
         return Err("max_radius must be in [1, 64] pixels".into());
     }

@@ -93,11 +93,7 @@ impl Default for MotionBlurParams {
 
 impl Params for MotionBlurParams {
     fn validate(&self) -> Result<(), String> {
-        crate::fullscreen::check_gather(self.max_radius, self.samples, 256)?;
-        if !(1..=2).contains(&self.layers) {
-            return Err("layers must be 1 or 2".into());
-        }
-        Ok(())
+        crate::fullscreen::check_gather(self.max_radius, self.samples, 256, self.layers)
     }
 }
 
@@ -167,11 +163,7 @@ impl Motion {
     /// The distance along the view axis of a point `distance` from the eye on the
     /// ray through the centre of pixel `p`.
     pub fn axis_depth(&self, distance: f32, p: [u32; 2]) -> f32 {
-        let s = [
-            ((p[0] as f32 + 0.5) / self.size[0] as f32 * 2.0 - 1.0) * self.tan_half * self.aspect,
-            (1.0 - (p[1] as f32 + 0.5) / self.size[1] as f32 * 2.0) * self.tan_half,
-        ];
-        distance / (1.0 + s[0] * s[0] + s[1] * s[1]).sqrt()
+        crate::fullscreen::axis_depth(distance, p, self.size, self.tan_half, self.aspect)
     }
 
     /// The pixel position of view-space point `q` (its depth kept at least `near`).
