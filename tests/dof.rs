@@ -91,22 +91,10 @@ fn panes(aperture: f32) -> Scene {
 /// and blurs the focused pane with the tiles behind it.
 #[test]
 fn transparent_panes_are_blurred_at_their_own_depth() {
-    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
     let (lens, pin) = (panes(0.6), panes(0.0));
-    let set = |layers: u32| {
-        vec![
-            "dof.max_radius=40".to_string(),
-            format!("dof.layers={layers}"),
-        ]
-    };
-    let (two, gpu) = common::supersampled_frame(gpu, &lens, [W, H], SS, &set(2));
-    let (one, gpu) = common::supersampled_frame(gpu, &lens, [W, H], SS, &set(1));
-    let (sharp, _) = common::supersampled_frame(gpu, &pin, [W, H], SS, &set(2));
-    let st = common::emission_only(W, H, reference::LENS_GRID);
-    let truth = reference::render(&lens, &st, None).unwrap_or_else(|e| panic!("{e}"));
-    let truth_pin = reference::render(&pin, &st, None).unwrap_or_else(|e| panic!("{e}"));
-    let c2 = common::change(&two, &sharp, &truth, &truth_pin);
-    let c1 = common::change(&one, &sharp, &truth, &truth_pin);
+    let set = ["dof.max_radius=40".to_string()];
+    let [c2, c1] =
+        common::layers_change(&lens, &pin, "dof", &set, [W, H], [SS, reference::LENS_GRID]);
     println!(
         "panes through a lens (aperture 0.6, focus 10): change RMS {:.4} in the reference; two layers {:.4}, missed {:.4} (ratio {:.3}); one layer {:.4}, missed {:.4} (ratio {:.3}); the pinhole images differ by {:.4} RMS",
         c2.reference,

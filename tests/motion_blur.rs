@@ -144,22 +144,18 @@ fn pane_scene(velocity: [f32; 3], pane_velocity: [f32; 3]) -> Scene {
 /// Two layers' and one layer's change to the frame, against the reference's, for
 /// `moving` over `still`.
 fn layers_against_the_reference(what: &str, moving: &Scene, still: &Scene) -> [common::Change; 2] {
-    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
-    let set = |layers: u32| {
-        vec![
-            "motion_blur.max_radius=64".to_string(),
-            "motion_blur.samples=48".to_string(),
-            format!("motion_blur.layers={layers}"),
-        ]
-    };
-    let (two, gpu) = common::supersampled_frame(gpu, moving, [W, H], SS, &set(2));
-    let (one, gpu) = common::supersampled_frame(gpu, moving, [W, H], SS, &set(1));
-    let (sharp, _) = common::supersampled_frame(gpu, still, [W, H], SS, &set(2));
-    let st = common::emission_only(W, H, reference::MOTION_GRID);
-    let truth = reference::render(moving, &st, None).unwrap_or_else(|e| panic!("{e}"));
-    let truth_still = reference::render(still, &st, None).unwrap_or_else(|e| panic!("{e}"));
-    let c2 = common::change(&two, &sharp, &truth, &truth_still);
-    let c1 = common::change(&one, &sharp, &truth, &truth_still);
+    let set = [
+        "motion_blur.max_radius=64".to_string(),
+        "motion_blur.samples=48".to_string(),
+    ];
+    let [c2, c1] = common::layers_change(
+        moving,
+        still,
+        "motion_blur",
+        &set,
+        [W, H],
+        [SS, reference::MOTION_GRID],
+    );
     println!(
         "{what}: change RMS {:.4} in the reference ({} pixels by more than 0.01); two layers {:.4}, missed {:.4} (ratio {:.3}); one layer {:.4}, missed {:.4} (ratio {:.3}); the still images differ by {:.4} RMS",
         c2.reference,

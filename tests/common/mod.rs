@@ -163,3 +163,35 @@ pub fn emission_only(w: u32, h: u32, ss: u32) -> voxlight::reference::Settings {
         ..voxlight::reference::Settings::new(w, h)
     }
 }
+
+/// An effect's [`Change`] with the transparent layers treated apart (`{node}.layers=2`)
+/// and as one (`{node}.layers=1`): `with` and `without` rendered in the standard frame
+/// at `size`, `ss x ss` supersampled, with `set` and the node's layers; the reference
+/// lit by emission alone with `grid x grid` rays a pixel. The frame without the effect
+/// is rendered with two layers.
+pub fn layers_change(
+    with: &Scene,
+    without: &Scene,
+    node: &str,
+    set: &[String],
+    size: [u32; 2],
+    [ss, grid]: [u32; 2],
+) -> [Change; 2] {
+    let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e}"));
+    let settings = |layers: u32| {
+        let mut v = set.to_vec();
+        v.push(format!("{node}.layers={layers}"));
+        v
+    };
+    let (two, gpu) = supersampled_frame(gpu, with, size, ss, &settings(2));
+    let (one, gpu) = supersampled_frame(gpu, with, size, ss, &settings(1));
+    let (base, _) = supersampled_frame(gpu, without, size, ss, &settings(2));
+    let st = emission_only(size[0], size[1], grid);
+    let truth = voxlight::reference::render(with, &st, None).unwrap_or_else(|e| panic!("{e}"));
+    let truth_without =
+        voxlight::reference::render(without, &st, None).unwrap_or_else(|e| panic!("{e}"));
+    [
+        change(&two, &base, &truth, &truth_without),
+        change(&one, &base, &truth, &truth_without),
+    ]
+}
